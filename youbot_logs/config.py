@@ -1,0 +1,402 @@
+"""Configuration: frozen dataclasses whose defaults are the seed's parameters.
+
+A :class:`Config` is built from defaults, then TOML files, then ``key=value`` overrides (the form
+``--set mapping.p_free=0.35`` uses). Unknown keys and ill-typed values raise
+:class:`~youbot_logs.errors.ConfigError` with a "did you mean" suggestion. A config serializes to
+TOML (for the log's attachment) and to a flat ``{"section.key": value}`` dict (for metadata and
+diffs), and both round-trip exactly.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from youbot_logs.errors import ConfigError
+
+Scalar = bool | int | float | str
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """Probabilistic occupancy grid (seed: 50 m x 50 m, 5 cells/m, insertRay [0.3 0.5])."""
+
+    size_m: float = 50.0
+    """Side of the square map in metres; the first GPS reading sits at its centre."""
+    cells_per_m: int = 5
+    """Grid resolution in cells per metre."""
+    p_free: float = 0.3
+    """Probability integrated into every cell a ray traverses (insertRay's first value)."""
+    p_end: float = 0.5
+    """Probability integrated into every ray endpoint (insertRay's second value)."""
+    p_occ: float = 0.7
+    """Probability integrated into endpoints whose ray hit something (updateOccupancy)."""
+    p_min: float = 0.001
+    """Lower saturation limit."""
+    p_max: float = 0.999
+    """Upper saturation limit."""
+    update: str = "per_ray"
+    """'per_ray': MATLAB insertRay semantics, repeats counted; 'per_cell': each cell at most
+    once per scan, a hit wins over a free traversal."""
+    scan_stride: int = 1
+    """Use every n-th ray of a scan (the seed's endpoint downsampling)."""
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The youBot base."""
+
+    radius: float = 0.35
+    """Inflation radius for navigation (half the base diagonal, rounded up)."""
+    length: float = 0.57
+    width: float = 0.36
+    max_speed: float = 0.8
+    """Drive limit on the planar speed, m/s (the real robot does about 0.8 m/s)."""
+    max_yaw_rate: float = 1.0
+    """Drive limit on the yaw rate, rad/s."""
+    max_accel: float = 2.0
+    """Drive limit on the planar acceleration, m/s^2."""
+    max_yaw_accel: float = 4.0
+    """Drive limit on the yaw acceleration, rad/s^2."""
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """The Hokuyo (two 120 deg URG-04LX in the original: 684 points over 240 deg)."""
+
+    rays: int = 684
+    fov_deg: float = 240.0
+    range_m: float = 5.0
+    height_m: float = 0.174
+    noise: bool = False
+    """Range noise with the URG-04LX figures (30 mm below 1 m, 3 % beyond)."""
+
+
+@dataclass(frozen=True)
+class GpsConfig:
+    """The exact-pose 'GPS' of the TRS project."""
+
+    noise_xy: float = 0.0
+    """Standard deviation of the position noise, m."""
+    noise_yaw: float = 0.0
+    """Standard deviation of the yaw noise, rad."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The pybullet world."""
+
+    dt: float = 0.05
+    """Control period, s."""
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    """Choice of exploration targets."""
+
+    strategy: str = "seed"
+    """'seed': random known-free cell 3-4 m ahead within +-30 deg."""
+    d_min: float = 3.0
+    d_max: float = 4.0
+    half_angle_deg: float = 30.0
+    widen_deg: float = 10.0
+    """Added to the half angle each time no candidate is found, up to 180 deg."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """PRM on the inflated map (seed: 50 nodes, 5 m connection distance, add 10 on failure)."""
+
+    nodes: int = 50
+    connection_distance: float = 5.0
+    extra_nodes: int = 10
+    max_retries: int = 10
+    """How many times the seed's 'add nodes and retry' loop runs before the plan fails."""
+    unknown_is_free: bool = False
+    """Plan through unknown cells too (MATLAB's PRM treats only p > 0.65 as an obstacle); off,
+    the robot only drives where it has seen free floor."""
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Pure pursuit and the waypoint FIFO (seed: 1 m/s, 1 rad/s, look-ahead 1 m)."""
+
+    speed: float = 1.0
+    max_yaw_rate: float = 1.0
+    lookahead: float = 1.0
+    waypoint_radius: float = 0.25
+    replan_remaining: int = 1
+    """'Nearly empty': re-plan when this many waypoints or fewer remain after a pop."""
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    """What the recorder writes."""
+
+    map_period_s: float = 2.0
+    """Period of /map and /map/state (they are also written at every plan)."""
+    chunk_size: int = 262144
+    """Target uncompressed chunk size in bytes."""
+    chunk_max_s: float = 1.0
+    """A chunk is closed after at most this much sim time: the loss bound of a killed recorder."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole resolved configuration of a session or a replay."""
+
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    gps: GpsConfig = field(default_factory=GpsConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    explore: ExploreConfig = field(default_factory=ExploreConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+
+    def flat(self) -> dict[str, Scalar]:
+        """``{"section.key": value}`` for every key, in declaration order."""
+        out: dict[str, Scalar] = {}
+        for sec in fields(self):
+            section = getattr(self, sec.name)
+            for f in fields(section):
+                out[f"{sec.name}.{f.name}"] = getattr(section, f.name)
+        return out
+
+    def to_toml(self) -> str:
+        """The whole configuration as TOML; :func:`loads` reads it back to an equal Config."""
+        lines: list[str] = []
+        for sec in fields(self):
+            section = getattr(self, sec.name)
+            if lines:
+                lines.append("")
+            lines.append(f"[{sec.name}]")
+            for f in fields(section):
+                lines.append(f"{f.name} = {_toml_value(getattr(section, f.name))}")
+        return "\n".join(lines) + "\n"
+
+    def with_overrides(self, assignments: Iterable[str]) -> Config:
+        """Apply ``key=value`` strings (values parsed as TOML, else taken as a bare string)."""
+        cfg = self
+        for text in assignments:
+            key, sep, raw = text.partition("=")
+            if not sep:
+                raise ConfigError(f"--set {text!r}: expected key=value, e.g. mapping.p_free=0.35")
+            cfg = cfg.with_values({key.strip(): _parse_value(raw.strip())}, source="--set")
+        return cfg
+
+    def with_values(self, values: Mapping[str, Any], source: str = "config") -> Config:
+        """Apply ``{"section.key": value}``; unknown keys and ill-typed values raise."""
+        sections: dict[str, dict[str, Any]] = {}
+        for key, value in values.items():
+            sec_name, _, name = key.partition(".")
+            section = self._section(sec_name, key, source)
+            hints = _hints(type(section))
+            if name not in hints:
+                raise ConfigError(
+                    f"{source}: unknown key {key!r}{_suggest(key, self.flat().keys())}"
+                )
+            sections.setdefault(sec_name, {})[name] = _coerce(value, hints[name], key, source)
+        cfg = replace(
+            self,
+            **{
+                sec: replace(getattr(self, sec), **changes)
+                for sec, changes in sections.items()
+            },
+        )
+        validate(cfg)
+        return cfg
+
+    def diff(self, other: Config) -> list[tuple[str, Scalar, Scalar]]:
+        """``(key, self_value, other_value)`` for every key whose value differs."""
+        a, b = self.flat(), other.flat()
+        return [(k, a[k], b[k]) for k in a if a[k] != b[k]]
+
+    def _section(self, sec_name: str, key: str, source: str) -> Any:
+        names = [f.name for f in fields(self)]
+        if sec_name not in names:
+            raise ConfigError(
+                f"{source}: unknown key {key!r}{_suggest(key, self.flat().keys())}"
+            )
+        return getattr(self, sec_name)
+
+
+def loads(text: str, base: Config | None = None, source: str = "<string>") -> Config:
+    """Parse TOML text into a Config layered over ``base`` (default: the seed's defaults)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    flat: dict[str, Any] = {}
+    for sec_name, body in data.items():
+        if not isinstance(body, dict):
+            raise ConfigError(
+                f"{source}: top-level key {sec_name!r} must be a [section]"
+                f"{_suggest(sec_name, [f.name for f in fields(Config)])}"
+            )
+        for name, value in body.items():
+            flat[f"{sec_name}.{name}"] = value
+    return (base or Config()).with_values(flat, source=source)
+
+
+def load(path: str | Path, base: Config | None = None) -> Config:
+    """Read a TOML file into a Config layered over ``base``."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such config file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read config ({exc})") from None
+    return loads(text, base=base, source=str(p))
+
+
+def from_flat(values: Mapping[str, Any], source: str = "config") -> Config:
+    """Inverse of :meth:`Config.flat`."""
+    return Config().with_values(values, source=source)
+
+
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "mapping.update": ("per_ray", "per_cell"),
+    "explore.strategy": ("seed",),
+}
+
+
+def validate(cfg: Config) -> None:
+    """Check ranges and choices; raise ConfigError naming the key."""
+    for key, choices in _CHOICES.items():
+        value = cfg.flat()[key]
+        if value not in choices:
+            raise ConfigError(
+                f"{key} = {value!r} is not one of {', '.join(choices)}"
+                f"{_suggest(str(value), choices, prefix='')}"
+            )
+    m = cfg.mapping
+    for name in ("p_free", "p_end", "p_occ"):
+        p = getattr(m, name)
+        if not 0.0 < p < 1.0:
+            raise ConfigError(f"mapping.{name} = {p} must lie strictly between 0 and 1")
+    if not 0.001 <= m.p_min < 0.5 < m.p_max <= 0.999:
+        raise ConfigError(
+            "mapping.p_min and mapping.p_max must satisfy 0.001 <= p_min < 0.5 < p_max <= 0.999"
+        )
+    positive = {
+        "mapping.size_m": m.size_m,
+        "mapping.cells_per_m": m.cells_per_m,
+        "mapping.scan_stride": m.scan_stride,
+        "robot.radius": cfg.robot.radius,
+        "robot.max_speed": cfg.robot.max_speed,
+        "robot.max_yaw_rate": cfg.robot.max_yaw_rate,
+        "robot.max_accel": cfg.robot.max_accel,
+        "robot.max_yaw_accel": cfg.robot.max_yaw_accel,
+        "sensor.rays": cfg.sensor.rays,
+        "sensor.fov_deg": cfg.sensor.fov_deg,
+        "sensor.range_m": cfg.sensor.range_m,
+        "sim.dt": cfg.sim.dt,
+        "planner.nodes": cfg.planner.nodes,
+        "planner.connection_distance": cfg.planner.connection_distance,
+        "control.speed": cfg.control.speed,
+        "control.max_yaw_rate": cfg.control.max_yaw_rate,
+        "control.lookahead": cfg.control.lookahead,
+        "control.waypoint_radius": cfg.control.waypoint_radius,
+        "log.map_period_s": cfg.log.map_period_s,
+        "log.chunk_size": cfg.log.chunk_size,
+        "log.chunk_max_s": cfg.log.chunk_max_s,
+        "explore.d_max": cfg.explore.d_max,
+        "explore.widen_deg": cfg.explore.widen_deg,
+    }
+    for key, value in positive.items():
+        if not value > 0:
+            raise ConfigError(f"{key} = {value} must be positive")
+    if cfg.explore.d_min >= cfg.explore.d_max or cfg.explore.d_min < 0:
+        raise ConfigError("explore.d_min must satisfy 0 <= d_min < d_max")
+    if cfg.sensor.fov_deg > 360.0:
+        raise ConfigError("sensor.fov_deg must be at most 360")
+    for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):
+        if int(cfg.flat()[key]) < 0:
+            raise ConfigError(f"{key} must not be negative")
+
+
+def _hints(cls: type) -> dict[str, type]:
+    return {k: v for k, v in get_type_hints(cls).items() if not k.startswith("_")}
+
+
+def _coerce(value: Any, typ: type, key: str, source: str) -> Scalar:
+    ok: bool
+    if typ is bool:
+        ok = isinstance(value, bool)
+    elif typ is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif typ is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if ok:
+            value = float(value)
+            ok = math.isfinite(value)
+    elif typ is str:
+        ok = isinstance(value, str)
+    else:  # pragma: no cover - every field is a scalar
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"{source}: {key} = {value!r} has the wrong type (expected {typ.__name__})"
+        )
+    result: Scalar = value
+    return result
+
+
+def _parse_value(raw: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
+def _toml_value(value: Scalar) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{escaped}"'
+
+
+def _suggest(word: str, candidates: Iterable[str], prefix: str = " (did you mean ") -> str:
+    cands = list(candidates)
+    match = difflib.get_close_matches(word, cands, n=1, cutoff=0.5)
+    if not match:
+        # Compare the part after the section too: "mapping.pfree" vs "p_free".
+        tail = word.rpartition(".")[2]
+        by_tail = {c.rpartition(".")[2]: c for c in cands}
+        close = difflib.get_close_matches(tail, list(by_tail), n=1, cutoff=0.6)
+        match = [by_tail[close[0]]] if close else []
+    if not match:
+        return ""
+    if prefix:
+        return f"{prefix}{match[0]}?)"
+    return f" (did you mean {match[0]!r}?)"
+
+
+__all__ = [
+    "Config",
+    "ControlConfig",
+    "ExploreConfig",
+    "GpsConfig",
+    "LogConfig",
+    "MappingConfig",
+    "PlannerConfig",
+    "RobotConfig",
+    "SensorConfig",
+    "SimConfig",
+    "from_flat",
+    "load",
+    "loads",
+    "validate",
+]

@@ -1,0 +1,27 @@
+"""One root exception type; every user-facing failure is one of its subclasses.
+
+The CLI turns any :class:`YoubotLogsError` into one line (``youbot-logs: <message>``) and exit
+code 1. Messages name the file and the problem, so they stand alone on a terminal.
+"""
+
+from __future__ import annotations
+
+
+class YoubotLogsError(Exception):
+    """Root of every error the toolkit raises on purpose."""
+
+
+class ConfigError(YoubotLogsError):
+    """An unknown key, an ill-typed value or an invalid combination in a configuration."""
+
+
+class SceneError(YoubotLogsError):
+    """A scene string or floor-plan file that cannot be turned into a world."""
+
+
+class LogError(YoubotLogsError):
+    """A log file that is missing, not MCAP, damaged, or lacks the topics a command needs."""
+
+
+class InputError(YoubotLogsError):
+    """Bad input data handed to an algorithm (e.g. a NaN in a scan)."""

@@ -1,0 +1,163 @@
+"""Frames of the seed, in REP-103 conventions (x forward, y left, yaw counter-clockwise from x).
+
+* **GPS** (world): metres, the frame of the exact pose the simulator reports.
+* **map**: metres from the map's lower-left corner: ``map = gps - origin_pos + size / 2``, where
+  ``origin_pos`` is the first GPS reading, so the session starts at the map centre.
+* **grid**: integer cell indices ``(ix, iy)`` with ``ix = floor(map_x * cells_per_m)``; arrays are
+  indexed ``[iy, ix]`` with row 0 at the lowest y (ROS ``OccupancyGrid`` row order).
+* **robot**: the base frame, ``gps = R(yaw) @ p + robot_pos``.
+
+Every function is vectorized over ``(N, 2)`` arrays (a single ``(2,)`` point works too).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+def _pts(p: ArrayLike) -> F64:
+    return np.asarray(p, dtype=np.float64)
+
+
+def gps_to_map(p: ArrayLike, origin_pos: ArrayLike, size_m: float) -> F64:
+    """Seed: ``p - originPos + size(map)/2``."""
+    return _pts(p) - _pts(origin_pos) + size_m / 2.0
+
+
+def map_to_gps(p: ArrayLike, origin_pos: ArrayLike, size_m: float) -> F64:
+    """Seed: ``p + originPos - size(map)/2``."""
+    return _pts(p) + _pts(origin_pos) - size_m / 2.0
+
+
+def map_to_grid(p: ArrayLike, cells_per_m: int) -> I64:
+    """Cell indices ``(ix, iy)`` of map points (cells are half-open ``[i, i+1) / cells_per_m``)."""
+    return np.floor(_pts(p) * cells_per_m).astype(np.int64)
+
+
+def grid_to_map(cells: ArrayLike, cells_per_m: int) -> F64:
+    """Centres of cells ``(ix, iy)`` in the map frame."""
+    return (np.asarray(cells, dtype=np.float64) + 0.5) / cells_per_m
+
+
+def rotation(yaw: float) -> F64:
+    """The 2-D rotation matrix ``R(yaw)``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]], dtype=np.float64)
+
+
+def robot_to_gps(p: ArrayLike, pose: ArrayLike) -> F64:
+    """Seed: ``R(theta) * p + robotPos``; ``pose`` is ``(x, y, yaw)``."""
+    x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
+    return _pts(p) @ rotation(yaw).T + np.array([x, y])
+
+
+def gps_to_robot(p: ArrayLike, pose: ArrayLike) -> F64:
+    """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)``."""
+    x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
+    return (_pts(p) - np.array([x, y])) @ rotation(yaw)
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to ``[-pi, pi)``."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """``(x, y, z, w)`` of a rotation by ``yaw`` about z."""
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw of a quaternion (the rotation about z of its ZYX Euler angles)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def canonical_yaw(yaw: float) -> float:
+    """The yaw exactly as a reader of the logged quaternion recovers it.
+
+    The stack uses this value, so a replay that reads the quaternion back sees bit for bit the
+    yaw the recorder used.
+    """
+    return quaternion_to_yaw(*yaw_to_quaternion(yaw))
+
+
+__all__ = [
+    "GridSpec",
+    "canonical_yaw",
+    "gps_to_map",
+    "gps_to_robot",
+    "grid_to_map",
+    "map_to_gps",
+    "map_to_grid",
+    "quaternion_to_yaw",
+    "robot_to_gps",
+    "rotation",
+    "wrap_angle",
+    "yaw_to_quaternion",
+]
+
+
+class GridSpec:
+    """Geometry of a square map: where its cells lie in the GPS frame.
+
+    ``origin_pos`` is the first GPS reading (the map centre); the lower-left corner of cell
+    ``(0, 0)`` is at ``origin_pos - size_m / 2`` in GPS. Immutable and hashable.
+    """
+
+    __slots__ = ("_key", "cells", "cells_per_m", "corner", "origin_pos", "resolution", "size_m")
+
+    origin_pos: tuple[float, float]
+    size_m: float
+    cells_per_m: int
+    cells: int
+    resolution: float
+    corner: tuple[float, float]
+
+    def __init__(self, origin_pos: ArrayLike, size_m: float, cells_per_m: int) -> None:
+        ox, oy = (float(v) for v in np.asarray(origin_pos, dtype=np.float64)[:2])
+        object.__setattr__(self, "origin_pos", (ox, oy))
+        object.__setattr__(self, "size_m", float(size_m))
+        object.__setattr__(self, "cells_per_m", int(cells_per_m))
+        object.__setattr__(self, "cells", int(round(size_m * cells_per_m)))
+        object.__setattr__(self, "resolution", 1.0 / cells_per_m)
+        object.__setattr__(self, "corner", (ox - size_m / 2.0, oy - size_m / 2.0))
+        object.__setattr__(self, "_key", (ox, oy, float(size_m), int(cells_per_m)))
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("GridSpec is immutable")
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, GridSpec) and self._key == other._key
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __repr__(self) -> str:
+        return (
+            f"GridSpec(origin_pos={self.origin_pos}, size_m={self.size_m}, "
+            f"cells_per_m={self.cells_per_m})"
+        )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the arrays indexed ``[iy, ix]``."""
+        return (self.cells, self.cells)
+
+    def gps_to_cell(self, p: ArrayLike) -> I64:
+        """``(ix, iy)`` of GPS points (may lie outside ``[0, cells)``)."""
+        return map_to_grid(gps_to_map(p, self.origin_pos, self.size_m), self.cells_per_m)
+
+    def cell_to_gps(self, cells: ArrayLike) -> F64:
+        """GPS coordinates of the centres of cells ``(ix, iy)``."""
+        return map_to_gps(grid_to_map(cells, self.cells_per_m), self.origin_pos, self.size_m)
+
+    def contains(self, cells: ArrayLike) -> NDArray[np.bool_]:
+        """Whether cells ``(ix, iy)`` lie inside the grid."""
+        c = np.asarray(cells)
+        return np.all((c >= 0) & (c < self.cells), axis=-1)
