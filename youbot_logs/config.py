@@ -73,6 +73,8 @@ class SensorConfig:
     fov_deg: float = 240.0
     range_m: float = 5.0
     height_m: float = 0.174
+    period_s: float = 0.1
+    """Time between scans (the URG-04LX scans at 10 Hz); a multiple of sim.dt."""
     noise: bool = False
     """Range noise with the URG-04LX figures (30 mm below 1 m, 3 % beyond)."""
 
@@ -299,6 +301,7 @@ def validate(cfg: Config) -> None:
         "sensor.fov_deg": cfg.sensor.fov_deg,
         "sensor.range_m": cfg.sensor.range_m,
         "sim.dt": cfg.sim.dt,
+        "sensor.period_s": cfg.sensor.period_s,
         "planner.nodes": cfg.planner.nodes,
         "planner.connection_distance": cfg.planner.connection_distance,
         "control.speed": cfg.control.speed,

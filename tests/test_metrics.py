@@ -1,0 +1,47 @@
+"""Map and path metrics on hand-made cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from youbot_logs import metrics as m
+
+
+def test_diff_classes_and_counts() -> None:
+    logged = np.array([[0, 1, -1, 1, 0]], dtype=np.int8)
+    replayed = np.array([[0, 1, 0, 0, -1]], dtype=np.int8)
+    d = m.diff_classes(logged, replayed)
+    assert d.tolist() == [[m.DIFF_SAME, m.DIFF_SAME, m.DIFF_NEWLY_KNOWN, m.DIFF_NEWLY_FREE, m.DIFF_LOST]]
+    assert m.cells_changed(logged, replayed) == 3
+    assert m.cells_changed(logged, logged) == 0
+
+
+def test_iou() -> None:
+    a = np.array([1, 1, 0, -1], dtype=np.int8)
+    b = np.array([1, 0, 1, -1], dtype=np.int8)
+    assert m.occupied_iou(a, b) == 1 / 3
+    assert m.occupied_iou(a, a) == 1.0
+    empty = np.zeros(4, dtype=np.int8)
+    assert m.occupied_iou(empty, empty) == 1.0
+
+
+def test_ground_truth_metrics() -> None:
+    gt = np.array([True, True, False, False, False])
+    cls = np.array([1, 0, 0, -1, 1], dtype=np.int8)
+    assert m.accuracy(cls, gt) == 2 / 4
+    assert m.false_free_rate(cls, gt) == 1 / 2
+    reach = np.array([False, False, True, True, False])
+    assert m.coverage(cls, reach) == 1 / 2
+
+
+def test_paths() -> None:
+    a = np.array([[0.0, 0.0], [3.0, 4.0]])
+    assert m.path_length(a) == 5.0
+    assert m.hausdorff(a, a) == 0.0
+    b = a + np.array([0.0, 1.0])
+    # b's far endpoint (3, 5) is 1 m from a's end (3, 4); the lines are 0.6 m apart.
+    assert abs(m.hausdorff(a, b) - 1.0) < 1e-9
+    assert math.isnan(m.hausdorff(a, np.zeros((0, 2))))
+    assert m.hausdorff(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0

@@ -1,0 +1,203 @@
+"""The ``youbot-logs`` command line: a thin layer over the library.
+
+Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one line on stderr and
+exit code 1; ``--debug`` shows the traceback instead. Subcommands import their heavy dependencies
+(pybullet, rerun) only when they run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from youbot_logs import __version__
+from youbot_logs.errors import YoubotLogsError
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_USAGE = 2
+EXIT_DIFF = 3
+"""``replay --fail-on-diff``: the replay differs from the log."""
+EXIT_INTERRUPTED = 130
+
+_EPILOG = """\
+typical loop:
+  youbot-logs record -o session.mcap              # 300 s on the TRS house, seed 0
+  youbot-logs replay session.mcap --rrd same.rrd  # logged config: zero difference
+  youbot-logs replay session.mcap --set mapping.update=per_cell --rrd cell.rrd
+  rerun cell.rrd                                  # logged | replayed | diff side by side
+
+exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
+            3 replay --fail-on-diff found a difference, 130 interrupted
+"""
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="TOML file layered over the defaults (record) or the logged configuration (replay)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one key, e.g. --set mapping.p_free=0.35 (repeatable; see `config`)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="youbot-logs",
+        description=(
+            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping and "
+            "planning offline with changed parameters, and look inside any log."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"youbot-logs {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    rec = sub.add_parser(
+        "record",
+        help="run the explore stack closed-loop in pybullet and write an MCAP log",
+        description=(
+            "Run mapping, target choice, PRM planning and pure pursuit closed-loop in a headless "
+            "pybullet simulation and write scans, poses, maps, plans, commands and events to one "
+            "MCAP file (ROS 2 messages: opens in Foxglove and Rerun). Ctrl-C finishes the file."
+        ),
+    )
+    rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="log to write")
+    rec.add_argument(
+        "--scene",
+        default="house",
+        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan) or random:N",
+    )
+    rec.add_argument("--strategy", default=None, help="exploration strategy (default: seed)")
+    rec.add_argument(
+        "--duration", type=float, default=300.0, metavar="S", help="sim seconds (default 300)"
+    )
+    rec.add_argument(
+        "--until-coverage",
+        type=float,
+        default=None,
+        metavar="F",
+        help="stop once this fraction (0-1) of the reachable free area is mapped free",
+    )
+    rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
+    rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")
+    rec.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    rec.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_config_args(rec)
+
+    rep = sub.add_parser(
+        "replay",
+        help="re-map and re-plan offline against a log and report what changed",
+        description=(
+            "Re-run mapping on every logged scan at its logged pose and re-plan every logged "
+            "plan request, with the logged configuration, then --config, then --set. Compares "
+            "logged vs replayed maps and plans (and both against the ground truth). With the "
+            "logged configuration every difference is exactly zero."
+        ),
+    )
+    rep.add_argument("log", metavar="FILE.mcap")
+    _add_config_args(rep)
+    rep.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording with a blueprint")
+    rep.add_argument(
+        "--metrics", metavar="OUT.parquet|OUT.csv", help="write the per-instant and per-plan tables"
+    )
+    rep.add_argument("--json", action="store_true", help="print one JSON object, open no viewer")
+    rep.add_argument(
+        "--fail-on-diff",
+        action="store_true",
+        help=f"exit {EXIT_DIFF} when any map or plan differs (for regression tests in CI)",
+    )
+    rep.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    view = sub.add_parser(
+        "view",
+        help="show a log in Rerun (map over time, scans, pose, goal, plan, roadmap, events)",
+    )
+    view.add_argument("log", metavar="FILE.mcap")
+    view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
+
+    info = sub.add_parser("info", help="summarize a log: topics, rates, duration, session result")
+    info.add_argument("log", metavar="FILE.mcap")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+
+    exp = sub.add_parser("export", help="export a log's tables (poses, commands, events, ...)")
+    exp.add_argument("log", metavar="FILE.mcap")
+    exp.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory")
+    exp.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+
+    recov = sub.add_parser(
+        "recover", help="salvage every complete chunk of a truncated or killed recording"
+    )
+    recov.add_argument("log", metavar="IN.mcap")
+    recov.add_argument("-o", "--output", required=True, metavar="OUT.mcap")
+    recov.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    recov.add_argument("--json", action="store_true", help="print the report as one JSON object")
+
+    cfg = sub.add_parser("config", help="print the default (or a log's) configuration as TOML")
+    cfg.add_argument("log", nargs="?", metavar="FILE.mcap", help="print this log's configuration")
+    _add_config_args(cfg)
+    return parser
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    cmd: str = args.command
+    if cmd == "record":
+        from recorder.cli import run_record
+
+        return run_record(args)
+    if cmd == "replay":
+        from replay.cli import run_replay
+
+        return run_replay(args)
+    if cmd == "view":
+        from replay.view import run_view
+
+        return run_view(args)
+    if cmd in ("info", "export", "recover"):
+        from youbot_logs import commands
+
+        return int(getattr(commands, f"run_{cmd}")(args))
+    if cmd == "config":
+        from youbot_logs import commands
+
+        return commands.run_config(args)
+    raise AssertionError(cmd)  # pragma: no cover
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``youbot-logs`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return _dispatch(args)
+    except YoubotLogsError as exc:
+        if args.debug:
+            raise
+        print(f"youbot-logs: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("youbot-logs: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""Map and path metrics (DESIGN.md §5), pure numpy.
+
+Class arrays use the mapping constants: ``FREE = 0``, ``OCCUPIED = 1``, ``UNKNOWN = -1``.
+
+* *coverage* — share of the reachable free cells (ground-truth free, connected to the start) that
+  the map classifies as free;
+* *accuracy* — share of the cells the map calls free or occupied whose class matches the ground
+  truth;
+* *false-free rate* — share of ground-truth occupied cells that the map calls free.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+FREE = 0
+OCCUPIED = 1
+UNKNOWN = -1
+
+# Classes of a logged-vs-replayed map difference (values of :func:`diff_classes`).
+DIFF_SAME = 0
+DIFF_NEWLY_OCCUPIED = 1
+"""Occupied in the replay, free or unknown in the log."""
+DIFF_NEWLY_FREE = 2
+"""Free in the replay, occupied in the log."""
+DIFF_NEWLY_KNOWN = 3
+"""Free in the replay, unknown in the log."""
+DIFF_LOST = 4
+"""Unknown in the replay, known in the log."""
+
+DIFF_LABELS: dict[int, str] = {
+    DIFF_SAME: "same",
+    DIFF_NEWLY_OCCUPIED: "newly occupied",
+    DIFF_NEWLY_FREE: "occupied → free",
+    DIFF_NEWLY_KNOWN: "unknown → free",
+    DIFF_LOST: "known → unknown",
+}
+
+Classes = NDArray[np.int8]
+Mask = NDArray[np.bool_]
+
+
+def diff_classes(logged: Classes, replayed: Classes) -> NDArray[np.uint8]:
+    """Per-cell difference class of two class maps (see the ``DIFF_*`` constants)."""
+    out = np.zeros(logged.shape, dtype=np.uint8)
+    out[(replayed == OCCUPIED) & (logged != OCCUPIED)] = DIFF_NEWLY_OCCUPIED
+    out[(replayed == FREE) & (logged == OCCUPIED)] = DIFF_NEWLY_FREE
+    out[(replayed == FREE) & (logged == UNKNOWN)] = DIFF_NEWLY_KNOWN
+    out[(replayed == UNKNOWN) & (logged != UNKNOWN)] = DIFF_LOST
+    return out
+
+
+def cells_changed(logged: Classes, replayed: Classes) -> int:
+    """Number of cells whose class differs."""
+    return int(np.count_nonzero(logged != replayed))
+
+
+def occupied_iou(a: Classes, b: Classes) -> float:
+    """Intersection over union of the occupied cells (1.0 when neither has any)."""
+    oa, ob = a == OCCUPIED, b == OCCUPIED
+    union = int(np.count_nonzero(oa | ob))
+    if union == 0:
+        return 1.0
+    return int(np.count_nonzero(oa & ob)) / union
+
+
+def max_abs_dp(pa: NDArray[np.float64], pb: NDArray[np.float64]) -> float:
+    """Largest absolute difference of occupancy probability over all cells."""
+    return float(np.max(np.abs(pa - pb))) if pa.size else 0.0
+
+
+def coverage(classes: Classes, reachable: Mask) -> float:
+    """Share of the reachable free cells that the map classifies as free."""
+    total = int(np.count_nonzero(reachable))
+    if total == 0:
+        return 0.0
+    return int(np.count_nonzero(reachable & (classes == FREE))) / total
+
+
+def accuracy(classes: Classes, gt_occupied: Mask) -> float:
+    """Share of known cells (free or occupied in the map) whose class matches the ground truth."""
+    known = classes != UNKNOWN
+    n = int(np.count_nonzero(known))
+    if n == 0:
+        return 1.0
+    correct = (known & (classes == OCCUPIED) & gt_occupied) | (
+        known & (classes == FREE) & ~gt_occupied
+    )
+    return int(np.count_nonzero(correct)) / n
+
+
+def false_free_rate(classes: Classes, gt_occupied: Mask) -> float:
+    """Share of ground-truth occupied cells that the map calls free."""
+    n = int(np.count_nonzero(gt_occupied))
+    if n == 0:
+        return 0.0
+    return int(np.count_nonzero(gt_occupied & (classes == FREE))) / n
+
+
+def path_length(waypoints: NDArray[np.float64]) -> float:
+    """Length of a polyline ``(K, 2)``; 0 for fewer than two points."""
+    if len(waypoints) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(waypoints, axis=0).T)))
+
+
+def _densify(path: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    if len(path) < 2:
+        return path
+    pieces = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / step))
+        s = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
+        pieces.append(a + s * (b - a))
+    return np.concatenate(pieces)
+
+
+def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64], step: float = 0.05) -> float:
+    """Symmetric Hausdorff distance between two polylines, sampled every ``step`` metres.
+
+    ``nan`` when exactly one of them is empty, 0 when both are.
+    """
+    if len(a) == 0 and len(b) == 0:
+        return 0.0
+    if len(a) == 0 or len(b) == 0:
+        return math.nan
+    da, db = _densify(np.asarray(a, np.float64), step), _densify(np.asarray(b, np.float64), step)
+    d2 = np.sum((da[:, None, :] - db[None, :, :]) ** 2, axis=-1)
+    return float(math.sqrt(max(float(d2.min(axis=1).max()), float(d2.min(axis=0).max()))))
+
+
+__all__ = [
+    "DIFF_LABELS",
+    "accuracy",
+    "cells_changed",
+    "coverage",
+    "diff_classes",
+    "false_free_rate",
+    "hausdorff",
+    "max_abs_dp",
+    "occupied_iou",
+    "path_length",
+]

@@ -1,0 +1,106 @@
+"""The explore stack's mapping and planning steps, shared by the recorder and the replay.
+
+The recorder runs these on live scans; the replay runs the very same functions on the logged scans.
+There is no second copy: that is what makes a replay with the logged configuration bit-exact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import rng as rngmod
+from youbot_logs.config import Config
+from youbot_logs.frames import GridSpec
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.planning import PlanResult, plan_prm
+
+F64 = NDArray[np.float64]
+
+
+def grid_spec(cfg: Config, first_gps: Sequence[float]) -> GridSpec:
+    """The map geometry of a session: the first GPS reading at the map centre."""
+    return GridSpec((float(first_gps[0]), float(first_gps[1])), cfg.mapping.size_m,
+                    cfg.mapping.cells_per_m)
+
+
+def new_map(cfg: Config, first_gps: Sequence[float]) -> OccupancyGrid:
+    """A fresh, all-unknown map for a session that started at ``first_gps``."""
+    return OccupancyGrid(cfg.mapping, grid_spec(cfg, first_gps))
+
+
+def scan_angles(angle_min: float, angle_increment: float, n: int) -> F64:
+    """Ray angles exactly as a reader of the logged ``LaserScan`` computes them.
+
+    ``angle_min`` and ``angle_increment`` are the float32 values stored in the message.
+    """
+    i = np.arange(n, dtype=np.float64)
+    return np.float64(np.float32(angle_min)) + i * np.float64(np.float32(angle_increment))
+
+
+def scan_geometry(cfg: Config) -> tuple[float, float, float]:
+    """``(angle_min, angle_max, angle_increment)`` of the Hokuyo, rounded to float32."""
+    fov = np.deg2rad(cfg.sensor.fov_deg)
+    n = cfg.sensor.rays
+    amin = np.float32(-fov / 2.0)
+    inc = np.float32(fov / (n - 1))
+    amax = np.float32(float(amin) + (n - 1) * float(inc))
+    return float(amin), float(amax), float(inc)
+
+
+def insert(grid: OccupancyGrid, pose: Sequence[float], ranges: F64, angles: F64,
+           max_range: float) -> None:
+    """Insert one scan taken at ``pose`` (the laser pose in GPS) into ``grid``."""
+    grid.insert_scan(np.asarray(pose, dtype=np.float64), ranges, angles, max_range)
+
+
+def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
+    """Cells the robot may drive through: the map inflated by the robot radius, then free.
+
+    Unknown cells count as free only with ``planner.unknown_is_free``.
+    """
+    return free_from_inflated(grid.inflated(cfg.robot.radius), cfg)
+
+
+def free_from_inflated(infl: F64, cfg: Config) -> NDArray[np.bool_]:
+    """Traversable cells of an inflated probability map."""
+    free: NDArray[np.bool_] = (infl <= 0.5) if cfg.planner.unknown_is_free else (infl < 0.5)
+    return free
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """Everything needed to redo one plan: logged with the plan event."""
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    seed: int
+    counter: int
+    scans: int
+    """How many scans the map held when the plan was made."""
+
+
+def plan(grid: OccupancyGrid, cfg: Config, req: PlanRequest) -> tuple[PlanResult,
+                                                                       NDArray[np.float64]]:
+    """Plan ``req`` on ``grid``; returns the result and the inflated probabilities used."""
+    infl = grid.inflated(cfg.robot.radius)
+    free = free_from_inflated(infl, cfg)
+    rng = rngmod.generator(req.seed, "plan", req.counter)
+    result = plan_prm(free, grid.spec, req.start, req.goal, cfg.planner, rng)
+    return result, infl
+
+
+__all__ = [
+    "PlanRequest",
+    "free_from_inflated",
+    "grid_spec",
+    "insert",
+    "navigation_free",
+    "new_map",
+    "plan",
+    "scan_angles",
+    "scan_geometry",
+]
