@@ -13,7 +13,10 @@ def test_diff_classes_and_counts() -> None:
     logged = np.array([[0, 1, -1, 1, 0]], dtype=np.int8)
     replayed = np.array([[0, 1, 0, 0, -1]], dtype=np.int8)
     d = m.diff_classes(logged, replayed)
-    assert d.tolist() == [[m.DIFF_SAME, m.DIFF_SAME, m.DIFF_NEWLY_KNOWN, m.DIFF_NEWLY_FREE, m.DIFF_LOST]]
+    assert d.tolist() == [
+        [m.DIFF_SAME, m.DIFF_SAME, m.DIFF_UNKNOWN_TO_FREE, m.DIFF_OCC_TO_FREE, m.DIFF_KNOWN_TO_UNKNOWN]
+    ]
+    assert m.diff_column(m.DIFF_OCC_TO_FREE) == "n_occupied_to_free"
     assert m.cells_changed(logged, replayed) == 3
     assert m.cells_changed(logged, logged) == 0
 

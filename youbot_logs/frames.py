@@ -13,6 +13,7 @@ Every function is vectorized over ``(N, 2)`` arrays (a single ``(2,)`` point wor
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,13 +55,15 @@ def rotation(yaw: float) -> F64:
 def robot_to_gps(p: ArrayLike, pose: ArrayLike) -> F64:
     """Seed: ``R(theta) * p + robotPos``; ``pose`` is ``(x, y, yaw)``."""
     x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
-    return _pts(p) @ rotation(yaw).T + np.array([x, y])
+    out: F64 = _pts(p) @ rotation(yaw).T + np.array([x, y])
+    return out
 
 
 def gps_to_robot(p: ArrayLike, pose: ArrayLike) -> F64:
     """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)``."""
     x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
-    return (_pts(p) - np.array([x, y])) @ rotation(yaw)
+    out: F64 = (_pts(p) - np.array([x, y])) @ rotation(yaw)
+    return out
 
 
 def wrap_angle(a: float) -> float:
@@ -103,6 +106,7 @@ __all__ = [
 ]
 
 
+@dataclass(frozen=True)
 class GridSpec:
     """Geometry of a square map: where its cells lie in the GPS frame.
 
@@ -110,39 +114,21 @@ class GridSpec:
     ``(0, 0)`` is at ``origin_pos - size_m / 2`` in GPS. Immutable and hashable.
     """
 
-    __slots__ = ("_key", "cells", "cells_per_m", "corner", "origin_pos", "resolution", "size_m")
-
     origin_pos: tuple[float, float]
     size_m: float
     cells_per_m: int
-    cells: int
-    resolution: float
-    corner: tuple[float, float]
+    cells: int = field(init=False)
+    resolution: float = field(init=False)
+    corner: tuple[float, float] = field(init=False)
 
-    def __init__(self, origin_pos: ArrayLike, size_m: float, cells_per_m: int) -> None:
-        ox, oy = (float(v) for v in np.asarray(origin_pos, dtype=np.float64)[:2])
+    def __post_init__(self) -> None:
+        ox, oy = (float(v) for v in np.asarray(self.origin_pos, dtype=np.float64)[:2])
         object.__setattr__(self, "origin_pos", (ox, oy))
-        object.__setattr__(self, "size_m", float(size_m))
-        object.__setattr__(self, "cells_per_m", int(cells_per_m))
-        object.__setattr__(self, "cells", int(round(size_m * cells_per_m)))
-        object.__setattr__(self, "resolution", 1.0 / cells_per_m)
-        object.__setattr__(self, "corner", (ox - size_m / 2.0, oy - size_m / 2.0))
-        object.__setattr__(self, "_key", (ox, oy, float(size_m), int(cells_per_m)))
-
-    def __setattr__(self, name: str, value: object) -> None:
-        raise AttributeError("GridSpec is immutable")
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, GridSpec) and self._key == other._key
-
-    def __hash__(self) -> int:
-        return hash(self._key)
-
-    def __repr__(self) -> str:
-        return (
-            f"GridSpec(origin_pos={self.origin_pos}, size_m={self.size_m}, "
-            f"cells_per_m={self.cells_per_m})"
-        )
+        object.__setattr__(self, "size_m", float(self.size_m))
+        object.__setattr__(self, "cells_per_m", int(self.cells_per_m))
+        object.__setattr__(self, "cells", int(round(self.size_m * self.cells_per_m)))
+        object.__setattr__(self, "resolution", 1.0 / self.cells_per_m)
+        object.__setattr__(self, "corner", (ox - self.size_m / 2.0, oy - self.size_m / 2.0))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -160,4 +146,5 @@ class GridSpec:
     def contains(self, cells: ArrayLike) -> NDArray[np.bool_]:
         """Whether cells ``(ix, iy)`` lie inside the grid."""
         c = np.asarray(cells)
-        return np.all((c >= 0) & (c < self.cells), axis=-1)
+        inside: NDArray[np.bool_] = np.all((c >= 0) & (c < self.cells), axis=-1)
+        return inside

@@ -20,37 +20,45 @@ FREE = 0
 OCCUPIED = 1
 UNKNOWN = -1
 
-# Classes of a logged-vs-replayed map difference (values of :func:`diff_classes`).
+# Classes of a logged -> replayed map difference (values of :func:`diff_classes`).
 DIFF_SAME = 0
-DIFF_NEWLY_OCCUPIED = 1
-"""Occupied in the replay, free or unknown in the log."""
-DIFF_NEWLY_FREE = 2
-"""Free in the replay, occupied in the log."""
-DIFF_NEWLY_KNOWN = 3
-"""Free in the replay, unknown in the log."""
-DIFF_LOST = 4
-"""Unknown in the replay, known in the log."""
+DIFF_FREE_TO_OCC = 1
+DIFF_OCC_TO_FREE = 2
+DIFF_UNKNOWN_TO_OCC = 3
+DIFF_UNKNOWN_TO_FREE = 4
+DIFF_KNOWN_TO_UNKNOWN = 5
 
 DIFF_LABELS: dict[int, str] = {
     DIFF_SAME: "same",
-    DIFF_NEWLY_OCCUPIED: "newly occupied",
-    DIFF_NEWLY_FREE: "occupied → free",
-    DIFF_NEWLY_KNOWN: "unknown → free",
-    DIFF_LOST: "known → unknown",
+    DIFF_FREE_TO_OCC: "free → occupied",
+    DIFF_OCC_TO_FREE: "occupied → free",
+    DIFF_UNKNOWN_TO_OCC: "unknown → occupied",
+    DIFF_UNKNOWN_TO_FREE: "unknown → free",
+    DIFF_KNOWN_TO_UNKNOWN: "known → unknown",
 }
+"""Diff class id -> label; the table columns are ``n_<label>`` with spaces as ``_``."""
 
 Classes = NDArray[np.int8]
 Mask = NDArray[np.bool_]
 
 
 def diff_classes(logged: Classes, replayed: Classes) -> NDArray[np.uint8]:
-    """Per-cell difference class of two class maps (see the ``DIFF_*`` constants)."""
-    out = np.zeros(logged.shape, dtype=np.uint8)
-    out[(replayed == OCCUPIED) & (logged != OCCUPIED)] = DIFF_NEWLY_OCCUPIED
-    out[(replayed == FREE) & (logged == OCCUPIED)] = DIFF_NEWLY_FREE
-    out[(replayed == FREE) & (logged == UNKNOWN)] = DIFF_NEWLY_KNOWN
-    out[(replayed == UNKNOWN) & (logged != UNKNOWN)] = DIFF_LOST
+    """Per-cell difference class (``DIFF_*``) from the logged to the replayed class map."""
+    a, b = np.asarray(logged), np.asarray(replayed)
+    if a.shape != b.shape:
+        raise ValueError(f"class maps differ in shape: {a.shape} and {b.shape}")
+    out = np.zeros(a.shape, dtype=np.uint8)
+    out[(a == FREE) & (b == OCCUPIED)] = DIFF_FREE_TO_OCC
+    out[(a == OCCUPIED) & (b == FREE)] = DIFF_OCC_TO_FREE
+    out[(a == UNKNOWN) & (b == OCCUPIED)] = DIFF_UNKNOWN_TO_OCC
+    out[(a == UNKNOWN) & (b == FREE)] = DIFF_UNKNOWN_TO_FREE
+    out[(a != UNKNOWN) & (b == UNKNOWN)] = DIFF_KNOWN_TO_UNKNOWN
     return out
+
+
+def diff_column(cid: int) -> str:
+    """Name of the per-instant table column counting cells of diff class ``cid``."""
+    return "n_" + DIFF_LABELS[cid].replace(" → ", "_to_").replace(" ", "_")
 
 
 def cells_changed(logged: Classes, replayed: Classes) -> int:
@@ -134,6 +142,7 @@ def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64], step: float = 0.05
 
 __all__ = [
     "DIFF_LABELS",
+    "diff_column",
     "accuracy",
     "cells_changed",
     "coverage",

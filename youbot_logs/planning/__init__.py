@@ -1,1 +1,12 @@
-"""planning."""
+"""Path planning on the inflated map: the seed's PRM and a grid A* baseline.
+
+Inputs are plain arrays: ``free`` is a bool mask of ``spec.shape`` indexed ``[iy, ix]``
+(True = traversable), points are GPS ``(x, y)``. Every planner returns a :class:`PlanResult`
+and never raises for an unreachable goal.
+"""
+
+from youbot_logs.planning._common import DEFAULT_SNAP_RADIUS, PlanResult, segment_free
+from youbot_logs.planning.grid import plan_grid_astar
+from youbot_logs.planning.prm import plan_prm
+
+__all__ = ["DEFAULT_SNAP_RADIUS", "PlanResult", "plan_grid_astar", "plan_prm", "segment_free"]

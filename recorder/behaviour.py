@@ -1,0 +1,182 @@
+"""The seed's explore behaviour: choose a target, plan, follow, re-plan (DESIGN.md §2).
+
+A small state machine over the map; no simulator and no files. Each control step it returns the
+command to drive and the things that happened (events, a new goal, a plan), which the session
+loop logs. Every random draw comes from a generator derived from the session seed and a counter
+(:mod:`youbot_logs.rng`), and the counter is logged with the event, so a replay can redraw it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import rng as rngmod
+from youbot_logs import stack
+from youbot_logs.config import Config
+from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
+from youbot_logs.explore import choose_target
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.planning import PlanResult
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """One plan the behaviour made, with what a replay needs to redo it."""
+
+    request: stack.PlanRequest
+    result: PlanResult
+    inflated: NDArray[np.float64]
+
+
+@dataclass
+class StepOutput:
+    """What one control step decided."""
+
+    command: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    events: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    goal: tuple[float, float] | None = None
+    plans: list[PlanOutcome] = field(default_factory=list)
+    done: str | None = None
+    """Why the session must end (e.g. ``no_target``), or None."""
+
+
+class SeedBehaviour:
+    """Random targets ahead, PRM plans, pure pursuit with the omnidirectional composition."""
+
+    max_failed_plans = 25
+    """Consecutive failed plans (to fresh targets) after which the session ends."""
+
+    def __init__(self, cfg: Config, seed: int) -> None:
+        self.cfg = cfg
+        self.seed = seed
+        self.target_counter = 0
+        self.plan_counter = 0
+        self.follower: WaypointFollower | None = None
+        self.goal: tuple[float, float] | None = None
+        self.failed_plans = 0
+        self.plans_ok = 0
+        self.plans_failed = 0
+
+    # -- decisions ---------------------------------------------------------------------------
+
+    def _choose_target(self, grid: OccupancyGrid, pose: Pose, out: StepOutput) -> bool:
+        counter = self.target_counter
+        self.target_counter += 1
+        choice = choose_target(
+            grid.classes(), grid.spec, pose, self.cfg.explore,
+            rngmod.generator(self.seed, "target", counter),
+        )
+        if not choice.found or choice.target is None:
+            out.events.append(("no_target", {"seed": [self.seed, rngmod.PURPOSES["target"],
+                                                       counter]}))
+            return False
+        self.goal = (float(choice.target[0]), float(choice.target[1]))
+        out.goal = self.goal
+        out.events.append((
+            "target_chosen",
+            {
+                "target": list(self.goal),
+                "half_angle_deg": choice.half_angle_deg,
+                "candidates": choice.candidates,
+                "seed": [self.seed, rngmod.PURPOSES["target"], counter],
+            },
+        ))
+        return True
+
+    def _plan(self, grid: OccupancyGrid, pose: Pose, out: StepOutput, why: str) -> bool:
+        assert self.goal is not None
+        req = stack.PlanRequest(
+            start=(pose[0], pose[1]),
+            goal=self.goal,
+            seed=self.seed,
+            counter=self.plan_counter,
+            scans=grid.scans_inserted,
+        )
+        self.plan_counter += 1
+        result, infl = stack.plan(grid, self.cfg, req)
+        out.plans.append(PlanOutcome(req, result, infl))
+        details: dict[str, Any] = {
+            "start": list(req.start),
+            "goal": list(req.goal),
+            "seed": [req.seed, rngmod.PURPOSES["plan"], req.counter],
+            "counter": req.counter,
+            "scans": req.scans,
+            "attempts": result.attempts,
+            "nodes": len(result.nodes),
+            "length": result.length,
+            "reason": result.reason,
+            "why": why,
+        }
+        if result.attempts > 1:
+            out.events.append(("nodes_added", {
+                "counter": req.counter,
+                "added": (result.attempts - 1) * self.cfg.planner.extra_nodes,
+                "nodes": len(result.nodes),
+            }))
+        if result.ok:
+            self.plans_ok += 1
+            self.failed_plans = 0
+            out.events.append(("plan_ok", details))
+            self.follower = WaypointFollower(result.waypoints, self.cfg.control)
+            return True
+        self.plans_failed += 1
+        self.failed_plans += 1
+        out.events.append(("plan_failed", details))
+        self.follower = None
+        return False
+
+    def _new_goal(self, grid: OccupancyGrid, pose: Pose, out: StepOutput, why: str) -> None:
+        if not self._choose_target(grid, pose, out):
+            out.done = "no_target"
+            return
+        if not self._plan(grid, pose, out, why) and self.failed_plans >= self.max_failed_plans:
+            out.done = "no_reachable_target"
+
+    # -- the step ----------------------------------------------------------------------------
+
+    def step(self, grid: OccupancyGrid, pose: Pose, scanned: bool) -> StepOutput:
+        """Decide one control step at ``pose`` on the current map."""
+        out = StepOutput()
+        if self.follower is not None:
+            upd = self.follower.update(pose)
+            for wp in upd.popped:
+                out.events.append(("waypoint_reached", {"waypoint": [float(wp[0]),
+                                                                      float(wp[1])]}))
+            if upd.goal_reached or upd.nearly_empty:
+                why = "goal_reached" if upd.goal_reached else "fifo_low"
+                out.events.append(("replan", {"why": why}))
+                self.follower = None
+                self._new_goal(grid, pose, out, why)
+            elif scanned and self.follower.blocked(
+                stack.navigation_free(grid, self.cfg), grid.spec, pose
+            ):
+                out.events.append(("replan", {"why": "blocked"}))
+                if not self._plan(grid, pose, out, "blocked"):
+                    self._new_goal(grid, pose, out, "blocked")
+        else:
+            self._new_goal(grid, pose, out, "start" if self.plan_counter == 0 else "no_path")
+        if out.done is None and self.follower is not None:
+            out.command = self._command(pose)
+        return out
+
+    def on_collision(self, grid: OccupancyGrid, pose: Pose) -> StepOutput:
+        """The last move was rejected: drop the path and plan afresh."""
+        out = StepOutput()
+        out.events.append(("replan", {"why": "collision"}))
+        self.follower = None
+        self._new_goal(grid, pose, out, "collision")
+        return out
+
+    def _command(self, pose: Pose) -> tuple[float, float, float]:
+        assert self.follower is not None
+        path = self.follower.remaining_path(pose)
+        v, omega, _ = pure_pursuit(pose, path, self.cfg.control)
+        v = min(v, self.follower.speed_limit(pose))
+        fwd, lat, yaw_rate = omni_command(pose, self.follower.current, v, omega)
+        return (float(fwd), float(lat), float(yaw_rate))

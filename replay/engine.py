@@ -1,0 +1,305 @@
+"""The replay engine: re-map every logged scan, compare maps and plans as they come.
+
+The engine is fed the log's messages in log-time order (``on_pose``, ``on_scan``,
+``on_map_state``, ``on_plan``, ``on_event``) and keeps only the current replayed map, the latest
+pose and one row per compared instant, so memory does not grow with the log's length beyond those
+small tables. A logged map state or plan request says how many scans its map held; the engine
+resolves it as soon as the replayed map holds the same number, whatever the order of messages
+that share a timestamp.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from youbot_logs import metrics, stack
+from youbot_logs.config import Config
+from youbot_logs.frames import GridSpec, robot_to_gps
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+from youbot_logs.sim.scenes import Scene
+
+F64 = NDArray[np.float64]
+
+
+class Sink(Protocol):
+    """Where the engine sends what it shows (the Rerun writer implements it)."""
+
+    def maps(
+        self,
+        t: float,
+        logged: OccupancyGrid,
+        replayed: OccupancyGrid,
+        diff: NDArray[np.uint8],
+    ) -> None: ...
+
+    def scan(self, t: float, points_xy: F64) -> None: ...
+
+    def pose(self, t: float, pose: tuple[float, float, float]) -> None: ...
+
+    def plans(self, t: float, logged: F64, replayed: F64, goal: tuple[float, float]) -> None: ...
+
+    def event(self, t: float, kind: str, text: str) -> None: ...
+
+    def metrics(self, table: pd.DataFrame) -> None: ...
+
+
+@dataclass
+class _Pending:
+    scans: int
+    t_ns: int
+    kind: str
+    payload: Any
+
+
+@dataclass
+class ReplayResult:
+    """Everything a replay found: the two tables and the summary."""
+
+    maps: pd.DataFrame
+    plans: pd.DataFrame
+    scans: int
+    changes: list[tuple[str, Any, Any]]
+    unresolved: int = 0
+    """Map states or plans whose scans never arrived (a truncated log)."""
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def differs(self) -> bool:
+        """Whether any compared map or plan differs from the log."""
+        return bool(self.summary.get("cells_changed_max", 0)) or bool(
+            self.summary.get("plans_changed", 0)
+        )
+
+
+def resample_to(values: NDArray[Any], src: GridSpec, dst: GridSpec, fill: Any) -> NDArray[Any]:
+    """Nearest-cell resampling of an ``[iy, ix]`` array from grid ``src`` to grid ``dst``."""
+    if src == dst:
+        return values
+    idx = np.arange(dst.cells)
+    centres_x = dst.cell_to_gps(np.stack([idx, np.zeros_like(idx)], axis=1))[:, 0]
+    centres_y = dst.cell_to_gps(np.stack([np.zeros_like(idx), idx], axis=1))[:, 1]
+    sx = src.gps_to_cell(np.stack([centres_x, np.zeros_like(centres_x) + src.origin_pos[1]], 1))
+    sy = src.gps_to_cell(np.stack([np.zeros_like(centres_y) + src.origin_pos[0], centres_y], 1))
+    ix, iy = sx[:, 0], sy[:, 1]
+    out = np.full(dst.shape, fill, dtype=values.dtype)
+    okx, oky = (ix >= 0) & (ix < src.cells), (iy >= 0) & (iy < src.cells)
+    out[np.ix_(oky, okx)] = values[np.ix_(iy[oky], ix[okx])]
+    return out
+
+
+class ReplayEngine:
+    """Re-maps and re-plans a log with ``cfg``; compares against what was logged with
+    ``logged_cfg``."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        logged_cfg: Config,
+        scene: Scene | None,
+        sink: Sink | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.logged_cfg = logged_cfg
+        self.scene = scene
+        self.sink = sink
+        self.progress = progress
+        self.grid: OccupancyGrid | None = None
+        self.pose: tuple[float, float, float] | None = None
+        self.scans = 0
+        self._pending: list[_Pending] = []
+        self._pending_lost = 0
+        self._map_rows: list[dict[str, Any]] = []
+        self._plan_rows: list[dict[str, Any]] = []
+        self._gt: dict[GridSpec, tuple[NDArray[np.bool_], NDArray[np.bool_]]] = {}
+        self._start: tuple[float, float] | None = None
+        self._last_t = 0.0
+
+    # -- inputs ------------------------------------------------------------------------------
+
+    def on_pose(self, t_ns: int, pose: tuple[float, float, float]) -> None:
+        """A logged ``/pose`` (the GPS reading the stack used)."""
+        if self.grid is None:
+            self.grid = stack.new_map(self.cfg, pose[:2])
+            self._start = (pose[0], pose[1])
+            self._resolve()
+        self.pose = pose
+        self._last_t = t_ns * 1e-9
+
+    def on_scan(self, t_ns: int, ranges: F64, angles: F64, max_range: float) -> None:
+        """A logged ``/scan``: inserted at the latest logged pose."""
+        if self.grid is None or self.pose is None:
+            return  # no pose yet: nothing to anchor the map to (never happens in our logs)
+        stack.insert(self.grid, self.pose, ranges, angles, max_range)
+        self.scans += 1
+        t = t_ns * 1e-9
+        if self.sink is not None:
+            hit = np.isfinite(ranges)
+            r, a = ranges[hit], angles[hit]
+            pts = robot_to_gps(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), self.pose)
+            self.sink.pose(t, self.pose)
+            self.sink.scan(t, pts)
+        self._resolve()
+        if self.progress is not None:
+            self.progress(self.scans)
+
+    def on_map_state(self, t_ns: int, scans: int, logged: OccupancyGrid) -> None:
+        """A logged ``/map/state``: compared once the replayed map holds ``scans`` scans."""
+        self._pending.append(_Pending(scans, t_ns, "map", logged))
+        self._resolve()
+
+    def on_plan(self, t_ns: int, details: dict[str, Any], ok: bool) -> None:
+        """A logged ``plan_ok`` / ``plan_failed`` event (its JSON details)."""
+        self._pending.append(_Pending(int(details["scans"]), t_ns, "plan", (details, ok)))
+        self._resolve()
+
+    def on_event(self, t_ns: int, kind: str, text: str) -> None:
+        """Any logged event, forwarded to the sink's event log."""
+        if self.sink is not None:
+            self.sink.event(t_ns * 1e-9, kind, text)
+
+    # -- work --------------------------------------------------------------------------------
+
+    def _resolve(self) -> None:
+        if self.grid is None or not self._pending:
+            return
+        ready = [p for p in self._pending if p.scans <= self.scans]
+        if not ready:
+            return
+        self._pending = [p for p in self._pending if p.scans > self.scans]
+        for p in ready:
+            if p.scans != self.scans:
+                # Its scans were inserted past it: messages out of order beyond one timestamp.
+                self._pending_lost += 1
+                continue
+            if p.kind == "map":
+                self._compare_map(p.t_ns, p.payload)
+            else:
+                details, ok = p.payload
+                self._compare_plan(p.t_ns, details, ok)
+
+    def _truth(self, spec: GridSpec) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        if spec not in self._gt:
+            assert self.scene is not None and self._start is not None
+            occ = ground_truth(self.scene, spec)
+            start_cell = spec.gps_to_cell(np.array(self._start))
+            self._gt[spec] = (occ, reachable_free(occ, (int(start_cell[0]), int(start_cell[1]))))
+        return self._gt[spec]
+
+    def _compare_map(self, t_ns: int, logged: OccupancyGrid) -> None:
+        assert self.grid is not None
+        rep = self.grid
+        spec = rep.spec
+        logged_cls = resample_to(logged.classes(), logged.spec, spec, metrics.UNKNOWN)
+        logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
+        rep_cls = rep.classes()
+        diff = metrics.diff_classes(logged_cls, rep_cls)
+        row: dict[str, Any] = {
+            "t": t_ns * 1e-9,
+            "scans": self.scans,
+            "cells_changed": metrics.cells_changed(logged_cls, rep_cls),
+            "occupied_iou": metrics.occupied_iou(logged_cls, rep_cls),
+            "max_abs_dp": metrics.max_abs_dp(logged_p, rep.probabilities()),
+        }
+        counts = np.bincount(diff.ravel(), minlength=len(metrics.DIFF_LABELS))
+        for cid in metrics.DIFF_LABELS:
+            if cid != metrics.DIFF_SAME:
+                row[metrics.diff_column(cid)] = int(counts[cid])
+        if self.scene is not None:
+            occ, reach = self._truth(spec)
+            for name, cls in (("logged", logged_cls), ("replayed", rep_cls)):
+                row[f"coverage_{name}"] = metrics.coverage(cls, reach)
+                row[f"accuracy_{name}"] = metrics.accuracy(cls, occ)
+                row[f"false_free_{name}"] = metrics.false_free_rate(cls, occ)
+        self._map_rows.append(row)
+        if self.sink is not None:
+            self.sink.maps(row["t"], logged, rep, diff)
+
+    def _compare_plan(self, t_ns: int, details: dict[str, Any], ok: bool) -> None:
+        assert self.grid is not None
+        req = stack.PlanRequest(
+            start=(float(details["start"][0]), float(details["start"][1])),
+            goal=(float(details["goal"][0]), float(details["goal"][1])),
+            seed=int(details["seed"][0]),
+            counter=int(details["counter"]),
+            scans=int(details["scans"]),
+        )
+        result, _ = stack.plan(self.grid, self.cfg, req)
+        logged_wp = np.asarray(details.get("waypoints", []), dtype=np.float64).reshape(-1, 2)
+        rep_wp = result.waypoints
+        same = ok == result.ok and np.array_equal(logged_wp, rep_wp)
+        self._plan_rows.append(
+            {
+                "t": t_ns * 1e-9,
+                "counter": req.counter,
+                "scans": req.scans,
+                "ok_logged": ok,
+                "ok_replayed": result.ok,
+                "success_flip": ok != result.ok,
+                "length_logged": metrics.path_length(logged_wp),
+                "length_replayed": metrics.path_length(rep_wp),
+                "hausdorff": metrics.hausdorff(logged_wp, rep_wp),
+                "identical": bool(same),
+            }
+        )
+        if self.sink is not None:
+            self.sink.plans(t_ns * 1e-9, logged_wp, rep_wp, req.goal)
+
+    # -- output ------------------------------------------------------------------------------
+
+    def finish(self) -> ReplayResult:
+        """The tables and the summary (pending items whose scans never came are counted)."""
+        maps = pd.DataFrame(self._map_rows)
+        plans = pd.DataFrame(self._plan_rows)
+        if self.sink is not None and len(maps):
+            self.sink.metrics(maps)
+        res = ReplayResult(
+            maps=maps,
+            plans=plans,
+            scans=self.scans,
+            changes=self.logged_cfg.diff(self.cfg),
+            unresolved=len(self._pending) + self._pending_lost,
+        )
+        res.summary = summarize(res)
+        return res
+
+
+def _last(df: pd.DataFrame, col: str) -> float:
+    if col not in df or not len(df):
+        return math.nan
+    return float(df[col].iloc[-1])
+
+
+def summarize(res: ReplayResult) -> dict[str, Any]:
+    """The replay's headline numbers (the keys of ``replay --json``)."""
+    m, p = res.maps, res.plans
+    plans_changed = int((~p["identical"]).sum()) if len(p) else 0
+    return {
+        "scans": res.scans,
+        "maps_compared": len(m),
+        "cells_changed_max": int(m["cells_changed"].max()) if len(m) else 0,
+        "cells_changed_final": int(m["cells_changed"].iloc[-1]) if len(m) else 0,
+        "occupied_iou_final": _last(m, "occupied_iou"),
+        "max_abs_dp_max": float(m["max_abs_dp"].max()) if len(m) else 0.0,
+        "plans_compared": len(p),
+        "plans_changed": plans_changed,
+        "plan_success_flips": int(p["success_flip"].sum()) if len(p) else 0,
+        "plans_ok_logged": int(p["ok_logged"].sum()) if len(p) else 0,
+        "plans_ok_replayed": int(p["ok_replayed"].sum()) if len(p) else 0,
+        "coverage_logged": _last(m, "coverage_logged"),
+        "coverage_replayed": _last(m, "coverage_replayed"),
+        "accuracy_logged": _last(m, "accuracy_logged"),
+        "accuracy_replayed": _last(m, "accuracy_replayed"),
+        "false_free_logged": _last(m, "false_free_logged"),
+        "false_free_replayed": _last(m, "false_free_replayed"),
+        "unresolved": res.unresolved,
+        "changes": {k: [a, b] for k, a, b in res.changes},
+    }

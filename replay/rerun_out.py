@@ -1,0 +1,652 @@
+"""Rerun output: one recording, written to an ``.rrd`` file or streamed to a spawned viewer.
+
+:class:`RerunSink` owns its own :class:`rerun.RecordingStream` (application id ``youbot-logs``,
+never the global stream) and turns plain numpy arrays into Rerun archetypes. Every ``log_*``
+method takes the sim time ``t`` in seconds and stamps it on the ``sim_time`` duration timeline
+(converted to integer nanoseconds once, the same way for single rows and for columns). The
+built-in ``log_time`` / ``log_tick`` timelines are switched off, so ``sim_time`` is the only one.
+
+Entity paths (module constants; the README copies this table):
+
+=========================  ==================  ===========================================
+path                       constant            content
+=========================  ==================  ===========================================
+``world``                  ``WORLD``           static y-flip transform (see *Frames*)
+``world/logged/map``       ``LOGGED_MAP``      logged grid (palette image)
+``world/replayed/map``     ``REPLAYED_MAP``    re-mapped grid (palette image)
+``world/diff``             ``DIFF``            class diff logged → replayed
+                                               (``SegmentationImage``, :data:`DIFF_CLASSES`)
+``world/scan``             ``SCAN``            laser end points in the world (``Points2D``)
+``world/robot``            ``ROBOT``           pose: heading arrow + footprint outline
+``world/goal``             ``GOAL``            current exploration target (``Points2D``)
+``world/logged/plan``      ``LOGGED_PLAN``     logged PRM path (``LineStrips2D``)
+``world/replayed/plan``    ``REPLAYED_PLAN``   re-planned path (``LineStrips2D``)
+``world/logged/prm``       ``LOGGED_PRM``      logged roadmap: ``…/nodes``, ``…/edges``
+``world/replayed/prm``     ``REPLAYED_PRM``    re-planned roadmap: ``…/nodes``, ``…/edges``
+``metrics/<name>``         ``METRICS``         one scalar series per metric (``Scalars``)
+``events``                 ``EVENTS``          event log (``TextLog`` with a level)
+=========================  ==================  ===========================================
+
+Frames. Everything under ``world`` is in GPS/world metres, REP-103 (x forward, y left). A
+Rerun 2-D view draws +y *downwards* (image convention), which would mirror the house, so a
+static ``Transform3D(scale=[1, -1, 1])`` is logged at ``world``; the views have origin ``/``
+and therefore show world +y upwards (checked in the 0.41 viewer).
+
+Grids are palette images. The logged and replayed maps are ``SegmentationImage`` s of the ROS
+values (int8 viewed as uint8, so -1 is 255) with a static ``AnnotationContext`` per map entity:
+0..100 a white → black ramp, 255 unknown in RViz blue-grey, and hovering shows the value. The
+diff is a ``SegmentationImage`` of :data:`DIFF_CLASSES` ids, whose context labels and colours the
+classes ("same" is transparent, so the map under it shows). An image draws pixel row ``v`` at
+local ``y = v``, so grids are logged in ROS row order (no flip), with a ``Transform3D``
+(translation = world corner of cell (0, 0), scale = resolution) in the same row of the entity.
+
+Why not ``rr.GridMap`` (rerun-sdk 0.41 has it, with the ``RvizMap`` colormap, and its docs list
+the 2-D view)? Its visualizer is a 3-D one: in a ``Spatial2DView`` without a pinhole the viewer
+draws nothing and reports "3D visualizers require a pinhole at the origin of the 2D view"
+(checked with the 0.41 viewer, headless). It would also need a vertical flip: it draws image row
+0 at the top (highest y) of the grid, ROS row 0 is the lowest y.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import uuid
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Final, Self
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import ArrayLike, NDArray
+
+from youbot_logs import metrics
+from youbot_logs.errors import YoubotLogsError
+
+__all__ = [
+    "APPLICATION_ID",
+    "DIFF",
+    "DIFF_CLASSES",
+    "EVENTS",
+    "GOAL",
+    "LOGGED_COLOR",
+    "LOGGED_MAP",
+    "LOGGED_PLAN",
+    "LOGGED_PRM",
+    "METRICS",
+    "REPLAYED_COLOR",
+    "REPLAYED_MAP",
+    "REPLAYED_PLAN",
+    "REPLAYED_PRM",
+    "ROBOT",
+    "SCAN",
+    "TIMELINE",
+    "WORLD",
+    "RerunOutputError",
+    "RerunSink",
+    "RrdSummary",
+    "ViewerUnavailable",
+    "event_level",
+    "replay_blueprint",
+    "rrd_entity_counts",
+    "rrd_has_blueprint",
+    "rrd_summary",
+    "view_blueprint",
+]
+
+APPLICATION_ID: Final = "youbot-logs"
+TIMELINE: Final = "sim_time"
+
+WORLD: Final = "world"
+LOGGED_MAP: Final = "world/logged/map"
+REPLAYED_MAP: Final = "world/replayed/map"
+DIFF: Final = "world/diff"
+SCAN: Final = "world/scan"
+ROBOT: Final = "world/robot"
+GOAL: Final = "world/goal"
+LOGGED_PLAN: Final = "world/logged/plan"
+REPLAYED_PLAN: Final = "world/replayed/plan"
+LOGGED_PRM: Final = "world/logged/prm"
+REPLAYED_PRM: Final = "world/replayed/prm"
+METRICS: Final = "metrics"
+EVENTS: Final = "events"
+
+Rgba = tuple[int, int, int, int]
+
+LOGGED_COLOR: Final[Rgba] = (255, 150, 30, 255)
+REPLAYED_COLOR: Final[Rgba] = (40, 170, 255, 255)
+SCAN_COLOR: Final[Rgba] = (230, 40, 200, 255)
+ROBOT_COLOR: Final[Rgba] = (120, 60, 220, 255)
+GOAL_COLOR: Final[Rgba] = (60, 220, 90, 255)
+UNKNOWN_COLOR: Final[Rgba] = (112, 137, 134, 255)  # RViz "map" colour scheme for unknown
+
+_DIFF_COLOURS: Final[Mapping[int, Rgba]] = {
+    metrics.DIFF_SAME: (0, 0, 0, 0),  # fully transparent: the map below shows through
+    metrics.DIFF_FREE_TO_OCC: (230, 30, 30, 255),
+    metrics.DIFF_OCC_TO_FREE: (30, 200, 60, 255),
+    metrics.DIFF_UNKNOWN_TO_OCC: (255, 140, 0, 255),
+    metrics.DIFF_UNKNOWN_TO_FREE: (60, 160, 255, 255),
+    metrics.DIFF_KNOWN_TO_UNKNOWN: (255, 220, 0, 255),
+}
+DIFF_CLASSES: Final[Mapping[int, tuple[str, Rgba]]] = {
+    cid: (label, _DIFF_COLOURS[cid]) for cid, label in metrics.DIFF_LABELS.items()
+}
+"""Class id → (label, RGBA) of the map diff; id 0 (no change) is transparent."""
+
+# Draw order in the 2-D views (higher is drawn on top).
+_Z_MAP = -20.0
+_Z_DIFF = -10.0
+_Z_PRM_EDGES = 5.0
+_Z_PRM_NODES = 6.0
+_Z_LOGGED_PLAN = 20.0
+_Z_REPLAYED_PLAN = 21.0
+_Z_SCAN = 30.0
+_Z_ROBOT = 40.0
+_Z_GOAL = 45.0
+
+_EVENT_LEVELS: Final[Mapping[str, str]] = {
+    "collision": "WARN",
+    "plan_failed": "WARN",
+    "no_target": "WARN",
+    "nodes_added": "DEBUG",
+    "waypoint_reached": "DEBUG",
+}
+
+#: youBot base outline (length along x, width along y), metres, for the pose footprint.
+YOUBOT_FOOTPRINT: Final = (0.58, 0.38)
+
+
+class RerunOutputError(YoubotLogsError):
+    """The recording cannot be written (an ``.rrd`` path that cannot be created, ...)."""
+
+
+class ViewerUnavailable(RerunOutputError, RuntimeError):
+    """The Rerun viewer cannot be started here (no display, no ``rerun`` executable, ...)."""
+
+
+def event_level(kind: str) -> str:
+    """The ``TextLog`` level of an event kind: ERROR for ``*error*``, WARN for failures and
+    collisions, DEBUG for the frequent ones, else INFO."""
+    if "error" in kind:
+        return "ERROR"
+    return _EVENT_LEVELS.get(kind, "INFO")
+
+
+def _map_palette() -> rr.AnnotationContext:
+    """Class per ROS value: 0..100 a white → black ramp, 255 (= int8 -1) unknown."""
+    infos = [
+        rr.AnnotationInfo(id=v, label=f"occupancy {v}", color=(g, g, g, 255))
+        for v, g in ((v, round(255 * (1 - v / 100))) for v in range(101))
+    ]
+    infos.append(rr.AnnotationInfo(id=255, label="unknown", color=UNKNOWN_COLOR))
+    return rr.AnnotationContext(infos)
+
+
+def _cell_transform(origin_xy: tuple[float, float] | ArrayLike, resolution: float) -> Any:
+    """Image pixel ``(col, row)`` → world: the corner of cell (0, 0) at ``origin_xy``, one cell
+    per pixel. An image draws row ``v`` at local ``y = v``, so ROS row order needs no flip."""
+    ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
+    res = float(resolution)
+    if not res > 0.0:
+        raise ValueError(f"resolution must be positive, got {resolution}")
+    return rr.Transform3D(translation=[ox, oy, 0.0], scale=[res, res, 1.0])
+
+
+def _ns(t: float) -> np.timedelta64:
+    """Seconds → ``timedelta64[ns]``, rounded (``rr.TimeColumn`` would truncate float seconds)."""
+    return np.timedelta64(round(float(t) * 1e9), "ns")
+
+
+def _xy(points: ArrayLike, what: str) -> NDArray[np.float64]:
+    p = np.asarray(points, dtype=np.float64)
+    if p.size == 0:
+        return np.zeros((0, 2), dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"{what} must have shape (N, 2), got {p.shape}")
+    return p
+
+
+def _grid(arr: ArrayLike, dtype: type[np.generic], what: str) -> NDArray[Any]:
+    g = np.asarray(arr)
+    if g.ndim != 2 or g.size == 0:
+        raise ValueError(f"{what} must be a non-empty 2-D array, got shape {g.shape}")
+    if g.dtype != np.dtype(dtype):
+        raise ValueError(f"{what} must be {np.dtype(dtype)}, got {g.dtype}")
+    return g
+
+
+def _check_display() -> None:
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise ViewerUnavailable(
+            "cannot start the Rerun viewer: no display (neither DISPLAY nor WAYLAND_DISPLAY is "
+            "set); write an .rrd file instead and open it with `rerun FILE` where there is one"
+        )
+
+
+def _viewer_executable() -> str:
+    """The ``rerun`` executable: next to this interpreter (a venv not on PATH), else on PATH."""
+    name = "rerun.exe" if sys.platform == "win32" else "rerun"
+    local = Path(sys.executable).parent / name
+    if local.is_file():
+        return str(local)
+    found = shutil.which("rerun")
+    if found is None:
+        raise ViewerUnavailable(
+            "cannot start the Rerun viewer: no `rerun` executable next to the Python interpreter "
+            "or on PATH (it comes with the rerun-sdk package)"
+        )
+    return found
+
+
+class RerunSink:
+    """One Rerun recording with its own stream; build it with :meth:`to_file` or :meth:`spawn`."""
+
+    def __init__(self, stream: rr.RecordingStream, target: str) -> None:
+        """Wrap a stream whose sink is already set; prefer :meth:`to_file` / :meth:`spawn`."""
+        self._rec = stream
+        self.target = target
+        self._annotated: set[str] = set()
+        self._series: set[str] = set()
+        self._closed = False
+        stream.set_log_time_enabled(False)
+        stream.set_log_tick_enabled(False)
+        stream.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+
+    @staticmethod
+    def _new_stream() -> rr.RecordingStream:
+        return rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+
+    @classmethod
+    def to_file(
+        cls, path: str | os.PathLike[str], blueprint: rrb.Blueprint, *, name: str | None = None
+    ) -> RerunSink:
+        """Write the recording, with ``blueprint`` stored in it and made active, to ``path``."""
+        rec = cls._new_stream()
+        try:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            rec.save(Path(path))
+        except (OSError, RuntimeError) as exc:  # the bindings raise RuntimeError
+            raise RerunOutputError(f"cannot write the Rerun recording {path}: {exc}") from exc
+        # `save(default_blueprint=...)` stores it with make_active=False: a blueprint the viewer
+        # remembers for the application id would win. send_blueprint marks it active.
+        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        if name is not None:
+            rec.send_recording_name(name)
+        return cls(rec, str(path))
+
+    @classmethod
+    def spawn(
+        cls, blueprint: rrb.Blueprint, *, port: int = 9876, name: str | None = None
+    ) -> RerunSink:
+        """Start (or reuse, on ``port``) a native viewer and stream to it.
+
+        Raises :class:`ViewerUnavailable` before starting anything when no viewer can show up
+        (Linux without ``DISPLAY`` / ``WAYLAND_DISPLAY``: the viewer would not start and the data
+        would be dropped silently), or when spawning fails.
+        """
+        _check_display()
+        exe = _viewer_executable()
+        rec = cls._new_stream()
+        try:
+            rr.spawn(port=port, connect=True, executable_path=exe, recording=rec)
+        except Exception as exc:  # the bindings raise plain RuntimeError/OSError
+            raise ViewerUnavailable(f"cannot start the Rerun viewer: {exc}") from exc
+        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        if name is not None:
+            rec.send_recording_name(name)
+        return cls(rec, f"viewer on port {port}")
+
+    # ------------------------------------------------------------------ plumbing
+
+    @property
+    def stream(self) -> rr.RecordingStream:
+        """The underlying stream (for callers that need an archetype not wrapped here)."""
+        return self._rec
+
+    def _at(self, t: float) -> None:
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        self._rec.set_time(TIMELINE, duration=_ns(t))
+
+    def close(self) -> None:
+        """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._rec.flush()
+        self._rec.disconnect()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ maps
+
+    def log_map(
+        self,
+        entity: str,
+        t: float,
+        ros_grid: NDArray[np.int8],
+        origin_xy: tuple[float, float] | ArrayLike,
+        resolution: float,
+    ) -> None:
+        """An occupancy grid in ROS values (int8, 0..100, -1 unknown; row 0 = lowest y).
+
+        ``origin_xy`` is the world position of the outer corner of cell ``(0, 0)``;
+        ``resolution`` the cell side in metres. Drawn as a palette image (see the module
+        docstring): white free … black occupied, unknown blue-grey, hover shows the value.
+        """
+        g = _grid(ros_grid, np.int8, "ros_grid")
+        if int(g.min()) < -1 or int(g.max()) > 100:
+            raise ValueError("ros_grid values must be -1 (unknown) or 0..100")
+        if entity not in self._annotated:
+            self._annotated.add(entity)
+            self._rec.log(entity, _map_palette(), static=True)
+        self._at(t)
+        self._rec.log(
+            entity,
+            rr.SegmentationImage(g.view(np.uint8), opacity=1.0, draw_order=_Z_MAP),
+            _cell_transform(origin_xy, resolution),
+        )
+
+    def log_diff(
+        self,
+        entity: str,
+        t: float,
+        classes: NDArray[np.uint8],
+        origin_xy: tuple[float, float] | ArrayLike,
+        resolution: float,
+    ) -> None:
+        """A per-cell diff of :data:`DIFF_CLASSES` ids (uint8, ROS row order), as one image."""
+        c = _grid(classes, np.uint8, "classes")
+        if entity not in self._annotated:
+            self._annotated.add(entity)
+            self._rec.log(
+                entity,
+                rr.AnnotationContext(
+                    [
+                        rr.AnnotationInfo(id=k, label=label, color=rgba)
+                        for k, (label, rgba) in DIFF_CLASSES.items()
+                    ]
+                ),
+                static=True,
+            )
+        self._at(t)
+        self._rec.log(
+            entity,
+            rr.SegmentationImage(np.ascontiguousarray(c), opacity=1.0, draw_order=_Z_DIFF),
+            _cell_transform(origin_xy, resolution),
+        )
+
+    # ------------------------------------------------------------------ geometry
+
+    def log_scan(self, entity: str, t: float, points_xy: ArrayLike) -> None:
+        """Laser end points in world coordinates, (N, 2); non-finite rows are dropped."""
+        p = _xy(points_xy, "points_xy")
+        p = p[np.isfinite(p).all(axis=1)]
+        self._at(t)
+        self._rec.log(entity, rr.Points2D(p, radii=0.025, colors=[SCAN_COLOR], draw_order=_Z_SCAN))
+
+    def log_pose(
+        self,
+        entity: str,
+        t: float,
+        x: float,
+        y: float,
+        yaw: float,
+        *,
+        footprint: tuple[float, float] = YOUBOT_FOOTPRINT,
+    ) -> None:
+        """The robot: a heading arrow from its centre plus its rectangular footprint outline."""
+        length, width = footprint
+        hl, hw = length / 2.0, width / 2.0
+        corners = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw], [hl, hw]])
+        c, sn = np.cos(yaw), np.sin(yaw)
+        outline = corners @ np.array([[c, sn], [-sn, c]]) + np.array([x, y])  # R(yaw) p + pos
+        arrow = length  # reaches half a body length past the front edge
+        self._at(t)
+        self._rec.log(
+            entity,
+            rr.Arrows2D(
+                origins=[[x, y]],
+                vectors=[[arrow * np.cos(yaw), arrow * np.sin(yaw)]],
+                radii=0.03,
+                colors=[ROBOT_COLOR],
+                draw_order=_Z_ROBOT,
+            ),
+            rr.LineStrips2D([outline], radii=0.015, colors=[ROBOT_COLOR], draw_order=_Z_ROBOT),
+        )
+
+    def log_path(
+        self, entity: str, t: float, waypoints: ArrayLike, color: Rgba | tuple[int, int, int]
+    ) -> None:
+        """A path as one line strip with dots at the waypoints; an empty path clears it."""
+        p = _xy(waypoints, "waypoints")
+        self._at(t)
+        if len(p) == 0:
+            self._rec.log(entity, rr.Clear(recursive=False))
+            return
+        z = _Z_REPLAYED_PLAN if entity == REPLAYED_PLAN else _Z_LOGGED_PLAN
+        self._rec.log(
+            entity,
+            rr.LineStrips2D([p], radii=0.03, colors=[color], draw_order=z),
+            rr.Points2D(p, radii=0.05, colors=[color], draw_order=z),
+        )
+
+    def log_goal(
+        self, entity: str, t: float, goal_xy: ArrayLike | None, *, label: str = "goal"
+    ) -> None:
+        """The current goal as a labelled dot; ``None`` clears it."""
+        self._at(t)
+        if goal_xy is None:
+            self._rec.log(entity, rr.Clear(recursive=False))
+            return
+        g = np.asarray(goal_xy, dtype=np.float64).reshape(1, 2)
+        self._rec.log(
+            entity,
+            rr.Points2D(g, radii=0.12, colors=[GOAL_COLOR], labels=[label], draw_order=_Z_GOAL),
+        )
+
+    def log_roadmap(self, entity: str, t: float, nodes: ArrayLike, edges: ArrayLike) -> None:
+        """A PRM: ``nodes`` (M, 2) world points at ``entity/nodes``, ``edges`` (E, 2) indices at
+        ``entity/edges`` (one segment each)."""
+        n = _xy(nodes, "nodes")
+        e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        if e.size and (e.min() < 0 or e.max() >= len(n)):
+            raise ValueError(f"edge index out of range for {len(n)} nodes")
+        self._at(t)
+        self._rec.log(
+            f"{entity}/nodes",
+            rr.Points2D(n, radii=0.035, colors=[(150, 150, 150, 255)], draw_order=_Z_PRM_NODES),
+        )
+        self._rec.log(
+            f"{entity}/edges",
+            rr.LineStrips2D(
+                list(n[e]) if e.size else [],
+                radii=0.008,
+                colors=[(150, 150, 150, 160)],
+                draw_order=_Z_PRM_EDGES,
+            ),
+        )
+
+    # ------------------------------------------------------------------ events, metrics
+
+    def log_event(self, t: float, kind: str, text: str, *, level: str | None = None) -> None:
+        """An event line ``[kind] text`` at ``events``; the level defaults to
+        :func:`event_level` of ``kind``."""
+        self._at(t)
+        self._rec.log(EVENTS, rr.TextLog(f"[{kind}] {text}", level=level or event_level(kind)))
+
+    def log_scalars(
+        self, entity_prefix: str, times: ArrayLike, columns: Mapping[str, ArrayLike]
+    ) -> None:
+        """Metric time series: one ``send_columns`` call per series ``entity_prefix/name``.
+
+        ``times`` (T,) in seconds; each column (T,) of floats (NaN leaves a gap).
+        """
+        tt = np.asarray(times, dtype=np.float64).reshape(-1)
+        if not np.isfinite(tt).all():
+            raise ValueError("times must be finite")
+        index = rr.TimeColumn(
+            TIMELINE, duration=np.rint(tt * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        )
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        for name, values in columns.items():
+            v = np.asarray(values, dtype=np.float64).reshape(-1)
+            if v.shape != tt.shape:
+                raise ValueError(f"series {name!r} has {v.size} values for {tt.size} times")
+            path = f"{entity_prefix}/{name}"
+            if path not in self._series:
+                self._series.add(path)
+                self._rec.log(path, rr.SeriesLines(names=[name]), static=True)
+            self._rec.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=v))
+
+
+# ---------------------------------------------------------------------- blueprints
+
+
+def _map_view(name: str, layers: list[str]) -> rrb.Spatial2DView:
+    overlays = [
+        f"+ /{SCAN}",
+        f"+ /{ROBOT}/**",
+        f"+ /{GOAL}",
+        f"+ /{LOGGED_PLAN}/**",
+        f"+ /{REPLAYED_PLAN}/**",
+    ]
+    return rrb.Spatial2DView(
+        origin="/", name=name, contents=[f"+ /{p}/**" for p in layers] + overlays
+    )
+
+
+def replay_blueprint() -> rrb.Blueprint:
+    """Logged map | replayed map | diff side by side over ``sim_time``, metrics and events below.
+
+    Each map view overlays the scan, the robot, the goal and the logged and replayed paths; the
+    diff view draws the diff over the replayed map ("same" cells are transparent).
+    """
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                _map_view("Logged map", [LOGGED_MAP]),
+                _map_view("Replayed map", [REPLAYED_MAP]),
+                _map_view("Diff logged → replayed", [REPLAYED_MAP, DIFF]),
+            ),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin=f"/{METRICS}", name="Metrics"),
+                rrb.TextLogView(origin=f"/{EVENTS}", name="Events"),
+                column_shares=[2.0, 1.0],
+            ),
+            row_shares=[3.0, 1.4],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+    )
+
+
+def view_blueprint() -> rrb.Blueprint:
+    """Plain log viewing: one 2-D view (map, PRM, plan, scan, robot, goal), metrics, events."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(
+                origin="/",
+                name="Map",
+                contents=[
+                    f"+ /{LOGGED_MAP}/**",
+                    f"+ /{LOGGED_PRM}/**",
+                    f"+ /{LOGGED_PLAN}/**",
+                    f"+ /{SCAN}",
+                    f"+ /{ROBOT}/**",
+                    f"+ /{GOAL}",
+                ],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin=f"/{METRICS}", name="Metrics"),
+                rrb.TextLogView(origin=f"/{EVENTS}", name="Events"),
+            ),
+            column_shares=[2.5, 1.0],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+    )
+
+
+# ---------------------------------------------------------------------- reading .rrd back
+
+
+@dataclass(frozen=True)
+class RrdSummary:
+    """What an ``.rrd`` holds, per entity path (written without the leading ``/``).
+
+    ``rows``: temporal rows; ``times``: distinct instants on the timeline asked for;
+    ``static``: entities with static data; ``blueprints``: number of blueprint stores;
+    ``application_ids``: of the recording stores.
+    """
+
+    rows: dict[str, int] = field(default_factory=dict)
+    times: dict[str, int] = field(default_factory=dict)
+    static: frozenset[str] = frozenset()
+    blueprints: int = 0
+    application_ids: tuple[str, ...] = ()
+
+
+def rrd_summary(path: str | os.PathLike[str], timeline: str = TIMELINE) -> RrdSummary:
+    """Read an ``.rrd`` back with ``rerun.chunk.RrdReader`` (the first recording store).
+
+    The internal ``__properties`` entity is left out.
+    """
+    reader = rr.chunk.RrdReader(Path(path))
+    rows: dict[str, int] = {}
+    instants: dict[str, set[int]] = {}
+    static: set[str] = set()
+    for chunk in reader.stream():
+        entity = chunk.entity_path.lstrip("/")
+        if entity.startswith("__"):
+            continue
+        if chunk.is_static:
+            static.add(entity)
+            continue
+        rows[entity] = rows.get(entity, 0) + chunk.num_rows
+        seen = instants.setdefault(entity, set())
+        if timeline in chunk.timeline_names:
+            column = chunk.to_record_batch().column(timeline)
+            seen.update(int(v) for v in column.cast("int64").to_pylist() if v is not None)
+    return RrdSummary(
+        rows=rows,
+        times={k: len(v) for k, v in instants.items()},
+        static=frozenset(static),
+        blueprints=len(reader.blueprints()),
+        application_ids=tuple(s.application_id for s in reader.recordings()),
+    )
+
+
+def rrd_entity_counts(path: str | os.PathLike[str], timeline: str = TIMELINE) -> dict[str, int]:
+    """Entity path (no leading ``/``) → number of distinct instants on ``timeline``.
+
+    Entities holding only static data map to 0.
+    """
+    s = rrd_summary(path, timeline)
+    counts = dict.fromkeys(s.static, 0)
+    counts.update(s.times)
+    return counts
+
+
+def rrd_has_blueprint(path: str | os.PathLike[str]) -> bool:
+    """Whether the ``.rrd`` carries a blueprint store (with at least one chunk)."""
+    reader = rr.chunk.RrdReader(Path(path))
+    return any(next(iter(reader.stream(store=b)), None) is not None for b in reader.blueprints())

@@ -1,0 +1,261 @@
+"""replay.rerun_out: real .rrd files written in tmp_path and read back (never a viewer)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from replay import rerun_out as ro
+from youbot_logs import metrics as m
+from youbot_logs.errors import YoubotLogsError
+
+H, W, RES = 40, 30, 0.05
+ORIGIN = (-1.25, 2.5)
+MAP_TIMES = (0.0, 1.6, 32.8)  # 32.8 s: float seconds * 1e9 truncates to ...799999999 ns
+T_SCALARS = 1100  # reaches 32.8 s at 0.032 s a step
+
+
+@pytest.fixture(autouse=True)
+def _strict() -> Iterator[None]:
+    before = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(before)
+
+
+def _ros(k: int) -> np.ndarray[Any, np.dtype[np.int8]]:
+    g = np.full((H, W), -1, dtype=np.int8)
+    g[: 10 + 5 * k, :] = 0
+    g[3, 2:20] = 100
+    g[0, 0] = 37
+    return g
+
+
+def _classes(k: int) -> np.ndarray[Any, np.dtype[np.uint8]]:
+    c = np.zeros((H, W), dtype=np.uint8)
+    c[0, :] = k + 1  # the lowest-y row
+    c[H - 1, W - 1] = m.DIFF_KNOWN_TO_UNKNOWN
+    return c
+
+
+def _write_replay(path: Path) -> None:
+    with ro.RerunSink.to_file(path, ro.replay_blueprint(), name="test replay") as sink:
+        assert sink.stream is not rr.get_global_data_recording()
+        for k, t in enumerate(MAP_TIMES):
+            sink.log_map(ro.LOGGED_MAP, t, _ros(k), ORIGIN, RES)
+            sink.log_map(ro.REPLAYED_MAP, t, _ros(k + 1), ORIGIN, RES)
+            sink.log_diff(ro.DIFF, t, _classes(k), ORIGIN, RES)
+            sink.log_scan(ro.SCAN, t, [[0.0, 3.0], [np.inf, 1.0], [0.5, 3.5]])
+            sink.log_pose(ro.ROBOT, t, 0.1 * k, 3.0, 0.5)
+            sink.log_goal(ro.GOAL, t, (0.2, 3.4) if k < 2 else None)
+            sink.log_path(ro.LOGGED_PLAN, t, [[0.0, 3.0], [0.2, 3.4]], ro.LOGGED_COLOR)
+            waypoints = [] if k == 1 else [[0.0, 3.0], [0.1, 3.2], [0.2, 3.4]]
+            sink.log_path(ro.REPLAYED_PLAN, t, waypoints, ro.REPLAYED_COLOR)
+            sink.log_roadmap(ro.REPLAYED_PRM, t, [[0.0, 3.0], [0.2, 3.4], [0.4, 3.0]], [[0, 1]])
+            sink.log_event(t, "collision" if k == 1 else "plan_ok", f"event {k}")
+        times = np.arange(T_SCALARS) * 0.032
+        sink.log_scalars(
+            ro.METRICS,
+            times,
+            {"iou": np.linspace(1.0, 0.5, T_SCALARS), "cells_changed": np.arange(T_SCALARS)},
+        )
+
+
+def _rows(path: Path, entity: str, component: str) -> list[tuple[int, Any]]:
+    """(sim_time ns, value) of one component of one entity, sorted by time."""
+    out: list[tuple[int, Any]] = []
+    for chunk in rr.chunk.RrdReader(path).stream():
+        if chunk.entity_path != f"/{entity}" or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if component not in batch.schema.names:
+            continue
+        times = batch.column(ro.TIMELINE).cast("int64").to_pylist()
+        values = batch.column(component).to_pylist()
+        out.extend(zip(times, values, strict=True))
+    return sorted(out, key=lambda r: r[0])
+
+
+@pytest.fixture(scope="module")
+def replay_rrd(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    before = rr.strict_mode()
+    rr.set_strict_mode(True)  # module fixtures are set up before the autouse one
+    path = tmp_path_factory.mktemp("rrd") / "replay.rrd"
+    try:
+        _write_replay(path)
+    finally:
+        rr.set_strict_mode(before)
+    return path
+
+
+def test_entities_and_instants(replay_rrd: Path) -> None:
+    counts = ro.rrd_entity_counts(replay_rrd)
+    for entity in (
+        ro.LOGGED_MAP,
+        ro.REPLAYED_MAP,
+        ro.DIFF,
+        ro.SCAN,
+        ro.ROBOT,
+        ro.GOAL,
+        ro.LOGGED_PLAN,
+        ro.REPLAYED_PLAN,
+        f"{ro.REPLAYED_PRM}/nodes",
+        f"{ro.REPLAYED_PRM}/edges",
+    ):
+        assert counts[entity] == len(MAP_TIMES), entity
+    assert counts[ro.EVENTS] == len(MAP_TIMES)
+    assert counts[f"{ro.METRICS}/iou"] == T_SCALARS
+    assert counts[f"{ro.METRICS}/cells_changed"] == T_SCALARS
+    assert counts[ro.WORLD] == 0  # static only: the y-flip
+    assert not any(e.startswith("__") for e in counts)
+
+    summary = ro.rrd_summary(replay_rrd)
+    # one row per instant: image and transform share a row; the palette/context is static
+    assert summary.rows[ro.DIFF] == len(MAP_TIMES)
+    assert summary.rows[ro.LOGGED_MAP] == len(MAP_TIMES)
+    assert summary.rows[f"{ro.METRICS}/iou"] == T_SCALARS
+    assert {ro.WORLD, ro.DIFF, ro.LOGGED_MAP, ro.REPLAYED_MAP} <= summary.static
+    assert summary.application_ids == (ro.APPLICATION_ID,)
+
+
+def test_blueprint_is_stored(replay_rrd: Path) -> None:
+    assert ro.rrd_has_blueprint(replay_rrd)
+    assert ro.rrd_summary(replay_rrd).blueprints == 1
+
+
+def test_view_blueprint_file(tmp_path: Path) -> None:
+    path = tmp_path / "view.rrd"
+    with ro.RerunSink.to_file(path, ro.view_blueprint()) as sink:
+        sink.log_map(ro.LOGGED_MAP, 0.0, _ros(0), ORIGIN, RES)
+        sink.log_roadmap(ro.LOGGED_PRM, 0.0, np.zeros((0, 2)), np.zeros((0, 2), dtype=np.int64))
+    assert ro.rrd_has_blueprint(path)
+    counts = ro.rrd_entity_counts(path)
+    assert counts[ro.LOGGED_MAP] == 1
+    assert counts[f"{ro.LOGGED_PRM}/edges"] == 1
+
+
+def test_time_stamps_are_rounded_nanoseconds(replay_rrd: Path) -> None:
+    expected = [round(t * 1e9) for t in MAP_TIMES]
+    assert [t for t, _ in _rows(replay_rrd, ro.DIFF, "SegmentationImage:buffer")] == expected
+    scalar_times = [t for t, _ in _rows(replay_rrd, f"{ro.METRICS}/iou", "Scalars:scalars")]
+    assert scalar_times == [round(k * 0.032 * 1e9) for k in range(T_SCALARS)]
+    assert 32_800_000_000 in scalar_times  # the naive float → timedelta64 cast gives ...799999999
+
+
+def test_grid_payloads_keep_ros_row_order(replay_rrd: Path) -> None:
+    maps = _rows(replay_rrd, ro.LOGGED_MAP, "SegmentationImage:buffer")
+    fmt = _rows(replay_rrd, ro.LOGGED_MAP, "SegmentationImage:format")[0][1][0]
+    assert (fmt["width"], fmt["height"]) == (W, H)
+    for k, (_, value) in enumerate(maps):
+        data = np.asarray(value[0], dtype=np.uint8).reshape(H, W)
+        np.testing.assert_array_equal(data, _ros(k).view(np.uint8))
+        assert data[0, 0] == 37 and data[H - 1, 0] == 255  # -1 unknown → 255
+    diffs = _rows(replay_rrd, ro.DIFF, "SegmentationImage:buffer")
+    for k, (_, value) in enumerate(diffs):
+        np.testing.assert_array_equal(np.asarray(value[0]).reshape(H, W), _classes(k))
+    (_, translation), *_ = _rows(replay_rrd, ro.DIFF, "Transform3D:translation")
+    (_, scale), *_ = _rows(replay_rrd, ro.DIFF, "Transform3D:scale")
+    np.testing.assert_allclose(translation[0], [*ORIGIN, 0.0], rtol=1e-6)
+    np.testing.assert_allclose(scale[0], [RES, RES, 1.0], rtol=1e-6)
+
+
+def test_scan_drops_non_finite_and_empty_path_clears(replay_rrd: Path) -> None:
+    scans = _rows(replay_rrd, ro.SCAN, "Points2D:positions")
+    assert all(len(v) == 2 for _, v in scans)
+    plans = _rows(replay_rrd, ro.REPLAYED_PLAN, "LineStrips2D:strips")
+    assert [t for t, _ in plans] == [round(MAP_TIMES[0] * 1e9), round(MAP_TIMES[2] * 1e9)]
+    clears = [
+        c
+        for c in rr.chunk.RrdReader(replay_rrd).stream()
+        if c.entity_path == f"/{ro.REPLAYED_PLAN}"
+        and "Clear:is_recursive" in c.to_record_batch().schema.names
+    ]
+    assert clears
+
+
+def test_event_levels(replay_rrd: Path) -> None:
+    levels = [v[0] for _, v in _rows(replay_rrd, ro.EVENTS, "TextLog:level")]
+    texts = [v[0] for _, v in _rows(replay_rrd, ro.EVENTS, "TextLog:text")]
+    assert levels == ["INFO", "WARN", "INFO"]
+    assert texts[1] == "[collision] event 1"
+    assert ro.event_level("plan_failed") == "WARN"
+    assert ro.event_level("sim_error") == "ERROR"
+    assert ro.event_level("session_end") == "INFO"
+
+
+def test_diff_classes_table() -> None:
+    free, occ, unk = 0, 1, -1
+    logged = np.array([[free, free, occ, occ, unk, unk, unk, free, occ]], dtype=np.int8)
+    replayed = np.array([[free, occ, free, occ, occ, free, unk, unk, unk]], dtype=np.int8)
+    expected = [
+        m.DIFF_SAME,
+        m.DIFF_FREE_TO_OCC,
+        m.DIFF_OCC_TO_FREE,
+        m.DIFF_SAME,
+        m.DIFF_UNKNOWN_TO_OCC,
+        m.DIFF_UNKNOWN_TO_FREE,
+        m.DIFF_SAME,
+        m.DIFF_KNOWN_TO_UNKNOWN,
+        m.DIFF_KNOWN_TO_UNKNOWN,
+    ]
+    assert m.diff_classes(logged, replayed).tolist() == [expected]
+    assert set(ro.DIFF_CLASSES) == set(range(6))
+    assert ro.DIFF_CLASSES[m.DIFF_SAME][1][3] == 0  # transparent
+    assert all(rgba[3] == 255 for k, (_, rgba) in ro.DIFF_CLASSES.items() if k != 0)
+
+
+def test_bad_inputs(tmp_path: Path) -> None:
+    with ro.RerunSink.to_file(tmp_path / "bad.rrd", ro.view_blueprint()) as sink:
+        floats: Any = np.zeros((3, 3))
+        with pytest.raises(ValueError, match="int8"):
+            sink.log_map(ro.LOGGED_MAP, 0.0, floats, ORIGIN, RES)
+        with pytest.raises(ValueError, match=r"0\.\.100"):
+            sink.log_map(ro.LOGGED_MAP, 0.0, np.full((3, 3), 101, np.int8), ORIGIN, RES)
+        with pytest.raises(ValueError, match="resolution"):
+            sink.log_diff(ro.DIFF, 0.0, np.zeros((3, 3), np.uint8), ORIGIN, 0.0)
+        with pytest.raises(ValueError, match=r"\(N, 2\)"):
+            sink.log_scan(ro.SCAN, 0.0, np.zeros((4, 3)))
+        with pytest.raises(ValueError, match="out of range"):
+            sink.log_roadmap(ro.LOGGED_PRM, 0.0, [[0.0, 0.0]], [[0, 1]])
+        with pytest.raises(ValueError, match="values for"):
+            sink.log_scalars(ro.METRICS, [0.0, 1.0], {"x": [1.0]})
+    sink.close()  # idempotent
+    with pytest.raises(RuntimeError, match="closed"):
+        sink.log_event(1.0, "plan_ok", "late")
+
+
+def test_unwritable_path_is_a_clean_error(tmp_path: Path) -> None:
+    with pytest.raises(ro.RerunOutputError, match="cannot write") as info:
+        ro.RerunSink.to_file(tmp_path, ro.view_blueprint())  # a directory
+    assert isinstance(info.value, YoubotLogsError)
+
+
+def test_spawn_without_display_fails_cleanly(monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_spawn(**_: object) -> None:
+        raise AssertionError("must not try to spawn")
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(rr, "spawn", no_spawn)
+    with pytest.raises(ro.ViewerUnavailable) as info:
+        ro.RerunSink.spawn(ro.replay_blueprint())
+    assert isinstance(info.value, RuntimeError) and isinstance(info.value, YoubotLogsError)
+    assert "\n" not in str(info.value) and "DISPLAY" in str(info.value)
+
+
+def test_spawn_failure_is_wrapped(monkeypatch: pytest.MonkeyPatch) -> None:
+    def failing_spawn(**_: object) -> None:
+        raise RuntimeError("Failed to find Rerun Viewer executable in PATH.")
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(rr, "spawn", failing_spawn)
+    with pytest.raises(ro.ViewerUnavailable, match="cannot start the Rerun viewer"):
+        ro.RerunSink.spawn(ro.view_blueprint())

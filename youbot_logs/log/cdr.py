@@ -1,0 +1,628 @@
+"""A numpy CDR codec for the log's records (XCDR1, little endian, plain CDR).
+
+Wire format, as ``mcap_ros2`` and the ROS 2 middlewares write it: a 4-byte encapsulation header
+``00 01 00 00`` (CDR_LE), then the fields in declaration order, each primitive aligned to its
+size **relative to the end of the header**; strings are a ``uint32`` length that counts the
+terminating NUL, the UTF-8 bytes and the NUL; sequences are a ``uint32`` element count, then
+(only when not empty) the alignment of the element type and the elements. Bulk arrays go through
+``numpy.frombuffer`` / ``tobytes`` (no per-element Python loop); decoded arrays are zero-copy
+read-only views of the message bytes.
+
+The output is byte-identical to ``mcap_ros2``'s encoder on the same messages (tested).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numpy as np
+
+from youbot_logs.errors import InputError, LogError
+from youbot_logs.log.messages import (
+    ColorRGBA,
+    CompressedImage,
+    Duration,
+    Header,
+    LaserScan,
+    Log,
+    MapMetaData,
+    MapState,
+    Marker,
+    MarkerArray,
+    MeshFile,
+    OccupancyGrid,
+    Path,
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Record,
+    TFMessage,
+    Time,
+    Transform,
+    TransformStamped,
+    Twist,
+    TwistStamped,
+    Vector3,
+)
+
+ENCAPSULATION_CDR_LE = b"\x00\x01\x00\x00"
+
+_ZEROS = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00" * 4, b"\x00" * 5, b"\x00" * 6)
+_U8 = struct.Struct("<B")
+_I32 = struct.Struct("<i")
+_U32 = struct.Struct("<I")
+_F64 = struct.Struct("<d")
+_TIME = struct.Struct("<iI")
+_V3 = struct.Struct("<3d")
+_V6 = struct.Struct("<6d")
+_POSE = struct.Struct("<7d")
+_RGBA = struct.Struct("<4f")
+_SCAN = struct.Struct("<7f")
+_META = struct.Struct("<iIfII")
+_III = struct.Struct("<3i")
+_Q4 = struct.Struct("<4d")
+
+
+class CdrError(LogError):
+    """Bytes that are not a valid CDR encoding of the expected message type."""
+
+
+# ---------------------------------------------------------------------------------------------
+# writer
+
+
+class _Writer:
+    __slots__ = ("buf",)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(ENCAPSULATION_CDR_LE)
+
+    def align(self, n: int) -> None:
+        pad = -(len(self.buf) - 4) % n
+        if pad:
+            self.buf += _ZEROS[pad]
+
+    def pack(self, st: struct.Struct, align: int, *values: Any) -> None:
+        self.align(align)
+        self.buf += st.pack(*values)
+
+    def u8(self, v: int) -> None:
+        self.buf += _U8.pack(v)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(v)
+
+    def f64(self, v: float) -> None:
+        self.align(8)
+        self.buf += _F64.pack(v)
+
+    def string(self, s: str) -> None:
+        b = s.encode("utf-8")
+        self.align(4)
+        self.buf += _U32.pack(len(b) + 1)
+        self.buf += b
+        self.buf += b"\x00"
+
+    def array(self, a: np.ndarray[Any, Any], align: int, count: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(count)
+        if count:
+            self.align(align)
+            self.buf += a.tobytes()
+
+
+def _w_time(w: _Writer, t: Time | Duration) -> None:
+    w.pack(_TIME, 4, t.sec, t.nanosec)
+
+
+def _w_header(w: _Writer, h: Header) -> None:
+    w.pack(_TIME, 4, h.stamp.sec, h.stamp.nanosec)
+    w.string(h.frame_id)
+
+
+def _w_pose(w: _Writer, p: Pose) -> None:
+    a, q = p.position, p.orientation
+    w.pack(_POSE, 8, a.x, a.y, a.z, q.x, q.y, q.z, q.w)
+
+
+def _w_vec3(w: _Writer, v: Vector3 | Point) -> None:
+    w.pack(_V3, 8, v.x, v.y, v.z)
+
+
+def _w_transform(w: _Writer, t: Transform) -> None:
+    a, q = t.translation, t.rotation
+    w.pack(_POSE, 8, a.x, a.y, a.z, q.x, q.y, q.z, q.w)
+
+
+def _w_transform_stamped(w: _Writer, t: TransformStamped) -> None:
+    _w_header(w, t.header)
+    w.string(t.child_frame_id)
+    _w_transform(w, t.transform)
+
+
+def _w_pose_stamped(w: _Writer, p: PoseStamped) -> None:
+    _w_header(w, p.header)
+    _w_pose(w, p.pose)
+
+
+def _w_twist(w: _Writer, t: Twist) -> None:
+    a, b = t.linear, t.angular
+    w.pack(_V6, 8, a.x, a.y, a.z, b.x, b.y, b.z)
+
+
+def _w_twist_stamped(w: _Writer, t: TwistStamped) -> None:
+    _w_header(w, t.header)
+    _w_twist(w, t.twist)
+
+
+def _w_tf(w: _Writer, m: TFMessage) -> None:
+    w.u32(len(m.transforms))
+    for t in m.transforms:
+        _w_transform_stamped(w, t)
+
+
+def _w_scan(w: _Writer, s: LaserScan) -> None:
+    _w_header(w, s.header)
+    w.pack(
+        _SCAN,
+        4,
+        s.angle_min,
+        s.angle_max,
+        s.angle_increment,
+        s.time_increment,
+        s.scan_time,
+        s.range_min,
+        s.range_max,
+    )
+    w.array(s.ranges, 4, s.ranges.shape[0])
+    w.array(s.intensities, 4, s.intensities.shape[0])
+
+
+def _w_meta(w: _Writer, m: MapMetaData) -> None:
+    t = m.map_load_time
+    w.pack(_META, 4, t.sec, t.nanosec, m.resolution, m.width, m.height)
+    _w_pose(w, m.origin)
+
+
+def _w_grid(w: _Writer, g: OccupancyGrid) -> None:
+    _w_header(w, g.header)
+    _w_meta(w, g.info)
+    w.array(g.data, 1, g.data.shape[0])
+
+
+def _w_path(w: _Writer, p: Path) -> None:
+    _w_header(w, p.header)
+    w.u32(len(p.poses))
+    for ps in p.poses:
+        _w_pose_stamped(w, ps)
+
+
+def _w_color(w: _Writer, c: ColorRGBA) -> None:
+    w.pack(_RGBA, 4, c.r, c.g, c.b, c.a)
+
+
+def _w_image(w: _Writer, m: CompressedImage) -> None:
+    _w_header(w, m.header)
+    w.string(m.format)
+    w.array(m.data, 1, m.data.shape[0])
+
+
+def _w_mesh_file(w: _Writer, m: MeshFile) -> None:
+    w.string(m.filename)
+    w.array(m.data, 1, m.data.shape[0])
+
+
+def _w_marker(w: _Writer, m: Marker) -> None:
+    _w_header(w, m.header)
+    w.string(m.ns)
+    w.pack(_III, 4, m.id, m.type, m.action)
+    _w_pose(w, m.pose)
+    _w_vec3(w, m.scale)
+    _w_color(w, m.color)
+    _w_time(w, m.lifetime)
+    w.u8(1 if m.frame_locked else 0)
+    w.array(m.points, 8, m.points.shape[0])
+    w.array(m.colors, 4, m.colors.shape[0])
+    w.string(m.texture_resource)
+    _w_image(w, m.texture)
+    w.array(m.uv_coordinates, 4, m.uv_coordinates.shape[0])
+    w.string(m.text)
+    w.string(m.mesh_resource)
+    _w_mesh_file(w, m.mesh_file)
+    w.u8(1 if m.mesh_use_embedded_materials else 0)
+
+
+def _w_marker_array(w: _Writer, m: MarkerArray) -> None:
+    w.u32(len(m.markers))
+    for mk in m.markers:
+        _w_marker(w, mk)
+
+
+def _w_log(w: _Writer, m: Log) -> None:
+    _w_time(w, m.stamp)
+    w.u8(m.level)
+    w.string(m.name)
+    w.string(m.msg)
+    w.string(m.file)
+    w.string(m.function)
+    w.u32(m.line)
+
+
+def _w_map_state(w: _Writer, m: MapState) -> None:
+    _w_header(w, m.header)
+    w.u32(m.scans_inserted)
+    w.f64(m.origin_x)
+    w.f64(m.origin_y)
+    w.f64(m.size_m)
+    w.u32(m.cells_per_m)
+    w.f64(m.logodds_scale)
+    w.u32(m.width)
+    w.u32(m.height)
+    w.array(m.logodds, 2, m.logodds.shape[0])
+
+
+def _w_point(w: _Writer, p: Point) -> None:
+    _w_vec3(w, p)
+
+
+def _w_quat(w: _Writer, q: Quaternion) -> None:
+    w.pack(_Q4, 8, q.x, q.y, q.z, q.w)
+
+
+_ENCODERS: dict[type[Record], Callable[[_Writer, Any], None]] = {
+    Time: _w_time,
+    Duration: _w_time,
+    Header: _w_header,
+    ColorRGBA: _w_color,
+    Point: _w_point,
+    Vector3: _w_vec3,
+    Quaternion: _w_quat,
+    Pose: _w_pose,
+    PoseStamped: _w_pose_stamped,
+    Twist: _w_twist,
+    TwistStamped: _w_twist_stamped,
+    Transform: _w_transform,
+    TransformStamped: _w_transform_stamped,
+    TFMessage: _w_tf,
+    LaserScan: _w_scan,
+    MapMetaData: _w_meta,
+    OccupancyGrid: _w_grid,
+    Path: _w_path,
+    CompressedImage: _w_image,
+    MeshFile: _w_mesh_file,
+    Marker: _w_marker,
+    MarkerArray: _w_marker_array,
+    Log: _w_log,
+    MapState: _w_map_state,
+}
+
+
+def encode(record: Record) -> bytes:
+    """The CDR bytes (with the encapsulation header) of a record."""
+    fn = _ENCODERS.get(type(record))
+    if fn is None:
+        raise CdrError(f"no CDR encoder for {type(record).__name__}")
+    w = _Writer()
+    try:
+        fn(w, record)
+    except struct.error as exc:
+        raise CdrError(f"cannot encode {record.TYPE}: {exc}") from None
+    return bytes(w.buf)
+
+
+# ---------------------------------------------------------------------------------------------
+# reader
+
+
+class _Reader:
+    __slots__ = ("data", "o")
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4:
+            raise CdrError(f"CDR data of {len(data)} bytes has no encapsulation header")
+        if data[0] != 0 or data[1] != 1:
+            raise CdrError(
+                f"unsupported CDR encapsulation {data[:2].hex()} (only CDR_LE 0001 is read)"
+            )
+        self.data = data
+        self.o = 4
+
+    def align(self, n: int) -> None:
+        self.o += -(self.o - 4) % n
+
+    def unpack(self, st: struct.Struct, align: int) -> tuple[Any, ...]:
+        self.align(align)
+        v = st.unpack_from(self.data, self.o)
+        self.o += st.size
+        return v
+
+    def u8(self) -> int:
+        v: int = self.data[self.o]
+        self.o += 1
+        return v
+
+    def u32(self) -> int:
+        self.align(4)
+        v: int = _U32.unpack_from(self.data, self.o)[0]
+        self.o += 4
+        return v
+
+    def f64(self) -> float:
+        self.align(8)
+        v: float = _F64.unpack_from(self.data, self.o)[0]
+        self.o += 8
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        if n == 0:
+            return ""
+        end = self.o + n
+        if end > len(self.data):
+            raise CdrError("string runs past the end of the message")
+        s = self.data[self.o : end - 1].decode("utf-8")
+        self.o = end
+        return s
+
+    def array(self, dtype: type[np.generic], align: int, tail: tuple[int, ...] = ()) -> Any:
+        count = self.u32()
+        per = 1
+        for t in tail:
+            per *= t
+        if count:
+            self.align(align)
+        itemsize = np.dtype(dtype).itemsize
+        nbytes = count * per * itemsize
+        if self.o + nbytes > len(self.data):
+            raise CdrError(f"sequence of {count} elements runs past the end of the message")
+        a = np.frombuffer(self.data, dtype=dtype, count=count * per, offset=self.o)
+        self.o += nbytes
+        return a.reshape((count, *tail)) if tail else a
+
+
+def _r_time(r: _Reader) -> Time:
+    s, n = r.unpack(_TIME, 4)
+    return Time(s, n)
+
+
+def _r_duration(r: _Reader) -> Duration:
+    s, n = r.unpack(_TIME, 4)
+    return Duration(s, n)
+
+
+def _r_header(r: _Reader) -> Header:
+    s, n = r.unpack(_TIME, 4)
+    return Header(Time(s, n), r.string())
+
+
+def _r_pose(r: _Reader) -> Pose:
+    x, y, z, qx, qy, qz, qw = r.unpack(_POSE, 8)
+    return Pose(Point(x, y, z), Quaternion(qx, qy, qz, qw))
+
+
+def _r_vec3(r: _Reader) -> Vector3:
+    return Vector3(*r.unpack(_V3, 8))
+
+
+def _r_point(r: _Reader) -> Point:
+    return Point(*r.unpack(_V3, 8))
+
+
+def _r_quat(r: _Reader) -> Quaternion:
+    return Quaternion(*r.unpack(_Q4, 8))
+
+
+def _r_transform(r: _Reader) -> Transform:
+    x, y, z, qx, qy, qz, qw = r.unpack(_POSE, 8)
+    return Transform(Vector3(x, y, z), Quaternion(qx, qy, qz, qw))
+
+
+def _r_transform_stamped(r: _Reader) -> TransformStamped:
+    h = _r_header(r)
+    child = r.string()
+    return TransformStamped(h, child, _r_transform(r))
+
+
+def _r_pose_stamped(r: _Reader) -> PoseStamped:
+    h = _r_header(r)
+    return PoseStamped(h, _r_pose(r))
+
+
+def _r_twist(r: _Reader) -> Twist:
+    a, b, c, d, e, f = r.unpack(_V6, 8)
+    return Twist(Vector3(a, b, c), Vector3(d, e, f))
+
+
+def _r_twist_stamped(r: _Reader) -> TwistStamped:
+    h = _r_header(r)
+    return TwistStamped(h, _r_twist(r))
+
+
+def _r_tf(r: _Reader) -> TFMessage:
+    n = r.u32()
+    return TFMessage(tuple(_r_transform_stamped(r) for _ in range(n)))
+
+
+def _r_scan(r: _Reader) -> LaserScan:
+    h = _r_header(r)
+    a0, a1, da, dt, st, r0, r1 = r.unpack(_SCAN, 4)
+    ranges = r.array(np.float32, 4)
+    intens = r.array(np.float32, 4)
+    return LaserScan(h, a0, a1, da, dt, st, r0, r1, ranges, intens)
+
+
+def _r_meta(r: _Reader) -> MapMetaData:
+    s, n, res, w, h = r.unpack(_META, 4)
+    return MapMetaData(Time(s, n), res, w, h, _r_pose(r))
+
+
+def _r_grid(r: _Reader) -> OccupancyGrid:
+    h = _r_header(r)
+    info = _r_meta(r)
+    return OccupancyGrid(h, info, r.array(np.int8, 1))
+
+
+def _r_path(r: _Reader) -> Path:
+    h = _r_header(r)
+    n = r.u32()
+    return Path(h, tuple(_r_pose_stamped(r) for _ in range(n)))
+
+
+def _r_color(r: _Reader) -> ColorRGBA:
+    return ColorRGBA(*r.unpack(_RGBA, 4))
+
+
+def _r_image(r: _Reader) -> CompressedImage:
+    h = _r_header(r)
+    fmt = r.string()
+    return CompressedImage(h, fmt, r.array(np.uint8, 1))
+
+
+def _r_mesh_file(r: _Reader) -> MeshFile:
+    name = r.string()
+    return MeshFile(name, r.array(np.uint8, 1))
+
+
+def _r_marker(r: _Reader) -> Marker:
+    header = _r_header(r)
+    ns = r.string()
+    mid, mtype, action = r.unpack(_III, 4)
+    pose = _r_pose(r)
+    scale = _r_vec3(r)
+    color = _r_color(r)
+    lifetime = _r_duration(r)
+    frame_locked = r.u8() != 0
+    points = r.array(np.float64, 8, (3,))
+    colors = r.array(np.float32, 4, (4,))
+    texture_resource = r.string()
+    texture = _r_image(r)
+    uv = r.array(np.float32, 4, (2,))
+    text = r.string()
+    mesh_resource = r.string()
+    mesh_file = _r_mesh_file(r)
+    embedded = r.u8() != 0
+    return Marker(
+        header=header,
+        ns=ns,
+        id=mid,
+        type=mtype,
+        action=action,
+        pose=pose,
+        scale=scale,
+        color=color,
+        lifetime=lifetime,
+        frame_locked=frame_locked,
+        points=points,
+        colors=colors,
+        texture_resource=texture_resource,
+        texture=texture,
+        uv_coordinates=uv,
+        text=text,
+        mesh_resource=mesh_resource,
+        mesh_file=mesh_file,
+        mesh_use_embedded_materials=embedded,
+    )
+
+
+def _r_marker_array(r: _Reader) -> MarkerArray:
+    n = r.u32()
+    return MarkerArray(tuple(_r_marker(r) for _ in range(n)))
+
+
+def _r_log(r: _Reader) -> Log:
+    stamp = _r_time(r)
+    level = r.u8()
+    name = r.string()
+    msg = r.string()
+    file = r.string()
+    function = r.string()
+    return Log(stamp, level, name, msg, file, function, r.u32())
+
+
+def _r_map_state(r: _Reader) -> MapState:
+    h = _r_header(r)
+    scans = r.u32()
+    ox = r.f64()
+    oy = r.f64()
+    size = r.f64()
+    cpm = r.u32()
+    scale = r.f64()
+    width = r.u32()
+    height = r.u32()
+    return MapState(h, scans, ox, oy, size, cpm, scale, width, height, r.array(np.int16, 2))
+
+
+_DECODERS: dict[str, Callable[[_Reader], Record]] = {
+    Time.TYPE: _r_time,
+    Duration.TYPE: _r_duration,
+    Header.TYPE: _r_header,
+    ColorRGBA.TYPE: _r_color,
+    Point.TYPE: _r_point,
+    Vector3.TYPE: _r_vec3,
+    Quaternion.TYPE: _r_quat,
+    Pose.TYPE: _r_pose,
+    PoseStamped.TYPE: _r_pose_stamped,
+    Twist.TYPE: _r_twist,
+    TwistStamped.TYPE: _r_twist_stamped,
+    Transform.TYPE: _r_transform,
+    TransformStamped.TYPE: _r_transform_stamped,
+    TFMessage.TYPE: _r_tf,
+    LaserScan.TYPE: _r_scan,
+    MapMetaData.TYPE: _r_meta,
+    OccupancyGrid.TYPE: _r_grid,
+    Path.TYPE: _r_path,
+    CompressedImage.TYPE: _r_image,
+    MeshFile.TYPE: _r_mesh_file,
+    Marker.TYPE: _r_marker,
+    MarkerArray.TYPE: _r_marker_array,
+    Log.TYPE: _r_log,
+    MapState.TYPE: _r_map_state,
+}
+
+SUPPORTED_TYPES: frozenset[str] = frozenset(_DECODERS)
+"""Full type names (``pkg/msg/Type``) the codec decodes."""
+
+
+def _normalize(type_name: str) -> str:
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return type_name
+
+
+def decode(type_name: str, data: bytes) -> Record:
+    """Decode CDR bytes of ``type_name`` (``pkg/msg/Type`` or ``pkg/Type``) into a record."""
+    fn = _DECODERS.get(_normalize(type_name))
+    if fn is None:
+        raise CdrError(f"no CDR decoder for {type_name!r}")
+    try:
+        return fn(_Reader(bytes(data)))
+    except CdrError:
+        raise
+    except (struct.error, ValueError, IndexError, UnicodeDecodeError, InputError) as exc:
+        raise CdrError(f"cannot decode {type_name}: {exc}") from None
+
+
+R = TypeVar("R", bound=Record)
+
+
+def decode_as(cls: type[R], data: bytes) -> R:
+    """Decode CDR bytes into a record of class ``cls``."""
+    rec = decode(cls.TYPE, data)
+    if not isinstance(rec, cls):  # pragma: no cover - the tables are consistent
+        raise CdrError(f"decoded {type(rec).__name__}, expected {cls.__name__}")
+    return rec
+
+
+__all__ = [
+    "ENCAPSULATION_CDR_LE",
+    "SUPPORTED_TYPES",
+    "CdrError",
+    "decode",
+    "decode_as",
+    "encode",
+]

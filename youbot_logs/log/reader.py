@@ -1,0 +1,487 @@
+"""``LogReader``: open a session log, summarize it, stream its records — damaged files too.
+
+An intact file is read through its index (mcap's ``SeekingReader``: summary, statistics, chunk
+and message indexes). A file without a valid summary — truncated, killed before ``finish()``, cut
+inside the summary — is read by a linear scan of its data section that keeps every complete chunk
+and stops cleanly at the damage (``summary.damaged``, with how many bytes, chunks and messages
+were readable). Messages are decoded with the numpy codec of :mod:`youbot_logs.log.cdr`.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import IO, Any
+
+import numpy as np
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
+
+from youbot_logs.errors import LogError
+from youbot_logs.log import cdr
+from youbot_logs.log._scan import MAGIC, ChunkContents, ScanResult, scan
+from youbot_logs.log.messages import Record
+
+_HEAD = struct.Struct("<BQ")
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One channel of a log."""
+
+    topic: str
+    type_name: str
+    message_encoding: str
+    count: int
+    first_ns: int | None
+    """Log time of the first message (None when unknown or no message)."""
+    last_ns: int | None
+
+    @property
+    def rate_hz(self) -> float | None:
+        """Mean message rate ``(count - 1) / (last - first)``; None with fewer than 2 messages."""
+        if self.count < 2 or self.first_ns is None or self.last_ns is None:
+            return None
+        span = (self.last_ns - self.first_ns) * 1e-9
+        return (self.count - 1) / span if span > 0 else None
+
+
+@dataclass(frozen=True)
+class LogSummary:
+    """What is in a log file, from its index (or, for a damaged file, from a scan)."""
+
+    path: Path
+    file_bytes: int
+    profile: str
+    library: str
+    topics: Mapping[str, TopicInfo]
+    message_count: int
+    chunk_count: int
+    start_ns: int | None
+    end_ns: int | None
+    metadata_names: tuple[str, ...]
+    attachment_names: tuple[str, ...]
+    indexed: bool
+    """Read through a valid summary section."""
+    damaged: bool
+    """The file is cut or corrupt; what follows describes the readable part."""
+    readable_bytes: int
+    """Bytes up to the end of the last complete record (the file size when intact)."""
+    damage: str | None = None
+    """What is wrong with the file (None when intact)."""
+    lost_chunk: tuple[int, int, int] | None = None
+    """(start ns, end ns, uncompressed bytes) of a chunk cut by the damage, if its header is on
+    disk."""
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    @property
+    def lost_bytes(self) -> int:
+        return self.file_bytes - self.readable_bytes
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """A message as stored: channel, schema and the encoded bytes."""
+
+    topic: str
+    log_time_ns: int
+    publish_time_ns: int
+    sequence: int
+    schema_name: str
+    message_encoding: str
+    data: bytes
+
+
+@dataclass
+class _Scanned:
+    summary: LogSummary
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    attachments: dict[str, bytes] = field(default_factory=dict)
+
+
+class LogReader:
+    """Read a session log. Raises :class:`LogError` (one line naming the file) when the file is
+    missing, empty or not MCAP. Damaged files open: see :attr:`summary`.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        p = Path(path)
+        if not p.exists():
+            raise LogError(f"{p}: no such file")
+        if p.is_dir():
+            raise LogError(f"{p}: is a directory, not an MCAP log")
+        size = p.stat().st_size
+        if size == 0:
+            raise LogError(f"{p}: empty file (0 bytes), not an MCAP log")
+        try:
+            with open(p, "rb") as f:
+                head = f.read(8)
+        except OSError as exc:
+            raise LogError(f"{p}: cannot read ({exc.strerror})") from None
+        if head != MAGIC:
+            if len(head) < 8 and MAGIC.startswith(head):
+                raise LogError(f"{p}: cut to {size} bytes inside the MCAP magic, nothing readable")
+            raise LogError(f"{p}: not an MCAP file (bad magic {head!r})")
+        self.path = p
+        self.size = size
+        self._decoders: dict[str, Callable[[bytes], Record]] = {}
+        self._summary: LogSummary | None = None
+        self._scanned: _Scanned | None = None
+        self._index, self._problem = self._open_index()
+
+    def __repr__(self) -> str:
+        return f"LogReader({str(self.path)!r})"
+
+    # -- summary --------------------------------------------------------------------------
+
+    @property
+    def damaged(self) -> bool:
+        return self.summary.damaged
+
+    @property
+    def summary(self) -> LogSummary:
+        """Topics, types, counts, start/end; for a damaged file, what is readable."""
+        if self._summary is None:
+            if self._index is not None:
+                self._summary = self._indexed_summary(self._index)
+            else:
+                self._summary = self._scan().summary
+        return self._summary
+
+    def _open_index(self) -> tuple[Summary | None, str | None]:
+        """The summary section when the file is intact; else (None, what is wrong)."""
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(max(0, self.size - 8))
+                if f.read(8) != MAGIC or self.size < 8 + 9 + 8:
+                    return None, "no MCAP magic at the end: the file is truncated or unfinished"
+                f.seek(0)
+                summary = SeekingReader(f).get_summary()
+        except Exception as exc:  # RecordLengthLimitExceeded, struct.error, ...: damaged
+            return None, f"summary unreadable ({type(exc).__name__}: {exc})"
+        if summary is None:
+            return None, None  # a valid file without a summary section: scan it
+        if summary.statistics is None:
+            return None, None
+        for ci in summary.chunk_indexes:
+            if ci.chunk_start_offset + ci.chunk_length > self.size:
+                return None, "chunk index points past the end of the file"
+        return summary, None
+
+    def _indexed_summary(self, s: Summary) -> LogSummary:
+        stats = s.statistics
+        assert stats is not None
+        with open(self.path, "rb") as f:
+            header = SeekingReader(f).get_header()
+            times = _topic_times(f, s)
+        topics: dict[str, TopicInfo] = {}
+        for cid in sorted(s.channels):
+            ch = s.channels[cid]
+            schema = s.schemas.get(ch.schema_id)
+            first, last = times.get(cid, (None, None))
+            topics[ch.topic] = TopicInfo(
+                topic=ch.topic,
+                type_name=schema.name if schema is not None else "",
+                message_encoding=ch.message_encoding,
+                count=int(stats.channel_message_counts.get(cid, 0)),
+                first_ns=first,
+                last_ns=last,
+            )
+        count = int(stats.message_count)
+        return LogSummary(
+            path=self.path,
+            file_bytes=self.size,
+            profile=header.profile,
+            library=header.library,
+            topics=MappingProxyType(topics),
+            message_count=count,
+            chunk_count=len(s.chunk_indexes),
+            start_ns=int(stats.message_start_time) if count else None,
+            end_ns=int(stats.message_end_time) if count else None,
+            metadata_names=tuple(m.name for m in s.metadata_indexes),
+            attachment_names=tuple(a.name for a in s.attachment_indexes),
+            indexed=True,
+            damaged=False,
+            readable_bytes=self.size,
+        )
+
+    def _scan(self) -> _Scanned:
+        if self._scanned is not None:
+            return self._scanned
+        result = ScanResult(size=self.size)
+        counts: dict[int, int] = {}
+        first: dict[int, int] = {}
+        last: dict[int, int] = {}
+        metadata: dict[str, dict[str, str]] = {}
+        attachments: dict[str, bytes] = {}
+
+        def seen(m: Message) -> None:
+            cid = m.channel_id
+            counts[cid] = counts.get(cid, 0) + 1
+            t = m.log_time
+            first[cid] = min(first.get(cid, t), t)
+            last[cid] = max(last.get(cid, t), t)
+
+        for item in scan(self.path, result):
+            if isinstance(item, ChunkContents):
+                for rec in item.records:
+                    if isinstance(rec, Message):
+                        seen(rec)
+            elif isinstance(item, Message):
+                seen(item)
+            elif isinstance(item, Metadata):
+                metadata[item.name] = dict(item.metadata)
+            elif isinstance(item, Attachment):
+                attachments[item.name] = bytes(item.data)
+        header = _read_header(self.path)
+        topics: dict[str, TopicInfo] = {}
+        for cid in sorted(result.channels):
+            ch = result.channels[cid]
+            schema = result.schemas.get(ch.schema_id)
+            topics[ch.topic] = TopicInfo(
+                topic=ch.topic,
+                type_name=schema.name if schema is not None else "",
+                message_encoding=ch.message_encoding,
+                count=counts.get(cid, 0),
+                first_ns=first.get(cid),
+                last_ns=last.get(cid),
+            )
+        damaged = self._problem is not None or not result.data_end
+        damage = None
+        if damaged:
+            parts = [x for x in (self._problem, result.error) if x]
+            damage = "; ".join(parts) if parts else "incomplete file"
+        summary = LogSummary(
+            path=self.path,
+            file_bytes=self.size,
+            profile=header.profile if header is not None else "",
+            library=header.library if header is not None else "",
+            topics=MappingProxyType(topics),
+            message_count=result.messages,
+            chunk_count=result.chunks,
+            start_ns=min(first.values()) if first else None,
+            end_ns=max(last.values()) if last else None,
+            metadata_names=tuple(metadata),
+            attachment_names=tuple(attachments),
+            indexed=False,
+            damaged=damaged,
+            readable_bytes=result.good_end if damaged else self.size,
+            damage=damage,
+            lost_chunk=result.lost_chunk,
+        )
+        self._scanned = _Scanned(summary, metadata, attachments)
+        return self._scanned
+
+    # -- metadata and attachments -------------------------------------------------------------
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """Metadata records, name -> key/value dict (a later record of the same name wins)."""
+        if self._index is None:
+            return {k: dict(v) for k, v in self._scan().metadata.items()}
+        out: dict[str, dict[str, str]] = {}
+        try:
+            with open(self.path, "rb") as f:
+                for m in SeekingReader(f).iter_metadata():
+                    out[m.name] = dict(m.metadata)
+        except Exception as exc:
+            raise LogError(f"{self.path}: cannot read metadata ({exc})") from None
+        return out
+
+    def attachments(self) -> dict[str, bytes]:
+        """Attachments, name -> bytes."""
+        if self._index is None:
+            return dict(self._scan().attachments)
+        out: dict[str, bytes] = {}
+        try:
+            with open(self.path, "rb") as f:
+                for a in SeekingReader(f).iter_attachments():
+                    out[a.name] = bytes(a.data)
+        except Exception as exc:
+            raise LogError(f"{self.path}: cannot read attachments ({exc})") from None
+        return out
+
+    def require_topics(self, names: Iterable[str]) -> None:
+        """LogError naming the file and the topics that have no message."""
+        topics = self.summary.topics
+        missing = [n for n in names if n not in topics or topics[n].count == 0]
+        if missing:
+            have = ", ".join(t for t, i in topics.items() if i.count) or "no messages"
+            damaged = " (the file is damaged)" if self.summary.damaged else ""
+            raise LogError(
+                f"{self.path}: missing topic{'s' if len(missing) > 1 else ''} "
+                f"{', '.join(missing)}{damaged}; it has: {have}"
+            )
+
+    # -- messages -----------------------------------------------------------------------------
+
+    def iter_raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+        """Messages as stored, in log-time order (file order within the damaged part)."""
+        wanted = None if topics is None else set(topics)
+        if self._index is not None:
+            yield from self._iter_indexed(wanted)
+        else:
+            yield from self._iter_scanned(wanted)
+
+    def iter_messages(
+        self, topics: Iterable[str] | None = None
+    ) -> Iterator[tuple[str, int, Record]]:
+        """``(topic, log_time_ns, record)`` in log-time order, decoded with the numpy codec.
+
+        Streams chunk by chunk (never the whole file). On a damaged file, yields every message
+        of the complete chunks (sorted by log time within each chunk) and stops at the damage.
+        """
+        for raw in self.iter_raw(topics):
+            yield raw.topic, raw.log_time_ns, self._decode(raw)
+
+    def _decode(self, raw: RawMessage) -> Record:
+        fn = self._decoders.get(raw.schema_name)
+        if fn is None:
+            if raw.message_encoding != "cdr":
+                raise LogError(
+                    f"{self.path}: {raw.topic} is {raw.message_encoding!r}-encoded, not cdr"
+                )
+            if raw.schema_name.replace("/msg/", "/") not in {
+                t.replace("/msg/", "/") for t in cdr.SUPPORTED_TYPES
+            }:
+                raise LogError(
+                    f"{self.path}: {raw.topic} has type {raw.schema_name!r}, "
+                    "which youbot-logs cannot decode"
+                )
+            name = raw.schema_name
+
+            def fn(data: bytes, name: str = name) -> Record:
+                return cdr.decode(name, data)
+
+            self._decoders[raw.schema_name] = fn
+        try:
+            return fn(raw.data)
+        except cdr.CdrError as exc:
+            raise LogError(
+                f"{self.path}: {raw.topic} message at {raw.log_time_ns * 1e-9:.3f} s: {exc}"
+            ) from None
+
+    def _iter_indexed(self, wanted: set[str] | None) -> Iterator[RawMessage]:
+        with open(self.path, "rb") as f:
+            reader = SeekingReader(f, validate_crcs=True)
+            it = reader.iter_messages(
+                topics=None if wanted is None else sorted(wanted), log_time_order=True
+            )
+            while True:
+                try:
+                    item = next(it)
+                except StopIteration:
+                    return
+                except Exception as exc:
+                    raise LogError(f"{self.path}: damaged chunk ({exc})") from None
+                schema, channel, message = item
+                yield _raw(schema, channel, message)
+
+    def _iter_scanned(self, wanted: set[str] | None) -> Iterator[RawMessage]:
+        result = ScanResult(size=self.size)
+        for item in scan(self.path, result):
+            if isinstance(item, ChunkContents):
+                msgs = [r for r in item.records if isinstance(r, Message)]
+                msgs.sort(key=lambda m: m.log_time)
+                for m in msgs:
+                    raw = _raw_from(result, m)
+                    if raw is not None and (wanted is None or raw.topic in wanted):
+                        yield raw
+            elif isinstance(item, Message):
+                raw = _raw_from(result, item)
+                if raw is not None and (wanted is None or raw.topic in wanted):
+                    yield raw
+
+
+def _raw(schema: Schema | None, channel: Channel, message: Message) -> RawMessage:
+    return RawMessage(
+        topic=channel.topic,
+        log_time_ns=int(message.log_time),
+        publish_time_ns=int(message.publish_time),
+        sequence=int(message.sequence),
+        schema_name=schema.name if schema is not None else "",
+        message_encoding=channel.message_encoding,
+        data=message.data,
+    )
+
+
+def _raw_from(result: ScanResult, m: Message) -> RawMessage | None:
+    channel = result.channels.get(m.channel_id)
+    if channel is None:
+        return None
+    return _raw(result.schemas.get(channel.schema_id), channel, m)
+
+
+def _read_header(path: Path) -> Header | None:
+    try:
+        with open(path, "rb") as f:
+            rec = next(StreamReader(f).records)
+    except Exception:
+        return None
+    return rec if isinstance(rec, Header) else None
+
+
+def _index_times(f: IO[bytes], offset: int) -> Any:
+    """Log times of one MessageIndex record (an empty array when unreadable)."""
+    f.seek(offset)
+    head = f.read(9)
+    if len(head) < 9:
+        return np.zeros(0, dtype=np.uint64)
+    opcode, length = _HEAD.unpack(head)
+    if opcode != Opcode.MESSAGE_INDEX or length < 6:
+        return np.zeros(0, dtype=np.uint64)
+    body = f.read(length)
+    (nbytes,) = struct.unpack_from("<I", body, 2)
+    pairs = np.frombuffer(body, dtype="<u8", count=min(nbytes, len(body) - 6) // 8, offset=6)
+    return pairs.reshape(-1, 2)[:, 0]
+
+
+def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | None]]:
+    """First and last log time of every channel, from a few message indexes.
+
+    Chunks are visited by start time (for the first) and by end time (for the last), stopping as
+    soon as no later chunk can hold an earlier (later) message: a couple of small reads per
+    channel for a log written in time order.
+    """
+    by_start = sorted(s.chunk_indexes, key=lambda c: c.message_start_time)
+    by_end = sorted(s.chunk_indexes, key=lambda c: c.message_end_time, reverse=True)
+    out: dict[int, tuple[int | None, int | None]] = {}
+    for cid in s.channels:
+        first: int | None = None
+        for ci in by_start:
+            if first is not None and ci.message_start_time > first:
+                break
+            off = ci.message_index_offsets.get(cid)
+            if off is None:
+                continue
+            t = _index_times(f, off)
+            if len(t):
+                v = int(t.min())
+                first = v if first is None else min(first, v)
+        last: int | None = None
+        for ci in by_end:
+            if last is not None and ci.message_end_time < last:
+                break
+            off = ci.message_index_offsets.get(cid)
+            if off is None:
+                continue
+            t = _index_times(f, off)
+            if len(t):
+                v = int(t.max())
+                last = v if last is None else max(last, v)
+        out[cid] = (first, last)
+    return out
+
+
+__all__ = ["LogReader", "LogSummary", "RawMessage", "TopicInfo"]

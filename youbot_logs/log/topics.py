@@ -1,0 +1,99 @@
+"""The log's topics (DESIGN.md §4): topic -> record type, schema, QoS."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from youbot_logs.errors import LogError
+from youbot_logs.log.messages import (
+    LaserScan,
+    Log,
+    MapState,
+    MarkerArray,
+    OccupancyGrid,
+    Path,
+    PoseStamped,
+    Record,
+    TFMessage,
+    TwistStamped,
+)
+from youbot_logs.log.schemas import SCHEMAS
+
+# rosbag2's offered_qos_profiles YAML (the mcap ros2 profile requires the key). Latched topics
+# are transient-local so that a late subscriber of a `ros2 bag play` still gets them.
+_QOS = """\
+- history: 1
+  depth: {depth}
+  reliability: 1
+  durability: {durability}
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false"""
+QOS_VOLATILE = _QOS.format(depth=10, durability=2)
+QOS_LATCHED = _QOS.format(depth=1, durability=1)
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One topic of the log."""
+
+    topic: str
+    record: type[Record]
+    latched: bool
+    description: str
+
+    @property
+    def type_name(self) -> str:
+        return self.record.TYPE
+
+    @property
+    def schema(self) -> str:
+        return SCHEMAS[self.record.TYPE]
+
+    @property
+    def qos(self) -> str:
+        return QOS_LATCHED if self.latched else QOS_VOLATILE
+
+
+_SPECS = (
+    TopicSpec("/scan", LaserScan, False, "every scan, frame laser, +inf = no return"),
+    TopicSpec("/tf", TFMessage, False, "world -> base_link, every control step"),
+    TopicSpec("/tf_static", TFMessage, True, "base_link -> laser, once"),
+    TopicSpec("/pose", PoseStamped, False, "the GPS reading the stack used, every step"),
+    TopicSpec("/cmd_vel", TwistStamped, False, "x forward, y left, yaw rate, every step"),
+    TopicSpec("/map", OccupancyGrid, True, "0-100, -1 exactly unknown; periodic and at plans"),
+    TopicSpec("/map/state", MapState, True, "exact internal map state, same instants as /map"),
+    TopicSpec("/map/inflated", OccupancyGrid, True, "inflated map, at every plan"),
+    TopicSpec("/goal", PoseStamped, False, "at every target choice"),
+    TopicSpec("/plan", Path, False, "at every plan, empty when it failed"),
+    TopicSpec("/prm", MarkerArray, False, "roadmap nodes and edges, at every PRM plan"),
+    TopicSpec("/events", Log, False, "name = event kind, msg = JSON details"),
+    TopicSpec("/ground_truth/map", OccupancyGrid, True, "ground truth, same grid as /map"),
+)
+
+TOPICS: Mapping[str, TopicSpec] = MappingProxyType({s.topic: s for s in _SPECS})
+"""Every topic of the log, in DESIGN.md order."""
+
+
+def topic_spec(topic: str) -> TopicSpec:
+    """The spec of ``topic``; LogError with a suggestion for an unknown one."""
+    spec = TOPICS.get(topic)
+    if spec is None:
+        close = difflib.get_close_matches(topic, list(TOPICS), n=1, cutoff=0.5)
+        hint = f" (did you mean {close[0]}?)" if close else f" (known: {', '.join(TOPICS)})"
+        raise LogError(f"unknown topic {topic!r}{hint}")
+    return spec
+
+
+__all__ = ["QOS_LATCHED", "QOS_VOLATILE", "TOPICS", "TopicSpec", "topic_spec"]

@@ -1,0 +1,205 @@
+"""Compiled scan insertion (numba): the fast path of :meth:`OccupancyGrid.insert_scan`.
+
+The semantics are defined in :mod:`youbot_logs.mapping.grid`; this module implements them and
+:mod:`youbot_logs.mapping.reference` implements them again, independently and slowly, and the
+tests require both to agree cell for cell. Both work in *grid units*: ``g = ((gps - origin) +
+size_m / 2) * cells_per_m`` (the formula of :meth:`GridSpec.gps_to_cell`), so the cell of a point
+is ``floor(g)``.
+
+Numba notes: every function is compiled lazily with ``cache=True`` and always called with the
+same argument types (C-contiguous float64 / int16 arrays, Python float / int / bool scalars), so
+there is exactly one specialization, compiled once per machine and then loaded from the cache.
+No ``fastmath``: the float operations run in IEEE order, exactly as in the pure-Python reference.
+The trigonometry sits in a loop that also branches per ray; it calls the scalar libm ``cos`` /
+``sin``, the functions Python's :mod:`math` calls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+
+
+def _scan_endpoints_py(
+    x: float,
+    y: float,
+    yaw: float,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    ranges: F64,
+    angles: F64,
+    max_range: float,
+    stride: int,
+) -> tuple[F64, F64, NDArray[np.bool_]]:
+    """Grid-unit endpoints and hit flags of rays ``0, stride, 2*stride, ...``.
+
+    A ray hits iff its range is ``<= max_range`` (``+inf`` and longer ranges are "no return" and
+    end at ``max_range``). Endpoint in GPS: ``x + r * cos(yaw + angle)``, then grid units.
+    """
+    n = ranges.shape[0]
+    m = (n + stride - 1) // stride
+    g1x = np.empty(m, np.float64)
+    g1y = np.empty(m, np.float64)
+    hit = np.empty(m, np.bool_)
+    for j, k in enumerate(range(0, n, stride)):
+        r = ranges[k]
+        h = r <= max_range
+        if not h:
+            r = max_range
+        th = yaw + angles[k]
+        ex = x + r * math.cos(th)
+        ey = y + r * math.sin(th)
+        g1x[j] = ((ex - ox) + half) * cpm
+        g1y[j] = ((ey - oy) + half) * cpm
+        hit[j] = h
+    return g1x, g1y, hit
+
+
+_jit: Callable[..., Any] = numba.njit(cache=True, nogil=True)
+
+
+def _add_impl(logodds: NDArray[np.int16], iy: int, ix: int, delta: int, lo: int, hi: int) -> None:
+    """``logodds[iy, ix] += delta``, then clamp to ``[lo, hi]``."""
+    v = int(logodds[iy, ix]) + delta
+    if v < lo:
+        v = lo
+    elif v > hi:
+        v = hi
+    logodds[iy, ix] = np.int16(v)
+
+
+_add = _jit(_add_impl)
+
+
+def _insert_rays_py(
+    logodds: NDArray[np.int16],
+    gx0: float,
+    gy0: float,
+    g1x: F64,
+    g1y: F64,
+    hit: NDArray[np.bool_],
+    l_free: int,
+    l_end: int,
+    l_occ: int,
+    lo: int,
+    hi: int,
+    per_cell: bool,
+) -> None:
+    """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
+
+    Walk (Amanatides–Woo, exact): from the start cell, step to the neighbour whose boundary the
+    segment crosses first; the crossing parameter of the vertical line ``X`` is
+    ``(X - gx0) / (g1x - gx0)`` (likewise for y), recomputed from scratch at every step. Exactly
+    ``|c1x - c0x|`` x-steps and ``|c1y - c0y|`` y-steps are taken, so the walk always ends in the
+    endpoint cell. A tie (the segment passes through a cell corner) goes to the cell that owns the
+    corner point under the floor convention: equal step signs -> one diagonal step; ``+x/-y`` ->
+    x first; ``-x/+y`` -> y first.
+    """
+    h, w = logodds.shape
+    n = g1x.shape[0]
+    c0x = math.floor(gx0)
+    c0y = math.floor(gy0)
+    if per_cell:
+        mark = np.zeros((h, w), np.uint8)
+        touched = np.empty(h * w, np.int32)
+    else:
+        mark = np.zeros((1, 1), np.uint8)
+        touched = np.empty(1, np.int32)
+    m = 0
+    for k in range(n):
+        ex = g1x[k]
+        ey = g1y[k]
+        hk = hit[k]
+        c1x = math.floor(ex)
+        c1y = math.floor(ey)
+        nx = abs(c1x - c0x)
+        ny = abs(c1y - c0y)
+        sx = 1 if c1x > c0x else -1
+        sy = 1 if c1y > c0y else -1
+        dx = ex - gx0
+        dy = ey - gy0
+        bx = c0x + 1 if sx > 0 else c0x
+        by = c0y + 1 if sy > 0 else c0y
+        tx = (bx - gx0) / dx if nx > 0 else 0.0
+        ty = (by - gy0) / dy if ny > 0 else 0.0
+        cx = c0x
+        cy = c0y
+        while True:
+            last = nx == 0 and ny == 0
+            if last and hk:
+                break
+            if 0 <= cx < w and 0 <= cy < h:
+                if per_cell:
+                    if mark[cy, cx] == 0:
+                        mark[cy, cx] = 1
+                        touched[m] = cy * w + cx
+                        m += 1
+                else:
+                    _add(logodds, cy, cx, l_free, lo, hi)
+            if last:
+                break
+            step_x = False
+            step_y = False
+            if nx > 0 and (ny == 0 or tx < ty):
+                step_x = True
+            elif ny > 0 and (nx == 0 or ty < tx):
+                step_y = True
+            elif sx == sy:
+                step_x = True
+                step_y = True
+            elif sx > 0:
+                step_x = True
+            else:
+                step_y = True
+            if step_x:
+                cx += sx
+                nx -= 1
+                bx += sx
+                if nx > 0:
+                    tx = (bx - gx0) / dx
+            if step_y:
+                cy += sy
+                ny -= 1
+                by += sy
+                if ny > 0:
+                    ty = (by - gy0) / dy
+        if hk and 0 <= cx < w and 0 <= cy < h:
+            if per_cell:
+                if mark[cy, cx] == 0:
+                    touched[m] = cy * w + cx
+                    m += 1
+                mark[cy, cx] = 2
+            else:
+                _add(logodds, cy, cx, l_end, lo, hi)
+    if per_cell:
+        for j in range(m):
+            idx = touched[j]
+            iy = idx // w
+            ix = idx - iy * w
+            if mark[iy, ix] == 2:
+                _add(logodds, iy, ix, l_end, lo, hi)
+                _add(logodds, iy, ix, l_occ, lo, hi)
+            else:
+                _add(logodds, iy, ix, l_free, lo, hi)
+    else:
+        for k in range(n):
+            if hit[k]:
+                cx = math.floor(g1x[k])
+                cy = math.floor(g1y[k])
+                if 0 <= cx < w and 0 <= cy < h:
+                    _add(logodds, cy, cx, l_occ, lo, hi)
+
+
+scan_endpoints: Callable[..., tuple[F64, F64, NDArray[np.bool_]]] = _jit(_scan_endpoints_py)
+insert_rays: Callable[..., None] = _jit(_insert_rays_py)
+
+__all__ = ["insert_rays", "scan_endpoints"]

@@ -1,0 +1,61 @@
+"""Inflation for navigation: a grey-scale max filter over a disk (MATLAB ``inflate``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
+
+from youbot_logs.errors import InputError
+
+_RADIUS_TOLERANCE = 1e-9
+
+
+def inflation_radius_cells(radius_m: float, cells_per_m: int) -> int:
+    """``ceil(radius_m * cells_per_m)``: the disk radius in cells.
+
+    The product is rounded to 9 decimals first so that binary noise does not add a cell
+    (``0.6 * 5 == 3.0000000000000004`` gives 3, not 4).
+    """
+    if not math.isfinite(radius_m) or radius_m < 0:
+        raise InputError(f"inflation radius {radius_m} m must be finite and non-negative")
+    if cells_per_m <= 0:
+        raise InputError(f"cells_per_m = {cells_per_m} must be positive")
+    x = radius_m * cells_per_m
+    return math.ceil(x - _RADIUS_TOLERANCE * max(1.0, x))
+
+
+def disk(radius_cells: int) -> NDArray[np.bool_]:
+    """Footprint ``(2r+1, 2r+1)``: cells whose centre lies within ``r`` cells of the centre."""
+    r = int(radius_cells)
+    d = np.arange(-r, r + 1)
+    return (d[:, None] ** 2 + d[None, :] ** 2) <= r * r
+
+
+def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
+    """Grey-scale dilation of a probability grid: each cell takes the maximum over the disk.
+
+    Higher probabilities spread by ``radius_cells`` (a cell ``(dx, dy)`` away is in the disk iff
+    ``dx**2 + dy**2 <= radius_cells**2``); cells outside the map contribute nothing. Returns a
+    new float64 array; ``radius_cells = 0`` is a copy.
+    """
+    p = np.asarray(prob, dtype=np.float64)
+    if p.ndim != 2:
+        raise InputError(f"inflate expects a 2-D probability grid, got shape {p.shape}")
+    if isinstance(radius_cells, bool) or not isinstance(radius_cells, int | np.integer):
+        raise InputError(f"inflation radius must be an integer number of cells: {radius_cells!r}")
+    if radius_cells < 0:
+        raise InputError(f"inflation radius {radius_cells} cells must be non-negative")
+    if np.isnan(p).any():
+        raise InputError("inflate: the probability grid contains NaN")
+    if radius_cells == 0 or p.size == 0:
+        return p.copy()
+    out: NDArray[np.float64] = ndimage.maximum_filter(
+        p, footprint=disk(int(radius_cells)), mode="constant", cval=-np.inf
+    )
+    return out
+
+
+__all__ = ["disk", "inflate", "inflation_radius_cells"]

@@ -1,0 +1,332 @@
+"""Compiled grid kernels (numba, cached): exact segment traversal and grid A*.
+
+Coordinates here are *continuous grid units*: ``g = gps_to_map(p) * cells_per_m``, so cell
+``(ix, iy)`` covers ``[ix, ix + 1) x [iy, iy + 1)`` and ``floor(g)`` is the cell of a point (the
+same floor as :meth:`GridSpec.gps_to_cell`). Arrays are indexed ``[iy, ix]``.
+
+The kernels are plain Python functions compiled with ``numba.njit(cache=True)`` at import time
+(lazily on first call); the typed wrappers in :mod:`.prm` and :mod:`.grid` are the public face.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+BoolGrid = NDArray[np.bool_]
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+def _cell_ok_py(free: BoolGrid, ix: int, iy: int) -> bool:
+    h, w = free.shape
+    return 0 <= ix < w and 0 <= iy < h and bool(free[iy, ix])
+
+
+_cell_ok: Callable[[BoolGrid, int, int], bool] = numba.njit(cache=True)(_cell_ok_py)
+
+
+def _segment_free_py(
+    free: BoolGrid, gx0: float, gy0: float, gx1: float, gy1: float, escape_t: float
+) -> bool:
+    """Supercover traversal (Amanatides-Woo, plus both side cells at an exact vertex crossing).
+
+    Every cell the closed segment touches must be free; cells outside the grid are not free.
+    ``escape_t >= 0``: the *leading* run of non-free cells entered at a segment parameter
+    ``t <= escape_t`` is ignored (a robot leaving the inflated margin it stands in); the first
+    free cell ends the run. ``escape_t < 0``: strict.
+    """
+    ix = math.floor(gx0)
+    iy = math.floor(gy0)
+    ex = math.floor(gx1)
+    ey = math.floor(gy1)
+    dx = gx1 - gx0
+    dy = gy1 - gy0
+    inf = math.inf
+    if dx > 0.0:
+        sx = 1
+        tdx = 1.0 / dx
+        tmx = (ix + 1.0 - gx0) * tdx
+    elif dx < 0.0:
+        sx = -1
+        tdx = -1.0 / dx
+        tmx = (gx0 - ix) * tdx
+    else:
+        sx = 0
+        tdx = inf
+        tmx = inf
+    if dy > 0.0:
+        sy = 1
+        tdy = 1.0 / dy
+        tmy = (iy + 1.0 - gy0) * tdy
+    elif dy < 0.0:
+        sy = -1
+        tdy = -1.0 / dy
+        tmy = (gy0 - iy) * tdy
+    else:
+        sy = 0
+        tdy = inf
+        tmy = inf
+    skipping = escape_t >= 0.0
+    t = 0.0
+    n_max = abs(ex - ix) + abs(ey - iy) + 3
+    for _ in range(n_max):
+        if _cell_ok(free, ix, iy):
+            skipping = False
+        elif not (skipping and t <= escape_t):
+            return False
+        if tmx > 1.0 and tmy > 1.0:
+            return True
+        if tmx < tmy:
+            t = tmx
+            ix += sx
+            tmx += tdx
+        elif tmy < tmx:
+            t = tmy
+            iy += sy
+            tmy += tdy
+        else:
+            # The segment passes exactly through a cell vertex: the two cells beside the
+            # vertex count as touched (no squeezing diagonally between two blocked cells).
+            t = tmx
+            for cx, cy in ((ix + sx, iy), (ix, iy + sy)):
+                if _cell_ok(free, cx, cy):
+                    skipping = False
+                elif not (skipping and t <= escape_t):
+                    return False
+            ix += sx
+            iy += sy
+            tmx += tdx
+            tmy += tdy
+    return True
+
+
+_segment_free: Callable[[BoolGrid, float, float, float, float, float], bool] = numba.njit(
+    cache=True
+)(_segment_free_py)
+
+
+def _segments_free_py(free: BoolGrid, a: F64, b: F64) -> BoolGrid:
+    """Strict :func:`_segment_free` for each row pair ``a[i] -> b[i]`` (grid units)."""
+    n = a.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        out[i] = _segment_free(free, a[i, 0], a[i, 1], b[i, 0], b[i, 1], -1.0)
+    return out
+
+
+_segments_free: Callable[[BoolGrid, F64, F64], BoolGrid] = numba.njit(cache=True)(_segments_free_py)
+
+
+def _roadmap_edges_py(free: BoolGrid, pts: F64, first_new: int, r2: float) -> I64:
+    """Edges ``(i, j)``, ``i < j``, ``j >= first_new``, ``|pi - pj|^2 <= r2``, segment free.
+
+    Row order is lexicographic in ``(i, j)``.
+    """
+    m = pts.shape[0]
+    out = np.empty((max(m * (m - first_new), 0), 2), dtype=np.int64)
+    k = 0
+    for i in range(m):
+        for j in range(max(i + 1, first_new), m):
+            dx = pts[j, 0] - pts[i, 0]
+            dy = pts[j, 1] - pts[i, 1]
+            if dx * dx + dy * dy > r2:
+                continue
+            if _segment_free(free, pts[i, 0], pts[i, 1], pts[j, 0], pts[j, 1], -1.0):
+                out[k, 0] = i
+                out[k, 1] = j
+                k += 1
+    return out[:k].copy()
+
+
+_roadmap_edges: Callable[[BoolGrid, F64, int, float], I64] = numba.njit(cache=True)(
+    _roadmap_edges_py
+)
+
+
+def _first_visible_py(free: BoolGrid, px: float, py: float, pts: F64, order: I64) -> int:
+    """The first node of ``order`` whose segment from ``(px, py)`` is free; -1 if none."""
+    for k in range(order.shape[0]):
+        i = order[k]
+        if _segment_free(free, px, py, pts[i, 0], pts[i, 1], -1.0):
+            return int(i)
+    return -1
+
+
+_first_visible: Callable[[BoolGrid, float, float, F64, I64], int] = numba.njit(cache=True)(
+    _first_visible_py
+)
+
+
+def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) -> I64:
+    """A* on a CSR graph with Euclidean edge costs and heuristic; the route start..goal.
+
+    The open list is a heap of ``(f, index)``: ties break on the smaller index. Empty when the
+    goal is unreachable.
+    """
+    n = pos.shape[0]
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    gx = pos[goal, 0]
+    gy = pos[goal, 1]
+    g[start] = 0.0
+    heap = [(math.hypot(pos[start, 0] - gx, pos[start, 1] - gy), start)]
+    found = False
+    while len(heap) > 0:
+        _, cur = heapq.heappop(heap)
+        if closed[cur]:
+            continue
+        if cur == goal:
+            found = True
+            break
+        closed[cur] = True
+        cx = pos[cur, 0]
+        cy = pos[cur, 1]
+        for e in range(indptr[cur], indptr[cur + 1]):
+            nb = indices[e]
+            if closed[nb]:
+                continue
+            ng = g[cur] + math.hypot(pos[nb, 0] - cx, pos[nb, 1] - cy)
+            if ng < g[nb]:
+                g[nb] = ng
+                parent[nb] = cur
+                heapq.heappush(heap, (ng + math.hypot(pos[nb, 0] - gx, pos[nb, 1] - gy), nb))
+    if not found:
+        return np.zeros(0, dtype=np.int64)
+    count = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    cur = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
+
+
+_graph_astar: Callable[[F64, I64, I64, int, int], I64] = numba.njit(cache=True)(_graph_astar_py)
+
+
+def _grid_astar_py(free: BoolGrid, sx: int, sy: int, gx: int, gy: int) -> I64:
+    """8-connected A* over free cells, octile heuristic, no corner cutting.
+
+    Returns the flat indices ``iy * w + ix`` from start to goal (empty when unreachable). The
+    open list is a heap of ``(f, index)``: ties break on the smaller flat index.
+    """
+    h, w = free.shape
+    n = h * w
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    start = sy * w + sx
+    goal = gy * w + gx
+    sq2 = math.sqrt(2.0)
+    ddx = np.array([1, -1, 0, 0, 1, 1, -1, -1])
+    ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
+    g[start] = 0.0
+    ax = abs(gx - sx)
+    ay = abs(gy - sy)
+    heap = [(float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay), start)]
+    found = False
+    while len(heap) > 0:
+        _, cur = heapq.heappop(heap)
+        if closed[cur]:
+            continue
+        if cur == goal:
+            found = True
+            break
+        closed[cur] = True
+        cx = cur % w
+        cy = cur // w
+        for k in range(8):
+            nx = cx + ddx[k]
+            ny = cy + ddy[k]
+            if not _cell_ok(free, nx, ny):
+                continue
+            diag = ddx[k] != 0 and ddy[k] != 0
+            if diag and not (free[cy, nx] and free[ny, cx]):
+                continue
+            ni = ny * w + nx
+            if closed[ni]:
+                continue
+            ng = g[cur] + (sq2 if diag else 1.0)
+            if ng < g[ni]:
+                g[ni] = ng
+                parent[ni] = cur
+                ax = abs(gx - nx)
+                ay = abs(gy - ny)
+                hh = float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay)
+                heapq.heappush(heap, (ng + hh, ni))
+    if not found:
+        return np.zeros(0, dtype=np.int64)
+    count = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    cur = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
+
+
+_grid_astar: Callable[[BoolGrid, int, int, int, int], I64] = numba.njit(cache=True)(_grid_astar_py)
+
+
+def segment_free_grid(free: BoolGrid, a: F64, b: F64, escape_t: float = -1.0) -> bool:
+    """Typed entry point: one segment in grid units (``free`` C-contiguous bool)."""
+    return bool(_segment_free(free, float(a[0]), float(a[1]), float(b[0]), float(b[1]), escape_t))
+
+
+def segments_free_grid(free: BoolGrid, a: F64, b: F64) -> BoolGrid:
+    """Typed entry point: many segments in grid units; ``a``, ``b`` of shape ``(N, 2)``."""
+    if a.shape[0] == 0:
+        return np.zeros(0, dtype=np.bool_)
+    out: Any = _segments_free(
+        free, np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    )
+    return np.asarray(out, dtype=np.bool_)
+
+
+def grid_astar(free: BoolGrid, start: tuple[int, int], goal: tuple[int, int]) -> I64:
+    """Typed entry point of the grid A* (cells ``(ix, iy)`` both free and inside)."""
+    out: Any = _grid_astar(free, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]))
+    return np.asarray(out, dtype=np.int64)
+
+
+def roadmap_edges(free: BoolGrid, pts: F64, first_new: int, radius: float) -> I64:
+    """Typed entry point of the edge builder (points in grid units, radius in grid units)."""
+    out: Any = _roadmap_edges(free, np.ascontiguousarray(pts), int(first_new), radius * radius)
+    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
+
+
+def first_visible(free: BoolGrid, p: F64, pts: F64, order: I64) -> int:
+    """Typed entry point: first node of ``order`` visible from ``p`` (grid units), -1 if none."""
+    out: Any = _first_visible(
+        free, float(p[0]), float(p[1]), np.ascontiguousarray(pts), np.ascontiguousarray(order)
+    )
+    return int(out)
+
+
+def graph_astar(pos: F64, edges: I64, start: int, goal: int) -> I64:
+    """Typed entry point: A* on undirected ``edges`` ``(E, 2)`` over ``pos`` ``(V, 2)``."""
+    n = pos.shape[0]
+    src = np.concatenate([edges[:, 0], edges[:, 1]])
+    dst = np.concatenate([edges[:, 1], edges[:, 0]])
+    order = np.argsort(src * n + dst, kind="stable")
+    indices = np.ascontiguousarray(dst[order], dtype=np.int64)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+    out: Any = _graph_astar(np.ascontiguousarray(pos), indptr, indices, int(start), int(goal))
+    return np.asarray(out, dtype=np.int64)

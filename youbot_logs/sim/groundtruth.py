@@ -1,0 +1,120 @@
+"""Ground-truth occupancy of a scene on a map grid (numpy and scipy only, no simulator).
+
+A cell is occupied when any obstacle overlaps its square with a positive area — so a 0.1 m wall
+is never lost between 0.2 m cell centres, and an obstacle that only touches a cell's edge does not
+mark it. Overlaps are computed analytically: box rectangles against the cell squares by index
+arithmetic, cylinder discs by the distance from the disc centre to each square. Tables count
+(the 0.174 m scan plane sees them). Arrays are indexed ``[iy, ix]``, row 0 = lowest y.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from youbot_logs.errors import InputError
+from youbot_logs.frames import GridSpec
+from youbot_logs.sim.scenes import Scene
+
+Mask = NDArray[np.bool_]
+
+OVERLAP_EPS = 1e-6
+"""Overlaps thinner than this (m) do not count: edges that coincide up to rounding only touch."""
+
+
+def ground_truth(scene: Scene, spec: GridSpec) -> Mask:
+    """Occupied cells (True) of ``scene`` on the grid ``spec``, shape ``spec.shape``."""
+    n = spec.cells
+    cx0, cy0 = spec.corner
+    cpm = float(spec.cells_per_m)
+    occ = np.zeros((n, n), dtype=np.bool_)
+    if scene.boxes:
+        b = np.asarray(scene.boxes, dtype=np.float64)
+        x0 = b[:, 0] - b[:, 2] / 2.0
+        x1 = b[:, 0] + b[:, 2] / 2.0
+        y0 = b[:, 1] - b[:, 3] / 2.0
+        y1 = b[:, 1] + b[:, 3] / 2.0
+        ix0, ix1 = _index_range(x0, x1, cx0, cpm)
+        iy0, iy1 = _index_range(y0, y1, cy0, cpm)
+        occ |= _paint_rectangles(n, ix0, ix1, iy0, iy1)
+    for cx, cy, r, _height in scene.cylinders:
+        _paint_disc(occ, cx, cy, r, cx0, cy0, cpm)
+    return occ
+
+
+def reachable_free(occupied: Mask, start_cell: tuple[int, int]) -> Mask:
+    """Free cells 4-connected to ``start_cell = (ix, iy)`` through free cells.
+
+    Empty when the start cell is occupied; :class:`InputError` when it lies outside the grid.
+    """
+    occ = np.asarray(occupied, dtype=np.bool_)
+    if occ.ndim != 2:
+        raise InputError(f"occupied must be a 2-D array, got shape {occ.shape}")
+    ix, iy = int(start_cell[0]), int(start_cell[1])
+    rows, cols = occ.shape
+    if not (0 <= ix < cols and 0 <= iy < rows):
+        raise InputError(f"start cell {(ix, iy)} lies outside the {cols} x {rows} grid")
+    if occ[iy, ix]:
+        return np.zeros_like(occ)
+    labels, _count = ndimage.label(~occ)  # default structure: 4-connectivity
+    out: Mask = labels == labels[iy, ix]
+    return out
+
+
+def _index_range(
+    lo: NDArray[np.float64], hi: NDArray[np.float64], corner: float, cpm: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """First and last (inclusive) cell indices whose interval overlaps ``[lo, hi]`` by > eps."""
+    first = np.floor((lo + OVERLAP_EPS - corner) * cpm).astype(np.int64)
+    last = np.ceil((hi - OVERLAP_EPS - corner) * cpm).astype(np.int64) - 1
+    return first, last
+
+
+def _paint_rectangles(
+    n: int,
+    ix0: NDArray[np.int64],
+    ix1: NDArray[np.int64],
+    iy0: NDArray[np.int64],
+    iy1: NDArray[np.int64],
+) -> Mask:
+    """Union of inclusive index rectangles, clipped to ``n x n``, via a 2-D difference array."""
+    ix0, iy0 = np.maximum(ix0, 0), np.maximum(iy0, 0)
+    ix1, iy1 = np.minimum(ix1, n - 1), np.minimum(iy1, n - 1)
+    keep = (ix0 <= ix1) & (iy0 <= iy1)
+    ix0, ix1, iy0, iy1 = ix0[keep], ix1[keep], iy0[keep], iy1[keep]
+    diff = np.zeros((n + 1, n + 1), dtype=np.int64)
+    np.add.at(diff, (iy0, ix0), 1)
+    np.add.at(diff, (iy0, ix1 + 1), -1)
+    np.add.at(diff, (iy1 + 1, ix0), -1)
+    np.add.at(diff, (iy1 + 1, ix1 + 1), 1)
+    count = diff.cumsum(axis=0).cumsum(axis=1)
+    out: Mask = count[:n, :n] > 0
+    return out
+
+
+def _paint_disc(
+    occ: Mask, cx: float, cy: float, r: float, corner_x: float, corner_y: float, cpm: float
+) -> None:
+    """Mark the cells whose square overlaps the disc (distance from centre to square < r)."""
+    n = occ.shape[0]
+    ix0 = max(math.floor((cx - r - corner_x) * cpm), 0)
+    ix1 = min(math.ceil((cx + r - corner_x) * cpm) - 1, n - 1)
+    iy0 = max(math.floor((cy - r - corner_y) * cpm), 0)
+    iy1 = min(math.ceil((cy + r - corner_y) * cpm) - 1, n - 1)
+    if ix0 > ix1 or iy0 > iy1:
+        return
+    res = 1.0 / cpm
+    xs = np.arange(ix0, ix1 + 1, dtype=np.float64)
+    ys = np.arange(iy0, iy1 + 1, dtype=np.float64)
+    # Nearest point of each cell square to the disc centre, per axis.
+    left, bottom = corner_x + xs * res, corner_y + ys * res
+    dx = np.clip(cx, left, left + res) - cx
+    dy = np.clip(cy, bottom, bottom + res) - cy
+    inside = dx[np.newaxis, :] ** 2 + dy[:, np.newaxis] ** 2 < (r - OVERLAP_EPS) ** 2
+    occ[iy0 : iy1 + 1, ix0 : ix1 + 1] |= inside
+
+
+__all__ = ["OVERLAP_EPS", "ground_truth", "reachable_free"]

@@ -1,0 +1,401 @@
+"""The pybullet world: a kinematic youBot, a Hokuyo and an exact GPS in a static scene.
+
+The only module of the project that imports pybullet. Each :class:`World` owns a DIRECT client
+(``physicsClientId`` is passed to every call; the global default client is never used) and builds
+it from a :class:`~youbot_logs.sim.scenes.Scene` in a fixed order — scene boxes, scene cylinders,
+then the robot — so worlds built from equal scenes are bit-identical across processes.
+
+* **Base**: moved kinematically. :meth:`World.drive` limits the commanded body twist
+  (``cfg.robot``), integrates it over ``cfg.sim.dt`` (exact SE(2) arc) and checks the new pose
+  for collisions (reset pose, ``performCollisionDetection``, ``getContactPoints``; the base has a
+  mass so pybullet reports its contacts with the static obstacles). A move that would collide is
+  rejected: the pose stays, the velocity drops to zero and the result says ``collided``. The
+  simulation is never stepped, so nothing sinks or drifts.
+* **Hokuyo**: one ``rayTestBatch`` per scan from the base centre in the scan plane; the robot is
+  outside the rays' collision filter mask, so it is never hit.
+* **GPS**: the exact pose, plus optional Gaussian noise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import weakref
+from collections.abc import Iterator
+from importlib import resources
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs.config import Config
+from youbot_logs.errors import InputError, SceneError
+from youbot_logs.frames import wrap_angle, yaw_to_quaternion
+from youbot_logs.sim.geometry import scene_meshes
+from youbot_logs.sim.kinematics import DriveResult, Pose, Twist, integrate, limit_twist
+from youbot_logs.sim.kinematics import trs_to_twist as _trs_to_twist
+from youbot_logs.sim.scenes import Scene
+from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence the C-level stderr (pybullet prints its build time when imported)."""
+    try:
+        fd = os.dup(2)
+    except OSError:  # pragma: no cover - no stderr at all
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(fd, 2)
+    finally:
+        os.close(fd)
+
+
+with _quiet_stderr():
+    import pybullet as p
+
+BASE_LENGTH = 0.57
+BASE_WIDTH = 0.36
+BASE_HEIGHT = 0.10
+BASE_Z = 0.096
+"""Height of the base centre above the floor (the URDF's link origin), m."""
+RAY_THREADS = 2
+"""Threads of ``rayTestBatch``: rays are independent, so the result does not depend on it."""
+RAY_GROUP = 1
+"""Collision filter group of pybullet's ray tests (Bullet's default filter)."""
+ROBOT_GROUP = 2
+RAY_TARGET_GROUP = 4
+"""The obstacles' triangle meshes: seen by rays only."""
+COLLIDER_GROUP = 8
+"""The obstacles' primitives (boxes, cylinders): collide with the robot only."""
+MAX_STEP_M = 0.05
+"""A drive step longer than this (or turning more than MAX_STEP_RAD) is checked in sub-steps."""
+MAX_STEP_RAD = 0.1
+URDF_NAME = "youbot.urdf"
+
+
+def urdf_path() -> str:
+    """Path of the project's youBot URDF (package data)."""
+    return str(resources.files("youbot_logs.sim").joinpath("data", URDF_NAME))
+
+
+class World:
+    """A simulated youBot in ``scene``; call :meth:`close` (or use ``with``) when done."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        cfg: Config | None = None,
+        noise_rng: np.random.Generator | None = None,
+    ) -> None:
+        self.scene = scene
+        self.cfg = Config() if cfg is None else cfg
+        self.noise_rng = noise_rng
+        self.dt = float(self.cfg.sim.dt)
+        self.steps = 0
+        """Control periods elapsed (``drive`` calls); sim time is ``steps * dt``."""
+        cid = int(p.connect(p.DIRECT))
+        if cid < 0:
+            raise RuntimeError("pybullet: cannot open a DIRECT physics client")
+        self._cid = cid
+        self._finalizer = weakref.finalize(self, _disconnect, cid)
+        try:
+            self.obstacle_ids, self.mesh_ids = self._build_obstacles()
+            """Collision primitives of the scene's boxes then cylinders; ray-test meshes."""
+            self.robot_id = self._build_robot()
+        except BaseException:
+            self.close()
+            raise
+        self._obstacles = frozenset(self.obstacle_ids)
+        sensor = self.cfg.sensor
+        self._angles = scan_angles(sensor)
+        self._range = float(sensor.range_m)
+        self._height = float(sensor.height_m)
+        self._pose: Pose = (
+            float(scene.start[0]),
+            float(scene.start[1]),
+            wrap_angle(float(scene.start[2])),
+        )
+        self._twist: Twist = (0.0, 0.0, 0.0)
+        if self._collides(self._pose):
+            self.close()
+            raise SceneError(f"scene {scene.name!r}: the start pose {scene.start} collides")
+
+    # -- lifecycle -----------------------------------------------------------------------------
+
+    @property
+    def client_id(self) -> int:
+        """The pybullet client id of this world (for read-only inspection)."""
+        return self._cid
+
+    @property
+    def closed(self) -> bool:
+        return not self._finalizer.alive
+
+    def close(self) -> None:
+        """Disconnect the pybullet client (idempotent)."""
+        self._finalizer()
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- state ---------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Sim time, s: ``steps * dt``."""
+        return self.steps * self.dt
+
+    def pose(self) -> Pose:
+        """The exact pose ``(x, y, yaw)`` (world frame, REP-103, yaw in ``[-pi, pi)``)."""
+        return self._pose
+
+    def velocity(self) -> Twist:
+        """The current body twist ``(forward, lateral, yaw_rate)``."""
+        return self._twist
+
+    def gps(self, rng: np.random.Generator | None = None) -> Pose:
+        """The GPS reading: the exact pose, plus noise when ``cfg.gps`` asks for it.
+
+        Noise comes from ``rng`` if given, else the world's ``noise_rng``.
+        """
+        g = self.cfg.gps
+        if g.noise_xy == 0.0 and g.noise_yaw == 0.0:
+            return self._pose
+        return gps_noise(self._pose, g, self._rng(rng, "gps.noise_xy / gps.noise_yaw"))
+
+    def set_pose(self, pose: tuple[float, float, float]) -> bool:
+        """Teleport the base to ``pose`` (velocity zeroed) if it is collision-free.
+
+        Returns False, and leaves the pose unchanged, when the base would collide there.
+        """
+        x, y, yaw = (float(v) for v in pose)
+        _check_finite((x, y, yaw), "set_pose")
+        target = (x, y, wrap_angle(yaw))
+        if self._collides(target):
+            self._place(self._pose)
+            return False
+        self._pose = target
+        self._twist = (0.0, 0.0, 0.0)
+        return True
+
+    def in_collision(self, pose: tuple[float, float, float] | None = None) -> bool:
+        """Whether the base at ``pose`` (default: the current pose) penetrates an obstacle."""
+        target = self._pose if pose is None else (float(pose[0]), float(pose[1]), float(pose[2]))
+        hit = self._collides(target)
+        self._place(self._pose)
+        return hit
+
+    # -- actuation -----------------------------------------------------------------------------
+
+    def drive(self, forward: float, lateral: float, yaw_rate: float) -> DriveResult:
+        """One control period with the body twist command (REP-103 body axes, m/s and rad/s).
+
+        The twist is limited (``cfg.robot``: speed, yaw rate, accelerations), integrated over
+        ``dt`` and collision-checked; a colliding move is rejected (pose unchanged, velocity
+        zeroed, ``collided`` True).
+        """
+        command = (float(forward), float(lateral), float(yaw_rate))
+        _check_finite(command, "drive")
+        twist = limit_twist(command, self._twist, self.cfg.robot, self.dt)
+        self.steps += 1
+        start = self._pose
+        # Sub-steps only when a step is long enough to jump over a thin obstacle.
+        dist = math.hypot(twist[0], twist[1]) * self.dt
+        turn = abs(twist[2]) * self.dt
+        n = max(1, math.ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))
+        pose = start
+        for k in range(1, n + 1):
+            pose = integrate(start, twist, self.dt * k / n)
+            if self._collides(pose):
+                self._place(start)
+                self._twist = (0.0, 0.0, 0.0)
+                return DriveResult(collided=True, pose=start, velocity=self._twist)
+        self._pose = pose
+        self._twist = twist
+        return DriveResult(collided=False, pose=pose, velocity=twist)
+
+    def youbot_drive(self, forwBackVel: float, leftRightVel: float, rotVel: float) -> DriveResult:
+        """TRS-compatible drive call with the original V-REP signs.
+
+        ``drive(forward=-forwBackVel, lateral=-leftRightVel, yaw_rate=-rotVel)``: in V-REP the
+        youBot's forward axis is its local -y and the motors are reversed, so ``forwBackVel < 0``
+        drives forward, ``leftRightVel > 0`` drives right and ``rotVel > 0`` turns clockwise.
+        """
+        return self.drive(*_trs_to_twist(forwBackVel, leftRightVel, rotVel))
+
+    # -- sensing -------------------------------------------------------------------------------
+
+    def scan(self, rng: np.random.Generator | None = None) -> Scan:
+        """One Hokuyo scan from the current pose (one ``rayTestBatch``).
+
+        Range noise (``cfg.sensor.noise``) comes from ``rng`` if given, else ``noise_rng``.
+        """
+        x, y, yaw = self._pose
+        angles = self._angles
+        world = angles + yaw
+        n = angles.size
+        h, r = self._height, self._range
+        starts = np.empty((n, 3), dtype=np.float64)
+        starts[:, 0] = x
+        starts[:, 1] = y
+        starts[:, 2] = h
+        ends = np.empty((n, 3), dtype=np.float64)
+        ends[:, 0] = x + r * np.cos(world)
+        ends[:, 1] = y + r * np.sin(world)
+        ends[:, 2] = h
+        hits = p.rayTestBatch(
+            starts,
+            ends,
+            numThreads=RAY_THREADS,
+            collisionFilterMask=RAY_TARGET_GROUP,
+            physicsClientId=self._cid,
+        )
+        ids, _links, fractions, *_ = zip(*hits, strict=True)
+        body = np.asarray(ids, dtype=np.int64)
+        frac = np.asarray(fractions, dtype=np.float64)
+        hit = body >= 0
+        if np.any(body == self.robot_id):  # pragma: no cover - excluded by the filter mask
+            raise RuntimeError("the Hokuyo hit the robot itself")
+        ranges = np.where(hit, frac * r, np.inf)
+        if self.cfg.sensor.noise:
+            ranges = range_noise(ranges, r, self._rng(rng, "sensor.noise"))
+        return make_scan(ranges, angles, np.cos(angles), np.sin(angles), r)
+
+    def raw_ray_hits(self, starts: NDArray[np.float64], ends: NDArray[np.float64]) -> Any:
+        """``rayTestBatch`` of arbitrary rays against the obstacles (diagnostics and tests)."""
+        return p.rayTestBatch(
+            np.asarray(starts, dtype=np.float64),
+            np.asarray(ends, dtype=np.float64),
+            numThreads=RAY_THREADS,
+            collisionFilterMask=RAY_TARGET_GROUP,
+            physicsClientId=self._cid,
+        )
+
+    # -- internals -----------------------------------------------------------------------------
+
+    def _rng(self, rng: np.random.Generator | None, what: str) -> np.random.Generator:
+        chosen = rng if rng is not None else self.noise_rng
+        if chosen is None:
+            raise ValueError(f"{what} is on but no noise generator was given to the World")
+        return chosen
+
+    def _build_obstacles(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """Collision primitives (boxes, then cylinders) and ray meshes, in scene order."""
+        cid = self._cid
+        colliders: list[int] = []
+        for cx, cy, sx, sy, height in self.scene.boxes:
+            shape = p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[sx / 2.0, sy / 2.0, height / 2.0], physicsClientId=cid
+            )
+            colliders.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
+        for cx, cy, radius, height in self.scene.cylinders:
+            shape = p.createCollisionShape(
+                p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=cid
+            )
+            colliders.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
+        for body in colliders:
+            p.setCollisionFilterGroupMask(
+                body, -1, COLLIDER_GROUP, ROBOT_GROUP, physicsClientId=cid
+            )
+        meshes: list[int] = []
+        for verts, faces in scene_meshes(self.scene.boxes, self.scene.cylinders):
+            shape = p.createCollisionShape(
+                p.GEOM_MESH,
+                vertices=verts.tolist(),
+                indices=faces.reshape(-1).tolist(),
+                physicsClientId=cid,
+            )
+            if shape < 0:
+                raise RuntimeError("pybullet: cannot create an obstacle mesh")
+            body = _static_body(cid, shape, [0.0, 0.0, 0.0])
+            p.setCollisionFilterGroupMask(
+                body, -1, RAY_TARGET_GROUP, RAY_GROUP, physicsClientId=cid
+            )
+            meshes.append(body)
+        return tuple(colliders), tuple(meshes)
+
+    def _build_robot(self) -> int:
+        cid = self._cid
+        x, y, yaw = self.scene.start
+        robot = self.cfg.robot
+        if robot.length == BASE_LENGTH and robot.width == BASE_WIDTH:
+            body = p.loadURDF(
+                urdf_path(),
+                basePosition=[x, y, BASE_Z],
+                baseOrientation=yaw_to_quaternion(yaw),
+                useFixedBase=False,
+                physicsClientId=cid,
+            )
+        else:
+            # A base of another size than the URDF's: the same box, built from the config.
+            shape = p.createCollisionShape(
+                p.GEOM_BOX,
+                halfExtents=[robot.length / 2.0, robot.width / 2.0, BASE_HEIGHT / 2.0],
+                physicsClientId=cid,
+            )
+            body = p.createMultiBody(
+                baseMass=20.0,
+                baseCollisionShapeIndex=shape,
+                basePosition=[x, y, BASE_Z],
+                baseOrientation=yaw_to_quaternion(yaw),
+                physicsClientId=cid,
+            )
+        if body < 0:
+            raise RuntimeError(f"pybullet: cannot load the youBot ({urdf_path()})")
+        p.setCollisionFilterGroupMask(body, -1, ROBOT_GROUP, COLLIDER_GROUP, physicsClientId=cid)
+        return int(body)
+
+    def _place(self, pose: Pose) -> None:
+        p.resetBasePositionAndOrientation(
+            self.robot_id,
+            [pose[0], pose[1], BASE_Z],
+            yaw_to_quaternion(pose[2]),
+            physicsClientId=self._cid,
+        )
+
+    def _collides(self, pose: Pose) -> bool:
+        """Place the base at ``pose`` and report whether it penetrates an obstacle."""
+        self._place(pose)
+        cid = self._cid
+        p.performCollisionDetection(physicsClientId=cid)
+        robot = self.robot_id
+        for c in p.getContactPoints(bodyA=robot, physicsClientId=cid):
+            other = c[2] if c[1] == robot else c[1]
+            if other in self._obstacles and c[8] < 0.0:
+                return True
+        return False
+
+
+def _static_body(cid: int, shape: int, position: list[float]) -> int:
+    return int(
+        p.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=shape,
+            basePosition=position,
+            physicsClientId=cid,
+        )
+    )
+
+
+def _disconnect(cid: int) -> None:
+    with contextlib.suppress(Exception):
+        p.disconnect(physicsClientId=cid)
+
+
+def _check_finite(values: tuple[float, ...], where: str) -> None:
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"{where}: non-finite value in {values}")
+
+
+__all__ = ["BASE_Z", "RAY_THREADS", "DriveResult", "Scan", "World", "urdf_path"]
