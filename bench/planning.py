@@ -3,8 +3,9 @@
 The free mask is the TRS house of DESIGN.md section 3 (outer walls, inner walls with 2 m gaps,
 three tables) rasterized on the seed's 50 m x 50 m, 5 cells/m grid centred at the start pose,
 inflated by the robot radius (disk of ceil(0.35 * 5) = 2 cells, as the mapping package does),
-restricted to the free space reachable from the start. Two query sets, drawn once from a fixed
-seed: *short* (start and goal 3-4 m apart in a straight line, like the seed's exploration targets,
+restricted to the free space reachable from the start. ``prm50_1try`` is the seed's PRM without
+its retry loop (MATLAB's bare ``findpath``). Two query sets, drawn once from a fixed seed:
+*short* (start and goal 3-4 m apart in a straight line, like the seed's exploration targets,
 often through a doorway) and *any* (two uniform reachable cells). Each PRM query gets its own
 generator. Times are wall-clock per plan after a warm-up (numba kernels compiled and cached).
 
@@ -134,6 +135,14 @@ def main(argv: list[str] | None = None) -> int:
     planners: dict[str, Planner] = {
         "prm50": lambda s, g, k: plan_prm(
             free, spec, s, g, base, np.random.default_rng([args.seed, 50, k])
+        ),
+        "prm50_1try": lambda s, g, k: plan_prm(
+            free,
+            spec,
+            s,
+            g,
+            PlannerConfig(max_retries=0),
+            np.random.default_rng([args.seed, 50, k]),
         ),
         "prm200": lambda s, g, k: plan_prm(
             free,

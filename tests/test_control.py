@@ -149,16 +149,16 @@ def test_follower_pops_and_reports() -> None:
     f = WaypointFollower(path, CFG)
     assert f.remaining == 3 and f.target == (1.0, 0.0)  # path[0] is where the robot stands
     s = f.update((0.0, 0.0, 0.0))
-    assert (s.popped, s.remaining, s.goal_reached, s.nearly_empty) == (0, 3, False, False)
+    assert (len(s.popped), s.remaining, s.goal_reached, s.nearly_empty) == (0, 3, False, False)
     s = f.update((0.8, 0.1, 0.0))  # 0.22 m from (1, 0): within 0.25
-    assert (s.popped, s.remaining, s.nearly_empty) == (1, 2, False)
+    assert (len(s.popped), s.remaining, s.nearly_empty) == (1, 2, False)
     s = f.update((1.9, 0.0, 0.0))
-    assert (s.popped, s.remaining, s.goal_reached, s.nearly_empty) == (1, 1, False, True)
+    assert (len(s.popped), s.remaining, s.goal_reached, s.nearly_empty) == (1, 1, False, True)
     s = f.update((2.5, 0.0, 0.0))  # no pop: not reported again
-    assert (s.popped, s.nearly_empty) == (0, False)
+    assert (len(s.popped), s.nearly_empty) == (0, False)
     s = f.update((3.1, 0.0, 0.0))
-    assert (s.popped, s.remaining, s.goal_reached, s.nearly_empty) == (1, 0, True, True)
-    assert f.target is None
+    assert (len(s.popped), s.remaining, s.goal_reached, s.nearly_empty) == (1, 0, True, True)
+    assert f.target is None and f.current == (3.0, 0.0)
     c = f.command((3.1, 0.0, 0.0))
     assert (c.forward, c.lateral, c.yaw_rate) == (0.0, 0.0, 0.0)
 
@@ -167,8 +167,15 @@ def test_follower_pops_several_at_once_and_replan_remaining() -> None:
     path = np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [2.0, 0.0], [4.0, 0.0], [6.0, 0.0]])
     f = WaypointFollower(path, ControlConfig(replan_remaining=3))
     s = f.update((0.0, 0.0, 0.0))
-    assert (s.popped, s.remaining, s.nearly_empty) == (2, 3, True)
+    assert (len(s.popped), s.remaining, s.nearly_empty) == (2, 3, True)
+    assert s.popped == ((0.1, 0.0), (0.2, 0.0))
+    assert f.current == (2.0, 0.0) == f.target
     np.testing.assert_array_equal(f.path(), [[0.2, 0.0], [2.0, 0.0], [4.0, 0.0], [6.0, 0.0]])
+    np.testing.assert_array_equal(f.remaining_path((0.0, 0.0, 0.0)), f.path())
+    assert f.speed_limit((0.0, 0.0, 0.0)) == CFG.speed
+    assert f.remaining_length((5.5, 0.0, 0.0)) == pytest.approx(7.5)  # back to (2, 0) first
+    last = WaypointFollower(np.array([[0.0, 0.0], [6.0, 0.0]]), CFG)
+    assert last.speed_limit((5.5, 0.0, 0.0)) == pytest.approx(0.5 * CFG.speed)
 
 
 def test_follower_blocked() -> None:

@@ -27,8 +27,8 @@ from youbot_logs.planning import DEFAULT_SNAP_RADIUS, segment_free
 class FollowerStatus:
     """What one :meth:`WaypointFollower.update` did and what the caller should do next."""
 
-    popped: int
-    """Waypoints popped by this update."""
+    popped: tuple[tuple[float, float], ...]
+    """The waypoints this update popped, in order (empty: none)."""
     remaining: int
     """Waypoints left in the FIFO (the current target included)."""
     goal_reached: bool
@@ -78,26 +78,38 @@ class WaypointFollower:
         """The FIFO front (the current intermediate target); None once the goal is reached."""
         return self._fifo[0] if self._fifo else None
 
+    @property
+    def current(self) -> tuple[float, float]:
+        """The FIFO front the body velocity points at; the goal once the FIFO is empty."""
+        return self._fifo[0] if self._fifo else self.goal
+
     def path(self) -> F64:
         """The remaining path: the last waypoint passed, then the FIFO."""
         return np.array([self._prev, *self._fifo], dtype=np.float64)
 
+    def remaining_path(self, pose: ArrayLike | None = None) -> F64:
+        """The path pure pursuit follows: :meth:`path` (the planned legs, not a leg from the
+        robot; ``pose`` is accepted for symmetry with :meth:`speed_limit` and not used)."""
+        if pose is not None:
+            check_pose(pose)
+        return self.path()
+
     def update(self, pose: ArrayLike) -> FollowerStatus:
         """Pop every leading waypoint within ``cfg.waypoint_radius`` of the robot."""
         x, y, _ = check_pose(pose)
-        popped = 0
+        popped: list[tuple[float, float]] = []
         while self._fifo:
             fx, fy = self._fifo[0]
             if math.hypot(fx - x, fy - y) > self.cfg.waypoint_radius:
                 break
             self._prev = self._fifo.popleft()
-            popped += 1
+            popped.append(self._prev)
         left = len(self._fifo)
         return FollowerStatus(
-            popped=popped,
+            popped=tuple(popped),
             remaining=left,
             goal_reached=left == 0,
-            nearly_empty=popped > 0 and left <= self.cfg.replan_remaining,
+            nearly_empty=bool(popped) and left <= self.cfg.replan_remaining,
         )
 
     def remaining_length(self, pose: ArrayLike) -> float:
@@ -108,6 +120,10 @@ class WaypointFollower:
         pts = np.array([(x, y), *self._fifo], dtype=np.float64)
         return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
 
+    def speed_limit(self, pose: ArrayLike) -> float:
+        """:func:`approach_speed` of ``cfg.speed`` on the remaining length (slow near the goal)."""
+        return approach_speed(self.cfg.speed, self.remaining_length(pose), self.cfg)
+
     def command(self, pose: ArrayLike) -> Command:
         """Pure pursuit on :meth:`path` for the yaw rate, the seed's omni composition toward the
         FIFO front, and :func:`approach_speed` on the remaining length. Goal reached: zeros."""
@@ -115,7 +131,7 @@ class WaypointFollower:
         if not self._fifo:
             return Command(0.0, 0.0, 0.0, self.goal, self.goal)
         v, omega, look = pure_pursuit((x, y, yaw), self.path(), self.cfg)
-        v = approach_speed(v, self.remaining_length((x, y, yaw)), self.cfg)
+        v = min(v, self.speed_limit((x, y, yaw)))
         front = self._fifo[0]
         fwd, lat, yaw_rate = omni_command((x, y, yaw), front, v, omega)
         return Command(fwd, lat, yaw_rate, front, look)
