@@ -18,6 +18,16 @@ if TYPE_CHECKING:
     from youbot_logs.sim.world import World
 
 
+def pybullet_version() -> str:
+    """The installed pybullet distribution's version (without importing pybullet)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("pybullet")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def __getattr__(name: str) -> Any:
     if name == "World":
         from youbot_logs.sim.world import World
@@ -34,5 +44,6 @@ __all__ = [
     "ground_truth",
     "house_scene",
     "load_scene",
+    "pybullet_version",
     "reachable_free",
 ]

@@ -3,7 +3,9 @@
 Bullet ray-casts a static triangle mesh exactly and about twice as fast as a box primitive, and a
 finely faceted prism is both faster and closer to a cylinder than Bullet's cylinder primitive
 (ray error 2 mm; a 128-sided inscribed prism: 0.3 mm at most). So the world ray-casts meshes and
-collision-checks primitives.
+collision-checks primitives, each in its own pybullet client: ``rayTestBatch`` still ray-casts
+bodies outside its collision filter mask (measured), so primitives in the ray client would cost
+as much as if they were hit.
 """
 
 from __future__ import annotations
@@ -93,21 +95,25 @@ def cylinder_mesh(
     return np.concatenate(verts), np.concatenate(faces)
 
 
-def scene_meshes(
-    boxes: tuple[Box, ...], cylinders: tuple[Cylinder, ...], max_vertices: int = 65536
-) -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:
-    """The obstacles as a few triangle meshes of at most ``max_vertices`` vertices each.
+Mesh = tuple[NDArray[np.float64], NDArray[np.int64], tuple[float, float]]
+"""``(vertices (V, 3), triangles (T, 3), (x, y))``: a mesh in local coordinates and where its
+local origin stands (on the floor) in the world."""
 
-    Boxes first, then cylinders, in scene order (the world is built from these in this order).
+
+def obstacle_meshes(boxes: tuple[Box, ...], cylinders: tuple[Cylinder, ...]) -> list[Mesh]:
+    """One closed triangle mesh per obstacle, boxes then cylinders, centred on the obstacle.
+
+    Separate small meshes ray-cast faster in Bullet than one merged mesh (measured on the TRS
+    house: about 0.8 ms against 1.5 ms for 684 rays).
     """
-    out: list[tuple[NDArray[np.float64], NDArray[np.int64]]] = []
-    per_box = max(1, max_vertices // 8)
-    for s in range(0, len(boxes), per_box):
-        out.append(box_mesh(boxes[s : s + per_box]))
-    per_cyl = max(1, max_vertices // (2 * CYLINDER_SEGMENTS + 2))
-    for s in range(0, len(cylinders), per_cyl):
-        out.append(cylinder_mesh(cylinders[s : s + per_cyl]))
+    out: list[Mesh] = []
+    for cx, cy, sx, sy, h in boxes:
+        verts, faces = box_mesh(((0.0, 0.0, sx, sy, h),))
+        out.append((verts, faces, (cx, cy)))
+    for cx, cy, r, h in cylinders:
+        verts, faces = cylinder_mesh(((0.0, 0.0, r, h),))
+        out.append((verts, faces, (cx, cy)))
     return out
 
 
-__all__ = ["CYLINDER_SEGMENTS", "box_mesh", "cylinder_mesh", "scene_meshes"]
+__all__ = ["CYLINDER_SEGMENTS", "Mesh", "box_mesh", "cylinder_mesh", "obstacle_meshes"]

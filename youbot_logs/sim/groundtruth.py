@@ -85,7 +85,7 @@ def _paint_rectangles(
     ix1, iy1 = np.minimum(ix1, n - 1), np.minimum(iy1, n - 1)
     keep = (ix0 <= ix1) & (iy0 <= iy1)
     ix0, ix1, iy0, iy1 = ix0[keep], ix1[keep], iy0[keep], iy1[keep]
-    diff = np.zeros((n + 1, n + 1), dtype=np.int64)
+    diff = np.zeros((n + 1, n + 1), dtype=np.int32)
     np.add.at(diff, (iy0, ix0), 1)
     np.add.at(diff, (iy0, ix1 + 1), -1)
     np.add.at(diff, (iy1 + 1, ix0), -1)

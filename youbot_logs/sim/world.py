@@ -1,18 +1,21 @@
 """The pybullet world: a kinematic youBot, a Hokuyo and an exact GPS in a static scene.
 
-The only module of the project that imports pybullet. Each :class:`World` owns a DIRECT client
-(``physicsClientId`` is passed to every call; the global default client is never used) and builds
-it from a :class:`~youbot_logs.sim.scenes.Scene` in a fixed order — scene boxes, scene cylinders,
-then the robot — so worlds built from equal scenes are bit-identical across processes.
+The only module of the project that imports pybullet. A :class:`World` owns two DIRECT clients
+(``physicsClientId`` is passed to every call; the global default client is never used), both
+built from a :class:`~youbot_logs.sim.scenes.Scene` in a fixed order (scene boxes, then
+cylinders, then the robot), so worlds built from equal scenes are bit-identical across processes:
 
-* **Base**: moved kinematically. :meth:`World.drive` limits the commanded body twist
-  (``cfg.robot``), integrates it over ``cfg.sim.dt`` (exact SE(2) arc) and checks the new pose
-  for collisions (reset pose, ``performCollisionDetection``, ``getContactPoints``; the base has a
-  mass so pybullet reports its contacts with the static obstacles). A move that would collide is
-  rejected: the pose stays, the velocity drops to zero and the result says ``collided``. The
-  simulation is never stepped, so nothing sinks or drifts.
-* **Hokuyo**: one ``rayTestBatch`` per scan from the base centre in the scan plane; the robot is
-  outside the rays' collision filter mask, so it is never hit.
+* the **contact client** holds the obstacles as primitives (boxes, cylinders) and the youBot
+  (``data/youbot.urdf``). The base is moved kinematically: :meth:`World.drive` limits the
+  commanded body twist (``cfg.robot``), integrates it over ``cfg.sim.dt`` (exact SE(2) arc) and
+  checks the new pose (reset pose, ``performCollisionDetection``, ``getContactPoints``; the base
+  has a mass, because pybullet reports no contacts between a mass-0 body and static ones). A move
+  that would penetrate an obstacle is rejected: the pose stays, the velocity drops to zero and the
+  result says ``collided``. The simulation is never stepped, so nothing sinks or drifts.
+* the **ray client** holds the same obstacles as closed triangle meshes and nothing else: one
+  ``rayTestBatch`` per scan from the base centre in the scan plane. Bullet ray-casts a triangle
+  mesh exactly (a box face to the last bit; a cylinder as a 128-sided inscribed prism, within
+  0.3 mm) and faster than its primitives, and the robot is not in that client, so it is never hit.
 * **GPS**: the exact pose, plus optional Gaussian noise.
 """
 
@@ -32,7 +35,7 @@ from numpy.typing import NDArray
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.frames import wrap_angle, yaw_to_quaternion
-from youbot_logs.sim.geometry import scene_meshes
+from youbot_logs.sim.geometry import obstacle_meshes
 from youbot_logs.sim.kinematics import DriveResult, Pose, Twist, integrate, limit_twist
 from youbot_logs.sim.kinematics import trs_to_twist as _trs_to_twist
 from youbot_logs.sim.scenes import Scene
@@ -43,7 +46,7 @@ from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, sca
 def _quiet_stderr() -> Iterator[None]:
     """Silence the C-level stderr (pybullet prints its build time when imported)."""
     try:
-        fd = os.dup(2)
+        saved = os.dup(2)
     except OSError:  # pragma: no cover - no stderr at all
         yield
         return
@@ -53,9 +56,9 @@ def _quiet_stderr() -> Iterator[None]:
             try:
                 yield
             finally:
-                os.dup2(fd, 2)
+                os.dup2(saved, 2)
     finally:
-        os.close(fd)
+        os.close(saved)
 
 
 with _quiet_stderr():
@@ -66,17 +69,14 @@ BASE_WIDTH = 0.36
 BASE_HEIGHT = 0.10
 BASE_Z = 0.096
 """Height of the base centre above the floor (the URDF's link origin), m."""
-RAY_THREADS = 2
-"""Threads of ``rayTestBatch``: rays are independent, so the result does not depend on it."""
-RAY_GROUP = 1
-"""Collision filter group of pybullet's ray tests (Bullet's default filter)."""
-ROBOT_GROUP = 2
-RAY_TARGET_GROUP = 4
-"""The obstacles' triangle meshes: seen by rays only."""
-COLLIDER_GROUP = 8
-"""The obstacles' primitives (boxes, cylinders): collide with the robot only."""
+BASE_MASS = 20.0
+RAY_THREADS = 1
+"""Default threads of ``rayTestBatch``. Rays are independent, so results never depend on it; a
+second thread saves 0-30 % of the ray time on an idle 2-core machine and loses when the cores
+are busy (bench/sim.py), so one thread is the default."""
 MAX_STEP_M = 0.05
-"""A drive step longer than this (or turning more than MAX_STEP_RAD) is checked in sub-steps."""
+"""A drive step longer than this (or turning more than MAX_STEP_RAD) is checked in sub-steps,
+so no step jumps over a 0.1 m wall whatever the speed limits."""
 MAX_STEP_RAD = 0.1
 URDF_NAME = "youbot.urdf"
 
@@ -87,35 +87,34 @@ def urdf_path() -> str:
 
 
 class World:
-    """A simulated youBot in ``scene``; call :meth:`close` (or use ``with``) when done."""
+    """A simulated youBot in ``scene``; call :meth:`close` (or use ``with``) when done.
+
+    ``noise_rng`` feeds the sensor and GPS noise when ``cfg`` turns them on (both off by
+    default); :meth:`scan` and :meth:`gps` also take a generator per call. ``ray_threads`` is
+    the scan's ``rayTestBatch`` thread count: rays are independent, so it changes the speed,
+    never a result.
+    """
 
     def __init__(
         self,
         scene: Scene,
         cfg: Config | None = None,
         noise_rng: np.random.Generator | None = None,
+        *,
+        ray_threads: int = RAY_THREADS,
     ) -> None:
         self.scene = scene
+        self.ray_threads = int(ray_threads)
+        """``numThreads`` of the scan's ``rayTestBatch`` (never changes a result, only speed)."""
         self.cfg = Config() if cfg is None else cfg
         self.noise_rng = noise_rng
         self.dt = float(self.cfg.sim.dt)
         self.steps = 0
         """Control periods elapsed (``drive`` calls); sim time is ``steps * dt``."""
-        cid = int(p.connect(p.DIRECT))
-        if cid < 0:
-            raise RuntimeError("pybullet: cannot open a DIRECT physics client")
-        self._cid = cid
-        self._finalizer = weakref.finalize(self, _disconnect, cid)
-        try:
-            self.obstacle_ids, self.mesh_ids = self._build_obstacles()
-            """Collision primitives of the scene's boxes then cylinders; ray-test meshes."""
-            self.robot_id = self._build_robot()
-        except BaseException:
-            self.close()
-            raise
-        self._obstacles = frozenset(self.obstacle_ids)
         sensor = self.cfg.sensor
         self._angles = scan_angles(sensor)
+        self._cos = np.cos(self._angles)
+        self._sin = np.sin(self._angles)
         self._range = float(sensor.range_m)
         self._height = float(sensor.height_m)
         self._pose: Pose = (
@@ -124,6 +123,22 @@ class World:
             wrap_angle(float(scene.start[2])),
         )
         self._twist: Twist = (0.0, 0.0, 0.0)
+        self._cid = -1
+        self._ray_cid = -1
+        self._clients: list[int] = []
+        self._finalizer = weakref.finalize(self, _disconnect, self._clients)
+        try:
+            self._cid = _connect(self._clients)
+            self._ray_cid = _connect(self._clients)
+            self.obstacle_ids = self._build_colliders()
+            """Contact-client bodies of the scene's boxes, then cylinders."""
+            self.robot_id = self._build_robot()
+            self.mesh_ids = self._build_meshes()
+            """Ray-client bodies of the scene's boxes, then cylinders."""
+        except BaseException:
+            self.close()
+            raise
+        self._obstacles = frozenset(self.obstacle_ids)
         if self._collides(self._pose):
             self.close()
             raise SceneError(f"scene {scene.name!r}: the start pose {scene.start} collides")
@@ -132,15 +147,20 @@ class World:
 
     @property
     def client_id(self) -> int:
-        """The pybullet client id of this world (for read-only inspection)."""
+        """The contact client (obstacle primitives and the robot), for read-only inspection."""
         return self._cid
+
+    @property
+    def ray_client_id(self) -> int:
+        """The ray client (obstacle meshes only), for read-only inspection."""
+        return self._ray_cid
 
     @property
     def closed(self) -> bool:
         return not self._finalizer.alive
 
     def close(self) -> None:
-        """Disconnect the pybullet client (idempotent)."""
+        """Disconnect both pybullet clients (idempotent)."""
         self._finalizer()
 
     def __enter__(self) -> World:
@@ -167,7 +187,8 @@ class World:
     def gps(self, rng: np.random.Generator | None = None) -> Pose:
         """The GPS reading: the exact pose, plus noise when ``cfg.gps`` asks for it.
 
-        Noise comes from ``rng`` if given, else the world's ``noise_rng``.
+        Noise comes from ``rng`` if given, else the world's ``noise_rng`` (three normal draws
+        per reading).
         """
         g = self.cfg.gps
         if g.noise_xy == 0.0 and g.noise_yaw == 0.0:
@@ -175,9 +196,9 @@ class World:
         return gps_noise(self._pose, g, self._rng(rng, "gps.noise_xy / gps.noise_yaw"))
 
     def set_pose(self, pose: tuple[float, float, float]) -> bool:
-        """Teleport the base to ``pose`` (velocity zeroed) if it is collision-free.
+        """Teleport the base to ``pose`` (velocity zeroed) if it is collision-free there.
 
-        Returns False, and leaves the pose unchanged, when the base would collide there.
+        Returns False and leaves the pose unchanged when the base would collide.
         """
         x, y, yaw = (float(v) for v in pose)
         _check_finite((x, y, yaw), "set_pose")
@@ -191,7 +212,11 @@ class World:
 
     def in_collision(self, pose: tuple[float, float, float] | None = None) -> bool:
         """Whether the base at ``pose`` (default: the current pose) penetrates an obstacle."""
-        target = self._pose if pose is None else (float(pose[0]), float(pose[1]), float(pose[2]))
+        if pose is None:
+            target = self._pose
+        else:
+            target = (float(pose[0]), float(pose[1]), float(pose[2]))
+            _check_finite(target, "in_collision")
         hit = self._collides(target)
         self._place(self._pose)
         return hit
@@ -199,7 +224,7 @@ class World:
     # -- actuation -----------------------------------------------------------------------------
 
     def drive(self, forward: float, lateral: float, yaw_rate: float) -> DriveResult:
-        """One control period with the body twist command (REP-103 body axes, m/s and rad/s).
+        """One control period with a body twist command (REP-103 body axes, m/s and rad/s).
 
         The twist is limited (``cfg.robot``: speed, yaw rate, accelerations), integrated over
         ``dt`` and collision-checked; a colliding move is rejected (pose unchanged, velocity
@@ -210,7 +235,6 @@ class World:
         twist = limit_twist(command, self._twist, self.cfg.robot, self.dt)
         self.steps += 1
         start = self._pose
-        # Sub-steps only when a step is long enough to jump over a thin obstacle.
         dist = math.hypot(twist[0], twist[1]) * self.dt
         turn = abs(twist[2]) * self.dt
         n = max(1, math.ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))
@@ -228,9 +252,10 @@ class World:
     def youbot_drive(self, forwBackVel: float, leftRightVel: float, rotVel: float) -> DriveResult:
         """TRS-compatible drive call with the original V-REP signs.
 
-        ``drive(forward=-forwBackVel, lateral=-leftRightVel, yaw_rate=-rotVel)``: in V-REP the
-        youBot's forward axis is its local -y and the motors are reversed, so ``forwBackVel < 0``
-        drives forward, ``leftRightVel > 0`` drives right and ``rotVel > 0`` turns clockwise.
+        Same as ``drive(forward=-forwBackVel, lateral=-leftRightVel, yaw_rate=-rotVel)``: in
+        V-REP the youBot's forward axis is its local -y and the motors are reversed, so
+        ``forwBackVel < 0`` drives forward, ``leftRightVel > 0`` drives to the right and
+        ``rotVel > 0`` turns clockwise. Units: m/s and rad/s.
         """
         return self.drive(*_trs_to_twist(forwBackVel, leftRightVel, rotVel))
 
@@ -242,44 +267,42 @@ class World:
         Range noise (``cfg.sensor.noise``) comes from ``rng`` if given, else ``noise_rng``.
         """
         x, y, yaw = self._pose
-        angles = self._angles
-        world = angles + yaw
-        n = angles.size
-        h, r = self._height, self._range
+        n = self._angles.size
+        r = self._range
+        c, s = math.cos(yaw), math.sin(yaw)
+        # Directions rotated by yaw from the precomputed cos / sin of the ray angles.
+        dx = c * self._cos - s * self._sin
+        dy = s * self._cos + c * self._sin
         starts = np.empty((n, 3), dtype=np.float64)
         starts[:, 0] = x
         starts[:, 1] = y
-        starts[:, 2] = h
-        ends = np.empty((n, 3), dtype=np.float64)
-        ends[:, 0] = x + r * np.cos(world)
-        ends[:, 1] = y + r * np.sin(world)
-        ends[:, 2] = h
+        starts[:, 2] = self._height
+        ends = starts.copy()
+        ends[:, 0] += r * dx
+        ends[:, 1] += r * dy
         hits = p.rayTestBatch(
-            starts,
-            ends,
-            numThreads=RAY_THREADS,
-            collisionFilterMask=RAY_TARGET_GROUP,
-            physicsClientId=self._cid,
+            starts, ends, numThreads=self.ray_threads, physicsClientId=self._ray_cid
         )
-        ids, _links, fractions, *_ = zip(*hits, strict=True)
-        body = np.asarray(ids, dtype=np.int64)
-        frac = np.asarray(fractions, dtype=np.float64)
-        hit = body >= 0
-        if np.any(body == self.robot_id):  # pragma: no cover - excluded by the filter mask
-            raise RuntimeError("the Hokuyo hit the robot itself")
-        ranges = np.where(hit, frac * r, np.inf)
+        hit = np.fromiter((h[0] >= 0 for h in hits), dtype=np.bool_, count=n)
+        fraction = np.fromiter((h[2] for h in hits), dtype=np.float64, count=n)
+        ranges = np.where(hit, fraction * r, np.inf)
         if self.cfg.sensor.noise:
             ranges = range_noise(ranges, r, self._rng(rng, "sensor.noise"))
-        return make_scan(ranges, angles, np.cos(angles), np.sin(angles), r)
+        return make_scan(ranges, self._angles, self._cos, self._sin, r)
 
-    def raw_ray_hits(self, starts: NDArray[np.float64], ends: NDArray[np.float64]) -> Any:
-        """``rayTestBatch`` of arbitrary rays against the obstacles (diagnostics and tests)."""
+    def cast_rays(
+        self, starts: NDArray[np.float64], ends: NDArray[np.float64], threads: int = RAY_THREADS
+    ) -> Any:
+        """``rayTestBatch`` of arbitrary rays (N, 3) against the obstacle meshes.
+
+        For diagnostics, tests and benchmarks; returns pybullet's tuples
+        ``(body, link, fraction, position, normal)``.
+        """
         return p.rayTestBatch(
             np.asarray(starts, dtype=np.float64),
             np.asarray(ends, dtype=np.float64),
-            numThreads=RAY_THREADS,
-            collisionFilterMask=RAY_TARGET_GROUP,
-            physicsClientId=self._cid,
+            numThreads=threads,
+            physicsClientId=self._ray_cid,
         )
 
     # -- internals -----------------------------------------------------------------------------
@@ -290,44 +313,37 @@ class World:
             raise ValueError(f"{what} is on but no noise generator was given to the World")
         return chosen
 
-    def _build_obstacles(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
-        """Collision primitives (boxes, then cylinders) and ray meshes, in scene order."""
+    def _build_colliders(self) -> tuple[int, ...]:
         cid = self._cid
-        colliders: list[int] = []
+        ids: list[int] = []
         for cx, cy, sx, sy, height in self.scene.boxes:
             shape = p.createCollisionShape(
                 p.GEOM_BOX, halfExtents=[sx / 2.0, sy / 2.0, height / 2.0], physicsClientId=cid
             )
-            colliders.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
+            ids.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
         for cx, cy, radius, height in self.scene.cylinders:
             shape = p.createCollisionShape(
                 p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=cid
             )
-            colliders.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
-        for body in colliders:
-            p.setCollisionFilterGroupMask(
-                body, -1, COLLIDER_GROUP, ROBOT_GROUP, physicsClientId=cid
-            )
-        meshes: list[int] = []
-        for verts, faces in scene_meshes(self.scene.boxes, self.scene.cylinders):
+            ids.append(_static_body(cid, shape, [cx, cy, height / 2.0]))
+        return tuple(ids)
+
+    def _build_meshes(self) -> tuple[int, ...]:
+        cid = self._ray_cid
+        ids: list[int] = []
+        for verts, faces, (x, y) in obstacle_meshes(self.scene.boxes, self.scene.cylinders):
             shape = p.createCollisionShape(
                 p.GEOM_MESH,
                 vertices=verts.tolist(),
                 indices=faces.reshape(-1).tolist(),
                 physicsClientId=cid,
             )
-            if shape < 0:
-                raise RuntimeError("pybullet: cannot create an obstacle mesh")
-            body = _static_body(cid, shape, [0.0, 0.0, 0.0])
-            p.setCollisionFilterGroupMask(
-                body, -1, RAY_TARGET_GROUP, RAY_GROUP, physicsClientId=cid
-            )
-            meshes.append(body)
-        return tuple(colliders), tuple(meshes)
+            ids.append(_static_body(cid, shape, [x, y, 0.0]))
+        return tuple(ids)
 
     def _build_robot(self) -> int:
         cid = self._cid
-        x, y, yaw = self.scene.start
+        x, y, yaw = self._pose
         robot = self.cfg.robot
         if robot.length == BASE_LENGTH and robot.width == BASE_WIDTH:
             body = p.loadURDF(
@@ -338,14 +354,14 @@ class World:
                 physicsClientId=cid,
             )
         else:
-            # A base of another size than the URDF's: the same box, built from the config.
+            # robot.length / robot.width differ from the URDF's: the same box, from the config.
             shape = p.createCollisionShape(
                 p.GEOM_BOX,
                 halfExtents=[robot.length / 2.0, robot.width / 2.0, BASE_HEIGHT / 2.0],
                 physicsClientId=cid,
             )
             body = p.createMultiBody(
-                baseMass=20.0,
+                baseMass=BASE_MASS,
                 baseCollisionShapeIndex=shape,
                 basePosition=[x, y, BASE_Z],
                 baseOrientation=yaw_to_quaternion(yaw),
@@ -353,7 +369,6 @@ class World:
             )
         if body < 0:
             raise RuntimeError(f"pybullet: cannot load the youBot ({urdf_path()})")
-        p.setCollisionFilterGroupMask(body, -1, ROBOT_GROUP, COLLIDER_GROUP, physicsClientId=cid)
         return int(body)
 
     def _place(self, pose: Pose) -> None:
@@ -365,11 +380,11 @@ class World:
         )
 
     def _collides(self, pose: Pose) -> bool:
-        """Place the base at ``pose`` and report whether it penetrates an obstacle."""
+        """Place the base at ``pose``; whether it penetrates an obstacle there."""
         self._place(pose)
         cid = self._cid
-        p.performCollisionDetection(physicsClientId=cid)
         robot = self.robot_id
+        p.performCollisionDetection(physicsClientId=cid)
         for c in p.getContactPoints(bodyA=robot, physicsClientId=cid):
             other = c[2] if c[1] == robot else c[1]
             if other in self._obstacles and c[8] < 0.0:
@@ -377,7 +392,17 @@ class World:
         return False
 
 
+def _connect(clients: list[int]) -> int:
+    cid = int(p.connect(p.DIRECT))
+    if cid < 0:
+        raise RuntimeError("pybullet: cannot open a DIRECT physics client")
+    clients.append(cid)
+    return cid
+
+
 def _static_body(cid: int, shape: int, position: list[float]) -> int:
+    if shape < 0:
+        raise RuntimeError("pybullet: cannot create an obstacle shape")
     return int(
         p.createMultiBody(
             baseMass=0.0,
@@ -388,9 +413,11 @@ def _static_body(cid: int, shape: int, position: list[float]) -> int:
     )
 
 
-def _disconnect(cid: int) -> None:
-    with contextlib.suppress(Exception):
-        p.disconnect(physicsClientId=cid)
+def _disconnect(clients: list[int]) -> None:
+    while clients:
+        cid = clients.pop()
+        with contextlib.suppress(Exception):
+            p.disconnect(physicsClientId=cid)
 
 
 def _check_finite(values: tuple[float, ...], where: str) -> None:
