@@ -46,11 +46,12 @@ from youbot_logs.log.messages import (
     Twist,
     TwistStamped,
     Vector3,
+    unchecked,
 )
 
 ENCAPSULATION_CDR_LE = b"\x00\x01\x00\x00"
 
-_ZEROS = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00" * 4, b"\x00" * 5, b"\x00" * 6)
+_ZEROS = tuple(b"\x00" * i for i in range(8))
 _U8 = struct.Struct("<B")
 _I32 = struct.Struct("<i")
 _U32 = struct.Struct("<I")
@@ -61,6 +62,8 @@ _V6 = struct.Struct("<6d")
 _POSE = struct.Struct("<7d")
 _RGBA = struct.Struct("<4f")
 _SCAN = struct.Struct("<7f")
+_SCAN_N = struct.Struct("<7fI")
+_HDR = struct.Struct("<iII")
 _META = struct.Struct("<iIfII")
 _III = struct.Struct("<3i")
 _Q4 = struct.Struct("<4d")
@@ -368,123 +371,188 @@ class _Reader:
         self.o = end
         return s
 
-    def array(self, dtype: type[np.generic], align: int, tail: tuple[int, ...] = ()) -> Any:
+    def array(self, dtype: np.dtype[Any], align: int) -> Any:
+        """A sequence of ``dtype`` elements as a zero-copy read-only view."""
         count = self.u32()
-        per = 1
-        for t in tail:
-            per *= t
         if count:
-            self.align(align)
-        itemsize = np.dtype(dtype).itemsize
-        nbytes = count * per * itemsize
-        if self.o + nbytes > len(self.data):
+            self.o += -(self.o - 4) % align
+        end = self.o + count * dtype.itemsize
+        if end > len(self.data):
             raise CdrError(f"sequence of {count} elements runs past the end of the message")
-        a = np.frombuffer(self.data, dtype=dtype, count=count * per, offset=self.o)
-        self.o += nbytes
-        return a.reshape((count, *tail)) if tail else a
+        a = np.frombuffer(self.data, dtype=dtype, count=count, offset=self.o)
+        self.o = end
+        return a
+
+    def structs(self, dtype: np.dtype[Any], align: int, width: int) -> Any:
+        """A sequence of structs of ``width`` ``dtype`` members as an ``(N, width)`` view."""
+        count = self.u32()
+        if count:
+            self.o += -(self.o - 4) % align
+        end = self.o + count * width * dtype.itemsize
+        if end > len(self.data):
+            raise CdrError(f"sequence of {count} structs runs past the end of the message")
+        a = np.frombuffer(self.data, dtype=dtype, count=count * width, offset=self.o)
+        self.o = end
+        return a.reshape(count, width)
+
+
+_DT_F32 = np.dtype("<f4")
+_DT_F64 = np.dtype("<f8")
+_DT_I8 = np.dtype("i1")
+_DT_U8 = np.dtype("u1")
+_DT_I16 = np.dtype("<i2")
+
+
+# Decoders build records through the unchecked constructors: every value comes straight off the
+# wire with the right type and range, so __post_init__'s coercion would only cost time.
+_Time = unchecked(Time)
+_Duration = unchecked(Duration)
+_Header = unchecked(Header)
+_Point = unchecked(Point)
+_Vector3 = unchecked(Vector3)
+_Quaternion = unchecked(Quaternion)
+_Pose = unchecked(Pose)
+_PoseStamped = unchecked(PoseStamped)
+_Twist = unchecked(Twist)
+_TwistStamped = unchecked(TwistStamped)
+_Transform = unchecked(Transform)
+_TransformStamped = unchecked(TransformStamped)
+_TFMessage = unchecked(TFMessage)
+_LaserScan = unchecked(LaserScan)
+_MapMetaData = unchecked(MapMetaData)
+_OccupancyGrid = unchecked(OccupancyGrid)
+_Path = unchecked(Path)
+_ColorRGBA = unchecked(ColorRGBA)
+_CompressedImage = unchecked(CompressedImage)
+_MeshFile = unchecked(MeshFile)
+_Marker = unchecked(Marker)
+_MarkerArray = unchecked(MarkerArray)
+_Log = unchecked(Log)
+_MapState = unchecked(MapState)
 
 
 def _r_time(r: _Reader) -> Time:
-    s, n = r.unpack(_TIME, 4)
-    return Time(s, n)
+    return _Time(*r.unpack(_TIME, 4))
 
 
 def _r_duration(r: _Reader) -> Duration:
-    s, n = r.unpack(_TIME, 4)
-    return Duration(s, n)
+    return _Duration(*r.unpack(_TIME, 4))
 
 
 def _r_header(r: _Reader) -> Header:
-    s, n = r.unpack(_TIME, 4)
-    return Header(Time(s, n), r.string())
+    r.align(4)
+    data, o = r.data, r.o
+    sec, nanosec, n = _HDR.unpack_from(data, o)
+    o += 12
+    end = o + n
+    if end > len(data):
+        raise CdrError("string runs past the end of the message")
+    r.o = end
+    return _Header(_Time(sec, nanosec), data[o : end - 1].decode("utf-8") if n else "")
 
 
 def _r_pose(r: _Reader) -> Pose:
     x, y, z, qx, qy, qz, qw = r.unpack(_POSE, 8)
-    return Pose(Point(x, y, z), Quaternion(qx, qy, qz, qw))
+    return _Pose(_Point(x, y, z), _Quaternion(qx, qy, qz, qw))
 
 
 def _r_vec3(r: _Reader) -> Vector3:
-    return Vector3(*r.unpack(_V3, 8))
+    return _Vector3(*r.unpack(_V3, 8))
 
 
 def _r_point(r: _Reader) -> Point:
-    return Point(*r.unpack(_V3, 8))
+    return _Point(*r.unpack(_V3, 8))
 
 
 def _r_quat(r: _Reader) -> Quaternion:
-    return Quaternion(*r.unpack(_Q4, 8))
+    return _Quaternion(*r.unpack(_Q4, 8))
 
 
 def _r_transform(r: _Reader) -> Transform:
     x, y, z, qx, qy, qz, qw = r.unpack(_POSE, 8)
-    return Transform(Vector3(x, y, z), Quaternion(qx, qy, qz, qw))
+    return _Transform(_Vector3(x, y, z), _Quaternion(qx, qy, qz, qw))
 
 
 def _r_transform_stamped(r: _Reader) -> TransformStamped:
     h = _r_header(r)
     child = r.string()
-    return TransformStamped(h, child, _r_transform(r))
+    return _TransformStamped(h, child, _r_transform(r))
 
 
 def _r_pose_stamped(r: _Reader) -> PoseStamped:
     h = _r_header(r)
-    return PoseStamped(h, _r_pose(r))
+    return _PoseStamped(h, _r_pose(r))
 
 
 def _r_twist(r: _Reader) -> Twist:
     a, b, c, d, e, f = r.unpack(_V6, 8)
-    return Twist(Vector3(a, b, c), Vector3(d, e, f))
+    return _Twist(_Vector3(a, b, c), _Vector3(d, e, f))
 
 
 def _r_twist_stamped(r: _Reader) -> TwistStamped:
     h = _r_header(r)
-    return TwistStamped(h, _r_twist(r))
+    return _TwistStamped(h, _r_twist(r))
 
 
 def _r_tf(r: _Reader) -> TFMessage:
     n = r.u32()
-    return TFMessage(tuple(_r_transform_stamped(r) for _ in range(n)))
+    return _TFMessage(tuple(_r_transform_stamped(r) for _ in range(n)))
 
 
 def _r_scan(r: _Reader) -> LaserScan:
+    # The busiest message (every scan): straight-line code, no per-field method calls.
     h = _r_header(r)
-    a0, a1, da, dt, st, r0, r1 = r.unpack(_SCAN, 4)
-    ranges = r.array(np.float32, 4)
-    intens = r.array(np.float32, 4)
-    return LaserScan(h, a0, a1, da, dt, st, r0, r1, ranges, intens)
+    data, o = r.data, r.o
+    o += -(o - 4) % 4
+    a0, a1, da, dt, st, r0, r1, n = _SCAN_N.unpack_from(data, o)
+    o += 32
+    end = o + 4 * n
+    if end + 4 > len(data):
+        raise CdrError(f"sequence of {n} ranges runs past the end of the message")
+    ranges = np.frombuffer(data, _DT_F32, n, o)
+    (m,) = _U32.unpack_from(data, end)
+    o = end + 4
+    end = o + 4 * m
+    if end > len(data):
+        raise CdrError(f"sequence of {m} intensities runs past the end of the message")
+    intens = np.frombuffer(data, _DT_F32, m, o)
+    r.o = end
+    return _LaserScan(h, a0, a1, da, dt, st, r0, r1, ranges, intens)
 
 
 def _r_meta(r: _Reader) -> MapMetaData:
     s, n, res, w, h = r.unpack(_META, 4)
-    return MapMetaData(Time(s, n), res, w, h, _r_pose(r))
+    return _MapMetaData(_Time(s, n), res, w, h, _r_pose(r))
 
 
 def _r_grid(r: _Reader) -> OccupancyGrid:
     h = _r_header(r)
     info = _r_meta(r)
-    return OccupancyGrid(h, info, r.array(np.int8, 1))
+    data = r.array(_DT_I8, 1)
+    if data.size != info.width * info.height:
+        raise CdrError(f"OccupancyGrid has {data.size} cells for {info.width} x {info.height}")
+    return _OccupancyGrid(h, info, data)
 
 
 def _r_path(r: _Reader) -> Path:
     h = _r_header(r)
     n = r.u32()
-    return Path(h, tuple(_r_pose_stamped(r) for _ in range(n)))
+    return _Path(h, tuple(_r_pose_stamped(r) for _ in range(n)))
 
 
 def _r_color(r: _Reader) -> ColorRGBA:
-    return ColorRGBA(*r.unpack(_RGBA, 4))
+    return _ColorRGBA(*r.unpack(_RGBA, 4))
 
 
 def _r_image(r: _Reader) -> CompressedImage:
     h = _r_header(r)
     fmt = r.string()
-    return CompressedImage(h, fmt, r.array(np.uint8, 1))
+    return _CompressedImage(h, fmt, r.array(_DT_U8, 1))
 
 
 def _r_mesh_file(r: _Reader) -> MeshFile:
     name = r.string()
-    return MeshFile(name, r.array(np.uint8, 1))
+    return _MeshFile(name, r.array(_DT_U8, 1))
 
 
 def _r_marker(r: _Reader) -> Marker:
@@ -496,41 +564,41 @@ def _r_marker(r: _Reader) -> Marker:
     color = _r_color(r)
     lifetime = _r_duration(r)
     frame_locked = r.u8() != 0
-    points = r.array(np.float64, 8, (3,))
-    colors = r.array(np.float32, 4, (4,))
+    points = r.structs(_DT_F64, 8, 3)
+    colors = r.structs(_DT_F32, 4, 4)
     texture_resource = r.string()
     texture = _r_image(r)
-    uv = r.array(np.float32, 4, (2,))
+    uv = r.structs(_DT_F32, 4, 2)
     text = r.string()
     mesh_resource = r.string()
     mesh_file = _r_mesh_file(r)
     embedded = r.u8() != 0
-    return Marker(
-        header=header,
-        ns=ns,
-        id=mid,
-        type=mtype,
-        action=action,
-        pose=pose,
-        scale=scale,
-        color=color,
-        lifetime=lifetime,
-        frame_locked=frame_locked,
-        points=points,
-        colors=colors,
-        texture_resource=texture_resource,
-        texture=texture,
-        uv_coordinates=uv,
-        text=text,
-        mesh_resource=mesh_resource,
-        mesh_file=mesh_file,
-        mesh_use_embedded_materials=embedded,
+    return _Marker(
+        header,
+        ns,
+        mid,
+        mtype,
+        action,
+        pose,
+        scale,
+        color,
+        lifetime,
+        frame_locked,
+        points,
+        colors,
+        texture_resource,
+        texture,
+        uv,
+        text,
+        mesh_resource,
+        mesh_file,
+        embedded,
     )
 
 
 def _r_marker_array(r: _Reader) -> MarkerArray:
     n = r.u32()
-    return MarkerArray(tuple(_r_marker(r) for _ in range(n)))
+    return _MarkerArray(tuple(_r_marker(r) for _ in range(n)))
 
 
 def _r_log(r: _Reader) -> Log:
@@ -540,7 +608,7 @@ def _r_log(r: _Reader) -> Log:
     msg = r.string()
     file = r.string()
     function = r.string()
-    return Log(stamp, level, name, msg, file, function, r.u32())
+    return _Log(stamp, level, name, msg, file, function, r.u32())
 
 
 def _r_map_state(r: _Reader) -> MapState:
@@ -553,7 +621,10 @@ def _r_map_state(r: _Reader) -> MapState:
     scale = r.f64()
     width = r.u32()
     height = r.u32()
-    return MapState(h, scans, ox, oy, size, cpm, scale, width, height, r.array(np.int16, 2))
+    levels = r.array(_DT_I16, 2)
+    if levels.size != width * height:
+        raise CdrError(f"MapState has {levels.size} cells for {width} x {height}")
+    return _MapState(h, scans, ox, oy, size, cpm, scale, width, height, levels)
 
 
 _DECODERS: dict[str, Callable[[_Reader], Record]] = {
@@ -596,7 +667,7 @@ def _normalize(type_name: str) -> str:
 
 def decode(type_name: str, data: bytes) -> Record:
     """Decode CDR bytes of ``type_name`` (``pkg/msg/Type`` or ``pkg/Type``) into a record."""
-    fn = _DECODERS.get(_normalize(type_name))
+    fn = _DECODERS.get(type_name) or _DECODERS.get(_normalize(type_name))
     if fn is None:
         raise CdrError(f"no CDR decoder for {type_name!r}")
     try:

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+import struct
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,6 +53,9 @@ class Record:
     def __hash__(self) -> int:
         keys = (_hash_key(getattr(self, f.name)) for f in fields(self))  # type: ignore[arg-type]
         return hash((type(self).__name__, *keys))
+
+
+R = TypeVar("R", bound=Record)
 
 
 def _value_eq(a: object, b: object) -> bool:
@@ -121,13 +125,23 @@ def _f64(obj: object, *names: str) -> None:
             raise InputError(f"{type(obj).__name__}.{n} must be a number, got {v!r}") from None
 
 
+_F32 = struct.Struct("<f")
+
+
+def _to_f32(v: float) -> float:
+    try:
+        out: float = _F32.unpack(_F32.pack(v))[0]
+    except OverflowError:  # beyond float32: rounds to +-inf as a float32 cast does
+        return math.copysign(math.inf, v)
+    return out
+
+
 def _f32(obj: object, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         try:
-            with np.errstate(over="ignore"):
-                _set(obj, n, float(np.float32(v)))
-        except (TypeError, ValueError):
+            _set(obj, n, _to_f32(float(v)))
+        except (TypeError, ValueError, struct.error):
             raise InputError(f"{type(obj).__name__}.{n} must be a number, got {v!r}") from None
 
 
@@ -707,7 +721,7 @@ class Log(Record):
     @classmethod
     def event(cls, stamp_ns: int, kind: str, details: Mapping[str, Any], level: int = 20) -> Log:
         """An ``/events`` record: ``msg`` is ``details`` as JSON with sorted keys."""
-        text = json.dumps(dict(details), sort_keys=True, separators=(",", ":"), allow_nan=True)
+        text = json.dumps(dict(details), sort_keys=True, separators=(",", ":"), allow_nan=False)
         return cls(Time.from_ns(stamp_ns), level, kind, text)
 
     def details(self) -> dict[str, Any]:
@@ -813,6 +827,31 @@ def prm_node_count(markers: MarkerArray) -> int | None:
 
 
 # ---------------------------------------------------------------------------------------------
+# trusted construction (the decoder's fast path)
+
+
+def unchecked(cls: type[R]) -> Callable[..., R]:
+    """A positional constructor for ``cls`` that skips ``__post_init__``'s coercion and checks.
+
+    For the CDR decoder only: its values already have the wire's types and ranges (struct-decoded
+    ints and float32-exact floats, read-only arrays of the right dtype and shape). It writes the
+    slots directly (generated straight-line code, as dataclasses itself does), which is what
+    makes decoding small messages cheap.
+    """
+    names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
+    env: dict[str, Any] = {"new": object.__new__, "cls": cls}
+    body = ["    obj = new(cls)"]
+    for i, n in enumerate(names):
+        env[f"set{i}"] = cls.__dict__[n].__set__
+        body.append(f"    set{i}(obj, v{i})")
+    body.append("    return obj")
+    args = ", ".join(f"v{i}" for i in range(len(names)))
+    exec(f"def make({args}):\n" + "\n".join(body), env)
+    make: Callable[..., R] = env["make"]
+    return make
+
+
+# ---------------------------------------------------------------------------------------------
 # plain nested dicts (what rclpy / mcap_ros2 take and give)
 
 
@@ -914,4 +953,5 @@ __all__ = [
     "prm_node_count",
     "readonly_array",
     "to_dict",
+    "unchecked",
 ]

@@ -14,7 +14,7 @@ import struct
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
+from types import MappingProxyType, TracebackType
 from typing import IO, Any
 
 import numpy as np
@@ -144,11 +144,38 @@ class LogReader:
     def __repr__(self) -> str:
         return f"LogReader({str(self.path)!r})"
 
+    # Each operation opens the file for its own duration (iterators included), so a reader holds
+    # no file handle between calls; the context manager exists for symmetry with LogWriter.
+    def __enter__(self) -> LogReader:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Nothing to release (files are opened per operation); kept for symmetry."""
+
     # -- summary --------------------------------------------------------------------------
 
     @property
     def damaged(self) -> bool:
+        """The file is cut or corrupt (see :attr:`summary` for what is readable)."""
         return self.summary.damaged
+
+    @property
+    def indexed(self) -> bool:
+        """The file has a valid summary section (read through its index)."""
+        return self._index is not None
+
+    @property
+    def problem(self) -> str | None:
+        """Why the summary section could not be used (None for an intact file)."""
+        return self._problem
 
     @property
     def summary(self) -> LogSummary:
@@ -174,7 +201,9 @@ class LogReader:
         if summary is None:
             return None, None  # a valid file without a summary section: scan it
         if summary.statistics is None:
-            return None, None
+            return None, None  # no counts to summarize from: scan (the file is not damaged)
+        if not summary.chunk_indexes and summary.statistics.message_count:
+            return None, None  # unchunked: mcap would load the whole file to sort it; scan
         for ci in summary.chunk_indexes:
             if ci.chunk_start_offset + ci.chunk_length > self.size:
                 return None, "chunk index points past the end of the file"
@@ -262,6 +291,8 @@ class LogReader:
         damage = None
         if damaged:
             parts = [x for x in (self._problem, result.error) if x]
+            if result.data_end:
+                parts.append("the data section is complete, only the summary is lost")
             damage = "; ".join(parts) if parts else "incomplete file"
         summary = LogSummary(
             path=self.path,

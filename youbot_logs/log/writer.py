@@ -15,10 +15,10 @@ log time, never the wall clock).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import IO
+from typing import IO, NamedTuple
 
 import numpy as np
 from mcap.data_stream import RecordBuilder
@@ -40,6 +40,14 @@ LIBRARY = f"youbot-logs/{youbot_logs.__version__} {MCAP_LIBRARY}"
 _NEVER = 2**62  # chunk_size handed to mcap: its own size trigger never fires
 _MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, two times
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}
+
+
+class _ChannelDef(NamedTuple):
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+    message_encoding: str
+    metadata: dict[str, str]
 
 
 def _record_size(record: McapSchema | McapChannel) -> int:
@@ -141,18 +149,18 @@ class LogWriter:
                 f"{topic} carries {spec.record.__name__} ({spec.type_name}), "
                 f"got {type(record).__name__}"
             )
-        self._write(
-            topic,
-            spec.type_name,
-            "ros2msg",
-            spec.schema.encode(),
-            "cdr",
-            {"offered_qos_profiles": spec.qos},
-            cdr.encode(record),
-            log_time_ns,
-            log_time_ns,
-            None,
-        )
+
+        def channel() -> _ChannelDef:
+            return _ChannelDef(
+                spec.type_name,
+                "ros2msg",
+                spec.schema.encode(),
+                "cdr",
+                {"offered_qos_profiles": spec.qos},
+            )
+
+        data = cdr.encode(record)
+        self._write(topic, spec.type_name, channel, data, log_time_ns, log_time_ns, None)
 
     def write_encoded(
         self,
@@ -169,31 +177,22 @@ class LogWriter:
     ) -> None:
         """Write already-encoded message bytes on any channel (used by recover).
 
-        A topic's first call fixes its schema and encoding; later calls must agree.
+        A topic's first call fixes its schema and encoding; later calls must agree on the schema.
         """
-        self._write(
-            topic,
-            schema_name,
-            schema_encoding,
-            schema_data,
-            message_encoding,
-            dict(channel_metadata)
-            if channel_metadata is not None
-            else {"offered_qos_profiles": QOS_VOLATILE},
-            data,
-            log_time_ns,
-            log_time_ns if publish_time_ns is None else publish_time_ns,
-            sequence,
+        meta = {"offered_qos_profiles": QOS_VOLATILE}
+        if channel_metadata is not None:
+            meta = dict(channel_metadata)
+        definition = _ChannelDef(
+            schema_name, schema_encoding, bytes(schema_data), message_encoding, meta
         )
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        self._write(topic, schema_name, lambda: definition, data, log_time_ns, publish, sequence)
 
     def _write(
         self,
         topic: str,
         schema_name: str,
-        schema_encoding: str,
-        schema_data: bytes,
-        message_encoding: str,
-        channel_metadata: dict[str, str],
+        definition: Callable[[], _ChannelDef],
         data: bytes,
         log_time: int,
         publish_time: int,
@@ -208,14 +207,17 @@ class LogWriter:
             or not (0 <= log_time < 2**64)
         ):
             raise LogError(f"{topic}: log time {log_time!r} must be an integer ns in [0, 2^64)")
+        # Time bound first, so that a new channel's record lands in the chunk of its message.
         if self._chunk_messages:
             start = min(self._chunk_start, log_time)
             end = max(self._chunk_end, log_time)
             if end - start > self.chunk_max_ns:
                 self._close_chunk()
-        channel_id = self._channel(
-            topic, schema_name, schema_encoding, schema_data, message_encoding, channel_metadata
-        )
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            channel_id = self._register(topic, definition())
+        elif self._channel_types[topic] != schema_name:
+            raise LogError(f"{topic} carries {self._channel_types[topic]}, not {schema_name}")
         if sequence is None:
             sequence = self._sequence.get(channel_id, 0) + 1
         self._sequence[channel_id] = sequence
@@ -237,49 +239,36 @@ class LogWriter:
         if self._chunk_bytes > self.chunk_size:
             self._close_chunk()
 
-    def _channel(
-        self,
-        topic: str,
-        schema_name: str,
-        schema_encoding: str,
-        schema_data: bytes,
-        message_encoding: str,
-        metadata: dict[str, str],
-    ) -> int:
-        channel_id = self._channels.get(topic)
-        if channel_id is not None:
-            if self._channel_types[topic] != schema_name:
-                raise LogError(
-                    f"{topic} already carries {self._channel_types[topic]}, not {schema_name}"
-                )
-            return channel_id
-        key = (schema_name, schema_encoding, bytes(schema_data))
+    def _register(self, topic: str, d: _ChannelDef) -> int:
+        key = (d.schema_name, d.schema_encoding, d.schema_data)
         schema_id = self._schemas.get(key)
         if schema_id is None:
             schema_id = self._mcap.register_schema(
-                name=schema_name, encoding=schema_encoding, data=bytes(schema_data)
+                name=d.schema_name, encoding=d.schema_encoding, data=d.schema_data
             )
             self._schemas[key] = schema_id
             self._chunk_bytes += _record_size(
-                McapSchema(id=schema_id, name=schema_name, encoding=schema_encoding, data=key[2])
+                McapSchema(
+                    id=schema_id, name=d.schema_name, encoding=d.schema_encoding, data=d.schema_data
+                )
             )
         channel_id = self._mcap.register_channel(
             topic=topic,
-            message_encoding=message_encoding,
+            message_encoding=d.message_encoding,
             schema_id=schema_id,
-            metadata=metadata,
+            metadata=d.metadata,
         )
         self._chunk_bytes += _record_size(
             McapChannel(
                 id=channel_id,
                 topic=topic,
-                message_encoding=message_encoding,
+                message_encoding=d.message_encoding,
                 schema_id=schema_id,
-                metadata=metadata,
+                metadata=d.metadata,
             )
         )
         self._channels[topic] = channel_id
-        self._channel_types[topic] = schema_name
+        self._channel_types[topic] = d.schema_name
         return channel_id
 
     def _close_chunk(self) -> None:

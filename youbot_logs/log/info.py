@@ -1,0 +1,162 @@
+"""``info(path)``: what a session log holds, as a JSON-ready dict and as a rich table."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from youbot_logs.log.messages import Log
+from youbot_logs.log.reader import LogReader
+
+SESSION_METADATA = "youbot_logs"
+"""Name of the metadata record with the format version, versions, scene, strategy and seed."""
+SESSION_END = "session_end"
+"""Kind of the ``/events`` record that closes a session."""
+
+
+def _seconds(ns: int | None) -> float | None:
+    return None if ns is None else ns * 1e-9
+
+
+def _maybe_int(v: str | None) -> int | str | None:
+    if v is None:
+        return None
+    try:
+        return int(v)
+    except ValueError:
+        return v
+
+
+def info(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Summary of a log as plain JSON-serializable data.
+
+    Keys: ``path, file_bytes, profile, library, indexed, damaged, damage, readable`` (bytes,
+    lost_bytes, chunks, messages), ``start_s, end_s, duration_s, message_count, chunk_count``,
+    ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene, strategy, seed,
+    format_version`` (from the ``youbot_logs`` metadata record), ``metadata`` and
+    ``attachments`` (names), ``session`` (details of the last ``session_end`` event, or None)
+    and ``session_end_s``.
+    """
+    reader = LogReader(path)
+    s = reader.summary
+    meta = reader.metadata()
+    session_meta = meta.get(SESSION_METADATA, {})
+    session: dict[str, Any] | None = None
+    session_end_s: float | None = None
+    events = s.topics.get("/events")
+    if events is not None and events.count:
+        for _, t, rec in reader.iter_messages(["/events"]):
+            if isinstance(rec, Log) and rec.name == SESSION_END:
+                session = rec.details()
+                session_end_s = t * 1e-9
+    topics = [
+        {
+            "topic": ti.topic,
+            "type": ti.type_name,
+            "count": ti.count,
+            "rate_hz": ti.rate_hz,
+            "first_s": _seconds(ti.first_ns),
+            "last_s": _seconds(ti.last_ns),
+        }
+        for ti in s.topics.values()
+    ]
+    return {
+        "path": str(s.path),
+        "file_bytes": s.file_bytes,
+        "profile": s.profile,
+        "library": s.library,
+        "indexed": s.indexed,
+        "damaged": s.damaged,
+        "damage": s.damage,
+        "readable": {
+            "bytes": s.readable_bytes,
+            "lost_bytes": s.lost_bytes,
+            "chunks": s.chunk_count,
+            "messages": s.message_count,
+        },
+        "start_s": _seconds(s.start_ns),
+        "end_s": _seconds(s.end_ns),
+        "duration_s": s.duration_s,
+        "message_count": s.message_count,
+        "chunk_count": s.chunk_count,
+        "topics": topics,
+        "scene": session_meta.get("scene"),
+        "strategy": session_meta.get("strategy"),
+        "seed": _maybe_int(session_meta.get("seed")),
+        "format_version": session_meta.get("format_version"),
+        "metadata": sorted(meta),
+        "attachments": list(s.attachment_names),
+        "session": session,
+        "session_end_s": session_end_s,
+    }
+
+
+def _fmt(v: float | None, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def _size(n: int) -> str:
+    value = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if value < 1024 or unit == "GiB":
+            return f"{value:.0f} {unit}" if unit == "B" else f"{value:.1f} {unit}"
+        value /= 1024
+    return f"{n} B"  # pragma: no cover
+
+
+def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
+    """A rich table of :func:`info`'s dict: one row per topic, the session in title and
+    caption. Printed to ``console`` when one is given; returned either way."""
+    who = ", ".join(
+        f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
+    )
+    title = f"{d['path']}" + (f"  [{who}]" if who else "")
+    table = Table(title=title, title_justify="left", caption_justify="left")
+    table.add_column("topic", style="bold")
+    table.add_column("type")
+    table.add_column("count", justify="right")
+    table.add_column("rate (Hz)", justify="right")
+    table.add_column("first (s)", justify="right")
+    table.add_column("last (s)", justify="right")
+    for t in d["topics"]:
+        table.add_row(
+            t["topic"],
+            t["type"],
+            str(t["count"]),
+            _fmt(t["rate_hz"], ".2f"),
+            _fmt(t["first_s"], ".3f"),
+            _fmt(t["last_s"], ".3f"),
+        )
+    caption = [
+        f"{d['message_count']} messages, {d['chunk_count']} chunks, "
+        f"{d['duration_s']:.3f} s, {_size(d['file_bytes'])}"
+    ]
+    if d["damaged"]:
+        r = d["readable"]
+        caption.append(
+            f"[bold red]DAMAGED[/]: {d['damage']}; readable {r['bytes']} bytes "
+            f"({r['chunks']} chunks, {r['messages']} messages), {r['lost_bytes']} bytes lost "
+            "- run `youbot-logs recover`"
+        )
+    if d.get("session") is not None:
+        res = ", ".join(f"{k}={v}" for k, v in sorted(d["session"].items()))
+        caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
+    elif not d["damaged"]:
+        caption.append("no session_end event")
+    if d["attachments"]:
+        caption.append(f"attachments: {', '.join(d['attachments'])}")
+    table.caption = "\n".join(caption)
+    if console is not None:
+        console.print(table)
+    return table
+
+
+def print_info(d: dict[str, Any], console: Console | None = None) -> None:
+    """Print :func:`render_info` to ``console`` (a new stdout console by default)."""
+    render_info(d, console or Console())
+
+
+__all__ = ["SESSION_END", "SESSION_METADATA", "info", "print_info", "render_info"]
