@@ -8,6 +8,7 @@ loop logs. Every random draw comes from a generator derived from the session see
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,8 +19,9 @@ from youbot_logs import rng as rngmod
 from youbot_logs import stack
 from youbot_logs.config import Config
 from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
+from youbot_logs.control.safety import safe_command
 from youbot_logs.explore import choose_target
-from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping import FREE, OCCUPIED, OccupancyGrid
 from youbot_logs.planning import PlanResult
 
 Pose = tuple[float, float, float]
@@ -31,7 +33,6 @@ class PlanOutcome:
 
     request: stack.PlanRequest
     result: PlanResult
-    inflated: NDArray[np.float64]
 
 
 @dataclass
@@ -62,31 +63,42 @@ class SeedBehaviour:
         self.failed_plans = 0
         self.plans_ok = 0
         self.plans_failed = 0
+        self.safety_stops = 0
 
     # -- decisions ---------------------------------------------------------------------------
 
     def _choose_target(self, grid: OccupancyGrid, pose: Pose, out: StepOutput) -> bool:
         counter = self.target_counter
         self.target_counter += 1
+        # The seed keeps known-free cells; we also require the robot to fit there (free in the
+        # inflated map), or the planner could never reach the target.
+        nav = stack.navigation_free(grid, self.cfg)
+        classes = np.where(nav, FREE, OCCUPIED).astype(np.int8)
         choice = choose_target(
-            grid.classes(), grid.spec, pose, self.cfg.explore,
+            classes,
+            grid.spec,
+            pose,
+            self.cfg.explore,
             rngmod.generator(self.seed, "target", counter),
         )
         if not choice.found or choice.target is None:
-            out.events.append(("no_target", {"seed": [self.seed, rngmod.PURPOSES["target"],
-                                                       counter]}))
+            out.events.append(
+                ("no_target", {"seed": [self.seed, rngmod.PURPOSES["target"], counter]})
+            )
             return False
         self.goal = (float(choice.target[0]), float(choice.target[1]))
         out.goal = self.goal
-        out.events.append((
-            "target_chosen",
-            {
-                "target": list(self.goal),
-                "half_angle_deg": choice.half_angle_deg,
-                "candidates": choice.candidates,
-                "seed": [self.seed, rngmod.PURPOSES["target"], counter],
-            },
-        ))
+        out.events.append(
+            (
+                "target_chosen",
+                {
+                    "target": list(self.goal),
+                    "half_angle_deg": choice.half_angle_deg,
+                    "candidates": choice.candidates,
+                    "seed": [self.seed, rngmod.PURPOSES["target"], counter],
+                },
+            )
+        )
         return True
 
     def _plan(self, grid: OccupancyGrid, pose: Pose, out: StepOutput, why: str) -> bool:
@@ -99,8 +111,8 @@ class SeedBehaviour:
             scans=grid.scans_inserted,
         )
         self.plan_counter += 1
-        result, infl = stack.plan(grid, self.cfg, req)
-        out.plans.append(PlanOutcome(req, result, infl))
+        result = stack.plan(grid, self.cfg, req)
+        out.plans.append(PlanOutcome(req, result))
         details: dict[str, Any] = {
             "start": list(req.start),
             "goal": list(req.goal),
@@ -109,16 +121,21 @@ class SeedBehaviour:
             "scans": req.scans,
             "attempts": result.attempts,
             "nodes": len(result.nodes),
-            "length": result.length,
+            "length": result.length if math.isfinite(result.length) else None,
             "reason": result.reason,
             "why": why,
         }
         if result.attempts > 1:
-            out.events.append(("nodes_added", {
-                "counter": req.counter,
-                "added": (result.attempts - 1) * self.cfg.planner.extra_nodes,
-                "nodes": len(result.nodes),
-            }))
+            out.events.append(
+                (
+                    "nodes_added",
+                    {
+                        "counter": req.counter,
+                        "added": (result.attempts - 1) * self.cfg.planner.extra_nodes,
+                        "nodes": len(result.nodes),
+                    },
+                )
+            )
         if result.ok:
             self.plans_ok += 1
             self.failed_plans = 0
@@ -140,21 +157,32 @@ class SeedBehaviour:
 
     # -- the step ----------------------------------------------------------------------------
 
-    def step(self, grid: OccupancyGrid, pose: Pose, scanned: bool) -> StepOutput:
-        """Decide one control step at ``pose`` on the current map."""
+    def step(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        scanned: bool,
+        obstacles: NDArray[np.float64] | None = None,
+    ) -> StepOutput:
+        """Decide one control step at ``pose`` on the current map.
+
+        ``obstacles`` are recently seen obstacle points (world frame) for the safety layer.
+        """
         out = StepOutput()
         if self.follower is not None:
             upd = self.follower.update(pose)
             for wp in upd.popped:
-                out.events.append(("waypoint_reached", {"waypoint": [float(wp[0]),
-                                                                      float(wp[1])]}))
+                out.events.append(("waypoint_reached", {"waypoint": [float(wp[0]), float(wp[1])]}))
             if upd.goal_reached or upd.nearly_empty:
                 why = "goal_reached" if upd.goal_reached else "fifo_low"
                 out.events.append(("replan", {"why": why}))
                 self.follower = None
                 self._new_goal(grid, pose, out, why)
             elif scanned and self.follower.blocked(
-                stack.navigation_free(grid, self.cfg), grid.spec, pose
+                stack.navigation_free(grid, self.cfg),
+                grid.spec,
+                pose,
+                clearance=self.cfg.robot.radius,
             ):
                 out.events.append(("replan", {"why": "blocked"}))
                 if not self._plan(grid, pose, out, "blocked"):
@@ -163,6 +191,21 @@ class SeedBehaviour:
             self._new_goal(grid, pose, out, "start" if self.plan_counter == 0 else "no_path")
         if out.done is None and self.follower is not None:
             out.command = self._command(pose)
+            if self.cfg.control.safety and obstacles is not None:
+                safe = safe_command(
+                    pose,
+                    out.command,
+                    obstacles,
+                    length=self.cfg.robot.length,
+                    width=self.cfg.robot.width,
+                    margin=self.cfg.control.safety_margin,
+                    horizon=self.cfg.control.safety_horizon,
+                )
+                out.command = safe.command
+                if safe.action == "stop":
+                    self.safety_stops += 1
+                    out.events.append(("safety_stop", {"pose": list(pose)}))
+                    self.follower = None  # plan afresh from here at the next step
         return out
 
     def on_collision(self, grid: OccupancyGrid, pose: Pose) -> StepOutput:

@@ -232,7 +232,7 @@ class ReplayEngine:
             counter=int(details["counter"]),
             scans=int(details["scans"]),
         )
-        result, _ = stack.plan(self.grid, self.cfg, req)
+        result = stack.plan(self.grid, self.cfg, req)
         logged_wp = np.asarray(details.get("waypoints", []), dtype=np.float64).reshape(-1, 2)
         rep_wp = result.waypoints
         same = ok == result.ok and np.array_equal(logged_wp, rep_wp)

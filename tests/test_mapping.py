@@ -26,6 +26,7 @@ from youbot_logs.mapping import (
     inflation_radius_cells,
     levels_for,
     logodds_level,
+    traversable,
 )
 from youbot_logs.mapping.reference import (
     insert_scan_reference,
@@ -506,3 +507,26 @@ def _touches(cx: int, cy: int, x0: float, y0: float, x1: float, y1: float) -> bo
         t0, t1 = (a - eps - p) / d, (a + 1 + eps - p) / d
         lo, hi = max(lo, min(t0, t1)), min(hi, max(t0, t1))
     return lo <= hi
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(0, 4),
+    st.booleans(),
+)
+def test_traversable_equals_inflate_threshold(
+    seed: int, radius: int, unknown_is_free: bool
+) -> None:
+    """The fast mask is exactly the grey-scale inflation thresholded at 0.5."""
+    rng = np.random.default_rng(seed)
+    spec = GridSpec((0.0, 0.0), 10.0, 5)
+    grid = OccupancyGrid(MappingConfig(size_m=10.0), spec)
+    lo = np.zeros(spec.shape, dtype=np.int16)
+    r0, c0 = rng.integers(0, 40, size=2)
+    patch = rng.choice(np.array([-4020, -1, 0, 1, 4020], dtype=np.int16), size=(12, 15))
+    lo[r0 : r0 + 12, c0 : c0 + 15] = patch[: 50 - r0, : 50 - c0]
+    grid = OccupancyGrid.from_state(grid.cfg, spec, lo, 0)
+    infl = inflate(grid.probabilities(), radius)
+    expected = infl <= 0.5 if unknown_is_free else infl < 0.5
+    np.testing.assert_array_equal(traversable(lo, radius, unknown_is_free), expected)

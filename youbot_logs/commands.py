@@ -88,6 +88,4 @@ def logged_config(reader: Any, path: Path) -> configmod.Config:
     attachments = reader.attachments()
     if "config.toml" not in attachments:
         raise LogError(f"{path}: has no config.toml attachment (not a youbot-logs recording?)")
-    return configmod.loads(
-        attachments["config.toml"].decode("utf-8"), source=f"{path}:config.toml"
-    )
+    return configmod.loads(attachments["config.toml"].decode("utf-8"), source=f"{path}:config.toml")

@@ -134,6 +134,12 @@ class ControlConfig:
     waypoint_radius: float = 0.25
     replan_remaining: int = 1
     """'Nearly empty': re-plan when this many waypoints or fewer remain after a pop."""
+    safety: bool = True
+    """Check each command's predicted footprint against recent scan hits (not in the seed)."""
+    safety_margin: float = 0.05
+    """Clearance the safety layer keeps around the base, m."""
+    safety_horizon: float = 0.2
+    """How far ahead the safety layer predicts the footprint, s."""
 
 
 @dataclass(frozen=True)
@@ -207,10 +213,7 @@ class Config:
             sections.setdefault(sec_name, {})[name] = _coerce(value, hints[name], key, source)
         cfg = replace(
             self,
-            **{
-                sec: replace(getattr(self, sec), **changes)
-                for sec, changes in sections.items()
-            },
+            **{sec: replace(getattr(self, sec), **changes) for sec, changes in sections.items()},
         )
         validate(cfg)
         return cfg
@@ -223,9 +226,7 @@ class Config:
     def _section(self, sec_name: str, key: str, source: str) -> Any:
         names = [f.name for f in fields(self)]
         if sec_name not in names:
-            raise ConfigError(
-                f"{source}: unknown key {key!r}{_suggest(key, self.flat().keys())}"
-            )
+            raise ConfigError(f"{source}: unknown key {key!r}{_suggest(key, self.flat().keys())}")
         return getattr(self, sec_name)
 
 
@@ -308,6 +309,7 @@ def validate(cfg: Config) -> None:
         "control.max_yaw_rate": cfg.control.max_yaw_rate,
         "control.lookahead": cfg.control.lookahead,
         "control.waypoint_radius": cfg.control.waypoint_radius,
+        "control.safety_horizon": cfg.control.safety_horizon,
         "log.map_period_s": cfg.log.map_period_s,
         "log.chunk_size": cfg.log.chunk_size,
         "log.chunk_max_s": cfg.log.chunk_max_s,

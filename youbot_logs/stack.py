@@ -23,8 +23,9 @@ F64 = NDArray[np.float64]
 
 def grid_spec(cfg: Config, first_gps: Sequence[float]) -> GridSpec:
     """The map geometry of a session: the first GPS reading at the map centre."""
-    return GridSpec((float(first_gps[0]), float(first_gps[1])), cfg.mapping.size_m,
-                    cfg.mapping.cells_per_m)
+    return GridSpec(
+        (float(first_gps[0]), float(first_gps[1])), cfg.mapping.size_m, cfg.mapping.cells_per_m
+    )
 
 
 def new_map(cfg: Config, first_gps: Sequence[float]) -> OccupancyGrid:
@@ -51,24 +52,18 @@ def scan_geometry(cfg: Config) -> tuple[float, float, float]:
     return float(amin), float(amax), float(inc)
 
 
-def insert(grid: OccupancyGrid, pose: Sequence[float], ranges: F64, angles: F64,
-           max_range: float) -> None:
+def insert(
+    grid: OccupancyGrid, pose: Sequence[float], ranges: F64, angles: F64, max_range: float
+) -> None:
     """Insert one scan taken at ``pose`` (the laser pose in GPS) into ``grid``."""
     grid.insert_scan(np.asarray(pose, dtype=np.float64), ranges, angles, max_range)
 
 
 def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
-    """Cells the robot may drive through: the map inflated by the robot radius, then free.
-
-    Unknown cells count as free only with ``planner.unknown_is_free``.
-    """
-    return free_from_inflated(grid.inflated(cfg.robot.radius), cfg)
-
-
-def free_from_inflated(infl: F64, cfg: Config) -> NDArray[np.bool_]:
-    """Traversable cells of an inflated probability map."""
-    free: NDArray[np.bool_] = (infl <= 0.5) if cfg.planner.unknown_is_free else (infl < 0.5)
-    return free
+    """Cells the robot may drive through: the map inflated by the robot radius, then free
+    (inflated probability below 0.5; unknown cells count as free only with
+    ``planner.unknown_is_free``)."""
+    return grid.traversable(cfg.robot.radius, cfg.planner.unknown_is_free)
 
 
 @dataclass(frozen=True)
@@ -83,19 +78,22 @@ class PlanRequest:
     """How many scans the map held when the plan was made."""
 
 
-def plan(grid: OccupancyGrid, cfg: Config, req: PlanRequest) -> tuple[PlanResult,
-                                                                       NDArray[np.float64]]:
-    """Plan ``req`` on ``grid``; returns the result and the inflated probabilities used."""
-    infl = grid.inflated(cfg.robot.radius)
-    free = free_from_inflated(infl, cfg)
+def plan(grid: OccupancyGrid, cfg: Config, req: PlanRequest) -> PlanResult:
+    """Plan ``req`` on ``grid`` with the generator the request names."""
     rng = rngmod.generator(req.seed, "plan", req.counter)
-    result = plan_prm(free, grid.spec, req.start, req.goal, cfg.planner, rng)
-    return result, infl
+    return plan_prm(
+        navigation_free(grid, cfg),
+        grid.spec,
+        req.start,
+        req.goal,
+        cfg.planner,
+        rng,
+        snap_radius=cfg.robot.radius,
+    )
 
 
 __all__ = [
     "PlanRequest",
-    "free_from_inflated",
     "grid_spec",
     "insert",
     "navigation_free",

@@ -5,7 +5,7 @@ See :mod:`youbot_logs.mapping.grid` for the precise update semantics and
 """
 
 from youbot_logs.mapping.grid import FREE, OCCUPIED, UNKNOWN, UPDATE_MODES, OccupancyGrid
-from youbot_logs.mapping.inflation import disk, inflate, inflation_radius_cells
+from youbot_logs.mapping.inflation import disk, inflate, inflation_radius_cells, traversable
 from youbot_logs.mapping.levels import (
     LOGODDS_SCALE,
     Levels,
@@ -30,4 +30,5 @@ __all__ = [
     "levels_for",
     "logit",
     "logodds_level",
+    "traversable",
 ]

@@ -53,7 +53,7 @@ from youbot_logs.config import MappingConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import _kernel
-from youbot_logs.mapping.inflation import inflate, inflation_radius_cells
+from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
 from youbot_logs.mapping.levels import LOGODDS_SCALE, Levels, levels_for
 
 FREE: int = 0
@@ -252,6 +252,15 @@ class OccupancyGrid:
         """Probabilities after :func:`inflate` by ``inflation_radius_cells(radius_m, ...)``."""
         return inflate(
             self.probabilities(), inflation_radius_cells(radius_m, self.spec.cells_per_m)
+        )
+
+    def traversable(self, radius_m: float, unknown_is_free: bool = False) -> NDArray[np.bool_]:
+        """Cells where ``inflated(radius_m)`` is below 0.5 (``<= 0.5`` with
+        ``unknown_is_free``), computed fast (:func:`~youbot_logs.mapping.traversable`)."""
+        return traversable(
+            self.logodds,
+            inflation_radius_cells(radius_m, self.spec.cells_per_m),
+            unknown_is_free,
         )
 
     def __repr__(self) -> str:

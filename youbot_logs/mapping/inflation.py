@@ -59,3 +59,30 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
 
 
 __all__ = ["disk", "inflate", "inflation_radius_cells"]
+
+
+def traversable(
+    logodds: NDArray[np.int16], radius_cells: int, unknown_is_free: bool = False
+) -> NDArray[np.bool_]:
+    """Cells whose inflated probability is below 0.5 (``<= 0.5`` with ``unknown_is_free``).
+
+    Exactly ``inflate(p, r) < 0.5`` (resp. ``<= 0.5``), computed from the log-odds levels by a
+    binary dilation of the blocking cells, restricted to the bounding box of the cells that can
+    come out traversable: many times faster than the grey-scale filter on a mostly unknown map.
+    """
+    lo = np.asarray(logodds)
+    blocking = lo > 0 if unknown_is_free else lo >= 0
+    out = np.zeros(lo.shape, dtype=np.bool_)
+    candidates = ~blocking
+    rows = np.flatnonzero(candidates.any(axis=1))
+    if rows.size == 0:
+        return out
+    cols = np.flatnonzero(candidates.any(axis=0))
+    r = int(radius_cells)
+    # Blocking cells up to r outside the box still reach into it.
+    r0, r1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, lo.shape[0])
+    c0, c1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, lo.shape[1])
+    sub = blocking[r0:r1, c0:c1]
+    grown = ndimage.binary_dilation(sub, structure=disk(r), border_value=0) if r > 0 else sub
+    out[r0:r1, c0:c1] = ~grown
+    return out

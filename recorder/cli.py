@@ -1,0 +1,144 @@
+"""``youbot-logs record``: options → a :class:`~recorder.session.Session` → a summary."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import time
+from pathlib import Path
+from types import FrameType
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from youbot_logs import config as configmod
+from youbot_logs.commands import print_json
+from youbot_logs.errors import ConfigError, LogError
+from youbot_logs.sim.scenes import Scene, load_scene
+
+from recorder.session import Progress as SessionProgress
+from recorder.session import Session, SessionSummary
+
+
+def resolve_config(args: argparse.Namespace) -> configmod.Config:
+    """Defaults, then ``--config``, then ``--strategy``, then ``--set``."""
+    cfg = configmod.Config()
+    if args.config:
+        cfg = configmod.load(args.config, base=cfg)
+    if args.strategy is not None:
+        cfg = cfg.with_values({"explore.strategy": args.strategy}, source="--strategy")
+    return cfg.with_overrides(args.overrides)
+
+
+def parse_start(text: str) -> tuple[float, float, float]:
+    """``X,Y,YAW`` (metres, metres, radians)."""
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--start {text!r}: expected X,Y,YAW, e.g. --start -2,-5,-1.57") from None
+    return (x, y, yaw)
+
+
+def run_record(args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise LogError(f"{out}: already exists (use --force to overwrite)")
+    if not out.parent.exists():
+        raise LogError(f"{out}: directory {out.parent} does not exist")
+    cfg = resolve_config(args)
+    scene: Scene = load_scene(args.scene)
+    if args.start:
+        scene = dataclasses.replace(scene, start=parse_start(args.start))
+
+    interrupted = False
+
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        nonlocal interrupted
+        interrupted = True
+
+    console = Console(stderr=True)
+    show = not (args.quiet or args.json)
+    bar = Progress(
+        TextColumn("[bold]recording[/]"),
+        BarColumn(),
+        TextColumn("{task.fields[sim]:>6.1f}/{task.total:.0f} s sim"),
+        TextColumn("coverage {task.fields[cov]:>5.1%}"),
+        TextColumn("{task.fields[msgs]:>7,} msgs"),
+        TextColumn("plans {task.fields[ok]}/{task.fields[failed]} ok/failed"),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not show,
+        transient=False,
+    )
+    task = bar.add_task("record", total=args.duration, sim=0.0, cov=0.0, msgs=0, ok=0, failed=0)
+
+    def progress(p: SessionProgress) -> None:
+        bar.update(
+            task,
+            completed=p.sim_time,
+            sim=p.sim_time,
+            cov=p.coverage,
+            msgs=p.messages,
+            ok=p.plans_ok,
+            failed=p.plans_failed,
+        )
+
+    session = Session(
+        scene=scene,
+        cfg=cfg,
+        out_path=out,
+        seed=args.seed,
+        duration=args.duration,
+        until_coverage=args.until_coverage,
+        scene_spec=args.scene,
+        progress=progress,
+        stop_requested=lambda: interrupted,
+    )
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    wall = time.perf_counter()
+    try:
+        with bar:
+            summary = session.run()
+            bar.update(
+                task,
+                completed=summary.sim_time,
+                sim=summary.sim_time,
+                cov=summary.coverage,
+                msgs=summary.messages,
+            )
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    wall = time.perf_counter() - wall
+    if args.json:
+        d = summary.as_dict()
+        d["wall_time"] = wall
+        print_json(d)
+    else:
+        render_summary(summary, wall, Console())
+    if summary.reason == "interrupted":
+        console.print(f"interrupted: {out} is finished and readable up to {summary.sim_time:.1f} s")
+    return 0
+
+
+def render_summary(s: SessionSummary, wall: float, console: Console) -> None:
+    """The end-of-recording table."""
+    t = Table(title=f"recorded {s.path}", show_header=False, title_justify="left")
+    t.add_column(style="bold")
+    t.add_column(justify="right")
+    t.add_row("ended by", s.reason)
+    t.add_row(
+        "sim time",
+        f"{s.sim_time:.1f} s ({s.sim_time / wall:.0f}x real time)"
+        if wall > 0
+        else f"{s.sim_time:.1f} s",
+    )
+    t.add_row("coverage", f"{s.coverage:.1%} of the reachable free area")
+    t.add_row("distance driven", f"{s.distance:.1f} m")
+    t.add_row("collisions", str(s.collisions))
+    t.add_row("plans ok / failed", f"{s.plans_ok} / {s.plans_failed}")
+    t.add_row("scans", f"{s.scans:,}")
+    t.add_row("messages", f"{s.messages:,}")
+    t.add_row("file size", f"{s.file_size / 1e6:.1f} MB")
+    console.print(t)
