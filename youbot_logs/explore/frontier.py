@@ -4,7 +4,9 @@ The seed's notes list two things it does not do: "handle already visited places"
 corners". This strategy does both, on top of classic frontier exploration (Yamauchi 1997):
 
 1. **Frontier cells**: known-``FREE`` cells of ``classes`` with an ``UNKNOWN`` 4-neighbour (cells
-   beyond the map edge count as not unknown).
+   beyond the map edge count as not unknown) that belongs to an unknown region (4-connected) of
+   at least ``min_unknown_m2`` (``ceil(min_unknown_m2 * cells_per_m**2)`` cells): a one-cell
+   hole no ray happened to cross inside explored space is not worth a trip.
 2. **Clusters**: 8-connected (a compiled flood fill, numbered like ``scipy.ndimage.label``:
    raster order of a cluster's first cell); clusters smaller than
    ``min_frontier_m`` (in cells: ``ceil(min_frontier_m * cells_per_m)``) are noise and dropped.
@@ -13,9 +15,10 @@ corners". This strategy does both, on top of classic frontier exploration (Yamau
    whole rim of the first scan is a single cluster) offers several goals instead of one at a
    meaningless centroid; each tile's cells are a *piece*. A cluster at most ``split_m`` wide (a
    2 m doorway) stays whole. ``split_m = 0`` disables the cut.
-3. **Travel distances**: one Dijkstra transform over ``free`` (8-connected, octile steps, no
-   corner cutting: the grid A*'s moves) from the robot cell; when inflation blocks that cell,
-   from the nearest free cell whose centre lies within ``snap_m`` of the robot.
+3. **Travel distances**: one Dijkstra transform over ``free`` (8-connected, steps 1 and 17/12
+   cells, no corner cutting: the grid A*'s moves; a bucket queue, linear in the free cells) from
+   the robot cell; when inflation blocks that cell, from the nearest free cell whose centre lies
+   within ``snap_m`` of the robot.
 4. **Goal of a piece**: among the *reachable* cells whose centre lies within ``reach_m`` of one
    of the piece's frontier cells and that see that frontier cell (the straight line between the
    two centres crosses no ``OCCUPIED`` cell), the one nearest to the piece's centroid (ties: the
@@ -51,7 +54,7 @@ when walls close in from two perpendicular sides, an L; a corridor (walls east a
 scores 0. Why it pays: leftover unknown pockets in room corners are the classic residue of
 exploration; clearing one while the robot is nearby is cheaper than coming back for it later.
 The goal sits at least the inflation radius off any wall, so ``R`` must exceed it (the default
-1 m does for the 0.35 m robot). Walls that are not axis-aligned are measured roughly.
+1.5 m does for the 0.35 m robot). Walls that are not axis-aligned are measured roughly.
 
 **Visited places** are passed as ``visited``: an ``(N, 2)`` array of GPS points (``N = 0`` is
 fine), typically every target chosen so far (the robot's past positions work too, with a

@@ -1,0 +1,96 @@
+"""Drive a :class:`~replay.engine.ReplayEngine` from a log file (streaming)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from youbot_logs import config as configmod
+from youbot_logs import stack
+from youbot_logs.commands import logged_config
+from youbot_logs.errors import LogError
+from youbot_logs.frames import GridSpec
+from youbot_logs.log import messages as msg
+from youbot_logs.log.reader import LogReader
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.sim.scenes import Scene
+
+from replay.engine import ReplayEngine, ReplayResult, Sink
+
+REQUIRED_TOPICS = ("/scan", "/pose", "/map/state")
+REPLAY_TOPICS = ("/pose", "/scan", "/map/state", "/events")
+
+
+@dataclass
+class ReplayInputs:
+    """What a replay starts from: the logged configuration, the resolved one, the scene."""
+
+    logged: configmod.Config
+    cfg: configmod.Config
+    scene: Scene | None
+    scans_in_log: int
+    damaged: bool
+    damage: str | None
+
+
+def open_inputs(
+    reader: LogReader, path: Path, config_file: str | None, overrides: list[str]
+) -> ReplayInputs:
+    """Logged configuration, then ``config_file``, then ``overrides``; the scene attachment."""
+    reader.require_topics(REQUIRED_TOPICS)
+    logged = logged_config(reader, path)
+    cfg = logged
+    if config_file:
+        cfg = configmod.load(config_file, base=cfg)
+    cfg = cfg.with_overrides(overrides)
+    scene_bytes = reader.attachments().get("scene.json")
+    scene = (
+        Scene.from_json(scene_bytes, source=f"{path}:scene.json")
+        if scene_bytes is not None
+        else None
+    )
+    summary = reader.summary
+    scan_topic = summary.topics.get("/scan")
+    scans = scan_topic.count if scan_topic is not None else 0
+    return ReplayInputs(logged, cfg, scene, scans, reader.damaged, reader.problem)
+
+
+def logged_grid(logged_cfg: configmod.Config, state: msg.MapState) -> OccupancyGrid:
+    """A logged ``/map/state`` as an occupancy grid of the logged configuration."""
+    spec = GridSpec((state.origin_x, state.origin_y), state.size_m, state.cells_per_m)
+    mcfg = logged_cfg.mapping
+    if spec.size_m != mcfg.size_m or spec.cells_per_m != mcfg.cells_per_m:
+        raise LogError("a /map/state does not match the logged mapping configuration")
+    return OccupancyGrid.from_state(mcfg, spec, state.grid, state.scans_inserted)
+
+
+def replay_log(
+    reader: LogReader,
+    inputs: ReplayInputs,
+    sink: Sink | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> ReplayResult:
+    """Feed every needed message of ``reader`` to a fresh engine, in log-time order."""
+    engine = ReplayEngine(inputs.cfg, inputs.logged, inputs.scene, sink=sink, progress=progress)
+    for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS):
+        if topic == "/scan":
+            assert isinstance(rec, msg.LaserScan)
+            ranges = rec.ranges.astype(np.float64)
+            angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
+            engine.on_scan(t_ns, ranges, angles, float(rec.range_max))
+        elif topic == "/pose":
+            assert isinstance(rec, msg.PoseStamped)
+            engine.on_pose(t_ns, rec.pose.xy_yaw())
+        elif topic == "/map/state":
+            assert isinstance(rec, msg.MapState)
+            engine.on_map_state(t_ns, rec.scans_inserted, logged_grid(inputs.logged, rec))
+        else:
+            assert isinstance(rec, msg.Log)
+            if rec.name in ("plan_ok", "plan_failed"):
+                engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+            if rec.name != "waypoint_reached":
+                engine.on_event(t_ns, rec.name, rec.msg)
+    return engine.finish()

@@ -1,0 +1,112 @@
+"""``youbot-logs view``: a log itself in Rerun (map over time, scans, pose, goal, plan, PRM,
+events, and coverage / command series)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+from youbot_logs import stack
+from youbot_logs.errors import LogError
+from youbot_logs.frames import robot_to_gps
+from youbot_logs.log import messages as msg
+from youbot_logs.log.reader import LogReader
+
+from replay import rerun_out as ro
+
+VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
+
+
+def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None = None) -> int:
+    """Stream every viewable message of ``reader`` into ``out``; returns the messages used."""
+    counts = {name: t.count for name, t in reader.summary.topics.items()}
+    if not any(counts.get(t) for t in VIEW_TOPICS):
+        raise LogError(
+            f"{reader.path}: has none of the topics view shows ({', '.join(VIEW_TOPICS)})"
+        )
+    total = sum(counts.get(t, 0) for t in VIEW_TOPICS)
+    task = progress.add_task("view", total=total) if progress is not None else None
+    pose: tuple[float, float, float] | None = None
+    cmd_t: list[float] = []
+    cmd_cols: dict[str, list[float]] = {"cmd_forward": [], "cmd_lateral": [], "cmd_yaw_rate": []}
+    n = 0
+    for topic, t_ns, rec in reader.iter_messages(VIEW_TOPICS):
+        t = t_ns * 1e-9
+        n += 1
+        if progress is not None and task is not None and n % 500 == 0:
+            progress.update(task, completed=n)
+        if isinstance(rec, msg.PoseStamped) and topic == "/pose":
+            pose = rec.pose.xy_yaw()
+            out.log_pose(ro.ROBOT, t, *pose)
+        elif isinstance(rec, msg.PoseStamped) and topic == "/goal":
+            out.log_goal(ro.GOAL, t, (rec.pose.position.x, rec.pose.position.y))
+        elif isinstance(rec, msg.LaserScan):
+            if pose is None:
+                continue
+            r = rec.ranges.astype(np.float64)
+            a = stack.scan_angles(rec.angle_min, rec.angle_increment, r.size)
+            hit = np.isfinite(r)
+            local = np.stack([r[hit] * np.cos(a[hit]), r[hit] * np.sin(a[hit])], axis=1)
+            out.log_scan(ro.SCAN, t, robot_to_gps(local, pose))
+        elif isinstance(rec, msg.OccupancyGrid):
+            o = rec.info.origin.position
+            out.log_map(ro.LOGGED_MAP, t, rec.grid, (o.x, o.y), rec.info.resolution)
+        elif isinstance(rec, msg.Path):
+            out.log_path(ro.LOGGED_PLAN, t, rec.xy(), ro.LOGGED_COLOR)
+        elif isinstance(rec, msg.MarkerArray):
+            nodes = np.zeros((0, 2))
+            segs = np.zeros((0, 3))
+            for m in rec.markers:
+                if m.ns == msg.PRM_NODES_NS:
+                    nodes = m.points[:, :2]
+                elif m.ns == msg.PRM_EDGES_NS:
+                    segs = m.points
+            # Edges are stored as point pairs; index them as pairs of fresh nodes.
+            pts = np.concatenate([nodes, segs[:, :2]]) if len(segs) else nodes
+            k = len(nodes)
+            edges = np.arange(k, k + len(segs)).reshape(-1, 2) if len(segs) else np.zeros((0, 2))
+            out.log_roadmap(ro.LOGGED_PRM, t, pts, edges.astype(np.int64))
+        elif isinstance(rec, msg.Log):
+            if rec.name != "waypoint_reached":
+                out.log_event(t, rec.name, rec.msg)
+        elif isinstance(rec, msg.TwistStamped):
+            cmd_t.append(t)
+            cmd_cols["cmd_forward"].append(rec.twist.linear.x)
+            cmd_cols["cmd_lateral"].append(rec.twist.linear.y)
+            cmd_cols["cmd_yaw_rate"].append(rec.twist.angular.z)
+    if cmd_t:
+        out.log_scalars(
+            ro.METRICS, np.asarray(cmd_t), {k: np.asarray(v) for k, v in cmd_cols.items()}
+        )
+    if progress is not None and task is not None:
+        progress.update(task, completed=total)
+    return n
+
+
+def run_view(args: argparse.Namespace) -> int:
+    path = Path(args.log)
+    console = Console(stderr=True)
+    with LogReader(path) as reader:
+        if reader.damaged:
+            console.print(
+                f"[yellow]{path}: damaged ({reader.problem}); showing what can be read[/]"
+            )
+        if args.rrd:
+            out = ro.RerunSink.to_file(args.rrd, ro.view_blueprint(), name=path.stem)
+        else:
+            try:
+                out = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
+            except ro.ViewerUnavailable as exc:
+                raise LogError(f"{exc}; use --rrd OUT.rrd to write a file instead") from None
+        bar = Progress(
+            TextColumn("[bold]converting[/]"), BarColumn(), MofNCompleteColumn(), console=console
+        )
+        with out, bar:
+            n = log_to_rerun(reader, out, bar)
+    if args.rrd:
+        Console().print(f"wrote {args.rrd} ({n:,} messages); open it with `rerun {args.rrd}`")
+    return 0
