@@ -8,6 +8,7 @@ loop logs. Every random draw comes from a generator derived from the session see
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,10 +18,10 @@ from numpy.typing import NDArray
 
 from youbot_logs import rng as rngmod
 from youbot_logs import stack
-from youbot_logs.config import Config
+from youbot_logs.config import Config, ExploreConfig
 from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
 from youbot_logs.control.safety import safe_command
-from youbot_logs.explore import choose_target
+from youbot_logs.explore import choose_target, choose_target_frontier
 from youbot_logs.mapping import FREE, OCCUPIED, OccupancyGrid
 from youbot_logs.planning import PlanResult
 
@@ -47,6 +48,23 @@ class StepOutput:
     """Why the session must end (e.g. ``no_target``), or None."""
 
 
+def frontier_params(e: ExploreConfig) -> dict[str, Any]:
+    """The ``explore.frontier_*`` keys as keyword arguments of ``choose_target_frontier``."""
+    return {
+        "min_frontier_m": e.frontier_min_m,
+        "min_unknown_m2": e.frontier_min_unknown_m2,
+        "split_m": e.frontier_split_m,
+        "reach_m": e.frontier_reach_m,
+        "min_travel_m": e.frontier_min_travel_m,
+        "gain_weight": e.frontier_gain_weight,
+        "corner_radius_m": e.frontier_corner_radius_m,
+        "corner_bonus_m": e.frontier_corner_bonus_m,
+        "visited_radius_m": e.frontier_visited_radius_m,
+        "visited_penalty_m": e.frontier_visited_penalty_m,
+        "visit_limit": e.frontier_visit_limit,
+    }
+
+
 class SeedBehaviour:
     """Random targets ahead, PRM plans, pure pursuit with the omnidirectional composition."""
 
@@ -64,6 +82,7 @@ class SeedBehaviour:
         self.plans_ok = 0
         self.plans_failed = 0
         self.safety_stops = 0
+        self.visited: list[tuple[float, float]] = []
 
     # -- decisions ---------------------------------------------------------------------------
 
@@ -73,20 +92,33 @@ class SeedBehaviour:
         # The seed keeps known-free cells; we also require the robot to fit there (free in the
         # inflated map), or the planner could never reach the target.
         nav = stack.navigation_free(grid, self.cfg)
-        classes = np.where(nav, FREE, OCCUPIED).astype(np.int8)
-        choice = choose_target(
-            classes,
-            grid.spec,
-            pose,
-            self.cfg.explore,
-            rngmod.generator(self.seed, "target", counter),
-        )
+        rng = rngmod.generator(self.seed, "target", counter)
+        ecfg = self.cfg.explore
+        if ecfg.strategy == "frontier":
+            choice = choose_target_frontier(
+                grid.classes(),
+                grid.spec,
+                pose,
+                nav,
+                ecfg,
+                rng,
+                visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
+                snap_m=self.cfg.robot.radius,
+                **frontier_params(ecfg),
+            )
+        else:
+            classes = np.where(nav, FREE, OCCUPIED).astype(np.int8)
+            choice = choose_target(classes, grid.spec, pose, ecfg, rng)
+            while not choice.found and ecfg.shrink_min and ecfg.d_min > 0.5:
+                ecfg = dataclasses.replace(ecfg, d_min=max(0.5, ecfg.d_min / 2.0))
+                choice = choose_target(classes, grid.spec, pose, ecfg, rng)
         if not choice.found or choice.target is None:
             out.events.append(
                 ("no_target", {"seed": [self.seed, rngmod.PURPOSES["target"], counter]})
             )
             return False
         self.goal = (float(choice.target[0]), float(choice.target[1]))
+        self.visited.append(self.goal)
         out.goal = self.goal
         out.events.append(
             (
@@ -94,6 +126,8 @@ class SeedBehaviour:
                 {
                     "target": list(self.goal),
                     "half_angle_deg": choice.half_angle_deg,
+                    "d_min": ecfg.d_min,
+                    "strategy": ecfg.strategy,
                     "candidates": choice.candidates,
                     "seed": [self.seed, rngmod.PURPOSES["target"], counter],
                 },

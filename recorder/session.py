@@ -114,7 +114,8 @@ class Session:
                 f"sensor.period_s = {self.cfg.sensor.period_s} must be a multiple of "
                 f"sim.dt = {self.cfg.sim.dt}"
             )
-        self.scan_every = int(round(ratio))
+        self.scan_every = round(ratio)
+        self._last_map_ns = -1
 
     # -- the loop ----------------------------------------------------------------------------
 
@@ -300,6 +301,11 @@ class Session:
         )
 
     def _write_map(self, writer: LogWriter, t_ns: int, grid: OccupancyGrid) -> None:
+        """``/map`` and ``/map/state``, at most once per instant (periodic and plan maps of one
+        step are the same map)."""
+        if self._last_map_ns == t_ns:
+            return
+        self._last_map_ns = t_ns
         spec = grid.spec
         writer.write("/map", t_ns, _grid_msg(t_ns, spec, grid.to_ros()))
         writer.write(

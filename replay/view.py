@@ -23,11 +23,8 @@ VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/
 
 def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None = None) -> int:
     """Stream every viewable message of ``reader`` into ``out``; returns the messages used."""
+    reader.require_topics(("/pose", "/scan"))
     counts = {name: t.count for name, t in reader.summary.topics.items()}
-    if not any(counts.get(t) for t in VIEW_TOPICS):
-        raise LogError(
-            f"{reader.path}: has none of the topics view shows ({', '.join(VIEW_TOPICS)})"
-        )
     total = sum(counts.get(t, 0) for t in VIEW_TOPICS)
     task = progress.add_task("view", total=total) if progress is not None else None
     pose: tuple[float, float, float] | None = None

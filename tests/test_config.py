@@ -38,7 +38,12 @@ def test_toml_round_trip_exact() -> None:
 
 def test_override_value_types() -> None:
     c = config.Config().with_overrides(
-        ["mapping.cells_per_m=10", "control.speed=2", "sensor.noise=true", "mapping.update=per_cell"]
+        [
+            "mapping.cells_per_m=10",
+            "control.speed=2",
+            "sensor.noise=true",
+            "mapping.update=per_cell",
+        ]
     )
     assert c.mapping.cells_per_m == 10
     assert c.control.speed == 2.0 and isinstance(c.control.speed, float)

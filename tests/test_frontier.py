@@ -345,3 +345,17 @@ def test_fast_on_the_full_seed_map() -> None:
             times.append(time.perf_counter() - t)
         # measured 1-4 ms; the bound only guards against a fall back to Python speed
         assert float(np.median(times)) < 0.05
+
+
+def test_goals_keep_a_minimum_travel() -> None:
+    """A frontier right beside the robot gets a goal it must drive to (which turns it)."""
+    cls = room(("east",))
+    pose = (-1.0, 0.0, math.pi)
+    free = nav_free(cls)
+    near = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=0.0)
+    far = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=1.5)
+    assert near.travel_m[0] < 1.5 <= far.travel_m[0] < 2.5
+    # no cell far enough: the limit is dropped rather than the frontier
+    none = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=50.0)
+    np.testing.assert_array_equal(none.goals, near.goals)
+    assert choose(cls, pose).found

@@ -14,7 +14,13 @@ def test_diff_classes_and_counts() -> None:
     replayed = np.array([[0, 1, 0, 0, -1]], dtype=np.int8)
     d = m.diff_classes(logged, replayed)
     assert d.tolist() == [
-        [m.DIFF_SAME, m.DIFF_SAME, m.DIFF_UNKNOWN_TO_FREE, m.DIFF_OCC_TO_FREE, m.DIFF_KNOWN_TO_UNKNOWN]
+        [
+            m.DIFF_SAME,
+            m.DIFF_SAME,
+            m.DIFF_UNKNOWN_TO_FREE,
+            m.DIFF_OCC_TO_FREE,
+            m.DIFF_KNOWN_TO_UNKNOWN,
+        ]
     ]
     assert m.diff_column(m.DIFF_OCC_TO_FREE) == "n_occupied_to_free"
     assert m.cells_changed(logged, replayed) == 3

@@ -33,9 +33,23 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(json_safe(obj), sort_keys=True) + "\n")
 
 
+SESSION_TOPICS = ("/pose", "/scan")
+"""Every youbot-logs recording has these; a file without them is not one."""
+EXPORT_TOPICS = ("/pose", "/scan", "/cmd_vel", "/events")
+
+
+def require(path: Path, topics: tuple[str, ...]) -> None:
+    """LogError (one line naming the file) unless ``path`` holds messages on ``topics``."""
+    from youbot_logs.log.reader import LogReader
+
+    with LogReader(path) as reader:
+        reader.require_topics(topics)
+
+
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.log.info import info, render_info
 
+    require(Path(args.log), SESSION_TOPICS)
     d = info(Path(args.log))
     if args.json:
         print_json(d)
@@ -47,6 +61,7 @@ def run_info(args: argparse.Namespace) -> int:
 def run_export(args: argparse.Namespace) -> int:
     from youbot_logs.log.tables import export
 
+    require(Path(args.log), EXPORT_TOPICS)
     written = export(Path(args.log), Path(args.output), fmt=args.format)
     console = Console()
     for path in written:
@@ -61,6 +76,9 @@ def run_recover(args: argparse.Namespace) -> int:
     if dst.exists() and not args.force:
         raise LogError(f"{dst}: already exists (use --force to overwrite)")
     report = recover(src, dst)
+    if report.messages_kept == 0:
+        dst.unlink(missing_ok=True)
+        raise LogError(f"{src}: no complete chunk with messages to salvage")
     if args.json:
         print_json(report.as_dict())
     else:

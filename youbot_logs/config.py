@@ -102,12 +102,38 @@ class ExploreConfig:
     """Choice of exploration targets."""
 
     strategy: str = "seed"
-    """'seed': random known-free cell 3-4 m ahead within +-30 deg."""
+    """'seed': a random known-free cell 3-4 m ahead within +-30 deg; 'frontier': the best
+    frontier by information gain, travel, corners and already visited places."""
     d_min: float = 3.0
     d_max: float = 4.0
     half_angle_deg: float = 30.0
     widen_deg: float = 10.0
     """Added to the half angle each time no candidate is found, up to 180 deg."""
+    shrink_min: bool = True
+    """Beyond the seed: when nothing lies between d_min and d_max even at 360 deg (a small
+    room), halve d_min (down to 0.5 m) before giving up."""
+    frontier_min_m: float = 0.6
+    """frontier: clusters shorter than this are dropped as noise."""
+    frontier_min_unknown_m2: float = 0.2
+    """frontier: unknown regions smaller than this make no frontier (holes no ray crossed)."""
+    frontier_split_m: float = 3.0
+    """frontier: clusters wider than this are cut into tiles of at most this size; 0 = never."""
+    frontier_reach_m: float = 1.0
+    """frontier: a goal lies within this distance of, and in sight of, its frontier."""
+    frontier_min_travel_m: float = 0.5
+    """frontier: goals lie at least this far (travel) from the robot when any does."""
+    frontier_gain_weight: float = 1.0
+    """frontier: metres of travel that one metre of frontier is worth."""
+    frontier_corner_radius_m: float = 1.5
+    """frontier: how far the corner measure looks for walls around a goal."""
+    frontier_corner_bonus_m: float = 1.0
+    """frontier: score bonus (metres of travel) of a perfect corner."""
+    frontier_visited_radius_m: float = 1.0
+    """frontier: radius of the penalty around each previous target."""
+    frontier_visited_penalty_m: float = 4.0
+    """frontier: penalty (metres of travel) of a goal right on a previous target, per visit."""
+    frontier_visit_limit: int = 2
+    """frontier: goals with this many previous targets within the radius are dropped; 0 = never."""
 
 
 @dataclass(frozen=True)
@@ -267,7 +293,7 @@ def from_flat(values: Mapping[str, Any], source: str = "config") -> Config:
 
 _CHOICES: dict[str, tuple[str, ...]] = {
     "mapping.update": ("per_ray", "per_cell"),
-    "explore.strategy": ("seed",),
+    "explore.strategy": ("seed", "frontier"),
 }
 
 
@@ -321,6 +347,26 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"{key} = {value} must be positive")
     if cfg.explore.d_min >= cfg.explore.d_max or cfg.explore.d_min < 0:
         raise ConfigError("explore.d_min must satisfy 0 <= d_min < d_max")
+    e = cfg.explore
+    for key in (
+        "frontier_min_m",
+        "frontier_reach_m",
+        "frontier_corner_radius_m",
+        "frontier_visited_radius_m",
+    ):
+        if not getattr(e, key) > 0:
+            raise ConfigError(f"explore.{key} = {getattr(e, key)} must be positive")
+    for key in (
+        "frontier_min_unknown_m2",
+        "frontier_split_m",
+        "frontier_min_travel_m",
+        "frontier_gain_weight",
+        "frontier_corner_bonus_m",
+        "frontier_visited_penalty_m",
+        "frontier_visit_limit",
+    ):
+        if getattr(e, key) < 0:
+            raise ConfigError(f"explore.{key} = {getattr(e, key)} must not be negative")
     if cfg.sensor.fov_deg > 360.0:
         raise ConfigError("sensor.fov_deg must be at most 360")
     for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):

@@ -1,8 +1,13 @@
 """``LogReader``: open a session log, summarize it, stream its records — damaged files too.
 
 An intact file is read through its index (mcap's ``SeekingReader``: summary, statistics, chunk
-and message indexes). A file without a valid summary — truncated, killed before ``finish()``, cut
-inside the summary — is read by a linear scan of its data section that keeps every complete chunk
+and message indexes). Its messages are streamed by a fast path of this module: the chunks that
+hold a wanted channel are read and decompressed directly (CRC checked), their Message records
+parsed with ``struct``, in exactly the order of mcap's ``iter_messages(log_time_order=True)``
+(log time, ties in file order); a file whose chunks overlap in time goes through mcap's reader.
+
+A file without a valid summary — truncated, killed before ``finish()``, cut inside the summary —
+is read by a linear scan of its data section that keeps every complete chunk
 and stops cleanly at the damage (``summary.damaged``, with how many bytes, chunks and messages
 were readable). Messages are decoded with the numpy codec of :mod:`youbot_logs.log.cdr`.
 """
@@ -11,16 +16,20 @@ from __future__ import annotations
 
 import os
 import struct
+import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
+from itertools import pairwise
+from operator import itemgetter
 from pathlib import Path
 from types import MappingProxyType, TracebackType
 from typing import IO, Any
 
 import numpy as np
+import zstandard
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, ChunkIndex, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
@@ -404,6 +413,18 @@ class LogReader:
             ) from None
 
     def _iter_indexed(self, wanted: set[str] | None) -> Iterator[RawMessage]:
+        s = self._index
+        assert s is not None
+        want = {cid for cid, ch in s.channels.items() if wanted is None or ch.topic in wanted}
+        chunks = _chunks_in_order(s, want, wanted is None)
+        if _overlapping(chunks):
+            yield from self._iter_mcap(wanted)
+        else:
+            yield from self._iter_fast(chunks, want)
+
+    def _iter_mcap(self, wanted: set[str] | None) -> Iterator[RawMessage]:
+        """mcap's ``SeekingReader`` in log-time order: a heap of chunk indexes and messages, for
+        files whose chunks overlap in time (correct for any file, but slow)."""
         with open(self.path, "rb") as f:
             reader = SeekingReader(f, validate_crcs=True)
             it = reader.iter_messages(
@@ -419,6 +440,56 @@ class LogReader:
                 schema, channel, message = item
                 yield _raw(schema, channel, message)
 
+    def _iter_fast(self, chunks: list[ChunkIndex], want: set[int]) -> Iterator[RawMessage]:
+        """The messages of ``want``'s channels in ``chunks`` (sorted by start time, then offset),
+        in exactly the order of mcap's ``iter_messages(log_time_order=True)``.
+
+        mcap pops the least of chunk indexes, keyed ``(message_start_time, chunk offset)``, and
+        messages, keyed ``(log_time, chunk offset, place in the chunk)``, opening a chunk when it
+        is popped. The same here without a heap: a chunk's messages are sorted once (stably, by
+        log time) into a buffer that is drained up to the next chunk's key before that chunk is
+        opened. When chunks do not overlap the buffer is empty at every opening, so memory is one
+        chunk; if they do overlap (or an index understates a chunk's end), what is left is merged
+        with the new chunk, which keeps the order exact for any file.
+        """
+        s = self._index
+        assert s is not None
+        info: dict[int, tuple[str, str, str]] = {}
+        for cid in want:
+            ch = s.channels[cid]
+            schema = s.schemas.get(ch.schema_id) if ch.schema_id else None
+            info[cid] = (ch.topic, schema.name if schema is not None else "", ch.message_encoding)
+        known = set(s.channels)
+        zstd = zstandard.ZstdDecompressor()
+        buf: list[_Entry] = []
+        pos = 0
+        with open(self.path, "rb") as f:
+            for ci in chunks:
+                start, offset = ci.message_start_time, ci.chunk_start_offset
+                end = len(buf)
+                while pos < end:
+                    e = buf[pos]
+                    if e[0] > start or (e[0] == start and e[1] >= offset):
+                        break
+                    topic, schema_name, encoding = info[e[3]]
+                    yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+                    pos += 1
+                try:
+                    entries = _read_chunk(f, ci, want, known, zstd)
+                except _Damage as exc:
+                    raise LogError(f"{self.path}: damaged chunk at byte {offset} ({exc})") from None
+                except Exception as exc:  # ZstdError, lz4's RuntimeError, OSError, struct.error
+                    raise LogError(
+                        f"{self.path}: damaged chunk at byte {offset} ({type(exc).__name__}: {exc})"
+                    ) from None
+                if pos < end:
+                    entries = buf[pos:] + entries
+                    entries.sort(key=_ORDER)
+                buf, pos = entries, 0
+            for e in buf[pos:]:
+                topic, schema_name, encoding = info[e[3]]
+                yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+
     def _iter_scanned(self, wanted: set[str] | None) -> Iterator[RawMessage]:
         result = ScanResult(size=self.size)
         for item in scan(self.path, result):
@@ -433,6 +504,126 @@ class LogReader:
                 raw = _raw_from(result, item)
                 if raw is not None and (wanted is None or raw.topic in wanted):
                     yield raw
+
+
+class _Damage(Exception):
+    """A chunk that cannot be read (the reason, for the LogError)."""
+
+
+_Entry = tuple[int, int, int, int, int, int, bytes]
+"""A wanted message of an opened chunk: (log time, chunk offset, offset in the chunk, channel id,
+sequence, publish time, data). The first three are mcap's ``log_time_order`` key."""
+_TIME = itemgetter(0)
+_ORDER = itemgetter(0, 1, 2)
+# Chunk record after its opcode and length: start, end, uncompressed size, uncompressed CRC,
+# length of the compression name (then the name, the u64 data length and the data).
+_CHUNK = struct.Struct("<QQQII")
+_U64 = struct.Struct("<Q")
+_MSG = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_MESSAGE = int(Opcode.MESSAGE)
+_CHUNK_OP = int(Opcode.CHUNK)
+
+
+def _chunks_in_order(s: Summary, want: set[int], every: bool) -> list[ChunkIndex]:
+    """The chunks that may hold a wanted message (as mcap selects them: every chunk when no topic
+    filter, else those whose message indexes name a wanted channel, or that have no message index
+    at all), in mcap's order of opening: by start time, then file offset."""
+    out = [
+        ci
+        for ci in s.chunk_indexes
+        if every or not ci.message_index_offsets or not want.isdisjoint(ci.message_index_offsets)
+    ]
+    out.sort(key=lambda ci: (ci.message_start_time, ci.chunk_start_offset))
+    return out
+
+
+def _overlapping(chunks: list[ChunkIndex]) -> bool:
+    """Some chunk starts before the previous one (in opening order) ends."""
+    return any(b.message_start_time < a.message_end_time for a, b in pairwise(chunks))
+
+
+def _lz4_decompress(data: memoryview) -> bytes:
+    try:
+        import lz4.frame  # type: ignore[import-untyped]
+    except ImportError:
+        raise _Damage("lz4-compressed, and the lz4 package is not installed") from None
+    out: bytes = lz4.frame.decompress(data)
+    return out
+
+
+def _read_chunk(
+    f: IO[bytes],
+    ci: ChunkIndex,
+    want: set[int],
+    known: set[int],
+    zstd: zstandard.ZstdDecompressor,
+) -> list[_Entry]:
+    """The wanted messages of one chunk, stably sorted by log time; the chunk's uncompressed CRC
+    is checked (as mcap's ``validate_crcs=True``). Raises :class:`_Damage` (or the decompressor's
+    error) for a chunk that cannot be read."""
+    offset = ci.chunk_start_offset
+    f.seek(offset)
+    rec = f.read(ci.chunk_length)
+    if len(rec) != ci.chunk_length:
+        raise _Damage(f"only {len(rec)} of its {ci.chunk_length} bytes are in the file")
+    if len(rec) < _HEAD.size + _CHUNK.size + _U64.size:
+        raise _Damage("too short for a chunk record")
+    opcode, length = _HEAD.unpack_from(rec)
+    if opcode != _CHUNK_OP or _HEAD.size + length != len(rec):
+        raise _Damage("the chunk index does not point at a chunk record of its length")
+    _, _, size, crc, name_len = _CHUNK.unpack_from(rec, _HEAD.size)
+    p = _HEAD.size + _CHUNK.size
+    compression = rec[p : p + name_len]
+    p += name_len
+    if p + _U64.size > len(rec):
+        raise _Damage("chunk header runs past the record")
+    (data_len,) = _U64.unpack_from(rec, p)
+    p += _U64.size
+    if p + data_len > len(rec):
+        raise _Damage("chunk data runs past the record")
+    if compression == b"zstd":
+        data = zstd.decompress(memoryview(rec)[p : p + data_len], max_output_size=size)
+    elif compression == b"lz4":
+        data = _lz4_decompress(memoryview(rec)[p : p + data_len])
+    elif compression == b"":
+        data = rec[p : p + data_len]
+    else:
+        raise _Damage(f"unsupported compression {compression.decode(errors='replace')!r}")
+    if crc != 0:
+        actual = zlib.crc32(data)
+        if actual != crc:
+            raise _Damage(f"CRC mismatch: expected {crc:#010x}, computed {actual:#010x}")
+    return _messages(data, offset, want, known)
+
+
+def _messages(data: bytes, offset: int, want: set[int], known: set[int]) -> list[_Entry]:
+    """Parse the records of an uncompressed chunk: Message records of wanted channels are kept
+    (their data copied), every other record is stepped over without a copy."""
+    out: list[_Entry] = []
+    append = out.append
+    head = _HEAD.unpack_from
+    message = _MSG.unpack_from
+    n = len(data)
+    last = n - _HEAD.size
+    o = 0
+    while o < n:
+        if o > last:
+            raise _Damage(f"record header cut at byte {o} of {n} uncompressed")
+        opcode, length = head(data, o)
+        b = o + 9
+        o = b + length
+        if o > n:
+            raise _Damage(f"record at byte {b - 9} runs past the uncompressed data ({n} bytes)")
+        if opcode == _MESSAGE:
+            if length < 22:
+                raise _Damage(f"message record at byte {b - 9} is {length} bytes, under 22")
+            cid, seq, t, pt = message(data, b)
+            if cid in want:
+                append((t, offset, b, cid, seq, pt, data[b + 22 : o]))
+            elif cid not in known:
+                raise _Damage(f"message on channel {cid}, which the summary does not list")
+    out.sort(key=_TIME)
+    return out
 
 
 def _raw(schema: Schema | None, channel: Channel, message: Message) -> RawMessage:

@@ -2,7 +2,7 @@
 
 A rectangular house (10-16 m per side, 0.1 m outer walls) is split recursively (binary space
 partition) into rooms of at least :data:`MIN_ROOM` metres; every split wall gets one door gap
-(1.0-1.6 m wide), and a later split never lands in front of an existing door. Each half of a
+(1.2-2.0 m wide), and a later split never lands in front of an existing door. Each half of a
 split is connected by induction and the door joins them, so the house is connected. A few boxes
 and cylinders stand in the rooms at least :data:`OBSTACLE_MARGIN` from the walls and from each
 other (so a corridor runs round every room and no door is blocked); the start is the centre of a
@@ -36,8 +36,9 @@ from youbot_logs.sim.scenes import (
 
 MIN_ROOM = 3.0
 """Smallest room side (between wall centre lines), m."""
-DOOR_MIN = 1.0
-DOOR_MAX = 1.6
+DOOR_MIN = 1.2
+"""Narrowest door, m: with the 0.35 m inflation radius (2 cells) it leaves 2 free cells."""
+DOOR_MAX = 2.0
 DOOR_END_MARGIN = 0.3
 """A door stays this far from the ends of its wall, m."""
 DOOR_SIDE_MARGIN = 0.5

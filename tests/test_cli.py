@@ -1,0 +1,139 @@
+"""The command line: help, version, and one-line errors (exit 1, no traceback) on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import run_json
+
+from youbot_logs import __version__
+from youbot_logs.cli import main
+from youbot_logs.log.writer import LogWriter
+from youbot_logs.log import messages as msg
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_help_and_version() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert out.returncode == 0
+    for cmd in ("record", "replay", "view", "info", "export", "recover", "config"):
+        assert cmd in out.stdout
+    v = subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", "--version"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert v.stdout.strip() == f"youbot-logs {__version__}"
+
+
+@pytest.fixture
+def bad_files(tmp_path: Path) -> dict[str, Path]:
+    not_mcap = tmp_path / "notes.mcap"
+    not_mcap.write_text("this is not an MCAP file\n")
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    only_pose = tmp_path / "only_pose.mcap"
+    with LogWriter(only_pose) as w:
+        for k in range(5):
+            w.write(
+                "/pose",
+                k * 50_000_000,
+                msg.PoseStamped.planar(k * 50_000_000, "world", 0.0, 0.0, 0.0),
+            )
+    no_messages = tmp_path / "no_messages.mcap"
+    with LogWriter(no_messages):
+        pass
+    return {
+        "no_messages": no_messages,
+        "missing": tmp_path / "nope.mcap",
+        "not_mcap": not_mcap,
+        "empty": empty,
+        "no_topics": only_pose,
+    }
+
+
+COMMANDS = {
+    "info": lambda p, d: ["info", str(p)],
+    "export": lambda p, d: ["export", str(p), "-o", str(d / "out")],
+    "recover": lambda p, d: ["recover", str(p), "-o", str(d / "rec.mcap")],
+    "replay": lambda p, d: ["replay", str(p), "--json"],
+    "view": lambda p, d: ["view", str(p), "--rrd", str(d / "v.rrd")],
+}
+
+
+@pytest.mark.parametrize("kind", ["missing", "not_mcap", "empty", "no_topics", "no_messages"])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_bad_input_is_one_line(
+    command: str,
+    kind: str,
+    bad_files: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    if kind == "no_topics" and command == "recover":
+        pytest.skip("a log with only /pose can be salvaged: recover needs no particular topic")
+    path = bad_files[kind]
+    capsys.readouterr()
+    rc = main(COMMANDS[command](path, tmp_path))
+    err = capsys.readouterr().err.strip()
+    assert rc == 1, err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("youbot-logs: ")
+    assert path.name in lines[0]
+    assert "Traceback" not in err
+
+
+def test_debug_shows_traceback(bad_files: dict[str, Path]) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", "--debug", "info", str(bad_files["missing"])],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert out.returncode == 1
+    assert "Traceback" in out.stderr
+
+
+def test_unknown_config_key_in_replay(house_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    capsys.readouterr()
+    rc = main(["replay", str(house_log), "--set", "planner.node=80", "--json"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert "did you mean planner.nodes?" in err
+
+
+def test_info_json_and_table(house_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, d = run_json(["info", str(house_log), "--json"], capsys)
+    assert rc == 0
+    text = json.dumps(d)
+    for topic in ("/scan", "/map/state", "/events"):
+        assert topic in text
+    capsys.readouterr()
+    assert main(["info", str(house_log)]) == 0
+    assert "/scan" in capsys.readouterr().out
+
+
+def test_export_tables(house_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "tables"
+    assert main(["export", str(house_log), "-o", str(out), "--format", "csv"]) == 0
+    names = {p.stem for p in out.iterdir()}
+    assert {"poses", "commands", "events", "plans", "scans", "maps"} <= names
+
+
+def test_config_command(house_log: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    capsys.readouterr()
+    assert main(["config", str(house_log), "--set", "mapping.p_free=0.25"]) == 0
+    out = capsys.readouterr().out
+    assert "p_free = 0.25" in out and "[planner]" in out

@@ -1,0 +1,148 @@
+"""Replay: bit-exact with the logged configuration, honest differences with changed ones."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import rerun as rr
+from conftest import run_json
+
+from replay import rerun_out as ro
+from youbot_logs.cli import EXIT_DIFF, main
+from youbot_logs.log.reader import LogReader
+
+KEYS = {
+    "scans",
+    "maps_compared",
+    "cells_changed_max",
+    "cells_changed_final",
+    "occupied_iou_final",
+    "plans_compared",
+    "plans_changed",
+    "coverage_logged",
+    "coverage_replayed",
+    "accuracy_logged",
+    "accuracy_replayed",
+}
+
+
+@pytest.fixture(autouse=True)
+def _strict_rerun() -> None:
+    rr.set_strict_mode(True)
+
+
+def test_logged_config_reproduces_everything(
+    house_log: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc, s = run_json(["replay", str(house_log), "--json", "--fail-on-diff"], capsys)
+    assert rc == 0
+    assert KEYS <= set(s)
+    with LogReader(house_log) as r:
+        n_scans = r.summary.topics["/scan"].count
+        n_states = r.summary.topics["/map/state"].count
+    assert s["scans"] == n_scans
+    assert s["maps_compared"] == n_states
+    assert s["plans_compared"] > 3
+    assert s["cells_changed_max"] == 0
+    assert s["plans_changed"] == 0
+    assert s["max_abs_dp_max"] == 0.0
+    assert s["occupied_iou_final"] == 1.0
+    assert s["coverage_logged"] == s["coverage_replayed"] > 0
+    assert s["accuracy_logged"] == s["accuracy_replayed"]
+    assert s["unresolved"] == 0
+    assert s["changes"] == {}
+
+
+@pytest.mark.parametrize("override", ["mapping.update=per_cell", "mapping.p_free=0.4"])
+def test_changed_parameter_shows_in_rrd_and_tables(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], override: str
+) -> None:
+    rrd = tmp_path / "diff.rrd"
+    metrics = tmp_path / "m.parquet"
+    argv = [
+        "replay",
+        str(house_log),
+        "--set",
+        override,
+        "--rrd",
+        str(rrd),
+        "--metrics",
+        str(metrics),
+        "--json",
+    ]
+    rc, s = run_json(argv, capsys)
+    assert rc == 0
+    assert s["cells_changed_max"] > 0
+    key = override.split("=")[0]
+    assert key in s["changes"]
+    maps = pd.read_parquet(metrics)
+    plans = pd.read_parquet(tmp_path / "m_plans.parquet")
+    assert len(maps) == s["maps_compared"] and len(plans) == s["plans_compared"]
+    assert (maps["cells_changed"] > 0).any()
+    assert {"occupied_iou", "max_abs_dp", "coverage_replayed", "false_free_logged"} <= set(maps)
+    assert {"success_flip", "hausdorff", "length_logged", "identical"} <= set(plans)
+    counts = ro.rrd_entity_counts(rrd)
+    assert counts[ro.DIFF] == s["maps_compared"]
+    assert counts[ro.LOGGED_MAP] == s["maps_compared"]
+    assert counts[ro.REPLAYED_MAP] == s["maps_compared"]
+    assert counts[ro.SCAN] == s["scans"]
+    assert any(k.startswith("metrics/") for k in counts)
+    assert counts[ro.EVENTS] > 0
+    assert ro.rrd_has_blueprint(rrd)
+    # The same replay fails a regression check.
+    assert main(["replay", str(house_log), "--set", override, "--json", "--fail-on-diff"]) == (
+        EXIT_DIFF
+    )
+
+
+def test_csv_metrics(house_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "m.csv"
+    assert main(["replay", str(house_log), "--json", "--metrics", str(out)]) == 0
+    assert (pd.read_csv(out)["cells_changed"] == 0).all()
+    assert pd.read_csv(tmp_path / "m_plans.csv")["identical"].all()
+
+
+def test_truncated_log_replays_what_it_can(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cut = tmp_path / "cut.mcap"
+    data = house_log.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    capsys.readouterr()
+    rc = main(["replay", str(cut), "--quiet"])
+    out = capsys.readouterr()
+    assert rc == 0
+    assert "damaged" in out.err
+    assert "skipped" in out.err or "replayed" in out.err
+    rc, s = run_json(["replay", str(cut), "--json"], capsys)
+    assert rc == 0
+    assert s["damaged"] is True
+    assert 0 < s["scans"] < s["scans_in_log"] or s["scans"] > 0
+    assert s["cells_changed_max"] == 0 and s["plans_changed"] == 0
+
+
+def test_no_viewer_says_so_and_still_reports(
+    house_log: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    capsys.readouterr()
+    rc = main(["replay", str(house_log), "--quiet"])
+    out = capsys.readouterr()
+    assert rc == 0
+    assert "--rrd" in out.err
+    assert "cells changed" in out.out
+
+
+def test_view_writes_rrd(house_log: Path, tmp_path: Path) -> None:
+    rrd = tmp_path / "view.rrd"
+    assert main(["view", str(house_log), "--rrd", str(rrd)]) == 0
+    counts = ro.rrd_entity_counts(rrd)
+    with LogReader(house_log) as r:
+        topics = r.summary.topics
+    assert counts[ro.LOGGED_MAP] == topics["/map"].count
+    assert counts[ro.SCAN] == topics["/scan"].count
+    assert counts[ro.LOGGED_PLAN] > 0
+    assert ro.rrd_has_blueprint(rrd)
