@@ -13,13 +13,12 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from recorder.session import Progress as SessionProgress
+from recorder.session import Session, SessionSummary
 from youbot_logs import config as configmod
 from youbot_logs.commands import print_json
 from youbot_logs.errors import ConfigError, LogError
 from youbot_logs.sim.scenes import Scene, load_scene
-
-from recorder.session import Progress as SessionProgress
-from recorder.session import Session, SessionSummary
 
 
 def resolve_config(args: argparse.Namespace) -> configmod.Config:

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import youbot_logs
+from recorder.behaviour import PlanOutcome, SeedBehaviour
 from youbot_logs import metrics, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
@@ -31,8 +32,6 @@ from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
-
-from recorder.behaviour import PlanOutcome, SeedBehaviour
 
 FORMAT_VERSION = "1"
 SAFETY_SCANS = 20
@@ -126,8 +125,8 @@ class Session:
         cfg = self.cfg
         summary = SessionSummary(path=str(self.out_path))
         clock = _Clock(dt_ns=round(cfg.sim.dt * 1e9))
-        n_steps = int(math.floor(self.duration / cfg.sim.dt + 1e-9))
-        map_every = max(1, int(round(cfg.log.map_period_s / cfg.sim.dt)))
+        n_steps = math.floor(self.duration / cfg.sim.dt + 1e-9)
+        map_every = max(1, round(cfg.log.map_period_s / cfg.sim.dt))
         noise_rng = rngmod.generator(self.seed, "sensor_noise")
         gps_rng = rngmod.generator(self.seed, "gps_noise")
         amin, amax, ainc = stack.scan_geometry(cfg)

@@ -14,15 +14,14 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from replay import rerun_out as ro
+from replay.engine import ReplayResult
+from replay.run import ReplayInputs, open_inputs, replay_log
 from youbot_logs.cli import EXIT_DIFF
 from youbot_logs.commands import print_json
 from youbot_logs.errors import LogError
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
-
-from replay import rerun_out as ro
-from replay.engine import ReplayResult
-from replay.run import ReplayInputs, open_inputs, replay_log
 
 
 class RerunReplaySink:

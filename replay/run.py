@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from replay.engine import ReplayEngine, ReplayResult, Sink
 from youbot_logs import config as configmod
 from youbot_logs import stack
 from youbot_logs.commands import logged_config
@@ -17,8 +18,6 @@ from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.sim.scenes import Scene
-
-from replay.engine import ReplayEngine, ReplayResult, Sink
 
 REQUIRED_TOPICS = ("/scan", "/pose", "/map/state")
 REPLAY_TOPICS = ("/pose", "/scan", "/map/state", "/events")

@@ -10,13 +10,12 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
+from replay import rerun_out as ro
 from youbot_logs import stack
 from youbot_logs.errors import LogError
 from youbot_logs.frames import robot_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
-
-from replay import rerun_out as ro
 
 VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
 

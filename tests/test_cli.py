@@ -12,8 +12,8 @@ from conftest import run_json
 
 from youbot_logs import __version__
 from youbot_logs.cli import main
-from youbot_logs.log.writer import LogWriter
 from youbot_logs.log import messages as msg
+from youbot_logs.log.writer import LogWriter
 
 ROOT = Path(__file__).resolve().parents[1]
 

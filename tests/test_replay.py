@@ -38,7 +38,7 @@ def test_logged_config_reproduces_everything(
 ) -> None:
     rc, s = run_json(["replay", str(house_log), "--json", "--fail-on-diff"], capsys)
     assert rc == 0
-    assert KEYS <= set(s)
+    assert set(s) >= KEYS
     with LogReader(house_log) as r:
         n_scans = r.summary.topics["/scan"].count
         n_states = r.summary.topics["/map/state"].count

@@ -126,7 +126,7 @@ class GridSpec:
         object.__setattr__(self, "origin_pos", (ox, oy))
         object.__setattr__(self, "size_m", float(self.size_m))
         object.__setattr__(self, "cells_per_m", int(self.cells_per_m))
-        object.__setattr__(self, "cells", int(round(self.size_m * self.cells_per_m)))
+        object.__setattr__(self, "cells", round(self.size_m * self.cells_per_m))
         object.__setattr__(self, "resolution", 1.0 / self.cells_per_m)
         object.__setattr__(self, "corner", (ox - self.size_m / 2.0, oy - self.size_m / 2.0))
 

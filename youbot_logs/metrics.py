@@ -11,6 +11,7 @@ Class arrays use the mapping constants: ``FREE = 0``, ``OCCUPIED = 1``, ``UNKNOW
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -119,7 +120,7 @@ def _densify(path: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     if len(path) < 2:
         return path
     pieces = [path[:1]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(1, math.ceil(float(np.hypot(*(b - a))) / step))
         s = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
         pieces.append(a + s * (b - a))
@@ -142,11 +143,11 @@ def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64], step: float = 0.05
 
 __all__ = [
     "DIFF_LABELS",
-    "diff_column",
     "accuracy",
     "cells_changed",
     "coverage",
     "diff_classes",
+    "diff_column",
     "false_free_rate",
     "hausdorff",
     "max_abs_dp",
