@@ -198,16 +198,25 @@ class ReplayEngine:
         assert self.grid is not None
         rep = self.grid
         spec = rep.spec
-        logged_cls = resample_to(logged.classes(), logged.spec, spec, metrics.UNKNOWN)
-        logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
         rep_cls = rep.classes()
-        diff = metrics.diff_classes(logged_cls, rep_cls)
+        same_grid = logged.spec == spec
+        identical = same_grid and np.array_equal(logged.logodds, rep.logodds)
+        if identical:
+            # The common case of a replay with the logged configuration: skip the arithmetic.
+            logged_cls = rep_cls
+            diff = np.zeros(spec.shape, dtype=np.uint8)
+            max_dp = 0.0
+        else:
+            logged_cls = resample_to(logged.classes(), logged.spec, spec, metrics.UNKNOWN)
+            logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
+            diff = metrics.diff_classes(logged_cls, rep_cls)
+            max_dp = metrics.max_abs_dp(logged_p, rep.probabilities())
         row: dict[str, Any] = {
             "t": t_ns * 1e-9,
             "scans": self.scans,
-            "cells_changed": metrics.cells_changed(logged_cls, rep_cls),
-            "occupied_iou": metrics.occupied_iou(logged_cls, rep_cls),
-            "max_abs_dp": metrics.max_abs_dp(logged_p, rep.probabilities()),
+            "cells_changed": 0 if identical else metrics.cells_changed(logged_cls, rep_cls),
+            "occupied_iou": 1.0 if identical else metrics.occupied_iou(logged_cls, rep_cls),
+            "max_abs_dp": max_dp,
         }
         counts = np.bincount(diff.ravel(), minlength=len(metrics.DIFF_LABELS))
         for cid in metrics.DIFF_LABELS:
@@ -215,10 +224,21 @@ class ReplayEngine:
                 row[metrics.diff_column(cid)] = int(counts[cid])
         if self.scene is not None:
             occ, reach = self._truth(spec)
-            for name, cls in (("logged", logged_cls), ("replayed", rep_cls)):
-                row[f"coverage_{name}"] = metrics.coverage(cls, reach)
-                row[f"accuracy_{name}"] = metrics.accuracy(cls, occ)
-                row[f"false_free_{name}"] = metrics.false_free_rate(cls, occ)
+            scores = {
+                "coverage": metrics.coverage(logged_cls, reach),
+                "accuracy": metrics.accuracy(logged_cls, occ),
+                "false_free": metrics.false_free_rate(logged_cls, occ),
+            }
+            for key, value in scores.items():
+                row[f"{key}_logged"] = value
+            if not identical:
+                scores = {
+                    "coverage": metrics.coverage(rep_cls, reach),
+                    "accuracy": metrics.accuracy(rep_cls, occ),
+                    "false_free": metrics.false_free_rate(rep_cls, occ),
+                }
+            for key, value in scores.items():
+                row[f"{key}_replayed"] = value
         self._map_rows.append(row)
         if self.sink is not None:
             self.sink.maps(row["t"], logged, rep, diff)
@@ -246,7 +266,7 @@ class ReplayEngine:
                 "success_flip": ok != result.ok,
                 "length_logged": metrics.path_length(logged_wp),
                 "length_replayed": metrics.path_length(rep_wp),
-                "hausdorff": metrics.hausdorff(logged_wp, rep_wp),
+                "hausdorff": 0.0 if same else metrics.hausdorff(logged_wp, rep_wp),
                 "identical": bool(same),
             }
         )
