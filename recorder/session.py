@@ -123,6 +123,7 @@ class Session:
         from youbot_logs.sim.world import World  # the simulator only when recording
 
         cfg = self.cfg
+        self._last_map_ns = -1
         summary = SessionSummary(path=str(self.out_path))
         clock = _Clock(dt_ns=round(cfg.sim.dt * 1e9))
         n_steps = math.floor(self.duration / cfg.sim.dt + 1e-9)
