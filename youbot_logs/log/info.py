@@ -142,7 +142,7 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
             "- run `youbot-logs recover`"
         )
     if d.get("session") is not None:
-        res = ", ".join(f"{k}={v}" for k, v in sorted(d["session"].items()))
+        res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d["session"].items()))
         caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
     elif not d["damaged"]:
         caption.append("no session_end event")
@@ -152,6 +152,13 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     if console is not None:
         console.print(table)
     return table
+
+
+def _brief(v: Any) -> str:
+    """A session-result value for humans: floats to 4 significant digits (``--json`` keeps all)."""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
 
 
 def print_info(d: dict[str, Any], console: Console | None = None) -> None:
