@@ -16,6 +16,22 @@ from youbot_logs.log.reader import LogReader
 RecordFn = Callable[..., Path]
 
 
+def foxglove_check_tool() -> Path:
+    """The shared foxglove-check script: ``$FOXGLOVE_CHECK``, else ``../shared`` beside this
+    checkout, else the workplace's ``/work/shared`` (a CI clone may live anywhere)."""
+    import os
+
+    candidates = [
+        Path(os.environ["FOXGLOVE_CHECK"]) if os.environ.get("FOXGLOVE_CHECK") else None,
+        Path(__file__).resolve().parents[2] / "shared" / "tools" / "foxglove-check" / "check",
+        Path("/work/shared/tools/foxglove-check/check"),
+    ]
+    for c in candidates:
+        if c is not None and c.exists():
+            return c
+    return Path("/work/shared/tools/foxglove-check/check")
+
+
 def record(path: Path, *extra: str, duration: float = 20.0, seed: int = 0) -> Path:
     """Run ``youbot-logs record`` in-process; returns the log path."""
     args = ["record", "-o", str(path), "--duration", str(duration), "--seed", str(seed)]

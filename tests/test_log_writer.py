@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import foxglove_check_tool
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
@@ -30,7 +31,7 @@ from youbot_logs.log.messages import (
 )
 from youbot_logs.log.sample import sample_messages, write_sample
 
-FOXGLOVE_CHECK = Path("/work/shared/tools/foxglove-check/check")
+FOXGLOVE_CHECK = foxglove_check_tool()
 
 
 def _scan(t: int, n: int = 684) -> LaserScan:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import message_digest, record, run_json
+from conftest import foxglove_check_tool, message_digest, record, run_json
 from PIL import Image
 
 from youbot_logs.cli import main
@@ -20,7 +20,7 @@ from youbot_logs.log.reader import LogReader
 from youbot_logs.log.topics import TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
-FOXGLOVE_CHECK = ROOT.parent / "shared" / "tools" / "foxglove-check" / "check"
+FOXGLOVE_CHECK = foxglove_check_tool()
 GOLDEN = Path(__file__).with_name("golden") / "record_house_seed0_10s.sha256"
 
 
