@@ -75,7 +75,11 @@ def _open_sink(args: argparse.Namespace, console: Console) -> ro.RerunSink | Non
     try:
         return ro.RerunSink.spawn(ro.replay_blueprint(), name=Path(args.log).stem)
     except ro.ViewerUnavailable as exc:
-        console.print(f"[yellow]no viewer:[/] {exc}; use --rrd OUT.rrd and open it elsewhere")
+        console.print(
+            f"[yellow]{exc}[/]; the summary follows: use --rrd OUT.rrd and open it with "
+            "`rerun OUT.rrd` where there is a display",
+            soft_wrap=True,
+        )
         return None
 
 
@@ -147,6 +151,11 @@ def run_replay(args: argparse.Namespace) -> int:
                 f"replayed {result.scans} scans of a damaged log; {result.unresolved} logged "
                 "map states or plans after the damage were skipped"
             )
+        if args.rrd:
+            size = Path(args.rrd).stat().st_size / 1e6
+            console.print(f"wrote {args.rrd} ({size:.1f} MB): open it with `rerun {args.rrd}`")
+        for m in summary.get("metrics", []):
+            console.print(f"wrote {m}")
     if args.fail_on_diff and result.differs:
         return EXIT_DIFF
     return 0

@@ -224,8 +224,7 @@ def _check_display() -> None:
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
         raise ViewerUnavailable(
-            "cannot start the Rerun viewer: no display (neither DISPLAY nor WAYLAND_DISPLAY is "
-            "set); write an .rrd file instead and open it with `rerun FILE` where there is one"
+            "cannot start the Rerun viewer: no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
         )
 
 

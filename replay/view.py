@@ -97,7 +97,10 @@ def run_view(args: argparse.Namespace) -> int:
             try:
                 out = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
             except ro.ViewerUnavailable as exc:
-                raise LogError(f"{exc}; use --rrd OUT.rrd to write a file instead") from None
+                raise LogError(
+                    f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
+                    "there is a display"
+                ) from None
         bar = Progress(
             TextColumn("[bold]converting[/]"), BarColumn(), MofNCompleteColumn(), console=console
         )
