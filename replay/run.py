@@ -12,7 +12,7 @@ from replay.engine import ReplayEngine, ReplayResult, Sink
 from youbot_logs import config as configmod
 from youbot_logs import stack
 from youbot_logs.commands import logged_config
-from youbot_logs.errors import LogError
+from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
@@ -75,21 +75,26 @@ def replay_log(
     """Feed every needed message of ``reader`` to a fresh engine, in log-time order."""
     engine = ReplayEngine(inputs.cfg, inputs.logged, inputs.scene, sink=sink, progress=progress)
     for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS):
-        if topic == "/scan":
-            assert isinstance(rec, msg.LaserScan)
-            ranges = rec.ranges.astype(np.float64)
-            angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
-            engine.on_scan(t_ns, ranges, angles, float(rec.range_max))
-        elif topic == "/pose":
-            assert isinstance(rec, msg.PoseStamped)
-            engine.on_pose(t_ns, rec.pose.xy_yaw())
-        elif topic == "/map/state":
-            assert isinstance(rec, msg.MapState)
-            engine.on_map_state(t_ns, rec.scans_inserted, logged_grid(inputs.logged, rec))
-        else:
-            assert isinstance(rec, msg.Log)
-            if rec.name in ("plan_ok", "plan_failed"):
-                engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
-            if rec.name != "waypoint_reached":
-                engine.on_event(t_ns, rec.name, rec.msg)
+        try:
+            if topic == "/scan":
+                assert isinstance(rec, msg.LaserScan)
+                ranges = rec.ranges.astype(np.float64)
+                angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
+                engine.on_scan(t_ns, ranges, angles, float(rec.range_max))
+            elif topic == "/pose":
+                assert isinstance(rec, msg.PoseStamped)
+                engine.on_pose(t_ns, rec.pose.xy_yaw())
+            elif topic == "/map/state":
+                assert isinstance(rec, msg.MapState)
+                engine.on_map_state(t_ns, rec.scans_inserted, logged_grid(inputs.logged, rec))
+            else:
+                assert isinstance(rec, msg.Log)
+                if rec.name in ("plan_ok", "plan_failed"):
+                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+                if rec.name != "waypoint_reached":
+                    engine.on_event(t_ns, rec.name, rec.msg)
+        except InputError as exc:
+            raise LogError(
+                f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}"
+            ) from None
     return engine.finish()

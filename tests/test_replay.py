@@ -146,3 +146,65 @@ def test_view_writes_rrd(house_log: Path, tmp_path: Path) -> None:
     assert counts[ro.SCAN] == topics["/scan"].count
     assert counts[ro.LOGGED_PLAN] > 0
     assert ro.rrd_has_blueprint(rrd)
+
+
+def _copy_with_nan_scan(src: Path, dst: Path, scan_index: int, ray: int) -> float:
+    """Copy ``src`` record for record (schemas, channels, metadata, attachments, messages) to
+    ``dst``, with one NaN in the ``scan_index``-th ``/scan``; returns that scan's log time (s)."""
+    import dataclasses
+
+    import numpy as np
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    from youbot_logs.log import cdr
+    from youbot_logs.log.messages import LaserScan
+
+    t_bad = -1.0
+    with src.open("rb") as f, dst.open("wb") as g:
+        r = make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None
+        w = Writer(g)
+        w.start(profile="ros2", library="test")
+        schemas = {
+            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
+        }
+        channels = {
+            c.id: w.register_channel(
+                c.topic, c.message_encoding, schemas[c.schema_id], dict(c.metadata)
+            )
+            for c in summary.channels.values()
+        }
+        for m in r.iter_metadata():
+            w.add_metadata(m.name, dict(m.metadata))
+        for a in r.iter_attachments():
+            w.add_attachment(a.log_time, a.create_time, a.name, a.media_type, a.data)
+        n = 0
+        for _, c, m in r.iter_messages(log_time_order=False):
+            data = m.data
+            if c.topic == "/scan":
+                if n == scan_index:
+                    rec = cdr.decode_as(LaserScan, data)
+                    ranges = rec.ranges.copy()
+                    ranges[ray] = np.nan
+                    data = cdr.encode(dataclasses.replace(rec, ranges=ranges))
+                    t_bad = m.log_time / 1e9
+                n += 1
+            w.add_message(channels[c.id], m.log_time, data, m.publish_time, m.sequence)
+        w.finish()
+    return t_bad
+
+
+def test_nan_in_a_logged_scan_is_one_line_naming_file_and_time(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "nan.mcap"
+    t_bad = _copy_with_nan_scan(house_log, bad, scan_index=30, ray=5)
+    assert t_bad > 0
+    rc = main(["replay", str(bad), "--json"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1
+    assert len(err.splitlines()) == 1, err
+    assert str(bad) in err and "NaN" in err and f"t = {t_bad:.3f} s" in err
+    assert "Traceback" not in err
