@@ -1,9 +1,11 @@
 """Benchmark: replay throughput (scans re-mapped per second, decode included) and peak memory.
 
 Records a 300 s and a 1,200 s session on the house (seed 0), then replays each in a fresh
-process: with the logged configuration and no output (the ``--json`` path), and with a ``.rrd``
-written. The named baseline is reading and decoding the same topics without re-mapping
-(``LogReader.iter_messages``), so the ratio shows what mapping, comparison and re-planning add.
+process: with the logged configuration and no output (the ``--json`` path), with
+``--set mapping.update=per_cell`` (every map and plan differs, so nothing takes the identical-map
+shortcut), and with the logged configuration and a ``.rrd`` written. The named baseline is
+reading and decoding the same topics without re-mapping (``LogReader.iter_messages``), so the
+ratio shows what mapping, comparison and re-planning add.
 Peak memory is the child process's maximum resident set size.
 
 Run: ``python bench/replay.py`` (``--short S --long S``, ``--out PATH``). Prints a table and
@@ -33,7 +35,7 @@ from youbot_logs.log.reader import LogReader
 from replay.run import open_inputs, replay_log, REPLAY_TOPICS
 mode, log, rrd = sys.argv[1], Path(sys.argv[2]), sys.argv[3]
 with LogReader(log) as reader:
-    inputs = open_inputs(reader, log, None, [])
+    inputs = open_inputs(reader, log, None, ["mapping.update=per_cell"] if mode == "cell" else [])
     # Warm-up outside the timing: numba kernels load from their cache, imports settle.
     t0 = time.perf_counter()
     if mode == "read":
@@ -49,7 +51,8 @@ with LogReader(log) as reader:
         res = replay_log(reader, inputs, sink=sink)
         if sink is not None:
             out.close()
-        assert res.summary["cells_changed_max"] == 0 and res.summary["plans_changed"] == 0
+        same = res.summary["cells_changed_max"] == 0 and res.summary["plans_changed"] == 0
+        assert same == (mode != "cell"), res.summary
         scans = res.scans
     wall = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -107,7 +110,7 @@ def main() -> None:
         for duration in (args.short, args.long):
             log = Path(d) / f"s{duration:.0f}.mcap"
             record(log, duration)
-            for mode in ("read", "replay", "rrd"):
+            for mode in ("read", "replay", "cell", "rrd"):
                 r = child(mode, log, Path(d) / f"s{duration:.0f}.rrd")
                 rows.append(
                     {
@@ -119,10 +122,15 @@ def main() -> None:
                     }
                 )
     by = {(r["log_s"], r["mode"]): r for r in rows}
-    t = Table(title="replay (logged configuration, decode included)")
+    t = Table(title="replay (decode included)")
     for col in ("log", "mode", "scans", "wall s", "scans/s", "vs read-only", "peak MB"):
         t.add_column(col, justify="right")
-    names = {"read": "read only (baseline)", "replay": "replay", "rrd": "replay + .rrd"}
+    names = {
+        "read": "read only (baseline)",
+        "replay": "replay",
+        "cell": "replay per_cell",
+        "rrd": "replay + .rrd",
+    }
     for r in rows:
         base = by[(r["log_s"], "read")]
         t.add_row(
@@ -137,6 +145,7 @@ def main() -> None:
     console = Console()
     console.print(t)
     speed = float(by[(args.short, "replay")]["scans_per_s"])
+    speed_cell = float(by[(args.short, "cell")]["scans_per_s"])
     mem_ratio = {
         mode: float(by[(args.long, mode)]["peak_bytes"])
         / float(by[(args.short, mode)]["peak_bytes"])
@@ -144,7 +153,9 @@ def main() -> None:
     }
     console.print(
         f"scans/s without .rrd: {speed:,.0f} (target >= {TARGET_SCANS_PER_S:,.0f}: "
-        f"{'met' if speed >= TARGET_SCANS_PER_S else 'NOT met'}); peak memory long/short: "
+        f"{'met' if speed >= TARGET_SCANS_PER_S else 'NOT met'}), with a changed parameter "
+        f"(mapping.update=per_cell: every map and plan differs) {speed_cell:,.0f} "
+        f"({'met' if speed_cell >= TARGET_SCANS_PER_S else 'NOT met'}); peak memory long/short: "
         f"{mem_ratio['replay']:.2f} without .rrd, {mem_ratio['rrd']:.2f} with "
         f"(target <= {TARGET_MEMORY_RATIO})"
     )
@@ -156,6 +167,7 @@ def main() -> None:
                 "rows": rows,
                 "baseline": "read only: LogReader.iter_messages over the replay topics",
                 "scans_per_s_without_rrd": speed,
+                "scans_per_s_per_cell_override": speed_cell,
                 "peak_memory_ratio_long_over_short": mem_ratio,
                 "targets": {"scans_per_s": TARGET_SCANS_PER_S, "memory_ratio": TARGET_MEMORY_RATIO},
             },
