@@ -4,23 +4,29 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import settings
 
 from youbot_logs.cli import main
 from youbot_logs.log.reader import LogReader
 
 RecordFn = Callable[..., Path]
 
+# Property tests draw the same examples on every run, so a red CI is reproducible and never luck;
+# `HYPOTHESIS_PROFILE=explore pytest` searches with fresh random examples instead.
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
+
 
 def foxglove_check_tool() -> Path:
     """The shared foxglove-check script: ``$FOXGLOVE_CHECK``, else ``../shared`` beside this
     checkout, else the workplace's ``/work/shared`` (a CI clone may live anywhere)."""
-    import os
-
     candidates = [
         Path(os.environ["FOXGLOVE_CHECK"]) if os.environ.get("FOXGLOVE_CHECK") else None,
         Path(__file__).resolve().parents[2] / "shared" / "tools" / "foxglove-check" / "check",
