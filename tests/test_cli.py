@@ -13,6 +13,7 @@ from conftest import run_json
 from youbot_logs import __version__
 from youbot_logs.cli import main
 from youbot_logs.log import messages as msg
+from youbot_logs.log.reader import LogReader
 from youbot_logs.log.writer import LogWriter
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,8 +73,15 @@ COMMANDS = {
 }
 
 
-@pytest.mark.parametrize("kind", ["missing", "not_mcap", "empty", "no_topics", "no_messages"])
-@pytest.mark.parametrize("command", sorted(COMMANDS))
+BAD_KINDS = ["missing", "not_mcap", "empty", "no_topics", "no_messages"]
+# A log with only /pose is not bad input for recover, which needs no particular topic: see
+# test_recover_salvages_a_log_without_the_stack_topics.
+BAD_CASES = [
+    (c, k) for c in sorted(COMMANDS) for k in BAD_KINDS if (c, k) != ("recover", "no_topics")
+]
+
+
+@pytest.mark.parametrize(("command", "kind"), BAD_CASES)
 def test_bad_input_is_one_line(
     command: str,
     kind: str,
@@ -81,8 +89,6 @@ def test_bad_input_is_one_line(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    if kind == "no_topics" and command == "recover":
-        pytest.skip("a log with only /pose can be salvaged: recover needs no particular topic")
     path = bad_files[kind]
     capsys.readouterr()
     rc = main(COMMANDS[command](path, tmp_path))
@@ -93,6 +99,19 @@ def test_bad_input_is_one_line(
     assert lines[0].startswith("youbot-logs: ")
     assert path.name in lines[0]
     assert "Traceback" not in err
+
+
+def test_recover_salvages_a_log_without_the_stack_topics(
+    bad_files: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "rec.mcap"
+    argv = ["recover", str(bad_files["no_topics"]), "-o", str(out), "--json"]
+    rc, report = run_json(argv, capsys)
+    assert rc == 0
+    with LogReader(out) as r:
+        assert r.summary.indexed and not r.summary.damaged
+        assert set(r.summary.topics) == {"/pose"}
+        assert r.summary.topics["/pose"].count == report["messages"]["/pose"] > 0
 
 
 def test_debug_shows_traceback(bad_files: dict[str, Path]) -> None:
