@@ -148,8 +148,9 @@ def run_replay(args: argparse.Namespace) -> int:
         render_summary(summary, Console())
         if inputs.damaged:
             console.print(
-                f"replayed {result.scans} scans of a damaged log; {result.unresolved} logged "
-                "map states or plans after the damage were skipped"
+                f"replayed {result.scans:,} scans (sim time 0 to {result.sim_time_s:.1f} s) of a "
+                f"damaged log; the rest of the file is unreadable; {result.unresolved} logged map "
+                "states or plans whose scans were lost were skipped"
             )
         if args.rrd:
             size = Path(args.rrd).stat().st_size / 1e6

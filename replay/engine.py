@@ -69,6 +69,8 @@ class ReplayResult:
     changes: list[tuple[str, Any, Any]]
     unresolved: int = 0
     """Map states or plans whose scans never arrived (a truncated log)."""
+    sim_time_s: float = 0.0
+    """Log time of the last pose replayed (how far a truncated log could be read)."""
     summary: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -287,6 +289,7 @@ class ReplayEngine:
             scans=self.scans,
             changes=self.logged_cfg.diff(self.cfg),
             unresolved=len(self._pending) + self._pending_lost,
+            sim_time_s=self._last_t,
         )
         res.summary = summarize(res)
         return res
@@ -304,6 +307,7 @@ def summarize(res: ReplayResult) -> dict[str, Any]:
     plans_changed = int((~p["identical"]).sum()) if len(p) else 0
     return {
         "scans": res.scans,
+        "sim_time_s": res.sim_time_s,
         "maps_compared": len(m),
         "cells_changed_max": int(m["cells_changed"].max()) if len(m) else 0,
         "cells_changed_final": int(m["cells_changed"].iloc[-1]) if len(m) else 0,

@@ -110,17 +110,20 @@ def test_truncated_log_replays_what_it_can(
     cut = tmp_path / "cut.mcap"
     data = house_log.read_bytes()
     cut.write_bytes(data[: int(len(data) * 0.6)])
-    capsys.readouterr()
-    rc = main(["replay", str(cut), "--quiet"])
-    out = capsys.readouterr()
-    assert rc == 0
-    assert "damaged" in out.err
-    assert "skipped" in out.err or "replayed" in out.err
+    with LogReader(house_log) as r:
+        full_scans = r.summary.topics["/scan"].count
+        full_s = r.summary.duration_s
     rc, s = run_json(["replay", str(cut), "--json"], capsys)
     assert rc == 0
     assert s["damaged"] is True
-    assert 0 < s["scans"] < s["scans_in_log"] or s["scans"] > 0
+    assert 0 < s["scans"] < full_scans
+    assert 0 < s["sim_time_s"] < full_s
     assert s["cells_changed_max"] == 0 and s["plans_changed"] == 0
+    rc = main(["replay", str(cut), "--quiet"])
+    err = " ".join(capsys.readouterr().err.split())
+    assert rc == 0
+    assert f"{cut}: damaged" in err
+    assert f"replayed {s['scans']:,} scans (sim time 0 to {s['sim_time_s']:.1f} s)" in err
 
 
 def test_no_viewer_says_so_and_still_reports(
