@@ -156,3 +156,23 @@ def test_config_command(house_log: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["config", str(house_log), "--set", "mapping.p_free=0.25"]) == 0
     out = capsys.readouterr().out
     assert "p_free = 0.25" in out and "[planner]" in out
+
+
+def test_export_of_a_truncated_log_says_so_and_exports_what_it_can(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import pandas as pd
+
+    cut = tmp_path / "cut.mcap"
+    data = house_log.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    capsys.readouterr()
+    assert main(["export", str(cut), "-o", str(tmp_path / "cut")]) == 0
+    assert main(["export", str(house_log), "-o", str(tmp_path / "full")]) == 0
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"{cut}: damaged" in err and "exporting what can be read" in err
+    assert f"{house_log}: damaged" not in err
+    part = pd.read_parquet(tmp_path / "cut" / "poses.parquet")
+    full = pd.read_parquet(tmp_path / "full" / "poses.parquet")
+    assert 0 < len(part) < len(full)
+    pd.testing.assert_frame_equal(part, full.iloc[: len(part)].reset_index(drop=True))

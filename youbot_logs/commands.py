@@ -59,10 +59,18 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    from youbot_logs.log.reader import LogReader
     from youbot_logs.log.tables import export
 
-    require(Path(args.log), EXPORT_TOPICS)
-    written = export(Path(args.log), Path(args.output), fmt=args.format)
+    src = Path(args.log)
+    with LogReader(src) as reader:
+        reader.require_topics(EXPORT_TOPICS)
+        damage = reader.problem if reader.damaged else None
+    if damage is not None:
+        Console(stderr=True).print(
+            f"[yellow]{src}: damaged ({damage}); exporting what can be read[/]"
+        )
+    written = export(src, Path(args.output), fmt=args.format)
     console = Console()
     for path in written:
         console.print(f"wrote {path}")
