@@ -131,6 +131,10 @@ def run_replay(args: argparse.Namespace) -> int:
                     sink=RerunReplaySink(sink) if sink is not None else None,
                     progress=(lambda n: bar.update(task, completed=n)) if show else None,
                 )
+        except KeyboardInterrupt:
+            if args.rrd:
+                console.print(f"{args.rrd}: closed with the replay up to the interruption")
+            raise
         finally:
             if sink is not None:
                 sink.close()
