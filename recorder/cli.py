@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import signal
 import time
 from pathlib import Path
@@ -31,12 +32,21 @@ def resolve_config(args: argparse.Namespace) -> configmod.Config:
     return cfg.with_overrides(args.overrides)
 
 
-def parse_start(text: str) -> tuple[float, float, float]:
-    """``X,Y,YAW`` (metres, metres, radians)."""
+def parse_start(text: str, scene: Scene | None = None) -> tuple[float, float, float]:
+    """``X,Y,YAW`` (metres, metres, radians), finite, and inside ``scene``'s bounds if given."""
     try:
         x, y, yaw = (float(v) for v in text.split(","))
     except ValueError:
         raise ConfigError(f"--start {text!r}: expected X,Y,YAW, e.g. --start -2,-5,-1.57") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise ConfigError(f"--start {text!r}: X, Y and YAW must be finite numbers")
+    if scene is not None:
+        x0, y0, x1, y1 = scene.bounds
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            raise ConfigError(
+                f"--start {text!r}: ({x:g}, {y:g}) lies outside scene {scene.name!r}, which spans "
+                f"x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m"
+            )
     return (x, y, yaw)
 
 
@@ -49,7 +59,7 @@ def run_record(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     scene: Scene = load_scene(args.scene)
     if args.start:
-        scene = dataclasses.replace(scene, start=parse_start(args.start))
+        scene = dataclasses.replace(scene, start=parse_start(args.start, scene))
 
     interrupted = False
 

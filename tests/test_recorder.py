@@ -88,6 +88,10 @@ def test_refuses_to_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         (["--set", "mapping.pfree=0.2"], "did you mean mapping.p_free?"),
         (["--scene", "castle"], "castle"),
         (["--start", "1,2"], "X,Y,YAW"),
+        (["--start", "nan,0,0"], "finite"),
+        (["--start", "100,100,0"], "lies outside scene 'house'"),
+        (["--start=-3,-6,0"], "collides"),
+        (["--until-coverage", "1.5"], "--until-coverage"),
         (["--duration", "-3"], "--duration"),
     ],
 )
