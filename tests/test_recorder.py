@@ -162,6 +162,13 @@ def test_floor_plan_session(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         capsys,
     )
     assert rc == 0 and s["collisions"] == 0 and s["distance"] > 0.5
+    # Everything a replay needs is in the file: the floor plan itself is not looked up again.
+    (tmp_path / "plan.yaml").unlink()
+    (tmp_path / "plan.pgm").unlink()
+    rc, r = run_json(["replay", str(tmp_path / "f.mcap"), "--json", "--fail-on-diff"], capsys)
+    assert rc == 0
+    assert r["cells_changed_max"] == 0 and r["plans_changed"] == 0 and r["maps_compared"] > 0
+    assert 0 < r["coverage_logged"] == r["coverage_replayed"] <= 1
 
 
 def _spawn_record(out: Path, duration: float) -> subprocess.Popen[bytes]:
