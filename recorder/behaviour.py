@@ -90,7 +90,7 @@ class SeedBehaviour:
         counter = self.target_counter
         self.target_counter += 1
         # The seed keeps known-free cells; we also require the robot to fit there (free in the
-        # inflated map), or the planner could never reach the target.
+        # inflated map) and, with explore.reachable_only, a way there on the current map.
         nav = stack.navigation_free(grid, self.cfg)
         rng = rngmod.generator(self.seed, "target", counter)
         ecfg = self.cfg.explore
@@ -107,6 +107,8 @@ class SeedBehaviour:
                 **frontier_params(ecfg),
             )
         else:
+            if ecfg.reachable_only:
+                nav = stack.reachable_region(nav, grid.spec, pose, self.cfg.robot.radius)
             classes = np.where(nav, FREE, OCCUPIED).astype(np.int8)
             choice = choose_target(classes, grid.spec, pose, ecfg, rng)
             while not choice.found and ecfg.shrink_min and ecfg.d_min > 0.5:

@@ -138,6 +138,23 @@ def test_random_scene_session(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert rc == 0 and s["collisions"] == 0 and s["scans"] > 100
 
 
+@pytest.mark.parametrize("reachable_only", [True, False])
+def test_seed_targets_behind_a_wall(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], reachable_only: bool
+) -> None:
+    """random:7 starts beside a wall whose far side is the only known-free ground 3-4 m ahead:
+    the seed's rule draws it again and again; explore.reachable_only draws where a path goes."""
+    argv = ["record", "-o", str(tmp_path / "w.mcap"), "--scene", "random:7", "--duration", "10"]
+    argv += ["--set", f"explore.reachable_only={str(reachable_only).lower()}", "--json"]
+    rc, s = run_json(argv, capsys)
+    assert rc == 0 and s["collisions"] == 0
+    if reachable_only:
+        assert s["reason"] == "duration" and s["plans_ok"] > 0 and s["distance"] > 3.0
+    else:
+        assert s["reason"] == "no_reachable_target" and s["plans_ok"] == 0
+        assert s["plans_failed"] == 25 and s["distance"] == 0.0
+
+
 def test_floor_plan_session(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     img = np.full((60, 80), 254, dtype=np.uint8)  # 6 m x 8 m at 0.1 m/pixel
     img[:2, :] = img[-2:, :] = 0

@@ -112,6 +112,10 @@ class ExploreConfig:
     shrink_min: bool = True
     """Beyond the seed: when nothing lies between d_min and d_max even at 360 deg (a small
     room), halve d_min (down to 0.5 m) before giving up."""
+    reachable_only: bool = True
+    """Beyond the seed: 'seed' targets must lie in the navigation-free region 4-connected to
+    the robot (where a plan could start), so no target the planner cannot reach on the current
+    map is drawn again and again (false: the seed's known-free cells, reachable or not)."""
     frontier_min_m: float = 0.6
     """frontier: clusters shorter than this are dropped as noise."""
     frontier_min_unknown_m2: float = 0.2

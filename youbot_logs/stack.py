@@ -11,12 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.planning import PlanResult, plan_prm
+from youbot_logs.planning._common import snap_to_free
 
 F64 = NDArray[np.float64]
 
@@ -66,6 +68,25 @@ def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
     return grid.traversable(cfg.robot.radius, cfg.planner.unknown_is_free)
 
 
+def reachable_region(
+    nav: NDArray[np.bool_], spec: GridSpec, position: Sequence[float], snap_radius: float
+) -> NDArray[np.bool_]:
+    """The cells of ``nav`` 4-connected to where a plan from ``position`` starts (its cell, or the
+    nearest free cell within ``snap_radius``: the planners' snap rule); all False when there is
+    none. A PRM edge needs every cell its segment touches to be free, so no plan leaves this
+    region: a goal outside it is unreachable on this map."""
+    free = np.asarray(nav, dtype=np.bool_)
+    snap = snap_to_free(
+        free, spec, np.asarray(position[:2], dtype=np.float64), snap_radius, "start"
+    )
+    if snap.point is None:
+        return np.zeros_like(free)
+    ix, iy = (int(v) for v in spec.gps_to_cell(snap.point))
+    labels, _count = ndimage.label(free)  # default structure: 4-connectivity
+    region: NDArray[np.bool_] = labels == labels[iy, ix]
+    return region
+
+
 @dataclass(frozen=True)
 class PlanRequest:
     """Everything needed to redo one plan: logged with the plan event."""
@@ -99,6 +120,7 @@ __all__ = [
     "navigation_free",
     "new_map",
     "plan",
+    "reachable_region",
     "scan_angles",
     "scan_geometry",
 ]
