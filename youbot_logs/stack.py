@@ -17,8 +17,7 @@ from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.planning import PlanResult, plan_prm
-from youbot_logs.planning._common import snap_to_free
+from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
 
 F64 = NDArray[np.float64]
 

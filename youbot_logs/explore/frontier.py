@@ -77,6 +77,7 @@ from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.explore.seed import FREE, TargetChoice
 from youbot_logs.frames import GridSpec
+from youbot_logs.planning import snap_to_free
 
 OCCUPIED: int = 1
 """Class value of an occupied cell (the mapping package's ``OCCUPIED``)."""
@@ -658,25 +659,13 @@ def _check_params(**values: float) -> None:
 
 
 def _start_cell(free: BoolGrid, spec: GridSpec, p: F64, snap_m: float) -> tuple[int, int] | None:
-    """The robot's cell, or the nearest free cell whose centre is within ``snap_m``."""
-    ix, iy = (int(v) for v in spec.gps_to_cell(p[:2]))
-    h, w = free.shape
-    if not (0 <= ix < w and 0 <= iy < h):
+    """The robot's cell, or the nearest free cell whose centre is within ``snap_m`` (the
+    planners' snap rule, :func:`~youbot_logs.planning.snap_to_free`)."""
+    snap = snap_to_free(free, spec, np.asarray(p[:2], dtype=np.float64), snap_m, "start")
+    if snap.point is None:
         return None
-    if free[iy, ix]:
-        return (ix, iy)
-    r = math.ceil(snap_m * spec.cells_per_m) + 1
-    x0, x1 = max(ix - r, 0), min(ix + r + 1, w)
-    y0, y1 = max(iy - r, 0), min(iy + r + 1, h)
-    cy, cx = np.nonzero(free[y0:y1, x0:x1])  # row-major: ties go to the lowest (iy, ix)
-    if cx.size == 0:
-        return None
-    centres = spec.cell_to_gps(np.stack([cx + x0, cy + y0], axis=1))
-    d = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1])
-    k = int(np.argmin(d))
-    if d[k] > snap_m:
-        return None
-    return (int(cx[k] + x0), int(cy[k] + y0))
+    ix, iy = (int(v) for v in spec.gps_to_cell(snap.point))
+    return (ix, iy)
 
 
 def _split_py(fx: I64, fy: I64, lab: I64, nlab: int, split_cells: float) -> I64:

@@ -5,8 +5,22 @@ Inputs are plain arrays: ``free`` is a bool mask of ``spec.shape`` indexed ``[iy
 and never raises for an unreachable goal.
 """
 
-from youbot_logs.planning._common import DEFAULT_SNAP_RADIUS, PlanResult, segment_free
+from youbot_logs.planning._common import (
+    DEFAULT_SNAP_RADIUS,
+    PlanResult,
+    Snap,
+    segment_free,
+    snap_to_free,
+)
 from youbot_logs.planning.grid import plan_grid_astar
 from youbot_logs.planning.prm import plan_prm
 
-__all__ = ["DEFAULT_SNAP_RADIUS", "PlanResult", "plan_grid_astar", "plan_prm", "segment_free"]
+__all__ = [
+    "DEFAULT_SNAP_RADIUS",
+    "PlanResult",
+    "Snap",
+    "plan_grid_astar",
+    "plan_prm",
+    "segment_free",
+    "snap_to_free",
+]
