@@ -16,7 +16,7 @@ from rich.table import Table
 
 from replay import rerun_out as ro
 from replay.engine import ReplayResult
-from replay.run import ReplayInputs, open_inputs, replay_log
+from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs.cli import EXIT_DIFF
 from youbot_logs.commands import print_json
 from youbot_logs.errors import LogError
@@ -142,6 +142,7 @@ def run_replay(args: argparse.Namespace) -> int:
     summary["log"] = str(path)
     summary["damaged"] = inputs.damaged
     summary["scans_in_log"] = inputs.scans_in_log
+    summary["changes_without_effect"] = sorted(k for k in summary["changes"] if not replayed_key(k))
     if args.rrd:
         summary["rrd"] = str(args.rrd)
     if args.metrics:
@@ -174,7 +175,8 @@ def _print_changes(inputs: ReplayInputs, console: Console, quiet: bool) -> None:
         console.print("configuration: as logged (every difference must be zero)")
         return
     for key, old, new in changes:
-        console.print(f"{key}: {old!r} → {new!r}")
+        note = "" if replayed_key(key) else " [yellow](not re-run by a replay: no effect)[/]"
+        console.print(f"{key}: {old!r} → {new!r}{note}")
 
 
 def _fmt(v: Any) -> str:

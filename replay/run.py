@@ -35,6 +35,16 @@ class ReplayInputs:
     damage: str | None
 
 
+REPLAYED_PREFIXES = ("mapping.", "planner.", "robot.radius")
+"""Configuration keys a replay re-runs: mapping, planning, and the inflation radius. Everything
+else (targets, control, the simulator, the sensor, the log) is taken from the log as it is."""
+
+
+def replayed_key(key: str) -> bool:
+    """Whether changing ``key`` can change what a replay computes."""
+    return key.startswith(REPLAYED_PREFIXES)
+
+
 def open_inputs(
     reader: LogReader, path: Path, config_file: str | None, overrides: list[str]
 ) -> ReplayInputs:

@@ -211,3 +211,17 @@ def test_nan_in_a_logged_scan_is_one_line_naming_file_and_time(
     assert len(err.splitlines()) == 1, err
     assert str(bad) in err and "NaN" in err and f"t = {t_bad:.3f} s" in err
     assert "Traceback" not in err
+
+
+def test_a_key_the_replay_does_not_rerun_is_flagged(
+    house_log: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["replay", str(house_log), "--set", "control.speed=0.5", "--json", "--fail-on-diff"]
+    rc, s = run_json(argv, capsys)
+    assert rc == 0
+    assert s["changes"] == {"control.speed": [1.0, 0.5]}
+    assert s["changes_without_effect"] == ["control.speed"]
+    assert s["cells_changed_max"] == 0 and s["plans_changed"] == 0
+    rc, s = run_json(["replay", str(house_log), "--set", "robot.radius=0.3", "--json"], capsys)
+    assert rc == 0 and s["changes_without_effect"] == []
+    assert s["plans_changed"] > 0  # a smaller inflation changes the navigation map
