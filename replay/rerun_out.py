@@ -100,6 +100,8 @@ __all__ = [
 
 APPLICATION_ID: Final = "youbot-logs"
 TIMELINE: Final = "sim_time"
+BATCH_ROWS: Final = 100
+"""Scan and pose rows per ``send_columns`` call (10 s of sim time at the Hokuyo's 10 Hz)."""
 
 WORLD: Final = "world"
 LOGGED_MAP: Final = "world/logged/map"
@@ -201,6 +203,15 @@ def _ns(t: float) -> np.timedelta64:
     return np.timedelta64(round(float(t) * 1e9), "ns")
 
 
+def _ns_int(t: float) -> int:
+    """Seconds → integer nanoseconds, rounded exactly as :func:`_ns`."""
+    return round(float(t) * 1e9)
+
+
+def _time_column(times_ns: list[int]) -> rr.TimeColumn:
+    return rr.TimeColumn(TIMELINE, duration=np.asarray(times_ns, dtype="timedelta64[ns]"))
+
+
 def _xy(points: ArrayLike, what: str) -> NDArray[np.float64]:
     p = np.asarray(points, dtype=np.float64)
     if p.size == 0:
@@ -253,6 +264,11 @@ class RerunSink:
         self._annotated: set[str] = set()
         self._series: set[str] = set()
         self._closed = False
+        # Per-scan rows (scans, poses) are buffered and sent as columns, BATCH_ROWS at a time:
+        # one row per instant as before, at a fraction of the cost of one ``log`` call each.
+        self._scan_rows: dict[str, tuple[list[int], list[NDArray[np.float64]]]] = {}
+        self._pose_rows: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
+        self._footprints: dict[str, tuple[float, float]] = {}
         stream.set_log_time_enabled(False)
         stream.set_log_tick_enabled(False)
         stream.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
@@ -317,6 +333,7 @@ class RerunSink:
         """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent."""
         if self._closed:
             return
+        self.flush_rows()
         self._closed = True
         self._rec.flush()
         self._rec.disconnect()
@@ -396,8 +413,20 @@ class RerunSink:
         """Laser end points in world coordinates, (N, 2); non-finite rows are dropped."""
         p = _xy(points_xy, "points_xy")
         p = p[np.isfinite(p).all(axis=1)]
-        self._at(t)
-        self._rec.log(entity, rr.Points2D(p, radii=0.025, colors=[SCAN_COLOR], draw_order=_Z_SCAN))
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        if entity not in self._scan_rows:
+            self._scan_rows[entity] = ([], [])
+            self._rec.log(
+                entity,
+                rr.Points2D.from_fields(radii=0.025, colors=[SCAN_COLOR], draw_order=_Z_SCAN),
+                static=True,
+            )
+        times, rows = self._scan_rows[entity]
+        times.append(_ns_int(t))
+        rows.append(p)
+        if len(times) >= BATCH_ROWS:
+            self._flush_scans(entity)
 
     def log_pose(
         self,
@@ -410,24 +439,79 @@ class RerunSink:
         footprint: tuple[float, float] = YOUBOT_FOOTPRINT,
     ) -> None:
         """The robot: a heading arrow from its centre plus its rectangular footprint outline."""
-        length, width = footprint
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        if not all(np.isfinite((x, y, yaw))):
+            raise ValueError(f"pose must be finite, got {(x, y, yaw)}")
+        if self._footprints.get(entity, footprint) != footprint:
+            self._flush_poses(entity)
+        if entity not in self._pose_rows:
+            self._pose_rows[entity] = ([], [])
+            self._rec.log(
+                entity,
+                rr.Arrows2D.from_fields(radii=0.03, colors=[ROBOT_COLOR], draw_order=_Z_ROBOT),
+                rr.LineStrips2D.from_fields(radii=0.015, colors=[ROBOT_COLOR], draw_order=_Z_ROBOT),
+                static=True,
+            )
+        self._footprints[entity] = footprint
+        times, rows = self._pose_rows[entity]
+        times.append(_ns_int(t))
+        rows.append((float(x), float(y), float(yaw)))
+        if len(times) >= BATCH_ROWS:
+            self._flush_poses(entity)
+
+    def flush_rows(self) -> None:
+        """Send every buffered scan and pose row now (:meth:`close` does it too)."""
+        for entity in list(self._scan_rows):
+            self._flush_scans(entity)
+        for entity in list(self._pose_rows):
+            self._flush_poses(entity)
+
+    def _flush_scans(self, entity: str) -> None:
+        times, rows = self._scan_rows[entity]
+        if not times:
+            return
+        flat = np.concatenate(rows) if rows else np.zeros((0, 2))
+        self._rec.send_columns(
+            entity,
+            indexes=[_time_column(times)],
+            columns=rr.Points2D.columns(positions=flat).partition([len(r) for r in rows]),
+        )
+        times.clear()
+        rows.clear()
+
+    def _flush_poses(self, entity: str) -> None:
+        times, rows = self._pose_rows[entity]
+        if not times:
+            return
+        length, width = self._footprints[entity]
+        pose = np.asarray(rows, dtype=np.float64)
+        xy, c, sn = pose[:, :2], np.cos(pose[:, 2]), np.sin(pose[:, 2])
         hl, hw = length / 2.0, width / 2.0
         corners = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw], [hl, hw]])
-        c, sn = np.cos(yaw), np.sin(yaw)
-        outline = corners @ np.array([[c, sn], [-sn, c]]) + np.array([x, y])  # R(yaw) p + pos
-        arrow = length  # reaches half a body length past the front edge
-        self._at(t)
-        self._rec.log(
-            entity,
-            rr.Arrows2D(
-                origins=[[x, y]],
-                vectors=[[arrow * np.cos(yaw), arrow * np.sin(yaw)]],
-                radii=0.03,
-                colors=[ROBOT_COLOR],
-                draw_order=_Z_ROBOT,
-            ),
-            rr.LineStrips2D([outline], radii=0.015, colors=[ROBOT_COLOR], draw_order=_Z_ROBOT),
+        # R(yaw) p + pos for every pose at once: (T, 5, 2)
+        outlines = (
+            np.stack(
+                [
+                    corners[None, :, 0] * c[:, None] - corners[None, :, 1] * sn[:, None],
+                    corners[None, :, 0] * sn[:, None] + corners[None, :, 1] * c[:, None],
+                ],
+                axis=2,
+            )
+            + xy[:, None, :]
         )
+        arrow = length  # reaches half a body length past the front edge
+        vectors = np.stack([arrow * c, arrow * sn], axis=1)
+        self._rec.send_columns(
+            entity,
+            indexes=[_time_column(times)],
+            columns=[
+                *rr.Arrows2D.columns(origins=xy, vectors=vectors),
+                *rr.LineStrips2D.columns(strips=list(outlines)),
+            ],
+        )
+        times.clear()
+        rows.clear()
 
     def log_path(
         self, entity: str, t: float, waypoints: ArrayLike, color: Rgba | tuple[int, int, int]

@@ -259,3 +259,40 @@ def test_spawn_failure_is_wrapped(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(rr, "spawn", failing_spawn)
     with pytest.raises(ro.ViewerUnavailable, match="cannot start the Rerun viewer"):
         ro.RerunSink.spawn(ro.view_blueprint())
+
+
+def test_batched_scans_and_poses_keep_every_row(tmp_path: Path) -> None:
+    """Scans and poses go out as columns, BATCH_ROWS at a time: every row keeps its own time,
+    points (empty scans included) and pose geometry, across batch boundaries and at close."""
+    n = 2 * ro.BATCH_ROWS + 7
+    rng = np.random.default_rng(3)
+    times = np.arange(n) * 0.1
+    scans = [rng.normal(size=(int(k % 5) * 3, 2)) for k in range(n)]  # every 5th is empty
+    poses = rng.uniform(-5, 5, size=(n, 3))
+    path = tmp_path / "batched.rrd"
+    with ro.RerunSink.to_file(path, ro.replay_blueprint()) as sink:
+        for t, p, q in zip(times, scans, poses, strict=True):
+            sink.log_scan(ro.SCAN, float(t), p)
+            sink.log_pose(ro.ROBOT, float(t), *q)
+    ns = [round(t * 1e9) for t in times]
+    got = _rows(path, ro.SCAN, "Points2D:positions")
+    assert [t for t, _ in got] == ns
+    for (_, v), p in zip(got, scans, strict=True):
+        np.testing.assert_array_equal(
+            np.asarray(v, dtype=np.float32).reshape(-1, 2), p.astype(np.float32)
+        )
+    origins = _rows(path, ro.ROBOT, "Arrows2D:origins")
+    strips = _rows(path, ro.ROBOT, "LineStrips2D:strips")
+    assert [t for t, _ in origins] == ns == [t for t, _ in strips]
+    length, width = ro.YOUBOT_FOOTPRINT
+    for (_, o), (_, s), (x, y, yaw) in zip(origins, strips, poses, strict=True):
+        np.testing.assert_allclose(np.asarray(o).reshape(2), [x, y], atol=1e-5)
+        outline = np.asarray(s[0], dtype=np.float64)
+        assert outline.shape == (5, 2)
+        np.testing.assert_allclose(outline[0], outline[4])
+        # the first corner is the front-left one: (l/2, w/2) rotated by yaw
+        c, sn = np.cos(yaw), np.sin(yaw)
+        hl, hw = length / 2, width / 2
+        np.testing.assert_allclose(
+            outline[0], [x + hl * c - hw * sn, y + hl * sn + hw * c], atol=1e-5
+        )
