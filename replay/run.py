@@ -108,3 +108,18 @@ def replay_log(
                 f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}"
             ) from None
     return engine.finish()
+
+
+def replay_file(
+    path: str | Path,
+    overrides: list[str] | tuple[str, ...] = (),
+    config_file: str | None = None,
+    sink: Sink | None = None,
+) -> ReplayResult:
+    """Replay the log at ``path`` from Python: its configuration, then ``config_file``, then the
+    ``key=value`` ``overrides``; returns the per-instant and per-plan tables and the summary
+    (``result.summary`` has the keys of ``replay --json``)."""
+    p = Path(path)
+    with LogReader(p) as reader:
+        inputs = open_inputs(reader, p, config_file, list(overrides))
+        return replay_log(reader, inputs, sink=sink)

@@ -225,3 +225,22 @@ def test_a_key_the_replay_does_not_rerun_is_flagged(
     rc, s = run_json(["replay", str(house_log), "--set", "robot.radius=0.3", "--json"], capsys)
     assert rc == 0 and s["changes_without_effect"] == []
     assert s["plans_changed"] > 0  # a smaller inflation changes the navigation map
+
+
+def test_readme_python_snippet_runs(
+    house_log: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import re
+    import shutil
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## From Python", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S)
+    assert code is not None
+    shutil.copy(house_log, tmp_path / "session.mcap")
+    monkeypatch.chdir(tmp_path)
+    scope: dict[str, object] = {}
+    exec(compile(code.group(1), "README.md", "exec"), scope)
+    result = scope["result"]
+    assert result.summary["cells_changed_max"] > 0  # type: ignore[attr-defined]
+    assert len(scope["plans"]) > 0  # type: ignore[arg-type]
