@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import signal
@@ -14,9 +15,11 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from recorder.behaviour import warm_up
 from recorder.session import Progress as SessionProgress
 from recorder.session import Session, SessionSummary
 from youbot_logs import config as configmod
+from youbot_logs import stack
 from youbot_logs.commands import print_json
 from youbot_logs.errors import ConfigError, LogError
 from youbot_logs.sim.scenes import Scene, load_scene
@@ -69,6 +72,8 @@ def run_record(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
+    with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
+        warm_up(cfg)
     bar = Progress(
         TextColumn("[bold]recording[/]"),
         BarColumn(),

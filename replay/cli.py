@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from rich.table import Table
 from replay import rerun_out as ro
 from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
+from youbot_logs import stack
 from youbot_logs.cli import EXIT_DIFF
 from youbot_logs.commands import print_json
 from youbot_logs.errors import LogError
@@ -113,6 +115,8 @@ def run_replay(args: argparse.Namespace) -> int:
             )
         sink = _open_sink(args, console)
         show = not (args.quiet or args.json)
+        with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
+            stack.warm_up(inputs.cfg)
         bar = Progress(
             TextColumn("[bold]replaying[/]"),
             BarColumn(),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from youbot_logs import stack
 from youbot_logs.config import Config
@@ -58,3 +59,19 @@ def test_diagonal_contact_is_not_a_passage() -> None:
         np.random.default_rng(0),
     )
     assert not plan.ok
+
+
+@pytest.mark.parametrize("strategy", ["seed", "frontier"])
+def test_warm_up_runs_the_real_first_decisions(strategy: str) -> None:
+    """The warm-up must reach the kernels a session uses: a map with free and occupied cells,
+    a target, a successful plan and a non-zero command."""
+    from recorder.behaviour import SeedBehaviour, warm_up
+
+    cfg = Config().with_overrides([f"explore.strategy={strategy}"])
+    grid = stack.warm_up_grid(cfg)
+    classes = grid.classes()
+    assert (classes == 0).sum() > 1000 and (classes == 1).sum() > 50
+    out = SeedBehaviour(cfg, seed=0).step(grid, (0.0, 0.0, 0.0), True, np.zeros((0, 2)))
+    assert [e[0] for e in out.events] == ["target_chosen", "plan_ok"]
+    assert any(out.command)
+    warm_up(cfg)  # and the function itself runs

@@ -6,6 +6,7 @@ There is no second copy: that is what makes a replay with the logged configurati
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -112,7 +113,37 @@ def plan(grid: OccupancyGrid, cfg: Config, req: PlanRequest) -> PlanResult:
     )
 
 
+WARM_UP_NOTE = "loading the compiled kernels (the first run after an install compiles them: ~10 s)"
+"""What a CLI shows while :func:`warm_up` runs."""
+
+
+def warm_up_grid(cfg: Config) -> OccupancyGrid:
+    """A 12 m map around the origin after a few scans with ``cfg``'s sensor geometry (hits at
+    3.5 m; every 7th ray and an open sector ahead without return). Building it compiles the
+    mapping kernel of ``cfg.mapping.update`` (numba, the first time after an install) or loads it
+    from its cache, so the wait happens before a progress bar starts rather than inside it."""
+    small = dataclasses.replace(cfg.mapping, size_m=12.0)
+    grid = OccupancyGrid(small, GridSpec((0.0, 0.0), 12.0, small.cells_per_m))
+    amin, _amax, inc = scan_geometry(cfg)
+    angles = scan_angles(amin, inc, cfg.sensor.rays)
+    ranges = np.full(cfg.sensor.rays, 3.5)
+    ranges[::7] = np.inf
+    n = cfg.sensor.rays
+    ranges[(4 * n) // 10 : (6 * n) // 10] = np.inf  # an open sector: a frontier at the range limit
+    for yaw in (0.0, 2.1, 4.2):
+        insert(grid, (0.0, 0.0, yaw), ranges, angles, cfg.sensor.range_m)
+    return grid
+
+
+def warm_up(cfg: Config) -> OccupancyGrid:
+    """:func:`warm_up_grid`, then one plan across it: the planner's kernels too."""
+    grid = warm_up_grid(cfg)
+    plan(grid, cfg, PlanRequest(start=(-1.0, 0.0), goal=(1.5, 0.5), seed=0, counter=0, scans=3))
+    return grid
+
+
 __all__ = [
+    "WARM_UP_NOTE",
     "PlanRequest",
     "grid_spec",
     "insert",
@@ -122,4 +153,6 @@ __all__ = [
     "reachable_region",
     "scan_angles",
     "scan_geometry",
+    "warm_up",
+    "warm_up_grid",
 ]
