@@ -16,6 +16,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from replay import rerun_out as ro
+from replay.batch import log_summary
 from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import stack
@@ -88,11 +89,16 @@ def _open_sink(args: argparse.Namespace, console: Console) -> ro.RerunSink | Non
 def write_metrics(result: ReplayResult, target: Path) -> list[Path]:
     """The per-instant table at ``target`` and the per-plan table beside it
     (``NAME_plans.EXT``)."""
+    return write_tables(result.maps, result.plans, target)
+
+
+def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[Path]:
+    """``maps`` at ``target`` (``.parquet`` or ``.csv``) and ``plans`` at ``NAME_plans.EXT``."""
     suffix = target.suffix.lower()
     if suffix not in (".parquet", ".csv"):
         raise LogError(f"--metrics {target}: the file name must end in .parquet or .csv")
     plans_path = target.with_name(f"{target.stem}_plans{target.suffix}")
-    for df, path in ((result.maps, target), (result.plans, plans_path)):
+    for df, path in ((maps, target), (plans, plans_path)):
         try:
             if suffix == ".parquet":
                 df.to_parquet(path, index=False)
@@ -104,6 +110,11 @@ def write_metrics(result: ReplayResult, target: Path) -> list[Path]:
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    if len(args.logs) > 1:
+        from replay.batch import run_replay_many
+
+        return run_replay_many(args)
+    args.log = args.logs[0]
     path = Path(args.log)
     console = Console(stderr=True)
     with LogReader(path) as reader:
@@ -142,11 +153,7 @@ def run_replay(args: argparse.Namespace) -> int:
         finally:
             if sink is not None:
                 sink.close()
-    summary = dict(result.summary)
-    summary["log"] = str(path)
-    summary["damaged"] = inputs.damaged
-    summary["scans_in_log"] = inputs.scans_in_log
-    summary["changes_without_effect"] = sorted(k for k in summary["changes"] if not replayed_key(k))
+    summary = log_summary(result, inputs, path)
     if args.rrd:
         summary["rrd"] = str(args.rrd)
     if args.metrics:

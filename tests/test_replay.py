@@ -244,3 +244,44 @@ def test_readme_python_snippet_runs(
     result = scope["result"]
     assert result.summary["cells_changed_max"] > 0  # type: ignore[attr-defined]
     assert len(scope["plans"]) > 0  # type: ignore[arg-type]
+
+
+def test_many_logs_one_table_errors_do_not_stop_the_others(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from conftest import record
+
+    other = record(tmp_path / "r3.mcap", "--scene", "random:3", duration=10.0)
+    missing = tmp_path / "missing.mcap"
+    logs = [str(house_log), str(missing), str(other)]
+    argv = ["replay", *logs, "--json", "--fail-on-diff", "--metrics", str(tmp_path / "m.csv")]
+    rc, out = run_json(argv, capsys)
+    assert rc == 1  # one log failed: an error outranks the (absent) differences
+    assert [s["log"] for s in out["logs"]] == logs
+    assert out["replayed"] == 2 and out["failed"] == 1 and out["differ"] == 0
+    assert str(missing) in out["logs"][1]["error"]
+    single = run_json(["replay", str(house_log), "--json"], capsys)[1]
+    assert out["logs"][0] == single  # each log is replayed exactly as it would be alone
+    maps = pd.read_csv(tmp_path / "m.csv")
+    assert list(maps.columns[:2]) == ["log", "t"]
+    assert set(maps["log"]) == {str(house_log), str(other)}
+
+    # A change, two worker processes: the same rows, in the order given.
+    both = [str(other), str(house_log)]
+    argv = ["replay", *both, "--set", "mapping.p_free=0.4", "--json", "--fail-on-diff"]
+    rc, par = run_json([*argv, "--jobs", "2"], capsys)
+    assert rc == EXIT_DIFF and par["differ"] == 2
+    rc, seq = run_json(argv, capsys)
+    assert rc == EXIT_DIFF and seq == par
+
+
+def test_many_logs_refuse_rrd_and_check_the_overrides_once(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    logs = [str(house_log), str(house_log)]
+    assert main(["replay", *logs, "--rrd", str(tmp_path / "x.rrd")]) == 1
+    assert "--rrd writes one recording" in capsys.readouterr().err
+    assert main(["replay", *logs, "--set", "mapping.pfree=0.4", "--json"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did you mean mapping.p_free?" in err[0]
+    assert not (tmp_path / "x.rrd").exists()

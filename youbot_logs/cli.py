@@ -107,7 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
             "logged configuration every difference is exactly zero."
         ),
     )
-    rep.add_argument("log", metavar="FILE.mcap")
+    rep.add_argument(
+        "logs",
+        metavar="FILE.mcap",
+        nargs="+",
+        help="one log, or several: one summary row each (no --rrd, no viewer)",
+    )
     _add_config_args(rep)
     rep.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording with a blueprint")
     rep.add_argument(
@@ -120,6 +125,13 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"exit {EXIT_DIFF} when any map or plan differs (for regression tests in CI)",
     )
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    rep.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with several logs: replay N at a time in worker processes (default 1)",
+    )
 
     view = sub.add_parser(
         "view",

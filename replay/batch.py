@@ -1,0 +1,184 @@
+"""``youbot-logs replay A.mcap B.mcap ...``: one change, many logs, one table.
+
+Each log is replayed exactly as a single replay would (its own logged configuration, then the
+same ``--config`` and ``--set``), optionally in ``--jobs`` worker processes; results come back
+in the order the logs were given. A log that cannot be replayed (missing, not MCAP, without the
+needed topics) is one line on stderr and one ``error`` row, and the others still run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from replay.engine import ReplayResult
+from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
+from youbot_logs import config as configmod
+from youbot_logs.commands import print_json
+from youbot_logs.errors import LogError, YoubotLogsError
+from youbot_logs.log.reader import LogReader
+
+Outcome = tuple[dict[str, Any], pd.DataFrame | None, pd.DataFrame | None]
+
+
+def log_summary(result: ReplayResult, inputs: ReplayInputs, path: Path) -> dict[str, Any]:
+    """The ``replay --json`` object of one log (without the output file names)."""
+    summary = dict(result.summary)
+    summary["log"] = str(path)
+    summary["damaged"] = inputs.damaged
+    summary["scans_in_log"] = inputs.scans_in_log
+    summary["changes_without_effect"] = sorted(k for k in summary["changes"] if not replayed_key(k))
+    return summary
+
+
+def replay_one(path: str, config_file: str | None, overrides: list[str]) -> Outcome:
+    """Replay one log; a known failure becomes ``{"log": path, "error": ...}``."""
+    p = Path(path)
+    try:
+        with LogReader(p) as reader:
+            inputs = open_inputs(reader, p, config_file, overrides)
+            result = replay_log(reader, inputs)
+    except YoubotLogsError as exc:
+        return {"log": path, "error": str(exc)}, None, None
+    return log_summary(result, inputs, p), result.maps, result.plans
+
+
+def _outcomes(args: argparse.Namespace, logs: list[str]) -> Iterator[Outcome]:
+    if args.jobs <= 1 or len(logs) == 1:
+        for log in logs:
+            yield replay_one(log, args.config, args.overrides)
+        return
+    with cf.ProcessPoolExecutor(max_workers=min(args.jobs, len(logs))) as pool:
+        futures = [pool.submit(replay_one, log, args.config, args.overrides) for log in logs]
+        for f in futures:
+            yield f.result()
+
+
+def run_replay_many(args: argparse.Namespace) -> int:
+    """Replay every log of ``args.logs``; exit 1 if any failed, else 3 on ``--fail-on-diff``
+    when any differs, else 0."""
+    from youbot_logs.cli import EXIT_DIFF, EXIT_ERROR
+
+    logs: list[str] = list(args.logs)
+    if args.rrd:
+        raise LogError(
+            "--rrd writes one recording: replay one log for Rerun, or several with "
+            "--json / --metrics"
+        )
+    # One bad --set or --config is one error, not one per log.
+    cfg = configmod.Config()
+    if args.config:
+        cfg = configmod.load(args.config, base=cfg)
+    cfg.with_overrides(args.overrides)
+
+    console = Console(stderr=True)
+    show = not (args.quiet or args.json)
+    bar = Progress(
+        TextColumn("[bold]replaying[/]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("logs"),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not show,
+    )
+    summaries: list[dict[str, Any]] = []
+    maps: list[pd.DataFrame] = []
+    plans: list[pd.DataFrame] = []
+    with bar:
+        task = bar.add_task("logs", total=len(logs))
+        for summary, m, p in _outcomes(args, logs):
+            summaries.append(summary)
+            if "error" in summary:
+                console.print(f"youbot-logs: {summary['error']}", soft_wrap=True, highlight=False)
+            if m is not None and p is not None:
+                maps.append(m.assign(log=summary["log"]))
+                plans.append(p.assign(log=summary["log"]))
+            bar.update(task, advance=1)
+
+    failed = [s for s in summaries if "error" in s]
+    differ = [s for s in summaries if "error" not in s and _differs(s)]
+    out: dict[str, Any] = {
+        "logs": summaries,
+        "replayed": len(summaries) - len(failed),
+        "differ": len(differ),
+        "failed": len(failed),
+    }
+    if args.metrics:
+        out["metrics"] = [str(x) for x in _write_tables(maps, plans, Path(args.metrics))]
+    if args.json:
+        print_json(out)
+    else:
+        render_many(out, Console())
+        for x in out.get("metrics", []):
+            console.print(f"wrote {x}")
+    if failed:
+        return EXIT_ERROR
+    if args.fail_on_diff and differ:
+        return EXIT_DIFF
+    return 0
+
+
+def _differs(s: dict[str, Any]) -> bool:
+    return bool(s["cells_changed_max"]) or bool(s["plans_changed"])
+
+
+def _write_tables(maps: list[pd.DataFrame], plans: list[pd.DataFrame], target: Path) -> list[Path]:
+    from replay.cli import write_tables
+
+    def stack(frames: list[pd.DataFrame]) -> pd.DataFrame:
+        if not frames:
+            return pd.DataFrame({"log": []})
+        df = pd.concat(frames, ignore_index=True)
+        return df[["log", *[c for c in df.columns if c != "log"]]]
+
+    return write_tables(stack(maps), stack(plans), target)
+
+
+def _pct(v: Any) -> str:
+    return "—" if v is None or v != v else f"{100.0 * float(v):.1f}"
+
+
+def render_many(out: dict[str, Any], console: Console) -> None:
+    """One row per log: what changed, and both maps against the ground truth."""
+    t = Table(title=f"replay of {len(out['logs'])} logs", title_justify="left")
+    for col, justify in (
+        ("log", "left"),
+        ("scans", "right"),
+        ("cells Δ", "right"),
+        ("IoU", "right"),
+        ("plans Δ", "right"),
+        ("coverage %", "right"),
+        ("false-free %", "right"),
+    ):
+        t.add_column(col, justify=justify, overflow="fold")  # type: ignore[arg-type]
+    for s in out["logs"]:
+        name = Path(s["log"]).name
+        if "error" in s:
+            t.add_row(name, "[red]error[/]", "", "", "", "", "")
+            continue
+        iou = s["occupied_iou_final"]
+        t.add_row(
+            name + (" [yellow]*[/]" if s["damaged"] else ""),
+            str(s["scans"]),
+            str(s["cells_changed_max"]),
+            "—" if iou is None or iou != iou else f"{iou:.4f}",
+            f"{s['plans_changed']} / {s['plans_compared']}",
+            f"{_pct(s['coverage_logged'])}→{_pct(s['coverage_replayed'])}",
+            f"{_pct(s['false_free_logged'])}→{_pct(s['false_free_replayed'])}",
+        )
+    t.caption = (
+        f"{out['replayed']} replayed, {out['differ']} differ from their log, {out['failed']} failed"
+        " · cells Δ: most cells whose class changed at one instant; IoU: occupied cells at the"
+        " end; plans Δ: changed / compared; % logged→replayed, against the ground truth;"
+        " * damaged log, replayed as far as it could be read"
+    )
+    console.print(t)
