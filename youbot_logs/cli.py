@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from collections.abc import Sequence
 
 from youbot_logs import __version__
@@ -100,12 +101,22 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser(
         "replay",
         help="re-map and re-plan offline against a log and report what changed",
-        description=(
+        description=textwrap.fill(
             "Re-run mapping on every logged scan at its logged pose and re-plan every logged "
             "plan request, with the logged configuration, then --config, then --set. Compares "
             "logged vs replayed maps and plans (and both against the ground truth). With the "
-            "logged configuration every difference is exactly zero."
+            "logged configuration every difference is exactly zero.",
+            78,
         ),
+        epilog=(
+            "examples:\n"
+            "  youbot-logs replay s.mcap --json --fail-on-diff     # must be all zero\n"
+            "  youbot-logs replay s.mcap --set mapping.update=per_cell --rrd cell.rrd\n"
+            "  youbot-logs replay s.mcap --set mapping.p_free=0.4 --metrics pfree.parquet\n"
+            "  youbot-logs replay logs/*.mcap --set planner.nodes=200 --jobs 2\n\n"
+            f"exit codes: 0 ok, 1 error, {EXIT_DIFF} --fail-on-diff found a difference"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     rep.add_argument(
         "logs",
