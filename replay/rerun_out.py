@@ -615,8 +615,17 @@ def _map_view(name: str, layers: list[str]) -> rrb.Spatial2DView:
     )
 
 
+_COUNT_SERIES: Final = (
+    "cells_changed",
+    *(metrics.diff_column(c) for c in sorted(metrics.DIFF_LABELS) if c != metrics.DIFF_SAME),
+)
+"""The cell-count series of the replay metrics (the rest lie in [0, 1])."""
+
+
 def replay_blueprint() -> rrb.Blueprint:
-    """Logged map | replayed map | diff side by side over ``sim_time``, metrics and events below.
+    """Logged map | replayed map | diff side by side over ``sim_time``; below, the cell counts
+    of the diff, the map-quality series (IoU, max |Δp|, coverage, accuracy, false-free rate: all
+    in [0, 1], so they get their own axis) and the events.
 
     Each map view overlays the scan, the robot, the goal and the logged and replayed paths; the
     diff view draws the diff over the replayed map ("same" cells are transparent).
@@ -629,9 +638,18 @@ def replay_blueprint() -> rrb.Blueprint:
                 _map_view("Diff logged → replayed", [REPLAYED_MAP, DIFF]),
             ),
             rrb.Horizontal(
-                rrb.TimeSeriesView(origin=f"/{METRICS}", name="Metrics"),
+                rrb.TimeSeriesView(
+                    origin=f"/{METRICS}",
+                    name="Cells changed",
+                    contents=[f"+ /{METRICS}/{c}" for c in _COUNT_SERIES],
+                ),
+                rrb.TimeSeriesView(
+                    origin=f"/{METRICS}",
+                    name="Map quality (0-1)",
+                    contents=[f"+ /{METRICS}/**", *(f"- /{METRICS}/{c}" for c in _COUNT_SERIES)],
+                ),
                 rrb.TextLogView(origin=f"/{EVENTS}", name="Events"),
-                column_shares=[2.0, 1.0],
+                column_shares=[1.0, 1.0, 1.0],
             ),
             row_shares=[3.0, 1.4],
         ),

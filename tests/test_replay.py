@@ -285,3 +285,15 @@ def test_many_logs_refuse_rrd_and_check_the_overrides_once(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "did you mean mapping.p_free?" in err[0]
     assert not (tmp_path / "x.rrd").exists()
+
+
+def test_blueprint_series_split_names_real_columns(house_log: Path) -> None:
+    """The blueprint's 'Cells changed' view lists metric entities by name: they must be columns
+    the replay writes, and every other column must be a [0, 1] quantity."""
+    from replay import replay_file
+
+    maps = replay_file(house_log, ["mapping.update=per_cell"]).maps
+    counts = set(ro._COUNT_SERIES)
+    assert counts <= set(maps.columns)
+    rest = [c for c in maps.columns if c not in counts | {"t", "scans"}]
+    assert rest and ((maps[rest] >= 0) & (maps[rest] <= 1)).all().all()
