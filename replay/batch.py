@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from replay.engine import ReplayResult
+from replay.engine import ReplayResult, summary_differs
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import config as configmod
 from youbot_logs.commands import print_json
@@ -105,7 +105,7 @@ def run_replay_many(args: argparse.Namespace) -> int:
             bar.update(task, advance=1)
 
     failed = [s for s in summaries if "error" in s]
-    differ = [s for s in summaries if "error" not in s and _differs(s)]
+    differ = [s for s in summaries if "error" not in s and summary_differs(s)]
     out: dict[str, Any] = {
         "logs": summaries,
         "replayed": len(summaries) - len(failed),
@@ -125,10 +125,6 @@ def run_replay_many(args: argparse.Namespace) -> int:
     if args.fail_on_diff and differ:
         return EXIT_DIFF
     return 0
-
-
-def _differs(s: dict[str, Any]) -> bool:
-    return bool(s["cells_changed_max"]) or bool(s["plans_changed"])
 
 
 def _write_tables(maps: list[pd.DataFrame], plans: list[pd.DataFrame], target: Path) -> list[Path]:

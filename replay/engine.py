@@ -76,9 +76,12 @@ class ReplayResult:
     @property
     def differs(self) -> bool:
         """Whether any compared map or plan differs from the log."""
-        return bool(self.summary.get("cells_changed_max", 0)) or bool(
-            self.summary.get("plans_changed", 0)
-        )
+        return summary_differs(self.summary)
+
+
+def summary_differs(summary: dict[str, Any]) -> bool:
+    """Whether a replay summary (``replay --json``) shows any map or plan differing."""
+    return bool(summary.get("cells_changed_max", 0)) or bool(summary.get("plans_changed", 0))
 
 
 def resample_to(values: NDArray[Any], src: GridSpec, dst: GridSpec, fill: Any) -> NDArray[Any]:
