@@ -105,7 +105,7 @@ def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[
             else:
                 df.to_csv(path, index=False)
         except OSError as exc:
-            raise LogError(f"{path}: cannot write metrics ({exc.strerror})") from None
+            raise LogError(f"{path}: cannot write metrics ({exc.strerror or exc})") from None
     return [target, plans_path]
 
 

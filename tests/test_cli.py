@@ -176,3 +176,28 @@ def test_export_of_a_truncated_log_says_so_and_exports_what_it_can(
     full = pd.read_parquet(tmp_path / "full" / "poses.parquet")
     assert 0 < len(part) < len(full)
     pd.testing.assert_frame_equal(part, full.iloc[: len(part)].reset_index(drop=True))
+
+
+@pytest.mark.skipif(not Path("/dev/full").is_char_device(), reason="needs /dev/full")
+def test_a_full_disk_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["record", "-o", "/dev/full", "--force", "--duration", "2", "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1
+    assert err.splitlines() == ["youbot-logs: /dev/full: cannot write (No space left on device)"]
+
+
+def test_recover_never_replaces_what_is_not_a_regular_file(
+    house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import os
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for target in (fifo, folder):
+        rc = main(["recover", str(house_log), "-o", str(target), "--force"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 1 and "is not a regular file" in err and len(err.splitlines()) == 1
+    assert fifo.is_fifo() and folder.is_dir()
+    assert not list(tmp_path.glob("*.partial"))

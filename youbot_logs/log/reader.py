@@ -138,7 +138,7 @@ class LogReader:
             with open(p, "rb") as f:
                 head = f.read(8)
         except OSError as exc:
-            raise LogError(f"{p}: cannot read ({exc.strerror})") from None
+            raise LogError(f"{p}: cannot read ({exc.strerror or exc})") from None
         if head != MAGIC:
             if len(head) < 8 and MAGIC.startswith(head):
                 raise LogError(f"{p}: cut to {size} bytes inside the MCAP magic, nothing readable")

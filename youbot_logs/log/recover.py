@@ -135,6 +135,8 @@ def recover(
     reader = LogReader(src)  # missing / empty / not MCAP -> LogError
     if _same(src, dst):
         raise LogError(f"{dst}: refusing to recover a file onto itself; choose another output")
+    if dst.exists() and not dst.is_file():
+        raise LogError(f"{dst}: exists and is not a regular file; choose another output")
     result = ScanResult(size=reader.size)
     per_topic: dict[str, int] = {}
     metadata: list[str] = []

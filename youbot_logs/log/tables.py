@@ -295,7 +295,7 @@ def export(
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise LogError(f"{out}: cannot create output directory ({exc.strerror})") from None
+        raise LogError(f"{out}: cannot create output directory ({exc.strerror or exc})") from None
     written: list[Path] = []
     for name in names:
         df = TABLES[name](reader)
@@ -306,7 +306,7 @@ def export(
             else:
                 df.to_csv(target, index=False)
         except OSError as exc:
-            raise LogError(f"{target}: cannot write ({exc.strerror})") from None
+            raise LogError(f"{target}: cannot write ({exc.strerror or exc})") from None
         written.append(target)
     return written
 

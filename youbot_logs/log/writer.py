@@ -14,8 +14,9 @@ log time, never the wall clock).
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import IO, NamedTuple
@@ -97,14 +98,20 @@ class LogWriter:
         try:
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
-            raise LogError(f"{self.path}: cannot create log ({exc.strerror})") from None
+            raise LogError(f"{self.path}: cannot create log ({exc.strerror or exc})") from None
         self._mcap = McapWriter(
             self._file,
             chunk_size=_NEVER,
             compression=_COMPRESSION[compression],
         )
-        self._mcap.start(profile=PROFILE, library=LIBRARY)
-        self._file.flush()
+        try:
+            with self._io():
+                self._mcap.start(profile=PROFILE, library=LIBRARY)
+                self._file.flush()
+        except LogError:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            raise
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._channels: dict[str, int] = {}
         self._channel_types: dict[str, str] = {}
@@ -271,13 +278,22 @@ class LogWriter:
         self._channel_types[topic] = d.schema_name
         return channel_id
 
+    @contextlib.contextmanager
+    def _io(self) -> Iterator[None]:
+        """An OS error while writing (disk full, file system gone) as one line naming the file."""
+        try:
+            yield
+        except OSError as exc:
+            raise LogError(f"{self.path}: cannot write ({exc.strerror or exc})") from None
+
     def _close_chunk(self) -> None:
-        if self._chunk_messages:
-            close_chunk(self._mcap)
-            self.chunks_written += 1
-            self._chunk_bytes = 0
-            self._chunk_messages = 0
-        self._file.flush()
+        with self._io():
+            if self._chunk_messages:
+                close_chunk(self._mcap)
+                self.chunks_written += 1
+                self._chunk_bytes = 0
+                self._chunk_messages = 0
+            self._file.flush()
 
     def flush(self) -> None:
         """Close the open chunk now and flush the file."""
@@ -290,8 +306,9 @@ class LogWriter:
         bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
         if bad:
             raise LogError(f"metadata {name!r}: values must be str (not for {bad[:3]})")
-        self._mcap.add_metadata(name, dict(data))
-        self._file.flush()
+        with self._io():
+            self._mcap.add_metadata(name, dict(data))
+            self._file.flush()
 
     def add_attachment(
         self,
@@ -303,27 +320,29 @@ class LogWriter:
     ) -> None:
         """An attachment; ``create_time`` defaults to the log time (deterministic bytes)."""
         self._check_open()
-        self._mcap.add_attachment(
-            create_time=log_time_ns if create_time_ns is None else create_time_ns,
-            log_time=log_time_ns,
-            name=name,
-            media_type=media_type,
-            data=bytes(data),
-        )
-        self._file.flush()
+        with self._io():
+            self._mcap.add_attachment(
+                create_time=log_time_ns if create_time_ns is None else create_time_ns,
+                log_time=log_time_ns,
+                name=name,
+                media_type=media_type,
+                data=bytes(data),
+            )
+            self._file.flush()
 
     def close(self) -> None:
         """Finish the file (open chunk, summary, footer) and close it. Idempotent."""
         if self._closed:
             return
         self._closed = True
-        try:
-            if self._chunk_messages:
-                self.chunks_written += 1
-            self._mcap.finish()  # type: ignore[no-untyped-call]
-            self._file.flush()
-        finally:
-            self._file.close()
+        with self._io():
+            try:
+                if self._chunk_messages:
+                    self.chunks_written += 1
+                self._mcap.finish()  # type: ignore[no-untyped-call]
+                self._file.flush()
+            finally:
+                self._file.close()
 
     def _check_open(self) -> None:
         if self._closed:
