@@ -282,6 +282,8 @@ class RerunSink:
         cls, path: str | os.PathLike[str], blueprint: rrb.Blueprint, *, name: str | None = None
     ) -> RerunSink:
         """Write the recording, with ``blueprint`` stored in it and made active, to ``path``."""
+        if Path(path).exists() and not Path(path).is_file():
+            raise RerunOutputError(f"{path}: exists and is not a regular file; choose another .rrd")
         rec = cls._new_stream()
         try:
             Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -231,9 +231,12 @@ def test_bad_inputs(tmp_path: Path) -> None:
 
 
 def test_unwritable_path_is_a_clean_error(tmp_path: Path) -> None:
-    with pytest.raises(ro.RerunOutputError, match="cannot write") as info:
+    with pytest.raises(ro.RerunOutputError, match="is not a regular file") as info:
         ro.RerunSink.to_file(tmp_path, ro.view_blueprint())  # a directory
     assert isinstance(info.value, YoubotLogsError)
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(ro.RerunOutputError, match="cannot write"):  # its folder cannot exist
+        ro.RerunSink.to_file(tmp_path / "a_file" / "x.rrd", ro.view_blueprint())
 
 
 def test_spawn_without_display_fails_cleanly(monkeypatch: pytest.MonkeyPatch) -> None:
