@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -145,17 +146,10 @@ def _pct(v: Any) -> str:
 
 def render_many(out: dict[str, Any], console: Console) -> None:
     """One row per log: what changed, and both maps against the ground truth."""
-    t = Table(title=f"replay of {len(out['logs'])} logs", title_justify="left")
-    for col, justify in (
-        ("log", "left"),
-        ("scans", "right"),
-        ("cells Δ", "right"),
-        ("IoU", "right"),
-        ("plans Δ", "right"),
-        ("coverage %", "right"),
-        ("false-free %", "right"),
-    ):
-        t.add_column(col, justify=justify, overflow="fold")  # type: ignore[arg-type]
+    t = Table(title=f"replay of {len(out['logs'])} logs", title_justify="left", box=box.SIMPLE_HEAD)
+    t.add_column("log", no_wrap=True, overflow="ellipsis", ratio=1)
+    for col in ("scans", "cells Δ", "IoU", "plans Δ", "coverage %", "false-free %"):
+        t.add_column(col, justify="right", no_wrap=True, min_width=len(col))
     for s in out["logs"]:
         name = Path(s["log"]).name
         if "error" in s:
@@ -166,8 +160,8 @@ def render_many(out: dict[str, Any], console: Console) -> None:
             name + (" [yellow]*[/]" if s["damaged"] else ""),
             str(s["scans"]),
             str(s["cells_changed_max"]),
-            "—" if iou is None or iou != iou else f"{iou:.4f}",
-            f"{s['plans_changed']} / {s['plans_compared']}",
+            "—" if iou is None or iou != iou else f"{iou:.3f}",
+            f"{s['plans_changed']}/{s['plans_compared']}",
             f"{_pct(s['coverage_logged'])}→{_pct(s['coverage_replayed'])}",
             f"{_pct(s['false_free_logged'])}→{_pct(s['false_free_replayed'])}",
         )
