@@ -229,6 +229,28 @@ def test_determinism() -> None:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     assert (a.ok, a.attempts, a.length, a.reason) == (b.ok, b.attempts, b.length, b.reason)
     assert not np.array_equal(a.nodes, c.nodes)
+    assert (a.seed, c.seed) == ((42,), (43,))  # the result names the seed it drew from
+
+
+def test_result_carries_the_session_seed_triple() -> None:
+    from youbot_logs import rng as rngmod
+
+    free = two_rooms(1.2)
+    gen = rngmod.generator(7, "plan", 3)
+    res = plan_prm(free, SPEC, (-8.0, 3.0), (8.0, -3.0), PlannerConfig(nodes=15), gen)
+    assert res.seed == (7, rngmod.PURPOSES["plan"], 3)
+    # the seed is enough to redraw the same roadmap
+    again = plan_prm(
+        free,
+        SPEC,
+        (-8.0, 3.0),
+        (8.0, -3.0),
+        PlannerConfig(nodes=15),
+        rngmod.generator(7, "plan", 3),
+    )
+    np.testing.assert_array_equal(res.nodes, again.nodes)
+    off_map = plan_prm(free, SPEC, (-80.0, 3.0), (8.0, -3.0), PlannerConfig(), gen)
+    assert not off_map.ok and off_map.seed == res.seed
 
 
 def test_start_in_inflated_margin_is_snapped() -> None:

@@ -51,6 +51,22 @@ class PlanResult:
     attempts: int = 0
     length: float = math.inf
     reason: str = ""
+    seed: tuple[int, ...] = ()
+    """The entropy of the ``Generator``'s seed sequence, as the plan drew from it (for
+    :func:`youbot_logs.rng.generator` that is ``(session seed, purpose, counter)``); empty for
+    the grid planner and for a generator not built from a seed sequence."""
+
+
+def seed_of(rng: np.random.Generator) -> tuple[int, ...]:
+    """The seed a generator was built from: its ``SeedSequence`` entropy (and spawn key)."""
+    seq = getattr(rng.bit_generator, "seed_seq", None)
+    entropy = getattr(seq, "entropy", None)
+    if entropy is None:
+        return ()
+    base = (
+        (int(entropy),) if isinstance(entropy, int | np.integer) else tuple(int(e) for e in entropy)
+    )
+    return base + tuple(int(k) for k in getattr(seq, "spawn_key", ()))
 
 
 def check_free(free: ArrayLike, spec: GridSpec) -> BoolGrid:

@@ -24,6 +24,7 @@ from youbot_logs.planning._common import (
     dedupe_consecutive,
     from_grid_units,
     polyline_length,
+    seed_of,
     snap_to_free,
     to_grid_units,
 )
@@ -71,6 +72,7 @@ def plan_prm(
     Deterministic given ``rng``'s state. Never raises for an unreachable goal (``ok`` False,
     ``reason`` says why); bad inputs raise :class:`~youbot_logs.errors.InputError`.
     """
+    seed = seed_of(rng)
     grid = check_free(free, spec)
     s_req = check_point(start, "start")
     g_req = check_point(goal, "goal")
@@ -78,7 +80,7 @@ def plan_prm(
     g_snap = snap_to_free(grid, spec, g_req, snap_radius, "goal")
     for snap in (s_snap, g_snap):
         if snap.point is None:
-            return PlanResult(ok=False, reason=snap.note)
+            return PlanResult(ok=False, reason=snap.note, seed=seed)
     assert s_snap.point is not None and g_snap.point is not None
     s_plan, g_plan = s_snap.point, g_snap.point
     notes = [n for n in (s_snap.note, g_snap.note) if n]
@@ -114,6 +116,7 @@ def plan_prm(
             edges=edges,
             attempts=attempts,
             reason="; ".join([why, *notes]),
+            seed=seed,
         )
     pts = nodes[np.asarray(route, dtype=np.int64)]
     waypoints = dedupe_consecutive(np.vstack([s_req[None, :], pts]))
@@ -125,6 +128,7 @@ def plan_prm(
         attempts=attempts,
         length=polyline_length(waypoints),
         reason="; ".join(["ok", *notes]),
+        seed=seed,
     )
 
 
