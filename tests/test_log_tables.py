@@ -134,12 +134,18 @@ def test_info_and_render(log: Path, tmp_path: Path) -> None:
     assert not d["damaged"] and d["duration_s"] == pytest.approx(DURATION)
     scan = next(t for t in d["topics"] if t["topic"] == "/scan")
     assert scan["rate_hz"] == pytest.approx(20.0) and scan["count"] == 201
-    table = render_info(d)
-    assert isinstance(table, Table)
+    assert isinstance(render_info(d), Table)
     console = Console(record=True, width=160)
-    console.print(table)
+    render_info(d, console)
     out = console.export_text()
-    assert "/map/state" in out and "youbot_logs/msg/MapState" in out and "session end" in out
+    assert "/map/state" in out and "youbot_logs/MapState" in out and "session end" in out
+    assert "(scene sample, strategy seed, seed 7)" in out  # not swallowed as rich markup
+    narrow = Console(record=True, width=80)
+    render_info(d, narrow)
+    lines = narrow.export_text().splitlines()
+    assert all(len(line) <= 80 for line in lines)
+    scan_row = next(line for line in lines if line.strip().startswith("/scan "))
+    assert scan_row.split()[-4:] == ["201", "20.00", "0.000", "10.000"]  # numbers stay whole
     # damaged file: flagged, with what was readable
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(log.read_bytes()[: log.stat().st_size // 2])

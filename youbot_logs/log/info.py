@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from rich import box
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from youbot_logs.log.messages import Log
@@ -113,23 +115,31 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     who = ", ".join(
         f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
     )
-    title = f"{d['path']}" + (f"  [{who}]" if who else "")
-    table = Table(title=title, title_justify="left", caption_justify="left")
-    table.add_column("topic", style="bold")
-    table.add_column("type")
-    table.add_column("count", justify="right")
-    table.add_column("rate (Hz)", justify="right")
-    table.add_column("first (s)", justify="right")
-    table.add_column("last (s)", justify="right")
-    for t in d["topics"]:
-        table.add_row(
-            t["topic"],
-            t["type"],
+    title = escape(f"{d['path']}" + (f" ({who})" if who else ""))
+    table = Table(title=title, title_justify="left", caption_justify="left", box=box.SIMPLE_HEAD)
+    rows = [
+        (
+            str(t["topic"]),
+            str(t["type"]).replace("/msg/", "/"),
             str(t["count"]),
             _fmt(t["rate_hz"], ".2f"),
             _fmt(t["first_s"], ".3f"),
             _fmt(t["last_s"], ".3f"),
         )
+        for t in d["topics"]
+    ]
+    headers = ("topic", "type", "count", "Hz", "first s", "last s")
+    # Every column but the type keeps its full width; the type gives way (ellipsis) on a
+    # narrow terminal.
+    widths = [max([len(h), *(len(r[i]) for r in rows)]) for i, h in enumerate(headers)]
+    table.add_column("topic", style="bold", no_wrap=True, min_width=widths[0])
+    width = console.width if console is not None else 80
+    room = width - sum(w for i, w in enumerate(widths) if i != 1) - 3 * len(headers) - 2
+    table.add_column("type", overflow="ellipsis", no_wrap=True, max_width=max(12, room))
+    for i, col in enumerate(headers[2:], start=2):
+        table.add_column(col, justify="right", no_wrap=True, min_width=widths[i])
+    for r in rows:
+        table.add_row(*r)
     caption = [
         f"{d['message_count']} messages, {d['chunk_count']} chunks, "
         f"{d['duration_s']:.3f} s, {_size(d['file_bytes'])}"
