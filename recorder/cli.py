@@ -12,7 +12,7 @@ from pathlib import Path
 from types import FrameType
 
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
 from recorder.behaviour import warm_up
@@ -76,12 +76,11 @@ def run_record(args: argparse.Namespace) -> int:
         warm_up(cfg)
     bar = Progress(
         TextColumn("[bold]recording[/]"),
-        BarColumn(),
+        BarColumn(bar_width=10),
         TextColumn("{task.fields[sim]:>6.1f}/{task.total:.0f} s sim"),
-        TextColumn("coverage {task.fields[cov]:>5.1%}"),
+        TextColumn("coverage {task.fields[cov]:>6.1%}"),
         TextColumn("{task.fields[msgs]:>7,} msgs"),
         TextColumn("plans {task.fields[ok]}/{task.fields[failed]} ok/failed"),
-        TimeElapsedColumn(),
         console=console,
         disable=not show,
         transient=False,
