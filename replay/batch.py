@@ -30,6 +30,19 @@ from youbot_logs.log.reader import LogReader
 Outcome = tuple[dict[str, Any], pd.DataFrame | None, pd.DataFrame | None]
 
 
+def replay_progress(unit: str, console: Console, show: bool) -> Progress:
+    """The replay's progress bar: ``done/total unit`` and the elapsed time."""
+    return Progress(
+        TextColumn("[bold]replaying[/]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(unit),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not show,
+    )
+
+
 def log_summary(result: ReplayResult, inputs: ReplayInputs, path: Path) -> dict[str, Any]:
     """The ``replay --json`` object of one log (without the output file names)."""
     summary = dict(result.summary)
@@ -82,15 +95,7 @@ def run_replay_many(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
-    bar = Progress(
-        TextColumn("[bold]replaying[/]"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("logs"),
-        TimeElapsedColumn(),
-        console=console,
-        disable=not show,
-    )
+    bar = replay_progress("logs", console, show)
     summaries: list[dict[str, Any]] = []
     maps: list[pd.DataFrame] = []
     plans: list[pd.DataFrame] = []

@@ -12,11 +12,10 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from replay import rerun_out as ro
-from replay.batch import log_summary
+from replay.batch import log_summary, replay_progress
 from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import stack
@@ -128,15 +127,7 @@ def run_replay(args: argparse.Namespace) -> int:
         show = not (args.quiet or args.json)
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
             stack.warm_up(inputs.cfg)
-        bar = Progress(
-            TextColumn("[bold]replaying[/]"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("scans"),
-            TimeElapsedColumn(),
-            console=console,
-            disable=not show,
-        )
+        bar = replay_progress("scans", console, show)
         task = bar.add_task("replay", total=inputs.scans_in_log or None)
         try:
             with bar:
