@@ -46,6 +46,13 @@ def record(path: Path, *extra: str, duration: float = 20.0, seed: int = 0) -> Pa
     return path
 
 
+def cut_log(src: Path, dst: Path, fraction: float = 0.6) -> Path:
+    """A copy of ``src`` truncated to ``fraction`` of its bytes (a killed or cut recording)."""
+    data = src.read_bytes()
+    dst.write_bytes(data[: int(len(data) * fraction)])
+    return dst
+
+
 def message_digest(path: Path) -> str:
     """sha256 over every message's topic, log time and bytes, in file order."""
     h = hashlib.sha256()

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import run_json
+from conftest import cut_log, run_json
 
 from youbot_logs import __version__
 from youbot_logs.cli import main
@@ -163,9 +163,7 @@ def test_export_of_a_truncated_log_says_so_and_exports_what_it_can(
 ) -> None:
     import pandas as pd
 
-    cut = tmp_path / "cut.mcap"
-    data = house_log.read_bytes()
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+    cut = cut_log(house_log, tmp_path / "cut.mcap")
     capsys.readouterr()
     assert main(["export", str(cut), "-o", str(tmp_path / "cut")]) == 0
     assert main(["export", str(house_log), "-o", str(tmp_path / "full")]) == 0

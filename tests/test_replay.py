@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import rerun as rr
-from conftest import run_json
+from conftest import cut_log, run_json
 
 from replay import rerun_out as ro
 from youbot_logs.cli import EXIT_DIFF, main
@@ -107,9 +107,7 @@ def test_csv_metrics(house_log: Path, tmp_path: Path) -> None:
 def test_truncated_log_replays_what_it_can(
     house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    cut = tmp_path / "cut.mcap"
-    data = house_log.read_bytes()
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+    cut = cut_log(house_log, tmp_path / "cut.mcap")
     with LogReader(house_log) as r:
         full_scans = r.summary.topics["/scan"].count
         full_s = r.summary.duration_s
