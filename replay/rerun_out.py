@@ -200,11 +200,11 @@ def _cell_transform(origin_xy: tuple[float, float] | ArrayLike, resolution: floa
 
 def _ns(t: float) -> np.timedelta64:
     """Seconds → ``timedelta64[ns]``, rounded (``rr.TimeColumn`` would truncate float seconds)."""
-    return np.timedelta64(round(float(t) * 1e9), "ns")
+    return np.timedelta64(_ns_int(t), "ns")
 
 
 def _ns_int(t: float) -> int:
-    """Seconds → integer nanoseconds, rounded exactly as :func:`_ns`."""
+    """Seconds → integer nanoseconds, rounded (the one rounding rule of this module)."""
     return round(float(t) * 1e9)
 
 
@@ -473,7 +473,7 @@ class RerunSink:
         times, rows = self._scan_rows[entity]
         if not times:
             return
-        flat = np.concatenate(rows) if rows else np.zeros((0, 2))
+        flat = np.concatenate(rows)  # one row per time: non-empty whenever times is
         self._rec.send_columns(
             entity,
             indexes=[_time_column(times)],
