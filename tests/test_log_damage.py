@@ -113,18 +113,32 @@ def test_cut_inside_the_summary_keeps_everything(intact: Path, tmp_path: Path) -
     assert LogReader(tmp_path / "out.mcap").metadata() == LogReader(intact).metadata()
 
 
-def test_corrupt_chunk_stops_the_scan_there(intact: Path, tmp_path: Path) -> None:
+def test_corrupt_chunk_is_skipped_and_its_loss_named(intact: Path, tmp_path: Path) -> None:
     data = bytearray(intact.read_bytes())
     chunks = _chunk_ends_and_counts(intact)
-    end3, _ = chunks[3]
+    end3, n3 = chunks[3]
     data[end3 - 50] ^= 0xFF  # inside the compressed data of chunk 3
     path = tmp_path / "corrupt.mcap"
     path.write_bytes(bytes(data[: chunks[6][0]]))  # and no summary
     r = LogReader(path)
     assert r.damaged
-    assert r.summary.chunk_count == 3
-    assert r.summary.message_count == sum(n for _, n in chunks[:3])
+    assert r.summary.chunk_count == 6  # every chunk but the corrupt one
+    assert r.summary.message_count == sum(n for _, n in chunks[:7]) - n3
     assert "corrupt" in (r.summary.damage or "")
+    # the message indexes after the corrupt chunk name what it held
+    (loss, unfinished) = r.summary.losses
+    assert sum(t.messages or 0 for t in loss.topics) == n3 == loss.messages
+    assert {t.topic for t in loss.topics} >= {"/pose", "/scan"}
+    assert unfinished.end_ns is None and "without a DataEnd" in unfinished.reason
+    # messages: every intact chunk, in order; "stop" ends at the damage; "raise" raises
+    every = list(sample_messages(DURATION))
+    got = [(t, topic) for topic, t, _ in r.iter_messages()]
+    assert len(got) == r.summary.message_count
+    assert set(got) <= {(t, topic) for topic, t, _ in every}
+    before = sum(n for _, n in chunks[:3])
+    assert len(list(r.iter_messages(on_damage="stop"))) == before
+    with pytest.raises(LogError, match="recover"):
+        list(r.iter_messages(on_damage="raise"))
 
 
 _CHILD = r"""

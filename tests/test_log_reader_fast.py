@@ -1,18 +1,22 @@
-"""The fast indexed read path of ``LogReader.iter_raw``: exactly mcap's ``SeekingReader``
+"""The indexed read path of ``LogReader.iter_raw``: exactly mcap's ``SeekingReader``
 ``log_time_order=True`` sequence (ties in file order) for topic subsets, for zstd, lz4 and
-uncompressed chunks, for chunks out of file order, for overlapping chunks (mcap fallback, and the
-fast merge forced); a corrupt chunk is a one-line LogError after the same messages as mcap."""
+uncompressed chunks, for chunks out of file order, for overlapping chunks; a corrupt chunk is
+stepped over and named in the summary, ends the iteration after the same messages as mcap
+(``on_damage="stop"``), or is a one-line LogError (``"raise"``)."""
 
 from __future__ import annotations
 
+import io
 import random
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from itertools import pairwise
 from pathlib import Path
 
 import pytest
+from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
-from mcap.records import ChunkIndex
+from mcap.records import Chunk, ChunkIndex, Message
+from mcap.stream_reader import breakup_chunk
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
@@ -70,13 +74,6 @@ def _rows(raws: Iterable[RawMessage]) -> list[Row]:
     ]
 
 
-def _no_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
-    def fail(self: LogReader, wanted: set[str] | None) -> Iterator[RawMessage]:
-        raise AssertionError("the mcap fallback was used")
-
-    monkeypatch.setattr(LogReader, "_iter_mcap", fail)
-
-
 def _chunk_indexes(path: Path) -> list[ChunkIndex]:
     with open(path, "rb") as f:
         summary = SeekingReader(f).get_summary()
@@ -108,11 +105,8 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 @pytest.mark.parametrize("name", ["sample", "zstd-small", "lz4", "none"])
-def test_fast_path_is_exactly_mcaps_order(
-    name: str, logs: dict[str, Path], monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_fast_path_is_exactly_mcaps_order(name: str, logs: dict[str, Path]) -> None:
     path = logs[name]
-    _no_fallback(monkeypatch)
     r = LogReader(path)
     assert r.indexed and not r.damaged
     for topics in SUBSETS:
@@ -178,8 +172,8 @@ def _hand_written(
 @pytest.mark.parametrize(
     "compression", [CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE]
 )
-def test_overlapping_chunks_use_mcap_and_the_merge_agrees(
-    compression: CompressionType, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+def test_overlapping_chunks_merge_in_mcaps_order(
+    compression: CompressionType, tmp_path: Path
 ) -> None:
     path = tmp_path / "overlap.mcap"
     _hand_written(path, overlap=True, compression=compression)
@@ -191,40 +185,27 @@ def test_overlapping_chunks_use_mcap_and_the_merge_agrees(
     assert summary is not None
     every = set(summary.channels)
     assert reader_mod._overlapping(reader_mod._chunks_in_order(summary, every, True))
-    used: list[set[str] | None] = []
-    real = LogReader._iter_mcap
-
-    def spy(self: LogReader, wanted: set[str] | None) -> Iterator[RawMessage]:
-        used.append(wanted)
-        return real(self, wanted)
-
-    monkeypatch.setattr(LogReader, "_iter_mcap", spy)
     for topics in [None, ["/a"], ["/b", "/c"], ["/d", "/a", "/c"]]:
         want = _mcap_rows(path, topics)
         assert len(want) > 0
         assert _rows(r.iter_raw(topics)) == want
-        # The fast merge, forced on the overlapping chunks, gives the same sequence.
-        ids = {cid for cid, ch in summary.channels.items() if topics is None or ch.topic in topics}
-        order = reader_mod._chunks_in_order(summary, ids, topics is None)
-        assert _rows(r._iter_fast(order, ids)) == want
-    assert len(used) == 4
 
 
 @pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.NONE])
 def test_chunks_out_of_file_order_take_the_fast_path(
-    compression: CompressionType, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    compression: CompressionType, tmp_path: Path
 ) -> None:
     path = tmp_path / "reversed.mcap"
     _hand_written(path, overlap=False, compression=compression)
     chunks = _chunk_indexes(path)
     assert chunks[0].message_start_time > chunks[-1].message_end_time
-    _no_fallback(monkeypatch)
     r = LogReader(path)
+    assert r.indexed
     for topics in [None, ["/a"], ["/c", "/d"]]:
         assert _rows(r.iter_raw(topics)) == _mcap_rows(path, topics)
 
 
-def test_chunks_without_message_indexes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_chunks_without_message_indexes(tmp_path: Path) -> None:
     """Without message indexes, which channels a chunk holds is unknown: every chunk is read."""
     path = tmp_path / "noindex.mcap"
     _hand_written(
@@ -234,8 +215,8 @@ def test_chunks_without_message_indexes(tmp_path: Path, monkeypatch: pytest.Monk
         index_types=IndexType.CHUNK | IndexType.ATTACHMENT | IndexType.METADATA,
     )
     assert all(not c.message_index_offsets for c in _chunk_indexes(path))
-    _no_fallback(monkeypatch)
     r = LogReader(path)
+    assert r.indexed
     for topics in [None, ["/b"], ["/a", "/d"]]:
         assert _rows(r.iter_raw(topics)) == _mcap_rows(path, topics)
 
@@ -256,21 +237,23 @@ def _corrupt(src: Path, dst: Path, chunk: int) -> None:
 
 
 @pytest.mark.parametrize("name", ["sample", "lz4", "none"])
-def test_corrupt_chunk_is_a_one_line_log_error(
-    name: str, logs: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+def test_corrupt_chunk_is_skipped_stopped_at_or_raised(
+    name: str, logs: dict[str, Path], tmp_path: Path
 ) -> None:
     path = tmp_path / "corrupt.mcap"
     _corrupt(logs[name], path, 3)
-    _no_fallback(monkeypatch)
     r = LogReader(path)
     assert r.indexed  # the summary is intact: the damage shows only when the chunk is read
-    before: list[RawMessage] = []
+    assert not r.damaged
     with pytest.raises(LogError) as info:
-        for raw in r.iter_raw(["/pose", "/scan"]):
-            before.append(raw)
+        list(r.iter_raw(["/pose", "/scan"], on_damage="raise"))
     msg = str(info.value)
     assert "\n" not in msg and str(path) in msg and "damaged chunk" in msg
-    # mcap stops at the same place: every message before the damaged chunk was yielded.
+    # mcap stops at the same place as on_damage="stop": every message before the damaged chunk.
+    before = [
+        (b.topic, b.log_time_ns, b.sequence)
+        for b in r.iter_raw(["/pose", "/scan"], on_damage="stop")
+    ]
     with open(path, "rb") as f:
         it = SeekingReader(f, validate_crcs=True).iter_messages(
             topics=["/pose", "/scan"], log_time_order=True
@@ -279,19 +262,46 @@ def test_corrupt_chunk_is_a_one_line_log_error(
         with pytest.raises(Exception):  # noqa: B017 - whatever mcap raises (CRC, zstd, lz4)
             for _, ch, m in it:
                 ref.append((ch.topic, m.log_time, m.sequence))
-    assert [(b.topic, b.log_time_ns, b.sequence) for b in before] == ref
+    assert before == ref
     assert len(ref) > 0
-    with pytest.raises(LogError):
-        list(r.iter_messages())
+    # skipping: every other chunk, and the summary names the damaged one and what it held
+    ci = _chunk_indexes(logs[name])[3]
+    everything = _rows(LogReader(logs[name]).iter_raw())
+    kept = _rows(r.iter_raw())
+    with open(logs[name], "rb") as f:
+        f.seek(ci.chunk_start_offset + 9)
+        body = ReadDataStream(io.BytesIO(f.read(ci.chunk_length - 9)))
+        held = [
+            (rec.log_time, rec.sequence)
+            for rec in breakup_chunk(Chunk.read(body))
+            if isinstance(rec, Message)
+        ]
+    assert len(kept) == len(everything) - len(held) > 0
+    rest = iter(everything)
+    assert all(any(row == other for other in rest) for row in kept)  # in order, a subsequence
+    assert r.damaged
+    (loss,) = r.summary.losses
+    assert loss.offset == ci.chunk_start_offset and loss.messages == len(everything) - len(kept)
+    assert (loss.start_ns, loss.end_ns) == (ci.message_start_time, ci.message_end_time)
+    # info's full check finds it without reading any message
+    fresh = LogReader(path)
+    assert not fresh.damaged and fresh.verify().damaged
+    assert fresh.summary.message_count == len(kept)
 
 
-def test_cut_chunk_record_is_a_log_error(logs: dict[str, Path], tmp_path: Path) -> None:
-    """A chunk index that points at something else than its chunk record."""
+def test_chunk_with_a_corrupt_opcode_is_read_as_the_chunk_it_is(
+    logs: dict[str, Path], tmp_path: Path
+) -> None:
+    """A chunk index that points at something else than a chunk record: the index is not
+    trusted, and the survey reads the record (CRC checked) as the chunk it is."""
     data = bytearray(logs["none"].read_bytes())
     ci = _chunk_indexes(logs["none"])[2]
     data[ci.chunk_start_offset] = 0x7F  # not the Chunk opcode
     path = tmp_path / "badop.mcap"
     path.write_bytes(bytes(data))
     r = LogReader(path)
-    with pytest.raises(LogError, match="damaged chunk at byte"):
-        list(r.iter_raw())
+    assert not r.indexed and r.damaged
+    damage = r.summary.damage or ""
+    assert "no chunk record of" in damage and "opcode (0x7f) is corrupt" in damage
+    assert not r.summary.lost
+    assert _rows(r.iter_raw()) == _rows(LogReader(logs["none"]).iter_raw())

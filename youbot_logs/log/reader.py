@@ -1,44 +1,67 @@
 """``LogReader``: open a session log, summarize it, stream its records — damaged files too.
 
-An intact file is read through its index (mcap's ``SeekingReader``: summary, statistics, chunk
-and message indexes). Its messages are streamed by a fast path of this module: the chunks that
-hold a wanted channel are read and decompressed directly (CRC checked), their Message records
-parsed with ``struct``, in exactly the order of mcap's ``iter_messages(log_time_order=True)``
-(log time, ties in file order); a file whose chunks overlap in time goes through mcap's reader.
+Every record is parsed by the bounded parsers of :mod:`youbot_logs.log._mcap` (no length is
+trusted beyond the file size), never by mcap's readers.
 
-A file without a valid summary — truncated, killed before ``finish()``, cut inside the summary —
-is read by a linear scan of its data section that keeps every complete chunk
-and stops cleanly at the damage (``summary.damaged``, with how many bytes, chunks and messages
-were readable). Messages are decoded with the numpy codec of :mod:`youbot_logs.log.cdr`.
+An intact file is read through its index. The summary section is trusted only when it checks
+out: its CRC (when the writer set one), the statistics against the chunk indexes, and every chunk
+index against the header of the chunk record it points at (one small read per chunk). Messages
+are then streamed by reading and decompressing only the chunks that hold a wanted channel (CRC
+checked), in exactly the order of mcap's ``iter_messages(log_time_order=True)``: log time, ties in
+file order.
+
+Any other file — truncated, killed before ``finish()``, corrupt anywhere — is read through a
+survey of its data section (:mod:`youbot_logs.log._scan`) that keeps every intact chunk,
+metadata record and attachment, steps over damaged stretches and remembers what they held.
+:meth:`LogReader.verify` checks every chunk of an indexed file against its summary (what ``info``
+does unless ``--quick``); a disagreement moves the reader to the survey.
+
+A chunk that turns out to be damaged while it is read is skipped, the reader stops there, or it
+raises, as the caller asks (``on_damage``); :attr:`LogReader.summary` then says what was lost.
+Messages are decoded with the numpy codec of :mod:`youbot_logs.log.cdr`; a LaserScan whose
+geometry does not add up is a :class:`LogError` naming the file, topic and log time.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import struct
 import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from itertools import pairwise
 from operator import itemgetter
 from pathlib import Path
 from types import MappingProxyType, TracebackType
-from typing import IO, Any
+from typing import IO, Literal
 
-import numpy as np
-import zstandard
 from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, ChunkIndex, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, ChunkIndex, Header, Schema
 from mcap.summary import Summary
 
 from youbot_logs.errors import LogError
+from youbot_logs.log import _mcap as m
 from youbot_logs.log import cdr
-from youbot_logs.log._scan import MAGIC, ChunkContents, ScanResult, scan
-from youbot_logs.log.messages import Record
+from youbot_logs.log._mcap import MAGIC, Corrupt
+from youbot_logs.log._scan import Layout, Region, survey
+from youbot_logs.log.damage import Loss, TopicLoss
+from youbot_logs.log.messages import LaserScan, Record
 
-_HEAD = struct.Struct("<BQ")
+OnDamage = Literal["skip", "stop", "raise"]
+"""What message iteration does at a damaged chunk: step over it (and say so in the summary),
+stop there (everything before it in log time was yielded), or raise a one-line LogError."""
+
+_CHUNK = int(Opcode.CHUNK)
+_MESSAGE = int(Opcode.MESSAGE)
+_MESSAGE_INDEX = int(Opcode.MESSAGE_INDEX)
+_METADATA = int(Opcode.METADATA)
+_ATTACHMENT = int(Opcode.ATTACHMENT)
+_DATA_END = int(Opcode.DATA_END)
+_HEADER = int(Opcode.HEADER)
+_FOOTER = int(Opcode.FOOTER)
+_CHUNK_PEEK = 9 + m.CHUNK_HEAD.size + 16 + 8
+"""Bytes read at a chunk index's offset to check the chunk record's header against it."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +87,7 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class LogSummary:
-    """What is in a log file, from its index (or, for a damaged file, from a scan)."""
+    """What is in a log file: from its index, or from a survey of the data (damaged files)."""
 
     path: Path
     file_bytes: int
@@ -80,14 +103,17 @@ class LogSummary:
     indexed: bool
     """Read through a valid summary section."""
     damaged: bool
-    """The file is cut or corrupt; what follows describes the readable part."""
+    """The file is cut or corrupt somewhere; the figures describe the readable part."""
     readable_bytes: int
-    """Bytes up to the end of the last complete record (the file size when intact)."""
+    """The file size minus the bytes of the damaged stretches."""
     damage: str | None = None
     """What is wrong with the file (None when intact)."""
-    lost_chunk: tuple[int, int, int] | None = None
-    """(start ns, end ns, uncompressed bytes) of a chunk cut by the damage, if its header is on
-    disk."""
+    losses: tuple[Loss, ...] = ()
+    """What the damage cost: one entry per damaged stretch that held (or may have held) data."""
+    lost_records: tuple[str, ...] = ()
+    """Metadata and attachments the summary lists but that could not be read."""
+    verified: bool = False
+    """Every chunk was decompressed and checked (a survey, or :meth:`LogReader.verify`)."""
 
     @property
     def duration_s(self) -> float:
@@ -98,6 +124,11 @@ class LogSummary:
     @property
     def lost_bytes(self) -> int:
         return self.file_bytes - self.readable_bytes
+
+    @property
+    def lost(self) -> bool:
+        """Whether anything (messages, metadata, attachments) was or may have been lost."""
+        return bool(self.losses or self.lost_records)
 
 
 @dataclass(frozen=True)
@@ -113,11 +144,24 @@ class RawMessage:
     data: bytes
 
 
-@dataclass
-class _Scanned:
-    summary: LogSummary
-    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-    attachments: dict[str, bytes] = field(default_factory=dict)
+_Entry = tuple[int, int, int, int, int, int, bytes]
+"""A wanted message of an opened chunk: (log time, chunk offset, offset in the chunk, channel id,
+sequence, publish time, data). The first three are mcap's ``log_time_order`` key."""
+_TIME = itemgetter(0)
+_ORDER = itemgetter(0, 1, 2)
+_ChannelInfo = tuple[str, str, str]
+"""Topic, schema name, message encoding."""
+
+
+@dataclass(frozen=True)
+class _Source:
+    """Something the merge opens in turn: a chunk record, or a run of loose messages."""
+
+    start_ns: int
+    offset: int
+    length: int
+    loose: tuple[tuple[int, int], ...] = ()
+    """For a run of loose Message records: their (offset, record length)."""
 
 
 class LogReader:
@@ -131,24 +175,45 @@ class LogReader:
             raise LogError(f"{p}: no such file")
         if p.is_dir():
             raise LogError(f"{p}: is a directory, not an MCAP log")
-        size = p.stat().st_size
-        if size == 0:
-            raise LogError(f"{p}: empty file (0 bytes), not an MCAP log")
         try:
+            size = p.stat().st_size
             with open(p, "rb") as f:
                 head = f.read(8)
+                f.seek(max(0, size - 8))
+                tail = f.read(8)
+                f.seek(8)
+                first = f.read(9)
         except OSError as exc:
             raise LogError(f"{p}: cannot read ({exc.strerror or exc})") from None
+        if size == 0:
+            raise LogError(f"{p}: empty file (0 bytes), not an MCAP log")
+        self.path = p
+        self.size = size
+        self._notes: list[str] = []
+        """Damage that by itself lost nothing (magic, header, summary)."""
         if head != MAGIC:
             if len(head) < 8 and MAGIC.startswith(head):
                 raise LogError(f"{p}: cut to {size} bytes inside the MCAP magic, nothing readable")
-            raise LogError(f"{p}: not an MCAP file (bad magic {head!r})")
-        self.path = p
-        self.size = size
+            near = len(head) == 8 and sum(a != b for a, b in zip(head, MAGIC, strict=True)) == 1
+            header_next = len(first) == 9 and first[0] == _HEADER
+            if not (tail == MAGIC and size > 16) and not near and not header_next:
+                raise LogError(f"{p}: not an MCAP file (bad magic {head!r})")
+            self._notes.append(f"the leading MCAP magic is corrupt ({head!r})")
         self._decoders: dict[str, Callable[[bytes], Record]] = {}
+        self._header = self._read_header()
+        self._index: Summary | None
+        self._summary_problem: str | None
+        self._claimed: Summary | None
+        self._index, self._summary_problem, self._claimed = self._open_index()
+        self._layout: Layout | None = None
+        self._gaps: dict[int, Loss] = {}
+        """Chunks of an indexed file found damaged while read (offset -> loss)."""
+        self._bad_records: dict[str, str] = {}
+        """Metadata / attachments listed by the index whose records are corrupt."""
+        self._exact: dict[int, tuple[int, int, int]] | None = None
+        """Per channel (count, first, last) from :meth:`verify` of an indexed file."""
         self._summary: LogSummary | None = None
-        self._scanned: _Scanned | None = None
-        self._index, self._problem = self._open_index()
+        self._summary_key: tuple[int, int, bool] = (-1, -1, False)
 
     def __repr__(self) -> str:
         return f"LogReader({str(self.path)!r})"
@@ -169,7 +234,71 @@ class LogReader:
     def close(self) -> None:
         """Nothing to release (files are opened per operation); kept for symmetry."""
 
-    # -- summary --------------------------------------------------------------------------
+    # -- opening ------------------------------------------------------------------------------
+
+    def _read_header(self) -> Header | None:
+        with open(self.path, "rb") as f:
+            f.seek(8)
+            head = f.read(9)
+            if len(head) < 9:
+                return None  # the survey says the file is cut
+            opcode, length = m.HEAD.unpack(head)
+            if opcode != _HEADER:
+                self._notes.append(f"the Header record is missing ({m.opname(opcode)} at byte 8)")
+                return None
+            if length > self.size - 17:
+                self._notes.append(f"the Header record's length ({length} bytes) is corrupt")
+                return None
+            body = f.read(length)
+        try:
+            return m.parse_header(body)
+        except Corrupt as exc:
+            self._notes.append(f"the Header record is corrupt ({exc})")
+            return None
+
+    def _open_index(self) -> tuple[Summary | None, str | None, Summary | None]:
+        """(the trusted summary, why it is not trusted, what the summary section says at all)."""
+        size = self.size
+        if size < 8 + 9 + m.FOOTER_SIZE + 8:
+            return None, "no MCAP magic at the end: the file is truncated or unfinished", None
+        with open(self.path, "rb") as f:
+            f.seek(size - 8 - m.FOOTER_SIZE)
+            tail = f.read(m.FOOTER_SIZE + 8)
+            if tail[-8:] != MAGIC:
+                return None, "no MCAP magic at the end: the file is truncated or unfinished", None
+            opcode, length = m.HEAD.unpack_from(tail)
+            if opcode != _FOOTER or length != 20:
+                return None, "the Footer record is corrupt", None
+            footer = m.parse_footer(tail[9:29])
+            footer_at = size - 8 - m.FOOTER_SIZE
+            start = footer.summary_start
+            if start == 0:
+                return None, None, None  # a valid file without a summary section: survey it
+            if not 8 < start <= footer_at:
+                problem = f"the Footer points at a summary at byte {start}, outside the file"
+                return None, problem, None
+            f.seek(start)
+            section = f.read(footer_at - start)
+            if footer.summary_crc != 0:
+                crc = zlib.crc32(tail[:25], zlib.crc32(section))
+                crc_ok = crc == footer.summary_crc
+            else:
+                crc_ok = True
+            claimed, parse_problem = _parse_summary(section, start)
+            if parse_problem is None and not crc_ok:
+                parse_problem = "the summary section fails its CRC"
+            if parse_problem is not None:
+                return None, parse_problem, claimed
+            if claimed.statistics is None:
+                return None, None, claimed  # no counts to summarize from: survey (not damaged)
+            if not claimed.chunk_indexes and claimed.statistics.message_count:
+                return None, None, claimed  # unchunked: mcap would load it all to sort it; survey
+            mismatch = _check_index(claimed, f, start, size)
+        if mismatch is not None:
+            return None, f"the summary disagrees with the file ({mismatch})", claimed
+        return claimed, None, claimed
+
+    # -- summary ------------------------------------------------------------------------------
 
     @property
     def damaged(self) -> bool:
@@ -178,52 +307,80 @@ class LogReader:
 
     @property
     def indexed(self) -> bool:
-        """The file has a valid summary section (read through its index)."""
+        """The file is read through its (checked) summary section."""
         return self._index is not None
 
     @property
     def problem(self) -> str | None:
-        """Why the summary section could not be used (None for an intact file)."""
-        return self._problem
+        """What is wrong with the file, as far as known (None for an intact file)."""
+        return self.summary.damage
 
     @property
     def summary(self) -> LogSummary:
-        """Topics, types, counts, start/end; for a damaged file, what is readable."""
-        if self._summary is None:
+        """Topics, types, counts, start/end; for a damaged file, what is readable and what was
+        lost (updated when reading messages finds a damaged chunk)."""
+        key = (len(self._gaps), len(self._bad_records), self._index is None)
+        if self._summary is None or key != self._summary_key:
             if self._index is not None:
                 self._summary = self._indexed_summary(self._index)
             else:
-                self._summary = self._scan().summary
+                self._summary = self._surveyed_summary(self._survey())
+            self._summary_key = key
         return self._summary
 
-    def _open_index(self) -> tuple[Summary | None, str | None]:
-        """The summary section when the file is intact; else (None, what is wrong)."""
-        try:
-            with open(self.path, "rb") as f:
-                f.seek(max(0, self.size - 8))
-                if f.read(8) != MAGIC or self.size < 8 + 9 + 8:
-                    return None, "no MCAP magic at the end: the file is truncated or unfinished"
-                f.seek(0)
-                summary = SeekingReader(f).get_summary()
-        except Exception as exc:  # RecordLengthLimitExceeded, struct.error, ...: damaged
-            return None, f"summary unreadable ({type(exc).__name__}: {exc})"
-        if summary is None:
-            return None, None  # a valid file without a summary section: scan it
-        if summary.statistics is None:
-            return None, None  # no counts to summarize from: scan (the file is not damaged)
-        if not summary.chunk_indexes and summary.statistics.message_count:
-            return None, None  # unchunked: mcap would load the whole file to sort it; scan
-        for ci in summary.chunk_indexes:
-            if ci.chunk_start_offset + ci.chunk_length > self.size:
-                return None, "chunk index points past the end of the file"
-        return summary, None
+    def verify(self) -> LogSummary:
+        """Decompress and check every chunk of an indexed file and compare what it holds with the
+        summary (a damaged file is surveyed anyway); returns the :attr:`summary`."""
+        s = self._index
+        if s is None:
+            self._survey()
+            return self.summary
+        exact: dict[int, tuple[int, int, int]] = {}
+        mismatch: str | None = None
+        with open(self.path, "rb") as f:
+            for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                try:
+                    data = _load_chunk(f, ci.chunk_start_offset, ci.chunk_length)
+                    per = _channel_times(data, s.channels)
+                except Corrupt as exc:
+                    self._gaps[ci.chunk_start_offset] = self._index_loss(ci, exc)
+                    continue
+                if not per and ci.message_start_time == ci.message_end_time == 0:
+                    continue
+                lo = min((a for _, a, _ in per.values()), default=ci.message_start_time)
+                hi = max((b for _, _, b in per.values()), default=ci.message_end_time)
+                if (lo, hi) != (ci.message_start_time, ci.message_end_time) and mismatch is None:
+                    mismatch = f"chunk at byte {ci.chunk_start_offset} holds other log times"
+                for cid, (n, a, b) in per.items():
+                    n0, a0, b0 = exact.get(cid, (0, a, b))
+                    exact[cid] = (n0 + n, min(a0, a), max(b0, b))
+        stats = s.statistics
+        assert stats is not None
+        counts = {cid: n for cid, (n, _, _) in exact.items()}
+        claimed = {cid: n for cid, n in stats.channel_message_counts.items() if n}
+        if mismatch is None and not self._gaps and counts != claimed:
+            mismatch = (
+                f"the summary counts {stats.message_count} messages, the chunks hold "
+                f"{sum(counts.values())}"
+            )
+        if self._gaps or mismatch is not None:
+            if mismatch is not None:
+                self._notes.append(f"the summary disagrees with the data ({mismatch})")
+            self._index = None  # from now on the data speaks: survey it
+            self._gaps.clear()
+        else:
+            self._exact = exact
+        return self.summary
 
     def _indexed_summary(self, s: Summary) -> LogSummary:
         stats = s.statistics
         assert stats is not None
-        with open(self.path, "rb") as f:
-            header = SeekingReader(f).get_header()
-            times = _topic_times(f, s)
+        times: dict[int, tuple[int | None, int | None]]
+        if self._exact is not None:
+            times = {cid: (a, b) for cid, (_, a, b) in self._exact.items()}
+        else:
+            with open(self.path, "rb") as f:
+                times = _topic_times(f, s)
         topics: dict[str, TopicInfo] = {}
         for cid in sorted(s.channels):
             ch = s.channels[cid]
@@ -238,118 +395,279 @@ class LogReader:
                 last_ns=last,
             )
         count = int(stats.message_count)
+        losses = tuple(self._gaps[k] for k in sorted(self._gaps))
+        lost_records = tuple(f"{k} ({v})" for k, v in sorted(self._bad_records.items()))
+        parts = [*self._notes, *(x.reason for x in losses), *lost_records]
+        lost_bytes = sum(x.length for x in losses)
         return LogSummary(
             path=self.path,
             file_bytes=self.size,
-            profile=header.profile,
-            library=header.library,
+            profile=self._header.profile if self._header is not None else "",
+            library=self._header.library if self._header is not None else "",
             topics=MappingProxyType(topics),
             message_count=count,
             chunk_count=len(s.chunk_indexes),
             start_ns=int(stats.message_start_time) if count else None,
             end_ns=int(stats.message_end_time) if count else None,
-            metadata_names=tuple(m.name for m in s.metadata_indexes),
+            metadata_names=tuple(mi.name for mi in s.metadata_indexes),
             attachment_names=tuple(a.name for a in s.attachment_indexes),
             indexed=True,
-            damaged=False,
-            readable_bytes=self.size,
+            damaged=bool(parts),
+            readable_bytes=self.size - lost_bytes,
+            damage="; ".join(parts) if parts else None,
+            losses=losses,
+            lost_records=lost_records,
+            verified=self._exact is not None,
         )
 
-    def _scan(self) -> _Scanned:
-        if self._scanned is not None:
-            return self._scanned
-        result = ScanResult(size=self.size)
-        counts: dict[int, int] = {}
-        first: dict[int, int] = {}
-        last: dict[int, int] = {}
-        metadata: dict[str, dict[str, str]] = {}
-        attachments: dict[str, bytes] = {}
+    def _survey(self) -> Layout:
+        if self._layout is None:
+            self._layout = survey(self.path, self.size)
+        return self._layout
 
-        def seen(m: Message) -> None:
-            cid = m.channel_id
-            counts[cid] = counts.get(cid, 0) + 1
-            t = m.log_time
-            first[cid] = min(first.get(cid, t), t)
-            last[cid] = max(last.get(cid, t), t)
+    def _channels(self) -> tuple[dict[int, Channel], dict[int, Schema]]:
+        """Channels and schemas of the survey, completed from the summary section for ids whose
+        definition was only in a damaged chunk."""
+        lay = self._survey()
+        channels = dict(lay.channels)
+        schemas = dict(lay.schemas)
+        if self._claimed is not None:
+            for cid, ch in self._claimed.channels.items():
+                channels.setdefault(cid, ch)
+            for sid, sc in self._claimed.schemas.items():
+                schemas.setdefault(sid, sc)
+        return channels, schemas
 
-        for item in scan(self.path, result):
-            if isinstance(item, ChunkContents):
-                for rec in item.records:
-                    if isinstance(rec, Message):
-                        seen(rec)
-            elif isinstance(item, Message):
-                seen(item)
-            elif isinstance(item, Metadata):
-                metadata[item.name] = dict(item.metadata)
-            elif isinstance(item, Attachment):
-                attachments[item.name] = bytes(item.data)
-        header = _read_header(self.path)
+    def _surveyed_summary(self, lay: Layout) -> LogSummary:
+        channels, schemas = self._channels()
+        per: dict[int, tuple[int, int, int]] = {}
+        for c in lay.chunks:
+            for cid, (k, lo, hi) in c.channels.items():
+                n0, a0, b0 = per.get(cid, (0, lo, hi))
+                per[cid] = (n0 + k, min(a0, lo), max(b0, hi))
+        for lr in lay.loose:
+            n0, a0, b0 = per.get(lr.channel_id, (0, lr.log_time, lr.log_time))
+            per[lr.channel_id] = (n0 + 1, min(a0, lr.log_time), max(b0, lr.log_time))
         topics: dict[str, TopicInfo] = {}
-        for cid in sorted(result.channels):
-            ch = result.channels[cid]
-            schema = result.schemas.get(ch.schema_id)
+        readable = 0
+        for cid in sorted(set(channels) | set(per)):
+            ch = channels.get(cid)
+            if ch is None:
+                continue
+            n, a0, b0 = per.get(cid, (0, -1, -1))
+            a: int | None = a0 if n else None
+            b: int | None = b0 if n else None
+            readable += n
+            schema = schemas.get(ch.schema_id)
+            old = topics.get(ch.topic)
+            if old is not None:  # two channels on one topic: add them up
+                n += old.count
+                a = _min(a, old.first_ns)
+                b = _max(b, old.last_ns)
             topics[ch.topic] = TopicInfo(
                 topic=ch.topic,
                 type_name=schema.name if schema is not None else "",
                 message_encoding=ch.message_encoding,
-                count=counts.get(cid, 0),
-                first_ns=first.get(cid),
-                last_ns=last.get(cid),
+                count=n,
+                first_ns=a,
+                last_ns=b,
             )
-        damaged = self._problem is not None or not result.data_end
-        damage = None
-        if damaged:
-            parts = [x for x in (self._problem, result.error) if x]
-            if result.data_end:
+        losses = self._survey_losses(lay, channels, per)
+        metadata = tuple(dict.fromkeys(md.name for md in lay.metadata))
+        attachments = tuple(dict.fromkeys(a.name for a in lay.attachments))
+        lost_records: list[str] = []
+        if self._claimed is not None:
+            for mi in self._claimed.metadata_indexes:
+                if mi.name not in metadata:
+                    lost_records.append(f"metadata {mi.name!r}")
+            for ai in self._claimed.attachment_indexes:
+                if ai.name not in attachments:
+                    lost_records.append(f"attachment {ai.name!r}")
+        parts = list(self._notes)
+        if self._summary_problem is not None:
+            parts.append(self._summary_problem)
+        if lay.header_problem is not None and self._header is not None:
+            parts.append(lay.header_problem)
+        parts.extend(lay.notes)
+        parts.extend(x.reason for x in losses)
+        parts.extend(f"{r} is lost" for r in lost_records)
+        damaged = bool(parts) or not lay.data_end
+        if lay.data_end and self._summary_problem is not None and not lay.regions:
+            lost_summary = self._claimed is None or "runs past" in self._summary_problem
+            if lost_summary or "truncated" in self._summary_problem:
                 parts.append("the data section is complete, only the summary is lost")
-            damage = "; ".join(parts) if parts else "incomplete file"
-        summary = LogSummary(
+        starts = [a for _, a, _ in per.values()]
+        ends = [b for _, _, b in per.values()]
+        return LogSummary(
             path=self.path,
             file_bytes=self.size,
-            profile=header.profile if header is not None else "",
-            library=header.library if header is not None else "",
+            profile=self._header.profile if self._header is not None else "",
+            library=self._header.library if self._header is not None else "",
             topics=MappingProxyType(topics),
-            message_count=result.messages,
-            chunk_count=result.chunks,
-            start_ns=min(first.values()) if first else None,
-            end_ns=max(last.values()) if last else None,
-            metadata_names=tuple(metadata),
-            attachment_names=tuple(attachments),
+            message_count=readable,
+            chunk_count=len(lay.chunks),
+            start_ns=min(starts) if starts else None,
+            end_ns=max(ends) if ends else None,
+            metadata_names=metadata,
+            attachment_names=attachments,
             indexed=False,
             damaged=damaged,
-            readable_bytes=result.good_end if damaged else self.size,
-            damage=damage,
-            lost_chunk=result.lost_chunk,
+            readable_bytes=self.size - lay.lost_bytes,
+            damage=("; ".join(dict.fromkeys(parts)) or "incomplete file") if damaged else None,
+            losses=losses,
+            lost_records=tuple(lost_records),
+            verified=True,
         )
-        self._scanned = _Scanned(summary, metadata, attachments)
-        return self._scanned
+
+    def _survey_losses(
+        self,
+        lay: Layout,
+        channels: Mapping[int, Channel],
+        per: Mapping[int, tuple[int, int, int]],
+    ) -> tuple[Loss, ...]:
+        out: list[Loss] = []
+        claimed_index = self._claimed.chunk_indexes if self._claimed is not None else []
+        claimed_trusted = self._claimed is not None and self._summary_problem is None
+        for r in lay.regions:
+            lo, hi = _neighbour_times(lay, r)
+            topics = self._region_topics(r, channels, claimed_index if claimed_trusted else [])
+            if topics:
+                start = min((t.start_ns for t in topics if t.start_ns is not None), default=lo)
+                end = max((t.end_ns for t in topics if t.end_ns is not None), default=hi)
+            elif (
+                r.chunk_times is not None
+                and lo <= r.chunk_times[0]
+                and (hi is None or r.chunk_times[1] <= hi)
+            ):
+                start, end = r.chunk_times
+            else:
+                start, end = lo, hi
+            if not topics and not _may_hold_data(r):
+                continue
+            out.append(Loss(r.offset, r.end - r.offset, r.reason, start, end, tuple(topics)))
+        orphans = {
+            cid: v for cid, v in per.items() if cid not in channels and v[0] > 0
+        }  # messages whose channel definition was only in damaged stretches
+        for cid, (n, a, b) in sorted(orphans.items()):
+            out.append(
+                Loss(
+                    0,
+                    0,
+                    f"{n} messages on channel {cid}, whose definition is lost",
+                    a,
+                    b,
+                    (TopicLoss(f"channel {cid}", n, a, b),),
+                )
+            )
+        if not lay.data_end and (not lay.regions or lay.regions[-1].end < self.size):
+            last = max((c.end_ns for c in lay.chunks), default=None)
+            out.append(
+                Loss(
+                    self.size,
+                    0,
+                    f"the file ends at byte {self.size} without a DataEnd record (an unfinished "
+                    "recording: what it had not yet written is lost)",
+                    last,
+                    None,
+                )
+            )
+        return tuple(out)
+
+    def _region_topics(
+        self, r: Region, channels: Mapping[int, Channel], index: list[ChunkIndex]
+    ) -> list[TopicLoss]:
+        lost: dict[int, tuple[int, int, int]] = dict(r.lost)
+        if not lost and index:
+            with open(self.path, "rb") as f:
+                for ci in index:
+                    if r.offset <= ci.chunk_start_offset < r.end:
+                        for cid, (n, a, b) in _index_entries(f, ci, self.size).items():
+                            n0, a0, b0 = lost.get(cid, (0, a, b))
+                            lost[cid] = (n0 + n, min(a0, a), max(b0, b))
+        out = []
+        for cid in sorted(lost):
+            n, a, b = lost[cid]
+            ch = channels.get(cid)
+            out.append(TopicLoss(ch.topic if ch is not None else f"channel {cid}", n, a, b))
+        return out
+
+    def _index_loss(self, ci: ChunkIndex, exc: Exception) -> Loss:
+        """What a damaged chunk of an indexed file held, from its index and message indexes."""
+        s = self._index if self._index is not None else self._claimed
+        assert s is not None
+        with open(self.path, "rb") as f:
+            entries = _index_entries(f, ci, self.size)
+        topics: list[TopicLoss] = []
+        for cid in sorted(entries or ci.message_index_offsets):
+            ch = s.channels.get(cid)
+            name = ch.topic if ch is not None else f"channel {cid}"
+            if cid in entries:
+                n, a, b = entries[cid]
+                topics.append(TopicLoss(name, n, a, b))
+            else:
+                topics.append(TopicLoss(name, None, ci.message_start_time, ci.message_end_time))
+        return Loss(
+            ci.chunk_start_offset,
+            ci.chunk_length,
+            f"chunk at byte {ci.chunk_start_offset} is damaged ({exc})",
+            ci.message_start_time,
+            ci.message_end_time,
+            tuple(topics),
+        )
 
     # -- metadata and attachments -------------------------------------------------------------
 
     def metadata(self) -> dict[str, dict[str, str]]:
         """Metadata records, name -> key/value dict (a later record of the same name wins)."""
-        if self._index is None:
-            return {k: dict(v) for k, v in self._scan().metadata.items()}
-        out: dict[str, dict[str, str]] = {}
-        try:
-            with open(self.path, "rb") as f:
-                for m in SeekingReader(f).iter_metadata():
-                    out[m.name] = dict(m.metadata)
-        except Exception as exc:
-            raise LogError(f"{self.path}: cannot read metadata ({exc})") from None
-        return out
+        return dict(self.records()[0])
 
     def attachments(self) -> dict[str, bytes]:
-        """Attachments, name -> bytes."""
+        """Attachments, name -> bytes (CRC checked)."""
+        return {a.name: bytes(a.data) for a in self.records()[1]}
+
+    def records(self) -> tuple[list[tuple[str, dict[str, str]]], list[Attachment]]:
+        """Every readable metadata record (name, key/values) and attachment, in file order
+        (what :func:`~youbot_logs.log.recover.recover` copies)."""
+        metadata: list[tuple[str, dict[str, str]]] = []
+        refs: list[tuple[str, int, int]]
         if self._index is None:
-            return dict(self._scan().attachments)
-        out: dict[str, bytes] = {}
-        try:
+            lay = self._survey()
+            metadata = [(md.name, dict(md.metadata)) for md in lay.metadata]
+            refs = [(a.name, a.offset, a.length) for a in lay.attachments]
+        else:
             with open(self.path, "rb") as f:
-                for a in SeekingReader(f).iter_attachments():
-                    out[a.name] = bytes(a.data)
-        except Exception as exc:
-            raise LogError(f"{self.path}: cannot read attachments ({exc})") from None
+                for mi in sorted(self._index.metadata_indexes, key=lambda x: x.offset):
+                    try:
+                        md = m.parse_metadata(_record_body(f, mi.offset, mi.length, _METADATA))
+                    except Corrupt as exc:
+                        self._bad_records[f"metadata {mi.name!r}"] = str(exc)
+                        continue
+                    metadata.append((md.name, dict(md.metadata)))
+            refs = [
+                (a.name, a.offset, a.length)
+                for a in sorted(self._index.attachment_indexes, key=lambda x: x.offset)
+            ]
+        attachments: list[Attachment] = []
+        with open(self.path, "rb") as f:
+            for name, offset, length in refs:
+                try:
+                    attachments.append(
+                        m.parse_attachment(_record_body(f, offset, length, _ATTACHMENT))
+                    )
+                except Corrupt as exc:
+                    self._bad_records[f"attachment {name!r}"] = str(exc)
+        return metadata, attachments
+
+    def channel_definitions(self) -> dict[str, tuple[Channel, Schema | None]]:
+        """Topic -> (channel, schema) of every channel (the first one of a topic)."""
+        if self._index is not None:
+            channels, schemas = self._index.channels, self._index.schemas
+        else:
+            channels, schemas = self._channels()
+        out: dict[str, tuple[Channel, Schema | None]] = {}
+        for cid in sorted(channels):
+            ch = channels[cid]
+            out.setdefault(ch.topic, (ch, schemas.get(ch.schema_id)))
         return out
 
     def require_topics(self, names: Iterable[str]) -> None:
@@ -366,24 +684,60 @@ class LogReader:
 
     # -- messages -----------------------------------------------------------------------------
 
-    def iter_raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
-        """Messages as stored, in log-time order (file order within the damaged part)."""
+    def iter_raw(
+        self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
+    ) -> Iterator[RawMessage]:
+        """Messages as stored, in log-time order (ties in file order)."""
         wanted = None if topics is None else set(topics)
         if self._index is not None:
-            yield from self._iter_indexed(wanted)
+            s = self._index
+            want = {cid for cid, ch in s.channels.items() if wanted is None or ch.topic in wanted}
+            info = _info(s.channels, s.schemas, want)
+            chunks = _chunks_in_order(s, want, wanted is None)
+            sources = [
+                _Source(ci.message_start_time, ci.chunk_start_offset, ci.chunk_length)
+                for ci in chunks
+            ]
+            by_offset = {ci.chunk_start_offset: ci for ci in chunks}
+
+            def damaged(src: _Source, exc: Corrupt) -> None:
+                self._gaps[src.offset] = self._index_loss(by_offset[src.offset], exc)
+
+            yield from self._merge(sources, want, info, on_damage, damaged, set(s.channels))
         else:
-            yield from self._iter_scanned(wanted)
+            lay = self._survey()
+            channels, schemas = self._channels()
+            want = {cid for cid, ch in channels.items() if wanted is None or ch.topic in wanted}
+            info = _info(channels, schemas, want)
+            ls = self.summary
+            if ls.losses and on_damage == "raise":
+                raise LogError(f"{self.path}: damaged ({ls.damage}); run `youbot-logs recover`")
+            stop_at = lay.regions[0].offset if lay.regions and on_damage == "stop" else None
+
+            def unexpected(src: _Source, exc: Corrupt) -> None:  # the file changed under us
+                raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
+
+            srcs = _survey_sources(lay, want, stop_at)
+            yield from self._merge(srcs, want, info, on_damage, unexpected, None)
 
     def iter_messages(
-        self, topics: Iterable[str] | None = None
+        self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
     ) -> Iterator[tuple[str, int, Record]]:
         """``(topic, log_time_ns, record)`` in log-time order, decoded with the numpy codec.
 
-        Streams chunk by chunk (never the whole file). On a damaged file, yields every message
-        of the complete chunks (sorted by log time within each chunk) and stops at the damage.
+        Streams chunk by chunk (never the whole file). A damaged chunk is stepped over (and
+        reported by :attr:`summary`), ends the iteration (``on_damage="stop"``) or raises.
         """
-        for raw in self.iter_raw(topics):
-            yield raw.topic, raw.log_time_ns, self._decode(raw)
+        for raw in self.iter_raw(topics, on_damage=on_damage):
+            rec = self._decode(raw)
+            if isinstance(rec, LaserScan):
+                problem = scan_problem(rec)
+                if problem is not None:
+                    raise LogError(
+                        f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: "
+                        f"{problem}"
+                    )
+            yield raw.topic, raw.log_time_ns, rec
 
     def _decode(self, raw: RawMessage) -> Record:
         fn = self._decoders.get(raw.schema_name)
@@ -409,40 +763,20 @@ class LogReader:
             return fn(raw.data)
         except cdr.CdrError as exc:
             raise LogError(
-                f"{self.path}: {raw.topic} message at {raw.log_time_ns * 1e-9:.3f} s: {exc}"
+                f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: {exc}"
             ) from None
 
-    def _iter_indexed(self, wanted: set[str] | None) -> Iterator[RawMessage]:
-        s = self._index
-        assert s is not None
-        want = {cid for cid, ch in s.channels.items() if wanted is None or ch.topic in wanted}
-        chunks = _chunks_in_order(s, want, wanted is None)
-        if _overlapping(chunks):
-            yield from self._iter_mcap(wanted)
-        else:
-            yield from self._iter_fast(chunks, want)
-
-    def _iter_mcap(self, wanted: set[str] | None) -> Iterator[RawMessage]:
-        """mcap's ``SeekingReader`` in log-time order: a heap of chunk indexes and messages, for
-        files whose chunks overlap in time (correct for any file, but slow)."""
-        with open(self.path, "rb") as f:
-            reader = SeekingReader(f, validate_crcs=True)
-            it = reader.iter_messages(
-                topics=None if wanted is None else sorted(wanted), log_time_order=True
-            )
-            while True:
-                try:
-                    item = next(it)
-                except StopIteration:
-                    return
-                except Exception as exc:
-                    raise LogError(f"{self.path}: damaged chunk ({exc})") from None
-                schema, channel, message = item
-                yield _raw(schema, channel, message)
-
-    def _iter_fast(self, chunks: list[ChunkIndex], want: set[int]) -> Iterator[RawMessage]:
-        """The messages of ``want``'s channels in ``chunks`` (sorted by start time, then offset),
-        in exactly the order of mcap's ``iter_messages(log_time_order=True)``.
+    def _merge(
+        self,
+        sources: list[_Source],
+        want: set[int],
+        info: Mapping[int, _ChannelInfo],
+        on_damage: OnDamage,
+        damaged: Callable[[_Source, Corrupt], None],
+        known: set[int] | None,
+    ) -> Iterator[RawMessage]:
+        """The wanted messages of ``sources`` (sorted by start time, then offset), in exactly the
+        order of mcap's ``iter_messages(log_time_order=True)``.
 
         mcap pops the least of chunk indexes, keyed ``(message_start_time, chunk offset)``, and
         messages, keyed ``(log_time, chunk offset, place in the chunk)``, opening a chunk when it
@@ -452,20 +786,11 @@ class LogReader:
         chunk; if they do overlap (or an index understates a chunk's end), what is left is merged
         with the new chunk, which keeps the order exact for any file.
         """
-        s = self._index
-        assert s is not None
-        info: dict[int, tuple[str, str, str]] = {}
-        for cid in want:
-            ch = s.channels[cid]
-            schema = s.schemas.get(ch.schema_id) if ch.schema_id else None
-            info[cid] = (ch.topic, schema.name if schema is not None else "", ch.message_encoding)
-        known = set(s.channels)
-        zstd = zstandard.ZstdDecompressor()
         buf: list[_Entry] = []
         pos = 0
         with open(self.path, "rb") as f:
-            for ci in chunks:
-                start, offset = ci.message_start_time, ci.chunk_start_offset
+            for src in sources:
+                start, offset = src.start_ns, src.offset
                 end = len(buf)
                 while pos < end:
                     e = buf[pos]
@@ -475,13 +800,21 @@ class LogReader:
                     yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
                     pos += 1
                 try:
-                    entries = _read_chunk(f, ci, want, known, zstd)
-                except _Damage as exc:
-                    raise LogError(f"{self.path}: damaged chunk at byte {offset} ({exc})") from None
-                except Exception as exc:  # ZstdError, lz4's RuntimeError, OSError, struct.error
-                    raise LogError(
-                        f"{self.path}: damaged chunk at byte {offset} ({type(exc).__name__}: {exc})"
-                    ) from None
+                    if src.loose:
+                        entries = _loose_messages(f, src.loose, want)
+                    else:
+                        data = _load_chunk(f, src.offset, src.length, surveyed=known is None)
+                        entries = _messages(data, offset, want, known)
+                except Corrupt as exc:
+                    damaged(src, exc)
+                    if on_damage == "raise":
+                        raise LogError(
+                            f"{self.path}: damaged chunk at byte {offset} ({exc}); "
+                            "run `youbot-logs recover`"
+                        ) from None
+                    if on_damage == "stop":
+                        return
+                    continue
                 if pos < end:
                     entries = buf[pos:] + entries
                     entries.sort(key=_ORDER)
@@ -490,38 +823,105 @@ class LogReader:
                 topic, schema_name, encoding = info[e[3]]
                 yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
 
-    def _iter_scanned(self, wanted: set[str] | None) -> Iterator[RawMessage]:
-        result = ScanResult(size=self.size)
-        for item in scan(self.path, result):
-            if isinstance(item, ChunkContents):
-                msgs = [r for r in item.records if isinstance(r, Message)]
-                msgs.sort(key=lambda m: m.log_time)
-                for m in msgs:
-                    raw = _raw_from(result, m)
-                    if raw is not None and (wanted is None or raw.topic in wanted):
-                        yield raw
-            elif isinstance(item, Message):
-                raw = _raw_from(result, item)
-                if raw is not None and (wanted is None or raw.topic in wanted):
-                    yield raw
+
+# -- LaserScan geometry --------------------------------------------------------------------------
 
 
-class _Damage(Exception):
-    """A chunk that cannot be read (the reason, for the LogError)."""
+def scan_problem(scan: LaserScan) -> str | None:
+    """Why a LaserScan's geometry does not add up (None when it does): non-finite angles or
+    range limits, a zero increment, or a number of ranges that disagrees with
+    ``angle_min + (n - 1) * angle_increment = angle_max`` by half an increment or more."""
+    geometry = {
+        "angle_min": scan.angle_min,
+        "angle_max": scan.angle_max,
+        "angle_increment": scan.angle_increment,
+        "range_min": scan.range_min,
+        "range_max": scan.range_max,
+    }
+    bad = [k for k, v in geometry.items() if not math.isfinite(v)]
+    if bad:
+        return f"LaserScan {', '.join(bad)} not finite"
+    inc = scan.angle_increment
+    if inc == 0.0:
+        return "LaserScan angle_increment is 0"
+    if scan.range_min < 0 or scan.range_max <= scan.range_min:
+        return (
+            f"LaserScan range limits [{scan.range_min:g}, {scan.range_max:g}] are not "
+            "0 <= range_min < range_max"
+        )
+    n = int(scan.ranges.shape[0])
+    if n == 0:
+        return "LaserScan has no ranges"
+    expected = (scan.angle_max - scan.angle_min) / inc + 1.0
+    if not math.isfinite(expected) or abs(expected - n) >= 0.5:
+        return (
+            f"LaserScan has {n} ranges, its angles ({scan.angle_min:.6g} to "
+            f"{scan.angle_max:.6g} rad by {inc:.6g}) give {expected:.1f}"
+        )
+    k = int(scan.intensities.shape[0])
+    if k not in (0, n):
+        return f"LaserScan has {n} ranges but {k} intensities"
+    return None
 
 
-_Entry = tuple[int, int, int, int, int, int, bytes]
-"""A wanted message of an opened chunk: (log time, chunk offset, offset in the chunk, channel id,
-sequence, publish time, data). The first three are mcap's ``log_time_order`` key."""
-_TIME = itemgetter(0)
-_ORDER = itemgetter(0, 1, 2)
-# Chunk record after its opcode and length: start, end, uncompressed size, uncompressed CRC,
-# length of the compression name (then the name, the u64 data length and the data).
-_CHUNK = struct.Struct("<QQQII")
-_U64 = struct.Struct("<Q")
-_MSG = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-_MESSAGE = int(Opcode.MESSAGE)
-_CHUNK_OP = int(Opcode.CHUNK)
+# -- helpers -------------------------------------------------------------------------------------
+
+
+def _min(a: int | None, b: int | None) -> int | None:
+    return b if a is None else a if b is None else min(a, b)
+
+
+def _max(a: int | None, b: int | None) -> int | None:
+    return b if a is None else a if b is None else max(a, b)
+
+
+def _may_hold_data(r: Region) -> bool:
+    """Whether a damaged stretch may have held messages (a lone message index does not)."""
+    return r.opcode not in (_MESSAGE_INDEX, _DATA_END)
+
+
+def _neighbour_times(lay: Layout, r: Region) -> tuple[int, int | None]:
+    """The end of the last good chunk before ``r`` and the start of the first after it."""
+    lo = 0
+    hi: int | None = None
+    for c in lay.chunks:
+        if c.offset < r.offset:
+            lo = max(lo, c.end_ns)
+        elif hi is None or c.start_ns < hi:
+            hi = c.start_ns
+    return lo, hi
+
+
+def _info(
+    channels: Mapping[int, Channel], schemas: Mapping[int, Schema], want: set[int]
+) -> dict[int, _ChannelInfo]:
+    out: dict[int, _ChannelInfo] = {}
+    for cid in want:
+        ch = channels[cid]
+        schema = schemas.get(ch.schema_id) if ch.schema_id else None
+        out[cid] = (ch.topic, schema.name if schema is not None else "", ch.message_encoding)
+    return out
+
+
+def _survey_sources(lay: Layout, want: set[int], stop_at: int | None) -> list[_Source]:
+    """The chunks holding a wanted channel, and runs of loose messages, in mcap's order."""
+    out = [
+        _Source(c.start_ns, c.offset, c.length)
+        for c in lay.chunks
+        if (stop_at is None or c.offset < stop_at) and not want.isdisjoint(c.channels)
+    ]
+    run: list[tuple[int, int]] = []
+    run_start: int | None = None
+    loose = [lr for lr in lay.loose if (stop_at is None or lr.offset < stop_at)]
+    for k, lr in enumerate(loose):
+        if lr.channel_id in want:
+            run.append((lr.offset, lr.length))
+            run_start = lr.log_time if run_start is None else min(run_start, lr.log_time)
+        if run and run_start is not None and (len(run) >= 1000 or k == len(loose) - 1):
+            out.append(_Source(run_start, run[0][0], 0, tuple(run)))
+            run, run_start = [], None
+    out.sort(key=lambda s: (s.start_ns, s.offset))
+    return out
 
 
 def _chunks_in_order(s: Summary, want: set[int], every: bool) -> list[ChunkIndex]:
@@ -542,131 +942,251 @@ def _overlapping(chunks: list[ChunkIndex]) -> bool:
     return any(b.message_start_time < a.message_end_time for a, b in pairwise(chunks))
 
 
-def _lz4_decompress(data: memoryview) -> bytes:
-    try:
-        import lz4.frame  # type: ignore[import-untyped]
-    except ImportError:
-        raise _Damage("lz4-compressed, and the lz4 package is not installed") from None
-    out: bytes = lz4.frame.decompress(data)
-    return out
-
-
-def _read_chunk(
-    f: IO[bytes],
-    ci: ChunkIndex,
-    want: set[int],
-    known: set[int],
-    zstd: zstandard.ZstdDecompressor,
-) -> list[_Entry]:
-    """The wanted messages of one chunk, stably sorted by log time; the chunk's uncompressed CRC
-    is checked (as mcap's ``validate_crcs=True``). Raises :class:`_Damage` (or the decompressor's
-    error) for a chunk that cannot be read."""
-    offset = ci.chunk_start_offset
+def _record_body(f: IO[bytes], offset: int, length: int, opcode: int) -> bytes:
+    """The body of the record of ``length`` bytes (whole record) at ``offset``."""
     f.seek(offset)
-    rec = f.read(ci.chunk_length)
-    if len(rec) != ci.chunk_length:
-        raise _Damage(f"only {len(rec)} of its {ci.chunk_length} bytes are in the file")
-    if len(rec) < _HEAD.size + _CHUNK.size + _U64.size:
-        raise _Damage("too short for a chunk record")
-    opcode, length = _HEAD.unpack_from(rec)
-    if opcode != _CHUNK_OP or _HEAD.size + length != len(rec):
-        raise _Damage("the chunk index does not point at a chunk record of its length")
-    _, _, size, crc, name_len = _CHUNK.unpack_from(rec, _HEAD.size)
-    p = _HEAD.size + _CHUNK.size
-    compression = rec[p : p + name_len]
-    p += name_len
-    if p + _U64.size > len(rec):
-        raise _Damage("chunk header runs past the record")
-    (data_len,) = _U64.unpack_from(rec, p)
-    p += _U64.size
-    if p + data_len > len(rec):
-        raise _Damage("chunk data runs past the record")
-    if compression == b"zstd":
-        data = zstd.decompress(memoryview(rec)[p : p + data_len], max_output_size=size)
-    elif compression == b"lz4":
-        data = _lz4_decompress(memoryview(rec)[p : p + data_len])
-    elif compression == b"":
-        data = rec[p : p + data_len]
-    else:
-        raise _Damage(f"unsupported compression {compression.decode(errors='replace')!r}")
-    if crc != 0:
-        actual = zlib.crc32(data)
-        if actual != crc:
-            raise _Damage(f"CRC mismatch: expected {crc:#010x}, computed {actual:#010x}")
-    return _messages(data, offset, want, known)
+    rec = f.read(length)
+    if len(rec) != length or length < 9:
+        raise Corrupt(f"only {len(rec)} of its {length} bytes are in the file")
+    op, n = m.HEAD.unpack_from(rec)
+    if op != opcode:
+        raise Corrupt(f"byte {offset} holds {m.opname(op)}, not {m.opname(opcode)}")
+    if n > length - 9:
+        raise Corrupt(f"its length field ({n} bytes) runs past the record")
+    return rec[9 : 9 + n]
 
 
-def _messages(data: bytes, offset: int, want: set[int], known: set[int]) -> list[_Entry]:
+def _load_chunk(f: IO[bytes], offset: int, length: int, *, surveyed: bool = False) -> bytes:
+    """The uncompressed records of the chunk record of ``length`` bytes at ``offset`` (a
+    ``surveyed`` one may have had its opcode or length field repaired by the survey)."""
+    f.seek(offset)
+    rec = f.read(length)
+    if len(rec) != length:
+        raise Corrupt(f"only {len(rec)} of its {length} bytes are in the file")
+    if len(rec) < 9 or (rec[0] != _CHUNK and not surveyed):
+        raise Corrupt("no chunk record there")
+    body = memoryview(rec)[9:]
+    head = m.parse_chunk_head(body)
+    if head.body_length != len(body):
+        raise Corrupt(f"its fields imply {head.body_length} bytes, the record has {len(body)}")
+    return m.decompress(head, body)
+
+
+def _messages(data: bytes, offset: int, want: set[int], known: set[int] | None) -> list[_Entry]:
     """Parse the records of an uncompressed chunk: Message records of wanted channels are kept
-    (their data copied), every other record is stepped over without a copy."""
+    (their data copied), every other record is stepped over without a copy. With ``known``
+    (an index), a message on a channel it does not list is damage."""
     out: list[_Entry] = []
     append = out.append
-    head = _HEAD.unpack_from
+    head = m.HEAD.unpack_from
     message = _MSG.unpack_from
     n = len(data)
-    last = n - _HEAD.size
+    last = n - 9
     o = 0
     while o < n:
         if o > last:
-            raise _Damage(f"record header cut at byte {o} of {n} uncompressed")
+            raise Corrupt(f"record header cut at byte {o} of {n} uncompressed")
         opcode, length = head(data, o)
         b = o + 9
-        o = b + length
-        if o > n:
-            raise _Damage(f"record at byte {b - 9} runs past the uncompressed data ({n} bytes)")
+        e = b + length
+        if e > n:
+            raise Corrupt(f"record at byte {o} runs past the uncompressed data ({n} bytes)")
         if opcode == _MESSAGE:
             if length < 22:
-                raise _Damage(f"message record at byte {b - 9} is {length} bytes, under 22")
+                raise Corrupt(f"message record at byte {o} is {length} bytes, under 22")
             cid, seq, t, pt = message(data, b)
             if cid in want:
-                append((t, offset, b, cid, seq, pt, data[b + 22 : o]))
-            elif cid not in known:
-                raise _Damage(f"message on channel {cid}, which the summary does not list")
+                append((t, offset, b, cid, seq, pt, data[b + 22 : e]))
+            elif known is not None and cid not in known:
+                raise Corrupt(f"message on channel {cid}, which the summary does not list")
+        o = e
     out.sort(key=_TIME)
     return out
 
 
-def _raw(schema: Schema | None, channel: Channel, message: Message) -> RawMessage:
-    return RawMessage(
-        topic=channel.topic,
-        log_time_ns=int(message.log_time),
-        publish_time_ns=int(message.publish_time),
-        sequence=int(message.sequence),
-        schema_name=schema.name if schema is not None else "",
-        message_encoding=channel.message_encoding,
-        data=message.data,
-    )
+def _loose_messages(f: IO[bytes], run: tuple[tuple[int, int], ...], want: set[int]) -> list[_Entry]:
+    out: list[_Entry] = []
+    for offset, length in run:
+        msg = m.parse_message(_record_body(f, offset, length, _MESSAGE))
+        if msg.channel_id in want:
+            out.append(
+                (
+                    int(msg.log_time),
+                    offset,
+                    0,
+                    int(msg.channel_id),
+                    int(msg.sequence),
+                    int(msg.publish_time),
+                    bytes(msg.data),
+                )
+            )
+    out.sort(key=_TIME)
+    return out
 
 
-def _raw_from(result: ScanResult, m: Message) -> RawMessage | None:
-    channel = result.channels.get(m.channel_id)
-    if channel is None:
+def _channel_times(data: bytes, channels: Mapping[int, Channel]) -> dict[int, tuple[int, int, int]]:
+    """Per channel (messages, first, last log time) of an uncompressed chunk; a message on a
+    channel the summary does not list is damage."""
+    per: dict[int, tuple[int, int, int]] = {}
+    for _, opcode, b, _ in m.chunk_items(data):
+        if opcode == _MESSAGE:
+            cid, _, t, _ = m.message_head(data, b)
+            if cid not in channels:
+                raise Corrupt(f"message on channel {cid}, which the summary does not list")
+            n, a, z = per.get(cid, (0, t, t))
+            per[cid] = (n + 1, min(a, t), max(z, t))
+    return per
+
+
+_MSG = struct.Struct("<HIQQ")
+
+
+def _parse_summary(section: bytes, start: int) -> tuple[Summary, str | None]:
+    """The records of a summary section (as many as parse) and the first problem met."""
+    s = Summary()
+    view = memoryview(section)
+    o = 0
+    n = len(section)
+    while o < n:
+        if o + 9 > n:
+            return s, f"summary record cut at byte {start + o}"
+        opcode, length = m.HEAD.unpack_from(section, o)
+        if length > n - o - 9:
+            return s, f"summary {m.opname(opcode)} record at byte {start + o} runs past the section"
+        body = view[o + 9 : o + 9 + length]
+        try:
+            if opcode == Opcode.SCHEMA:
+                sc = m.parse_schema(body)
+                s.schemas[sc.id] = sc
+            elif opcode == Opcode.CHANNEL:
+                ch = m.parse_channel(body)
+                s.channels[ch.id] = ch
+            elif opcode == Opcode.CHUNK_INDEX:
+                s.chunk_indexes.append(m.parse_chunk_index(body))
+            elif opcode == Opcode.ATTACHMENT_INDEX:
+                s.attachment_indexes.append(m.parse_attachment_index(body))
+            elif opcode == Opcode.METADATA_INDEX:
+                s.metadata_indexes.append(m.parse_metadata_index(body))
+            elif opcode == Opcode.STATISTICS:
+                s.statistics = m.parse_statistics(body)
+            elif opcode == Opcode.SUMMARY_OFFSET:
+                m.parse_summary_offset(body)
+            elif opcode < 0x80:
+                return s, f"{m.opname(opcode)} record at byte {start + o} in the summary"
+        except Corrupt as exc:
+            return s, f"summary {m.opname(opcode)} record at byte {start + o} is corrupt ({exc})"
+        o += 9 + length
+    return s, None
+
+
+def _check_index(s: Summary, f: IO[bytes], summary_start: int, size: int) -> str | None:
+    """Why the summary ``s`` cannot be what the file holds (None when it checks out)."""
+    stats = s.statistics
+    assert stats is not None
+    data_end = summary_start
+    f.seek(summary_start - 13)
+    end = f.read(13)
+    if len(end) == 13 and end[0] == _DATA_END and m.HEAD.unpack_from(end)[1] == 4:
+        data_end = summary_start - 13
+    for ch in s.channels.values():
+        if ch.schema_id and ch.schema_id not in s.schemas:
+            return f"channel {ch.topic!r} names schema {ch.schema_id}, which it does not list"
+    unknown = [cid for cid in stats.channel_message_counts if cid not in s.channels]
+    if unknown:
+        return f"its statistics count messages on unknown channel {unknown[0]}"
+    if sum(stats.channel_message_counts.values()) != stats.message_count:
+        return f"{stats.message_count} messages in all, but not per channel"
+    if stats.chunk_count != len(s.chunk_indexes):
+        return f"{stats.chunk_count} chunks counted, {len(s.chunk_indexes)} indexed"
+    if s.chunk_indexes and stats.message_count:
+        lo = min(ci.message_start_time for ci in s.chunk_indexes)
+        hi = max(ci.message_end_time for ci in s.chunk_indexes)
+        if (lo, hi) != (stats.message_start_time, stats.message_end_time):
+            return "the message times disagree with the chunk indexes"
+    previous_end = 8
+    for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        off, length = ci.chunk_start_offset, ci.chunk_length
+        if off < previous_end or length < 9 + m.MIN_BODY[_CHUNK] or off + length > data_end:
+            return f"a chunk index points at bytes {off}-{off + length}"
+        previous_end = off + length
+        for cid, mo in ci.message_index_offsets.items():
+            if cid not in s.channels:
+                return f"chunk at byte {off} indexes unknown channel {cid}"
+            if not off + length <= mo < off + length + ci.message_index_length:
+                return f"chunk at byte {off} has a message index outside its index area"
+        f.seek(off)
+        peek = f.read(_CHUNK_PEEK)
+        if (
+            len(peek) < 9 + m.CHUNK_HEAD.size
+            or peek[0] != _CHUNK
+            or m.HEAD.unpack_from(peek)[1] != length - 9
+        ):
+            return f"no chunk record of {length} bytes at byte {off}"
+        start_ns, end_ns, usize, _, name_len = m.CHUNK_HEAD.unpack_from(peek, 9)
+        p = 9 + m.CHUNK_HEAD.size
+        name = peek[p : p + name_len]
+        dlen_at = p + name_len
+        data_len = (
+            int.from_bytes(peek[dlen_at : dlen_at + 8], "little")
+            if len(peek) >= dlen_at + 8
+            else None
+        )
+        if (
+            (start_ns, end_ns) != (ci.message_start_time, ci.message_end_time)
+            or usize != ci.uncompressed_size
+            or name != ci.compression.encode()
+            or (data_len is not None and data_len != ci.compressed_size)
+        ):
+            return f"the chunk at byte {off} does not match its index"
+    for mi in s.metadata_indexes:
+        if not _record_at(f, mi.offset, mi.length, _METADATA, data_end):
+            return f"metadata {mi.name!r} is not where its index says"
+    for ai in s.attachment_indexes:
+        if not _record_at(f, ai.offset, ai.length, _ATTACHMENT, data_end):
+            return f"attachment {ai.name!r} is not where its index says"
+    return None
+
+
+def _record_at(f: IO[bytes], offset: int, length: int, opcode: int, data_end: int) -> bool:
+    if offset < 8 or length < 9 or offset + length > data_end:
+        return False
+    f.seek(offset)
+    head = f.read(9)
+    return len(head) == 9 and head[0] == opcode and m.HEAD.unpack(head)[1] == length - 9
+
+
+def _index_entries(f: IO[bytes], ci: ChunkIndex, size: int) -> dict[int, tuple[int, int, int]]:
+    """Per channel (messages, first, last) from a chunk's message indexes (those that check out:
+    the record is there, names its channel, and its times lie within the chunk's)."""
+    out: dict[int, tuple[int, int, int]] = {}
+    for cid, offset in ci.message_index_offsets.items():
+        times = _index_times(f, offset, cid, size)
+        if times is None or not times:
+            continue
+        if min(times) < ci.message_start_time or max(times) > ci.message_end_time:
+            continue
+        out[cid] = (len(times), min(times), max(times))
+    return out
+
+
+def _index_times(f: IO[bytes], offset: int, cid: int, size: int) -> list[int] | None:
+    """Log times of one MessageIndex record (None when it is not a valid one for ``cid``)."""
+    if offset + 9 > size:
         return None
-    return _raw(result.schemas.get(channel.schema_id), channel, m)
-
-
-def _read_header(path: Path) -> Header | None:
-    try:
-        with open(path, "rb") as f:
-            rec = next(StreamReader(f).records)
-    except Exception:
-        return None
-    return rec if isinstance(rec, Header) else None
-
-
-def _index_times(f: IO[bytes], offset: int) -> Any:
-    """Log times of one MessageIndex record (an empty array when unreadable)."""
     f.seek(offset)
     head = f.read(9)
     if len(head) < 9:
-        return np.zeros(0, dtype=np.uint64)
-    opcode, length = _HEAD.unpack(head)
-    if opcode != Opcode.MESSAGE_INDEX or length < 6:
-        return np.zeros(0, dtype=np.uint64)
-    body = f.read(length)
-    (nbytes,) = struct.unpack_from("<I", body, 2)
-    pairs = np.frombuffer(body, dtype="<u8", count=min(nbytes, len(body) - 6) // 8, offset=6)
-    return pairs.reshape(-1, 2)[:, 0]
+        return None
+    opcode, length = m.HEAD.unpack(head)
+    if opcode != _MESSAGE_INDEX or length > size - offset - 9:
+        return None
+    try:
+        mi = m.parse_message_index(f.read(length))
+    except Corrupt:
+        return None
+    if mi.channel_id != cid:
+        return None
+    return [int(t) for t, _ in mi.records]
 
 
 def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | None]]:
@@ -674,36 +1194,37 @@ def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | 
 
     Chunks are visited by start time (for the first) and by end time (for the last), stopping as
     soon as no later chunk can hold an earlier (later) message: a couple of small reads per
-    channel for a log written in time order.
+    channel for a log written in time order. A message index that does not check out is skipped.
     """
+    size = os.fstat(f.fileno()).st_size
     by_start = sorted(s.chunk_indexes, key=lambda c: c.message_start_time)
     by_end = sorted(s.chunk_indexes, key=lambda c: c.message_end_time, reverse=True)
     out: dict[int, tuple[int | None, int | None]] = {}
+
+    def times(ci: ChunkIndex, cid: int) -> list[int]:
+        off = ci.message_index_offsets.get(cid)
+        if off is None:
+            return []
+        t = _index_times(f, off, cid, size) or []
+        return [v for v in t if ci.message_start_time <= v <= ci.message_end_time]
+
     for cid in s.channels:
         first: int | None = None
         for ci in by_start:
             if first is not None and ci.message_start_time > first:
                 break
-            off = ci.message_index_offsets.get(cid)
-            if off is None:
-                continue
-            t = _index_times(f, off)
-            if len(t):
-                v = int(t.min())
-                first = v if first is None else min(first, v)
+            t = times(ci, cid)
+            if t:
+                first = min(t) if first is None else min(first, min(t))
         last: int | None = None
         for ci in by_end:
             if last is not None and ci.message_end_time < last:
                 break
-            off = ci.message_index_offsets.get(cid)
-            if off is None:
-                continue
-            t = _index_times(f, off)
-            if len(t):
-                v = int(t.max())
-                last = v if last is None else max(last, v)
+            t = times(ci, cid)
+            if t:
+                last = max(t) if last is None else max(last, max(t))
         out[cid] = (first, last)
     return out
 
 
-__all__ = ["LogReader", "LogSummary", "RawMessage", "TopicInfo"]
+__all__ = ["LogReader", "LogSummary", "OnDamage", "RawMessage", "TopicInfo", "scan_problem"]

@@ -1,11 +1,15 @@
-"""Salvage a truncated or killed recording into a valid, indexed MCAP file.
+"""Salvage a damaged, truncated or killed recording into a valid, indexed MCAP file.
 
-Every complete chunk of the input (its schemas, channels and messages, bytes unchanged) and every
-metadata record and attachment found before the damage is rewritten through :class:`LogWriter`
-(same chunk policy, full summary and indexes). The report says what was kept per topic and what
-was lost: the bytes after the last complete record, and the time span of a chunk cut by the
-damage when its header survived. (A writer killed before ``finish()`` also loses its open chunk,
-which never reached the disk: at most ``chunk_max_s`` of sim time with :class:`LogWriter`.)
+Every intact chunk of the input (its schemas, channels and messages, message bytes unchanged),
+every metadata record and every attachment that can be read is rewritten through
+:class:`LogWriter` (same chunk policy, full summary and indexes), messages in log-time order. The
+input is read by :class:`LogReader` with every chunk checked: through its summary when that checks
+out, else by a survey that resynchronises after each damaged stretch and drops byte-identical
+duplicates (see :mod:`youbot_logs.log._scan`). The report says what was kept per topic and what
+was lost, by topic and time range, as far as the damage lets it be known (the message indexes
+that follow a damaged chunk, or the summary, name its topics; else the chunks around it bound its
+time). A writer killed before ``finish()`` also loses its open chunk, which never reached the
+disk: at most ``chunk_max_s`` of sim time with :class:`LogWriter`.
 """
 
 from __future__ import annotations
@@ -18,13 +22,13 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
 from youbot_logs.config import LogConfig
 from youbot_logs.errors import LogError
-from youbot_logs.log._scan import ChunkContents, ScanResult, scan
+from youbot_logs.log.damage import Loss, TopicLosses, by_topic, span_text
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.writer import LogWriter
 
@@ -46,23 +50,31 @@ class RecoverReport:
     attachments_kept: tuple[str, ...]
     input_bytes: int
     readable_bytes: int
-    """Bytes of the input up to the end of its last complete record."""
+    """Bytes of the input outside its damaged stretches."""
     last_log_time_ns: int | None
     """Log time of the last message kept."""
-    lost_chunk: tuple[int, int, int] | None
-    """(start ns, end ns, uncompressed bytes) of a chunk cut by the damage, when known."""
+    losses: tuple[Loss, ...] = ()
+    """One entry per damaged stretch that held (or may have held) data."""
+    lost_records: tuple[str, ...] = ()
+    """Metadata and attachments the input's summary lists but that could not be read."""
 
     @property
     def lost_bytes(self) -> int:
-        """Bytes after the last complete record (what could not be salvaged)."""
+        """Bytes of the input that could not be read."""
         return self.input_bytes - self.readable_bytes
+
+    @property
+    def lost(self) -> bool:
+        """Whether anything was (or may have been) lost: ``recover`` then exits 3."""
+        return bool(self.losses or self.lost_records)
+
+    @property
+    def lost_by_topic(self) -> Mapping[str, TopicLosses]:
+        """The losses per topic (``?``: stretches whose topics the damage hid)."""
+        return by_topic(self.losses)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form (paths as str, times in ns)."""
-        lost = None
-        if self.lost_chunk is not None:
-            a, b, n = self.lost_chunk
-            lost = {"start_ns": a, "end_ns": b, "uncompressed_bytes": n}
         return {
             "in_path": str(self.in_path),
             "out_path": str(self.out_path),
@@ -77,41 +89,74 @@ class RecoverReport:
             "readable_bytes": self.readable_bytes,
             "lost_bytes": self.lost_bytes,
             "last_log_time_ns": self.last_log_time_ns,
-            "lost_chunk": lost,
+            "lost": self.lost,
+            "losses": [x.as_dict() for x in self.losses],
+            "lost_by_topic": {
+                k: {"messages": v.messages, "spans_ns": [list(s) for s in v.spans]}
+                for k, v in self.lost_by_topic.items()
+            },
+            "lost_records": list(self.lost_records),
         }
 
+    def table(self) -> Table:
+        """Per topic: messages kept, messages lost and when."""
+        lost = self.lost_by_topic
+        table = Table(
+            title=f"recovered {self.in_path} -> {self.out_path}",
+            title_justify="left",
+            box=box.SIMPLE_HEAD,
+        )
+        table.add_column("topic", style="bold", no_wrap=True)
+        table.add_column("kept", justify="right", no_wrap=True)
+        table.add_column("lost", justify="right", no_wrap=True)
+        table.add_column("lost at")
+        for topic in [*self.messages, *(t for t in lost if t not in self.messages)]:
+            tl = lost.get(topic)
+            table.add_row(
+                topic,
+                str(self.messages.get(topic, 0)),
+                "" if tl is None else ("?" if tl.messages is None else str(tl.messages)),
+                "" if tl is None else _spans(tl),
+            )
+        return table
+
     def render(self, console: Console | None = None) -> Table:
-        """A rich table of the kept messages per topic, the losses in the caption; printed to
-        ``console`` when one is given."""
-        state = "[bold red]damaged[/]" if self.damaged else "intact"
-        table = Table(title=f"recovered {self.in_path} ({state}) -> {self.out_path}")
-        table.add_column("topic", style="bold")
-        table.add_column("messages kept", justify="right")
-        for topic, n in self.messages.items():
-            table.add_row(topic, str(n))
-        lines = self.describe().splitlines()[1:]
-        if self.metadata_kept or self.attachments_kept:
-            kept = [*self.metadata_kept, *self.attachments_kept]
-            lines.append(f"metadata / attachments kept: {', '.join(kept)}")
-        table.caption = "\n".join(lines)
+        """The :meth:`table`, then :meth:`describe`'s lines (never folded into the table);
+        printed to ``console`` when one is given."""
+        table = self.table()
         if console is not None:
             console.print(table)
+            for line in self.describe().splitlines()[1:]:
+                console.print(line, soft_wrap=True, markup=False, highlight=False)
         return table
 
     def describe(self) -> str:
         """A few human-readable lines."""
         lines = [
             f"{self.in_path} -> {self.out_path}",
-            f"kept {self.messages_kept} messages in {self.chunks_kept} chunks "
+            f"kept {self.messages_kept} messages from {self.chunks_kept} chunks "
             f"({self.readable_bytes} of {self.input_bytes} bytes readable, "
             f"{self.lost_bytes} lost)",
         ]
+        kept = [*self.metadata_kept, *self.attachments_kept]
+        if kept:
+            lines.append(f"metadata / attachments kept: {', '.join(kept)}")
         if self.damage:
             lines.append(f"damage: {self.damage}")
-        if self.lost_chunk is not None:
-            a, b, n = self.lost_chunk
-            lines.append(f"cut chunk: {a * 1e-9:.3f}-{b * 1e-9:.3f} s, {n} bytes uncompressed")
+        for name in self.lost_records:
+            lines.append(f"lost: {name}")
+        if self.lost:
+            lines.append("something was lost: exit code 3")
+        elif self.damaged:
+            lines.append("nothing was lost")
         return "\n".join(lines)
+
+
+def _spans(tl: TopicLosses) -> str:
+    parts = [span_text(s) for s in tl.spans[:2]]
+    if len(tl.spans) > 2:
+        parts.append(f"+{len(tl.spans) - 2} more")
+    return ", ".join(parts)
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -130,88 +175,68 @@ def recover(
     chunk_size: int = LogConfig.chunk_size,
     chunk_max_s: float = LogConfig.chunk_max_s,
 ) -> RecoverReport:
-    """Rewrite everything readable of ``in_path`` into a valid indexed MCAP at ``out_path``."""
+    """Rewrite everything readable of ``in_path`` into a valid indexed MCAP at ``out_path``
+    (written beside it as ``OUT.partial`` and renamed when complete)."""
     src, dst = Path(in_path), Path(out_path)
     reader = LogReader(src)  # missing / empty / not MCAP -> LogError
     if _same(src, dst):
         raise LogError(f"{dst}: refusing to recover a file onto itself; choose another output")
     if dst.exists() and not dst.is_file():
         raise LogError(f"{dst}: exists and is not a regular file; choose another output")
-    result = ScanResult(size=reader.size)
+    reader.verify()
     per_topic: dict[str, int] = {}
-    metadata: list[str] = []
-    attachments: list[str] = []
     last_time: int | None = None
     tmp = dst.with_name(dst.name + ".partial")
     writer = LogWriter(tmp, chunk_size=chunk_size, chunk_max_s=chunk_max_s)
     try:
-
-        def put(m: Message) -> None:
-            nonlocal last_time
-            channel: Channel | None = result.channels.get(m.channel_id)
-            if channel is None:
-                return
-            schema: Schema | None = result.schemas.get(channel.schema_id)
+        metadata, attachments = reader.records()
+        for name, values in metadata:
+            writer.add_metadata(name, values)
+        for att in attachments:
+            writer.add_attachment(
+                att.name, att.media_type, bytes(att.data), int(att.log_time), int(att.create_time)
+            )
+        defs = reader.channel_definitions()
+        for raw in reader.iter_raw(on_damage="skip"):
+            channel, schema = defs[raw.topic]
             writer.write_encoded(
-                channel.topic,
-                schema.name if schema is not None else "",
+                raw.topic,
+                raw.schema_name,
                 schema.encoding if schema is not None else "",
                 schema.data if schema is not None else b"",
-                channel.message_encoding,
-                m.data,
-                int(m.log_time),
-                int(m.publish_time),
-                int(m.sequence),
+                raw.message_encoding,
+                raw.data,
+                raw.log_time_ns,
+                raw.publish_time_ns,
+                raw.sequence,
                 dict(channel.metadata),
             )
-            per_topic[channel.topic] = per_topic.get(channel.topic, 0) + 1
-            last_time = int(m.log_time) if last_time is None else max(last_time, int(m.log_time))
-
-        for item in scan(src, result):
-            if isinstance(item, ChunkContents):
-                for rec in item.records:
-                    if isinstance(rec, Message):
-                        put(rec)
-            elif isinstance(item, Message):
-                put(item)
-            elif isinstance(item, Metadata):
-                writer.add_metadata(item.name, dict(item.metadata))
-                metadata.append(item.name)
-            elif isinstance(item, Attachment):
-                writer.add_attachment(
-                    item.name,
-                    item.media_type,
-                    bytes(item.data),
-                    int(item.log_time),
-                    int(item.create_time),
-                )
-                attachments.append(item.name)
+            per_topic[raw.topic] = per_topic.get(raw.topic, 0) + 1
+            last_time = raw.log_time_ns if last_time is None else max(last_time, raw.log_time_ns)
         writer.close()
         os.replace(tmp, dst)
     except BaseException:
-        writer.close()
+        with contextlib.suppress(LogError):
+            writer.close()
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
-    damaged = reader.problem is not None or not result.data_end
-    damage = None
-    if damaged:
-        parts = [x for x in (reader.problem, result.error) if x]
-        damage = "; ".join(parts) if parts else "incomplete file"
+    s = reader.summary
     return RecoverReport(
         in_path=src,
         out_path=dst,
-        damaged=damaged,
-        damage=damage,
+        damaged=s.damaged,
+        damage=s.damage,
         messages=MappingProxyType(dict(sorted(per_topic.items()))),
         messages_kept=sum(per_topic.values()),
-        chunks_kept=result.chunks,
-        metadata_kept=tuple(metadata),
-        attachments_kept=tuple(attachments),
+        chunks_kept=s.chunk_count,
+        metadata_kept=tuple(name for name, _ in metadata),
+        attachments_kept=tuple(a.name for a in attachments),
         input_bytes=reader.size,
-        readable_bytes=result.good_end if damaged else reader.size,
+        readable_bytes=s.readable_bytes,
         last_log_time_ns=last_time,
-        lost_chunk=result.lost_chunk,
+        losses=s.losses,
+        lost_records=s.lost_records,
     )
 
 

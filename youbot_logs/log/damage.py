@@ -1,0 +1,111 @@
+"""What a damaged log lost: frozen records shared by the reader, ``info`` and ``recover``."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+
+@dataclass(frozen=True)
+class TopicLoss:
+    """Messages of one topic that a damaged stretch held."""
+
+    topic: str
+    messages: int | None
+    """How many (None when the damage hides the count)."""
+    start_ns: int | None
+    end_ns: int | None
+
+
+@dataclass(frozen=True)
+class Loss:
+    """One damaged stretch of a file and what it cost.
+
+    ``topics`` is empty when the damage hid which topics were there; the time span then comes from
+    the damaged chunk's header or from the chunks around it (``end_ns`` None: up to the end).
+    """
+
+    offset: int
+    """Byte offset of the damage."""
+    length: int
+    """Bytes that could not be read."""
+    reason: str
+    start_ns: int | None
+    end_ns: int | None
+    topics: tuple[TopicLoss, ...] = ()
+
+    @property
+    def messages(self) -> int | None:
+        """Messages lost here, when the count is known."""
+        if not self.topics or any(t.messages is None for t in self.topics):
+            return None
+        return sum(t.messages or 0 for t in self.topics)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "offset": self.offset,
+            "length": self.length,
+            "reason": self.reason,
+            "start_ns": self.start_ns,
+            "end_ns": self.end_ns,
+            "messages": self.messages,
+            "topics": [
+                {
+                    "topic": t.topic,
+                    "messages": t.messages,
+                    "start_ns": t.start_ns,
+                    "end_ns": t.end_ns,
+                }
+                for t in self.topics
+            ],
+        }
+
+
+UNKNOWN_TOPIC = "?"
+"""The topic of a loss whose topics the damage hid."""
+
+
+@dataclass(frozen=True)
+class TopicLosses:
+    """Everything one topic lost, over all damaged stretches."""
+
+    topic: str
+    messages: int | None
+    """None when at least one stretch hid its count."""
+    spans: tuple[tuple[int | None, int | None], ...]
+    """Time spans (ns) of the losses, in file order; None = unknown / up to the end."""
+
+
+def by_topic(losses: Iterable[Loss]) -> Mapping[str, TopicLosses]:
+    """The losses per topic (``?`` for stretches whose topics are unknown), topics sorted."""
+    counts: dict[str, int | None] = {}
+    spans: dict[str, list[tuple[int | None, int | None]]] = {}
+    for loss in losses:
+        parts = loss.topics or (TopicLoss(UNKNOWN_TOPIC, None, loss.start_ns, loss.end_ns),)
+        for t in parts:
+            old = counts.get(t.topic, 0)
+            counts[t.topic] = None if old is None or t.messages is None else old + t.messages
+            spans.setdefault(t.topic, []).append((t.start_ns, t.end_ns))
+    return MappingProxyType(
+        {
+            k: TopicLosses(k, counts[k], tuple(spans[k]))
+            for k in sorted(counts, key=lambda k: (k == UNKNOWN_TOPIC, k))
+        }
+    )
+
+
+def span_text(span: tuple[int | None, int | None]) -> str:
+    """``12.000-13.000 s``, ``from 41.000 s``, ``up to 3.000 s`` or ``unknown``."""
+    a, b = span
+    if a is None:
+        return "time unknown" if b is None else f"up to {b / 1e9:.3f} s"
+    if b is None:
+        return f"from {a / 1e9:.3f} s"
+    if a == b:
+        return f"{a / 1e9:.3f} s"
+    return f"{a / 1e9:.3f}-{b / 1e9:.3f} s"
+
+
+__all__ = ["UNKNOWN_TOPIC", "Loss", "TopicLoss", "TopicLosses", "by_topic", "span_text"]
