@@ -22,11 +22,11 @@ from numpy.typing import NDArray
 
 import youbot_logs
 from recorder.behaviour import PlanOutcome, SeedBehaviour
-from youbot_logs import metrics, stack
+from youbot_logs import metrics, pmath, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.errors import ConfigError
-from youbot_logs.frames import GridSpec, canonical_yaw, robot_to_gps
+from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
@@ -181,7 +181,7 @@ class Session:
                     ),
                 )
                 if prev_xy is not None:
-                    summary.distance += math.hypot(pose[0] - prev_xy[0], pose[1] - prev_xy[1])
+                    summary.distance += pmath.hypot(pose[0] - prev_xy[0], pose[1] - prev_xy[1])
                 prev_xy = (pose[0], pose[1])
                 scanned = k % self.scan_every == 0
                 if scanned:
@@ -206,7 +206,7 @@ class Session:
                         grid, pose, ranges32.astype(np.float64), angles, cfg.sensor.range_m
                     )
                     summary.scans += 1
-                    recent.append(_hits_world(scan.ranges, angles, pose))
+                    recent.append(scan_hits_to_gps(scan.ranges, angles, pose))
                 if k == n_steps:
                     break  # the last instant is sensed and logged, not acted on
                 if k % map_every == 0:
@@ -362,15 +362,6 @@ class Session:
         writer.write("/map/inflated", t_ns, _grid_msg(t_ns, grid.spec, inflated))
         writer.write("/plan", t_ns, msg.Path.from_xy(t_ns, "world", res.waypoints))
         writer.write("/prm", t_ns, msg.prm_markers(t_ns, res.nodes, res.edges))
-
-
-def _hits_world(
-    ranges: NDArray[np.float64], angles: NDArray[np.float64], pose: tuple[float, float, float]
-) -> NDArray[np.float64]:
-    hit = np.isfinite(ranges)
-    r, a = ranges[hit], angles[hit]
-    local = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
-    return robot_to_gps(local, pose)
 
 
 def _scale() -> float:

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from youbot_logs import metrics, stack
 from youbot_logs.config import Config
-from youbot_logs.frames import GridSpec, robot_to_gps
+from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
@@ -147,9 +147,7 @@ class ReplayEngine:
         self.scans += 1
         t = t_ns * 1e-9
         if self.sink is not None:
-            hit = np.isfinite(ranges)
-            r, a = ranges[hit], angles[hit]
-            pts = robot_to_gps(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), self.pose)
+            pts = scan_hits_to_gps(ranges, angles, self.pose)
             self.sink.pose(t, self.pose)
             self.sink.scan(t, pts)
         self._resolve()

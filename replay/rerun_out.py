@@ -64,7 +64,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import ArrayLike, NDArray
 
-from youbot_logs import metrics
+from youbot_logs import metrics, pmath
 from youbot_logs.errors import YoubotLogsError
 
 __all__ = [
@@ -488,7 +488,8 @@ class RerunSink:
             return
         length, width = self._footprints[entity]
         pose = np.asarray(rows, dtype=np.float64)
-        xy, c, sn = pose[:, :2], np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        sn, c = pmath.sincos_array(pose[:, 2])
+        xy = pose[:, :2]
         hl, hw = length / 2.0, width / 2.0
         corners = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw], [hl, hw]])
         # R(yaw) p + pos for every pose at once: (T, 5, 2)

@@ -13,7 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from replay import rerun_out as ro
 from youbot_logs import stack
 from youbot_logs.errors import LogError
-from youbot_logs.frames import robot_to_gps
+from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
 
@@ -45,9 +45,7 @@ def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None
                 continue
             r = rec.ranges.astype(np.float64)
             a = stack.scan_angles(rec.angle_min, rec.angle_increment, r.size)
-            hit = np.isfinite(r)
-            local = np.stack([r[hit] * np.cos(a[hit]), r[hit] * np.sin(a[hit])], axis=1)
-            out.log_scan(ro.SCAN, t, robot_to_gps(local, pose))
+            out.log_scan(ro.SCAN, t, scan_hits_to_gps(r, a, pose))
         elif isinstance(rec, msg.OccupancyGrid):
             o = rec.info.origin.position
             out.log_map(ro.LOGGED_MAP, t, rec.grid, (o.x, o.y), rec.info.resolution)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import os
 from collections.abc import Callable
@@ -16,6 +17,11 @@ from youbot_logs.cli import main
 from youbot_logs.log.reader import LogReader
 
 RecordFn = Callable[..., Path]
+
+TESTS = Path(__file__).resolve().parent
+REFERENCE_LOG = TESTS / "data" / "house_seed0_10s.mcap"
+"""The reference session: ``youbot-logs record --duration 10 --seed 0``, recorded once."""
+GOLDEN_FILE = TESTS / "golden" / "record_house_seed0_10s.json"
 
 # Property tests draw the same examples on every run, so a red CI is reproducible and never luck;
 # `HYPOTHESIS_PROFILE=explore pytest` searches with fresh random examples instead.
@@ -62,6 +68,78 @@ def message_digest(path: Path) -> str:
             h.update(raw.log_time_ns.to_bytes(8, "little"))
             h.update(bytes(raw.data))
     return h.hexdigest()
+
+
+def topic_digests(path: Path) -> dict[str, dict[str, Any]]:
+    """Per topic: message count and sha256 over its messages' log times and bytes, in file
+    order (the golden file keeps these, so a mismatch says which topics parted)."""
+    hashes: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+    with LogReader(path) as r:
+        for raw in r.iter_raw():
+            h = hashes.setdefault(raw.topic, hashlib.sha256())
+            h.update(raw.log_time_ns.to_bytes(8, "little"))
+            h.update(bytes(raw.data))
+            counts[raw.topic] = counts.get(raw.topic, 0) + 1
+    return {t: {"count": counts[t], "sha256": hashes[t].hexdigest()} for t in sorted(hashes)}
+
+
+def first_difference(a: Path, b: Path) -> str | None:
+    """Where the message streams of two logs first part: ``None`` when every message (topic,
+    log time, bytes) is the same, else one line naming the topic, its message number on that
+    topic, the log time and the first differing byte."""
+    seen: dict[str, int] = {}
+    with LogReader(a) as ra, LogReader(b) as rb:
+        for k, (ma, mb) in enumerate(itertools.zip_longest(ra.iter_raw(), rb.iter_raw())):
+            if ma is None or mb is None:
+                short = a if ma is None else b
+                return f"{short.name} ends after {k} messages, the other goes on"
+            n = seen.get(ma.topic, 0)
+            if (ma.topic, ma.log_time_ns) != (mb.topic, mb.log_time_ns):
+                return (
+                    f"message {k}: {ma.topic} at {ma.log_time_ns * 1e-9:.3f} s in {a.name}, "
+                    f"{mb.topic} at {mb.log_time_ns * 1e-9:.3f} s in {b.name}"
+                )
+            da, db = bytes(ma.data), bytes(mb.data)
+            if da != db:
+                at = next(
+                    (i for i, (x, y) in enumerate(zip(da, db, strict=False)) if x != y), len(da)
+                )
+                return (
+                    f"{ma.topic} message #{n} (log time {ma.log_time_ns * 1e-9:.3f} s) differs "
+                    f"from byte {at} on ({len(da)} vs {len(db)} bytes)"
+                )
+            seen[ma.topic] = n + 1
+    return None
+
+
+def golden() -> dict[str, Any]:
+    """The golden digests of the reference session (tests/golden/make_golden.py writes them)."""
+    out: dict[str, Any] = json.loads(GOLDEN_FILE.read_text())
+    return out
+
+
+def golden_mismatch(path: Path) -> str | None:
+    """``None`` when ``path`` holds the golden session's messages, else one line saying which
+    topics parted and where their first message differs from the reference log."""
+    g = golden()
+    if message_digest(path) == g["digest"]:
+        return None
+    mine = topic_digests(path)
+    parted = [t for t in sorted(set(mine) | set(g["topics"])) if mine.get(t) != g["topics"].get(t)]
+    where = first_difference(REFERENCE_LOG, path)
+    return (
+        f"{path.name} differs from the golden session ({g['command']}) on "
+        f"{', '.join(parted)}; first difference: {where}. If the change is intended, "
+        "re-record with python tests/golden/make_golden.py"
+    )
+
+
+def assert_golden(path: Path) -> None:
+    """Fail with :func:`golden_mismatch`'s line unless ``path`` is the golden session."""
+    problem = golden_mismatch(path)
+    if problem is not None:
+        pytest.fail(problem, pytrace=False)
 
 
 def run_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, Any]:

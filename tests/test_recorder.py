@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import foxglove_check_tool, message_digest, record, run_json
+from conftest import assert_golden, foxglove_check_tool, message_digest, record, run_json
 from PIL import Image
 
 from youbot_logs.cli import main
@@ -21,7 +21,6 @@ from youbot_logs.log.topics import TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
 FOXGLOVE_CHECK = foxglove_check_tool()
-GOLDEN = Path(__file__).with_name("golden") / "record_house_seed0_10s.sha256"
 
 
 def test_log_has_every_topic_metadata_and_attachments(house_log: Path) -> None:
@@ -66,11 +65,10 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
 
 def test_golden_hash(tmp_path: Path) -> None:
     """Guards the whole stack's determinism (sim, mapping, planning, control, codec) against
-    a digest recorded once; a deliberate change must update the golden file."""
-    digest = message_digest(record(tmp_path / "g.mcap", duration=10.0))
-    assert digest == GOLDEN.read_text().strip(), (
-        f"the recorded messages changed; if intended, write the new digest {digest} to {GOLDEN}"
-    )
+    the reference session recorded once (tests/data, digests in tests/golden); a deliberate
+    change must re-record it (tests/golden/make_golden.py). tests/test_portable.py runs the
+    same under other CPU variants."""
+    assert_golden(record(tmp_path / "g.mcap", duration=10.0))
 
 
 def test_refuses_to_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -12,11 +12,14 @@ Every function is vectorized over ``(N, 2)`` arrays (a single ``(2,)`` point wor
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from youbot_logs import pmath
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -48,22 +51,68 @@ def grid_to_map(cells: ArrayLike, cells_per_m: int) -> F64:
 
 def rotation(yaw: float) -> F64:
     """The 2-D rotation matrix ``R(yaw)``."""
-    c, s = math.cos(yaw), math.sin(yaw)
+    s, c = pmath.sincos(yaw)
     return np.array([[c, -s], [s, c]], dtype=np.float64)
 
 
 def robot_to_gps(p: ArrayLike, pose: ArrayLike) -> F64:
-    """Seed: ``R(theta) * p + robotPos``; ``pose`` is ``(x, y, yaw)``."""
+    """Seed: ``R(theta) * p + robotPos``; ``pose`` is ``(x, y, yaw)``.
+
+    Written out elementwise (``c*px - s*py + x``), not as a matrix product: numpy hands ``@`` to
+    BLAS, whose kernels differ per CPU (and may fuse multiply-adds).
+    """
     x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
-    out: F64 = _pts(p) @ rotation(yaw).T + np.array([x, y])
+    s, c = pmath.sincos(yaw)
+    q = _pts(p)
+    out: F64 = np.empty(np.broadcast_shapes(q.shape, (2,)), dtype=np.float64)
+    out[..., 0] = (c * q[..., 0] - s * q[..., 1]) + x
+    out[..., 1] = (s * q[..., 0] + c * q[..., 1]) + y
     return out
 
 
 def gps_to_robot(p: ArrayLike, pose: ArrayLike) -> F64:
-    """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)``."""
+    """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)`` (elementwise, as
+    :func:`robot_to_gps`)."""
     x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
-    out: F64 = (_pts(p) - np.array([x, y])) @ rotation(yaw)
+    s, c = pmath.sincos(yaw)
+    q = _pts(p)
+    dx = q[..., 0] - x
+    dy = q[..., 1] - y
+    out: F64 = np.empty(np.broadcast_shapes(q.shape, (2,)), dtype=np.float64)
+    out[..., 0] = c * dx + s * dy
+    out[..., 1] = c * dy - s * dx
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_trig(angle_bytes: bytes) -> tuple[F64, F64]:
+    """Portable ``(sin, cos)`` of a scan's ray angles, memoized on their bytes (a scan's angles
+    repeat from one scan to the next)."""
+    s, c = pmath.sincos_array(np.frombuffer(angle_bytes, dtype=np.float64))
+    s.setflags(write=False)
+    c.setflags(write=False)
+    return s, c
+
+
+def scan_hits_to_gps(ranges: ArrayLike, angles: ArrayLike, pose: ArrayLike) -> F64:
+    """GPS points ``(K, 2)`` of the rays of a scan taken at ``pose`` that returned (finite range).
+
+    Ray ``i`` at ``angles[i]`` in the robot frame ends at ``R(yaw) (r cos a, r sin a) + pos``.
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    s, c = _ray_trig(np.ascontiguousarray(angles, dtype=np.float64).tobytes())
+    hit = np.isfinite(r)
+    rh = r[hit]
+    local = np.empty((rh.size, 2), dtype=np.float64)
+    local[:, 0] = rh * c[hit]
+    local[:, 1] = rh * s[hit]
+    return robot_to_gps(local, pose)
+
+
+def polyline_length(points: ArrayLike) -> float:
+    """Length of the polyline through ``points (K, 2)`` (0 for fewer than two points)."""
+    d = np.diff(np.asarray(points, dtype=np.float64).reshape(-1, 2), axis=0)
+    return float(np.sum(pmath.hypot_array(d[:, 0], d[:, 1])))
 
 
 def wrap_angle(a: float) -> float:
@@ -73,12 +122,13 @@ def wrap_angle(a: float) -> float:
 
 def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
     """``(x, y, z, w)`` of a rotation by ``yaw`` about z."""
-    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+    s, c = pmath.sincos(yaw / 2.0)
+    return (0.0, 0.0, s, c)
 
 
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """Yaw of a quaternion (the rotation about z of its ZYX Euler angles)."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return pmath.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def canonical_yaw(yaw: float) -> float:
@@ -98,9 +148,11 @@ __all__ = [
     "grid_to_map",
     "map_to_gps",
     "map_to_grid",
+    "polyline_length",
     "quaternion_to_yaw",
     "robot_to_gps",
     "rotation",
+    "scan_hits_to_gps",
     "wrap_angle",
     "yaw_to_quaternion",
 ]

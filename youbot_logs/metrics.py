@@ -17,6 +17,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from youbot_logs import pmath
+from youbot_logs.frames import polyline_length
+
 FREE = 0
 OCCUPIED = 1
 UNKNOWN = -1
@@ -111,9 +114,7 @@ def false_free_rate(classes: Classes, gt_occupied: Mask) -> float:
 
 def path_length(waypoints: NDArray[np.float64]) -> float:
     """Length of a polyline ``(K, 2)``; 0 for fewer than two points."""
-    if len(waypoints) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(waypoints, axis=0).T)))
+    return polyline_length(waypoints)
 
 
 def _densify(path: NDArray[np.float64], step: float) -> NDArray[np.float64]:
@@ -121,7 +122,7 @@ def _densify(path: NDArray[np.float64], step: float) -> NDArray[np.float64]:
         return path
     pieces = [path[:1]]
     for a, b in itertools.pairwise(path):
-        n = max(1, math.ceil(float(np.hypot(*(b - a))) / step))
+        n = max(1, math.ceil(pmath.hypot(float(b[0] - a[0]), float(b[1] - a[1])) / step))
         s = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
         pieces.append(a + s * (b - a))
     return np.concatenate(pieces)

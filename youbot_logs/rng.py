@@ -8,6 +8,9 @@ event that used it, so a replay rebuilds exactly the same generator and redraws 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import pmath
 
 PURPOSES: dict[str, int] = {
     "target": 1,
@@ -27,4 +30,26 @@ def generator(seed: int, purpose: str, counter: int = 0) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, PURPOSES[purpose], counter]))
 
 
-__all__ = ["PURPOSES", "generator"]
+def standard_normal(rng: np.random.Generator, size: int) -> NDArray[np.float64]:
+    """``size`` standard normal draws, the same bits on every CPU.
+
+    numpy's own ``Generator.standard_normal`` (ziggurat) calls the C library's ``exp`` and
+    ``log`` on its slow paths, whose last bits depend on the CPU. This is Box–Muller on
+    ``ceil(size / 2)`` pairs of ``rng.random()`` draws with :mod:`youbot_logs.pmath`'s log,
+    sin and cos: ``sqrt(-2 log(1 - u)) * (cos, sin)(2 pi v)``, pairs interleaved. It consumes
+    exactly ``2 * ceil(size / 2)`` uniforms.
+    """
+    if size < 0:
+        raise ValueError("size must be non-negative")
+    pairs = (size + 1) // 2
+    u = rng.random((pairs, 2))
+    radius = np.sqrt(-2.0 * pmath.log_array(1.0 - u[:, 0]))
+    s, c = pmath.sincos_array((2.0 * pmath.PI) * u[:, 1])
+    out = np.empty((pairs, 2), dtype=np.float64)
+    out[:, 0] = radius * c
+    out[:, 1] = radius * s
+    z: NDArray[np.float64] = out.reshape(-1)[:size].copy()
+    return z
+
+
+__all__ = ["PURPOSES", "generator", "standard_normal"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from itertools import pairwise
@@ -10,6 +9,7 @@ from itertools import pairwise
 import numpy as np
 from numpy.typing import ArrayLike
 
+from youbot_logs import pmath
 from youbot_logs.config import ControlConfig
 from youbot_logs.control.pursuit import (
     F64,
@@ -19,7 +19,7 @@ from youbot_logs.control.pursuit import (
     omni_command,
     pure_pursuit,
 )
-from youbot_logs.frames import GridSpec
+from youbot_logs.frames import GridSpec, polyline_length
 from youbot_logs.planning import DEFAULT_SNAP_RADIUS, segment_free
 
 
@@ -100,7 +100,7 @@ class WaypointFollower:
         popped: list[tuple[float, float]] = []
         while self._fifo:
             fx, fy = self._fifo[0]
-            if math.hypot(fx - x, fy - y) > self.cfg.waypoint_radius:
+            if pmath.hypot(fx - x, fy - y) > self.cfg.waypoint_radius:
                 break
             self._prev = self._fifo.popleft()
             popped.append(self._prev)
@@ -118,7 +118,7 @@ class WaypointFollower:
         if not self._fifo:
             return 0.0
         pts = np.array([(x, y), *self._fifo], dtype=np.float64)
-        return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        return polyline_length(pts)
 
     def speed_limit(self, pose: ArrayLike) -> float:
         """:func:`approach_speed` of ``cfg.speed`` on the remaining length (slow near the goal)."""

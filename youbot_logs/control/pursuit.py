@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs import pmath
 from youbot_logs.config import ControlConfig
 from youbot_logs.errors import InputError
 from youbot_logs.frames import gps_to_robot, wrap_angle
@@ -58,7 +57,7 @@ def point_along(path: F64, seg: int, start: F64, distance: float) -> F64:
     left = distance
     for j in range(seg, path.shape[0] - 1):
         nxt = path[j + 1]
-        step = float(np.hypot(*(nxt - cur)))
+        step = pmath.hypot(float(nxt[0] - cur[0]), float(nxt[1] - cur[1]))
         if step >= left and step > 0.0:
             return np.asarray(cur + (nxt - cur) * (left / step), dtype=np.float64)
         left -= step
@@ -85,8 +84,8 @@ def pure_pursuit(
     seg, proj = closest_point((x, y), pts)
     look = point_along(pts, seg, proj, cfg.lookahead)
     lx, ly = float(look[0]), float(look[1])
-    alpha = 0.0 if lx == x and ly == y else wrap_angle(math.atan2(ly - y, lx - x) - yaw)
-    omega = 2.0 * math.sin(alpha) / cfg.lookahead
+    alpha = 0.0 if lx == x and ly == y else wrap_angle(pmath.atan2(ly - y, lx - x) - yaw)
+    omega = 2.0 * pmath.sin(alpha) / cfg.lookahead
     limit = cfg.max_yaw_rate
     omega = min(max(omega, -limit), limit)
     return float(cfg.speed), omega, (lx, ly)
@@ -109,8 +108,9 @@ def omni_command(
     tx, ty = (float(c) for c in gps_to_robot(t, (x, y, yaw)))
     if tx == 0.0 and ty == 0.0:
         return 0.0, 0.0, float(omega)
-    alpha = math.atan2(ty, tx)
-    return v * math.cos(alpha), v * math.sin(alpha), float(omega)
+    alpha = pmath.atan2(ty, tx)
+    s, c = pmath.sincos(alpha)
+    return v * c, v * s, float(omega)
 
 
 def approach_speed(v: float, remaining: float, cfg: ControlConfig) -> float:

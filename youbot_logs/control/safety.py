@@ -10,11 +10,12 @@ no state.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from youbot_logs import pmath
 
 F64 = NDArray[np.float64]
 Command = tuple[float, float, float]
@@ -40,7 +41,7 @@ def footprint_hits(
     if len(points) == 0:
         return False
     x, y, yaw = pose
-    c, s = math.cos(yaw), math.sin(yaw)
+    s, c = pmath.sincos(yaw)
     dx = points[:, 0] - x
     dy = points[:, 1] - y
     bx = c * dx + s * dy
@@ -55,7 +56,7 @@ def predict(pose: tuple[float, float, float], cmd: Command, t: float) -> tuple[f
     x, y, yaw = pose
     fwd, lat, w = cmd
     mid = yaw + 0.5 * w * t
-    c, s = math.cos(mid), math.sin(mid)
+    s, c = pmath.sincos(mid)
     return (x + (c * fwd - s * lat) * t, y + (s * fwd + c * lat) * t, yaw + w * t)
 
 
@@ -80,8 +81,8 @@ def safe_command(
     close = pts[:0]
     if len(pts):
         near = (
-            np.hypot(pts[:, 0] - pose[0], pts[:, 1] - pose[1])
-            < math.hypot(length, width) / 2.0
+            pmath.hypot_array(pts[:, 0] - pose[0], pts[:, 1] - pose[1])
+            < pmath.hypot(length, width) / 2.0
             + margin
             + horizon * (abs(cmd[0]) + abs(cmd[1]) + 0.5)
             + 0.1
@@ -89,7 +90,7 @@ def safe_command(
         pts = pts[near]
         if len(pts):
             x, y, yaw = pose
-            c, s = math.cos(yaw), math.sin(yaw)
+            s, c = pmath.sincos(yaw)
             bx = c * (pts[:, 0] - x) + s * (pts[:, 1] - y)
             by = -s * (pts[:, 0] - x) + c * (pts[:, 1] - y)
             inside = (np.abs(bx) <= length / 2.0 + margin) & (np.abs(by) <= width / 2.0 + margin)

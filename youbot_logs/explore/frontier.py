@@ -73,6 +73,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs import pmath
 from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.explore.seed import FREE, TargetChoice
@@ -525,7 +526,9 @@ def analyze_frontiers(
     penalty_m = np.zeros(goals.shape[0])
     visits = np.zeros(goals.shape[0], dtype=np.int64)
     if vis.shape[0]:
-        d = np.hypot(targets[:, 0, None] - vis[None, :, 0], targets[:, 1, None] - vis[None, :, 1])
+        d = pmath.hypot_array(
+            targets[:, 0, None] - vis[None, :, 0], targets[:, 1, None] - vis[None, :, 1]
+        )
         near = d < visited_radius_m
         visits = np.count_nonzero(near, axis=1).astype(np.int64)
         penalty_m = visited_penalty_m * np.sum(np.maximum(0.0, 1.0 - d / visited_radius_m), axis=1)

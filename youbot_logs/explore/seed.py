@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from youbot_logs import pmath
 from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
@@ -64,10 +65,10 @@ def choose_target(
     n = math.ceil(cfg.d_max / spec.resolution)
     k = np.arange(-n, n + 1, dtype=np.float64) * spec.resolution
     ox, oy = (a.ravel() for a in np.meshgrid(k, k))
-    d = np.hypot(ox, oy)
+    d = pmath.hypot_array(ox, oy)
     ring = (d > cfg.d_min) & (d < cfg.d_max)
     ox, oy = ox[ring], oy[ring]
-    bearing = np.abs((np.arctan2(oy, ox) - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+    bearing = np.abs((pmath.atan2_array(oy, ox) - yaw + math.pi) % (2.0 * math.pi) - math.pi)
     cells = spec.gps_to_cell(np.stack([x + ox, y + oy], axis=1))
     inside = spec.contains(cells)
     cells, bearing = cells[inside], bearing[inside]

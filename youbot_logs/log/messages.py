@@ -22,7 +22,9 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs import pmath
 from youbot_logs.errors import InputError
+from youbot_logs.frames import quaternion_to_yaw, yaw_to_quaternion
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -334,14 +336,11 @@ class Quaternion(Record):
     @classmethod
     def from_yaw(cls, yaw: float) -> Quaternion:
         """Rotation by ``yaw`` about +z (REP-103)."""
-        return cls(0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+        return cls(*yaw_to_quaternion(yaw))
 
     def yaw(self) -> float:
         """Heading about +z (the ZYX yaw of the rotation)."""
-        return math.atan2(
-            2.0 * (self.w * self.z + self.x * self.y),
-            1.0 - 2.0 * (self.y * self.y + self.z * self.z),
-        )
+        return quaternion_to_yaw(self.x, self.y, self.z, self.w)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -564,7 +563,7 @@ class Path(Record):
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         if yaws is None:
             d = np.diff(pts, axis=0)
-            head = np.arctan2(d[:, 1], d[:, 0]) if len(d) else np.zeros(0)
+            head = pmath.atan2_array(d[:, 1], d[:, 0]) if len(d) else np.zeros(0)
             yaw_arr = np.concatenate([head, head[-1:]]) if len(head) else np.zeros(len(pts))
         else:
             yaw_arr = np.asarray(yaws, dtype=np.float64).reshape(-1)

@@ -14,6 +14,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from youbot_logs import pmath
 from youbot_logs.config import Config
 from youbot_logs.log.messages import (
     Header,
@@ -33,8 +34,7 @@ from youbot_logs.log.messages import (
     prm_markers,
 )
 from youbot_logs.log.writer import LogWriter
-
-LOGODDS_SCALE = math.log(0.999 / 0.001) / 32767
+from youbot_logs.mapping.levels import LOGODDS_SCALE
 
 
 def _grid_info(width: int, cells_per_m: int, stamp: int) -> MapMetaData:
@@ -75,7 +75,8 @@ def sample_messages(
     for k in range(steps + 1):
         t = k * step_ns
         a = 0.1 * k * dt
-        x, y, yaw = 2.0 * math.cos(a), 2.0 * math.sin(a), a + math.pi / 2
+        sa, ca = pmath.sincos(a)
+        x, y, yaw = 2.0 * ca, 2.0 * sa, a + math.pi / 2
         yield (
             "/tf",
             t,
@@ -125,7 +126,8 @@ def sample_messages(
             )
         if planning:
             plans += 1
-            goal = (x + 3.0 * math.cos(yaw), y + 3.0 * math.sin(yaw))
+            sy, cy = pmath.sincos(yaw)
+            goal = (x + 3.0 * cy, y + 3.0 * sy)
             ok = plans % 3 != 0
             yield (
                 "/events",
@@ -145,7 +147,7 @@ def sample_messages(
             if ok:
                 xy = np.linspace((x, y), goal, 5)
                 path = Path.from_xy(t, "world", xy)
-                length = float(np.hypot(goal[0] - x, goal[1] - y))
+                length = pmath.hypot(goal[0] - x, goal[1] - y)
             else:
                 path = Path(Header.at(t, "world"), ())
                 length = math.inf

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from youbot_logs.errors import InputError, LogError
+from youbot_logs.frames import polyline_length
 from youbot_logs.log.messages import (
     LaserScan,
     Log,
@@ -127,7 +128,7 @@ def events(src: Source, topic: str = "/events") -> pd.DataFrame:
 def _path_length(xy: np.ndarray[Any, Any]) -> float:
     if len(xy) < 2:
         return 0.0 if len(xy) == 1 else math.nan
-    return float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    return polyline_length(xy)
 
 
 def _num(v: object) -> float:

@@ -10,8 +10,8 @@ Numba notes: every function is compiled lazily with ``cache=True`` and always ca
 same argument types (C-contiguous float64 / int16 arrays, Python float / int / bool scalars), so
 there is exactly one specialization, compiled once per machine and then loaded from the cache.
 No ``fastmath``: the float operations run in IEEE order, exactly as in the pure-Python reference.
-The trigonometry sits in a loop that also branches per ray; it calls the scalar libm ``cos`` /
-``sin``, the functions Python's :mod:`math` calls.
+The trigonometry calls :func:`youbot_logs.pmath.sincos` (compiled through
+:mod:`youbot_logs._pmath_nb`), not libm, so the endpoints are the same bits on every CPU.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from typing import Any
 import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from youbot_logs import _pmath_nb as pmath
 
 F64 = NDArray[np.float64]
 
@@ -56,8 +58,9 @@ def _scan_endpoints_py(
         if not h:
             r = max_range
         th = yaw + angles[k]
-        ex = x + r * math.cos(th)
-        ey = y + r * math.sin(th)
+        s, c = pmath.sincos(th)
+        ex = x + r * c
+        ey = y + r * s
         g1x[j] = ((ex - ox) + half) * cpm
         g1y[j] = ((ey - oy) + half) * cpm
         hit[j] = h

@@ -54,7 +54,7 @@ from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
-from youbot_logs.mapping.levels import LOGODDS_SCALE, Levels, levels_for
+from youbot_logs.mapping.levels import Levels, levels_for, probability_table
 
 FREE: int = 0
 """Class of a cell with p < 0.5 (level < 0)."""
@@ -221,10 +221,12 @@ class OccupancyGrid:
     # -- views --------------------------------------------------------------------------------
 
     def probabilities(self) -> NDArray[np.float64]:
-        """``1 / (1 + exp(-level * LOGODDS_SCALE))`` per cell (0.5 exactly where level is 0)."""
-        out: NDArray[np.float64] = 1.0 / (
-            1.0 + np.exp(-self.logodds.astype(np.float64) * LOGODDS_SCALE)
-        )
+        """``1 / (1 + exp(-level * LOGODDS_SCALE))`` per cell (0.5 exactly where level is 0).
+
+        Looked up in :func:`~youbot_logs.mapping.levels.probability_table` (portable ``exp``,
+        the same bits on every CPU).
+        """
+        out: NDArray[np.float64] = probability_table()[self.logodds.astype(np.int32) + 32768]
         return out
 
     def classes(self) -> NDArray[np.int8]:

@@ -9,16 +9,20 @@ clamps to ``[level(p_min), level(p_max)]`` — after every single addition.
 
 from __future__ import annotations
 
-import math
+import functools
 from typing import NamedTuple
 
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import pmath
 from youbot_logs.config import MappingConfig
 from youbot_logs.errors import ConfigError
 
 
 def logit(p: float) -> float:
     """``log(p / (1 - p))``."""
-    return math.log(p / (1.0 - p))
+    return pmath.log(p / (1.0 - p))
 
 
 LOGODDS_SCALE: float = logit(0.999) / 32767.0
@@ -79,7 +83,20 @@ def levels_for(cfg: MappingConfig) -> Levels:
 
 def level_to_probability(level: float) -> float:
     """Probability of a cell at ``level`` (0 -> exactly 0.5)."""
-    return 1.0 / (1.0 + math.exp(-level * LOGODDS_SCALE))
+    return 1.0 / (1.0 + pmath.exp(-level * LOGODDS_SCALE))
+
+
+@functools.cache
+def probability_table() -> NDArray[np.float64]:
+    """:func:`level_to_probability` of every int16 level, indexed by ``level + 32768`` (read-only).
+
+    One portable ``exp`` per level, computed once per process; the map's probability view is a
+    lookup in it.
+    """
+    levels = np.arange(-32768, 32768, dtype=np.float64)
+    table = 1.0 / (1.0 + pmath.exp_array(-levels * LOGODDS_SCALE))
+    table.setflags(write=False)
+    return table
 
 
 __all__ = [
@@ -90,4 +107,5 @@ __all__ = [
     "levels_for",
     "logit",
     "logodds_level",
+    "probability_table",
 ]

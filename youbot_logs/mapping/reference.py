@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs import pmath
 from youbot_logs.config import MappingConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping.levels import Levels, levels_for
@@ -98,8 +99,9 @@ def scan_segments(
         hit = r <= max_range
         length = r if hit else max_range
         theta = yaw + angles[k]
-        ex = x + length * math.cos(theta)
-        ey = y + length * math.sin(theta)
+        s, c = pmath.sincos(theta)
+        ex = x + length * c
+        ey = y + length * s
         rays.append((((ex - ox) + half) * cpm, ((ey - oy) + half) * cpm, hit))
     return start, rays
 

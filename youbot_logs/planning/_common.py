@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs import frames, pmath
 from youbot_logs.config import RobotConfig
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec, gps_to_map, map_to_gps
@@ -117,7 +118,7 @@ def segment_free(
     if escape_m is not None:
         if not escape_m >= 0.0:
             raise InputError(f"escape_m must be >= 0, got {escape_m}")
-        length = float(np.hypot(*(pb - pa)))
+        length = pmath.hypot(float(pb[0] - pa[0]), float(pb[1] - pa[1]))
         escape_t = math.inf if length == 0.0 else escape_m / length
     return segment_free_grid(grid, to_grid_units(spec, pa), to_grid_units(spec, pb), escape_t)
 
@@ -149,7 +150,7 @@ def snap_to_free(free: BoolGrid, spec: GridSpec, p: F64, radius: float, name: st
     if cx.size:
         cells = np.stack([cx + x0, cy + y0], axis=1)
         centres = spec.cell_to_gps(cells)
-        d = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1])
+        d = pmath.hypot_array(centres[:, 0] - p[0], centres[:, 1] - p[1])
         k = int(np.argmin(d))
         if d[k] <= radius:
             return Snap(
@@ -160,9 +161,7 @@ def snap_to_free(free: BoolGrid, spec: GridSpec, p: F64, radius: float, name: st
 
 def polyline_length(points: F64) -> float:
     """Sum of the segment lengths of ``(K, 2)`` points."""
-    if points.shape[0] < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    return frames.polyline_length(points)
 
 
 def dedupe_consecutive(points: F64) -> F64:

@@ -19,6 +19,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from youbot_logs import _pmath_nb as pmath
+
 BoolGrid = NDArray[np.bool_]
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -177,7 +179,7 @@ def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) 
     gx = pos[goal, 0]
     gy = pos[goal, 1]
     g[start] = 0.0
-    heap = [(math.hypot(pos[start, 0] - gx, pos[start, 1] - gy), start)]
+    heap = [(pmath.hypot(pos[start, 0] - gx, pos[start, 1] - gy), start)]
     found = False
     while len(heap) > 0:
         _, cur = heapq.heappop(heap)
@@ -193,11 +195,11 @@ def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) 
             nb = indices[e]
             if closed[nb]:
                 continue
-            ng = g[cur] + math.hypot(pos[nb, 0] - cx, pos[nb, 1] - cy)
+            ng = g[cur] + pmath.hypot(pos[nb, 0] - cx, pos[nb, 1] - cy)
             if ng < g[nb]:
                 g[nb] = ng
                 parent[nb] = cur
-                heapq.heappush(heap, (ng + math.hypot(pos[nb, 0] - gx, pos[nb, 1] - gy), nb))
+                heapq.heappush(heap, (ng + pmath.hypot(pos[nb, 0] - gx, pos[nb, 1] - gy), nb))
     if not found:
         return np.zeros(0, dtype=np.int64)
     count = 1

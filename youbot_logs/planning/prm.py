@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from youbot_logs import pmath
 from youbot_logs.config import PlannerConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.planning._common import (
@@ -170,7 +171,7 @@ class _Roadmap:
         """The nearest node whose segment from ``p`` is free (ties to the lower index)."""
         if self.count == 0:
             return None
-        d = np.hypot(self.pts[:, 0] - p[0], self.pts[:, 1] - p[1])
+        d = pmath.hypot_array(self.pts[:, 0] - p[0], self.pts[:, 1] - p[1])
         k = first_visible(self.free, p, self.pts, np.argsort(d, kind="stable"))
         return None if k < 0 else k
 

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from youbot_logs import pmath
 from youbot_logs.sim.scenes import Box, Cylinder
 
 CYLINDER_SEGMENTS = 128
@@ -68,7 +69,8 @@ def cylinder_mesh(
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     n = segments
     a = np.arange(n, dtype=np.float64) * (2.0 * math.pi / n)
-    ring = np.stack([np.cos(a), np.sin(a)], axis=1)
+    sin_a, cos_a = pmath.sincos_array(a)
+    ring = np.stack([cos_a, sin_a], axis=1)
     i = np.arange(n)
     j = (i + 1) % n
     bottom_c, top_c = 2 * n, 2 * n + 1

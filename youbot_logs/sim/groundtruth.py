@@ -113,7 +113,8 @@ def _paint_disc(
     left, bottom = corner_x + xs * res, corner_y + ys * res
     dx = np.clip(cx, left, left + res) - cx
     dy = np.clip(cy, bottom, bottom + res) - cy
-    inside = dx[np.newaxis, :] ** 2 + dy[:, np.newaxis] ** 2 < (r - OVERLAP_EPS) ** 2
+    rr = r - OVERLAP_EPS  # r * r, not r ** 2: Python's float power calls the C library's pow
+    inside = dx[np.newaxis, :] ** 2 + dy[:, np.newaxis] ** 2 < rr * rr
     occ[iy0 : iy1 + 1, ix0 : ix1 + 1] |= inside
 
 

@@ -1,15 +1,16 @@
 """Kinematic youBot base: velocity limits, exact SE(2) integration, the TRS drive mapping.
 
-Pure Python floats (no numpy, no pybullet), so the same inputs give bit-identical poses in every
-process. Velocities are body-frame twists ``(forward, lateral, yaw_rate)`` in REP-103 axes
-(x forward, y left, yaw counter-clockwise), m/s and rad/s.
+Pure Python floats (no numpy, no pybullet) and :mod:`youbot_logs.pmath` for sin / cos, so the
+same inputs give bit-identical poses in every process, on every CPU. Velocities are body-frame
+twists ``(forward, lateral, yaw_rate)`` in REP-103 axes (x forward, y left, yaw
+counter-clockwise), m/s and rad/s.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from youbot_logs import pmath
 from youbot_logs.config import RobotConfig
 from youbot_logs.frames import wrap_angle
 
@@ -40,12 +41,12 @@ def limit_twist(command: Twist, current: Twist, robot: RobotConfig, dt: float) -
     changes by at most ``max_yaw_accel * dt``.
     """
     vf, vl, w = command
-    speed = math.hypot(vf, vl)
+    speed = pmath.hypot(vf, vl)
     if speed > robot.max_speed:
         scale = robot.max_speed / speed
         vf, vl = vf * scale, vl * scale
     df, dl = vf - current[0], vl - current[1]
-    dv = math.hypot(df, dl)
+    dv = pmath.hypot(df, dl)
     max_dv = robot.max_accel * dt
     if dv > max_dv:
         scale = max_dv / dv
@@ -66,10 +67,11 @@ def integrate(pose: Pose, twist: Twist, dt: float) -> Pose:
         bx = (vf - vl * th / 2.0) * dt
         by = (vl + vf * th / 2.0) * dt
     else:
-        s, c1 = math.sin(th), 1.0 - math.cos(th)
+        s, c = pmath.sincos(th)
+        c1 = 1.0 - c
         bx = (vf * s - vl * c1) / w
         by = (vf * c1 + vl * s) / w
-    c, s = math.cos(yaw), math.sin(yaw)
+    s, c = pmath.sincos(yaw)
     return (x + c * bx - s * by, y + s * bx + c * by, wrap_angle(yaw + th))
 
 

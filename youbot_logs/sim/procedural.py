@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from youbot_logs import pmath
 from youbot_logs.errors import SceneError
 from youbot_logs.frames import GridSpec
 from youbot_logs.rng import generator
@@ -269,7 +270,7 @@ def _near_start(aabb: tuple[float, float, float, float], start: Pose) -> bool:
     x, y = start[0], start[1]
     dx = max(aabb[0] - x, 0.0, x - aabb[2])
     dy = max(aabb[1] - y, 0.0, y - aabb[3])
-    return math.hypot(dx, dy) < START_CLEARANCE
+    return pmath.hypot(dx, dy) < START_CLEARANCE
 
 
 __all__ = ["MIN_ROOM", "OBSTACLE_MARGIN", "interior_grid", "is_connected", "random_scene"]

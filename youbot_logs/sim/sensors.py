@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from youbot_logs.config import GpsConfig, SensorConfig
 from youbot_logs.frames import wrap_angle
+from youbot_logs.rng import standard_normal
 
 F64 = NDArray[np.float64]
 
@@ -75,7 +76,7 @@ def range_noise(ranges: F64, range_m: float, rng: np.random.Generator) -> F64:
     Draws exactly one standard normal per ray (returns or not), so the generator advances the
     same way whatever the scene. Noisy ranges are clipped to ``[0, range_m]``; ``+inf`` stays.
     """
-    z = rng.standard_normal(ranges.size)
+    z = standard_normal(rng, ranges.size)
     hit = np.isfinite(ranges)
     r = np.where(hit, ranges, 0.0)
     sigma = np.where(r < 1.0, URG_SIGMA_NEAR, URG_SIGMA_FAR * r)
@@ -91,7 +92,7 @@ def gps_noise(
 
     Draws exactly three standard normals per reading.
     """
-    z = rng.standard_normal(3)
+    z = standard_normal(rng, 3)
     x = pose[0] + gps.noise_xy * float(z[0])
     y = pose[1] + gps.noise_xy * float(z[1])
     yaw = wrap_angle(pose[2] + gps.noise_yaw * float(z[2]))

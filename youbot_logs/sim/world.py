@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from youbot_logs import pmath
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.frames import wrap_angle, yaw_to_quaternion
@@ -113,8 +114,7 @@ class World:
         """Control periods elapsed (``drive`` calls); sim time is ``steps * dt``."""
         sensor = self.cfg.sensor
         self._angles = scan_angles(sensor)
-        self._cos = np.cos(self._angles)
-        self._sin = np.sin(self._angles)
+        self._sin, self._cos = pmath.sincos_array(self._angles)
         self._range = float(sensor.range_m)
         self._height = float(sensor.height_m)
         self._pose: Pose = (
@@ -235,7 +235,7 @@ class World:
         twist = limit_twist(command, self._twist, self.cfg.robot, self.dt)
         self.steps += 1
         start = self._pose
-        dist = math.hypot(twist[0], twist[1]) * self.dt
+        dist = pmath.hypot(twist[0], twist[1]) * self.dt
         turn = abs(twist[2]) * self.dt
         n = max(1, math.ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))
         pose = start
@@ -269,7 +269,7 @@ class World:
         x, y, yaw = self._pose
         n = self._angles.size
         r = self._range
-        c, s = math.cos(yaw), math.sin(yaw)
+        s, c = pmath.sincos(yaw)
         # Directions rotated by yaw from the precomputed cos / sin of the ray angles.
         dx = c * self._cos - s * self._sin
         dy = s * self._cos + c * self._sin
