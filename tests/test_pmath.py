@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import re
 import subprocess
@@ -209,13 +210,16 @@ def test_no_compiled_kernel_fuses_multiply_add(tmp_path: Path) -> None:
     them shows the check would see one."""
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("the machine-code check reads x86-64 assembly")
-    env = {"NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}  # fresh code: inspectable
+    # Fresh code (inspectable, not loaded from the cache), compiled for this very CPU: the host
+    # target is where LLVM could use FMA instructions at all.
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba-cache")
     proc = subprocess.run(
         [sys.executable, "-c", _ASM_SCRIPT, str(ROOT / "tests")],
         capture_output=True,
         text=True,
         timeout=600,
-        env={**__import__("os").environ, **env},
+        env=env,
         cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
