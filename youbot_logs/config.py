@@ -295,7 +295,7 @@ def from_flat(values: Mapping[str, Any], source: str = "config") -> Config:
     return Config().with_values(values, source=source)
 
 
-_CHOICES: dict[str, tuple[str, ...]] = {
+CHOICES: dict[str, tuple[str, ...]] = {
     "mapping.update": ("per_ray", "per_cell"),
     "explore.strategy": ("seed", "frontier"),
 }
@@ -303,7 +303,7 @@ _CHOICES: dict[str, tuple[str, ...]] = {
 
 def validate(cfg: Config) -> None:
     """Check ranges and choices; raise ConfigError naming the key."""
-    for key, choices in _CHOICES.items():
+    for key, choices in CHOICES.items():
         value = cfg.flat()[key]
         if value not in choices:
             raise ConfigError(
@@ -319,6 +319,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError(
             "mapping.p_min and mapping.p_max must satisfy 0.001 <= p_min < 0.5 < p_max <= 0.999"
         )
+    _check_mapping_order(m)
     positive = {
         "mapping.size_m": m.size_m,
         "mapping.cells_per_m": m.cells_per_m,
@@ -373,9 +374,83 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"explore.{key} = {getattr(e, key)} must not be negative")
     if cfg.sensor.fov_deg > 360.0:
         raise ConfigError("sensor.fov_deg must be at most 360")
+    _check_semantics(cfg)
     for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):
         if int(cfg.flat()[key]) < 0:
             raise ConfigError(f"{key} must not be negative")
+
+
+_LEVEL = math.log(0.999 / 0.001) / 32767
+"""One int16 log-odds level (youbot_logs.mapping.levels.LOGODDS_SCALE; kept here so that the
+configuration does not import the mapping)."""
+
+
+def _check_mapping_order(m: MappingConfig) -> None:
+    """``p_min < p_free < 0.5 < p_occ < p_max`` and ``p_min < p_end < p_max``: a traversed cell
+    must become more free, a hit more occupied, and every update must lie inside the saturation
+    limits. Each violation is one line saying what would happen."""
+    if not m.p_free < 0.5:
+        raise ConfigError(
+            f"mapping.p_free = {m.p_free} must lie below 0.5: a ray would make the cells it "
+            "crosses more occupied, so free space would read as occupied "
+            "(p_min < p_free < 0.5 < p_occ < p_max)"
+        )
+    if not m.p_occ > 0.5:
+        raise ConfigError(
+            f"mapping.p_occ = {m.p_occ} must lie above 0.5: a hit would make its cell more "
+            "free, so walls would never appear (p_min < p_free < 0.5 < p_occ < p_max)"
+        )
+    if not m.p_min < m.p_free:
+        raise ConfigError(
+            f"mapping.p_free = {m.p_free} must lie above mapping.p_min = {m.p_min} "
+            "(p_min < p_free < 0.5 < p_occ < p_max)"
+        )
+    if not m.p_occ < m.p_max:
+        raise ConfigError(
+            f"mapping.p_occ = {m.p_occ} must lie below mapping.p_max = {m.p_max} "
+            "(p_min < p_free < 0.5 < p_occ < p_max)"
+        )
+    if not m.p_min < m.p_end < m.p_max:
+        raise ConfigError(
+            f"mapping.p_end = {m.p_end} must lie between mapping.p_min = {m.p_min} and "
+            f"mapping.p_max = {m.p_max}"
+        )
+    for name in ("p_free", "p_occ"):
+        p = getattr(m, name)
+        if round(math.log(p / (1.0 - p)) / _LEVEL) == 0:
+            raise ConfigError(
+                f"mapping.{name} = {p} is so close to 0.5 that it rounds to 0 log-odds levels: "
+                "the map would never change"
+            )
+
+
+def _check_semantics(cfg: Config) -> None:
+    """Values each section needs to mean anything (one line each)."""
+    for key in ("gps.noise_xy", "gps.noise_yaw", "control.safety_margin", "sensor.height_m"):
+        value = cfg.flat()[key]
+        if isinstance(value, float) and value < 0:
+            raise ConfigError(f"{key} = {value} must not be negative")
+    for key in ("robot.length", "robot.width"):
+        value = cfg.flat()[key]
+        if isinstance(value, float) and not value > 0:
+            raise ConfigError(f"{key} = {value} must be positive")
+    if cfg.sensor.rays < 2:
+        raise ConfigError(f"sensor.rays = {cfg.sensor.rays} must be at least 2 (a fan of rays)")
+    if not 0.0 < cfg.explore.half_angle_deg <= 180.0:
+        raise ConfigError(
+            f"explore.half_angle_deg = {cfg.explore.half_angle_deg} must lie in (0, 180]"
+        )
+    cells = cfg.mapping.size_m * cfg.mapping.cells_per_m
+    if abs(cells - round(cells)) > 1e-9:
+        raise ConfigError(
+            f"mapping.size_m = {cfg.mapping.size_m} times mapping.cells_per_m = "
+            f"{cfg.mapping.cells_per_m} must be a whole number of cells (it is {cells:g})"
+        )
+    if cfg.robot.radius * cfg.mapping.cells_per_m * 2 >= cells:
+        raise ConfigError(
+            f"robot.radius = {cfg.robot.radius} inflates past the whole "
+            f"{cfg.mapping.size_m:g} m map"
+        )
 
 
 def _hints(cls: type) -> dict[str, type]:
@@ -440,6 +515,7 @@ def _suggest(word: str, candidates: Iterable[str], prefix: str = " (did you mean
 
 
 __all__ = [
+    "CHOICES",
     "Config",
     "ControlConfig",
     "ExploreConfig",
