@@ -20,9 +20,12 @@ from recorder.session import Progress as SessionProgress
 from recorder.session import Session, SessionSummary
 from youbot_logs import config as configmod
 from youbot_logs import stack
+from youbot_logs.cli import EXIT_INTERRUPTED
 from youbot_logs.commands import print_json
-from youbot_logs.errors import ConfigError, LogError
+from youbot_logs.errors import ConfigError
+from youbot_logs.outputs import Output, check_outputs
 from youbot_logs.sim.scenes import Scene, load_scene
+from youbot_logs.terminal import human_size, say
 
 
 def resolve_config(args: argparse.Namespace) -> configmod.Config:
@@ -55,10 +58,9 @@ def parse_start(text: str, scene: Scene | None = None) -> tuple[float, float, fl
 
 def run_record(args: argparse.Namespace) -> int:
     out = Path(args.output)
-    if out.exists() and not args.force:
-        raise LogError(f"{out}: already exists (use --force to overwrite)")
-    if not out.parent.exists():
-        raise LogError(f"{out}: directory {out.parent} does not exist")
+    # The log is written in place (not renamed into place): a killed recording stays on disk
+    # under its name, for `recover`.
+    check_outputs([Output(out)], force=args.force)
     cfg = resolve_config(args)
     scene: Scene = load_scene(args.scene)
     if args.start:
@@ -82,7 +84,7 @@ def run_record(args: argparse.Namespace) -> int:
         TextColumn("{task.fields[msgs]:>7,} msgs"),
         TextColumn("plans {task.fields[ok]}/{task.fields[failed]} ok/failed"),
         console=console,
-        disable=not show,
+        disable=not show or not console.is_terminal,
         transient=False,
     )
     task = bar.add_task("record", total=args.duration, sim=0.0, cov=0.0, msgs=0, ok=0, failed=0)
@@ -131,7 +133,8 @@ def run_record(args: argparse.Namespace) -> int:
     else:
         render_summary(summary, wall, Console())
     if summary.reason == "interrupted":
-        console.print(f"interrupted: {out} is finished and readable up to {summary.sim_time:.1f} s")
+        say(console, f"interrupted: {out} is finished and readable up to {summary.sim_time:.1f} s")
+        return EXIT_INTERRUPTED  # so that a shell loop of recordings stops too
     return 0
 
 
@@ -153,5 +156,5 @@ def render_summary(s: SessionSummary, wall: float, console: Console) -> None:
     t.add_row("plans ok / failed", f"{s.plans_ok} / {s.plans_failed}")
     t.add_row("scans", f"{s.scans:,}")
     t.add_row("messages", f"{s.messages:,}")
-    t.add_row("file size", f"{s.file_size / 1e6:.1f} MB")
+    t.add_row("file size", human_size(s.file_size))
     console.print(t)

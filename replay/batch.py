@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -23,9 +24,10 @@ from rich.table import Table
 from replay.engine import ReplayResult, summary_differs
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import config as configmod
-from youbot_logs.commands import print_json
+from youbot_logs.commands import damage_note, print_json
 from youbot_logs.errors import LogError, YoubotLogsError
 from youbot_logs.log.reader import LogReader
+from youbot_logs.terminal import say, warn
 
 Outcome = tuple[dict[str, Any], pd.DataFrame | None, pd.DataFrame | None]
 
@@ -39,7 +41,7 @@ def replay_progress(unit: str, console: Console, show: bool) -> Progress:
         TextColumn(unit),
         TimeElapsedColumn(),
         console=console,
-        disable=not show,
+        disable=not show or not console.is_terminal,
     )
 
 
@@ -60,9 +62,19 @@ def replay_one(path: str, config_file: str | None, overrides: list[str]) -> Outc
         with LogReader(p) as reader:
             inputs = open_inputs(reader, p, config_file, overrides)
             result = replay_log(reader, inputs)
+            damaged = reader.damaged
+            damage = reader.problem
     except YoubotLogsError as exc:
         return {"log": path, "error": str(exc)}, None, None
-    return log_summary(result, inputs, p), result.maps, result.plans
+    summary = log_summary(result, inputs, p)
+    summary["damaged"] = damaged
+    summary["damage"] = damage if damaged else None
+    return summary, result.maps, result.plans
+
+
+def _ignore_sigint() -> None:
+    """Worker processes leave Ctrl-C to the parent, which stops them (no traceback each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _outcomes(args: argparse.Namespace, logs: list[str]) -> Iterator[Outcome]:
@@ -70,10 +82,17 @@ def _outcomes(args: argparse.Namespace, logs: list[str]) -> Iterator[Outcome]:
         for log in logs:
             yield replay_one(log, args.config, args.overrides)
         return
-    with cf.ProcessPoolExecutor(max_workers=min(args.jobs, len(logs))) as pool:
+    pool = cf.ProcessPoolExecutor(max_workers=min(args.jobs, len(logs)), initializer=_ignore_sigint)
+    try:
         futures = [pool.submit(replay_one, log, args.config, args.overrides) for log in logs]
         for f in futures:
             yield f.result()
+    except KeyboardInterrupt:
+        for proc in list(getattr(pool, "_processes", {}).values()):  # no public way to stop them
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def run_replay_many(args: argparse.Namespace) -> int:
@@ -104,7 +123,14 @@ def run_replay_many(args: argparse.Namespace) -> int:
         for summary, m, p in _outcomes(args, logs):
             summaries.append(summary)
             if "error" in summary:
-                console.print(f"youbot-logs: {summary['error']}", soft_wrap=True, highlight=False)
+                say(console, f"youbot-logs: {summary['error']}")
+            elif summary["damaged"]:
+                warn(
+                    console,
+                    damage_note(
+                        Path(summary["log"]), summary["damage"], "replayed up to the damage"
+                    ),
+                )
             if m is not None and p is not None:
                 maps.append(m.assign(log=summary["log"]))
                 plans.append(p.assign(log=summary["log"]))
@@ -125,7 +151,7 @@ def run_replay_many(args: argparse.Namespace) -> int:
     else:
         render_many(out, Console())
         for x in out.get("metrics", []):
-            console.print(f"wrote {x}")
+            say(console, f"wrote {x}")
     if failed:
         return EXIT_ERROR
     if args.fail_on_diff and differ:
@@ -170,10 +196,20 @@ def render_many(out: dict[str, Any], console: Console) -> None:
             f"{_pct(s['coverage_logged'])}→{_pct(s['coverage_replayed'])}",
             f"{_pct(s['false_free_logged'])}→{_pct(s['false_free_replayed'])}",
         )
-    t.caption = (
-        f"{out['replayed']} replayed, {out['differ']} differ from their log, {out['failed']} failed"
-        " · cells Δ: most cells whose class changed at one instant; IoU: occupied cells at the"
-        " end; plans Δ: changed / compared; % logged→replayed, against the ground truth;"
-        " * damaged log, replayed as far as it could be read"
-    )
     console.print(t)
+    for line in many_footer(out):
+        say(console, line)
+
+
+def many_footer(out: dict[str, Any]) -> list[str]:
+    """The lines under the many-logs table (printed as lines, never folded into the table)."""
+    lines = [
+        f"{out['replayed']} replayed, {out['differ']} differ from their log, "
+        f"{out['failed']} failed",
+        "cells Δ: most cells whose class changed at one instant",
+        "IoU: occupied cells at the end; plans Δ: changed / compared",
+        "% logged→replayed, against the ground truth",
+    ]
+    if any(s.get("damaged") for s in out["logs"]):
+        lines.append("*: damaged log, replayed up to its first damage")
+    return lines

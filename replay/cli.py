@@ -20,10 +20,12 @@ from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import stack
 from youbot_logs.cli import EXIT_DIFF
-from youbot_logs.commands import print_json
+from youbot_logs.commands import damage_note, print_json
 from youbot_logs.errors import LogError
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.outputs import Output, check_outputs, staged
+from youbot_logs.terminal import human_size, say, warn
 
 
 class RerunReplaySink:
@@ -69,20 +71,38 @@ class RerunReplaySink:
         self.out.log_scalars(ro.METRICS, table["t"].to_numpy(dtype=np.float64), cols)
 
 
-def _open_sink(args: argparse.Namespace, console: Console) -> ro.RerunSink | None:
-    if args.rrd:
-        return ro.RerunSink.to_file(args.rrd, ro.replay_blueprint(), name=Path(args.log).stem)
+def _open_sink(args: argparse.Namespace, console: Console, rrd: Path | None) -> ro.RerunSink | None:
+    if rrd is not None:
+        return ro.RerunSink.to_file(rrd, ro.replay_blueprint(), name=Path(args.log).stem)
     if args.json:
         return None
     try:
         return ro.RerunSink.spawn(ro.replay_blueprint(), name=Path(args.log).stem)
     except ro.ViewerUnavailable as exc:
-        console.print(
-            f"[yellow]{exc}[/]; the summary follows: use --rrd OUT.rrd and open it with "
-            "`rerun OUT.rrd` where there is a display",
-            soft_wrap=True,
+        warn(
+            console,
+            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with `rerun OUT.rrd` "
+            "where there is a display",
         )
         return None
+
+
+def metrics_paths(target: Path) -> list[Path]:
+    """``--metrics OUT.parquet``: the per-instant table there, the per-plan one beside it
+    (``OUT_plans.parquet``); a LogError unless the name ends in .parquet or .csv."""
+    if target.suffix.lower() not in (".parquet", ".csv"):
+        raise LogError(f"--metrics {target}: the file name must end in .parquet or .csv")
+    return [target, target.with_name(f"{target.stem}_plans{target.suffix}")]
+
+
+def check_replay_outputs(args: argparse.Namespace) -> None:
+    """Every output of a replay checked before any log is opened (see youbot_logs.outputs)."""
+    outs: list[Output] = []
+    if args.rrd:
+        outs.append(Output(Path(args.rrd), "--rrd"))
+    if args.metrics:
+        outs.extend(Output(p, "--metrics") for p in metrics_paths(Path(args.metrics)))
+    check_outputs(outs, force=args.force, inputs=[Path(x) for x in args.logs])
 
 
 def write_metrics(result: ReplayResult, target: Path) -> list[Path]:
@@ -92,39 +112,40 @@ def write_metrics(result: ReplayResult, target: Path) -> list[Path]:
 
 
 def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[Path]:
-    """``maps`` at ``target`` (``.parquet`` or ``.csv``) and ``plans`` at ``NAME_plans.EXT``."""
-    suffix = target.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise LogError(f"--metrics {target}: the file name must end in .parquet or .csv")
-    plans_path = target.with_name(f"{target.stem}_plans{target.suffix}")
-    for df, path in ((maps, target), (plans, plans_path)):
-        try:
-            if suffix == ".parquet":
-                df.to_parquet(path, index=False)
-            else:
-                df.to_csv(path, index=False)
-        except OSError as exc:
-            raise LogError(f"{path}: cannot write metrics ({exc.strerror or exc})") from None
-    return [target, plans_path]
+    """``maps`` at ``target`` (``.parquet`` or ``.csv``) and ``plans`` at ``NAME_plans.EXT``,
+    each written beside its name and renamed into place (nothing partial on failure)."""
+    paths = metrics_paths(target)
+    csv = target.suffix.lower() == ".csv"
+    with staged(paths) as tmps:
+        for df, tmp in zip((maps, plans), tmps, strict=True):
+            try:
+                if csv:
+                    df.to_csv(tmp, index=False)
+                else:
+                    df.to_parquet(tmp, index=False)
+            except OSError as exc:
+                raise LogError(f"{tmp}: cannot write metrics ({exc.strerror or exc})") from None
+    return paths
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    check_replay_outputs(args)
     if len(args.logs) > 1:
         from replay.batch import run_replay_many
 
         return run_replay_many(args)
     args.log = args.logs[0]
     path = Path(args.log)
+    rrd = Path(args.rrd) if args.rrd else None
     console = Console(stderr=True)
-    with LogReader(path) as reader:
-        inputs = open_inputs(reader, path, args.config, args.overrides)
-        _print_changes(inputs, console, quiet=args.json)
-        if inputs.damaged:
-            console.print(
-                f"[yellow]{path}: damaged ({inputs.damage}); replaying what can be read[/]"
-            )
-        sink = _open_sink(args, console)
-        show = not (args.quiet or args.json)
+    reader = LogReader(path)
+    inputs = open_inputs(reader, path, args.config, args.overrides)
+    _print_changes(inputs, console, quiet=args.json)
+    if inputs.damaged:
+        warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
+    show = not (args.quiet or args.json)
+    with staged([rrd] if rrd is not None else [], keep_on_interrupt=True) as tmps:
+        sink = _open_sink(args, console, tmps[0] if tmps else None)
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
             stack.warm_up(inputs.cfg)
         bar = replay_progress("scans", console, show)
@@ -138,32 +159,38 @@ def run_replay(args: argparse.Namespace) -> int:
                     progress=(lambda n: bar.update(task, completed=n)) if show else None,
                 )
         except KeyboardInterrupt:
-            if args.rrd:
-                console.print(f"{args.rrd}: closed with the replay up to the interruption")
+            if rrd is not None:
+                say(console, f"{rrd}: closed with the replay up to the interruption")
             raise
         finally:
             if sink is not None:
                 sink.close()
+    damaged = reader.damaged
+    if damaged and not inputs.damaged:
+        warn(console, damage_note(path, reader.problem, "replayed up to the damage"))
     summary = log_summary(result, inputs, path)
-    if args.rrd:
-        summary["rrd"] = str(args.rrd)
+    summary["damaged"] = damaged
+    summary["damage"] = reader.problem if damaged else None
+    if rrd is not None:
+        summary["rrd"] = str(rrd)
     if args.metrics:
         summary["metrics"] = [str(p) for p in write_metrics(result, Path(args.metrics))]
     if args.json:
         print_json(summary)
     else:
         render_summary(summary, Console())
-        if inputs.damaged:
-            console.print(
+        if damaged:
+            say(
+                console,
                 f"replayed {result.scans:,} scans (sim time 0 to {result.sim_time_s:.1f} s) of a "
-                f"damaged log; the rest of the file is unreadable; {result.unresolved} logged map "
-                "states or plans whose scans were lost were skipped"
+                f"damaged log, up to its first damage; {result.unresolved} logged map states or "
+                "plans whose scans were lost were skipped",
             )
-        if args.rrd:
-            size = Path(args.rrd).stat().st_size / 1e6
-            console.print(f"wrote {args.rrd} ({size:.1f} MB): open it with `rerun {args.rrd}`")
+        if rrd is not None:
+            size = human_size(rrd.stat().st_size)
+            say(console, f"wrote {rrd} ({size}): open it with `rerun {rrd}`")
         for m in summary.get("metrics", []):
-            console.print(f"wrote {m}")
+            say(console, f"wrote {m}")
     if args.fail_on_diff and result.differs:
         return EXIT_DIFF
     return 0
@@ -174,11 +201,11 @@ def _print_changes(inputs: ReplayInputs, console: Console, quiet: bool) -> None:
         return
     changes = inputs.logged.diff(inputs.cfg)
     if not changes:
-        console.print("configuration: as logged (every difference must be zero)")
+        say(console, "configuration: as logged (every difference must be zero)")
         return
     for key, old, new in changes:
-        note = "" if replayed_key(key) else " [yellow](not re-run by a replay: no effect)[/]"
-        console.print(f"{key}: {old!r} → {new!r}{note}")
+        note = "" if replayed_key(key) else " (not re-run by a replay: no effect)"
+        say(console, f"{key}: {old!r} → {new!r}{note}", style=None if not note else "yellow")
 
 
 def _fmt(v: Any) -> str:

@@ -137,7 +137,7 @@ class ReplayEngine:
             self._start = (pose[0], pose[1])
             self._resolve()
         self.pose = pose
-        self._last_t = t_ns * 1e-9
+        self._last_t = t_ns / 1e9
 
     def on_scan(self, t_ns: int, ranges: F64, angles: F64, max_range: float) -> None:
         """A logged ``/scan``: inserted at the latest logged pose."""
@@ -215,7 +215,7 @@ class ReplayEngine:
             diff = metrics.diff_classes(logged_cls, rep_cls)
             max_dp = metrics.max_abs_dp(logged_p, rep.probabilities())
         row: dict[str, Any] = {
-            "t": t_ns * 1e-9,
+            "t": t_ns / 1e9,
             "scans": self.scans,
             "cells_changed": 0 if identical else metrics.cells_changed(logged_cls, rep_cls),
             "occupied_iou": 1.0 if identical else metrics.occupied_iou(logged_cls, rep_cls),
@@ -261,7 +261,7 @@ class ReplayEngine:
         same = ok == result.ok and np.array_equal(logged_wp, rep_wp)
         self._plan_rows.append(
             {
-                "t": t_ns * 1e-9,
+                "t": t_ns / 1e9,
                 "counter": req.counter,
                 "scans": req.scans,
                 "ok_logged": ok,

@@ -84,7 +84,9 @@ def replay_log(
 ) -> ReplayResult:
     """Feed every needed message of ``reader`` to a fresh engine, in log-time order."""
     engine = ReplayEngine(inputs.cfg, inputs.logged, inputs.scene, sink=sink, progress=progress)
-    for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS):
+    # A replay stops at the first damaged chunk: past a gap in the scans the replayed map could
+    # never be compared with the logged one again.
+    for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS, on_damage="stop"):
         try:
             if topic == "/scan":
                 assert isinstance(rec, msg.LaserScan)

@@ -3,16 +3,11 @@ events, and coverage / command series)."""
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import numpy as np
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+from rich.progress import Progress
 
 from replay import rerun_out as ro
 from youbot_logs import stack
-from youbot_logs.errors import LogError
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
@@ -79,31 +74,3 @@ def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None
     if progress is not None and task is not None:
         progress.update(task, completed=total)
     return n
-
-
-def run_view(args: argparse.Namespace) -> int:
-    path = Path(args.log)
-    console = Console(stderr=True)
-    with LogReader(path) as reader:
-        if reader.damaged:
-            console.print(
-                f"[yellow]{path}: damaged ({reader.problem}); showing what can be read[/]"
-            )
-        if args.rrd:
-            out = ro.RerunSink.to_file(args.rrd, ro.view_blueprint(), name=path.stem)
-        else:
-            try:
-                out = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
-            except ro.ViewerUnavailable as exc:
-                raise LogError(
-                    f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
-                    "there is a display"
-                ) from None
-        bar = Progress(
-            TextColumn("[bold]converting[/]"), BarColumn(), MofNCompleteColumn(), console=console
-        )
-        with out, bar:
-            n = log_to_rerun(reader, out, bar)
-    if args.rrd:
-        Console().print(f"wrote {args.rrd} ({n:,} messages); open it with `rerun {args.rrd}`")
-    return 0

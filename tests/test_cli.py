@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import resource
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -176,12 +178,25 @@ def test_export_of_a_truncated_log_says_so_and_exports_what_it_can(
     pd.testing.assert_frame_equal(part, full.iloc[: len(part)].reset_index(drop=True))
 
 
-@pytest.mark.skipif(not Path("/dev/full").is_char_device(), reason="needs /dev/full")
-def test_a_full_disk_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["record", "-o", "/dev/full", "--force", "--duration", "2", "--quiet"])
-    err = capsys.readouterr().err.strip()
-    assert rc == 1
-    assert err.splitlines() == ["youbot-logs: /dev/full: cannot write (No space left on device)"]
+def _limit_file_size() -> None:
+    """In the child: files may not grow past 200 kB, and writing past that is an error
+    (EFBIG) rather than a SIGXFSZ that kills the process: a full disk, without one."""
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
+def test_a_full_disk_is_one_line(tmp_path: Path) -> None:
+    out = tmp_path / "full.mcap"
+    run = subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", "record", "-o", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        preexec_fn=_limit_file_size,
+        timeout=120,
+    )
+    assert run.returncode == 1, run.stderr
+    assert run.stderr.splitlines() == [f"youbot-logs: {out}: cannot write (File too large)"]
 
 
 def test_recover_never_replaces_what_is_not_a_regular_file(

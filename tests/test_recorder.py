@@ -220,7 +220,7 @@ def test_sigint_leaves_a_finished_file(tmp_path: Path) -> None:
     _wait_for_chunks(out, 400_000)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
+    assert proc.returncode == -signal.SIGINT, err  # 130 in a shell, which then stops its loop
     with LogReader(out) as r:
         assert r.summary.indexed and not r.damaged
         events = [m for _, _, m in r.iter_messages(["/events"])]
@@ -238,7 +238,7 @@ def test_sigkill_then_recover(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         assert r.damaged
     fixed = tmp_path / "fixed.mcap"
     rc, report = run_json(["recover", str(out), "-o", str(fixed), "--json"], capsys)
-    assert rc == 0
+    assert rc == 3 and report["lost"]  # the open chunk of a killed writer is lost
     assert report["messages_kept"] > 1000
     with LogReader(fixed) as r:
         assert r.summary.indexed and not r.damaged

@@ -8,11 +8,14 @@ exit code 1; ``--debug`` shows the traceback instead. Subcommands import their h
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import textwrap
 from collections.abc import Sequence
 
 from youbot_logs import __version__
+from youbot_logs import config as configmod
 from youbot_logs.errors import YoubotLogsError
 
 EXIT_OK = 0
@@ -20,6 +23,8 @@ EXIT_ERROR = 1
 EXIT_USAGE = 2
 EXIT_DIFF = 3
 """``replay --fail-on-diff``: the replay differs from the log."""
+EXIT_LOST = 3
+"""``recover``: something was (or may have been) lost."""
 EXIT_INTERRUPTED = 130
 
 _EPILOG = """\
@@ -30,8 +35,21 @@ typical loop:
   rerun cell.rrd                                  # logged | replayed | diff side by side
 
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
-            3 replay --fail-on-diff found a difference, 130 interrupted
+            3 replay --fail-on-diff found a difference / recover lost something,
+            130 interrupted (Ctrl-C: a shell loop stops too)
 """
+
+_FORCE_HELP = "replace an existing output file"
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
@@ -80,7 +98,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="house",
         help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan) or random:N",
     )
-    rec.add_argument("--strategy", default=None, help="exploration strategy (default: seed)")
+    rec.add_argument(
+        "--strategy",
+        default=None,
+        choices=configmod.CHOICES["explore.strategy"],
+        help="exploration strategy: seed (the TRS project's, default) or frontier",
+    )
     rec.add_argument(
         "--duration", type=float, default=300.0, metavar="S", help="sim seconds (default 300)"
     )
@@ -93,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
     rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")
-    rec.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    rec.add_argument("--force", action="store_true", help=_FORCE_HELP)
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_config_args(rec)
@@ -114,7 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
             "  youbot-logs replay s.mcap --set mapping.update=per_cell --rrd cell.rrd\n"
             "  youbot-logs replay s.mcap --set mapping.p_free=0.4 --metrics pfree.parquet\n"
             "  youbot-logs replay logs/*.mcap --set planner.nodes=200 --jobs 2\n\n"
-            f"exit codes: 0 ok, 1 error, {EXIT_DIFF} --fail-on-diff found a difference"
+            "A damaged log is replayed up to its first damage, and says so.\n"
+            f"exit codes: 0 ok, 1 error, {EXIT_DIFF} --fail-on-diff found a difference, "
+            f"{EXIT_INTERRUPTED} interrupted"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -126,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_config_args(rep)
     rep.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording with a blueprint")
+    rep.add_argument("--force", action="store_true", help="replace existing --rrd / --metrics")
     rep.add_argument(
         "--metrics", metavar="OUT.parquet|OUT.csv", help="write the per-instant and per-plan tables"
     )
@@ -138,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
     rep.add_argument(
         "--jobs",
-        type=int,
+        type=_positive_int,
         default=1,
         metavar="N",
         help="with several logs: replay N at a time in worker processes (default 1)",
@@ -147,28 +173,84 @@ def build_parser() -> argparse.ArgumentParser:
     view = sub.add_parser(
         "view",
         help="show a log in Rerun (map over time, scans, pose, goal, plan, roadmap, events)",
+        description=textwrap.fill(
+            "Convert a log itself (no replay) into a Rerun recording: the logged map over time, "
+            "scans in the world frame, the robot pose, goal, plans, PRM roadmap, events and the "
+            "command series. Opens a viewer, or writes an .rrd with --rrd.",
+            78,
+        ),
     )
     view.add_argument("log", metavar="FILE.mcap")
     view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
+    view.add_argument("--force", action="store_true", help=_FORCE_HELP)
 
-    info = sub.add_parser("info", help="summarize a log: topics, rates, duration, session result")
+    info = sub.add_parser(
+        "info",
+        help="summarize a log: topics, rates, duration, session result",
+        description=textwrap.fill(
+            "Topics with types, counts and rates, duration, scene, strategy, seed and the "
+            "session result. Every chunk is decompressed and checked against the summary "
+            "first (like `mcap doctor`); on a damaged file: what is readable, what was lost, "
+            "by topic and time.",
+            78,
+        ),
+    )
     info.add_argument("log", metavar="FILE.mcap")
     info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.add_argument(
+        "--quick",
+        action="store_true",
+        help="trust a summary that checks out on its own (no chunk is decompressed)",
+    )
 
-    exp = sub.add_parser("export", help="export a log's tables (poses, commands, events, ...)")
+    exp = sub.add_parser(
+        "export",
+        help="export a log's tables (poses, commands, events, ...)",
+        description=textwrap.fill(
+            "Write the pandas tables poses, commands, events, plans, scans and maps of a log as "
+            "DIR/<table>.parquet or .csv (DIR is created in an existing folder). A damaged log "
+            "is exported as far as it can be read, and says so.",
+            78,
+        ),
+    )
     exp.add_argument("log", metavar="FILE.mcap")
-    exp.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory")
-    exp.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+    exp.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    exp.add_argument(
+        "--format",
+        choices=("parquet", "csv"),
+        default="parquet",
+        help="table file format (default parquet)",
+    )
+    exp.add_argument("--force", action="store_true", help="replace existing table files")
 
     recov = sub.add_parser(
-        "recover", help="salvage every complete chunk of a truncated or killed recording"
+        "recover",
+        help="salvage everything readable of a damaged, truncated or killed recording",
+        description=textwrap.fill(
+            "Rewrite every intact chunk, metadata record and attachment of a damaged file into "
+            "a valid, indexed MCAP file (messages in log-time order), stepping over damaged "
+            "stretches, and report what was kept and what was lost, by topic and time range.",
+            78,
+        ),
+        epilog=f"exit codes: 0 nothing lost, 1 error, {EXIT_LOST} something was lost",
     )
     recov.add_argument("log", metavar="IN.mcap")
-    recov.add_argument("-o", "--output", required=True, metavar="OUT.mcap")
-    recov.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    recov.add_argument(
+        "-o", "--output", required=True, metavar="OUT.mcap", help="the salvaged log to write"
+    )
+    recov.add_argument("--force", action="store_true", help=_FORCE_HELP)
     recov.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
-    cfg = sub.add_parser("config", help="print the default (or a log's) configuration as TOML")
+    cfg = sub.add_parser(
+        "config",
+        help="print the default (or a log's) configuration as TOML",
+        description=textwrap.fill(
+            "Print every configuration key with its value as TOML: the defaults, or the "
+            "configuration a log was recorded with, then --config and --set (checked the way "
+            "record and replay check them).",
+            78,
+        ),
+    )
     cfg.add_argument("log", nargs="?", metavar="FILE.mcap", help="print this log's configuration")
     _add_config_args(cfg)
     return parser
@@ -185,7 +267,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         return run_replay(args)
     if cmd == "view":
-        from replay.view import run_view
+        from replay.view_cli import run_view
 
         return run_view(args)
     if cmd in ("info", "export", "recover"):
@@ -222,5 +304,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+def run() -> None:
+    """The console script: :func:`main`, and after an interruption the process ends by SIGINT
+    (status 130 in the shell) so that a shell loop around it stops as well."""
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGINT)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

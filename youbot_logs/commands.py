@@ -13,6 +13,8 @@ from rich.console import Console
 
 from youbot_logs import config as configmod
 from youbot_logs.errors import LogError
+from youbot_logs.outputs import Output, check_output_folder, check_outputs
+from youbot_logs.terminal import say, warn
 
 
 def json_safe(value: Any) -> Any:
@@ -46,11 +48,20 @@ def require(path: Path, topics: tuple[str, ...]) -> None:
         reader.require_topics(topics)
 
 
+def damage_note(path: Path, damage: str | None, doing: str) -> str:
+    """The one-line warning every command prints when it reads a damaged file."""
+    return f"{path}: damaged ({damage or 'incomplete file'}); {doing}"
+
+
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.log.info import info, render_info
+    from youbot_logs.log.reader import LogReader
 
-    require(Path(args.log), SESSION_TOPICS)
-    d = info(Path(args.log))
+    reader = LogReader(Path(args.log))
+    if not args.quick:
+        reader.verify()
+    reader.require_topics(SESSION_TOPICS)
+    d = info(reader, quick=True)  # verified above (or trusted with --quick)
     if args.json:
         print_json(d)
     else:
@@ -60,20 +71,22 @@ def run_info(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     from youbot_logs.log.reader import LogReader
-    from youbot_logs.log.tables import export
+    from youbot_logs.log.tables import TABLES, export
 
-    src = Path(args.log)
-    with LogReader(src) as reader:
-        reader.require_topics(EXPORT_TOPICS)
-        damage = reader.problem if reader.damaged else None
-    if damage is not None:
-        Console(stderr=True).print(
-            f"[yellow]{src}: damaged ({damage}); exporting what can be read[/]"
-        )
-    written = export(src, Path(args.output), fmt=args.format)
+    src, out = Path(args.log), Path(args.output)
+    check_output_folder(out, [out / f"{n}.{args.format}" for n in TABLES], force=args.force)
+    err = Console(stderr=True)
+    reader = LogReader(src)
+    reader.require_topics(EXPORT_TOPICS)
+    warned = reader.damaged
+    if warned:
+        warn(err, damage_note(src, reader.problem, "exporting what can be read"))
+    written = export(reader, out, fmt=args.format, force=args.force)
+    if reader.damaged and not warned:
+        warn(err, damage_note(src, reader.problem, "the tables hold what could be read"))
     console = Console()
     for path in written:
-        console.print(f"wrote {path}")
+        say(console, f"wrote {path}")
     return 0
 
 
@@ -81,17 +94,15 @@ def run_recover(args: argparse.Namespace) -> int:
     from youbot_logs.log.recover import recover
 
     src, dst = Path(args.log), Path(args.output)
-    if dst.exists() and not args.force:
-        raise LogError(f"{dst}: already exists (use --force to overwrite)")
-    report = recover(src, dst)
-    if report.messages_kept == 0:
-        dst.unlink(missing_ok=True)
-        raise LogError(f"{src}: no complete chunk with messages to salvage")
+    check_outputs([Output(dst)], force=args.force, inputs=[src])
+    report = recover(src, dst, require_messages=True)
     if args.json:
         print_json(report.as_dict())
     else:
         report.render(Console())
-    return 0
+    from youbot_logs.cli import EXIT_LOST
+
+    return EXIT_LOST if report.lost else 0
 
 
 def run_config(args: argparse.Namespace) -> int:

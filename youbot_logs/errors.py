@@ -25,3 +25,7 @@ class LogError(YoubotLogsError):
 
 class InputError(YoubotLogsError):
     """Bad input data handed to an algorithm (e.g. a NaN in a scan)."""
+
+
+class OutputError(YoubotLogsError):
+    """An output path a command may not write (exists without --force, missing folder, ...)."""

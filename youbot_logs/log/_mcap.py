@@ -359,6 +359,15 @@ def parse_header(body: bytes | memoryview) -> Header:
     return Header(profile=c.string("profile"), library=c.string("library"))
 
 
+def header_slack(body: bytes | memoryview) -> int:
+    """Bytes of a Header body after its two strings (a writer of this MCAP version leaves none:
+    more means a corrupt string length)."""
+    c = Cursor(body)
+    c.string("profile")
+    c.string("library")
+    return c.left
+
+
 def parse_footer(body: bytes | memoryview) -> Footer:
     c = Cursor(body)
     return Footer(summary_start=c.u64(), summary_offset_start=c.u64(), summary_crc=c.u32())
@@ -400,6 +409,8 @@ def parse_message_index(body: bytes | memoryview) -> MessageIndex:
         raise Corrupt(f"message index entries are {n} bytes, not a whole number of pairs")
     c._need(n, "message index entries")
     entries = list(struct.iter_unpack("<QQ", c.take(n)))
+    if c.left:
+        raise Corrupt(f"{c.left} bytes after its entries (a corrupt length)")
     return MessageIndex(channel_id=cid, records=entries)
 
 
@@ -513,6 +524,7 @@ __all__ = [
     "Cursor",
     "chunk_items",
     "decompress",
+    "header_slack",
     "implied_length",
     "message_head",
     "opname",

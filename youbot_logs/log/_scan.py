@@ -52,7 +52,7 @@ _WEAK: Final = frozenset((_MESSAGE, _MESSAGE_INDEX, _DATA_END, _SCHEMA, _CHANNEL
 """Records with no CRC of their own: a resync candidate must be followed by a plausible one."""
 _AFTER_DATA: Final = m.SUMMARY_OPCODES | {_FOOTER}
 
-_TWO_U64: Final = struct.Struct("<QQ")
+_KEY: Final = struct.Struct("<QQQI")
 _CANDIDATE = np.zeros(256, dtype=bool)
 _CANDIDATE[sorted(m.DATA_OPCODES)] = True
 _MIN = np.zeros(256, dtype=np.uint64)
@@ -71,6 +71,8 @@ class ChunkRef:
     end_ns: int
     channels: dict[int, tuple[int, int, int]]
     """Channel id -> (messages, first, last log time)."""
+    key: tuple[int, int, int, int] = (0, 0, 0, 0)
+    """The header's (start, end, uncompressed size, CRC): what a broken copy would show."""
 
     @property
     def messages(self) -> int:
@@ -110,6 +112,8 @@ class Region:
     """Opcode of the record that started there, when its head was readable."""
     chunk_times: tuple[int, int] | None = None
     """``(start, end)`` log times from the header of a chunk that was there, when readable."""
+    chunk_key: tuple[int, int, int, int] | None = None
+    """That header's (start, end, uncompressed size, CRC)."""
     lost: dict[int, tuple[int, int, int]] = field(default_factory=dict)
     """Channel id -> (messages, first, last log time), from the message indexes that followed."""
 
@@ -159,9 +163,11 @@ class _Parsed:
 class _Failure:
     reason: str
     opcode: int | None = None
-    skip_to: int | None = None
-    """End of a record whose extent is trusted although its contents are corrupt."""
+    extent: int | None = None
+    """End of a chunk or attachment whose fields are consistent although its contents are
+    corrupt: the records inside it are its own, not to be resynchronised on."""
     chunk_times: tuple[int, int] | None = None
+    chunk_key: tuple[int, int, int, int] | None = None
 
 
 @dataclass
@@ -239,11 +245,10 @@ class _Surveyor:
                     break
                 continue
             if self.region is None:
-                self.region = Region(pos, pos, got.reason, got.opcode, got.chunk_times)
-            if got.skip_to is not None:
-                pos = got.skip_to
-                continue
-            nxt = self.resync(pos + 1)
+                self.region = Region(
+                    pos, pos, got.reason, got.opcode, got.chunk_times, got.chunk_key
+                )
+            nxt = self.resync(pos + 1, got.extent)
             if nxt is None:
                 pos = self.limit
                 break
@@ -336,17 +341,19 @@ class _Surveyor:
             failure = _Failure(f"{name} record at byte {pos} is too short ({length} bytes)", opcode)
             return self.repair(pos, opcode, length, room) or failure
         if length > room:
-            times = None
+            times = key = None
             if opcode == _CHUNK:
-                prefix = self.read_at(pos + 9, 16)
-                if len(prefix) == 16:
-                    a, b = _TWO_U64.unpack(prefix)
+                prefix = self.read_at(pos + 9, _KEY.size)
+                if len(prefix) == _KEY.size:
+                    a, b, size, crc = _KEY.unpack(prefix)
                     times = (int(a), int(b)) if a <= b else None
+                    key = (int(a), int(b), int(size), int(crc))
             failure = _Failure(
                 f"{name} record at byte {pos} ({length} bytes) runs past the end of the "
                 f"{'file' if self.limit == self.size else 'data section'} ({self.limit} bytes)",
                 opcode,
                 chunk_times=times,
+                chunk_key=key,
             )
             return self.repair(pos, opcode, length, room) or failure
         body = self.read_at(pos + 9, length)
@@ -361,10 +368,16 @@ class _Surveyor:
                 pass
             else:
                 failure.chunk_times = (ch.start_ns, ch.end_ns)
+                failure.chunk_key = (
+                    ch.start_ns,
+                    ch.end_ns,
+                    ch.uncompressed_size,
+                    ch.uncompressed_crc,
+                )
                 if ch.body_length == length:
-                    failure.skip_to = pos + 9 + length  # the extent is sound, the contents not
+                    failure.extent = pos + 9 + length  # the extent is sound, the contents not
         elif opcode == _ATTACHMENT and m.implied_length(opcode, body) == length:
-            failure.skip_to = pos + 9 + length
+            failure.extent = pos + 9 + length
         else:
             retyped = self.retype(pos, opcode, length)
             if retyped is not None:
@@ -475,7 +488,8 @@ class _Surveyor:
                 f"chunk at byte {pos}: its header times ({head.start_ns}-{head.end_ns} ns) "
                 f"disagree with its messages ({first}-{last} ns); the messages' are used"
             )
-        ref = ChunkRef(pos, end - pos, first, last, per)
+        twin = (head.start_ns, head.end_ns, head.uncompressed_size, head.uncompressed_crc)
+        ref = ChunkRef(pos, end - pos, first, last, per, twin)
         return _Parsed(_CHUNK, pos, end, _ChunkScan(ref, schemas, channels), key=key, note=note)
 
     # -- resynchronising -------------------------------------------------------------------
@@ -494,9 +508,16 @@ class _Surveyor:
         room = (self.size if opcode == _DATA_END else self.limit) - pos - 9
         return bool(m.MIN_BODY.get(op, 0) <= length <= room)
 
-    def resync(self, start: int) -> int | None:
-        """The first position at or after ``start`` where a valid record starts."""
+    def resync(self, start: int, extent: int | None = None) -> int | None:
+        """The first position at or after ``start`` where a valid record starts. Before
+        ``extent`` (inside a corrupt chunk whose fields are sound) only a record with a CRC of
+        its own counts: a chunk or attachment that was copied there (a duplicated range), not the
+        corrupt chunk's own inner records."""
         for c in self.candidates(start):
+            if extent is not None and c < extent:
+                op = self.read_at(c, 1)
+                if not op or op[0] not in (_CHUNK, _ATTACHMENT):
+                    continue
             got = self.examine(c)
             if not isinstance(got, _Parsed):
                 continue

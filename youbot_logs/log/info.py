@@ -10,8 +10,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
 from youbot_logs.log.messages import Log
 from youbot_logs.log.reader import LogReader
+from youbot_logs.terminal import human_size, say
 
 SESSION_METADATA = "youbot_logs"
 """Name of the metadata record with the format version, versions, scene, strategy and seed."""
@@ -20,7 +22,7 @@ SESSION_END = "session_end"
 
 
 def _seconds(ns: int | None) -> float | None:
-    return None if ns is None else ns * 1e-9
+    return None if ns is None else ns / 1e9
 
 
 def _maybe_int(v: str | None) -> int | str | None:
@@ -32,28 +34,36 @@ def _maybe_int(v: str | None) -> int | str | None:
         return v
 
 
-def info(path: str | os.PathLike[str]) -> dict[str, Any]:
+def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> dict[str, Any]:
     """Summary of a log as plain JSON-serializable data.
 
-    Keys: ``path, file_bytes, profile, library, indexed, damaged, damage, readable`` (bytes,
-    lost_bytes, chunks, messages), ``start_s, end_s, duration_s, message_count, chunk_count``,
-    ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene, strategy, seed,
-    format_version`` (from the ``youbot_logs`` metadata record), ``metadata`` and
+    Unless ``quick``, every chunk is decompressed and checked (CRC, records) against the summary
+    first, like ``mcap doctor``: the figures are what the file really holds, and a chunk that
+    fails is reported as damage. ``quick`` trusts a summary section that checks out on its own
+    (its CRC, statistics and chunk headers).
+
+    Keys: ``path, file_bytes, profile, library, indexed, verified, damaged, damage, readable``
+    (bytes, lost_bytes, chunks, messages), ``losses`` (offset, length, reason, start_ns, end_ns,
+    messages, topics), ``lost_records``, ``start_s, end_s, duration_s, message_count,
+    chunk_count``, ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene,
+    strategy, seed, format_version`` (from the ``youbot_logs`` metadata record), ``metadata`` and
     ``attachments`` (names), ``session`` (details of the last ``session_end`` event, or None)
     and ``session_end_s``.
     """
-    reader = LogReader(path)
-    s = reader.summary
+    reader = path if isinstance(path, LogReader) else LogReader(path)
+    if not quick:
+        reader.verify()
     meta = reader.metadata()
     session_meta = meta.get(SESSION_METADATA, {})
     session: dict[str, Any] | None = None
     session_end_s: float | None = None
-    events = s.topics.get("/events")
+    events = reader.summary.topics.get("/events")
     if events is not None and events.count:
         for _, t, rec in reader.iter_messages(["/events"]):
             if isinstance(rec, Log) and rec.name == SESSION_END:
                 session = rec.details()
-                session_end_s = t * 1e-9
+                session_end_s = t / 1e9
+    s = reader.summary  # after reading: includes anything found damaged on the way
     topics = [
         {
             "topic": ti.topic,
@@ -71,6 +81,7 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
         "profile": s.profile,
         "library": s.library,
         "indexed": s.indexed,
+        "verified": s.verified,
         "damaged": s.damaged,
         "damage": s.damage,
         "readable": {
@@ -79,6 +90,8 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
             "chunks": s.chunk_count,
             "messages": s.message_count,
         },
+        "losses": [x.as_dict() for x in s.losses],
+        "lost_records": list(s.lost_records),
         "start_s": _seconds(s.start_ns),
         "end_s": _seconds(s.end_ns),
         "duration_s": s.duration_s,
@@ -98,15 +111,6 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 def _fmt(v: float | None, spec: str) -> str:
     return "-" if v is None else format(v, spec)
-
-
-def _size(n: int) -> str:
-    value = float(n)
-    for unit in ("B", "KiB", "MiB", "GiB"):
-        if value < 1024 or unit == "GiB":
-            return f"{value:.0f} {unit}" if unit == "B" else f"{value:.1f} {unit}"
-        value /= 1024
-    return f"{n} B"  # pragma: no cover
 
 
 def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
@@ -142,15 +146,8 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
         table.add_row(*r)
     caption = [
         f"{d['message_count']} messages, {d['chunk_count']} chunks, "
-        f"{d['duration_s']:.3f} s, {_size(d['file_bytes'])}"
+        f"{d['duration_s']:.3f} s, {human_size(d['file_bytes'])}"
     ]
-    if d["damaged"]:
-        r = d["readable"]
-        caption.append(
-            f"[bold red]DAMAGED[/]: {d['damage']}; readable {r['bytes']} bytes "
-            f"({r['chunks']} chunks, {r['messages']} messages), {r['lost_bytes']} bytes lost "
-            "- run `youbot-logs recover`"
-        )
     if d.get("session") is not None:
         res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d["session"].items()))
         caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
@@ -158,10 +155,48 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
         caption.append("no session_end event")
     if d["attachments"]:
         caption.append(f"attachments: {', '.join(d['attachments'])}")
-    table.caption = "\n".join(caption)
+    table.caption = escape("\n".join(caption))
     if console is not None:
         console.print(table)
+        for line in damage_lines(d):
+            say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
     return table
+
+
+def damage_lines(d: dict[str, Any]) -> list[str]:
+    """What :func:`render_info` prints below the table of a damaged file: one line each (never
+    folded into the table's width)."""
+    if not d["damaged"]:
+        return []
+    r = d["readable"]
+    lines = [
+        f"DAMAGED: {d['damage']}",
+        f"readable: {r['bytes']} of {d['file_bytes']} bytes ({r['chunks']} chunks, "
+        f"{r['messages']} messages); {r['lost_bytes']} bytes lost",
+    ]
+    for topic, tl in by_topic(_losses(d)).items():
+        n = "?" if tl.messages is None else str(tl.messages)
+        lines.append(f"lost {topic}: {n} messages, {', '.join(span_text(x) for x in tl.spans)}")
+    lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
+    lines.append("salvage it with `youbot-logs recover`")
+    return lines
+
+
+def _losses(d: dict[str, Any]) -> list[Loss]:
+    return [
+        Loss(
+            x["offset"],
+            x["length"],
+            x["reason"],
+            x["start_ns"],
+            x["end_ns"],
+            tuple(
+                TopicLoss(t["topic"], t["messages"], t["start_ns"], t["end_ns"])
+                for t in x["topics"]
+            ),
+        )
+        for x in d.get("losses", [])
+    ]
 
 
 def _brief(v: Any) -> str:
@@ -176,4 +211,4 @@ def print_info(d: dict[str, Any], console: Console | None = None) -> None:
     render_info(d, console or Console())
 
 
-__all__ = ["SESSION_END", "SESSION_METADATA", "info", "print_info", "render_info"]
+__all__ = ["SESSION_END", "SESSION_METADATA", "damage_lines", "info", "print_info", "render_info"]

@@ -251,10 +251,14 @@ class LogReader:
                 return None
             body = f.read(length)
         try:
-            return m.parse_header(body)
+            header = m.parse_header(body)
+            slack = m.header_slack(body)
         except Corrupt as exc:
             self._notes.append(f"the Header record is corrupt ({exc})")
             return None
+        if slack:
+            self._notes.append(f"the Header record has {slack} bytes after its strings (corrupt?)")
+        return header
 
     def _open_index(self) -> tuple[Summary | None, str | None, Summary | None]:
         """(the trusted summary, why it is not trusted, what the summary section says at all)."""
@@ -337,6 +341,7 @@ class LogReader:
             return self.summary
         exact: dict[int, tuple[int, int, int]] = {}
         mismatch: str | None = None
+        bad_indexes: list[int] = []
         with open(self.path, "rb") as f:
             for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
                 try:
@@ -354,6 +359,14 @@ class LogReader:
                 for cid, (n, a, b) in per.items():
                     n0, a0, b0 = exact.get(cid, (0, a, b))
                     exact[cid] = (n0 + n, min(a0, a), max(b0, b))
+                if ci.message_index_offsets and _index_entries(f, ci, self.size) != per:
+                    bad_indexes.append(ci.chunk_start_offset)
+        if bad_indexes:
+            more = f" and {len(bad_indexes) - 1} more" if len(bad_indexes) > 1 else ""
+            self._notes.append(
+                f"the message indexes of the chunk at byte {bad_indexes[0]}{more} are corrupt "
+                "(they only speed up reading: nothing is lost)"
+            )
         stats = s.statistics
         assert stats is not None
         counts = {cid: n for cid, (n, _, _) in exact.items()}
@@ -472,7 +485,7 @@ class LogReader:
                 first_ns=a,
                 last_ns=b,
             )
-        losses = self._survey_losses(lay, channels, per)
+        losses, harmless = self._survey_losses(lay, channels, per)
         metadata = tuple(dict.fromkeys(md.name for md in lay.metadata))
         attachments = tuple(dict.fromkeys(a.name for a in lay.attachments))
         lost_records: list[str] = []
@@ -489,6 +502,7 @@ class LogReader:
         if lay.header_problem is not None and self._header is not None:
             parts.append(lay.header_problem)
         parts.extend(lay.notes)
+        parts.extend(harmless)
         parts.extend(x.reason for x in losses)
         parts.extend(f"{r} is lost" for r in lost_records)
         damaged = bool(parts) or not lay.data_end
@@ -524,11 +538,20 @@ class LogReader:
         lay: Layout,
         channels: Mapping[int, Channel],
         per: Mapping[int, tuple[int, int, int]],
-    ) -> tuple[Loss, ...]:
+    ) -> tuple[tuple[Loss, ...], list[str]]:
+        """What each damaged stretch cost, and the stretches that cost nothing."""
         out: list[Loss] = []
+        harmless: list[str] = []
         claimed_index = self._claimed.chunk_indexes if self._claimed is not None else []
         claimed_trusted = self._claimed is not None and self._summary_problem is None
+        kept = {c.key: c.offset for c in lay.chunks}
         for r in lay.regions:
+            if r.chunk_key is not None and r.chunk_key in kept:
+                harmless.append(
+                    f"{r.reason} (a broken copy of the chunk at byte {kept[r.chunk_key]}, "
+                    "which is kept)"
+                )
+                continue
             lo, hi = _neighbour_times(lay, r)
             topics = self._region_topics(r, channels, claimed_index if claimed_trusted else [])
             if topics:
@@ -542,7 +565,8 @@ class LogReader:
                 start, end = r.chunk_times
             else:
                 start, end = lo, hi
-            if not topics and not _may_hold_data(r):
+            if not topics and not _may_hold_data(r, lay.size):
+                harmless.append(f"{r.reason} (a message index: nothing lost)")
                 continue
             out.append(Loss(r.offset, r.end - r.offset, r.reason, start, end, tuple(topics)))
         orphans = {
@@ -571,7 +595,7 @@ class LogReader:
                     None,
                 )
             )
-        return tuple(out)
+        return tuple(out), harmless
 
     def _region_topics(
         self, r: Region, channels: Mapping[int, Channel], index: list[ChunkIndex]
@@ -648,12 +672,12 @@ class LogReader:
                 for a in sorted(self._index.attachment_indexes, key=lambda x: x.offset)
             ]
         attachments: list[Attachment] = []
+        surveyed = self._index is None
         with open(self.path, "rb") as f:
             for name, offset, length in refs:
                 try:
-                    attachments.append(
-                        m.parse_attachment(_record_body(f, offset, length, _ATTACHMENT))
-                    )
+                    body = _record_body(f, offset, length, _ATTACHMENT, surveyed=surveyed)
+                    attachments.append(m.parse_attachment(body))
                 except Corrupt as exc:
                     self._bad_records[f"attachment {name!r}"] = str(exc)
         return metadata, attachments
@@ -875,9 +899,10 @@ def _max(a: int | None, b: int | None) -> int | None:
     return b if a is None else a if b is None else max(a, b)
 
 
-def _may_hold_data(r: Region) -> bool:
-    """Whether a damaged stretch may have held messages (a lone message index does not)."""
-    return r.opcode not in (_MESSAGE_INDEX, _DATA_END)
+def _may_hold_data(r: Region, size: int) -> bool:
+    """Whether a damaged stretch may have held messages: a lone message index does not, unless
+    the file ends in it (a cut: what followed is gone)."""
+    return r.end >= size or r.opcode not in (_MESSAGE_INDEX, _DATA_END)
 
 
 def _neighbour_times(lay: Layout, r: Region) -> tuple[int, int | None]:
@@ -942,12 +967,17 @@ def _overlapping(chunks: list[ChunkIndex]) -> bool:
     return any(b.message_start_time < a.message_end_time for a, b in pairwise(chunks))
 
 
-def _record_body(f: IO[bytes], offset: int, length: int, opcode: int) -> bytes:
-    """The body of the record of ``length`` bytes (whole record) at ``offset``."""
+def _record_body(
+    f: IO[bytes], offset: int, length: int, opcode: int, *, surveyed: bool = False
+) -> bytes:
+    """The body of the record of ``length`` bytes (whole record) at ``offset`` (a ``surveyed``
+    one may have had its opcode or length field repaired by the survey)."""
     f.seek(offset)
     rec = f.read(length)
     if len(rec) != length or length < 9:
         raise Corrupt(f"only {len(rec)} of its {length} bytes are in the file")
+    if surveyed:
+        return rec[9:]
     op, n = m.HEAD.unpack_from(rec)
     if op != opcode:
         raise Corrupt(f"byte {offset} holds {m.opname(op)}, not {m.opname(opcode)}")

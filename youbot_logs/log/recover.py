@@ -174,9 +174,12 @@ def recover(
     *,
     chunk_size: int = LogConfig.chunk_size,
     chunk_max_s: float = LogConfig.chunk_max_s,
+    require_messages: bool = False,
 ) -> RecoverReport:
     """Rewrite everything readable of ``in_path`` into a valid indexed MCAP at ``out_path``
-    (written beside it as ``OUT.partial`` and renamed when complete)."""
+    (written beside it as ``OUT.partial`` and renamed when complete). With
+    ``require_messages``, a file with no readable message is a LogError and ``out_path`` is left
+    as it was."""
     src, dst = Path(in_path), Path(out_path)
     reader = LogReader(src)  # missing / empty / not MCAP -> LogError
     if _same(src, dst):
@@ -214,6 +217,8 @@ def recover(
             per_topic[raw.topic] = per_topic.get(raw.topic, 0) + 1
             last_time = raw.log_time_ns if last_time is None else max(last_time, raw.log_time_ns)
         writer.close()
+        if require_messages and not per_topic:
+            raise LogError(f"{src}: no complete chunk with messages to salvage")
         os.replace(tmp, dst)
     except BaseException:
         with contextlib.suppress(LogError):

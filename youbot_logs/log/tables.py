@@ -7,6 +7,7 @@ returns an empty frame with the same columns when the topics are absent.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -32,6 +33,7 @@ from youbot_logs.log.messages import (
 )
 from youbot_logs.log.messages import Path as PathRecord
 from youbot_logs.log.reader import LogReader
+from youbot_logs.outputs import check_output_folder, staged
 
 Source = LogReader | str | os.PathLike[str]
 
@@ -60,7 +62,8 @@ def _reader(src: Source) -> LogReader:
 
 
 def _sec(ns: int) -> float:
-    return ns * 1e-9
+    """Seconds, correctly rounded (``300_000_000`` is ``0.3``, not ``0.30000000000000004``)."""
+    return ns / 1e9
 
 
 def poses(src: Source, topic: str = "/pose") -> pd.DataFrame:
@@ -283,33 +286,47 @@ def export(
     out_dir: str | os.PathLike[str],
     fmt: str = "parquet",
     tables: Iterable[str] | None = None,
+    *,
+    force: bool = False,
 ) -> list[Path]:
-    """Write the tables of a log to ``out_dir/<table>.<fmt>``; returns the written files."""
+    """Write the tables of a log to ``out_dir/<table>.<fmt>``; returns the written files.
+
+    The output rules of :mod:`youbot_logs.outputs`: ``out_dir`` is created if missing (its parent
+    must exist), an existing table file is replaced only with ``force``, every table is written
+    beside its name and renamed into place once all are written, and on any failure nothing new
+    is left behind (not even ``out_dir``)."""
     if fmt not in ("parquet", "csv"):
         raise InputError(f"export format {fmt!r} is not one of parquet, csv")
     names = list(TABLES) if tables is None else list(tables)
     unknown = [n for n in names if n not in TABLES]
     if unknown:
         raise InputError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(TABLES)}")
-    reader = _reader(path)
     out = Path(out_dir)
+    targets = [out / f"{name}.{fmt}" for name in names]
+    check_output_folder(out, targets, force=force)
+    reader = _reader(path)
+    created = not out.exists()
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out.mkdir(exist_ok=True)
     except OSError as exc:
-        raise LogError(f"{out}: cannot create output directory ({exc.strerror or exc})") from None
-    written: list[Path] = []
-    for name in names:
-        df = TABLES[name](reader)
-        target = out / f"{name}.{fmt}"
-        try:
-            if fmt == "parquet":
-                df.to_parquet(target, index=False)
-            else:
-                df.to_csv(target, index=False)
-        except OSError as exc:
-            raise LogError(f"{target}: cannot write ({exc.strerror or exc})") from None
-        written.append(target)
-    return written
+        raise LogError(f"{out}: cannot create output folder ({exc.strerror or exc})") from None
+    try:
+        with staged(targets) as tmps:
+            for name, tmp in zip(names, tmps, strict=True):
+                df = TABLES[name](reader)
+                try:
+                    if fmt == "parquet":
+                        df.to_parquet(tmp, index=False)
+                    else:
+                        df.to_csv(tmp, index=False)
+                except OSError as exc:
+                    raise LogError(f"{tmp}: cannot write ({exc.strerror or exc})") from None
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
+    return targets
 
 
 __all__ = [

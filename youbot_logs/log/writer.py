@@ -6,7 +6,9 @@ flushed to the file at once, so a recorder killed with SIGKILL loses only its op
 ``chunk_max_s`` of sim time (plus one step). The chunk boundaries are managed here, not by mcap's
 size trigger (the underlying ``mcap.writer.Writer`` gets an unreachable ``chunk_size``), and a
 chunk is closed with ``Writer.flush()`` (public since mcap 1.6; older versions fall back to the
-private ``__finalize_chunk``, guarded by a test).
+private ``__finalize_chunk``, guarded by a test). The schemas and channels a chunk introduced are
+repeated as records of their own right after it, so that one damaged chunk never makes the
+messages of the later ones undecodable.
 
 Output is deterministic: the same calls give the same bytes (attachment ``create_time`` is the
 log time, never the wall clock).
@@ -116,6 +118,8 @@ class LogWriter:
         self._channels: dict[str, int] = {}
         self._channel_types: dict[str, str] = {}
         self._sequence: dict[int, int] = {}
+        self._definitions: list[McapSchema | McapChannel] = []
+        """Schemas and channels registered in the open chunk (repeated after it)."""
         self._chunk_bytes = 0
         self._chunk_messages = 0
         self._chunk_start = 0
@@ -254,26 +258,26 @@ class LogWriter:
                 name=d.schema_name, encoding=d.schema_encoding, data=d.schema_data
             )
             self._schemas[key] = schema_id
-            self._chunk_bytes += _record_size(
-                McapSchema(
-                    id=schema_id, name=d.schema_name, encoding=d.schema_encoding, data=d.schema_data
-                )
+            schema = McapSchema(
+                id=schema_id, name=d.schema_name, encoding=d.schema_encoding, data=d.schema_data
             )
+            self._chunk_bytes += _record_size(schema)
+            self._definitions.append(schema)
         channel_id = self._mcap.register_channel(
             topic=topic,
             message_encoding=d.message_encoding,
             schema_id=schema_id,
             metadata=d.metadata,
         )
-        self._chunk_bytes += _record_size(
-            McapChannel(
-                id=channel_id,
-                topic=topic,
-                message_encoding=d.message_encoding,
-                schema_id=schema_id,
-                metadata=d.metadata,
-            )
+        channel = McapChannel(
+            id=channel_id,
+            topic=topic,
+            message_encoding=d.message_encoding,
+            schema_id=schema_id,
+            metadata=d.metadata,
         )
+        self._chunk_bytes += _record_size(channel)
+        self._definitions.append(channel)
         self._channels[topic] = channel_id
         self._channel_types[topic] = d.schema_name
         return channel_id
@@ -290,10 +294,24 @@ class LogWriter:
         with self._io():
             if self._chunk_messages:
                 close_chunk(self._mcap)
+                self._write_definitions()
                 self.chunks_written += 1
                 self._chunk_bytes = 0
                 self._chunk_messages = 0
             self._file.flush()
+
+    def _write_definitions(self) -> None:
+        """Repeat the schemas and channels first used in the chunk just written as records of
+        their own after it: if that chunk is ever damaged, the messages of later chunks can still
+        be decoded (mcap keeps them only inside the chunk and in the summary, which a cut file
+        lacks)."""
+        if not self._definitions:
+            return
+        rb = RecordBuilder()
+        for record in self._definitions:
+            record.write(rb)
+        self._file.write(rb.end())  # type: ignore[no-untyped-call]
+        self._definitions.clear()
 
     def flush(self) -> None:
         """Close the open chunk now and flush the file."""

@@ -1,0 +1,77 @@
+"""``youbot-logs view``: options -> :func:`replay.view.log_to_rerun` -> a viewer or an ``.rrd``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+from replay import rerun_out as ro
+from replay.view import VIEW_TOPICS, log_to_rerun
+from youbot_logs.commands import damage_note
+from youbot_logs.errors import LogError
+from youbot_logs.log.reader import LogReader
+from youbot_logs.outputs import Output, check_outputs, staged
+from youbot_logs.terminal import human_size, say, warn
+
+
+def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
+    """The log's topics with messages that ``view`` shows, and those it leaves out."""
+    have = [t for t, i in reader.summary.topics.items() if i.count]
+    return [t for t in have if t in VIEW_TOPICS], [t for t in have if t not in VIEW_TOPICS]
+
+
+def run_view(args: argparse.Namespace) -> int:
+    path = Path(args.log)
+    rrd = Path(args.rrd) if args.rrd else None
+    if rrd is not None:
+        check_outputs([Output(rrd, "--rrd")], force=args.force, inputs=[path])
+    console = Console(stderr=True)
+    reader = LogReader(path)
+    reader.require_topics(("/pose", "/scan"))
+    warned = reader.damaged
+    if warned:
+        warn(console, damage_note(path, reader.problem, "showing what can be read"))
+    bar = Progress(
+        TextColumn("[bold]converting[/]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        console=console,
+        disable=not console.is_terminal,  # a bar is for a person at a terminal, not a log file
+    )
+    if rrd is not None:
+        with (
+            staged([rrd], keep_on_interrupt=True) as (tmp,),
+            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem) as out,
+            bar,
+        ):
+            n = log_to_rerun(reader, out, bar)
+    else:
+        try:
+            sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
+        except ro.ViewerUnavailable as exc:
+            raise LogError(
+                f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
+                "there is a display"
+            ) from None
+        with sink as out, bar:
+            n = log_to_rerun(reader, out, bar)
+    if reader.damaged and not warned:
+        warn(console, damage_note(path, reader.problem, "what could be read is shown"))
+    shown, left_out = shown_topics(reader)
+    skipped = f"; not shown: {', '.join(left_out)}" if left_out else ""
+    if rrd is not None:
+        size = human_size(rrd.stat().st_size)
+        say(
+            Console(),
+            f"wrote {rrd} ({size}, {n:,} messages of {', '.join(shown)}{skipped}); "
+            f"open it with `rerun {rrd}`",
+        )
+    else:
+        say(console, f"sent {n:,} messages of {', '.join(shown)}{skipped}")
+    return 0
+
+
+__all__ = ["run_view", "shown_topics"]

@@ -1,0 +1,139 @@
+"""One rule set for the files every command writes.
+
+- An output is checked before any work starts (:func:`check_outputs`).
+- An existing file is replaced only with ``--force``; anything else that exists under that name
+  (a folder, a device, a pipe) is never replaced.
+- The folder an output goes in must exist: it is never created (a typo in a path is an error, not
+  a new folder). ``export -o DIR`` creates ``DIR`` itself, not its parent.
+- An output is never one of the command's inputs, even with ``--force``.
+- A file is written beside its final name (``NAME.partial``) and renamed into place when
+  complete (:func:`staged`); on failure the partial file is removed, so nothing half-written is
+  left behind. ``record`` is the one exception: it writes its log in place, because a killed
+  recording is meant to be salvaged with ``recover``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from youbot_logs.errors import OutputError
+
+PARTIAL_SUFFIX = ".partial"
+
+
+@dataclass(frozen=True)
+class Output:
+    """A file a command will write, and the option that named it (for the messages)."""
+
+    path: Path
+    option: str = "-o"
+
+
+def partial(path: Path) -> Path:
+    """Where ``path`` is written before it is renamed into place."""
+    return path.with_name(path.name + PARTIAL_SUFFIX)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def check_folder(folder: Path, what: str) -> None:
+    """The folder an output goes in: it must exist and be a writable folder."""
+    if not folder.exists():
+        raise OutputError(f"{what}: folder {folder} does not exist (create it first)")
+    if not folder.is_dir():
+        raise OutputError(f"{what}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{what}: cannot write in folder {folder} (permission denied)")
+
+
+def check_outputs(outputs: Sequence[Output], *, force: bool, inputs: Sequence[Path] = ()) -> None:
+    """Raise :class:`OutputError` (one line naming the path) unless every output may be
+    written: see the module docstring."""
+    seen: list[Path] = []
+    for out in outputs:
+        p = out.path
+        if any(_same_file(p, q) for q in seen):
+            raise OutputError(f"{p}: named twice as an output; choose distinct names")
+        seen.append(p)
+        for src in inputs:
+            if _same_file(p, src):
+                raise OutputError(f"{p}: is an input of this command; choose another output")
+        check_folder(p.parent if str(p.parent) else Path("."), str(p))
+        if p.exists() or p.is_symlink():
+            if not p.is_file():
+                raise OutputError(f"{p}: exists and is not a regular file; choose another output")
+            if not force:
+                raise OutputError(f"{p}: already exists (use --force to replace it)")
+
+
+def check_output_folder(folder: Path, files: Sequence[Path], *, force: bool) -> None:
+    """An output folder (``export -o DIR``): ``DIR`` may exist (as a folder) or is created in an
+    existing parent; the ``files`` that will be written in it follow :func:`check_outputs`."""
+    if folder.exists():
+        if not folder.is_dir():
+            raise OutputError(f"{folder}: exists and is not a folder; choose another output")
+    else:
+        check_folder(folder.parent if str(folder.parent) else Path("."), str(folder))
+    for f in files:
+        if f.exists() or f.is_symlink():
+            if not f.is_file():
+                raise OutputError(f"{f}: exists and is not a regular file; choose another output")
+            if not force:
+                raise OutputError(f"{f}: already exists (use --force to replace it)")
+
+
+@contextlib.contextmanager
+def staged(paths: Sequence[Path], *, keep_on_interrupt: bool = False) -> Iterator[list[Path]]:
+    """Yield the partial names of ``paths``; when the block succeeds, rename each into place;
+    when it fails, remove them (nothing half-written stays behind). With ``keep_on_interrupt``
+    a Ctrl-C still renames what was written (an ``.rrd`` closed with the replay so far)."""
+    tmps = [partial(p) for p in paths]
+    try:
+        yield tmps
+    except KeyboardInterrupt:
+        if keep_on_interrupt:
+            _commit(paths, tmps)
+        else:
+            _discard(tmps)
+        raise
+    except BaseException:
+        _discard(tmps)
+        raise
+    _commit(paths, tmps)
+
+
+def _commit(paths: Sequence[Path], tmps: Sequence[Path]) -> None:
+    try:
+        for p, t in zip(paths, tmps, strict=True):
+            if t.exists():
+                os.replace(t, p)
+    except OSError as exc:
+        _discard(tmps)
+        raise OutputError(f"{p}: cannot write ({exc.strerror or exc})") from None
+
+
+def _discard(tmps: Sequence[Path]) -> None:
+    for t in tmps:
+        with contextlib.suppress(OSError):
+            t.unlink()
+
+
+__all__ = [
+    "PARTIAL_SUFFIX",
+    "Output",
+    "OutputError",
+    "check_folder",
+    "check_output_folder",
+    "check_outputs",
+    "partial",
+    "staged",
+]
