@@ -18,6 +18,7 @@ from replay import rerun_out as ro
 from replay.batch import log_summary, replay_progress
 from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
+from replay.serve import keep_serving, serving
 from youbot_logs import stack
 from youbot_logs.cli import EXIT_DIFF
 from youbot_logs.commands import damage_note, print_json
@@ -71,9 +72,15 @@ class RerunReplaySink:
         self.out.log_scalars(ro.METRICS, table["t"].to_numpy(dtype=np.float64), cols)
 
 
-def _open_sink(args: argparse.Namespace, console: Console, rrd: Path | None) -> ro.RerunSink | None:
+def _open_sink(
+    args: argparse.Namespace, console: Console, rrd: Path | None, viewer: ro.WebViewer | None
+) -> ro.RerunSink | None:
     if rrd is not None:
-        return ro.RerunSink.to_file(rrd, ro.replay_blueprint(), name=Path(args.log).stem)
+        return ro.RerunSink.to_file(
+            rrd, ro.replay_blueprint(), name=Path(args.log).stem, serve=viewer
+        )
+    if viewer is not None:
+        return ro.RerunSink.serve(ro.replay_blueprint(), viewer, name=Path(args.log).stem)
     if args.json:
         return None
     try:
@@ -130,10 +137,20 @@ def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[
 
 def run_replay(args: argparse.Namespace) -> int:
     check_replay_outputs(args)
+    if getattr(args, "serve", False) and len(args.logs) > 1:
+        raise LogError("--serve shows one replay: give one log")
     if len(args.logs) > 1:
         from replay.batch import run_replay_many
 
         return run_replay_many(args)
+    console = Console(stderr=True)
+    with serving(args, console) as viewer:
+        code = _replay_one(args, viewer)
+        keep_serving(viewer, console)
+    return code
+
+
+def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     args.log = args.logs[0]
     path = Path(args.log)
     rrd = Path(args.rrd) if args.rrd else None
@@ -145,7 +162,7 @@ def run_replay(args: argparse.Namespace) -> int:
         warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
     show = not (args.quiet or args.json)
     with staged([rrd] if rrd is not None else [], keep_on_interrupt=True) as tmps:
-        sink = _open_sink(args, console, tmps[0] if tmps else None)
+        sink = _open_sink(args, console, tmps[0] if tmps else None, viewer)
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
             stack.warm_up(inputs.cfg)
         bar = replay_progress("scans", console, show)

@@ -51,9 +51,14 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
+import socket
+import subprocess
 import sys
+import time
+import urllib.parse
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -61,16 +66,48 @@ from typing import Any, Final, Self
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 from numpy.typing import ArrayLike, NDArray
 
+from replay import palette
+from replay.blueprints import (
+    COUNT_SERIES,
+    KEY_LABEL_OFFSET,
+    BlueprintSpec,
+    Framed,
+    Seen,
+    key_positions,
+    replay_blueprint,
+    view_blueprint,
+)
+from replay.entities import (
+    APPLICATION_ID,
+    DIFF,
+    DIFF_KEY,
+    EVENTS,
+    GOAL,
+    LOGGED_MAP,
+    LOGGED_PLAN,
+    LOGGED_PRM,
+    METRICS,
+    REPLAYED_MAP,
+    REPLAYED_PLAN,
+    REPLAYED_PRM,
+    ROBOT,
+    SCAN,
+    TIMELINE,
+    WORLD,
+)
+from replay.events import event_line, parse_details
+from replay.palette import Rgba
 from youbot_logs import metrics, pmath
 from youbot_logs.errors import YoubotLogsError
 
 __all__ = [
     "APPLICATION_ID",
+    "COUNT_SERIES",
     "DIFF",
     "DIFF_CLASSES",
+    "DIFF_KEY",
     "EVENTS",
     "GOAL",
     "LOGGED_COLOR",
@@ -86,56 +123,35 @@ __all__ = [
     "SCAN",
     "TIMELINE",
     "WORLD",
+    "BlueprintSpec",
+    "Framed",
     "RerunOutputError",
     "RerunSink",
     "RrdSummary",
+    "Seen",
     "ViewerUnavailable",
+    "WebViewer",
     "event_level",
     "replay_blueprint",
+    "rrd_blueprint",
     "rrd_entity_counts",
     "rrd_has_blueprint",
     "rrd_summary",
     "view_blueprint",
 ]
 
-APPLICATION_ID: Final = "youbot-logs"
-TIMELINE: Final = "sim_time"
 BATCH_ROWS: Final = 100
 """Scan and pose rows per ``send_columns`` call (10 s of sim time at the Hokuyo's 10 Hz)."""
 
-WORLD: Final = "world"
-LOGGED_MAP: Final = "world/logged/map"
-REPLAYED_MAP: Final = "world/replayed/map"
-DIFF: Final = "world/diff"
-SCAN: Final = "world/scan"
-ROBOT: Final = "world/robot"
-GOAL: Final = "world/goal"
-LOGGED_PLAN: Final = "world/logged/plan"
-REPLAYED_PLAN: Final = "world/replayed/plan"
-LOGGED_PRM: Final = "world/logged/prm"
-REPLAYED_PRM: Final = "world/replayed/prm"
-METRICS: Final = "metrics"
-EVENTS: Final = "events"
+LOGGED_COLOR: Final[Rgba] = palette.LOGGED_PATH
+REPLAYED_COLOR: Final[Rgba] = palette.REPLAYED_PATH
+SCAN_COLOR: Final[Rgba] = palette.SCAN
+ROBOT_COLOR: Final[Rgba] = palette.ROBOT
+GOAL_COLOR: Final[Rgba] = palette.GOAL
+UNKNOWN_COLOR: Final[Rgba] = palette.UNKNOWN
 
-Rgba = tuple[int, int, int, int]
-
-LOGGED_COLOR: Final[Rgba] = (255, 150, 30, 255)
-REPLAYED_COLOR: Final[Rgba] = (40, 170, 255, 255)
-SCAN_COLOR: Final[Rgba] = (230, 40, 200, 255)
-ROBOT_COLOR: Final[Rgba] = (120, 60, 220, 255)
-GOAL_COLOR: Final[Rgba] = (60, 220, 90, 255)
-UNKNOWN_COLOR: Final[Rgba] = (112, 137, 134, 255)  # RViz "map" colour scheme for unknown
-
-_DIFF_COLOURS: Final[Mapping[int, Rgba]] = {
-    metrics.DIFF_SAME: (0, 0, 0, 0),  # fully transparent: the map below shows through
-    metrics.DIFF_FREE_TO_OCC: (230, 30, 30, 255),
-    metrics.DIFF_OCC_TO_FREE: (30, 200, 60, 255),
-    metrics.DIFF_UNKNOWN_TO_OCC: (255, 140, 0, 255),
-    metrics.DIFF_UNKNOWN_TO_FREE: (60, 160, 255, 255),
-    metrics.DIFF_KNOWN_TO_UNKNOWN: (255, 220, 0, 255),
-}
 DIFF_CLASSES: Final[Mapping[int, tuple[str, Rgba]]] = {
-    cid: (label, _DIFF_COLOURS[cid]) for cid, label in metrics.DIFF_LABELS.items()
+    cid: (label, palette.DIFF[cid]) for cid, label in metrics.DIFF_LABELS.items()
 }
 """Class id → (label, RGBA) of the map diff; id 0 (no change) is transparent."""
 
@@ -198,6 +214,25 @@ def _cell_transform(origin_xy: tuple[float, float] | ArrayLike, resolution: floa
     return rr.Transform3D(translation=[ox, oy, 0.0], scale=[res, res, 1.0])
 
 
+def _known_box(
+    ros_grid: NDArray[np.int8], origin_xy: tuple[float, float] | ArrayLike, resolution: float
+) -> tuple[float, float, float, float] | None:
+    """World extent of the known cells (not -1) of a ROS grid, or None when all are unknown."""
+    known = ros_grid != -1
+    rows = np.flatnonzero(known.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(known.any(axis=0))
+    ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
+    r = float(resolution)
+    return (
+        ox + r * float(cols[0]),
+        oy + r * float(rows[0]),
+        ox + r * float(cols[-1] + 1),
+        oy + r * float(rows[-1] + 1),
+    )
+
+
 def _ns(t: float) -> np.timedelta64:
     """Seconds → ``timedelta64[ns]``, rounded (``rr.TimeColumn`` would truncate float seconds)."""
     return np.timedelta64(_ns_int(t), "ns")
@@ -254,13 +289,178 @@ def _viewer_executable() -> str:
     return found
 
 
-class RerunSink:
-    """One Rerun recording with its own stream; build it with :meth:`to_file` or :meth:`spawn`."""
+DEFAULT_WEB_PORT: Final = 9090
+"""``--serve``: the web viewer's HTTP port; its gRPC data server listens on the next one."""
+SERVER_MEMORY_LIMIT: Final = "50%"
+"""What the served viewer's gRPC server may buffer for viewers that connect late."""
 
-    def __init__(self, stream: rr.RecordingStream, target: str) -> None:
+
+def _port_free(port: int) -> bool:
+    """Whether nothing listens on ``port`` of 127.0.0.1 (closed connections waiting out their
+    TIME_WAIT do not count: a server rebinds over them)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _port_answers(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.5)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+class WebViewer:
+    """Rerun's web viewer served on 127.0.0.1 (``--serve``): a ``rerun --serve-web`` process
+    with its HTTP server on ``port`` and its gRPC data server on ``port + 1``, both bound to the
+    loopback address only (reach them from another machine through an SSH port forward).
+
+    The server keeps every message it received for viewers that connect later (up to
+    :data:`SERVER_MEMORY_LIMIT`), so the URL can be opened while a replay runs or after.
+    """
+
+    def __init__(
+        self, port: int = DEFAULT_WEB_PORT, files: Sequence[str | os.PathLike[str]] = ()
+    ) -> None:
+        """``files``: ``.rrd`` files the server loads and serves (none: a recording streams in
+        through :meth:`RerunSink.serve`)."""
+        if not 1024 <= port <= 65534:
+            raise ViewerUnavailable(f"--port {port}: choose a port in 1024..65534")
+        self.port = port
+        self.grpc_port = port + 1
+        self.files = [str(f) for f in files]
+        self._proc: subprocess.Popen[bytes] | None = None
+
+    @property
+    def grpc_url(self) -> str:
+        return f"rerun+http://127.0.0.1:{self.grpc_port}/proxy"
+
+    @property
+    def url(self) -> str:
+        """The address to open in a browser (it tells the viewer where the data is)."""
+        return f"http://127.0.0.1:{self.port}/?url={urllib.parse.quote(self.grpc_url, safe='')}"
+
+    def start(self, timeout_s: float = 30.0) -> None:
+        """Start the server and wait until both ports answer; a clean error when a port is
+        taken (another viewer there would receive this recording) or the server does not
+        come up within ``timeout_s``."""
+        for p in (self.port, self.grpc_port):
+            if not _port_free(p):
+                raise ViewerUnavailable(
+                    f"cannot serve the Rerun viewer: port {p} on 127.0.0.1 is in use; "
+                    "choose others with --port N (uses N and N + 1)"
+                )
+        cmd = [
+            _viewer_executable(),
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--port",
+            str(self.grpc_port),
+            "--web-viewer-port",
+            str(self.port),
+            "--server-memory-limit",
+            SERVER_MEMORY_LIMIT,
+            *self.files,
+        ]
+        try:
+            # Its own process group: the `rerun` on PATH may be a launcher that starts the
+            # viewer binary as a child, and stop() must end both.
+            self._proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                start_new_session=sys.platform != "win32",
+            )
+        except OSError as exc:
+            raise ViewerUnavailable(f"cannot start the Rerun web viewer: {exc}") from exc
+        deadline = time.monotonic() + timeout_s
+        while not (_port_answers(self.port) and _port_answers(self.grpc_port)):
+            if self._proc.poll() is not None:
+                err = self._proc.stderr.read().decode(errors="replace") if self._proc.stderr else ""
+                last = err.strip().splitlines()[-1:] or ["no message"]
+                raise ViewerUnavailable(
+                    f"the Rerun web viewer exited at start (code {self._proc.returncode}): "
+                    f"{last[0][-200:]}"
+                )
+            if time.monotonic() > deadline:
+                self.stop()
+                raise ViewerUnavailable(
+                    f"the Rerun web viewer did not answer on ports {self.port} and "
+                    f"{self.grpc_port} within {timeout_s:.0f} s"
+                )
+            time.sleep(0.1)
+        if self._proc.stderr is not None:
+            self._proc.stderr.close()  # nothing reads its log from here on: never block it
+
+    @property
+    def running(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def wait(self) -> None:
+        """Block until the server ends (Ctrl-C: stop it and return)."""
+        if self._proc is None:
+            return
+        try:
+            self._proc.wait()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    def stop(self) -> None:
+        """End the server process (idempotent)."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        self._signal(proc, signal.SIGTERM)
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self._signal(proc, signal.SIGKILL)
+            proc.wait()
+
+    @staticmethod
+    def _signal(proc: subprocess.Popen[bytes], sig: int) -> None:
+        """``sig`` to the server's process group (the launcher and the viewer binary)."""
+        try:
+            if sys.platform == "win32":
+                proc.terminate() if sig == signal.SIGTERM else proc.kill()
+            else:
+                os.killpg(proc.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    def __enter__(self) -> Self:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+class RerunSink:
+    """One Rerun recording with its own stream; build it with :meth:`to_file`, :meth:`spawn` or
+    :meth:`serve`.
+
+    A :class:`~replay.blueprints.Framed` blueprint is sent framed to what was logged
+    (:attr:`seen`) when the recording closes; a live viewer also gets the bare layout when it
+    starts (the framed one, sent last, is the active one).
+    """
+
+    def __init__(
+        self, stream: rr.RecordingStream, target: str, blueprint: BlueprintSpec | None = None
+    ) -> None:
         """Wrap a stream whose sink is already set; prefer :meth:`to_file` / :meth:`spawn`."""
         self._rec = stream
         self.target = target
+        self._framed = blueprint if isinstance(blueprint, Framed) else None
+        self.seen = Seen()
+        """What has been logged, for framing the blueprint (map extents, series ranges)."""
         self._annotated: set[str] = set()
         self._series: set[str] = set()
         self._closed = False
@@ -277,29 +477,66 @@ class RerunSink:
     def _new_stream() -> rr.RecordingStream:
         return rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
 
+    @staticmethod
+    def _send_blueprint(
+        rec: rr.RecordingStream, blueprint: BlueprintSpec, *, live: bool = True
+    ) -> None:
+        """Send ``blueprint`` now; a framed one only to a live viewer (``live``): a file gets
+        it once, framed, when it closes."""
+        if isinstance(blueprint, Framed) and not live:
+            return
+        bp = blueprint.blueprint() if isinstance(blueprint, Framed) else blueprint
+        # `save(default_blueprint=...)` stores it with make_active=False: a blueprint the viewer
+        # remembers for the application id would win. send_blueprint marks it active.
+        rec.send_blueprint(bp, make_active=True, make_default=True)
+
     @classmethod
     def to_file(
-        cls, path: str | os.PathLike[str], blueprint: rrb.Blueprint, *, name: str | None = None
+        cls,
+        path: str | os.PathLike[str],
+        blueprint: BlueprintSpec,
+        *,
+        name: str | None = None,
+        serve: WebViewer | None = None,
     ) -> RerunSink:
-        """Write the recording, with ``blueprint`` stored in it and made active, to ``path``."""
+        """Write the recording, with ``blueprint`` stored in it and made active, to ``path``
+        (and stream it to the running ``serve`` viewer too, when given)."""
         if Path(path).exists() and not Path(path).is_file():
             raise RerunOutputError(f"{path}: exists and is not a regular file; choose another .rrd")
         rec = cls._new_stream()
         try:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
-            rec.save(Path(path))
+            if serve is None:
+                rec.save(Path(path))
+            else:
+                rec.set_sinks(rr.FileSink(Path(path)), rr.GrpcSink(serve.grpc_url))
         except (OSError, RuntimeError) as exc:  # the bindings raise RuntimeError
             raise RerunOutputError(f"cannot write the Rerun recording {path}: {exc}") from exc
-        # `save(default_blueprint=...)` stores it with make_active=False: a blueprint the viewer
-        # remembers for the application id would win. send_blueprint marks it active.
-        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        cls._send_blueprint(rec, blueprint, live=serve is not None)
         if name is not None:
             rec.send_recording_name(name)
-        return cls(rec, str(path))
+        return cls(rec, str(path), blueprint)
+
+    @classmethod
+    def serve(
+        cls, blueprint: BlueprintSpec, viewer: WebViewer, *, name: str | None = None
+    ) -> RerunSink:
+        """Stream the recording to a started :class:`WebViewer` (``--serve``)."""
+        if not viewer.running:
+            raise ViewerUnavailable("the Rerun web viewer is not running")
+        rec = cls._new_stream()
+        try:
+            rec.connect_grpc(viewer.grpc_url)
+        except Exception as exc:  # the bindings raise plain RuntimeError
+            raise ViewerUnavailable(f"cannot reach the Rerun web viewer: {exc}") from exc
+        cls._send_blueprint(rec, blueprint)
+        if name is not None:
+            rec.send_recording_name(name)
+        return cls(rec, viewer.url, blueprint)
 
     @classmethod
     def spawn(
-        cls, blueprint: rrb.Blueprint, *, port: int = 9876, name: str | None = None
+        cls, blueprint: BlueprintSpec, *, port: int = 9876, name: str | None = None
     ) -> RerunSink:
         """Start (or reuse, on ``port``) a native viewer and stream to it.
 
@@ -314,10 +551,10 @@ class RerunSink:
             rr.spawn(port=port, connect=True, executable_path=exe, recording=rec)
         except Exception as exc:  # the bindings raise plain RuntimeError/OSError
             raise ViewerUnavailable(f"cannot start the Rerun viewer: {exc}") from exc
-        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        cls._send_blueprint(rec, blueprint)
         if name is not None:
             rec.send_recording_name(name)
-        return cls(rec, f"viewer on port {port}")
+        return cls(rec, f"viewer on port {port}", blueprint)
 
     # ------------------------------------------------------------------ plumbing
 
@@ -337,6 +574,11 @@ class RerunSink:
             return
         self.flush_rows()
         self._closed = True
+        if self._framed is not None:
+            # The framed blueprint goes last: the one a viewer ends up with.
+            self._rec.send_blueprint(
+                self._framed.blueprint(self.seen), make_active=True, make_default=True
+            )
         self._rec.flush()
         self._rec.disconnect()
 
@@ -374,11 +616,15 @@ class RerunSink:
             self._annotated.add(entity)
             self._rec.log(entity, _map_palette(), static=True)
         self._at(t)
+        transform = _cell_transform(origin_xy, resolution)
         self._rec.log(
             entity,
             rr.SegmentationImage(g.view(np.uint8), opacity=1.0, draw_order=_Z_MAP),
-            _cell_transform(origin_xy, resolution),
+            transform,
         )
+        box = _known_box(g, origin_xy, resolution)
+        if box is not None:
+            self.seen.add_box(entity, box)
 
     def log_diff(
         self,
@@ -402,11 +648,33 @@ class RerunSink:
                 ),
                 static=True,
             )
+            self.log_diff_key()
         self._at(t)
         self._rec.log(
             entity,
             rr.SegmentationImage(np.ascontiguousarray(c), opacity=1.0, draw_order=_Z_DIFF),
             _cell_transform(origin_xy, resolution),
+        )
+
+    def log_diff_key(self, entity: str = DIFF_KEY) -> None:
+        """The colour key of the diff classes: one labelled disc per class (static; the
+        blueprints show it beside the plots). Logged with the first diff."""
+        shown = [(label, rgba) for k, (label, rgba) in DIFF_CLASSES.items() if k != 0]
+        at = np.asarray(key_positions(len(shown)), dtype=np.float64)
+        colours = [rgba for _, rgba in shown]
+        self._rec.log(entity, rr.Points2D(at, radii=0.35, colors=colours), static=True)
+        # The names on points too small to see, to the right of the discs (a point's label is
+        # drawn over the point): text in the class colour.
+        self._rec.log(
+            f"{entity}/names",
+            rr.Points2D(
+                at + np.array([KEY_LABEL_OFFSET, 0.0]),
+                radii=0.001,
+                colors=colours,
+                labels=[label for label, _ in shown],
+                show_labels=True,
+            ),
+            static=True,
         )
 
     # ------------------------------------------------------------------ geometry
@@ -421,7 +689,7 @@ class RerunSink:
             self._scan_rows[entity] = ([], [])
             self._rec.log(
                 entity,
-                rr.Points2D.from_fields(radii=0.025, colors=[SCAN_COLOR], draw_order=_Z_SCAN),
+                rr.Points2D.from_fields(radii=0.035, colors=[SCAN_COLOR], draw_order=_Z_SCAN),
                 static=True,
             )
         times, rows = self._scan_rows[entity]
@@ -459,6 +727,7 @@ class RerunSink:
         times, rows = self._pose_rows[entity]
         times.append(_ns_int(t))
         rows.append((float(x), float(y), float(yaw)))
+        self.seen.add_box(entity, (float(x), float(y), float(x), float(y)))
         if len(times) >= BATCH_ROWS:
             self._flush_poses(entity)
 
@@ -543,7 +812,15 @@ class RerunSink:
         g = np.asarray(goal_xy, dtype=np.float64).reshape(1, 2)
         self._rec.log(
             entity,
-            rr.Points2D(g, radii=0.12, colors=[GOAL_COLOR], labels=[label], draw_order=_Z_GOAL),
+            # The label shows on hover only: a label box drawn on the map hides the map.
+            rr.Points2D(
+                g,
+                radii=0.14,
+                colors=[GOAL_COLOR],
+                labels=[label],
+                show_labels=False,
+                draw_order=_Z_GOAL,
+            ),
         )
 
     def log_roadmap(self, entity: str, t: float, nodes: ArrayLike, edges: ArrayLike) -> None:
@@ -556,25 +833,43 @@ class RerunSink:
         self._at(t)
         self._rec.log(
             f"{entity}/nodes",
-            rr.Points2D(n, radii=0.035, colors=[(150, 150, 150, 255)], draw_order=_Z_PRM_NODES),
+            rr.Points2D(n, radii=0.07, colors=[palette.PRM_NODE], draw_order=_Z_PRM_NODES),
         )
         self._rec.log(
             f"{entity}/edges",
             rr.LineStrips2D(
                 list(n[e]) if e.size else [],
-                radii=0.008,
-                colors=[(150, 150, 150, 160)],
+                radii=0.012,
+                colors=[palette.PRM_EDGE],
                 draw_order=_Z_PRM_EDGES,
             ),
         )
 
     # ------------------------------------------------------------------ events, metrics
 
-    def log_event(self, t: float, kind: str, text: str, *, level: str | None = None) -> None:
-        """An event line ``[kind] text`` at ``events``; the level defaults to
+    def log_event(
+        self, t: float, kind: str, text: str, *, level: str | None = None, entity: str = EVENTS
+    ) -> None:
+        """An event at ``entity`` (``events``) as one readable line, ``kind: summary``
+        (:func:`replay.events.event_line`); when ``text`` is a JSON object (the logged details)
+        it is kept beside the line as the ``details`` component. The level defaults to
         :func:`event_level` of ``kind``."""
         self._at(t)
-        self._rec.log(EVENTS, rr.TextLog(f"[{kind}] {text}", level=level or event_level(kind)))
+        line = rr.TextLog(event_line(kind, text), level=level or event_level(kind))
+        if parse_details(text) is None:
+            self._rec.log(entity, line)
+        else:
+            self._rec.log(entity, line, rr.AnyValues(details=text))
+
+    def log_trajectory(self, entity: str, t: float, xy: ArrayLike, color: Rgba) -> None:
+        """The path driven so far, as one line strip (replaces the previous one)."""
+        p = _xy(xy, "xy")
+        if len(p) < 2:
+            return
+        self._at(t)
+        self._rec.log(
+            entity, rr.LineStrips2D([p], radii=0.025, colors=[color], draw_order=_Z_LOGGED_PLAN)
+        )
 
     def log_scalars(
         self, entity_prefix: str, times: ArrayLike, columns: Mapping[str, ArrayLike]
@@ -598,96 +893,16 @@ class RerunSink:
             path = f"{entity_prefix}/{name}"
             if path not in self._series:
                 self._series.add(path)
-                self._rec.log(path, rr.SeriesLines(names=[name]), static=True)
+                style = palette.series_style(name)
+                self._rec.log(
+                    path,
+                    rr.SeriesLines(colors=[style.colour], widths=[style.width], names=[name]),
+                    static=True,
+                )
+            finite = v[np.isfinite(v)]
+            if finite.size:
+                self.seen.add_values(path, float(finite.min()), float(finite.max()))
             self._rec.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=v))
-
-
-# ---------------------------------------------------------------------- blueprints
-
-
-def _map_view(name: str, layers: list[str]) -> rrb.Spatial2DView:
-    overlays = [
-        f"+ /{SCAN}",
-        f"+ /{ROBOT}/**",
-        f"+ /{GOAL}",
-        f"+ /{LOGGED_PLAN}/**",
-        f"+ /{REPLAYED_PLAN}/**",
-    ]
-    return rrb.Spatial2DView(
-        origin="/", name=name, contents=[f"+ /{p}/**" for p in layers] + overlays
-    )
-
-
-_COUNT_SERIES: Final = (
-    "cells_changed",
-    *(metrics.diff_column(c) for c in sorted(metrics.DIFF_LABELS) if c != metrics.DIFF_SAME),
-)
-"""The cell-count series of the replay metrics (the rest lie in [0, 1])."""
-
-
-def replay_blueprint() -> rrb.Blueprint:
-    """Logged map | replayed map | diff side by side over ``sim_time``; below, the cell counts
-    of the diff, the map-quality series (IoU, max |Δp|, coverage, accuracy, false-free rate: all
-    in [0, 1], so they get their own axis) and the events.
-
-    Each map view overlays the scan, the robot, the goal and the logged and replayed paths; the
-    diff view draws the diff over the replayed map ("same" cells are transparent).
-    """
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(
-                _map_view("Logged map", [LOGGED_MAP]),
-                _map_view("Replayed map", [REPLAYED_MAP]),
-                _map_view("Diff logged → replayed", [REPLAYED_MAP, DIFF]),
-            ),
-            rrb.Horizontal(
-                rrb.TimeSeriesView(
-                    origin=f"/{METRICS}",
-                    name="Cells changed",
-                    contents=[f"+ /{METRICS}/{c}" for c in _COUNT_SERIES],
-                ),
-                rrb.TimeSeriesView(
-                    origin=f"/{METRICS}",
-                    name="Map quality (0-1)",
-                    contents=[f"+ /{METRICS}/**", *(f"- /{METRICS}/{c}" for c in _COUNT_SERIES)],
-                ),
-                rrb.TextLogView(origin=f"/{EVENTS}", name="Events"),
-                column_shares=[1.0, 1.0, 1.0],
-            ),
-            row_shares=[3.0, 1.4],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
-    )
-
-
-def view_blueprint() -> rrb.Blueprint:
-    """Plain log viewing: one 2-D view (map, PRM, plan, scan, robot, goal), metrics, events."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(
-                origin="/",
-                name="Map",
-                contents=[
-                    f"+ /{LOGGED_MAP}/**",
-                    f"+ /{LOGGED_PRM}/**",
-                    f"+ /{LOGGED_PLAN}/**",
-                    f"+ /{SCAN}",
-                    f"+ /{ROBOT}/**",
-                    f"+ /{GOAL}",
-                ],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=f"/{METRICS}", name="Metrics"),
-                rrb.TextLogView(origin=f"/{EVENTS}", name="Events"),
-            ),
-            column_shares=[2.5, 1.0],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
-    )
 
 
 # ---------------------------------------------------------------------- reading .rrd back
@@ -754,3 +969,35 @@ def rrd_has_blueprint(path: str | os.PathLike[str]) -> bool:
     """Whether the ``.rrd`` carries a blueprint store (with at least one chunk)."""
     reader = rr.chunk.RrdReader(Path(path))
     return any(next(iter(reader.stream(store=b)), None) is not None for b in reader.blueprints())
+
+
+def rrd_blueprint(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
+    """The last blueprint store of an ``.rrd`` (the one a viewer ends up with), as blueprint
+    entity path (no leading ``/``) → component name (e.g. ``VisualBounds2D:range``) → its
+    latest value (static data wins, as in the viewer), in Python form (``to_pylist``)."""
+    reader = rr.chunk.RrdReader(Path(path))
+    stores = reader.blueprints()
+    if not stores:
+        return {}
+    # Chunk ids are time-ordered (TUIDs): the last store sent has the greatest ones.
+    last = max(stores, key=lambda b: max((c.id for c in reader.stream(store=b)), default=""))
+    latest: dict[str, dict[str, tuple[int, Any]]] = {}
+    for chunk in reader.stream(store=last):
+        entity = chunk.entity_path.lstrip("/")
+        batch = chunk.to_record_batch()
+        times: list[Any] = []
+        if not chunk.is_static:
+            index = [n for n in batch.schema.names if n in chunk.timeline_names]
+            times = batch.column(index[0]).cast("int64").to_pylist() if index else []
+        for name in batch.schema.names:
+            if name in chunk.timeline_names or name.startswith("rerun."):
+                continue
+            values = batch.column(name).to_pylist()
+            for k, value in enumerate(values):
+                if value is None:
+                    continue
+                key = 2**62 if chunk.is_static else int(times[k] if k < len(times) else 0)
+                old = latest.setdefault(entity, {}).get(name)
+                if old is None or key >= old[0]:
+                    latest[entity][name] = (key, value)
+    return {e: {c: v for c, (_, v) in comps.items()} for e, comps in latest.items()}

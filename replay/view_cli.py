@@ -9,6 +9,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from replay import rerun_out as ro
+from replay.serve import keep_serving, serving
 from replay.view import VIEW_TOPICS, log_to_rerun
 from youbot_logs.commands import damage_note
 from youbot_logs.errors import LogError
@@ -24,11 +25,19 @@ def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    path = Path(args.log)
     rrd = Path(args.rrd) if args.rrd else None
     if rrd is not None:
-        check_outputs([Output(rrd, "--rrd")], force=args.force, inputs=[path])
+        check_outputs([Output(rrd, "--rrd")], force=args.force, inputs=[Path(args.log)])
     console = Console(stderr=True)
+    with serving(args, console) as viewer:
+        code = _view(args, console, viewer)
+        keep_serving(viewer, console)
+    return code
+
+
+def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | None) -> int:
+    path = Path(args.log)
+    rrd = Path(args.rrd) if args.rrd else None
     reader = LogReader(path)
     reader.require_topics(("/pose", "/scan"))
     warned = reader.damaged
@@ -44,9 +53,12 @@ def run_view(args: argparse.Namespace) -> int:
     if rrd is not None:
         with (
             staged([rrd], keep_on_interrupt=True) as (tmp,),
-            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem) as out,
+            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
             bar,
         ):
+            n = log_to_rerun(reader, out, bar)
+    elif viewer is not None:
+        with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out, bar:
             n = log_to_rerun(reader, out, bar)
     else:
         try:

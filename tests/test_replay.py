@@ -291,7 +291,7 @@ def test_blueprint_series_split_names_real_columns(house_log: Path) -> None:
     from replay import replay_file
 
     maps = replay_file(house_log, ["mapping.update=per_cell"]).maps
-    counts = set(ro._COUNT_SERIES)
+    counts = set(ro.COUNT_SERIES)
     assert counts <= set(maps.columns)
     rest = [c for c in maps.columns if c not in counts | {"t", "scans"}]
     assert rest and ((maps[rest] >= 0) & (maps[rest] <= 1)).all().all()

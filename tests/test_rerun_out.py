@@ -183,7 +183,7 @@ def test_event_levels(replay_rrd: Path) -> None:
     levels = [v[0] for _, v in _rows(replay_rrd, ro.EVENTS, "TextLog:level")]
     texts = [v[0] for _, v in _rows(replay_rrd, ro.EVENTS, "TextLog:text")]
     assert levels == ["INFO", "WARN", "INFO"]
-    assert texts[1] == "[collision] event 1"
+    assert texts[1] == "collision: event 1"  # not JSON: shown as it is, no details kept
     assert ro.event_level("plan_failed") == "WARN"
     assert ro.event_level("sim_error") == "ERROR"
     assert ro.event_level("session_end") == "INFO"

@@ -68,6 +68,33 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+SERVE_PORT = 9090
+"""``--serve``: the web viewer's default HTTP port (its data server takes the next one)."""
+
+
+def _port(text: str) -> int:
+    value = _positive_int(text)
+    if not 1024 <= value <= 65534:
+        raise argparse.ArgumentTypeError(f"{value} is not a port in 1024..65534")
+    return value
+
+
+def _add_serve_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve Rerun's web viewer on 127.0.0.1 and print its URL (for a machine without "
+        "a display: forward the two ports over SSH, see the README); Ctrl-C stops it",
+    )
+    p.add_argument(
+        "--port",
+        type=_port,
+        default=SERVE_PORT,
+        metavar="N",
+        help=f"--serve: the web viewer on port N, its data on N + 1 (default {SERVE_PORT})",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -151,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_config_args(rep)
     rep.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording with a blueprint")
+    _add_serve_args(rep)
     rep.add_argument("--force", action="store_true", help="replace existing --rrd / --metrics")
     rep.add_argument(
         "--metrics", metavar="OUT.parquet|OUT.csv", help="write the per-instant and per-plan tables"
@@ -182,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     view.add_argument("log", metavar="FILE.mcap")
     view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
+    _add_serve_args(view)
     view.add_argument("--force", action="store_true", help=_FORCE_HELP)
 
     info = sub.add_parser(

@@ -1,0 +1,50 @@
+"""``--serve`` for ``replay``, ``view`` and ``compare``: Rerun's web viewer on 127.0.0.1.
+
+:func:`serving` starts a :class:`~replay.rerun_out.WebViewer` (when ``args.serve``), prints the
+URL to open and how to reach it over SSH, and stops it when the command fails or is interrupted;
+:func:`keep_serving` holds it up after the command's work is done, until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from collections.abc import Iterator
+
+from rich.console import Console
+
+from replay import rerun_out as ro
+from youbot_logs.terminal import say
+
+
+def ssh_hint(viewer: ro.WebViewer) -> str:
+    """The port forward that shows this viewer on another machine's browser."""
+    p, g = viewer.port, viewer.grpc_port
+    return f"ssh -L {p}:127.0.0.1:{p} -L {g}:127.0.0.1:{g} THIS_HOST"
+
+
+@contextlib.contextmanager
+def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer | None]:
+    """The started viewer with ``--serve`` (else None); stopped on the way out."""
+    if not getattr(args, "serve", False):
+        yield None
+        return
+    viewer = ro.WebViewer(args.port)
+    viewer.start()
+    try:
+        say(console, f"Rerun web viewer: {viewer.url}")
+        say(console, f"(127.0.0.1 only; from another machine: {ssh_hint(viewer)})", style="dim")
+        yield viewer
+    finally:
+        viewer.stop()
+
+
+def keep_serving(viewer: ro.WebViewer | None, console: Console) -> None:
+    """Keep the viewer up until Ctrl-C (returns at once without ``--serve``)."""
+    if viewer is None:
+        return
+    say(console, f"serving {viewer.url} — Ctrl-C to stop")
+    viewer.wait()
+
+
+__all__ = ["keep_serving", "serving", "ssh_hint"]
