@@ -270,6 +270,50 @@ def build_parser() -> argparse.ArgumentParser:
     recov.add_argument("--force", action="store_true", help=_FORCE_HELP)
     recov.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
+    cmp = sub.add_parser(
+        "compare",
+        help="compare whole sessions: coverage, accuracy, plans, collisions per log",
+        description=textwrap.fill(
+            "One row of figures per log: scene, strategy, seed, changed configuration keys "
+            "(against the first log), duration, end reason, distance, coverage at 60/120/300/"
+            "600 s and at the end, sim time to 50/90/95/99 % coverage, accuracy and false-free "
+            "rate at the end, plans, replans, safety stops, collisions. Coverage is always of "
+            "each log's own reachable free area, so logs of different scenes compare too. Each "
+            "log is streamed once (no scans are decoded).",
+            78,
+        ),
+        epilog=textwrap.dedent(
+            """\
+            examples:
+              youbot-logs compare seed.mcap frontier.mcap --plot cmp.png
+              youbot-logs compare runs/*.mcap --csv runs.csv --jobs 2
+              youbot-logs compare a.mcap b.mcap --rrd side_by_side.rrd"""
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cmp.add_argument("logs", nargs="+", metavar="FILE.mcap", help="logs to compare (in order)")
+    cmp.add_argument("--json", action="store_true", help="print the rows as one JSON array")
+    cmp.add_argument("--csv", metavar="OUT.csv", help="write the table as CSV")
+    cmp.add_argument("--parquet", metavar="OUT.parquet", help="write the table as Parquet")
+    cmp.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="coverage, distance, accuracy and false-free curves of every log (.png or .svg)",
+    )
+    cmp.add_argument(
+        "--rrd", metavar="OUT.rrd", help="the logs side by side in Rerun on one timeline"
+    )
+    cmp.add_argument(
+        "--truth",
+        metavar="SCENE",
+        help="score the maps against this scene (house, PLAN.yaml, random:N, ...) instead of "
+        "each log's own scene attachment",
+    )
+    cmp.add_argument(
+        "--jobs", type=_positive_int, default=1, metavar="N", help="worker processes (default 1)"
+    )
+    cmp.add_argument("--force", action="store_true", help="replace existing output files")
+
     cfg = sub.add_parser(
         "config",
         help="print the default (or a log's) configuration as TOML",
@@ -303,6 +347,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         from youbot_logs import commands
 
         return int(getattr(commands, f"run_{cmd}")(args))
+    if cmd == "compare":
+        from replay.compare_cli import run_compare
+
+        return run_compare(args)
     if cmd == "config":
         from youbot_logs import commands
 

@@ -1,0 +1,159 @@
+"""``youbot-logs compare``: options -> :mod:`youbot_logs.compare` -> a table, files, a plot."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from youbot_logs.compare import COVERAGE_AT_S, COVERAGE_TO, figures_of, json_rows, table
+from youbot_logs.errors import InputError
+from youbot_logs.outputs import Output, check_outputs, staged
+from youbot_logs.terminal import say
+
+_TRANSPOSED_MAX = 4
+"""Up to this many logs the terminal table has one column per log (it fits 80 columns)."""
+
+_LABELS: dict[str, str] = {
+    "scene": "scene",
+    "strategy": "strategy",
+    "seed": "seed",
+    "changes": "changed keys",
+    "duration_s": "duration",
+    "end_reason": "ended by",
+    "distance_m": "distance",
+    **{f"coverage_{t}s": f"coverage at {t} s" for t in COVERAGE_AT_S},
+    "coverage_end": "coverage at end",
+    **{f"t_coverage_{round(c * 100)}": f"time to {round(c * 100)} %" for c in COVERAGE_TO},
+    "accuracy_end": "accuracy at end",
+    "false_free_end": "false-free at end",
+    "plans_ok": "plans ok",
+    "plans_failed": "plans failed",
+    "replans": "replans",
+    "safety_stops": "safety stops",
+    "collisions": "collisions",
+}
+_WIDE_COLUMNS = (
+    "log",
+    "strategy",
+    "end_reason",
+    "coverage_end",
+    "t_coverage_95",
+    "accuracy_end",
+    "false_free_end",
+    "collisions",
+)
+
+
+def _fmt(key: str, v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if key.startswith("coverage") or key in ("accuracy_end", "false_free_end"):
+        return f"{100.0 * float(v):.1f} %"
+    if key.startswith("t_coverage") or key == "duration_s":
+        return f"{float(v):.0f} s"
+    if key == "distance_m":
+        return f"{float(v):.1f} m"
+    return str(v)
+
+
+def render(df: Any, console: Console) -> None:
+    """The comparison on the terminal: figures as rows and one column per log (up to four
+    logs), else one row per log with the headline figures."""
+    rows = json_rows(df)
+    if len(rows) <= _TRANSPOSED_MAX:
+        t = Table(title="compare", title_justify="left")
+        t.add_column("", no_wrap=True)
+        for r in rows:
+            t.add_column(str(r["log"]), justify="right", overflow="fold")
+        for key, label in _LABELS.items():
+            if key == "changes" and not any(r["changes"] for r in rows):
+                continue
+            t.add_row(label, *(_fmt(key, r.get(key)) for r in rows))
+        console.print(t)
+    else:
+        t = Table(title=f"compare: {len(rows)} logs (--csv for every column)", title_justify="left")
+        heads = (
+            "log",
+            "strategy",
+            "ended by",
+            "coverage",
+            "to 95 %",
+            "accuracy",
+            "false-free",
+            "coll.",
+        )
+        for h in heads:
+            t.add_column(h, justify="left" if h in ("log", "strategy", "ended by") else "right")
+        for r in rows:
+            t.add_row(*(_fmt(k, r.get(k)) for k in _WIDE_COLUMNS))
+        console.print(t)
+    notes = [f"{r['log']}: no {r['unavailable']}" for r in rows if r["unavailable"]]
+    for note in notes:
+        say(console, note, style="dim")
+
+
+def _outputs(args: argparse.Namespace) -> list[Output]:
+    outs: list[Output] = []
+    for option, value in (
+        ("--plot", args.plot),
+        ("--rrd", args.rrd),
+        ("--csv", args.csv),
+        ("--parquet", args.parquet),
+    ):
+        if value:
+            outs.append(Output(Path(value), option))
+    return outs
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    logs = [Path(p) for p in args.logs]
+    if args.plot:
+        from replay.compare_plot import check_plot_path
+
+        check_plot_path(Path(args.plot))
+    if args.rrd and Path(args.rrd).suffix != ".rrd":
+        raise InputError(f"{args.rrd}: --rrd writes a .rrd file")
+    outs = _outputs(args)
+    check_outputs(outs, force=args.force, inputs=logs)
+    figures = figures_of(logs, truth=args.truth, jobs=args.jobs)
+    df = table(figures)
+    paths = [o.path for o in outs]
+    with staged(paths) as tmps:
+        written = dict(zip([o.option for o in outs], tmps, strict=True))
+        if "--csv" in written:
+            df.to_csv(written["--csv"], index=False)
+        if "--parquet" in written:
+            df.to_parquet(written["--parquet"], index=False)
+        if "--plot" in written:
+            from replay.compare_plot import write_plot
+
+            _write_via(written["--plot"], Path(args.plot).suffix, write_plot, figures)
+        if "--rrd" in written:
+            from replay.compare_rrd import write_rrd
+
+            write_rrd(figures, written["--rrd"])
+    if args.json:
+        print(json.dumps(json_rows(df), allow_nan=False))
+    else:
+        console = Console()
+        render(df, console)
+        for o in outs:
+            say(console, f"wrote {o.path}")
+    return 0
+
+
+def _write_via(tmp: Path, suffix: str, writer: Any, figures: Sequence[Any]) -> None:
+    """matplotlib picks the format from the suffix: write NAME.partial.png, then move it."""
+    real = tmp.with_name(tmp.name + suffix)
+    writer(figures, real)
+    real.replace(tmp)
+
+
+__all__ = ["render", "run_compare"]

@@ -1,0 +1,139 @@
+"""``compare --plot``: the curves of several sessions as one figure (matplotlib, PNG or SVG).
+
+Four panels sharing one colour per log: coverage of the reachable free area vs sim time (the
+question most people ask), distance driven vs coverage (how much driving each share cost), and
+below them map accuracy and false-free rate vs sim time. Legend below the panels, never over
+the data; log names shortened to what tells them apart.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from youbot_logs.compare import SessionFigures, short_names
+from youbot_logs.errors import OutputError
+
+PLOT_SUFFIXES = (".png", ".svg")
+
+# One colour per log, distinct on white and for the common colour-vision deficiencies
+# (Okabe–Ito), then matplotlib's tab10 for more logs.
+LOG_COLOURS: tuple[str, ...] = (
+    "#0072B2",
+    "#D55E00",
+    "#009E73",
+    "#CC79A7",
+    "#E69F00",
+    "#56B4E9",
+    "#000000",
+    "#F0E442",
+)
+
+
+def log_colour(k: int) -> str:
+    """The colour of the ``k``-th log in every compare output."""
+    if k < len(LOG_COLOURS):
+        return LOG_COLOURS[k]
+    tab10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+    return tab10[(k - len(LOG_COLOURS)) % len(tab10)]
+
+
+def check_plot_path(path: Path) -> None:
+    """The plot's suffix must be one matplotlib writes here."""
+    if path.suffix.lower() not in PLOT_SUFFIXES:
+        raise OutputError(f"{path}: --plot writes .png or .svg, not {path.suffix or 'no suffix'!r}")
+
+
+def pyplot() -> Any:
+    """matplotlib's pyplot on the file-only Agg backend (no display needed); SVG text stays
+    text (searchable, editable), not glyph outlines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams["svg.fonttype"] = "none"
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig: Any, path: Path) -> None:
+    """Write ``fig`` (150 dpi for PNG) and close it; an OS error is one line naming the file."""
+    try:
+        fig.savefig(path, dpi=150)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        pyplot().close(fig)
+
+
+def write_plot(figures: Sequence[SessionFigures], path: str | os.PathLike[str]) -> Path:
+    """Draw the curves of ``figures`` into ``path`` (.png at 150 dpi, or .svg)."""
+    plt = pyplot()
+    out = Path(path)
+    check_plot_path(out)
+    names = short_names([f.path for f in figures])
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
+    ax_cov, ax_dist = axes[0]
+    ax_acc, ax_ff = axes[1]
+    t_max = max((float(f.curves.t[-1]) for f in figures if f.curves.t.size), default=1.0)
+    for k, (name, f) in enumerate(zip(names, figures, strict=True)):
+        c = f.curves
+        colour = log_colour(k)
+        label = name if f.strategy is None else f"{name} ({f.strategy})"
+        if name == f.strategy:
+            label = name
+        ax_cov.plot(c.t, 100.0 * c.coverage, color=colour, lw=1.8, label=label)
+        ax_dist.plot(100.0 * c.coverage, c.distance, color=colour, lw=1.8)
+        ax_acc.plot(c.t, 100.0 * c.accuracy, color=colour, lw=1.5)
+        ax_ff.plot(c.t, 100.0 * c.false_free, color=colour, lw=1.5)
+    ax_cov.set(
+        title="Coverage of the reachable free area",
+        xlabel="sim time (s)",
+        ylabel="coverage (%)",
+        xlim=(0, t_max),
+        ylim=(0, 101),
+    )
+    ax_dist.set(
+        title="Distance driven for the coverage reached",
+        xlabel="coverage (%)",
+        ylabel="distance (m)",
+        xlim=(0, 101),
+    )
+    ax_acc.set(
+        title="Map accuracy (known cells matching the truth)",
+        xlabel="sim time (s)",
+        ylabel="accuracy (%)",
+        xlim=(0, t_max),
+    )
+    ax_ff.set(
+        title="False-free rate (truth occupied, map free)",
+        xlabel="sim time (s)",
+        ylabel="false-free (%)",
+        xlim=(0, t_max),
+    )
+    for ax in (ax_cov, ax_dist, ax_acc, ax_ff):
+        ax.grid(True, alpha=0.3)
+    handles, labels = ax_cov.get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="outside lower center",
+        ncol=min(len(labels), 4),
+        frameon=False,
+        fontsize=10,
+    )
+    save_figure(fig, out)
+    return out
+
+
+__all__ = [
+    "LOG_COLOURS",
+    "PLOT_SUFFIXES",
+    "check_plot_path",
+    "log_colour",
+    "pyplot",
+    "save_figure",
+    "write_plot",
+]

@@ -1,0 +1,400 @@
+"""Compare whole sessions: one row of figures per log, and the curves behind them.
+
+A replay answers "what would this map have been with another parameter?" on fixed scans; this
+answers "which session explored better?" across logs: seed vs frontier strategy, two
+configurations in closed loop, today's build vs last week's.
+
+Each log is streamed once (``/pose``, ``/map/state``, ``/events``; never the scans), so memory
+stays flat whatever the number of logs. Map quality is scored exactly as a replay scores the
+logged map (:mod:`youbot_logs.metrics` against the ground truth of the log's own scene, coverage
+of the free cells reachable from the log's first pose), so ``coverage_end`` equals
+``replay --json``'s ``coverage_logged`` for the same log. Logs of different scenes compare too:
+coverage is always of each log's own reachable area.
+
+Figures that a log cannot give (no ``/map/state``, no scene attachment and no ``truth``, a
+session shorter than 300 s for ``coverage_300s``) are NaN and named in ``unavailable``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import metrics, pmath
+from youbot_logs.errors import InputError, LogError
+from youbot_logs.frames import GridSpec
+from youbot_logs.log import messages as msg
+from youbot_logs.log.reader import LogReader
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+from youbot_logs.sim.scenes import Scene, load_scene
+
+F64 = NDArray[np.float64]
+
+COVERAGE_AT_S: tuple[int, ...] = (60, 120, 300, 600)
+"""Sim times (s) at which coverage is reported (the last map state at or before each)."""
+COVERAGE_TO: tuple[float, ...] = (0.5, 0.9, 0.95, 0.99)
+"""Coverage levels whose first sim time is reported."""
+COMPARE_TOPICS = ("/pose", "/map/state", "/events")
+CURVE_COLUMNS = ("log", "t", "coverage", "accuracy", "false_free", "distance")
+
+_COUNTED_EVENTS = {
+    "plan_ok": "plans_ok",
+    "plan_failed": "plans_failed",
+    "replan": "replans",
+    "safety_stop": "safety_stops",
+    "collision": "collisions",
+}
+
+
+def _at_name(t: int) -> str:
+    return f"coverage_{t}s"
+
+
+def _to_name(level: float) -> str:
+    return f"t_coverage_{round(level * 100)}"
+
+
+FIGURE_COLUMNS: tuple[str, ...] = (
+    "log",
+    "scene",
+    "strategy",
+    "seed",
+    "changes",
+    "duration_s",
+    "end_reason",
+    "distance_m",
+    *(_at_name(t) for t in COVERAGE_AT_S),
+    "coverage_end",
+    *(_to_name(c) for c in COVERAGE_TO),
+    "accuracy_end",
+    "false_free_end",
+    "plans_ok",
+    "plans_failed",
+    "replans",
+    "safety_stops",
+    "collisions",
+    "unavailable",
+)
+"""The columns of :func:`compare`, in order."""
+
+
+@dataclass(frozen=True)
+class SessionCurves:
+    """Per logged map instant: sim time, coverage, accuracy, false-free rate, distance so far."""
+
+    t: F64
+    coverage: F64
+    accuracy: F64
+    false_free: F64
+    distance: F64
+
+
+@dataclass(frozen=True)
+class SessionFigures:
+    """One log's figures (see :data:`FIGURE_COLUMNS`); NaN where a figure is not available."""
+
+    path: str
+    scene: str | None
+    strategy: str | None
+    seed: int | None
+    config: dict[str, str]
+    duration_s: float
+    end_reason: str | None
+    distance_m: float
+    coverage_at: dict[int, float]
+    time_to: dict[float, float]
+    coverage_end: float
+    accuracy_end: float
+    false_free_end: float
+    counts: dict[str, int]
+    unavailable: tuple[str, ...]
+    curves: SessionCurves = field(repr=False)
+
+    def row(self, name: str, changes: str) -> dict[str, Any]:
+        """The table row, named ``name``, with ``changes`` (config keys against the first log)."""
+        out: dict[str, Any] = {
+            "log": name,
+            "scene": self.scene,
+            "strategy": self.strategy,
+            "seed": self.seed,
+            "changes": changes,
+            "duration_s": self.duration_s,
+            "end_reason": self.end_reason,
+            "distance_m": self.distance_m,
+        }
+        out.update({_at_name(t): self.coverage_at[t] for t in COVERAGE_AT_S})
+        out["coverage_end"] = self.coverage_end
+        out.update({_to_name(c): self.time_to[c] for c in COVERAGE_TO})
+        out["accuracy_end"] = self.accuracy_end
+        out["false_free_end"] = self.false_free_end
+        out.update({col: self.counts[col] for col in _COUNTED_EVENTS.values()})
+        out["unavailable"] = ", ".join(self.unavailable)
+        return out
+
+
+def _truth_scene(reader: LogReader, path: Path, truth: str | None) -> Scene | None:
+    if truth is not None:
+        return load_scene(truth)
+    data = reader.attachments().get("scene.json")
+    return None if data is None else Scene.from_json(data, source=f"{path}:scene.json")
+
+
+def _classes(state: msg.MapState) -> NDArray[np.int8]:
+    grid = state.grid
+    out = np.full(grid.shape, metrics.UNKNOWN, dtype=np.int8)
+    out[grid < 0] = metrics.FREE
+    out[grid > 0] = metrics.OCCUPIED
+    return out
+
+
+def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> SessionFigures:
+    """Stream one log and compute its figures and curves.
+
+    ``truth``: a scene spec (``house``, ``PLAN.yaml``, ``random:N``, ...) to score the maps
+    against instead of the log's own ``scene.json`` attachment.
+    """
+    p = Path(path)
+    with LogReader(p) as reader:
+        meta = reader.metadata()
+        info = meta.get("youbot_logs", {})
+        config = dict(meta.get("config", {}))
+        scene = _truth_scene(reader, p, truth)
+        present = {t for t, i in reader.summary.topics.items() if i.count}
+        if "/pose" not in present:
+            raise LogError(f"{p}: has no /pose messages: nothing to compare")
+        unavailable: list[str] = []
+        if "/map/state" not in present:
+            unavailable.append("map figures (no /map/state)")
+        elif scene is None:
+            unavailable.append("map figures (no scene attachment; give --truth)")
+        gt: dict[GridSpec, tuple[NDArray[np.bool_], NDArray[np.bool_]]] = {}
+        start: tuple[float, float] | None = None
+        last_xy: tuple[float, float] | None = None
+        distance = 0.0
+        rows: list[tuple[float, float, float, float, float]] = []
+        counts = dict.fromkeys(_COUNTED_EVENTS.values(), 0)
+        end_reason: str | None = None
+        end_t = 0.0
+        for topic, t_ns, rec in reader.iter_messages(COMPARE_TOPICS):
+            t = t_ns / 1e9
+            end_t = max(end_t, t)
+            if topic == "/pose" and isinstance(rec, msg.PoseStamped):
+                x, y = rec.pose.position.x, rec.pose.position.y
+                if start is None:
+                    start = (x, y)
+                if last_xy is not None:
+                    distance += pmath.hypot(x - last_xy[0], y - last_xy[1])
+                last_xy = (x, y)
+            elif topic == "/events" and isinstance(rec, msg.Log):
+                column = _COUNTED_EVENTS.get(rec.name)
+                if column is not None:
+                    counts[column] += 1
+                elif rec.name == "session_end":
+                    end_reason = str(rec.details().get("reason", "")) or None
+            elif topic == "/map/state" and isinstance(rec, msg.MapState):
+                if scene is None or start is None:
+                    continue
+                spec = GridSpec((rec.origin_x, rec.origin_y), rec.size_m, rec.cells_per_m)
+                if spec not in gt:
+                    occ = ground_truth(scene, spec)
+                    cell = spec.gps_to_cell(np.array(start))
+                    ix, iy = int(cell[0]), int(cell[1])
+                    inside = 0 <= ix < spec.cells and 0 <= iy < spec.cells
+                    reach = reachable_free(occ, (ix, iy)) if inside else np.zeros_like(occ)
+                    gt[spec] = (occ, reach)
+                occ, reach = gt[spec]
+                cls = _classes(rec)
+                rows.append(
+                    (
+                        t,
+                        metrics.coverage(cls, reach),
+                        metrics.accuracy(cls, occ),
+                        metrics.false_free_rate(cls, occ),
+                        distance,
+                    )
+                )
+    arr = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+    curves = SessionCurves(*(arr[:, k].copy() for k in range(5)))
+    cov = curves.coverage
+    coverage_at: dict[int, float] = {}
+    for at in COVERAGE_AT_S:
+        k = int(np.searchsorted(curves.t, at + 1e-9, side="right")) - 1
+        coverage_at[at] = float(cov[k]) if cov.size and end_t >= at and k >= 0 else math.nan
+    time_to: dict[float, float] = {}
+    for level in COVERAGE_TO:
+        hit = np.nonzero(cov >= level)[0]
+        time_to[level] = float(curves.t[hit[0]]) if hit.size else math.nan
+    later = [str(at) for at in COVERAGE_AT_S if end_t < at]
+    if cov.size and later:
+        unavailable.append(f"coverage at {', '.join(later)} s (a {end_t:.0f} s session)")
+    seed_text = info.get("seed")
+    return SessionFigures(
+        path=str(p),
+        scene=info.get("scene"),
+        strategy=info.get("strategy"),
+        seed=int(seed_text) if seed_text is not None and seed_text.isdigit() else None,
+        config=config,
+        duration_s=end_t,
+        end_reason=end_reason,
+        distance_m=distance,
+        coverage_at=coverage_at,
+        time_to=time_to,
+        coverage_end=float(cov[-1]) if cov.size else math.nan,
+        accuracy_end=float(curves.accuracy[-1]) if cov.size else math.nan,
+        false_free_end=float(curves.false_free[-1]) if cov.size else math.nan,
+        counts=counts,
+        unavailable=tuple(unavailable),
+        curves=curves,
+    )
+
+
+def short_names(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
+    """Log names for tables and legends: file stems, less the words every stem shares at the
+    start and at the end (``runs/house_seed_0.mcap``, ``runs/house_frontier_0.mcap`` →
+    ``seed``, ``frontier``; words are split at ``_ - .`` and spaces); the full stems where that
+    would leave nothing or a duplicate."""
+    stems = [Path(p).stem for p in paths]
+    if len(stems) < 2:
+        return stems
+    pre = _common_start(stems)
+    pre = pre[: max((pre.rfind(c) for c in _SEPARATORS), default=-1) + 1]
+    suf = _common_start([s[::-1] for s in stems])[::-1]
+    cuts = [suf.find(c) for c in _SEPARATORS if c in suf]
+    suf = suf[min(cuts) :] if cuts else ""
+    cut = [s[len(pre) : len(s) - len(suf)].strip("".join(_SEPARATORS)) for s in stems]
+    if any(not c for c in cut) or len(set(cut)) < len(cut):
+        return stems if len(set(stems)) == len(stems) else [str(p) for p in paths]
+    return cut
+
+
+_SEPARATORS = ("_", "-", ".", " ")
+
+
+def _common_start(texts: Sequence[str]) -> str:
+    """The longest string every one of ``texts`` starts with (character by character)."""
+    lo, hi = min(texts), max(texts)
+    k = 0
+    while k < len(lo) and lo[k] == hi[k]:
+        k += 1
+    return lo[:k]
+
+
+def config_changes(base: dict[str, str], other: dict[str, str]) -> str:
+    """``key=value`` of every configuration key whose value differs from ``base`` (``;``)."""
+    keys = sorted(set(base) | set(other))
+    return "; ".join(f"{k}={other.get(k, '')}" for k in keys if base.get(k) != other.get(k))
+
+
+def _figures_job(args: tuple[str, str | None]) -> SessionFigures:
+    return session_figures(args[0], args[1])
+
+
+def figures_of(
+    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+) -> list[SessionFigures]:
+    """:func:`session_figures` of every log, in order (``jobs`` worker processes)."""
+    items = [(str(p), truth) for p in paths]
+    if not items:
+        raise InputError("compare needs at least one log")
+    if jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {jobs}")
+    if jobs == 1 or len(items) == 1:
+        return [_figures_job(a) for a in items]
+    with ProcessPoolExecutor(max_workers=min(jobs, len(items))) as pool:
+        return list(pool.map(_figures_job, items))
+
+
+def table(figures: Sequence[SessionFigures]) -> Any:
+    """The comparison table (pandas DataFrame, :data:`FIGURE_COLUMNS`) of computed figures."""
+    import pandas as pd
+
+    names = short_names([f.path for f in figures])
+    base = figures[0].config
+    rows = [f.row(n, config_changes(base, f.config)) for n, f in zip(names, figures, strict=True)]
+    df = pd.DataFrame(rows, columns=list(FIGURE_COLUMNS))
+    return df.astype({"seed": "Int64"})
+
+
+def curves_table(figures: Sequence[SessionFigures]) -> Any:
+    """The curves of every log as one long DataFrame (:data:`CURVE_COLUMNS`)."""
+    import pandas as pd
+
+    names = short_names([f.path for f in figures])
+    parts = [
+        pd.DataFrame(
+            {
+                "log": name,
+                "t": f.curves.t,
+                "coverage": f.curves.coverage,
+                "accuracy": f.curves.accuracy,
+                "false_free": f.curves.false_free,
+                "distance": f.curves.distance,
+            }
+        )
+        for name, f in zip(names, figures, strict=True)
+    ]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=CURVE_COLUMNS)
+
+
+def compare(
+    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+) -> Any:
+    """One row per log (:data:`FIGURE_COLUMNS`), as a pandas DataFrame."""
+    return table(figures_of(paths, truth=truth, jobs=jobs))
+
+
+def curves(
+    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+) -> Any:
+    """Coverage, accuracy, false-free rate and distance per logged map instant of every log,
+    as one long DataFrame (``log, t, coverage, accuracy, false_free, distance``)."""
+    return curves_table(figures_of(paths, truth=truth, jobs=jobs))
+
+
+def json_rows(df: Any) -> list[dict[str, Any]]:
+    """The table as JSON-ready dicts (NaN → null)."""
+    out: list[dict[str, Any]] = []
+    for rec in df.astype(object).to_dict(orient="records"):
+        row: dict[str, Any] = {}
+        for k, v in rec.items():
+            if hasattr(v, "item"):
+                v = v.item()  # numpy scalar -> Python
+            if v is None or v is pd_na() or (isinstance(v, float) and math.isnan(v)):
+                v = None
+            row[str(k)] = v
+        out.append(row)
+    return out
+
+
+def pd_na() -> Any:
+    """pandas' missing-value marker (an ``Int64`` column's empty cell)."""
+    import pandas as pd
+
+    return pd.NA
+
+
+__all__ = [
+    "COVERAGE_AT_S",
+    "COVERAGE_TO",
+    "CURVE_COLUMNS",
+    "FIGURE_COLUMNS",
+    "SessionCurves",
+    "SessionFigures",
+    "compare",
+    "config_changes",
+    "curves",
+    "curves_table",
+    "figures_of",
+    "json_rows",
+    "session_figures",
+    "short_names",
+    "table",
+]
