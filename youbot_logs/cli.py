@@ -314,6 +314,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("--force", action="store_true", help="replace existing output files")
 
+    from youbot_logs.campaign_cli import add_parser as add_campaign_parser
+
+    add_campaign_parser(sub, _positive_int)
+
     cfg = sub.add_parser(
         "config",
         help="print the default (or a log's) configuration as TOML",
@@ -347,6 +351,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         from youbot_logs import commands
 
         return int(getattr(commands, f"run_{cmd}")(args))
+    if cmd == "campaign":
+        from youbot_logs.campaign_cli import run_campaign
+
+        return run_campaign(args)
     if cmd == "compare":
         from replay.compare_cli import run_compare
 

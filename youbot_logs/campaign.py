@@ -1,0 +1,576 @@
+"""Campaigns: record or replay many sessions as one job, on Ray (or local worker processes).
+
+* :class:`RecordCampaign`: the product of scenes, strategies, seeds and a configuration grid;
+  each session is recorded into ``DIR/<name>.mcap`` exactly as ``youbot-logs record`` would
+  alone, and ``DIR/sessions.parquet`` gets one row per session (its parameters and the figures
+  of :mod:`youbot_logs.compare`).
+* :class:`ReplayCampaign`: every log × every grid point, each run exactly as ``youbot-logs
+  replay`` would alone; ``DIR/replays.parquet`` gets one row per run (the ``--json`` summary
+  plus the grid values) and ``DIR/instants/log=<log>/config=<config>/part-0.parquet`` the
+  per-instant map comparisons, a partitioned dataset (``pandas.read_parquet("DIR/instants")``).
+
+Every run writes its own result files under ``DIR`` before it reports done (a finished log, a
+``runs/*.json`` row), so a campaign that is interrupted, or that lost a worker, is resumed by
+running the same command again: finished runs are skipped. The tables are rebuilt from the run
+files in the campaign's own order, so they are identical to sequential runs, whatever the
+order the workers finished in.
+
+The runs go to Ray when it is installed (``pip install 'youbot-logs[ray]'``): a local runtime
+started and stopped by the command, or an existing cluster (``address``); without Ray, or with
+``backend="local"``, to a pool of local worker processes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import itertools
+import json
+import math
+import os
+import re
+import tomllib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from youbot_logs.errors import ConfigError, InputError
+
+SESSIONS_TABLE = "sessions.parquet"
+REPLAYS_TABLE = "replays.parquet"
+INSTANTS_DIR = "instants"
+RUNS_DIR = "runs"
+
+Grid = tuple[tuple[str, tuple[str, ...]], ...]
+"""``((key, (value, ...)), ...)``: a configuration grid, in the order given."""
+
+
+def parse_grid(items: Iterable[str]) -> Grid:
+    """``["mapping.p_free=0.3,0.35", ...]`` → ``(("mapping.p_free", ("0.3", "0.35")), ...)``."""
+    out: list[tuple[str, tuple[str, ...]]] = []
+    for item in items:
+        key, sep, values = item.partition("=")
+        vals = tuple(v.strip() for v in values.split(",") if v.strip())
+        if not sep or not key.strip() or not vals:
+            raise InputError(
+                f"--grid {item!r}: expected KEY=V1,V2,... (e.g. mapping.p_free=0.3,0.35)"
+            )
+        if any(k == key.strip() for k, _ in out):
+            raise InputError(f"--grid: {key.strip()} is given twice")
+        out.append((key.strip(), vals))
+    return tuple(out)
+
+
+def grid_points(grid: Grid) -> list[tuple[tuple[str, str], ...]]:
+    """Every combination of the grid's values (the first key varies slowest); one empty point
+    for an empty grid."""
+    keys = [k for k, _ in grid]
+    return [
+        tuple(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in grid))
+    ]
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "x"
+
+
+def point_name(point: Sequence[tuple[str, str]]) -> str:
+    """A grid point as a file-name part: ``p_free-0.3+nodes-80`` (``logged`` when empty)."""
+    if not point:
+        return "logged"
+    return "+".join(f"{_slug(k.rsplit('.', 1)[-1])}-{_slug(v)}" for k, v in point)
+
+
+def check_grid_keys(grid: Grid) -> None:
+    """Every grid key and value is one the configuration accepts (checked before any work)."""
+    from youbot_logs.config import Config
+
+    for point in grid_points(grid):
+        Config().with_overrides([f"{k}={v}" for k, v in point])
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """One session of a record campaign."""
+
+    scene: str
+    strategy: str
+    seed: int
+    duration: float
+    point: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def name(self) -> str:
+        """``<scene>_<strategy>_s<seed>[_<point>]`` (file-name safe)."""
+        base = f"{_slug(self.scene.replace(':', '-'))}_{self.strategy}_s{self.seed}"
+        return base if not self.point else f"{base}_{point_name(self.point)}"
+
+    def argv(self, out: Path) -> list[str]:
+        """The ``youbot-logs`` arguments that record this session into ``out``."""
+        args = ["record", "-o", str(out), "--scene", self.scene, "--strategy", self.strategy]
+        args += ["--seed", str(self.seed), "--duration", repr(self.duration), "--quiet", "--json"]
+        for k, v in self.point:
+            args += ["--set", f"{k}={v}"]
+        return args
+
+
+@dataclass(frozen=True)
+class RecordCampaign:
+    """The product scenes × strategies × seeds × grid points, in that order."""
+
+    scenes: tuple[str, ...]
+    strategies: tuple[str, ...] = ("seed",)
+    seeds: tuple[int, ...] = (0,)
+    duration: float = 300.0
+    grid: Grid = ()
+
+    def __post_init__(self) -> None:
+        if not self.scenes or not self.strategies or not self.seeds:
+            raise InputError("a record campaign needs at least one scene, strategy and seed")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise InputError(
+                f"campaign duration must be a positive number of seconds, got {self.duration}"
+            )
+        if any(s < 0 for s in self.seeds):
+            raise InputError("campaign seeds must be non-negative")
+
+    def sessions(self) -> list[SessionSpec]:
+        """Every session, in the campaign's order."""
+        return [
+            SessionSpec(scene, strategy, seed, self.duration, point)
+            for scene, strategy, seed, point in itertools.product(
+                self.scenes, self.strategies, self.seeds, grid_points(self.grid)
+            )
+        ]
+
+
+def load_spec(path: str | os.PathLike[str]) -> RecordCampaign:
+    """A record campaign from TOML::
+
+    scenes = ["house", "random:1"]
+    strategies = ["seed", "frontier"]
+    seeds = [0, 1]
+    duration = 300
+    [grid]
+    "mapping.p_free" = [0.3, 0.35]
+    """
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+    known = {"scenes", "strategies", "seeds", "duration", "grid"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(
+            f"{p}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+        )
+
+    def strings(key: str, default: Sequence[str]) -> tuple[str, ...]:
+        v = data.get(key, list(default))
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise ConfigError(f"{p}: {key} must be a list of strings")
+        return tuple(v)
+
+    seeds = data.get("seeds", [0])
+    if not isinstance(seeds, list) or not all(
+        isinstance(s, int) and not isinstance(s, bool) for s in seeds
+    ):
+        raise ConfigError(f"{p}: seeds must be a list of whole numbers")
+    duration = data.get("duration", 300.0)
+    if isinstance(duration, bool) or not isinstance(duration, int | float):
+        raise ConfigError(f"{p}: duration must be a number of seconds")
+    grid_table = data.get("grid", {})
+    if not isinstance(grid_table, dict):
+        raise ConfigError(f"{p}: [grid] must be a table of key = [values]")
+    grid: list[tuple[str, tuple[str, ...]]] = []
+    for key, values in grid_table.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{p}: grid {key} must be a non-empty list of values")
+        grid.append((str(key), tuple(_toml_value(v) for v in values)))
+    return RecordCampaign(
+        scenes=strings("scenes", ["house"]),
+        strategies=strings("strategies", ["seed"]),
+        seeds=tuple(seeds),
+        duration=float(duration),
+        grid=tuple(grid),
+    )
+
+
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return str(v)
+
+
+@dataclass(frozen=True)
+class ReplayRun:
+    """One run of a replay campaign: a log and a grid point."""
+
+    log: str
+    point: tuple[tuple[str, str], ...]
+
+    @property
+    def log_name(self) -> str:
+        return Path(self.log).stem
+
+    @property
+    def config_name(self) -> str:
+        return point_name(self.point)
+
+    @property
+    def overrides(self) -> list[str]:
+        return [f"{k}={v}" for k, v in self.point]
+
+
+@dataclass(frozen=True)
+class ReplayCampaign:
+    """Every log × every grid point (the log varies slowest)."""
+
+    logs: tuple[str, ...]
+    grid: Grid = ()
+
+    def __post_init__(self) -> None:
+        if not self.logs:
+            raise InputError("a replay campaign needs at least one log")
+        stems = [Path(p).stem for p in self.logs]
+        dup = sorted({s for s in stems if stems.count(s) > 1})
+        if dup:
+            raise InputError(
+                f"logs with the same name {', '.join(dup)}: rename them (the name keys the results)"
+            )
+
+    def runs(self) -> list[ReplayRun]:
+        return [ReplayRun(log, point) for log in self.logs for point in grid_points(self.grid)]
+
+
+# -- the tasks (run in a worker: Ray or a local process) ---------------------------------------
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """What one run reports back: its row (None when it failed), or its one-line error."""
+
+    index: int
+    name: str
+    row: dict[str, Any] | None
+    error: str | None = None
+    skipped: bool = False
+
+
+def _cli(argv: list[str]) -> tuple[int, str, str]:
+    """Run ``youbot-logs argv`` in this process; ``(exit code, stdout, stderr)``."""
+    from youbot_logs.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(argv)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _error_line(stderr: str, fallback: str) -> str:
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    line = lines[-1] if lines else fallback
+    return line.removeprefix("youbot-logs: ")
+
+
+def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
+    """Record ``spec`` into ``out_dir/<name>.mcap`` (skipped when it is already there), then
+    compute its :mod:`~youbot_logs.compare` figures."""
+    from youbot_logs.compare import session_figures
+
+    out = Path(out_dir) / f"{spec.name}.mcap"
+    skipped = out.exists()
+    if not skipped:
+        # Recorded beside its final name and moved into place when complete: a campaign killed
+        # mid-session leaves no log that a resume would take for finished.
+        tmp = out.with_name(f".{spec.name}.partial.mcap")
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        rc, _stdout, stderr = _cli([*spec.argv(tmp), "--force"])
+        if rc != 0:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+            return TaskResult(index, spec.name, None, _error_line(stderr, f"record exited {rc}"))
+        os.replace(tmp, out)
+    figures = session_figures(out)
+    changes = "; ".join(f"{k}={v}" for k, v in spec.point)
+    row: dict[str, Any] = figures.row(spec.name, changes)
+    row.update({k: v for k, v in spec.point})
+    row["path"] = str(out)
+    return TaskResult(index, spec.name, row, skipped=skipped)
+
+
+def replay_task(index: int, run: ReplayRun, out_dir: str) -> TaskResult:
+    """Replay ``run.log`` with ``run.point``'s overrides as ``replay --json`` would; write the
+    summary row to ``runs/<log>/<config>.json`` and the per-instant table to the dataset."""
+    name = f"{run.log_name}/{run.config_name}"
+    row_file = Path(out_dir) / RUNS_DIR / run.log_name / f"{run.config_name}.json"
+    if row_file.exists():
+        return TaskResult(index, name, json.loads(row_file.read_text()), skipped=True)
+    from replay import replay_file
+    from youbot_logs.errors import YoubotLogsError
+
+    try:
+        result = replay_file(run.log, run.overrides)
+    except YoubotLogsError as exc:
+        return TaskResult(index, name, None, str(exc))
+    part = Path(out_dir) / INSTANTS_DIR / f"log={run.log_name}" / f"config={run.config_name}"
+    part.mkdir(parents=True, exist_ok=True)
+    maps = result.maps.copy()
+    for k, v in run.point:
+        maps[k] = v
+    tmp = part / ".part-0.parquet.partial"
+    maps.to_parquet(tmp, index=False)
+    os.replace(tmp, part / "part-0.parquet")
+    summary = dict(result.summary)
+    summary.setdefault("log", run.log)
+    row: dict[str, Any] = {"log": run.log_name, "config": run.config_name, **dict(run.point)}
+    row["path"] = str(summary.get("log", run.log))
+    row.update({k: v for k, v in summary.items() if k not in row and _flat(v)})
+    row["changes"] = json.dumps(summary.get("changes", {}), sort_keys=True)
+    row_file.parent.mkdir(parents=True, exist_ok=True)
+    tmp_row = row_file.with_name(row_file.name + ".partial")
+    tmp_row.write_text(json.dumps(row, allow_nan=True, sort_keys=True))
+    os.replace(tmp_row, row_file)
+    return TaskResult(index, name, row)
+
+
+def _flat(v: object) -> bool:
+    return v is None or isinstance(v, bool | int | float | str)
+
+
+# -- running many tasks -------------------------------------------------------------------------
+
+
+@dataclass
+class Outcome:
+    """How a campaign went: the results in campaign order (None where a run did not finish)."""
+
+    results: list[TaskResult | None]
+    interrupted: bool = False
+    backend: str = "local"
+    errors: list[TaskResult] = field(default_factory=list)
+
+    @property
+    def finished(self) -> list[TaskResult]:
+        return [r for r in self.results if r is not None and r.row is not None]
+
+
+def ray_available() -> bool:
+    """Whether Ray can be imported here."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_tasks(
+    fn: Callable[..., TaskResult],
+    args: Sequence[tuple[Any, ...]],
+    *,
+    jobs: int,
+    backend: str = "auto",
+    address: str | None = None,
+    on_result: Callable[[TaskResult], None] | None = None,
+) -> Outcome:
+    """Run ``fn(*a)`` for every ``a`` of ``args``; ``on_result`` is called as each finishes.
+
+    ``backend``: ``ray``, ``local`` (worker processes) or ``auto`` (Ray if installed). A
+    :class:`KeyboardInterrupt` cancels the runs not yet finished and returns what finished
+    (``interrupted``); each run's own files are complete or absent.
+    """
+    if jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {jobs}")
+    use_ray = backend == "ray" or (backend == "auto" and (address is not None or ray_available()))
+    if backend not in ("auto", "ray", "local"):
+        raise InputError(f"unknown backend {backend!r} (auto, ray, local)")
+    if address is not None and not use_ray:
+        raise InputError("--address needs the Ray backend")
+    if use_ray:
+        if not ray_available():
+            raise InputError(
+                "Ray is not installed: pip install 'youbot-logs[ray]' (or --backend local)"
+            )
+        return _run_ray(fn, args, jobs=jobs, address=address, on_result=on_result)
+    return _run_local(fn, args, jobs=jobs, on_result=on_result)
+
+
+def _crashed(index: int, args: Sequence[tuple[Any, ...]], exc: BaseException) -> TaskResult:
+    """A run that raised instead of reporting (a bug, a lost worker): one line, the rest go on."""
+    a = args[index]
+    target = a[1] if len(a) > 1 else index
+    name = (
+        getattr(target, "name", None)
+        or f"{getattr(target, 'log_name', '')}/{getattr(target, 'config_name', '')}"
+    )
+    text = str(exc).strip().splitlines()
+    return TaskResult(
+        index, str(name), None, f"crashed: {type(exc).__name__}: {text[-1] if text else ''}"
+    )
+
+
+def _finish(out: Outcome, res: TaskResult, on_result: Callable[[TaskResult], None] | None) -> None:
+    out.results[res.index] = res
+    if res.row is None:
+        out.errors.append(res)
+    if on_result is not None:
+        on_result(res)
+
+
+def _run_local(
+    fn: Callable[..., TaskResult],
+    args: Sequence[tuple[Any, ...]],
+    *,
+    jobs: int,
+    on_result: Callable[[TaskResult], None] | None,
+) -> Outcome:
+    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+
+    out = Outcome([None] * len(args), backend="local")
+    if jobs == 1:
+        try:
+            for k, a in enumerate(args):
+                try:
+                    res = fn(*a)
+                except Exception as exc:  # a bug in one run must not stop the others
+                    res = _crashed(k, args, exc)
+                _finish(out, res, on_result)
+        except KeyboardInterrupt:
+            out.interrupted = True
+        return out
+    pool = ProcessPoolExecutor(max_workers=jobs)
+    index: dict[Future[TaskResult], int] = {pool.submit(fn, *a): k for k, a in enumerate(args)}
+    pending: set[Future[TaskResult]] = set(index)
+    try:
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                try:
+                    res = f.result()
+                except Exception as exc:  # a bug in one run, or a worker that died
+                    res = _crashed(index[f], args, exc)
+                _finish(out, res, on_result)
+    except KeyboardInterrupt:
+        out.interrupted = True
+        for f in pending:
+            f.cancel()
+    finally:
+        pool.shutdown(wait=not out.interrupted, cancel_futures=True)
+    return out
+
+
+def _run_ray(
+    fn: Callable[..., TaskResult],
+    args: Sequence[tuple[Any, ...]],
+    *,
+    jobs: int,
+    address: str | None,
+    on_result: Callable[[TaskResult], None] | None,
+) -> Outcome:
+    import ray
+
+    out = Outcome([None] * len(args), backend="ray" if address is None else f"ray at {address}")
+    started_here = not ray.is_initialized()
+    if started_here:
+        kwargs: dict[str, Any] = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "configure_logging": False,
+        }
+        if address is None:
+            kwargs["num_cpus"] = jobs
+        else:
+            kwargs["address"] = address
+        try:
+            ray.init(**kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise InputError(
+                f"cannot start or reach Ray{' at ' + address if address else ''}: {exc}"
+            ) from None
+    remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+    refs = [remote.remote(*a) for a in args]
+    index = {ref: k for k, ref in enumerate(refs)}
+    pending = list(refs)
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    res = ray.get(ref)
+                except (ray.exceptions.RayError, Exception) as exc:  # a bug or a lost worker
+                    res = _crashed(index[ref], args, exc)
+                _finish(out, res, on_result)
+    except KeyboardInterrupt:
+        out.interrupted = True
+        if not started_here:
+            # On a cluster we do not own: withdraw what has not run. (A runtime we started is
+            # shut down below, which ends its workers; force-cancelling a task that is just
+            # finishing can crash the driver in Ray 2.61: "Tried to complete task that was
+            # not pending".) Each run's files are complete or absent either way.
+            for ref in pending:
+                with contextlib.suppress(ray.exceptions.RayError, ValueError):
+                    ray.cancel(ref, force=False)
+    finally:
+        if started_here:
+            ray.shutdown()
+    return out
+
+
+# -- the tables -------------------------------------------------------------------------------
+
+
+def sessions_table(results: Sequence[TaskResult | None]) -> Any:
+    """``sessions.parquet``: the finished sessions' rows in campaign order."""
+    import pandas as pd
+
+    rows = [r.row for r in results if r is not None and r.row is not None]
+    return pd.DataFrame(rows)
+
+
+def replays_table(results: Sequence[TaskResult | None]) -> Any:
+    """``replays.parquet``: the finished runs' rows in campaign order."""
+    import pandas as pd
+
+    rows = [r.row for r in results if r is not None and r.row is not None]
+    return pd.DataFrame(rows)
+
+
+def write_table(df: Any, path: Path) -> None:
+    """Write a table beside its name, then move it into place."""
+    tmp = path.with_name(path.name + ".partial")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+__all__ = [
+    "INSTANTS_DIR",
+    "REPLAYS_TABLE",
+    "RUNS_DIR",
+    "SESSIONS_TABLE",
+    "Grid",
+    "Outcome",
+    "RecordCampaign",
+    "ReplayCampaign",
+    "ReplayRun",
+    "SessionSpec",
+    "TaskResult",
+    "check_grid_keys",
+    "grid_points",
+    "load_spec",
+    "parse_grid",
+    "point_name",
+    "ray_available",
+    "record_task",
+    "replay_task",
+    "replays_table",
+    "run_tasks",
+    "sessions_table",
+    "write_table",
+]

@@ -1,0 +1,252 @@
+"""``youbot-logs campaign record|replay``: options -> :mod:`youbot_logs.campaign` -> DIR."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from youbot_logs import campaign as cmp
+from youbot_logs.errors import InputError, OutputError
+from youbot_logs.terminal import say, warn
+
+
+def _csv(text: str | None) -> list[str]:
+    return [] if not text else [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _out_dir(text: str) -> Path:
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder; choose another -o")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not out.exists() and not parent.is_dir():
+        raise OutputError(f"{out}: folder {parent} does not exist (create it first)")
+    return out
+
+
+def _seeds(text: str | None) -> tuple[int, ...]:
+    try:
+        return tuple(int(s) for s in _csv(text)) if text else (0,)
+    except ValueError:
+        raise InputError(f"--seed {text!r}: expected whole numbers, e.g. 0,1,2") from None
+
+
+def record_campaign(args: argparse.Namespace) -> cmp.RecordCampaign:
+    """The campaign of ``campaign record``: SPEC.toml, else (or overridden by) the options."""
+    base = cmp.load_spec(args.spec) if args.spec else None
+    grid = cmp.parse_grid(args.grid) if args.grid else (base.grid if base else ())
+    return cmp.RecordCampaign(
+        scenes=tuple(_csv(args.scene)) or (base.scenes if base else ("house",)),
+        strategies=tuple(_csv(args.strategy)) or (base.strategies if base else ("seed",)),
+        seeds=_seeds(args.seed) if args.seed else (base.seeds if base else (0,)),
+        duration=float(args.duration)
+        if args.duration is not None
+        else (base.duration if base else 300.0),
+        grid=grid,
+    )
+
+
+def _progress(console: Console, what: str) -> Progress:
+    return Progress(
+        TextColumn(f"[bold]{what}[/]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not console.is_terminal,
+    )
+
+
+def _run(args: argparse.Namespace, fn: Any, tasks: list[tuple[Any, ...]], what: str) -> cmp.Outcome:
+    console = Console(stderr=True)
+    with _progress(console, what) as bar:
+        task = bar.add_task(what, total=len(tasks))
+
+        def done(res: cmp.TaskResult) -> None:
+            bar.advance(task)
+            if res.error is not None:
+                warn(console, f"{res.name}: {res.error}")
+
+        return cmp.run_tasks(
+            fn, tasks, jobs=args.jobs, backend=args.backend, address=args.address, on_result=done
+        )
+
+
+def _report(args: argparse.Namespace, outcome: cmp.Outcome, files: list[Path], kind: str) -> int:
+    n = len(outcome.results)
+    finished = outcome.finished
+    skipped = sum(1 for r in finished if r.skipped)
+    summary = {
+        "runs": n,
+        "finished": len(finished),
+        "skipped": skipped,
+        "failed": [{"run": r.name, "error": r.error} for r in outcome.errors],
+        "interrupted": outcome.interrupted,
+        "backend": outcome.backend,
+        "files": [str(f) for f in files],
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        console = Console()
+        say(
+            console,
+            f"{kind}: {len(finished)} of {n} runs finished ({skipped} already in {args.output}), "
+            f"{len(outcome.errors)} failed, on {outcome.backend}",
+        )
+        for f in files:
+            say(console, f"wrote {f}")
+    if outcome.interrupted:
+        raise KeyboardInterrupt
+    return 1 if outcome.errors else 0
+
+
+def run_campaign_record(args: argparse.Namespace) -> int:
+    camp = record_campaign(args)
+    cmp.check_grid_keys(camp.grid)
+    from youbot_logs.sim.scenes import load_scene
+
+    for scene in camp.scenes:
+        load_scene(scene)  # a bad scene is one line now, not one per session later
+    out = _out_dir(args.output)
+    plot = _plot_path(args)
+    out.mkdir(exist_ok=True)
+    sessions = camp.sessions()
+    outcome = _run(
+        args, cmp.record_task, [(k, s, str(out)) for k, s in enumerate(sessions)], "sessions"
+    )
+    files: list[Path] = []
+    if outcome.finished:
+        table = cmp.sessions_table(outcome.results)
+        cmp.write_table(table, out / cmp.SESSIONS_TABLE)
+        files.append(out / cmp.SESSIONS_TABLE)
+        if plot is not None:
+            from replay.campaign_plot import plot_record_campaign
+
+            plot_record_campaign(table, plot)
+            files.append(plot)
+    return _report(args, outcome, files, "campaign record")
+
+
+def run_campaign_replay(args: argparse.Namespace) -> int:
+    for log in args.logs:
+        if not Path(log).is_file():
+            raise InputError(f"{log}: no such file")
+    camp = cmp.ReplayCampaign(tuple(args.logs), cmp.parse_grid(args.grid))
+    cmp.check_grid_keys(camp.grid)
+    out = _out_dir(args.output)
+    plot = _plot_path(args)
+    out.mkdir(exist_ok=True)
+    runs = camp.runs()
+    outcome = _run(args, cmp.replay_task, [(k, r, str(out)) for k, r in enumerate(runs)], "replays")
+    files: list[Path] = []
+    if outcome.finished:
+        table = cmp.replays_table(outcome.results)
+        cmp.write_table(table, out / cmp.REPLAYS_TABLE)
+        files += [out / cmp.REPLAYS_TABLE, out / cmp.INSTANTS_DIR]
+        if plot is not None:
+            from replay.campaign_plot import plot_replay_campaign
+
+            plot_replay_campaign(table, camp.grid, plot)
+            files.append(plot)
+    return _report(args, outcome, files, "campaign replay")
+
+
+def _plot_path(args: argparse.Namespace) -> Path | None:
+    if not args.plot:
+        return None
+    from replay.compare_plot import check_plot_path
+
+    p = Path(args.plot)
+    check_plot_path(p)
+    return p
+
+
+def add_parser(sub: Any, positive_int: Any) -> None:
+    """The ``campaign`` subcommand and its ``record`` / ``replay`` actions."""
+    camp = sub.add_parser(
+        "campaign",
+        help="record or replay many sessions as one job (on Ray, or local processes)",
+        description=(
+            "Record the product of scenes, strategies, seeds and a configuration grid, or replay "
+            "logs over a grid, as one job: each run exactly as record / replay would do it "
+            "alone. Runs go to Ray when it is installed (a local runtime, or a cluster with "
+            "--address), else to local worker processes. Running the same command again skips "
+            "the runs already in DIR."
+        ),
+    )
+    acts = camp.add_subparsers(dest="campaign_action", metavar="ACTION", required=True)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("-o", "--output", required=True, metavar="DIR", help="campaign folder")
+        p.add_argument(
+            "--jobs", type=positive_int, default=2, metavar="N", help="workers (default 2)"
+        )
+        p.add_argument(
+            "--backend",
+            choices=("auto", "ray", "local"),
+            default="auto",
+            help="auto: Ray if installed, else local worker processes",
+        )
+        p.add_argument(
+            "--address",
+            metavar="ADDR",
+            help="an existing Ray cluster: auto, or ray://HOST:PORT (paths must be shared)",
+        )
+        p.add_argument("--plot", metavar="OUT.png", help="a figure of the campaign (.png or .svg)")
+        p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
+
+    rec = acts.add_parser(
+        "record",
+        help="record scenes x strategies x seeds x grid",
+        description="Record every session of SPEC.toml (or of the options) into DIR/<name>.mcap "
+        "and write DIR/sessions.parquet (parameters and the figures of `compare`).",
+    )
+    rec.add_argument(
+        "spec", nargs="?", metavar="SPEC.toml", help="scenes, strategies, seeds, duration, [grid]"
+    )
+    rec.add_argument("--scene", metavar="S1,S2", help="scenes, e.g. house,random:1,office:0")
+    rec.add_argument("--strategy", metavar="S1,S2", help="strategies, e.g. seed,frontier")
+    rec.add_argument("--seed", metavar="N1,N2", help="session seeds, e.g. 0,1,2")
+    rec.add_argument("--duration", type=float, metavar="S", help="sim seconds per session (300)")
+    rec.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="a configuration grid axis (repeatable), e.g. mapping.p_free=0.3,0.35",
+    )
+    common(rec)
+
+    rep = acts.add_parser(
+        "replay",
+        help="replay logs x grid points",
+        description="Replay every log at every grid point and write DIR/replays.parquet (the "
+        "--json summary of each run plus its grid values) and the per-instant map comparisons "
+        "as a partitioned dataset DIR/instants/log=.../config=.../ .",
+    )
+    rep.add_argument("logs", nargs="+", metavar="FILE.mcap")
+    rep.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="a configuration grid axis (repeatable), e.g. mapping.p_free=0.3,0.35",
+    )
+    common(rep)
+
+
+def run_campaign(args: argparse.Namespace) -> int:
+    if args.campaign_action == "record":
+        return run_campaign_record(args)
+    if args.campaign_action == "replay":
+        return run_campaign_replay(args)
+    raise AssertionError(args.campaign_action)  # pragma: no cover
+
+
+__all__ = ["add_parser", "record_campaign", "run_campaign"]
