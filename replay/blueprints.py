@@ -136,7 +136,7 @@ BlueprintSpec = rrb.Blueprint | Framed
 """What a sink accepts: a fixed blueprint, or one to frame once the data is known."""
 
 
-def _panels(*views: rrb.Container | rrb.View) -> rrb.Blueprint:
+def panels(*views: rrb.Container | rrb.View) -> rrb.Blueprint:
     return rrb.Blueprint(
         *views,
         rrb.BlueprintPanel(state="collapsed"),
@@ -322,7 +322,7 @@ def _replay(seen: Seen) -> rrb.Blueprint:
     box = explored(seen, [LOGGED_MAP, REPLAYED_MAP])
     paths = [LOGGED_PLAN, REPLAYED_PLAN]
     overlays = [SCAN, ROBOT, GOAL, *paths]
-    return _panels(
+    return panels(
         rrb.Vertical(
             rrb.Horizontal(
                 map_view("Logged map", [LOGGED_MAP, *overlays], box),
@@ -362,7 +362,7 @@ VIEW_PLOTS: Final = (
 
 def _view(seen: Seen) -> rrb.Blueprint:
     box = explored(seen, [LOGGED_MAP])
-    return _panels(
+    return panels(
         rrb.Horizontal(
             map_view(
                 "Map",
@@ -398,9 +398,11 @@ __all__ = [
     "Plot",
     "Seen",
     "diff_key_view",
+    "events_view",
     "explored",
     "framed",
     "map_view",
+    "panels",
     "replay_blueprint",
     "series_overrides",
     "time_series_view",

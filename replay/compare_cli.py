@@ -146,7 +146,20 @@ def run_compare(args: argparse.Namespace) -> int:
         render(df, console)
         for o in outs:
             say(console, f"wrote {o.path}")
+    if getattr(args, "serve", False):
+        _serve(figures, args)
     return 0
+
+
+def _serve(figures: Sequence[Any], args: argparse.Namespace) -> None:
+    """``--serve``: the side-by-side recording streamed to Rerun's web viewer on 127.0.0.1."""
+    from replay.compare_rrd import write_rrd
+    from replay.serve import keep_serving, serving
+
+    console = Console(stderr=True)
+    with serving(args, console) as viewer:
+        write_rrd(figures, None, serve=viewer)
+        keep_serving(viewer, console)
 
 
 def _write_via(tmp: Path, suffix: str, writer: Any, figures: Sequence[Any]) -> None:

@@ -13,31 +13,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from replay import palette
 from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.errors import OutputError
 
 PLOT_SUFFIXES = (".png", ".svg")
 
-# One colour per log, distinct on white and for the common colour-vision deficiencies
-# (Okabe–Ito), then matplotlib's tab10 for more logs.
-LOG_COLOURS: tuple[str, ...] = (
-    "#0072B2",
-    "#D55E00",
-    "#009E73",
-    "#CC79A7",
-    "#E69F00",
-    "#56B4E9",
-    "#000000",
-    "#F0E442",
-)
+LOG_COLOURS: tuple[str, ...] = tuple(palette.hex_rgb(c) for c in palette.LOG_COLOURS)
+"""One colour per log (:data:`replay.palette.LOG_COLOURS`: Okabe–Ito), as ``#rrggbb``."""
 
 
 def log_colour(k: int) -> str:
-    """The colour of the ``k``-th log in every compare output."""
-    if k < len(LOG_COLOURS):
-        return LOG_COLOURS[k]
-    tab10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
-    return tab10[(k - len(LOG_COLOURS)) % len(tab10)]
+    """The colour of the ``k``-th log in every compare output (see :mod:`replay.palette`)."""
+    return palette.hex_rgb(palette.log_colour(k))
 
 
 def check_plot_path(path: Path) -> None:

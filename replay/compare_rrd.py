@@ -14,10 +14,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import rerun as rr
 import rerun.blueprint as rrb
 
+from replay import blueprints as bp
+from replay import palette
 from replay import rerun_out as ro
-from replay.compare_plot import log_colour
 from youbot_logs import stack
 from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.frames import scan_hits_to_gps
@@ -35,29 +37,41 @@ def entity_name(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_") or "log"
 
 
-def compare_blueprint(names: Sequence[str]) -> rrb.Blueprint:
-    """One map view per log (a row up to four, a grid beyond), coverage and events below."""
-    views = [
-        rrb.Spatial2DView(origin="/", name=name, contents=[f"+ /world/logs/{entity_name(name)}/**"])
-        for name in names
-    ]
-    maps: rrb.Container = (
-        rrb.Horizontal(*views) if len(views) <= _MAX_ROW else rrb.Grid(*views, grid_columns=3)
-    )
-    return rrb.Blueprint(
-        rrb.Vertical(
-            maps,
-            rrb.Horizontal(
-                rrb.TimeSeriesView(origin="/coverage", name="Coverage (0-1)"),
-                rrb.TextLogView(origin="/events", name="Events"),
-                column_shares=[1.4, 1.0],
-            ),
-            row_shares=[3.0, 1.4],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline=ro.TIMELINE, state="expanded"),
-    )
+def compare_blueprint(names: Sequence[str]) -> bp.Framed:
+    """One map view per log (a row up to four, a grid beyond), each framed to what that log
+    explored; below, the coverage of every log over the whole session (one colour per log, as
+    in ``--plot``) and the events; the time cursor at the end."""
+
+    def build(seen: bp.Seen) -> rrb.Blueprint:
+        views = []
+        for name in names:
+            base = f"world/logs/{entity_name(name)}"
+            box = seen.extent([f"{base}/map", f"{base}/robot"])
+            views.append(bp.map_view(name, [base], box))
+        maps: rrb.Container = (
+            rrb.Horizontal(*views) if len(views) <= _MAX_ROW else rrb.Grid(*views, grid_columns=3)
+        )
+        series = tuple(entity_name(n) for n in names)
+        styles: dict[str, list[rr.AsComponents]] = {
+            f"coverage/{s}": [
+                rr.SeriesLines(colors=[palette.log_colour(k)], widths=[2.0], names=[names[k]])
+            ]
+            for k, s in enumerate(series)
+        }
+        plot = bp.Plot("Coverage (0-1)", series, legend="RightBottom")
+        return bp.panels(
+            rrb.Vertical(
+                maps,
+                rrb.Horizontal(
+                    bp.time_series_view(plot, seen, prefix="coverage", styles=styles),
+                    bp.events_view("/events"),
+                    column_shares=[1.4, 1.0],
+                ),
+                row_shares=[3.0, 1.4],
+            )
+        )
+
+    return bp.Framed(build)
 
 
 def _stream_log(out: ro.RerunSink, path: str, name: str, colour: tuple[int, int, int, int]) -> int:
@@ -97,20 +111,27 @@ def _stream_log(out: ro.RerunSink, path: str, name: str, colour: tuple[int, int,
     return n
 
 
-def _rgba(hex_colour: str) -> tuple[int, int, int, int]:
-    h = hex_colour.lstrip("#")
-    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16), 255)
-
-
 def write_rrd(
-    figures: Sequence[SessionFigures], path: str | os.PathLike[str], *, recording: str = "compare"
-) -> Path:
-    """Write the side-by-side recording of the logs behind ``figures`` to ``path``."""
+    figures: Sequence[SessionFigures],
+    path: str | os.PathLike[str] | None,
+    *,
+    recording: str = "compare",
+    serve: ro.WebViewer | None = None,
+) -> Path | None:
+    """Write the side-by-side recording of the logs behind ``figures`` to ``path``, and/or
+    stream it to the running ``serve`` viewer (``compare --serve``)."""
     names = short_names([f.path for f in figures])
-    out = Path(path)
-    with ro.RerunSink.to_file(out, compare_blueprint(names), name=recording) as sink:
+    out = Path(path) if path is not None else None
+    bp = compare_blueprint(names)
+    if out is not None:
+        opened = ro.RerunSink.to_file(out, bp, name=recording, serve=serve)
+    elif serve is not None:
+        opened = ro.RerunSink.serve(bp, serve, name=recording)
+    else:
+        raise ValueError("write_rrd needs a path or a viewer")
+    with opened as sink:
         for k, (name, f) in enumerate(zip(names, figures, strict=True)):
-            _stream_log(sink, f.path, name, _rgba(log_colour(k)))
+            _stream_log(sink, f.path, name, palette.log_colour(k))
             if f.curves.t.size:
                 sink.log_scalars("coverage", f.curves.t, {entity_name(name): f.curves.coverage})
     return out

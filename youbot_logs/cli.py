@@ -303,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument(
         "--rrd", metavar="OUT.rrd", help="the logs side by side in Rerun on one timeline"
     )
+    _add_serve_args(cmp)
     cmp.add_argument(
         "--truth",
         metavar="SCENE",
