@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import signal
+import threading
 from collections.abc import Iterator
+from types import FrameType
 
 from rich.console import Console
 
@@ -23,20 +26,29 @@ def ssh_hint(viewer: ro.WebViewer) -> str:
     return f"ssh -L {p}:127.0.0.1:{p} -L {g}:127.0.0.1:{g} THIS_HOST"
 
 
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
 def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer | None]:
-    """The started viewer with ``--serve`` (else None); stopped on the way out."""
+    """The started viewer with ``--serve`` (else None); stopped on the way out, also on
+    SIGTERM (taken as Ctrl-C while serving), so no server outlives the command."""
     if not getattr(args, "serve", False):
         yield None
         return
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
     viewer = ro.WebViewer(args.port)
-    viewer.start()
     try:
+        viewer.start()
         say(console, f"Rerun web viewer: {viewer.url}")
         say(console, f"(127.0.0.1 only; from another machine: {ssh_hint(viewer)})", style="dim")
         yield viewer
     finally:
         viewer.stop()
+        if main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def keep_serving(viewer: ro.WebViewer | None, console: Console) -> None:
@@ -44,6 +56,9 @@ def keep_serving(viewer: ro.WebViewer | None, console: Console) -> None:
     if viewer is None:
         return
     say(console, f"serving {viewer.url} — Ctrl-C to stop")
+    if threading.current_thread() is threading.main_thread():
+        # Ctrl-C must stop it even where SIGINT came in ignored (a job started with `&`).
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     viewer.wait()
 
 

@@ -77,6 +77,29 @@ def test_replay_serve_answers_on_loopback_and_stops_on_ctrl_c(house_log: Path) -
     assert not ro._port_answers(port) and not ro._port_answers(port + 1)  # it went with it
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM])
+def test_serve_stops_its_server_on_sigterm(house_log: Path, sig: int) -> None:
+    port = _free_pair()
+    argv = [sys.executable, "-m", "youbot_logs.cli", "view", str(house_log)]
+    argv += ["--serve", "--port", str(port)]
+    proc = subprocess.Popen(
+        argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        _wait_for_line(proc, "Ctrl-C to stop")
+        assert ro._port_answers(port)
+        proc.send_signal(sig)
+        proc.wait(timeout=TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    deadline = time.monotonic() + 10
+    while ro._port_answers(port) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not ro._port_answers(port) and not ro._port_answers(port + 1)
+
+
 def test_serve_refuses_a_taken_port() -> None:
     port = _free_pair()
     with socket.socket() as s:
