@@ -45,7 +45,7 @@ with LogReader(log) as reader:
         sink = None
         if mode == "rrd":
             from replay import rerun_out as ro
-            from replay.cli import RerunReplaySink
+            from replay.rerun_replay import RerunReplaySink
             out = ro.RerunSink.to_file(rrd, ro.replay_blueprint())
             sink = RerunReplaySink(out)
         res = replay_log(reader, inputs, sink=sink)

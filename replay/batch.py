@@ -13,9 +13,8 @@ import concurrent.futures as cf
 import signal
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
 from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -29,7 +28,10 @@ from youbot_logs.errors import LogError, YoubotLogsError
 from youbot_logs.log.reader import LogReader
 from youbot_logs.terminal import say, warn
 
-Outcome = tuple[dict[str, Any], pd.DataFrame | None, pd.DataFrame | None]
+if TYPE_CHECKING:
+    import pandas as pd
+
+Outcome = tuple[dict[str, Any], "pd.DataFrame | None", "pd.DataFrame | None"]
 
 
 def replay_progress(unit: str, console: Console, show: bool) -> Progress:
@@ -160,6 +162,8 @@ def run_replay_many(args: argparse.Namespace) -> int:
 
 
 def _write_tables(maps: list[pd.DataFrame], plans: list[pd.DataFrame], target: Path) -> list[Path]:
+    import pandas as pd
+
     from replay.cli import write_tables
 
     def stack(frames: list[pd.DataFrame]) -> pd.DataFrame:

@@ -6,15 +6,11 @@ import argparse
 import contextlib
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import pandas as pd
-from numpy.typing import NDArray
 from rich.console import Console
 from rich.table import Table
 
-from replay import rerun_out as ro
 from replay.batch import log_summary, replay_progress
 from replay.engine import ReplayResult
 from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
@@ -24,74 +20,14 @@ from youbot_logs.cli import EXIT_DIFF
 from youbot_logs.commands import damage_note, print_json
 from youbot_logs.errors import LogError
 from youbot_logs.log.reader import LogReader
-from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.outputs import Output, check_outputs, staged
 from youbot_logs.terminal import human_size, say, warn
 
+if TYPE_CHECKING:
+    import pandas as pd
 
-class RerunReplaySink:
-    """The engine's :class:`~replay.engine.Sink` over a :class:`~replay.rerun_out.RerunSink`."""
-
-    def __init__(self, out: ro.RerunSink) -> None:
-        self.out = out
-
-    def maps(
-        self, t: float, logged: OccupancyGrid, replayed: OccupancyGrid, diff: NDArray[np.uint8]
-    ) -> None:
-        self.out.log_map(
-            ro.LOGGED_MAP, t, logged.to_ros(), logged.spec.corner, logged.spec.resolution
-        )
-        rs = replayed.spec
-        self.out.log_map(ro.REPLAYED_MAP, t, replayed.to_ros(), rs.corner, rs.resolution)
-        self.out.log_diff(ro.DIFF, t, diff, rs.corner, rs.resolution)
-
-    def scan(self, t: float, points_xy: NDArray[np.float64]) -> None:
-        self.out.log_scan(ro.SCAN, t, points_xy)
-
-    def pose(self, t: float, pose: tuple[float, float, float]) -> None:
-        self.out.log_pose(ro.ROBOT, t, *pose)
-
-    def plans(
-        self,
-        t: float,
-        logged: NDArray[np.float64],
-        replayed: NDArray[np.float64],
-        goal: tuple[float, float],
-    ) -> None:
-        self.out.log_path(ro.LOGGED_PLAN, t, logged, ro.LOGGED_COLOR)
-        self.out.log_path(ro.REPLAYED_PLAN, t, replayed, ro.REPLAYED_COLOR)
-        self.out.log_goal(ro.GOAL, t, goal)
-
-    def event(self, t: float, kind: str, text: str) -> None:
-        self.out.log_event(t, kind, text)
-
-    def metrics(self, table: pd.DataFrame) -> None:
-        cols = {
-            c: table[c].to_numpy(dtype=np.float64) for c in table.columns if c not in ("t", "scans")
-        }
-        self.out.log_scalars(ro.METRICS, table["t"].to_numpy(dtype=np.float64), cols)
-
-
-def _open_sink(
-    args: argparse.Namespace, console: Console, rrd: Path | None, viewer: ro.WebViewer | None
-) -> ro.RerunSink | None:
-    if rrd is not None:
-        return ro.RerunSink.to_file(
-            rrd, ro.replay_blueprint(), name=Path(args.log).stem, serve=viewer
-        )
-    if viewer is not None:
-        return ro.RerunSink.serve(ro.replay_blueprint(), viewer, name=Path(args.log).stem)
-    if args.json:
-        return None
-    try:
-        return ro.RerunSink.spawn(ro.replay_blueprint(), name=Path(args.log).stem)
-    except ro.ViewerUnavailable as exc:
-        warn(
-            console,
-            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with `rerun OUT.rrd` "
-            "where there is a display",
-        )
-        return None
+    from replay import rerun_out as ro
+    from replay.rerun_replay import RerunReplaySink
 
 
 def metrics_paths(target: Path) -> list[Path]:
@@ -162,7 +98,14 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
         warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
     show = not (args.quiet or args.json)
     with staged([rrd] if rrd is not None else [], keep_on_interrupt=True) as tmps:
-        sink = _open_sink(args, console, tmps[0] if tmps else None, viewer)
+        # rerun is imported only when there is something to show: --json alone never loads it.
+        sink: ro.RerunSink | None = None
+        engine_sink: RerunReplaySink | None = None
+        if rrd is not None or viewer is not None or not args.json:
+            from replay.rerun_replay import RerunReplaySink, open_sink
+
+            sink = open_sink(args, console, tmps[0] if tmps else None, viewer)
+            engine_sink = RerunReplaySink(sink) if sink is not None else None
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
             stack.warm_up(inputs.cfg)
         bar = replay_progress("scans", console, show)
@@ -172,7 +115,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
                 result = replay_log(
                     reader,
                     inputs,
-                    sink=RerunReplaySink(sink) if sink is not None else None,
+                    sink=engine_sink,
                     progress=(lambda n: bar.update(task, completed=n)) if show else None,
                 )
         except KeyboardInterrupt:

@@ -13,10 +13,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from youbot_logs import metrics, stack
@@ -25,6 +24,9 @@ from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 F64 = NDArray[np.float64]
 
@@ -61,10 +63,15 @@ class _Pending:
 
 @dataclass
 class ReplayResult:
-    """Everything a replay found: the two tables and the summary."""
+    """Everything a replay found: the two tables and the summary.
 
-    maps: pd.DataFrame
-    plans: pd.DataFrame
+    The tables are kept as rows and become pandas DataFrames when first asked for
+    (:attr:`maps`, :attr:`plans`), so a replay that only prints its summary (``--json``) never
+    imports pandas.
+    """
+
+    map_rows: list[dict[str, Any]]
+    plan_rows: list[dict[str, Any]]
     scans: int
     changes: list[tuple[str, Any, Any]]
     unresolved: int = 0
@@ -72,6 +79,24 @@ class ReplayResult:
     sim_time_s: float = 0.0
     """Log time of the last pose replayed (how far a truncated log could be read)."""
     summary: dict[str, Any] = field(default_factory=dict)
+    _frames: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def maps(self) -> pd.DataFrame:
+        """One row per logged ``/map/state``: the comparison of logged and replayed maps."""
+        return self._frame("maps", self.map_rows)
+
+    @property
+    def plans(self) -> pd.DataFrame:
+        """One row per logged plan request: logged vs replayed plan."""
+        return self._frame("plans", self.plan_rows)
+
+    def _frame(self, name: str, rows: list[dict[str, Any]]) -> pd.DataFrame:
+        if name not in self._frames:
+            import pandas
+
+            self._frames[name] = pandas.DataFrame(rows)
+        return self._frames[name]
 
     @property
     def differs(self) -> bool:
@@ -280,45 +305,43 @@ class ReplayEngine:
 
     def finish(self) -> ReplayResult:
         """The tables and the summary (pending items whose scans never came are counted)."""
-        maps = pd.DataFrame(self._map_rows)
-        plans = pd.DataFrame(self._plan_rows)
-        if self.sink is not None and len(maps):
-            self.sink.metrics(maps)
         res = ReplayResult(
-            maps=maps,
-            plans=plans,
+            map_rows=self._map_rows,
+            plan_rows=self._plan_rows,
             scans=self.scans,
             changes=self.logged_cfg.diff(self.cfg),
             unresolved=len(self._pending) + self._pending_lost,
             sim_time_s=self._last_t,
         )
+        if self.sink is not None and self._map_rows:
+            self.sink.metrics(res.maps)
         res.summary = summarize(res)
         return res
 
 
-def _last(df: pd.DataFrame, col: str) -> float:
-    if col not in df or not len(df):
+def _last(rows: list[dict[str, Any]], col: str) -> float:
+    if not rows or col not in rows[-1]:
         return math.nan
-    return float(df[col].iloc[-1])
+    return float(rows[-1][col])
 
 
 def summarize(res: ReplayResult) -> dict[str, Any]:
-    """The replay's headline numbers (the keys of ``replay --json``)."""
-    m, p = res.maps, res.plans
-    plans_changed = int((~p["identical"]).sum()) if len(p) else 0
+    """The replay's headline numbers (the keys of ``replay --json``), from the rows."""
+    m, p = res.map_rows, res.plan_rows
+    changed = [int(r["cells_changed"]) for r in m]
     return {
         "scans": res.scans,
         "sim_time_s": res.sim_time_s,
         "maps_compared": len(m),
-        "cells_changed_max": int(m["cells_changed"].max()) if len(m) else 0,
-        "cells_changed_final": int(m["cells_changed"].iloc[-1]) if len(m) else 0,
+        "cells_changed_max": max(changed, default=0),
+        "cells_changed_final": changed[-1] if changed else 0,
         "occupied_iou_final": _last(m, "occupied_iou"),
-        "max_abs_dp_max": float(m["max_abs_dp"].max()) if len(m) else 0.0,
+        "max_abs_dp_max": max((float(r["max_abs_dp"]) for r in m), default=0.0),
         "plans_compared": len(p),
-        "plans_changed": plans_changed,
-        "plan_success_flips": int(p["success_flip"].sum()) if len(p) else 0,
-        "plans_ok_logged": int(p["ok_logged"].sum()) if len(p) else 0,
-        "plans_ok_replayed": int(p["ok_replayed"].sum()) if len(p) else 0,
+        "plans_changed": sum(1 for r in p if not r["identical"]),
+        "plan_success_flips": sum(1 for r in p if r["success_flip"]),
+        "plans_ok_logged": sum(1 for r in p if r["ok_logged"]),
+        "plans_ok_replayed": sum(1 for r in p if r["ok_replayed"]),
         "coverage_logged": _last(m, "coverage_logged"),
         "coverage_replayed": _last(m, "coverage_replayed"),
         "accuracy_logged": _last(m, "accuracy_logged"),

@@ -13,11 +13,14 @@ import signal
 import threading
 from collections.abc import Iterator
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from replay import rerun_out as ro
 from youbot_logs.terminal import say
+
+if TYPE_CHECKING:
+    from replay import rerun_out as ro
 
 
 def ssh_hint(viewer: ro.WebViewer) -> str:
@@ -37,6 +40,8 @@ def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer
     if not getattr(args, "serve", False):
         yield None
         return
+    from replay import rerun_out as ro
+
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
     viewer = ro.WebViewer(args.port)
