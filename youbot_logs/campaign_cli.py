@@ -5,14 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from typing import TYPE_CHECKING, Any
 
 from youbot_logs import campaign as cmp
 from youbot_logs.errors import InputError, OutputError
 from youbot_logs.terminal import say, warn
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
 
 
 def _csv(text: str | None) -> list[str]:
@@ -52,6 +53,8 @@ def record_campaign(args: argparse.Namespace) -> cmp.RecordCampaign:
 
 
 def _progress(console: Console, what: str) -> Progress:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
     return Progress(
         TextColumn(f"[bold]{what}[/]"),
         BarColumn(),
@@ -63,6 +66,8 @@ def _progress(console: Console, what: str) -> Progress:
 
 
 def _run(args: argparse.Namespace, fn: Any, tasks: list[tuple[Any, ...]], what: str) -> cmp.Outcome:
+    from rich.console import Console
+
     console = Console(stderr=True)
     with _progress(console, what) as bar:
         task = bar.add_task(what, total=len(tasks))
@@ -93,6 +98,8 @@ def _report(args: argparse.Namespace, outcome: cmp.Outcome, files: list[Path], k
     if args.json:
         print(json.dumps(summary))
     else:
+        from rich.console import Console
+
         console = Console()
         say(
             console,

@@ -8,7 +8,10 @@ terminal may wrap it visually; ``grep`` and a test see one line).
 
 from __future__ import annotations
 
-from rich.console import Console
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
 def say(console: Console, text: str, style: str | None = None) -> None:
