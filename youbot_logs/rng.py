@@ -18,6 +18,9 @@ PURPOSES: dict[str, int] = {
     "sensor_noise": 3,
     "gps_noise": 4,
     "scene": 5,
+    "office_scene": 6,
+    "maze_scene": 7,
+    "warehouse_scene": 8,
 }
 
 

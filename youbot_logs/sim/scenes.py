@@ -13,6 +13,8 @@ replay never needs the original floor plan.
   :mod:`youbot_logs.sim.floorplan`);
 * ``random:N`` — a procedurally generated house seeded by ``N`` (see
   :mod:`youbot_logs.sim.procedural`);
+* ``office:N``, ``maze:N``, ``warehouse:N`` — the scene families exploration is measured on
+  (see :mod:`youbot_logs.sim.families`);
 * ``PATH.json`` — a scene file written by :meth:`Scene.to_json` (e.g. a log's attachment).
 
 Importing this module does not import pybullet.
@@ -191,14 +193,25 @@ def house_scene() -> Scene:
     )
 
 
-_KINDS = ("house", "random:N", "PATH.yaml", "PATH.json")
+_KINDS = ("house", "random:N", "office:N", "maze:N", "warehouse:N", "PATH.yaml", "PATH.json")
+_FAMILIES = ("office", "maze", "warehouse")
 
 
 def load_scene(spec: str) -> Scene:
-    """The scene named by one string: ``house``, ``random:N``, ``PATH.yaml`` or ``PATH.json``."""
+    """The scene named by one string: ``house``, ``random:N``, ``office:N``, ``maze:N``,
+    ``warehouse:N``, ``PATH.yaml`` or ``PATH.json``."""
     text = spec.strip()
     if text == "house":
         return house_scene()
+    family, sep, number = text.partition(":")
+    if sep and family in _FAMILIES:
+        if not number.isdigit():
+            raise SceneError(
+                f"scene {spec!r}: {family} scenes need a non-negative integer, e.g. {family}:3"
+            )
+        from youbot_logs.sim.families import family_scene
+
+        return family_scene(family, int(number))
     if text.startswith("random"):
         _, sep, seed_text = text.partition(":")
         try:
@@ -224,7 +237,9 @@ def load_scene(spec: str) -> Scene:
         except OSError as exc:
             raise SceneError(f"{path}: cannot read scene file ({_one_line(exc)})") from None
         return Scene.from_json(data, source=str(path))
-    match = difflib.get_close_matches(text, ["house", "random:"], n=1, cutoff=0.5)
+    match = difflib.get_close_matches(
+        text, ["house", "random:", *(f + ":" for f in _FAMILIES)], n=1, cutoff=0.5
+    )
     hint = f"did you mean {match[0]!r}? " if match else ""
     raise SceneError(f"unknown scene {spec!r} ({hint}expected one of: {', '.join(_KINDS)})")
 
