@@ -8,6 +8,7 @@ counter-clockwise), m/s and rad/s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from youbot_logs import pmath
@@ -17,6 +18,11 @@ from youbot_logs.frames import wrap_angle
 Twist = tuple[float, float, float]
 """``(forward, lateral, yaw_rate)`` in the body frame (m/s, m/s, rad/s)."""
 Pose = tuple[float, float, float]
+
+MAX_STEP_M = 0.05
+"""A drive step longer than this (or turning more than MAX_STEP_RAD) is checked in sub-steps,
+so no step jumps over a 0.1 m wall whatever the speed limits."""
+MAX_STEP_RAD = 0.1
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,16 @@ def integrate(pose: Pose, twist: Twist, dt: float) -> Pose:
     return (x + c * bx - s * by, y + s * bx + c * by, wrap_angle(yaw + th))
 
 
+def substeps(start: Pose, twist: Twist, dt: float) -> list[Pose]:
+    """The poses :meth:`World.drive` checks for collision when ``twist`` is held for ``dt``
+    from ``start``: ``n = max(1, ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))`` equal
+    sub-steps of the exact arc, the last one being the pose after ``dt``."""
+    dist = pmath.hypot(twist[0], twist[1]) * dt
+    turn = abs(twist[2]) * dt
+    n = max(1, math.ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))
+    return [integrate(start, twist, dt * k / n) for k in range(1, n + 1)]
+
+
 def trs_to_twist(forw_back_vel: float, left_right_vel: float, rot_vel: float) -> Twist:
     """Body twist of the TRS call ``youbot_drive(forwBackVel, leftRightVel, rotVel)``.
 
@@ -87,4 +103,14 @@ def trs_to_twist(forw_back_vel: float, left_right_vel: float, rot_vel: float) ->
     return (-forw_back_vel, -left_right_vel, -rot_vel)
 
 
-__all__ = ["DriveResult", "Pose", "Twist", "integrate", "limit_twist", "trs_to_twist"]
+__all__ = [
+    "MAX_STEP_M",
+    "MAX_STEP_RAD",
+    "DriveResult",
+    "Pose",
+    "Twist",
+    "integrate",
+    "limit_twist",
+    "substeps",
+    "trs_to_twist",
+]

@@ -37,7 +37,7 @@ from youbot_logs.config import Config
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.frames import wrap_angle, yaw_to_quaternion
 from youbot_logs.sim.geometry import obstacle_meshes
-from youbot_logs.sim.kinematics import DriveResult, Pose, Twist, integrate, limit_twist
+from youbot_logs.sim.kinematics import DriveResult, Pose, Twist, limit_twist, substeps
 from youbot_logs.sim.kinematics import trs_to_twist as _trs_to_twist
 from youbot_logs.sim.scenes import Scene
 from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
@@ -75,10 +75,6 @@ RAY_THREADS = 1
 """Default threads of ``rayTestBatch``. Rays are independent, so results never depend on it; a
 second thread saves 0-30 % of the ray time on an idle 2-core machine and loses when the cores
 are busy (bench/sim.py), so one thread is the default."""
-MAX_STEP_M = 0.05
-"""A drive step longer than this (or turning more than MAX_STEP_RAD) is checked in sub-steps,
-so no step jumps over a 0.1 m wall whatever the speed limits."""
-MAX_STEP_RAD = 0.1
 URDF_NAME = "youbot.urdf"
 
 
@@ -235,12 +231,8 @@ class World:
         twist = limit_twist(command, self._twist, self.cfg.robot, self.dt)
         self.steps += 1
         start = self._pose
-        dist = pmath.hypot(twist[0], twist[1]) * self.dt
-        turn = abs(twist[2]) * self.dt
-        n = max(1, math.ceil(max(dist / MAX_STEP_M, turn / MAX_STEP_RAD)))
         pose = start
-        for k in range(1, n + 1):
-            pose = integrate(start, twist, self.dt * k / n)
+        for pose in substeps(start, twist, self.dt):
             if self._collides(pose):
                 self._place(start)
                 self._twist = (0.0, 0.0, 0.0)
