@@ -100,7 +100,7 @@ from replay.entities import (
 from replay.events import event_line, parse_details
 from replay.palette import Rgba
 from youbot_logs import metrics, pmath
-from youbot_logs.errors import YoubotLogsError
+from youbot_logs.errors import RerunOutputError, ViewerUnavailable
 
 __all__ = [
     "APPLICATION_ID",
@@ -176,14 +176,6 @@ _EVENT_LEVELS: Final[Mapping[str, str]] = {
 
 #: youBot base outline (length along x, width along y), metres, for the pose footprint.
 YOUBOT_FOOTPRINT: Final = (0.58, 0.38)
-
-
-class RerunOutputError(YoubotLogsError):
-    """The recording cannot be written (an ``.rrd`` path that cannot be created, ...)."""
-
-
-class ViewerUnavailable(RerunOutputError, RuntimeError):
-    """The Rerun viewer cannot be started here (no display, no ``rerun`` executable, ...)."""
 
 
 def event_level(kind: str) -> str:

@@ -12,7 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+from mcap_ros2.decoder import generate_dynamic
+from mcap_ros2.writer import serialize_dynamic
 
 from youbot_logs.errors import InputError
 from youbot_logs.log import cdr, schemas
@@ -228,7 +229,7 @@ def test_edge_values_round_trip_bit_exact() -> None:
     s = "ünïcödé ✓"
     log = Log.event(3, "kind", {"s": s, "x": [1, 2]})
     assert cdr.decode(Log.TYPE, cdr.encode(log)) == log
-    assert cdr.decode_as(Log, cdr.encode(log)).details() == {"s": s, "x": [1, 2]}
+    assert cdr.decode(Log.TYPE, cdr.encode(log)).details() == {"s": s, "x": [1, 2]}  # type: ignore[union-attr]
 
 
 def test_decoded_arrays_are_read_only_zero_copy_views() -> None:

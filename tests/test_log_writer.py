@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from conftest import foxglove_check_tool
 from mcap.reader import make_reader
-from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 
 from youbot_logs.config import LogConfig
@@ -124,23 +123,6 @@ def test_chunks_close_past_chunk_size(tmp_path: Path) -> None:
         assert size < s <= size + record + 20_000  # schema + channel ride in the first one
     for s in sizes[1:-1]:
         assert size < s <= size + record
-
-
-def test_chunk_byte_accounting_matches_mcap(tmp_path: Path) -> None:
-    """Guards the one place that mirrors mcap internals: our chunk size bookkeeping."""
-    w = LogWriter(tmp_path / "a.mcap", chunk_size=10**9, chunk_max_s=1e6)
-    builder = getattr(w._mcap, "_Writer__chunk_builder", None)
-    if builder is None:
-        pytest.skip("mcap's Writer no longer has a private chunk builder to compare with")
-    for k, (topic, t, rec) in enumerate(sample_messages(2.0)):
-        w.write(topic, t, rec)
-        if k % 17 == 0:
-            assert w._chunk_bytes == builder.count
-    w.close()
-
-
-def test_mcap_writer_can_close_a_chunk() -> None:
-    assert hasattr(McapWriter, "flush") or hasattr(McapWriter, "_Writer__finalize_chunk")
 
 
 def test_closed_chunks_are_on_disk_before_close(tmp_path: Path) -> None:

@@ -186,7 +186,8 @@ def _copy_with_nan_scan(src: Path, dst: Path, scan_index: int, ray: int) -> floa
             data = m.data
             if c.topic == "/scan":
                 if n == scan_index:
-                    rec = cdr.decode_as(LaserScan, data)
+                    rec = cdr.decode(LaserScan.TYPE, data)
+                    assert isinstance(rec, LaserScan)
                     ranges = rec.ranges.copy()
                     ranges[ray] = np.nan
                     data = cdr.encode(dataclasses.replace(rec, ranges=ranges))

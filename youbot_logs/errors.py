@@ -29,3 +29,15 @@ class InputError(YoubotLogsError):
 
 class OutputError(YoubotLogsError):
     """An output path a command may not write (exists without --force, missing folder, ...)."""
+
+
+class CdrError(LogError):
+    """Bytes that are not a valid CDR encoding of the expected message type."""
+
+
+class RerunOutputError(YoubotLogsError):
+    """The recording cannot be written (an ``.rrd`` path that cannot be created, ...)."""
+
+
+class ViewerUnavailable(RerunOutputError, RuntimeError):
+    """The Rerun viewer cannot be started here (no display, no ``rerun`` executable, ...)."""

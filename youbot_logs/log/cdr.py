@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-from youbot_logs.errors import InputError, LogError
+from youbot_logs.errors import CdrError, InputError
 from youbot_logs.log.messages import (
     ColorRGBA,
     CompressedImage,
@@ -67,10 +67,6 @@ _HDR = struct.Struct("<iII")
 _META = struct.Struct("<iIfII")
 _III = struct.Struct("<3i")
 _Q4 = struct.Struct("<4d")
-
-
-class CdrError(LogError):
-    """Bytes that are not a valid CDR encoding of the expected message type."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -678,22 +674,10 @@ def decode(type_name: str, data: bytes) -> Record:
         raise CdrError(f"cannot decode {type_name}: {exc}") from None
 
 
-R = TypeVar("R", bound=Record)
-
-
-def decode_as(cls: type[R], data: bytes) -> R:
-    """Decode CDR bytes into a record of class ``cls``."""
-    rec = decode(cls.TYPE, data)
-    if not isinstance(rec, cls):  # pragma: no cover - the tables are consistent
-        raise CdrError(f"decoded {type(rec).__name__}, expected {cls.__name__}")
-    return rec
-
-
 __all__ = [
     "ENCAPSULATION_CDR_LE",
     "SUPPORTED_TYPES",
     "CdrError",
     "decode",
-    "decode_as",
     "encode",
 ]

@@ -494,11 +494,6 @@ class LaserScan(Record):
         _arr(self, "ranges", np.float32)
         _arr(self, "intensities", np.float32)
 
-    def angles(self) -> F64:
-        """Ray angles ``angle_min + i * angle_increment`` (float64)."""
-        n = self.ranges.shape[0]
-        return self.angle_min + np.arange(n, dtype=np.float64) * self.angle_increment
-
 
 @dataclass(frozen=True, slots=True, eq=False)
 class MapMetaData(Record):
@@ -876,32 +871,6 @@ def _plain(v: object, struct: tuple[str, ...] | None) -> Any:
     return v
 
 
-ALL_RECORDS: tuple[type[Record], ...] = (
-    Time,
-    Duration,
-    Header,
-    ColorRGBA,
-    Point,
-    Vector3,
-    Quaternion,
-    Pose,
-    PoseStamped,
-    Twist,
-    TwistStamped,
-    Transform,
-    TransformStamped,
-    TFMessage,
-    LaserScan,
-    MapMetaData,
-    OccupancyGrid,
-    Path,
-    CompressedImage,
-    MeshFile,
-    Marker,
-    MarkerArray,
-    Log,
-    MapState,
-)
 """Every record type (nested ones included)."""
 
 TOP_LEVEL: tuple[type[Record], ...] = (
@@ -919,7 +888,6 @@ TOP_LEVEL: tuple[type[Record], ...] = (
 
 
 __all__ = [
-    "ALL_RECORDS",
     "PRM_EDGES_NS",
     "PRM_NODES_NS",
     "TOP_LEVEL",

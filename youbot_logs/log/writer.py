@@ -5,10 +5,9 @@ message would make it span more than ``chunk_max_s`` of log time (sim time). Eve
 flushed to the file at once, so a recorder killed with SIGKILL loses only its open chunk: at most
 ``chunk_max_s`` of sim time (plus one step). The chunk boundaries are managed here, not by mcap's
 size trigger (the underlying ``mcap.writer.Writer`` gets an unreachable ``chunk_size``), and a
-chunk is closed with ``Writer.flush()`` (public since mcap 1.6; older versions fall back to the
-private ``__finalize_chunk``, guarded by a test). The schemas and channels a chunk introduced are
-repeated as records of their own right after it, so that one damaged chunk never makes the
-messages of the later ones undecodable.
+chunk is closed with ``Writer.flush()`` (public since mcap 1.6, the oldest version allowed). The
+schemas and channels a chunk introduced are repeated as records of their own right after it, so
+that one damaged chunk never makes the messages of the later ones undecodable.
 
 Output is deterministic: the same calls give the same bytes (attachment ``create_time`` is the
 log time, never the wall clock).
@@ -61,13 +60,7 @@ def _record_size(record: McapSchema | McapChannel) -> int:
 
 def close_chunk(writer: McapWriter) -> None:
     """Finish ``writer``'s open chunk (if it holds a message) and flush its stream."""
-    flush = getattr(writer, "flush", None)
-    if flush is not None:
-        flush()
-        return
-    # mcap < 1.6 has no public way to end a chunk (guarded by tests/test_log_writer.py).
-    writer._Writer__finalize_chunk()  # type: ignore[attr-defined]  # pragma: no cover
-    writer._Writer__flush()  # type: ignore[attr-defined]  # pragma: no cover
+    writer.flush()  # type: ignore[no-untyped-call]
 
 
 class LogWriter:
