@@ -24,13 +24,16 @@ from youbot_logs.cli import EXIT_INTERRUPTED
 from youbot_logs.commands import print_json
 from youbot_logs.errors import ConfigError
 from youbot_logs.outputs import Output, check_outputs
+from youbot_logs.presets import apply_preset
 from youbot_logs.sim.scenes import Scene, load_scene
 from youbot_logs.terminal import human_size, say
 
 
 def resolve_config(args: argparse.Namespace) -> configmod.Config:
-    """Defaults, then ``--config``, then ``--strategy``, then ``--set``."""
+    """Defaults, then ``--preset``, then ``--config``, then ``--strategy``, then ``--set``."""
     cfg = configmod.Config()
+    if getattr(args, "preset", None):
+        cfg = apply_preset(cfg, args.preset)
     if args.config:
         cfg = configmod.load(args.config, base=cfg)
     if args.strategy is not None:
@@ -108,6 +111,7 @@ def run_record(args: argparse.Namespace) -> int:
         duration=args.duration,
         until_coverage=args.until_coverage,
         scene_spec=args.scene,
+        preset=getattr(args, "preset", None) or "",
         progress=progress,
         stop_requested=lambda: interrupted,
     )

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 import youbot_logs
 from recorder.behaviour import PlanOutcome, SeedBehaviour
+from recorder.frontier import FrontierBehaviour
 from youbot_logs import metrics, pmath, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
@@ -97,8 +98,12 @@ class Session:
     duration: float = 300.0
     until_coverage: float | None = None
     scene_spec: str = "house"
+    preset: str = ""
+    """The ``--preset`` the configuration was built from ("" for none), named in the metadata."""
     progress: Callable[[Progress], None] | None = None
     stop_requested: Callable[[], bool] = field(default=lambda: False)
+    final_map: OccupancyGrid | None = field(default=None, init=False)
+    """The map as it was at the end of :meth:`run` (for benchmarks and tests)."""
 
     def __post_init__(self) -> None:
         if self.seed < 0:
@@ -156,7 +161,7 @@ class Session:
                     )
                 ),
             )
-            behaviour = SeedBehaviour(cfg, self.seed)
+            behaviour = make_behaviour(cfg, self.seed)
             recent: deque[NDArray[np.float64]] = deque(maxlen=SAFETY_SCANS)
             prev_xy: tuple[float, float] | None = None
             gps = first
@@ -246,6 +251,7 @@ class Session:
             summary.plans_ok = behaviour.plans_ok
             summary.plans_failed = behaviour.plans_failed
             summary.targets = behaviour.target_counter
+            self.final_map = grid
             self._write_map(writer, clock.ns, grid)
             end = summary.as_dict()
             for key in ("path", "file_size", "messages"):
@@ -276,6 +282,7 @@ class Session:
                 "seed": str(self.seed),
                 "duration": repr(self.duration),
                 "until_coverage": "" if self.until_coverage is None else repr(self.until_coverage),
+                **({"preset": self.preset} if self.preset else {}),
             },
         )
         writer.add_metadata("config", {k: str(v) for k, v in cfg.flat().items()})
@@ -287,7 +294,7 @@ class Session:
         k: int,
         cfg: Config,
         summary: SessionSummary,
-        behaviour: SeedBehaviour,
+        behaviour: SeedBehaviour | FrontierBehaviour,
         writer: LogWriter,
     ) -> Progress:
         return Progress(
@@ -364,6 +371,13 @@ class Session:
         writer.write("/prm", t_ns, msg.prm_markers(t_ns, res.nodes, res.edges))
 
 
+def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:
+    """The explore behaviour of ``cfg.explore.strategy``: the seed's, or the frontier stack."""
+    if cfg.explore.strategy == "frontier":
+        return FrontierBehaviour(cfg, seed)
+    return SeedBehaviour(cfg, seed)
+
+
 def _scale() -> float:
     from youbot_logs.mapping import LOGODDS_SCALE
 
@@ -391,4 +405,4 @@ def _ros_values(prob: NDArray[np.float64]) -> NDArray[np.int8]:
     return out
 
 
-__all__ = ["Progress", "Session", "SessionSummary"]
+__all__ = ["Progress", "Session", "SessionSummary", "make_behaviour"]

@@ -359,3 +359,25 @@ def test_goals_keep_a_minimum_travel() -> None:
     none = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=50.0)
     np.testing.assert_array_equal(none.goals, near.goals)
     assert choose(cls, pose).found
+
+
+def test_information_gain_counts_unknown_cells_rays_reach() -> None:
+    """info_m2: the unknown area a turn of rays from the goal sees; walls stop rays, unknown
+    cells do not; with info_weight the bigger view wins over a slightly shorter trip."""
+    from youbot_logs.explore._kernels import info_gain
+    from youbot_logs.pmath import PI, sincos_array
+
+    cls = np.full((40, 40), UNKNOWN, dtype=np.int8)
+    cls[15:25, 5:35] = 0  # a free corridor along x
+    cls[14, :] = OCCUPIED
+    cls[25, :] = OCCUPIED
+    s, c = sincos_array(np.arange(72) * (2 * PI / 72))
+    gx = np.array([20, 6], dtype=np.int64)
+    gy = np.array([20, 20], dtype=np.int64)
+    seen = info_gain(cls, gx, gy, c, s, 8.0, 0)
+    # from the middle both corridor ends are far (free cells): little unknown; from x = 6 the
+    # unknown end of the corridor (x < 5) is within reach
+    assert seen[0] == 0 and seen[1] > 20
+    cls[15:25, 4] = OCCUPIED  # close that end: the wall stops the rays
+    assert info_gain(cls, gx, gy, c, s, 8.0, 0)[1] == 0
+    assert info_gain(cls, gx[:1], gy[:1], c, s, 30.0, 0)[0] > 0  # the far end, in range now

@@ -177,6 +177,8 @@ import numba
 import numpy as np
 from youbot_logs import stack
 from youbot_logs.config import Config
+from youbot_logs.control import guard
+from youbot_logs.explore import _kernels as explore_kernels
 from youbot_logs.explore import frontier
 from youbot_logs.mapping import _kernel
 from youbot_logs.planning import _kernels
@@ -188,6 +190,7 @@ stack.warm_up(cfg)
 with tempfile.TemporaryDirectory() as d:
     record(pathlib.Path(d) / "f.mcap", "--strategy", "frontier", duration=6.0)
     record(pathlib.Path(d) / "c.mcap", "--set", "mapping.update=per_cell", duration=2.0)
+    record(pathlib.Path(d) / "b.mcap", "--preset", "best", duration=3.0)
 free = np.ones((20, 20), dtype=np.bool_)
 _kernels.grid_astar(free, (1, 1), (15, 12))
 
@@ -196,7 +199,7 @@ def contracted(a, b, c):
     return a * b + c
 contracted(1.0, 2.0, 3.0)
 out = {"control": contracted.inspect_asm(contracted.signatures[0])}
-for mod in (_kernel, _kernels, frontier):
+for mod in (_kernel, _kernels, frontier, explore_kernels, guard):
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher):
             out[mod.__name__ + "." + name] = [obj.inspect_asm(s) for s in obj.signatures]
@@ -206,8 +209,8 @@ print(json.dumps(out))
 
 def test_no_compiled_kernel_fuses_multiply_add(tmp_path: Path) -> None:
     """Every kernel compiled by a real session (seed and frontier strategies, both update
-    modes, both planners) is free of FMA instructions; a fastmath function compiled beside
-    them shows the check would see one."""
+    modes, both planners, the best preset's A* and guard) is free of FMA instructions; a
+    fastmath function compiled beside them shows the check would see one."""
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("the machine-code check reads x86-64 assembly")
     # Fresh code (inspectable, not loaded from the cache), compiled for this very CPU: the host

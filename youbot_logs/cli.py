@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from youbot_logs import __version__
 from youbot_logs import config as configmod
 from youbot_logs.errors import YoubotLogsError
+from youbot_logs.presets import PRESETS
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -123,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument(
         "--scene",
         default="house",
-        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan) or random:N",
+        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), random:N, or a "
+        "family to measure on: office:N, maze:N, warehouse:N",
     )
     rec.add_argument(
         "--strategy",
@@ -140,6 +142,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="F",
         help="stop once this fraction (0-1) of the reachable free area is mapped free",
+    )
+    rec.add_argument(
+        "--preset",
+        default=None,
+        choices=tuple(PRESETS),
+        help="a named stack under --config and --set: seed (the defaults) or best (frontier "
+        "targets, 0.1 m per-cell map, A*, holonomic driving, collision guard)",
     )
     rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
     rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")

@@ -45,6 +45,10 @@ class MappingConfig:
     once per scan, a hit wins over a free traversal."""
     scan_stride: int = 1
     """Use every n-th ray of a scan (the seed's endpoint downsampling)."""
+    hit_offset_m: float = 0.0
+    """Place a hit's endpoint this much further along its ray (0: the seed's). A wall face lying
+    exactly on a cell edge then marks the cell behind the face, not the free one in front of it
+    (which rounding of the range would pick for about half of the rays)."""
 
 
 @dataclass(frozen=True)
@@ -138,6 +142,24 @@ class ExploreConfig:
     """frontier: penalty (metres of travel) of a goal right on a previous target, per visit."""
     frontier_visit_limit: int = 2
     """frontier: goals with this many previous targets within the radius are dropped; 0 = never."""
+    frontier_info_weight: float = 0.0
+    """frontier: metres of travel that one square metre of information gain is worth (the
+    unknown area a full turn of rays from the goal would see on the current map); 0 = off."""
+    frontier_gain_rays: int = 90
+    """frontier: rays of the information-gain count (only with frontier_info_weight > 0)."""
+    frontier_hysteresis_m: float = 1.0
+    """frontier: a new target must beat the current one's score by this much (metres of
+    travel) to replace it, so the robot does not dither between two goals."""
+    frontier_period_s: float = 1.0
+    """frontier: how often the targets are re-scored while driving, s (0 = only on arrival)."""
+    frontier_progress_s: float = 10.0
+    """frontier: a target the robot gets no closer to (by 0.3 m along its path) for this long
+    is set aside, s."""
+    frontier_retry_s: float = 30.0
+    """frontier: how long a set-aside target stays aside before it is retried (doubled at each
+    retry); all are retried at once when nothing else is left, s."""
+    frontier_aside_radius_m: float = 1.0
+    """frontier: candidates whose goal lies this close to a set-aside target are set aside too."""
 
 
 @dataclass(frozen=True)
@@ -152,6 +174,14 @@ class PlannerConfig:
     unknown_is_free: bool = False
     """Plan through unknown cells too (MATLAB's PRM treats only p > 0.65 as an obstacle); off,
     the robot only drives where it has seen free floor."""
+    kind: str = "prm"
+    """'prm': the seed's roadmap; 'astar': clearance-weighted grid A* with path smoothing."""
+    clearance_m: float = 0.5
+    """astar: distance from obstacles (beyond the inflation) over which a cell costs extra."""
+    clearance_weight: float = 2.0
+    """astar: extra cost factor of a cell right beside an obstacle (0 = plain shortest path)."""
+    smooth: bool = True
+    """astar: shortcut the cell path where that keeps at least its clearance."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +200,22 @@ class ControlConfig:
     """Clearance the safety layer keeps around the base, m."""
     safety_horizon: float = 0.2
     """How far ahead the safety layer predicts the footprint, s."""
+    mode: str = "seed"
+    """'seed': pure pursuit and the seed's omni composition; 'holonomic': the body velocity
+    follows the path's look-ahead point while the heading turns toward the travel direction
+    (toward the frontier near the goal), with a speed profile for corners and the goal."""
+    corner_speed: float = 0.3
+    """holonomic: speed at a 90 degree turn of the path, m/s (sharper turns slower)."""
+    decel: float = 1.5
+    """holonomic: deceleration the speed profile plans with, m/s^2 (below robot.max_accel)."""
+    heading_gain: float = 2.0
+    """holonomic: yaw rate per radian of heading error, 1/s."""
+    guard: bool = False
+    """Before each command, simulate it for one period and then full braking with the base's
+    own limits, and send it only if that whole footprint sweep stays clear of scan hits,
+    occupied and unseen cells; else a gentler command or braking (never a collision)."""
+    guard_margin: float = 0.05
+    """guard: clearance kept around the base, m."""
 
 
 @dataclass(frozen=True)
@@ -298,6 +344,8 @@ def from_flat(values: Mapping[str, Any], source: str = "config") -> Config:
 CHOICES: dict[str, tuple[str, ...]] = {
     "mapping.update": ("per_ray", "per_cell"),
     "explore.strategy": ("seed", "frontier"),
+    "planner.kind": ("prm", "astar"),
+    "control.mode": ("seed", "holonomic"),
 }
 
 
@@ -374,6 +422,7 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"explore.{key} = {getattr(e, key)} must not be negative")
     if cfg.sensor.fov_deg > 360.0:
         raise ConfigError("sensor.fov_deg must be at most 360")
+    _check_better_stack(cfg)
     _check_semantics(cfg)
     for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):
         if int(cfg.flat()[key]) < 0:
@@ -451,6 +500,33 @@ def _check_semantics(cfg: Config) -> None:
             f"robot.radius = {cfg.robot.radius} inflates past the whole "
             f"{cfg.mapping.size_m:g} m map"
         )
+
+
+def _check_better_stack(cfg: Config) -> None:
+    """The frontier strategy's, the A* planner's and the holonomic controller's keys."""
+    e, pl, c = cfg.explore, cfg.planner, cfg.control
+    for key, value in (
+        ("explore.frontier_info_weight", e.frontier_info_weight),
+        ("explore.frontier_hysteresis_m", e.frontier_hysteresis_m),
+        ("explore.frontier_period_s", e.frontier_period_s),
+        ("planner.clearance_weight", pl.clearance_weight),
+        ("control.guard_margin", c.guard_margin),
+        ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
+    ):
+        if value < 0:
+            raise ConfigError(f"{key} = {value} must not be negative")
+    for key, value in (
+        ("explore.frontier_gain_rays", e.frontier_gain_rays),
+        ("explore.frontier_progress_s", e.frontier_progress_s),
+        ("explore.frontier_retry_s", e.frontier_retry_s),
+        ("explore.frontier_aside_radius_m", e.frontier_aside_radius_m),
+        ("planner.clearance_m", pl.clearance_m),
+        ("control.corner_speed", c.corner_speed),
+        ("control.decel", c.decel),
+        ("control.heading_gain", c.heading_gain),
+    ):
+        if not value > 0:
+            raise ConfigError(f"{key} = {value} must be positive")
 
 
 def _hints(cls: type) -> dict[str, type]:

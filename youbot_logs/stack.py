@@ -7,6 +7,7 @@ There is no second copy: that is what makes a replay with the logged configurati
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,8 +18,11 @@ from scipy import ndimage
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
+from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
+from youbot_logs.planning._common import to_grid_units
+from youbot_logs.planning.astar import plan_astar
 
 F64 = NDArray[np.float64]
 
@@ -68,6 +72,42 @@ def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
     return grid.traversable(cfg.robot.radius, cfg.planner.unknown_is_free)
 
 
+class NavigationGrid:
+    """:func:`navigation_free` of a growing map, kept up to date scan by scan.
+
+    A scan inserted at ``pose`` changes only cells within ``sensor.range_m`` of the laser, so
+    only those, grown by the inflation radius, can change in the traversable mask; :meth:`update`
+    recomputes that window (from the blocking cells within twice the radius, so the window is
+    exact) and leaves the rest. :attr:`free` is always equal to ``navigation_free(grid, cfg)``
+    (a test checks it scan by scan); the recorder passes it to :func:`plan`, a replay recomputes
+    it from scratch.
+    """
+
+    def __init__(self, grid: OccupancyGrid, cfg: Config) -> None:
+        self.cfg = cfg
+        self.radius_cells = inflation_radius_cells(cfg.robot.radius, grid.spec.cells_per_m)
+        self.free = navigation_free(grid, cfg)
+
+    def update(self, grid: OccupancyGrid, pose: Sequence[float]) -> tuple[int, int, int, int]:
+        """After a scan taken at ``pose`` was inserted: refresh the window it can change.
+
+        Returns that window ``(y0, y1, x0, x1)`` (half-open cell ranges, clipped to the map)."""
+        spec = grid.spec
+        h, w = spec.shape
+        gx, gy = (float(v) for v in to_grid_units(spec, np.asarray(pose[:2], dtype=np.float64)))
+        reach = self.cfg.sensor.range_m * spec.cells_per_m + 2.0
+        r = self.radius_cells
+        iy0, iy1 = math.floor(gy - reach) - r, math.floor(gy + reach) + 1 + r
+        ix0, ix1 = math.floor(gx - reach) - r, math.floor(gx + reach) + 1 + r
+        y0, y1, x0, x1 = max(iy0, 0), min(iy1, h), max(ix0, 0), min(ix1, w)
+        if y0 >= y1 or x0 >= x1:
+            return (y0, y0, x0, x0)
+        traversable_window(
+            grid.logodds, self.free, r, self.cfg.planner.unknown_is_free, (y0, y1, x0, x1)
+        )
+        return (y0, y1, x0, x1)
+
+
 def reachable_region(
     nav: NDArray[np.bool_], spec: GridSpec, position: Sequence[float], snap_radius: float
 ) -> NDArray[np.bool_]:
@@ -99,11 +139,26 @@ class PlanRequest:
     """How many scans the map held when the plan was made."""
 
 
-def plan(grid: OccupancyGrid, cfg: Config, req: PlanRequest) -> PlanResult:
-    """Plan ``req`` on ``grid`` with the generator the request names."""
+def plan(
+    grid: OccupancyGrid,
+    cfg: Config,
+    req: PlanRequest,
+    free: NDArray[np.bool_] | None = None,
+) -> PlanResult:
+    """Plan ``req`` on ``grid`` with ``cfg.planner.kind``: the seed's PRM (with the generator
+    the request names) or the clearance-weighted A* (no randomness).
+
+    ``free`` is :func:`navigation_free` of ``grid`` when the caller already has it (the
+    recorder's :class:`NavigationGrid` keeps it up to date); it must be exactly that array.
+    """
+    nav = navigation_free(grid, cfg) if free is None else free
+    if cfg.planner.kind == "astar":
+        return plan_astar(
+            nav, grid.spec, req.start, req.goal, cfg.planner, snap_radius=cfg.robot.radius
+        )
     rng = rngmod.generator(req.seed, "plan", req.counter)
     return plan_prm(
-        navigation_free(grid, cfg),
+        nav,
         grid.spec,
         req.start,
         req.goal,
@@ -144,6 +199,7 @@ def warm_up(cfg: Config) -> OccupancyGrid:
 
 __all__ = [
     "WARM_UP_NOTE",
+    "NavigationGrid",
     "PlanRequest",
     "grid_spec",
     "insert",

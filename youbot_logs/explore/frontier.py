@@ -1,5 +1,7 @@
 """Frontier-based target choice: the better strategy beside the seed's random cell ahead.
 
+The compiled kernels live in :mod:`youbot_logs.explore._kernels`.
+
 The seed's notes list two things it does not do: "handle already visited places" and "privilege
 corners". This strategy does both, on top of classic frontier exploration (Yamauchi 1997):
 
@@ -29,10 +31,16 @@ corners". This strategy does both, on top of classic frontier exploration (Yamau
    a cell, the limit is dropped (near goals are better than none).
 5. **Score** of a candidate, in metres of travel (higher is better)::
 
-       score = gain_weight * gain_m - travel_m + corner_bonus_m * corner - penalty_m
+       score = gain_weight * gain_m + info_weight * info_m2 - travel_m
+               + corner_bonus_m * corner - penalty_m
 
    * ``gain_m``: the piece's size as frontier length, ``cells * resolution`` (what the robot
      may uncover there);
+   * ``info_m2``: the information gain, the unknown area a scan from the goal would see on the
+     current map: ``gain_rays`` rays over a full turn from the goal cell's centre, sampled at
+     half-cell steps out to ``gain_range_m``, each stopping at the first ``OCCUPIED`` cell (an
+     ``UNKNOWN`` one does not stop it: the optimistic count of next-best-view planners), the
+     distinct ``UNKNOWN`` cells they cross counted (0 when ``gain_rays`` is 0, the default);
    * ``travel_m``: the Dijkstra distance to the goal cell;
    * ``corner`` in ``[0, 1)``: the corner measure below;
    * ``penalty_m = visited_penalty_m * sum_k max(0, 1 - d_k / visited_radius_m)`` over the
@@ -69,16 +77,25 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import pmath
 from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
+from youbot_logs.explore._kernels import (
+    STRAIGHT,
+    corners,
+    distance_transform,
+    frontier_clusters,
+    info_gain,
+    piece_goals,
+    split,
+)
 from youbot_logs.explore.seed import FREE, TargetChoice
 from youbot_logs.frames import GridSpec
 from youbot_logs.planning import snap_to_free
+from youbot_logs.planning._common import from_grid_units
 
 OCCUPIED: int = 1
 """Class value of an occupied cell (the mapping package's ``OCCUPIED``)."""
@@ -89,284 +106,8 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 BoolGrid = NDArray[np.bool_]
 
-_STRAIGHT = 12
-_DIAG = 17
-"""Integer step costs of the distance transform (twelfths of a cell; 17/12 = 1.417 ~ sqrt 2)."""
-
-
-# --------------------------------------------------------------------------------------------
-# compiled kernels
-
-
-def _frontier_clusters_py(cls: NDArray[Any], min_unknown: int) -> tuple[I64, I64, I64, I64]:
-    """Frontier cells and their 8-connected clusters.
-
-    A frontier cell is ``FREE`` with a 4-neighbour in an ``UNKNOWN`` region (4-connected) of at
-    least ``min_unknown`` cells. Returns ``(fx, fy, lab, sizes)``: the frontier cells grouped by
-    cluster, each cell's cluster ``lab`` and the cluster sizes. Clusters are numbered in the
-    raster order of their first cell (``scipy.ndimage.label``'s numbering, from 0).
-    """
-    h, w = cls.shape
-    # status of an unknown cell: 0 not yet known, 1 its region has >= min_unknown cells, 2 not.
-    # Decided on demand for the unknown neighbours of free cells by a breadth-first search that
-    # stops at min_unknown cells (or at a cell already known to be in a big region).
-    status = np.zeros((h, w), dtype=np.int8)
-    mark = np.zeros((h, w), dtype=np.int32)
-    cap = max(min_unknown, 1) + 4
-    qx = np.empty(cap, dtype=np.int64)
-    qy = np.empty(cap, dtype=np.int64)
-    ddx = np.array([1, -1, 0, 0])
-    ddy = np.array([0, 0, 1, -1])
-    stamp = 0
-    isf = np.zeros((h, w), dtype=np.bool_)
-    count = 0
-    for iy in range(h):
-        for ix in range(w):
-            if cls[iy, ix] != 0:
-                continue
-            for k0 in range(4):
-                ux = ix + ddx[k0]
-                uy = iy + ddy[k0]
-                if ux < 0 or ux >= w or uy < 0 or uy >= h or cls[uy, ux] != -1:
-                    continue
-                if status[uy, ux] == 0:
-                    stamp += 1
-                    mark[uy, ux] = stamp
-                    qx[0] = ux
-                    qy[0] = uy
-                    n = 1
-                    q = 0
-                    found_big = n >= min_unknown
-                    while q < n and not found_big:
-                        cx = qx[q]
-                        cy = qy[q]
-                        q += 1
-                        for k in range(4):
-                            x = cx + ddx[k]
-                            y = cy + ddy[k]
-                            if x < 0 or x >= w or y < 0 or y >= h or cls[y, x] != -1:
-                                continue
-                            if mark[y, x] == stamp:
-                                continue
-                            if status[y, x] == 1:
-                                found_big = True
-                                break
-                            mark[y, x] = stamp
-                            qx[n] = x
-                            qy[n] = y
-                            n += 1
-                            if n >= min_unknown:
-                                found_big = True
-                                break
-                    for i in range(n):
-                        status[qy[i], qx[i]] = 1 if found_big else 2
-                if status[uy, ux] == 1:
-                    isf[iy, ix] = True
-                    count += 1
-                    break
-    fx = np.empty(count, dtype=np.int64)
-    fy = np.empty(count, dtype=np.int64)
-    lab = np.empty(count, dtype=np.int64)
-    sizes = np.zeros(count, dtype=np.int64)
-    seen = np.zeros((h, w), dtype=np.bool_)
-    n = 0
-    nlab = 0
-    for iy in range(h):
-        for ix in range(w):
-            if not isf[iy, ix] or seen[iy, ix]:
-                continue
-            first = n
-            seen[iy, ix] = True
-            fx[n] = ix
-            fy[n] = iy
-            n += 1
-            q = first
-            while q < n:  # breadth-first over the cells appended so far
-                cx = fx[q]
-                cy = fy[q]
-                q += 1
-                for oy in range(-1, 2):
-                    y = cy + oy
-                    if y < 0 or y >= h:
-                        continue
-                    for ox in range(-1, 2):
-                        x = cx + ox
-                        if x < 0 or x >= w or not isf[y, x] or seen[y, x]:
-                            continue
-                        seen[y, x] = True
-                        fx[n] = x
-                        fy[n] = y
-                        n += 1
-            lab[first:n] = nlab
-            sizes[nlab] = n - first
-            nlab += 1
-    return fx, fy, lab, sizes[:nlab].copy()
-
-
-_frontier_clusters: Callable[[NDArray[Any], int], tuple[I64, I64, I64, I64]] = numba.njit(
-    cache=True
-)(_frontier_clusters_py)
-
-
-def _distance_transform_py(free: BoolGrid, sx: int, sy: int) -> I64:
-    """Dijkstra over ``free`` from cell ``(sx, sy)``: 8-connected, no corner cutting.
-
-    Distances in twelfths of a cell (straight 12, diagonal 17), -1 where unreachable. Integer
-    steps allow a bucket queue (Dial's algorithm: ``_DIAG + 1`` circular buckets, each a linked
-    list of pushed entries), linear in the reachable cells. Works on a copy padded with a
-    blocked border, so no bounds checks.
-    """
-    h, w = free.shape
-    pw = w + 2
-    pn = (h + 2) * pw
-    ok = np.zeros(pn, dtype=np.bool_)
-    for iy in range(h):
-        row = (iy + 1) * pw + 1
-        for ix in range(w):
-            ok[row + ix] = free[iy, ix]
-    nb = _DIAG + 1
-    dist = np.full(pn, -1, dtype=np.int64)
-    head = np.full(nb, -1, dtype=np.int64)
-    # a cell is pushed only when its distance strictly improves, at most once per neighbour
-    # processed: 8 entries per cell bound the buffer (np.empty: untouched pages cost nothing)
-    cap = 8 * h * w + 1
-    ent_cell = np.empty(cap, dtype=np.int64)
-    ent_next = np.empty(cap, dtype=np.int64)
-    # straight steps E, W, N, S, then diagonals NE, SE, NW, SW with their two side cells
-    off = np.array([1, -1, pw, -pw, pw + 1, -pw + 1, pw - 1, -pw - 1])
-    side_a = np.array([0, 0, 0, 0, 1, 1, -1, -1])
-    side_b = np.array([0, 0, 0, 0, pw, -pw, pw, -pw])
-    start = (sy + 1) * pw + sx + 1
-    dist[start] = 0
-    ent_cell[0] = start
-    ent_next[0] = -1
-    head[0] = 0
-    ne = 1
-    pending = 1
-    cur_d = 0
-    while pending > 0:
-        b = cur_d % nb
-        e = head[b]
-        head[b] = -1
-        while e >= 0:
-            cur = ent_cell[e]
-            e = ent_next[e]
-            pending -= 1
-            if dist[cur] != cur_d:
-                continue  # stale: improved after this entry was pushed
-            for k in range(8):
-                ni = cur + off[k]
-                if not ok[ni]:
-                    continue
-                if k < 4:
-                    nd = cur_d + _STRAIGHT
-                else:
-                    if not (ok[cur + side_a[k]] and ok[cur + side_b[k]]):
-                        continue
-                    nd = cur_d + _DIAG
-                if dist[ni] < 0 or nd < dist[ni]:
-                    dist[ni] = nd
-                    nbk = nd % nb
-                    ent_cell[ne] = ni
-                    ent_next[ne] = head[nbk]
-                    head[nbk] = ne
-                    ne += 1
-                    pending += 1
-        cur_d += 1
-    return dist.reshape(h + 2, pw)[1 : h + 1, 1 : w + 1].copy()
-
-
-_distance_transform: Callable[[BoolGrid, int, int], I64] = numba.njit(cache=True)(
-    _distance_transform_py
-)
-
-
-def _line_clear_py(occ: BoolGrid, x0: int, y0: int, x1: int, y1: int) -> bool:
-    """No ``occ`` cell on the line between two cell centres (samples at <= half-cell steps)."""
-    dx = x1 - x0
-    dy = y1 - y0
-    steps = 2 * max(abs(dx), abs(dy))
-    for i in range(1, steps):
-        t = i / steps
-        cx = math.floor(x0 + 0.5 + t * dx)
-        cy = math.floor(y0 + 0.5 + t * dy)
-        if occ[cy, cx]:
-            return False
-    return True
-
-
-_line_clear: Callable[[BoolGrid, int, int, int, int], bool] = numba.njit(cache=True)(_line_clear_py)
-
-
-def _piece_goals_py(
-    fx: I64, fy: I64, piece: I64, cen: F64, dist: I64, occ: BoolGrid, reach: float, min_dist: int
-) -> I64:
-    """Per piece, the flat index of its goal cell (-1 when none); see the module docstring."""
-    h, w = dist.shape
-    npieces = cen.shape[0]
-    best = np.full(npieces, -1, dtype=np.int64)
-    best_d2 = np.full(npieces, np.inf)
-    r = math.floor(reach)
-    r2 = reach * reach
-    for m in range(fx.shape[0]):
-        x0 = fx[m]
-        y0 = fy[m]
-        p = piece[m]
-        for oy in range(-r, r + 1):
-            y = y0 + oy
-            if y < 0 or y >= h:
-                continue
-            for ox in range(-r, r + 1):
-                x = x0 + ox
-                if x < 0 or x >= w or ox * ox + oy * oy > r2:
-                    continue
-                if dist[y, x] < 0 or dist[y, x] < min_dist:
-                    continue
-                ex = x + 0.5 - cen[p, 0]
-                ey = y + 0.5 - cen[p, 1]
-                d2 = ex * ex + ey * ey
-                flat = y * w + x
-                if d2 > best_d2[p] or (d2 == best_d2[p] and flat >= best[p]):
-                    continue
-                if _line_clear(occ, x, y, x0, y0):
-                    best_d2[p] = d2
-                    best[p] = flat
-    return best
-
-
-_piece_goals: Callable[[I64, I64, I64, F64, I64, BoolGrid, float, int], I64] = numba.njit(
-    cache=True
-)(_piece_goals_py)
-
-
-def _corners_py(occ: BoolGrid, gx: I64, gy: I64, radius: int) -> F64:
-    """The corner measure of each goal cell (module docstring)."""
-    h, w = occ.shape
-    ddx = np.array([1, 0, -1, 0])
-    ddy = np.array([0, 1, 0, -1])
-    out = np.zeros(gx.shape[0])
-    side = np.zeros(4)
-    for g in range(gx.shape[0]):
-        for d in range(4):
-            side[d] = 0.0
-            for k in range(1, radius + 1):
-                hit = False
-                for j in range(-1, 2):
-                    x = gx[g] + ddx[d] * k + ddy[d] * j
-                    y = gy[g] + ddy[d] * k + ddx[d] * j
-                    if 0 <= x < w and 0 <= y < h and occ[y, x]:
-                        hit = True
-                if hit:
-                    side[d] = (radius + 1 - k) / radius
-                    break
-        best = 0.0
-        for d in range(4):
-            best = max(best, min(side[d], side[(d + 1) % 4]))
-        out[g] = best
-    return out
-
-
-_corners: Callable[[BoolGrid, I64, I64, int], F64] = numba.njit(cache=True)(_corners_py)
+_distance_transform = distance_transform
+"""The compiled Dijkstra transform (:mod:`youbot_logs.explore._kernels`), under its old name."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -409,6 +150,12 @@ class FrontierAnalysis:
     penalty_m: F64 = field(default_factory=_empty_f64(0))
     visits: I64 = field(default_factory=_empty_i64(0))
     """Visited points within ``visited_radius_m`` of each goal."""
+    info_m2: F64 = field(default_factory=_empty_f64(0))
+    """Information gain: unknown area (m^2) a full turn of rays from the goal would see on the
+    current map (0 when ``gain_rays`` is 0)."""
+    centroids: F64 = field(default_factory=_empty_f64(0, 2))
+    """``(K, 2)`` GPS centroids of the candidates' frontier pieces (where to look from the
+    goal)."""
     score: F64 = field(default_factory=_empty_f64(0))
     best: int = -1
     """Row of the chosen candidate; -1 when none is eligible."""
@@ -455,6 +202,9 @@ def analyze_frontiers(
     visited_radius_m: float = 1.0,
     visited_penalty_m: float = 4.0,
     visit_limit: int = 2,
+    info_weight: float = 0.0,
+    gain_rays: int = 0,
+    gain_range_m: float = 5.0,
 ) -> FrontierAnalysis:
     """Frontier pieces, their goals and scores (module docstring); no randomness, no I/O."""
     cls, grid, p, vis = _check_inputs(classes, spec, pose, free, visited)
@@ -471,6 +221,9 @@ def analyze_frontiers(
         visited_radius_m=visited_radius_m,
         visited_penalty_m=visited_penalty_m,
         visit_limit=visit_limit,
+        info_weight=info_weight,
+        gain_rays=gain_rays,
+        gain_range_m=gain_range_m,
     )
     cpm = spec.cells_per_m
     res = spec.resolution
@@ -478,7 +231,7 @@ def analyze_frontiers(
 
     # 1-2. frontier cells, clusters, tiny ones dropped
     min_unknown = max(1, math.ceil(min_unknown_m2 * cpm * cpm - 1e-9))
-    fx, fy, lab, sizes = _frontier_clusters(np.ascontiguousarray(cls), min_unknown)
+    fx, fy, lab, sizes = frontier_clusters(np.ascontiguousarray(cls), min_unknown)
     min_cells = max(1, math.ceil(min_frontier_m * cpm - 1e-9))
     keep = sizes >= min_cells
     nclusters = int(np.count_nonzero(keep))
@@ -492,7 +245,7 @@ def analyze_frontiers(
         return FrontierAnalysis(front, start, clusters=nclusters)
 
     # pieces: clusters wider than split_m cut into equal tiles of their bounding box
-    piece = _split(fx, fy, lab, nclusters, float(split_m * cpm))
+    piece = split(fx, fy, lab, nclusters, float(split_m * cpm))
     npieces = int(piece.max()) + 1
     size = np.bincount(piece, minlength=npieces)
     cen = np.stack(
@@ -504,13 +257,14 @@ def analyze_frontiers(
     )
 
     # 3-4. travel distances and a reachable goal per piece
-    dist = _distance_transform(grid, start[0], start[1])
+    dist = distance_transform(grid, start[0], start[1])
     occ = np.ascontiguousarray(cls == OCCUPIED)
     args = (fx, fy, piece, cen, dist, occ, float(reach_m * cpm))
-    goal_flat = _piece_goals(*args, math.ceil(min_travel_m * cpm * _STRAIGHT - 1e-9))
+    goal_flat = piece_goals(*args, math.ceil(min_travel_m * cpm * STRAIGHT - 1e-9))
     if not np.any(goal_flat >= 0):
-        goal_flat = _piece_goals(*args, 0)  # only goals near the robot: take them
+        goal_flat = piece_goals(*args, 0)  # only goals near the robot: take them
     ok = goal_flat >= 0
+    cen = cen[ok]
     goal_flat = goal_flat[ok]
     if goal_flat.size == 0:
         return FrontierAnalysis(front, start, clusters=nclusters, pieces=npieces)
@@ -518,11 +272,24 @@ def analyze_frontiers(
     targets = spec.cell_to_gps(goals)
     size = size[ok].astype(np.int64)
     gain_m = np.asarray(size * res, dtype=np.float64)
-    travel_m = dist.ravel()[goal_flat] / _STRAIGHT * res
+    travel_m = dist.ravel()[goal_flat] / STRAIGHT * res
 
     # 5. corners, visited places, score
     corner_r = max(1, round(corner_radius_m * cpm))
-    corner = _corners(occ, goals[:, 0].copy(), goals[:, 1].copy(), corner_r)
+    corner = corners(occ, goals[:, 0].copy(), goals[:, 1].copy(), corner_r)
+    info_m2 = np.zeros(goals.shape[0])
+    if gain_rays > 0:
+        s_dir, c_dir = pmath.sincos_array(np.arange(gain_rays) * (2.0 * pmath.PI / gain_rays))
+        seen = info_gain(
+            np.ascontiguousarray(cls),
+            goals[:, 0].copy(),
+            goals[:, 1].copy(),
+            c_dir,
+            s_dir,
+            float(gain_range_m * cpm),
+            0,
+        )
+        info_m2 = np.asarray(seen * (res * res), dtype=np.float64)
     penalty_m = np.zeros(goals.shape[0])
     visits = np.zeros(goals.shape[0], dtype=np.int64)
     if vis.shape[0]:
@@ -532,7 +299,8 @@ def analyze_frontiers(
         near = d < visited_radius_m
         visits = np.count_nonzero(near, axis=1).astype(np.int64)
         penalty_m = visited_penalty_m * np.sum(np.maximum(0.0, 1.0 - d / visited_radius_m), axis=1)
-    score = gain_weight * gain_m - travel_m + corner_bonus_m * corner - penalty_m
+    gain = gain_weight * gain_m + info_weight * info_m2
+    score = gain - travel_m + corner_bonus_m * corner - penalty_m
     if visit_limit > 0:
         score = np.where(visits >= visit_limit, -np.inf, score)
     best = int(np.argmax(score)) if np.any(np.isfinite(score)) else -1
@@ -549,6 +317,8 @@ def analyze_frontiers(
         corner=corner,
         penalty_m=penalty_m,
         visits=visits,
+        info_m2=info_m2,
+        centroids=from_grid_units(spec, cen),
         score=score,
         best=best,
     )
@@ -669,50 +439,6 @@ def _start_cell(free: BoolGrid, spec: GridSpec, p: F64, snap_m: float) -> tuple[
         return None
     ix, iy = (int(v) for v in spec.gps_to_cell(snap.point))
     return (ix, iy)
-
-
-def _split_py(fx: I64, fy: I64, lab: I64, nlab: int, split_cells: float) -> I64:
-    """Piece index of each frontier cell: cluster ``lab`` cut into equal tiles (module doc).
-
-    Pieces are numbered by cluster, then by tile row, then tile column; empty tiles get none.
-    """
-    big = 1 << 62
-    x0 = np.full(nlab, big, dtype=np.int64)
-    y0 = np.full(nlab, big, dtype=np.int64)
-    x1 = np.full(nlab, -1, dtype=np.int64)
-    y1 = np.full(nlab, -1, dtype=np.int64)
-    m = fx.shape[0]
-    for i in range(m):
-        c = lab[i]
-        x0[c] = min(x0[c], fx[i])
-        y0[c] = min(y0[c], fy[i])
-        x1[c] = max(x1[c], fx[i])
-        y1[c] = max(y1[c], fy[i])
-    nx = np.ones(nlab, dtype=np.int64)
-    ny = np.ones(nlab, dtype=np.int64)
-    if split_cells > 0.0:
-        for c in range(nlab):
-            nx[c] = max(1, math.ceil((x1[c] - x0[c] + 1) / split_cells - 1e-9))
-            ny[c] = max(1, math.ceil((y1[c] - y0[c] + 1) / split_cells - 1e-9))
-    offset = np.zeros(nlab + 1, dtype=np.int64)
-    for c in range(nlab):
-        offset[c + 1] = offset[c] + nx[c] * ny[c]
-    key = np.empty(m, dtype=np.int64)
-    used = np.zeros(offset[nlab], dtype=np.int64)
-    for i in range(m):
-        c = lab[i]
-        tx = (fx[i] - x0[c]) * nx[c] // (x1[c] - x0[c] + 1)
-        ty = (fy[i] - y0[c]) * ny[c] // (y1[c] - y0[c] + 1)
-        key[i] = offset[c] + ty * nx[c] + tx
-        used[key[i]] = 1
-    ids = np.cumsum(used) - 1
-    out = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        out[i] = ids[key[i]]
-    return out
-
-
-_split: Callable[[I64, I64, I64, int, float], I64] = numba.njit(cache=True)(_split_py)
 
 
 __all__ = [

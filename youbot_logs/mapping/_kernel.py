@@ -41,11 +41,13 @@ def _scan_endpoints_py(
     angles: F64,
     max_range: float,
     stride: int,
+    hit_offset: float,
 ) -> tuple[F64, F64, NDArray[np.bool_]]:
     """Grid-unit endpoints and hit flags of rays ``0, stride, 2*stride, ...``.
 
     A ray hits iff its range is ``<= max_range`` (``+inf`` and longer ranges are "no return" and
-    end at ``max_range``). Endpoint in GPS: ``x + r * cos(yaw + angle)``, then grid units.
+    end at ``max_range``). Endpoint in GPS: ``x + r * cos(yaw + angle)``, then grid units, where
+    a hit's ``r`` is its range plus ``hit_offset`` (``r + 0.0`` is ``r``: the seed's endpoints).
     """
     n = ranges.shape[0]
     m = (n + stride - 1) // stride
@@ -55,8 +57,7 @@ def _scan_endpoints_py(
     for j, k in enumerate(range(0, n, stride)):
         r = ranges[k]
         h = r <= max_range
-        if not h:
-            r = max_range
+        r = r + hit_offset if h else max_range
         th = yaw + angles[k]
         s, c = pmath.sincos(th)
         ex = x + r * c
@@ -202,7 +203,62 @@ def _insert_rays_py(
                     _add(logodds, cy, cx, l_occ, lo, hi)
 
 
+def _traversable_window_py(
+    logodds: NDArray[np.int16],
+    out: NDArray[np.bool_],
+    r: int,
+    unknown_is_free: bool,
+    y0: int,
+    y1: int,
+    x0: int,
+    x1: int,
+) -> None:
+    """``out[y, x]`` for the window: the cell does not block and no blocking cell lies within
+    the disk ``dx^2 + dy^2 <= r^2`` (cells off the map do not block). A cell blocks when its
+    level is ``> 0`` (``>= 0`` unless ``unknown_is_free``). Blocking counts per row of the window
+    grown by ``r``, as prefix sums, answer each disk row in constant time."""
+    h, w = logodds.shape
+    by0 = max(y0 - r, 0)
+    by1 = min(y1 + r, h)
+    bx0 = max(x0 - r, 0)
+    bx1 = min(x1 + r, w)
+    nw = bx1 - bx0
+    pre = np.zeros((by1 - by0, nw + 1), dtype=np.int32)
+    for yy in range(by0, by1):
+        acc = 0
+        for xx in range(bx0, bx1):
+            v = logodds[yy, xx]
+            if v > 0 or (v == 0 and not unknown_is_free):
+                acc += 1
+            pre[yy - by0, xx - bx0 + 1] = acc
+    half = np.zeros(2 * r + 1, dtype=np.int64)
+    for dy in range(-r, r + 1):
+        k = 0
+        while (k + 1) * (k + 1) + dy * dy <= r * r:
+            k += 1
+        half[dy + r] = k
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            v = logodds[y, x]
+            if v > 0 or (v == 0 and not unknown_is_free):
+                out[y, x] = False
+                continue
+            ok = True
+            for dy in range(-r, r + 1):
+                yy = y + dy
+                if yy < by0 or yy >= by1:
+                    continue
+                k = half[dy + r]
+                a = max(x - k, bx0) - bx0
+                b = min(x + k + 1, bx1) - bx0
+                if pre[yy - by0, b] - pre[yy - by0, a] > 0:
+                    ok = False
+                    break
+            out[y, x] = ok
+
+
 scan_endpoints: Callable[..., tuple[F64, F64, NDArray[np.bool_]]] = _jit(_scan_endpoints_py)
+traversable_window: Callable[..., None] = _jit(_traversable_window_py)
 insert_rays: Callable[..., None] = _jit(_insert_rays_py)
 
-__all__ = ["insert_rays", "scan_endpoints"]
+__all__ = ["insert_rays", "scan_endpoints", "traversable_window"]

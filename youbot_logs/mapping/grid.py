@@ -8,7 +8,8 @@ Geometry of a scan
     The laser sits at the pose ``(x, y, yaw)`` (GPS). Ray ``k`` has direction ``yaw + angles[k]``
     and length ``r = ranges[k]`` if ``ranges[k] <= max_range`` (a *hit*), else ``max_range``
     (*no return*: ``+inf``, or a finite range beyond ``max_range``, as REP-117 readers treat it).
-    Its endpoint is ``(x + r*cos(yaw + angle), y + r*sin(yaw + angle))``. Points go to grid units
+    Its endpoint is ``(x + r*cos(yaw + angle), y + r*sin(yaw + angle))`` (a hit's ``r`` plus
+    ``cfg.hit_offset_m``, 0 by default). Points go to grid units
     with the :class:`GridSpec` formula ``g = ((gps - origin) + size_m/2) * cells_per_m``; the cell
     of a point is ``floor(g)``: cells are half-open ``[i, i+1)``, so an endpoint exactly on a cell
     edge belongs to the cell above / to the right of that edge, whatever the ray's direction.
@@ -150,7 +151,18 @@ class OccupancyGrid:
         cpm = float(self.spec.cells_per_m)
         _check_offset(x - ox, y - oy)
         g1x, g1y, hit = _kernel.scan_endpoints(
-            x, y, yaw, ox, oy, half, cpm, r, a, mr, int(self.cfg.scan_stride)
+            x,
+            y,
+            yaw,
+            ox,
+            oy,
+            half,
+            cpm,
+            r,
+            a,
+            mr,
+            int(self.cfg.scan_stride),
+            float(self.cfg.hit_offset_m),
         )
         self._insert(((x - ox) + half) * cpm, ((y - oy) + half) * cpm, g1x, g1y, hit)
 

@@ -52,9 +52,24 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
         raise InputError("inflate: the probability grid contains NaN")
     if radius_cells == 0 or p.size == 0:
         return p.copy()
-    out: NDArray[np.float64] = ndimage.maximum_filter(
-        p, footprint=disk(int(radius_cells)), mode="constant", cval=-np.inf
+    r = int(radius_cells)
+    # Where every cell of a disk is exactly 0.5 (untouched map) the maximum is 0.5: filter only
+    # the box round the other cells (grown by r, and by r again for the disks reaching into it).
+    # The same values as filtering the whole grid, many times faster on a mostly unknown map.
+    touched = p != 0.5
+    rows = np.flatnonzero(touched.any(axis=1))
+    if rows.size == 0:
+        return p.copy()
+    cols = np.flatnonzero(touched.any(axis=0))
+    h, w = p.shape
+    y0, y1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
+    x0, x1 = max(int(cols[0]) - r, 0), min(int(cols[-1]) + r + 1, w)
+    py0, py1, px0, px1 = max(y0 - r, 0), min(y1 + r, h), max(x0 - r, 0), min(x1 + r, w)
+    sub = ndimage.maximum_filter(
+        p[py0:py1, px0:px1], footprint=disk(r), mode="constant", cval=-np.inf
     )
+    out = np.full(p.shape, 0.5, dtype=np.float64)
+    out[y0:y1, x0:x1] = sub[y0 - py0 : y1 - py0, x0 - px0 : x1 - px0]
     return out
 
 
@@ -86,3 +101,33 @@ def traversable(
     grown = ndimage.binary_dilation(sub, structure=disk(r), border_value=0) if r > 0 else sub
     out[r0:r1, c0:c1] = ~grown
     return out
+
+
+def traversable_window(
+    logodds: NDArray[np.int16],
+    out: NDArray[np.bool_],
+    radius_cells: int,
+    unknown_is_free: bool,
+    window: tuple[int, int, int, int],
+) -> None:
+    """Rewrite ``out[y0:y1, x0:x1]`` with :func:`traversable` of ``logodds`` there.
+
+    The same cells as :func:`traversable` of the whole grid (a cell is traversable when neither
+    it nor any cell of the disk round it blocks; cells off the map do not block), computed from
+    the blocking cells within ``radius_cells`` of the window only (compiled, row prefix sums).
+    """
+    from youbot_logs.mapping._kernel import traversable_window as kernel
+
+    y0, y1, x0, x1 = window
+    if y0 >= y1 or x0 >= x1:
+        return
+    kernel(
+        np.ascontiguousarray(logodds),
+        out,
+        int(radius_cells),
+        bool(unknown_is_free),
+        int(y0),
+        int(y1),
+        int(x0),
+        int(x1),
+    )

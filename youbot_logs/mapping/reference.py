@@ -86,8 +86,10 @@ def scan_segments(
     angles: list[float],
     max_range: float,
     stride: int,
+    hit_offset: float = 0.0,
 ) -> tuple[tuple[float, float], list[tuple[float, float, bool]]]:
-    """Grid-unit start ``(gx0, gy0)`` and ``(gx1, gy1, hit)`` per kept ray (0, stride, ...)."""
+    """Grid-unit start ``(gx0, gy0)`` and ``(gx1, gy1, hit)`` per kept ray (0, stride, ...); a
+    hit ends ``hit_offset`` past its range."""
     x, y, yaw = pose
     ox, oy = spec.origin_pos
     half = spec.size_m / 2.0
@@ -97,7 +99,7 @@ def scan_segments(
     for k in range(0, len(ranges), stride):
         r = ranges[k]
         hit = r <= max_range
-        length = r if hit else max_range
+        length = r + hit_offset if hit else max_range
         theta = yaw + angles[k]
         s, c = pmath.sincos(theta)
         ex = x + length * c
@@ -178,6 +180,7 @@ def insert_scan_reference(
         [float(v) for v in np.asarray(angles, dtype=np.float64).tolist()],
         float(max_range),
         cfg.scan_stride,
+        float(cfg.hit_offset_m),
     )
     return insert_segments_reference(logodds, levels_for(cfg), cfg.update, start, rays)
 

@@ -1,4 +1,5 @@
-"""Path planning on the inflated map: the seed's PRM and a grid A* baseline.
+"""Path planning on the inflated map: the seed's PRM, a grid A* baseline, and the better
+stack's clearance-weighted A* with smoothing (:mod:`youbot_logs.planning.astar`).
 
 Inputs are plain arrays: ``free`` is a bool mask of ``spec.shape`` indexed ``[iy, ix]``
 (True = traversable), points are GPS ``(x, y)``. Every planner returns a :class:`PlanResult`
@@ -12,6 +13,7 @@ from youbot_logs.planning._common import (
     segment_free,
     snap_to_free,
 )
+from youbot_logs.planning.astar import plan_astar
 from youbot_logs.planning.grid import plan_grid_astar
 from youbot_logs.planning.prm import plan_prm
 
@@ -19,6 +21,7 @@ __all__ = [
     "DEFAULT_SNAP_RADIUS",
     "PlanResult",
     "Snap",
+    "plan_astar",
     "plan_grid_astar",
     "plan_prm",
     "segment_free",

@@ -332,3 +332,312 @@ def graph_astar(pos: F64, edges: I64, start: int, goal: int) -> I64:
     np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
     out: Any = _graph_astar(np.ascontiguousarray(pos), indptr, indices, int(start), int(goal))
     return np.asarray(out, dtype=np.int64)
+
+
+# -- clearance-aware grid A* and path smoothing (planner.kind = "astar") ------------------------
+
+CLEAR_STRAIGHT = 12
+CLEAR_DIAG = 17
+"""Chamfer steps of the clearance transform (twelfths of a cell)."""
+
+
+def _clearance_py(free: BoolGrid, cap: int, y0: int, y1: int, x0: int, x1: int) -> NDArray[Any]:
+    """Chamfer distance (12 / 17 per straight / diagonal step, in twelfths of a cell) from each
+    free cell to the nearest non-free cell (a free cell beside one: 12), capped at ``cap``; -1
+    on non-free cells.
+
+    Computed in the window ``[y0, y1) x [x0, x1)`` (the caller passes the bounding box of the
+    free cells grown by one); everything outside the window counts as non-free. Two raster
+    passes (forward, backward) over the window: the exact chamfer transform.
+    """
+    h, w = free.shape
+    out = np.full((h, w), -1, dtype=np.int32)
+    for iy in range(y0, y1):
+        for ix in range(x0, x1):
+            if free[iy, ix]:
+                out[iy, ix] = cap
+    for iy in range(y0, y1):
+        for ix in range(x0, x1):
+            v = out[iy, ix]
+            if v <= 0:
+                continue
+            best = v
+            for oy, ox, c in ((0, -1, 12), (-1, -1, 17), (-1, 0, 12), (-1, 1, 17)):
+                y = iy + oy
+                x = ix + ox
+                if y < y0 or x < x0 or x >= x1:
+                    d = c  # outside the window: non-free (distance 0 there)
+                else:
+                    n = out[y, x]
+                    d = (n if n > 0 else 0) + c
+                if d < best:
+                    best = d
+            out[iy, ix] = best
+    for iy in range(y1 - 1, y0 - 1, -1):
+        for ix in range(x1 - 1, x0 - 1, -1):
+            v = out[iy, ix]
+            if v <= 0:
+                continue
+            best = v
+            for oy, ox, c in ((0, 1, 12), (1, 1, 17), (1, 0, 12), (1, -1, 17)):
+                y = iy + oy
+                x = ix + ox
+                if y >= y1 or x >= x1 or x < x0:
+                    d = c
+                else:
+                    n = out[y, x]
+                    d = (n if n > 0 else 0) + c
+                if d < best:
+                    best = d
+            out[iy, ix] = best
+    return out
+
+
+_clearance: Callable[..., NDArray[Any]] = numba.njit(cache=True)(_clearance_py)
+
+
+def _astar_clear_py(
+    free: BoolGrid,
+    clear: NDArray[Any],
+    cap: int,
+    weight: float,
+    sx: int,
+    sy: int,
+    gx: int,
+    gy: int,
+) -> I64:
+    """8-connected A* (no corner cutting) whose step cost grows near obstacles.
+
+    Entering cell ``n`` costs ``step * (1 + weight * (cap - min(clear[n], cap)) / cap)`` with
+    ``step`` 1 or sqrt 2: a cell ``cap`` twelfths or more from any non-free cell costs its
+    length, one beside an obstacle up to ``1 + weight`` times it. Octile heuristic (admissible:
+    every factor is >= 1). Ties in the open list go to the smaller flat index. Returns the flat
+    indices start..goal, empty when unreachable.
+    """
+    h, w = free.shape
+    n = h * w
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    start = sy * w + sx
+    goal = gy * w + gx
+    sq2 = math.sqrt(2.0)
+    ddx = np.array([1, -1, 0, 0, 1, 1, -1, -1])
+    ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
+    inv_cap = 1.0 / cap
+    g[start] = 0.0
+    ax = abs(gx - sx)
+    ay = abs(gy - sy)
+    heap = [(float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay), start)]
+    found = False
+    while len(heap) > 0:
+        _, cur = heapq.heappop(heap)
+        if closed[cur]:
+            continue
+        if cur == goal:
+            found = True
+            break
+        closed[cur] = True
+        cx = cur % w
+        cy = cur // w
+        for k in range(8):
+            nx = cx + ddx[k]
+            ny = cy + ddy[k]
+            if not _cell_ok(free, nx, ny):
+                continue
+            diag = ddx[k] != 0 and ddy[k] != 0
+            if diag and not (free[cy, nx] and free[ny, cx]):
+                continue
+            ni = ny * w + nx
+            if closed[ni]:
+                continue
+            c = clear[ny, nx]
+            if c > cap:
+                c = cap
+            factor = 1.0 + weight * ((cap - c) * inv_cap)
+            ng = g[cur] + (sq2 if diag else 1.0) * factor
+            if ng < g[ni]:
+                g[ni] = ng
+                parent[ni] = cur
+                ax = abs(gx - nx)
+                ay = abs(gy - ny)
+                hh = float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay)
+                heapq.heappush(heap, (ng + hh, ni))
+    if not found:
+        return np.zeros(0, dtype=np.int64)
+    count = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    cur = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
+
+
+_astar_clear: Callable[..., I64] = numba.njit(cache=True)(_astar_clear_py)
+
+
+def _clear_at_py(clear: NDArray[Any], ix: int, iy: int) -> int:
+    h, w = clear.shape
+    if 0 <= ix < w and 0 <= iy < h:
+        return int(clear[iy, ix])
+    return -1
+
+
+_clear_at: Callable[..., int] = numba.njit(cache=True)(_clear_at_py)
+
+
+def _segment_min_clear_py(
+    clear: NDArray[Any], gx0: float, gy0: float, gx1: float, gy1: float, stop: int
+) -> int:
+    """The smallest ``clear`` value over the cells the closed segment touches (the supercover
+    traversal of :func:`_segment_free_py`; -1 for a non-free or off-grid cell). Stops early and
+    returns as soon as a value below ``stop`` is met."""
+    ix = math.floor(gx0)
+    iy = math.floor(gy0)
+    ex = math.floor(gx1)
+    ey = math.floor(gy1)
+    dx = gx1 - gx0
+    dy = gy1 - gy0
+    inf = math.inf
+    if dx > 0.0:
+        sx = 1
+        tdx = 1.0 / dx
+        tmx = (ix + 1.0 - gx0) * tdx
+    elif dx < 0.0:
+        sx = -1
+        tdx = -1.0 / dx
+        tmx = (gx0 - ix) * tdx
+    else:
+        sx = 0
+        tdx = inf
+        tmx = inf
+    if dy > 0.0:
+        sy = 1
+        tdy = 1.0 / dy
+        tmy = (iy + 1.0 - gy0) * tdy
+    elif dy < 0.0:
+        sy = -1
+        tdy = -1.0 / dy
+        tmy = (gy0 - iy) * tdy
+    else:
+        sy = 0
+        tdy = inf
+        tmy = inf
+    best = _clear_at(clear, ix, iy)
+    if best < stop:
+        return best
+    n_max = abs(ex - ix) + abs(ey - iy) + 3
+    for _ in range(n_max):
+        if tmx > 1.0 and tmy > 1.0:
+            return best
+        if tmx < tmy:
+            ix += sx
+            tmx += tdx
+        elif tmy < tmx:
+            iy += sy
+            tmy += tdy
+        else:
+            for cx, cy in ((ix + sx, iy), (ix, iy + sy)):
+                v = _clear_at(clear, cx, cy)
+                if v < best:
+                    best = v
+                    if best < stop:
+                        return best
+            ix += sx
+            iy += sy
+            tmx += tdx
+            tmy += tdy
+        v = _clear_at(clear, ix, iy)
+        if v < best:
+            best = v
+            if best < stop:
+                return best
+    return best
+
+
+_segment_min_clear: Callable[..., int] = numba.njit(cache=True)(_segment_min_clear_py)
+
+
+def _smooth_py(pts: F64, clear: NDArray[Any], comfort: int) -> I64:
+    """Indices of the points kept by greedy shortcutting of the polyline ``pts`` (grid units).
+
+    From each kept point, the polyline is followed as far as the straight shortcut to the next
+    point keeps, over every cell it touches, a clearance of at least the smaller of ``comfort``
+    and the lowest clearance of the points it replaces (a shortcut never runs closer to an
+    obstacle than the path it replaces, unless it stays ``comfort`` away). The first and the
+    last point are always kept.
+    """
+    n = pts.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    k = 0
+    keep[k] = 0
+    k += 1
+    a = 0
+    while a < n - 1:
+        low = _clear_at(clear, math.floor(pts[a, 0]), math.floor(pts[a, 1]))
+        best = a + 1
+        for j in range(a + 1, n):
+            cj = _clear_at(clear, math.floor(pts[j, 0]), math.floor(pts[j, 1]))
+            if cj < low:
+                low = cj
+            if j == a + 1:
+                continue
+            thr = comfort if comfort < low else low
+            got = _segment_min_clear(clear, pts[a, 0], pts[a, 1], pts[j, 0], pts[j, 1], thr)
+            if got >= thr and got >= 0:
+                best = j
+            else:
+                break
+        keep[k] = best
+        k += 1
+        a = best
+    return keep[:k].copy()
+
+
+_smooth: Callable[..., I64] = numba.njit(cache=True)(_smooth_py)
+
+
+def clearance(free: BoolGrid, cap: int) -> NDArray[np.int32]:
+    """Typed entry point of the capped clearance transform (twelfths of a cell, -1 blocked)."""
+    rows = np.flatnonzero(free.any(axis=1))
+    h, w = free.shape
+    if rows.size == 0:
+        return np.full((h, w), -1, dtype=np.int32)
+    cols = np.flatnonzero(free.any(axis=0))
+    y0, y1 = max(int(rows[0]) - 1, 0), min(int(rows[-1]) + 2, h)
+    x0, x1 = max(int(cols[0]) - 1, 0), min(int(cols[-1]) + 2, w)
+    out: Any = _clearance(free, int(cap), y0, y1, x0, x1)
+    return np.asarray(out, dtype=np.int32)
+
+
+def astar_clear(
+    free: BoolGrid,
+    clear: NDArray[np.int32],
+    cap: int,
+    weight: float,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+) -> I64:
+    """Typed entry point of the clearance-weighted grid A* (cells ``(ix, iy)``, both free)."""
+    out: Any = _astar_clear(
+        free,
+        clear,
+        int(cap),
+        float(weight),
+        int(start[0]),
+        int(start[1]),
+        int(goal[0]),
+        int(goal[1]),
+    )
+    return np.asarray(out, dtype=np.int64)
+
+
+def smooth(pts: F64, clear: NDArray[np.int32], comfort: int) -> I64:
+    """Typed entry point of the greedy shortcut smoothing (points in grid units)."""
+    out: Any = _smooth(np.ascontiguousarray(pts, dtype=np.float64), clear, int(comfort))
+    return np.asarray(out, dtype=np.int64)

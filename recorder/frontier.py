@@ -1,0 +1,568 @@
+"""The better stack's explore behaviour (``explore.strategy = "frontier"``).
+
+A small state machine over the map, like :class:`~recorder.behaviour.SeedBehaviour` (same step
+interface, same events for what both do), with what the seed lacks:
+
+* **Targets** from frontiers (:func:`~youbot_logs.explore.analyze_frontiers`): scored by the
+  information gain at the goal (``explore.frontier_info_weight``), the frontier's length, a
+  corner bonus and a penalty near earlier targets, against the travel distance over the
+  inflated map. They are re-scored every ``frontier_period_s`` while driving; the current one
+  is kept unless a new one scores ``frontier_hysteresis_m`` more (no dithering), and dropped
+  at once when its frontier is gone (seen from on the way).
+* **Set aside, not given up**: a target whose plan fails, that the robot gets no closer to for
+  ``frontier_progress_s``, or whose frontier is still there when the robot stands on it, is set
+  aside for ``frontier_retry_s`` (doubled at each retry) together with the candidates within
+  ``frontier_aside_radius_m``; when only set-aside targets are left they are all retried. The
+  session ends ``explored`` exactly when the analysis finds no frontier the robot can reach
+  over the inflated map (never ``no_target`` while one is left).
+* **Planning** through :func:`youbot_logs.stack.plan` (``planner.kind``: the A* threads any door
+  the inflation leaves open) on the :class:`~youbot_logs.stack.NavigationGrid` kept up to date
+  scan by scan; the path is re-planned to the same target when the map blocks it.
+* **Driving** with :class:`~youbot_logs.control.holonomic.PathTracker` (``control.mode =
+  "holonomic"``; the seed's pure pursuit otherwise), facing the frontier on arrival, and
+  through :func:`~youbot_logs.control.guard.guard_command` (``control.guard``), which never
+  sends a command whose stopping sweep touches a scan hit, an occupied (or once occupied) cell
+  or a cell never seen that the base has not driven over.
+
+No simulator, no files; no randomness (the frontier choice and the A* are deterministic; a PRM
+plan draws from the generator its request names, as in the seed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from recorder.behaviour import PlanOutcome, StepOutput, frontier_params
+from youbot_logs import pmath, stack
+from youbot_logs import rng as rngmod
+from youbot_logs.config import Config
+from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
+from youbot_logs.control.guard import blocked_cells, guard_command, mark_swept
+from youbot_logs.control.holonomic import PathTracker
+from youbot_logs.control.safety import safe_command
+from youbot_logs.explore import FrontierAnalysis, analyze_frontiers
+from youbot_logs.frames import GridSpec, wrap_angle
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.planning import PlanResult
+from youbot_logs.sim.kinematics import Twist, limit_twist
+
+Pose = tuple[float, float, float]
+Command = tuple[float, float, float]
+
+PROGRESS_M = 0.3
+"""Getting this much closer (path length) to the target counts as progress."""
+ARRIVAL_DWELL_S = 1.0
+"""On arrival, at most this long to turn toward the frontier before judging it."""
+ALIGNED_RAD = 0.2
+"""Heading error below which the robot faces the frontier on arrival."""
+GUARD_REPLAN_S = 1.0
+"""Braking by the guard this long re-plans the path from where the robot stands."""
+GUARD_ASIDE_S = 4.0
+"""Braking by the guard this long sets the target aside."""
+GUARD_WINDOW_M = 1.5
+"""Half side of the window of map cells the guard is given, m."""
+MAX_PLAN_TRIES = 5
+"""Candidates tried (best first) in one step when their plans fail."""
+LOOK_AROUND_RATE = 0.5
+"""Yaw rate of the turn in place when no traversable cell is near the robot, rad/s."""
+
+
+@dataclass
+class _Goal:
+    target: tuple[float, float]
+    look: float | None
+    score: float
+    chosen_k: int
+    best_remaining: float
+    progress_k: int
+    arrived_k: int = -1
+
+
+@dataclass
+class _Aside:
+    x: float
+    y: float
+    until_k: int
+    tries: int
+
+
+class _SeedDrive:
+    """The seed's waypoint FIFO and pure pursuit behind the tracker interface."""
+
+    def __init__(self, path: NDArray[np.float64], cfg: Config) -> None:
+        self.cfg = cfg
+        self.follower = WaypointFollower(path, cfg.control)
+        self.goal = self.follower.goal
+
+    def update(self, pose: Pose) -> float:
+        self.follower.update(pose)
+        return self.follower.remaining_length(pose)
+
+    def reached(self, pose: Pose) -> bool:
+        return self.follower.remaining == 0
+
+    def command(self, pose: Pose) -> Command:
+        f = self.follower
+        if f.remaining == 0:
+            return (0.0, 0.0, 0.0)
+        v, omega, _ = pure_pursuit(pose, f.remaining_path(pose), self.cfg.control)
+        v = min(v, f.speed_limit(pose))
+        fwd, lat, w = omni_command(pose, f.current, v, omega)
+        return (float(fwd), float(lat), float(w))
+
+    def blocked(self, nav: NDArray[np.bool_], grid: OccupancyGrid, pose: Pose) -> bool:
+        return self.follower.blocked(nav, grid.spec, pose, clearance=self.cfg.robot.radius)
+
+
+class _HoloDrive:
+    """:class:`PathTracker` behind the tracker interface."""
+
+    def __init__(self, path: NDArray[np.float64], cfg: Config, look: float | None) -> None:
+        self.cfg = cfg
+        self.tracker = PathTracker(path, cfg.control, cfg.robot, cfg.sim.dt, final_heading=look)
+        self.goal = self.tracker.goal
+
+    def update(self, pose: Pose) -> float:
+        return self.tracker.update(pose)
+
+    def reached(self, pose: Pose) -> bool:
+        gx, gy = self.goal
+        near = pmath.hypot(pose[0] - gx, pose[1] - gy) <= self.cfg.control.waypoint_radius
+        return near and self.tracker.remaining() <= self.cfg.control.waypoint_radius
+
+    def command(self, pose: Pose) -> Command:
+        c = self.tracker.command(pose)
+        return (c.forward, c.lateral, c.yaw_rate)
+
+    def blocked(self, nav: NDArray[np.bool_], grid: OccupancyGrid, pose: Pose) -> bool:
+        return self.tracker.blocked(nav, grid.spec, pose, clearance=self.cfg.robot.radius)
+
+
+_Drive = _SeedDrive | _HoloDrive
+
+
+class FrontierBehaviour:
+    """Frontier targets, set-aside and retry, plans, holonomic driving and the guard."""
+
+    def __init__(self, cfg: Config, seed: int) -> None:
+        self.cfg = cfg
+        self.seed = seed
+        self.dt = cfg.sim.dt
+        self.k = 0
+        """Control steps decided so far."""
+        self.target_counter = 0
+        self.plan_counter = 0
+        self.plans_ok = 0
+        self.plans_failed = 0
+        self.safety_stops = 0
+        self.guard_brakes = 0
+        self.visited: list[tuple[float, float]] = []
+        self.aside: list[_Aside] = []
+        self.goal: _Goal | None = None
+        self.drive: _Drive | None = None
+        self.nav: stack.NavigationGrid | None = None
+        self.swept: NDArray[np.bool_] | None = None
+        self.ever: NDArray[np.bool_] | None = None
+        self.twist: Twist = (0.0, 0.0, 0.0)
+        self.last_eval_k = -(10**9)
+        self.braking = 0
+        self.looking = False
+        e = cfg.explore
+        self.period = max(1, round(e.frontier_period_s / self.dt)) if e.frontier_period_s else 0
+        self.progress_steps = max(1, round(e.frontier_progress_s / self.dt))
+        self.retry_steps = max(1, round(e.frontier_retry_s / self.dt))
+
+    # -- map-derived state -------------------------------------------------------------------
+
+    def _sense(self, grid: OccupancyGrid, pose: Pose, scanned: bool) -> None:
+        spec = grid.spec
+        if self.nav is None:
+            self.nav = stack.NavigationGrid(grid, self.cfg)
+            self.swept = np.zeros(spec.shape, dtype=np.bool_)
+            self.ever = grid.logodds > 0
+            # the robot can turn where it was placed (an assumption every scene generator keeps):
+            # the disc its footprint, grown by the guard's margin, sweeps there counts as driven
+            m = self.cfg.control.guard_margin
+            r = pmath.hypot(self.cfg.robot.length / 2.0 + m, self.cfg.robot.width / 2.0 + m)
+            self._mark_disc(spec, pose, r + spec.resolution)
+        elif scanned:
+            y0, y1, x0, x1 = self.nav.update(grid, pose)
+            assert self.ever is not None
+            self.ever[y0:y1, x0:x1] |= grid.logodds[y0:y1, x0:x1] > 0
+        self._mark_footprint(spec, pose)
+
+    def _mark_disc(self, spec: GridSpec, pose: Pose, radius: float) -> None:
+        assert self.swept is not None
+        mark_swept(self.swept, spec, pose, radius=radius)
+
+    def _mark_footprint(self, spec: GridSpec, pose: Pose) -> None:
+        """Cells lying under the base (their centre inside the footprint shrunk by half a cell)
+        are known free: the base stands on them."""
+        assert self.swept is not None
+        robot = self.cfg.robot
+        mark_swept(
+            self.swept,
+            spec,
+            pose,
+            half_length=robot.length / 2.0 - 0.5 * spec.resolution,
+            half_width=robot.width / 2.0 - 0.5 * spec.resolution,
+        )
+
+    def _guard_cells(self, grid: OccupancyGrid, pose: Pose) -> NDArray[np.float64]:
+        assert self.swept is not None and self.ever is not None
+        return blocked_cells(
+            grid.logodds, self.ever, self.swept, grid.spec, (pose[0], pose[1]), GUARD_WINDOW_M
+        )
+
+    # -- decisions -----------------------------------------------------------------------------
+
+    def _analyze(self, grid: OccupancyGrid, pose: Pose) -> FrontierAnalysis:
+        assert self.nav is not None
+        e = self.cfg.explore
+        return analyze_frontiers(
+            grid.classes(),
+            grid.spec,
+            pose,
+            self.nav.free,
+            visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
+            snap_m=self.cfg.robot.radius,
+            info_weight=e.frontier_info_weight,
+            gain_rays=e.frontier_gain_rays if e.frontier_info_weight > 0 else 0,
+            gain_range_m=self.cfg.sensor.range_m,
+            **frontier_params(e),
+        )
+
+    def _is_aside(self, x: float, y: float) -> bool:
+        r = self.cfg.explore.frontier_aside_radius_m
+        return any(a.until_k > self.k and pmath.hypot(a.x - x, a.y - y) <= r for a in self.aside)
+
+    def _set_aside(self, target: tuple[float, float], out: StepOutput, why: str) -> None:
+        tries = 1
+        for a in self.aside:
+            if pmath.hypot(a.x - target[0], a.y - target[1]) <= 1e-9:
+                tries = a.tries + 1
+                self.aside.remove(a)
+                break
+        until = self.k + self.retry_steps * (1 << min(tries - 1, 10))
+        self.aside.append(_Aside(target[0], target[1], until, tries))
+        out.events.append(
+            (
+                "target_aside",
+                {
+                    "target": list(target),
+                    "why": why,
+                    "tries": tries,
+                    "retry_at": until * self.dt,
+                },
+            )
+        )
+
+    def _order(self, fa: FrontierAnalysis) -> list[int]:
+        """Eligible candidates, best score first (ties: lower row), not set aside; all of them
+        (retried) when every one is set aside."""
+        rows = [int(i) for i in np.flatnonzero(np.isfinite(fa.score))]
+        rows.sort(key=lambda i: (-float(fa.score[i]), i))
+        free = [i for i in rows if not self._is_aside(*(float(v) for v in fa.targets[i]))]
+        if free or not rows:
+            return free
+        for a in self.aside:
+            a.until_k = min(a.until_k, self.k)
+        return rows
+
+    def _match(self, fa: FrontierAnalysis) -> int | None:
+        """The candidate that is the current target (its goal within the aside radius)."""
+        if self.goal is None or fa.targets.shape[0] == 0:
+            return None
+        gx, gy = self.goal.target
+        d = pmath.hypot_array(fa.targets[:, 0] - gx, fa.targets[:, 1] - gy)
+        ok = np.isfinite(fa.score) & (d <= self.cfg.explore.frontier_aside_radius_m)
+        if not np.any(ok):
+            return None
+        return int(np.flatnonzero(ok)[np.argmin(d[ok])])
+
+    def _retarget(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        out: StepOutput,
+        why: str,
+        fa: FrontierAnalysis | None = None,
+    ) -> None:
+        self.goal = None
+        self.drive = None
+        if fa is None:
+            fa = self._analyze(grid, pose)
+        self.last_eval_k = self.k
+        if fa.start_cell is None:
+            if not self.looking:
+                out.events.append(("look_around", {"pose": list(pose)}))
+            self.looking = True
+            return
+        self.looking = False
+        if fa.targets.shape[0] == 0:
+            out.events.append(("explored", {"clusters": fa.clusters, "pieces": fa.pieces}))
+            out.done = "explored"
+            return
+        for row in self._order(fa)[:MAX_PLAN_TRIES]:
+            if self._take(grid, pose, out, fa, row, why):
+                return
+
+    def _take(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        out: StepOutput,
+        fa: FrontierAnalysis,
+        row: int,
+        why: str,
+    ) -> bool:
+        target = (float(fa.targets[row, 0]), float(fa.targets[row, 1]))
+        cx, cy = (float(v) for v in fa.centroids[row])
+        look = (
+            pmath.atan2(cy - target[1], cx - target[0])
+            if (cx, cy) != target and self.cfg.control.mode == "holonomic"
+            else None
+        )
+        counter = self.target_counter
+        self.target_counter += 1
+        out.goal = target
+        out.events.append(
+            (
+                "target_chosen",
+                {
+                    "target": list(target),
+                    "strategy": "frontier",
+                    "candidates": fa.eligible,
+                    "score": float(fa.score[row]),
+                    "info_m2": float(fa.info_m2[row]),
+                    "travel_m": float(fa.travel_m[row]),
+                    "why": why,
+                    "seed": [self.seed, rngmod.PURPOSES["target"], counter],
+                },
+            )
+        )
+        self.goal = _Goal(target, look, float(fa.score[row]), self.k, math.inf, self.k)
+        if self._plan(grid, pose, out, why):
+            return True
+        self._set_aside(target, out, "plan_failed")
+        self.goal = None
+        return False
+
+    def _plan(self, grid: OccupancyGrid, pose: Pose, out: StepOutput, why: str) -> bool:
+        assert self.goal is not None and self.nav is not None
+        req = stack.PlanRequest(
+            start=(pose[0], pose[1]),
+            goal=self.goal.target,
+            seed=self.seed,
+            counter=self.plan_counter,
+            scans=grid.scans_inserted,
+        )
+        self.plan_counter += 1
+        result = stack.plan(grid, self.cfg, req, free=self.nav.free)
+        out.plans.append(PlanOutcome(req, result))
+        kind = "plan_ok" if result.ok else "plan_failed"
+        out.events.append((kind, _plan_details(req, result, why)))
+        if result.attempts > 1:
+            out.events.append(
+                (
+                    "nodes_added",
+                    {
+                        "counter": req.counter,
+                        "added": (result.attempts - 1) * self.cfg.planner.extra_nodes,
+                        "nodes": len(result.nodes),
+                    },
+                )
+            )
+        if not result.ok:
+            self.plans_failed += 1
+            self.drive = None
+            return False
+        self.plans_ok += 1
+        if self.cfg.control.mode == "holonomic":
+            self.drive = _HoloDrive(result.waypoints, self.cfg, self.goal.look)
+        else:
+            self.drive = _SeedDrive(result.waypoints, self.cfg)
+        return True
+
+    def _reevaluate(self, grid: OccupancyGrid, pose: Pose, out: StepOutput) -> None:
+        """Re-score the frontiers; switch targets when the current one is gone or beaten by
+        more than the hysteresis."""
+        assert self.goal is not None
+        fa = self._analyze(grid, pose)
+        self.last_eval_k = self.k
+        if fa.start_cell is None:
+            return  # keep driving: the path leads back into traversable space
+        if fa.targets.shape[0] == 0:
+            self._retarget(grid, pose, out, "explored", fa)
+            return
+        e = self.cfg.explore
+        cur = self._match(fa)
+        order = self._order(fa)
+        if not order:
+            return
+        best = order[0]
+        if cur is None:
+            out.events.append(("replan", {"why": "frontier_gone"}))
+            self._retarget(grid, pose, out, "frontier_gone", fa)
+        elif best != cur and fa.score[best] > fa.score[cur] + e.frontier_hysteresis_m:
+            out.events.append(("replan", {"why": "better_target"}))
+            self._retarget(grid, pose, out, "better_target", fa)
+        else:
+            self.goal.score = float(fa.score[cur])
+
+    def _follow(self, grid: OccupancyGrid, pose: Pose, scanned: bool, out: StepOutput) -> None:
+        assert self.goal is not None and self.drive is not None and self.nav is not None
+        goal = self.goal
+        remaining = self.drive.update(pose)
+        if remaining < goal.best_remaining - PROGRESS_M:
+            goal.best_remaining = remaining
+            goal.progress_k = self.k
+        if self.drive.reached(pose):
+            if goal.arrived_k < 0:
+                goal.arrived_k = self.k
+                self.visited.append(goal.target)
+                out.events.append(("target_reached", {"target": list(goal.target)}))
+            aligned = goal.look is None or abs(wrap_angle(goal.look - pose[2])) <= ALIGNED_RAD
+            dwell = (self.k - goal.arrived_k) * self.dt >= ARRIVAL_DWELL_S
+            if aligned or dwell:
+                fa = self._analyze(grid, pose)
+                if self._match(fa) is not None:
+                    self._set_aside(goal.target, out, "unresolved")
+                self._retarget(grid, pose, out, "goal_reached", fa)
+            return
+        if self.k - goal.progress_k > self.progress_steps:
+            self._set_aside(goal.target, out, "no_progress")
+            self._retarget(grid, pose, out, "no_progress")
+            return
+        if self.braking * self.dt >= GUARD_ASIDE_S:
+            self.braking = 0
+            self._set_aside(goal.target, out, "guard")
+            self._retarget(grid, pose, out, "guard")
+            return
+        replan = None
+        if scanned and self.drive.blocked(self.nav.free, grid, pose):
+            replan = "blocked"
+        elif self.braking > 0 and self.braking % max(1, round(GUARD_REPLAN_S / self.dt)) == 0:
+            replan = "guard"
+        if replan is not None:
+            out.events.append(("replan", {"why": replan}))
+            if not self._plan(grid, pose, out, replan):
+                self._set_aside(goal.target, out, "plan_failed")
+                self._retarget(grid, pose, out, replan)
+            return
+        if scanned and self.period and self.k - self.last_eval_k >= self.period:
+            self._reevaluate(grid, pose, out)
+
+    # -- the step ------------------------------------------------------------------------------
+
+    def step(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        scanned: bool,
+        obstacles: NDArray[np.float64] | None = None,
+    ) -> StepOutput:
+        """Decide one control step at ``pose`` on the current map (``obstacles``: recent scan
+        hits in the world frame, for the guard or the seed's safety layer)."""
+        out = StepOutput()
+        self._sense(grid, pose, scanned)
+        if self.goal is None or self.drive is None:
+            if self.plan_counter == 0 or self.k - self.last_eval_k >= max(self.period, 1):
+                self._retarget(grid, pose, out, "start" if self.plan_counter == 0 else "no_path")
+        else:
+            self._follow(grid, pose, scanned, out)
+        if out.done is None:
+            out.command = self._command(grid, pose, out, obstacles)
+        self.k += 1
+        return out
+
+    def _command(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        out: StepOutput,
+        obstacles: NDArray[np.float64] | None,
+    ) -> Command:
+        cfg = self.cfg
+        if self.drive is not None:
+            cmd = self.drive.command(pose)
+        elif self.looking:
+            cmd = (0.0, 0.0, LOOK_AROUND_RATE)
+        else:
+            cmd = (0.0, 0.0, 0.0)
+        pts = np.zeros((0, 2)) if obstacles is None else obstacles
+        if cfg.control.guard:
+            res = guard_command(
+                pose,
+                self.twist,
+                cmd,
+                pts,
+                self._guard_cells(grid, pose),
+                cell_size=grid.spec.resolution,
+                robot=cfg.robot,
+                margin=cfg.control.guard_margin,
+                dt=self.dt,
+            )
+            if res.action == "brake" and cmd != (0.0, 0.0, 0.0):
+                if self.braking == 0:
+                    self.guard_brakes += 1
+                    out.events.append(("guard_stop", {"pose": list(pose)}))
+                self.braking += 1
+            else:
+                self.braking = 0
+            cmd = res.command
+        elif cfg.control.safety and obstacles is not None:
+            safe = safe_command(
+                pose,
+                cmd,
+                obstacles,
+                length=cfg.robot.length,
+                width=cfg.robot.width,
+                margin=cfg.control.safety_margin,
+                horizon=cfg.control.safety_horizon,
+            )
+            cmd = safe.command
+            if safe.action == "stop" and self.drive is not None:
+                self.safety_stops += 1
+                out.events.append(("safety_stop", {"pose": list(pose)}))
+                self.braking += 1
+            else:
+                self.braking = 0
+        self.twist = limit_twist(cmd, self.twist, cfg.robot, self.dt)
+        return (float(cmd[0]), float(cmd[1]), float(cmd[2]))
+
+    def on_collision(self, grid: OccupancyGrid, pose: Pose) -> StepOutput:
+        """The last move was rejected (the base stands still): plan afresh."""
+        out = StepOutput()
+        out.events.append(("replan", {"why": "collision"}))
+        self.twist = (0.0, 0.0, 0.0)
+        if self.goal is not None:
+            target = self.goal.target
+            if not self._plan(grid, pose, out, "collision"):
+                self._set_aside(target, out, "plan_failed")
+                self._retarget(grid, pose, out, "collision")
+        return out
+
+
+def _plan_details(req: stack.PlanRequest, result: PlanResult, why: str) -> dict[str, Any]:
+    """The plan event's details: what a replay needs to redo the plan, and its outcome."""
+    return {
+        "start": list(req.start),
+        "goal": list(req.goal),
+        "seed": [req.seed, rngmod.PURPOSES["plan"], req.counter],
+        "counter": req.counter,
+        "scans": req.scans,
+        "attempts": result.attempts,
+        "nodes": len(result.nodes),
+        "length": result.length if math.isfinite(result.length) else None,
+        "reason": result.reason,
+        "why": why,
+    }
+
+
+__all__ = ["FrontierBehaviour"]

@@ -1,0 +1,59 @@
+"""Named sets of configuration values (``youbot-logs record --preset NAME``).
+
+A preset is applied over the defaults, before ``--config`` and ``--set``: its values end up in
+the session's resolved configuration like any other (the log's ``config`` metadata and
+``config.toml`` attachment hold them all, so a replay reproduces the session without knowing
+the preset), and the recorder names the preset in the log's ``youbot_logs`` metadata.
+
+* ``seed`` — the defaults: the TRS student project's stack, faithful (an empty preset).
+* ``best`` — the best stack we have: frontier targets scored by information gain against
+  travel, with hysteresis and set-aside / retry; a 0.1 m map updated once per cell and scan that
+  keeps thin walls (a hit outweighs many grazing rays); the clearance-weighted A* with
+  smoothing; holonomic path tracking; the collision guard.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+from youbot_logs.config import Config, Scalar
+from youbot_logs.errors import ConfigError
+
+PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType(
+    {
+        "seed": MappingProxyType({}),
+        "best": MappingProxyType(
+            {
+                "explore.strategy": "frontier",
+                "explore.frontier_info_weight": 0.3,
+                "explore.frontier_visit_limit": 0,
+                "mapping.cells_per_m": 10,
+                "mapping.update": "per_cell",
+                "mapping.p_free": 0.48,
+                "mapping.p_occ": 0.95,
+                "mapping.hit_offset_m": 0.001,
+                "planner.kind": "astar",
+                "control.mode": "holonomic",
+                "control.guard": True,
+                "control.speed": 0.8,
+                "control.lookahead": 0.35,
+            }
+        ),
+    }
+)
+"""Preset name -> ``{"section.key": value}``."""
+
+
+def apply_preset(cfg: Config, name: str) -> Config:
+    """``cfg`` with the values of preset ``name``; an unknown name is a ConfigError."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
+    return cfg.with_values(dict(PRESETS[name]), source=f"--preset {name}")
+
+
+def preset_config(name: str) -> Config:
+    """The defaults with preset ``name`` applied."""
+    return apply_preset(Config(), name)
+
+
+__all__ = ["PRESETS", "apply_preset", "preset_config"]
