@@ -11,10 +11,10 @@ import numpy as np
 from replay.engine import ReplayEngine, ReplayResult, Sink
 from youbot_logs import config as configmod
 from youbot_logs import stack
-from youbot_logs.commands import logged_config
 from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
+from youbot_logs.log.logged import logged_config
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.sim.scenes import Scene

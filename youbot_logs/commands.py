@@ -12,7 +12,7 @@ from typing import Any
 from rich.console import Console
 
 from youbot_logs import config as configmod
-from youbot_logs.errors import LogError
+from youbot_logs.log.logged import logged_config
 from youbot_logs.outputs import Output, check_output_folder, check_outputs
 from youbot_logs.terminal import say, warn
 
@@ -118,11 +118,3 @@ def run_config(args: argparse.Namespace) -> int:
     cfg = cfg.with_overrides(args.overrides)
     sys.stdout.write(cfg.to_toml())
     return 0
-
-
-def logged_config(reader: Any, path: Path) -> configmod.Config:
-    """The configuration stored in a log's ``config.toml`` attachment."""
-    attachments = reader.attachments()
-    if "config.toml" not in attachments:
-        raise LogError(f"{path}: has no config.toml attachment (not a youbot-logs recording?)")
-    return configmod.loads(attachments["config.toml"].decode("utf-8"), source=f"{path}:config.toml")
