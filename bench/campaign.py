@@ -25,10 +25,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from rich.console import Console
-from rich.table import Table
+# Run as a script, this folder is first on sys.path and its replay.py would shadow the
+# project's replay package (which the campaign's runs import): take it off.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-from youbot_logs import campaign as cmp
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from youbot_logs import campaign as cmp  # noqa: E402
 
 GRID = ("mapping.p_free", ("0.3", "0.35", "0.4"))
 
