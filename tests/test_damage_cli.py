@@ -383,6 +383,30 @@ def test_ctrl_c_in_record_stops_a_shell_loop_of_recordings(tmp_path: Path) -> No
         assert r.indexed and not r.damaged
 
 
+@pytest.mark.parametrize("command", ["replay", "view"])
+def test_an_interrupted_rrd_writer_exits_130_and_keeps_what_it_wrote(
+    command: str, house_log: Path, tmp_path: Path
+) -> None:
+    rrd = tmp_path / "out.rrd"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "youbot_logs.cli", command, str(house_log), "--rrd", str(rrd)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    partial = tmp_path / "out.rrd.partial"
+    deadline = time.monotonic() + 60
+    while not partial.exists():
+        assert proc.poll() is None, "finished before it could be interrupted"
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGINT, err
+    assert b"Traceback" not in err
+    assert rrd.is_file() and not partial.exists()
+
+
 # -- checked too late or not at all ----------------------------------------------------------------
 
 

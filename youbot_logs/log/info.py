@@ -176,7 +176,8 @@ def damage_lines(d: dict[str, Any]) -> list[str]:
     ]
     for topic, tl in by_topic(_losses(d)).items():
         n = "?" if tl.messages is None else str(tl.messages)
-        lines.append(f"lost {topic}: {n} messages, {', '.join(span_text(x) for x in tl.spans)}")
+        what = "message" if n == "1" else "messages"
+        lines.append(f"lost {topic}: {n} {what}, {', '.join(span_text(x) for x in tl.spans)}")
     lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
     lines.append("salvage it with `youbot-logs recover`")
     return lines

@@ -736,7 +736,10 @@ class LogReader:
             ls = self.summary
             if ls.losses and on_damage == "raise":
                 raise LogError(f"{self.path}: damaged ({ls.damage}); run `youbot-logs recover`")
-            stop_at = lay.regions[0].offset if lay.regions and on_damage == "stop" else None
+            # "stop": end at the first stretch that lost something (a broken duplicate or a
+            # lone message index costs nothing)
+            stops = [x.offset for x in ls.losses if x.length > 0]
+            stop_at = min(stops) if stops and on_damage == "stop" else None
 
             def unexpected(src: _Source, exc: Corrupt) -> None:  # the file changed under us
                 raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
