@@ -150,3 +150,54 @@ def test_swept_and_blocked_cells() -> None:
     lo[:] = -100
     lo[50, 52] = 100
     assert len(blocked_cells(lo, ever, swept, spec, (0.0, 0.0), 0.5)) == 1
+
+
+def test_reversing_into_the_blind_sector() -> None:
+    """The other way the seed's stack hits walls (office:0, seed stack, 744.85 s in
+    bench/explore.py): its omni composition drives toward the next waypoint in any direction,
+    backwards at full speed too, into the 120 degree sector the scanner never sees, and its
+    safety layer only knows the hits of the last 2 s. The guard counts never-seen cells the base
+    has not driven over as obstacles, so it does not back into what it has not seen."""
+    from youbot_logs import stack
+
+    cfg = Config().with_values({"mapping.cells_per_m": 10, "mapping.update": "per_cell"})
+    scene = Scene(
+        "wall behind", ((-0.75, 0.0, 0.1, 4.0, 0.4),), (), (0.0, 0.0, 0.0), (-0.8, -2.0, 1.0, 2.0)
+    )
+    for use_guard in (False, True):
+        with World(scene, cfg) as w:
+            grid = stack.new_map(cfg, w.pose()[:2])
+            swept = np.zeros(grid.spec.shape, dtype=bool)
+            mark_swept(swept, grid.spec, w.pose(), half_length=0.235, half_width=0.13)
+            twist = (0.0, 0.0, 0.0)
+            hits_total = 0
+            for _ in range(40):
+                pose = w.pose()
+                scan = w.scan()
+                stack.insert(grid, pose, scan.ranges, scan.angles, cfg.sensor.range_m)
+                hits = scan_hits_to_gps(scan.ranges, scan.angles, pose)
+                cmd = (-1.0, 0.0, 0.0)
+                if use_guard:
+                    cells = blocked_cells(
+                        grid.logodds, grid.logodds > 0, swept, grid.spec, pose[:2], 1.5
+                    )
+                    cmd = guard_command(
+                        pose,
+                        twist,
+                        cmd,
+                        hits,
+                        cells,
+                        cell_size=0.1,
+                        robot=ROBOT,
+                        margin=0.05,
+                        dt=DT,
+                    ).command
+                else:
+                    cmd = safe_command(
+                        pose, cmd, hits, length=ROBOT.length, width=ROBOT.width
+                    ).command
+                res = w.drive(*cmd)
+                hits_total += res.collided
+                twist = res.velocity
+                mark_swept(swept, grid.spec, w.pose(), half_length=0.235, half_width=0.13)
+        assert (hits_total > 0) == (not use_guard)

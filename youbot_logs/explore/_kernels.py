@@ -229,17 +229,33 @@ line_clear: Callable[[BoolGrid, int, int, int, int], bool] = numba.njit(cache=Tr
 def _piece_goals_py(
     fx: I64, fy: I64, piece: I64, cen: F64, dist: I64, occ: BoolGrid, reach: float, min_dist: int
 ) -> I64:
-    """Per piece, the flat index of its goal cell (-1 when none); see the module docstring."""
+    """Per piece, the flat index of its goal cell (-1 when none); see the module docstring.
+
+    Frontier cells are visited nearest to their piece's centroid first, and one whose every
+    candidate is farther from the centroid than the best goal found so far is skipped (the
+    result does not depend on the visiting order: the nearest candidate wins, ties to the lower
+    flat index)."""
     h, w = dist.shape
     npieces = cen.shape[0]
     best = np.full(npieces, -1, dtype=np.int64)
     best_d2 = np.full(npieces, np.inf)
     r = math.floor(reach)
     r2 = reach * reach
-    for m in range(fx.shape[0]):
+    n = fx.shape[0]
+    dc = np.empty(n)
+    for m in range(n):
+        ex = fx[m] + 0.5 - cen[piece[m], 0]
+        ey = fy[m] + 0.5 - cen[piece[m], 1]
+        dc[m] = math.sqrt(ex * ex + ey * ey)
+    order = np.argsort(dc, kind="mergesort")
+    for i in range(n):
+        m = order[i]
         x0 = fx[m]
         y0 = fy[m]
         p = piece[m]
+        lower = dc[m] - reach - 1e-9  # no candidate of this cell is nearer the centroid
+        if lower > 0.0 and lower * lower > best_d2[p]:
+            continue
         for oy in range(-r, r + 1):
             y = y0 + oy
             if y < 0 or y >= h:
@@ -353,7 +369,7 @@ def _info_gain_py(
     """Unknown cells a full turn of rays from each goal cell would see on the current map.
 
     From the centre of goal cell ``(gx[g], gy[g])`` one ray per direction ``(dx[k], dy[k])``
-    (unit vectors) is sampled at half-cell steps out to ``range_cells``; a ray stops at the first
+    (unit vectors) is sampled at one-cell steps out to ``range_cells``; a ray stops at the first
     ``OCCUPIED`` (1) cell or the map edge. ``UNKNOWN`` (-1) cells do not stop it (the map does not
     know yet what is there: the optimistic count of next-best-view planners). Each goal counts
     its *distinct* unknown cells (a stamp per goal); the count stops at ``cap`` (0: no cap).
@@ -362,15 +378,15 @@ def _info_gain_py(
     ng = gx.shape[0]
     out = np.zeros(ng, dtype=np.int64)
     stamp = np.zeros((h, w), dtype=np.int32)
-    steps = math.floor(2.0 * range_cells)
+    steps = math.floor(range_cells)
     for g in range(ng):
         tag = g + 1
         x0 = gx[g] + 0.5
         y0 = gy[g] + 0.5
         count = 0
         for k in range(dx.shape[0]):
-            ux = dx[k] * 0.5
-            uy = dy[k] * 0.5
+            ux = dx[k]
+            uy = dy[k]
             for i in range(1, steps + 1):
                 cx = math.floor(x0 + i * ux)
                 cy = math.floor(y0 + i * uy)

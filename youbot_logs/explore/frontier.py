@@ -38,7 +38,7 @@ corners". This strategy does both, on top of classic frontier exploration (Yamau
      may uncover there);
    * ``info_m2``: the information gain, the unknown area a scan from the goal would see on the
      current map: ``gain_rays`` rays over a full turn from the goal cell's centre, sampled at
-     half-cell steps out to ``gain_range_m``, each stopping at the first ``OCCUPIED`` cell (an
+     one-cell steps out to ``gain_range_m``, each stopping at the first ``OCCUPIED`` cell (an
      ``UNKNOWN`` one does not stop it: the optimistic count of next-best-view planners), the
      distinct ``UNKNOWN`` cells they cross counted (0 when ``gain_rays`` is 0, the default);
    * ``travel_m``: the Dijkstra distance to the goal cell;
@@ -229,9 +229,16 @@ def analyze_frontiers(
     res = spec.resolution
     w = spec.cells
 
+    # Everything outside the box of the known cells (grown by one) is unknown, and every
+    # traversable cell is known: the kernels work on that window (the same results as on the
+    # whole grid: unknown regions reaching the box edge stay connected, through its unknown
+    # rim, to more than any min_unknown cells, as they are to the unknown outside).
+    y0, y1, x0, x1 = _known_window(cls)
+
     # 1-2. frontier cells, clusters, tiny ones dropped
     min_unknown = max(1, math.ceil(min_unknown_m2 * cpm * cpm - 1e-9))
-    fx, fy, lab, sizes = frontier_clusters(np.ascontiguousarray(cls), min_unknown)
+    fx, fy, lab, sizes = frontier_clusters(np.ascontiguousarray(cls[y0:y1, x0:x1]), min_unknown)
+    fx, fy = fx + x0, fy + y0
     min_cells = max(1, math.ceil(min_frontier_m * cpm - 1e-9))
     keep = sizes >= min_cells
     nclusters = int(np.count_nonzero(keep))
@@ -257,7 +264,10 @@ def analyze_frontiers(
     )
 
     # 3-4. travel distances and a reachable goal per piece
-    dist = distance_transform(grid, start[0], start[1])
+    dist = np.full(spec.shape, -1, dtype=np.int64)
+    dist[y0:y1, x0:x1] = distance_transform(
+        np.ascontiguousarray(grid[y0:y1, x0:x1]), start[0] - x0, start[1] - y0
+    )
     occ = np.ascontiguousarray(cls == OCCUPIED)
     args = (fx, fy, piece, cen, dist, occ, float(reach_m * cpm))
     goal_flat = piece_goals(*args, math.ceil(min_travel_m * cpm * STRAIGHT - 1e-9))
@@ -429,6 +439,23 @@ def _check_params(**values: float) -> None:
             raise ConfigError(f"frontier parameter {name} = {values[name]} must be positive")
     if int(values["visit_limit"]) != values["visit_limit"]:
         raise ConfigError(f"visit_limit = {values['visit_limit']} must be an integer")
+
+
+def _known_window(cls: NDArray[Any]) -> tuple[int, int, int, int]:
+    """``(y0, y1, x0, x1)``: the box of the cells that are not ``UNKNOWN``, grown by one cell
+    (clipped to the grid); an empty box when every cell is unknown."""
+    known = cls != UNKNOWN
+    rows = np.flatnonzero(known.any(axis=1))
+    if rows.size == 0:
+        return (0, 0, 0, 0)
+    cols = np.flatnonzero(known.any(axis=0))
+    h, w = cls.shape
+    return (
+        max(int(rows[0]) - 1, 0),
+        min(int(rows[-1]) + 2, h),
+        max(int(cols[0]) - 1, 0),
+        min(int(cols[-1]) + 2, w),
+    )
 
 
 def _start_cell(free: BoolGrid, spec: GridSpec, p: F64, snap_m: float) -> tuple[int, int] | None:

@@ -243,9 +243,9 @@ class OccupancyGrid:
 
     def classes(self) -> NDArray[np.int8]:
         """:data:`FREE` where level < 0, :data:`OCCUPIED` where > 0, :data:`UNKNOWN` at 0."""
-        out = np.full(self.logodds.shape, UNKNOWN, dtype=np.int8)
-        out[self.logodds < 0] = FREE
-        out[self.logodds > 0] = OCCUPIED
+        lo = self.logodds
+        # (lo > 0) - (lo == 0): 1 occupied, -1 unknown, 0 free (FREE 0, OCCUPIED 1, UNKNOWN -1)
+        out: NDArray[np.int8] = (lo > 0).view(np.int8) - (lo == 0).view(np.int8)
         return out
 
     def to_ros(self) -> NDArray[np.int8]:

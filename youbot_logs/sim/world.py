@@ -275,9 +275,9 @@ class World:
         hits = p.rayTestBatch(
             starts, ends, numThreads=self.ray_threads, physicsClientId=self._ray_cid
         )
-        hit = np.fromiter((h[0] >= 0 for h in hits), dtype=np.bool_, count=n)
-        fraction = np.fromiter((h[2] for h in hits), dtype=np.float64, count=n)
-        ranges = np.where(hit, fraction * r, np.inf)
+        # one pass over pybullet's tuples: the hit fraction, or -1 for a ray that hit nothing
+        fraction = np.fromiter((h[2] if h[0] >= 0 else -1.0 for h in hits), np.float64, count=n)
+        ranges = np.where(fraction >= 0.0, fraction * r, np.inf)
         if self.cfg.sensor.noise:
             ranges = range_noise(ranges, r, self._rng(rng, "sensor.noise"))
         return make_scan(ranges, self._angles, self._cos, self._sin, r)
