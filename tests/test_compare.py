@@ -216,3 +216,19 @@ def test_truth_scores_against_another_scene(logs: list[Path]) -> None:
     assert same["coverage_end"][0] == own["coverage_end"][0]
     other = compare(logs[:1], truth="random:3")  # a different floor: a different score
     assert other["accuracy_end"][0] != own["accuracy_end"][0]
+
+
+def test_a_session_that_finished_keeps_its_final_coverage(tmp_path: Path) -> None:
+    """An explored session (the best preset finishes the house in about 80 s) has coverage at
+    120 / 300 / 600 s: its final map; a session cut at its duration has none after its end."""
+    done = record(tmp_path / "best.mcap", "--preset", "best", duration=150.0)
+    short = record(tmp_path / "cut.mcap", duration=5.0)
+    df = compare([done, short])
+    best, cut = df.iloc[0], df.iloc[1]
+    if best["end_reason"] != "explored":
+        pytest.skip(f"the best preset did not finish the house in 150 s ({best['end_reason']})")
+    assert best["duration_s"] < 150.0
+    for t in (120, 300, 600):
+        assert best[f"coverage_{t}s"] == best["coverage_end"]
+    assert best["unavailable"] == ""
+    assert math.isnan(cut["coverage_60s"]) and "a 5 s session" in cut["unavailable"]

@@ -43,6 +43,9 @@ COVERAGE_AT_S: tuple[int, ...] = (60, 120, 300, 600)
 COVERAGE_TO: tuple[float, ...] = (0.5, 0.9, 0.95, 0.99)
 """Coverage levels whose first sim time is reported."""
 COMPARE_TOPICS = ("/pose", "/map/state", "/events")
+FINISHED_REASONS = ("explored", "no_target")
+"""``session_end`` reasons of a session that stopped by itself: its final map stands for later
+times too (``coverage_600s`` of a session explored at 78 s is its final coverage)."""
 CURVE_COLUMNS = ("log", "t", "coverage", "accuracy", "false_free", "distance")
 
 _COUNTED_EVENTS = {
@@ -224,15 +227,20 @@ def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> S
     arr = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
     curves = SessionCurves(*(arr[:, k].copy() for k in range(5)))
     cov = curves.coverage
+    # A session that ended by itself (everything explored, or no target left) keeps its final
+    # map: its coverage at a later time is the final one. One cut short (duration, Ctrl-C,
+    # --until-coverage) says nothing about later times.
+    finished = end_reason in FINISHED_REASONS
     coverage_at: dict[int, float] = {}
     for at in COVERAGE_AT_S:
         k = int(np.searchsorted(curves.t, at + 1e-9, side="right")) - 1
-        coverage_at[at] = float(cov[k]) if cov.size and end_t >= at and k >= 0 else math.nan
+        known = cov.size > 0 and k >= 0 and (end_t >= at or finished)
+        coverage_at[at] = float(cov[k]) if known else math.nan
     time_to: dict[float, float] = {}
     for level in COVERAGE_TO:
         hit = np.nonzero(cov >= level)[0]
         time_to[level] = float(curves.t[hit[0]]) if hit.size else math.nan
-    later = [str(at) for at in COVERAGE_AT_S if end_t < at]
+    later = [] if finished else [str(at) for at in COVERAGE_AT_S if end_t < at]
     if cov.size and later:
         unavailable.append(f"coverage at {', '.join(later)} s (a {end_t:.0f} s session)")
     seed_text = info.get("seed")
@@ -386,6 +394,7 @@ __all__ = [
     "COVERAGE_TO",
     "CURVE_COLUMNS",
     "FIGURE_COLUMNS",
+    "FINISHED_REASONS",
     "SessionCurves",
     "SessionFigures",
     "compare",
