@@ -392,6 +392,7 @@ def scan_cases(draw: st.DrawFn, lattice: bool = False) -> tuple[object, ...]:
         p_min=p_min,
         p_max=p_max,
         hit_offset_m=draw(st.sampled_from([0.0, 0.0, 0.001, 0.05])),
+        min_chord_m=draw(st.sampled_from([0.0, 0.0, 0.03, 0.05 / cpm])),
     )
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)

@@ -82,3 +82,25 @@ def test_navigation_grid_update_after_scans() -> None:
         stack.insert(grid, pose, ranges, angles, cfg.sensor.range_m)
         nav.update(grid, pose)
         assert np.array_equal(nav.free, stack.navigation_free(grid, cfg)), k
+
+
+def test_a_ray_that_clips_a_cell_corner_does_not_free_it_with_min_chord() -> None:
+    """A slanted ray touches some cells of a 10 cells/m grid only across a corner: with
+    min_chord_m those get no free update, every cell it crosses over that length still does."""
+    spec = GridSpec((0.0, 0.0), 4.0, 10)
+    start = np.array([0.05, 0.05]) + spec.corner
+    end = np.array([[0.95, 0.39]]) + spec.corner
+    free = {}
+    for chord in (0.0, 0.05):
+        cfg = MappingConfig(size_m=4.0, cells_per_m=10, update="per_cell", min_chord_m=chord)
+        g = OccupancyGrid(cfg, spec)
+        g.insert_segments(start, end, np.array([False]))
+        free[chord] = {(int(x), int(y)) for y, x in np.argwhere(g.logodds < 0)}
+    assert free[0.05] < free[0.0]  # fewer cells, all of them among the seed's
+    # every cell kept is crossed over at least 5 cm, every cell dropped over less
+    d = (end[0] - start) * 10
+    length = float(np.hypot(*d))
+    for ix, iy in free[0.0]:
+        t0 = max(0.0, (ix - 0.5) / d[0], (iy - 0.5) / d[1])
+        t1 = min(1.0, (ix + 1 - 0.5) / d[0], (iy + 1 - 0.5) / d[1])
+        assert ((ix, iy) in free[0.05]) == ((t1 - t0) * length >= 0.5 - 1e-9)

@@ -45,6 +45,10 @@ class MappingConfig:
     once per scan, a hit wins over a free traversal."""
     scan_stride: int = 1
     """Use every n-th ray of a scan (the seed's endpoint downsampling)."""
+    min_chord_m: float = 0.0
+    """A ray frees only the cells it crosses over at least this length (0: the seed's, every
+    cell it touches). A ray that clips the corner of a cell an obstacle's rim fills (a table,
+    a box corner) says little about that cell, and many such rays would free it."""
     hit_offset_m: float = 0.0
     """Place a hit's endpoint this much further along its ray (0: the seed's). A wall face lying
     exactly on a cell edge then marks the cell behind the face, not the free one in front of it
@@ -512,6 +516,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("planner.clearance_weight", pl.clearance_weight),
         ("control.guard_margin", c.guard_margin),
         ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
+        ("mapping.min_chord_m", cfg.mapping.min_chord_m),
     ):
         if value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")

@@ -32,6 +32,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
                 "mapping.p_free": 0.48,
                 "mapping.p_occ": 0.95,
                 "mapping.hit_offset_m": 0.001,
+                "mapping.min_chord_m": 0.05,
                 "planner.kind": "astar",
                 "control.mode": "holonomic",
                 "control.guard": True,

@@ -97,8 +97,14 @@ def _insert_rays_py(
     lo: int,
     hi: int,
     per_cell: bool,
+    min_chord: float,
 ) -> None:
     """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
+
+    ``min_chord > 0`` (grid units): a cell the ray crosses over a shorter length than that (it
+    clips a corner of the cell) gets no free update from it. The length is ``(t_out - t_in) *
+    L``, the ray's parameters where it leaves and entered the cell (0 at the start, 1 at the
+    end, else the crossing parameters below) times its length ``L = sqrt(dx^2 + dy^2)``.
 
     Walk (Amanatides–Woo, exact): from the start cell, step to the neighbour whose boundary the
     segment crosses first; the crossing parameter of the vertical line ``X`` is
@@ -137,11 +143,32 @@ def _insert_rays_py(
         ty = (by - gy0) / dy if ny > 0 else 0.0
         cx = c0x
         cy = c0y
+        length = math.sqrt(dx * dx + dy * dy) if min_chord > 0.0 else 0.0
+        t_in = 0.0
         while True:
             last = nx == 0 and ny == 0
             if last and hk:
                 break
-            if 0 <= cx < w and 0 <= cy < h:
+            step_x = False
+            step_y = False
+            if not last:
+                if nx > 0 and (ny == 0 or tx < ty):
+                    step_x = True
+                elif ny > 0 and (nx == 0 or ty < tx):
+                    step_y = True
+                elif sx == sy:
+                    step_x = True
+                    step_y = True
+                elif sx > 0:
+                    step_x = True
+                else:
+                    step_y = True
+            crossed = True
+            if min_chord > 0.0:
+                t_out = 1.0 if last else (tx if step_x else ty)
+                crossed = (t_out - t_in) * length >= min_chord
+                t_in = t_out
+            if crossed and 0 <= cx < w and 0 <= cy < h:
                 if per_cell:
                     if mark[cy, cx] == 0:
                         mark[cy, cx] = 1
@@ -151,19 +178,6 @@ def _insert_rays_py(
                     _add(logodds, cy, cx, l_free, lo, hi)
             if last:
                 break
-            step_x = False
-            step_y = False
-            if nx > 0 and (ny == 0 or tx < ty):
-                step_x = True
-            elif ny > 0 and (nx == 0 or ty < tx):
-                step_y = True
-            elif sx == sy:
-                step_x = True
-                step_y = True
-            elif sx > 0:
-                step_x = True
-            else:
-                step_y = True
             if step_x:
                 cx += sx
                 nx -= 1

@@ -227,6 +227,7 @@ class OccupancyGrid:
             lv.lo,
             lv.hi,
             self.cfg.update == "per_cell",
+            float(self.cfg.min_chord_m * self.spec.cells_per_m),
         )
         self.scans_inserted += 1
 

@@ -108,14 +108,43 @@ def scan_segments(
     return start, rays
 
 
+def crossed(
+    cells: list[Cell], start: tuple[float, float], end: tuple[float, float], min_chord: float
+) -> list[Cell]:
+    """The ``cells`` of the segment ``start -> end`` (grid units) it crosses over at least
+    ``min_chord``: per cell, ``(t_out - t_in) * length`` where ``t_in`` / ``t_out`` are where the
+    segment enters / leaves the cell's square (``max(0, ...)`` and ``min(1, ...)`` of the
+    crossing parameters ``(X - x0) / dx`` of its sides). All of them when ``min_chord <= 0``."""
+    if min_chord <= 0.0:
+        return cells
+    x0, y0 = start
+    dx, dy = end[0] - x0, end[1] - y0
+    length = math.sqrt(dx * dx + dy * dy)
+    out = []
+    for ix, iy in cells:
+        t_in, t_out = 0.0, 1.0
+        for lo_edge, d, o in ((ix, dx, x0), (iy, dy, y0)):
+            if d > 0.0:
+                t_in = max(t_in, (lo_edge - o) / d)
+                t_out = min(t_out, (lo_edge + 1 - o) / d)
+            elif d < 0.0:
+                t_in = max(t_in, (lo_edge + 1 - o) / d)
+                t_out = min(t_out, (lo_edge - o) / d)
+        if (t_out - t_in) * length >= min_chord:
+            out.append((ix, iy))
+    return out
+
+
 def insert_segments_reference(
     logodds: ArrayLike,
     levels: Levels,
     update: str,
     start: tuple[float, float],
     rays: list[tuple[float, float, bool]],
+    min_chord: float = 0.0,
 ) -> NDArray[np.int16]:
-    """A new level array: ``logodds`` after integrating ``rays`` (grid units) from ``start``."""
+    """A new level array: ``logodds`` after integrating ``rays`` (grid units) from ``start``;
+    only the cells a ray crosses over ``min_chord`` or more get its free update."""
     grid: list[list[int]] = np.asarray(logodds, dtype=np.int64).tolist()
     h = len(grid)
     w = len(grid[0]) if h else 0
@@ -131,7 +160,7 @@ def insert_segments_reference(
     if update == "per_ray":
         for gx1, gy1, hit in rays:
             cells = segment_cells(gx0, gy0, gx1, gy1)
-            free = cells[:-1] if hit else cells
+            free = crossed(cells[:-1] if hit else cells, start, (gx1, gy1), min_chord)
             for c in free:
                 if inside(c):
                     add(c, levels.free)
@@ -146,7 +175,8 @@ def insert_segments_reference(
         free_cells: set[Cell] = set()
         for gx1, gy1, hit in rays:
             cells = segment_cells(gx0, gy0, gx1, gy1)
-            free_cells.update(c for c in (cells[:-1] if hit else cells) if inside(c))
+            free = crossed(cells[:-1] if hit else cells, start, (gx1, gy1), min_chord)
+            free_cells.update(c for c in free if inside(c))
             if hit and inside(cells[-1]):
                 hit_cells.add(cells[-1])
         for c in hit_cells:
@@ -182,7 +212,9 @@ def insert_scan_reference(
         cfg.scan_stride,
         float(cfg.hit_offset_m),
     )
-    return insert_segments_reference(logodds, levels_for(cfg), cfg.update, start, rays)
+    return insert_segments_reference(
+        logodds, levels_for(cfg), cfg.update, start, rays, cfg.min_chord_m * spec.cells_per_m
+    )
 
 
 __all__ = [
