@@ -309,10 +309,14 @@ def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> 
         caption="exit codes 0 / 1 / 3; traceback, hang (over the time limit), crash (the worker "
         "died otherwise), wrong (any broken rule), silent (a damaged chunk not reported)",
     )
+    widths = {"command": 7, "0/1/3": 11}
     for col in ("command", "runs", "0/1/3", "traceb.", "hang", "crash", "wrong", "silent",
-                "med s", "max s"):  # fmt: skip
+                "max s"):  # fmt: skip
         table.add_column(
-            col, justify="right" if col != "command" else "left", no_wrap=True, min_width=len(col)
+            col,
+            justify="right" if col != "command" else "left",
+            no_wrap=True,
+            min_width=widths.get(col, len(col)),
         )
     rows = {}
     for c in mu.COMMANDS:
@@ -338,8 +342,7 @@ def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> 
             str(tally.crashes[c]),
             str(tally.findings[c]),
             str(tally.silent_crc[c]),
-            f"{statistics.median(secs):.2f}",
-            f"{max(secs):.2f}",
+            f"{max(secs):.1f}",
         )
     console = Console()
     console.print(table)

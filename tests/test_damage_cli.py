@@ -149,11 +149,11 @@ def test_a_chunk_failing_its_crc_is_reported_by_every_command(
     assert loss["offset"] == c.offset and loss["messages"] == c.messages
     assert {t["topic"] for t in loss["topics"]} >= {"/pose", "/scan", "/map/state"}
     assert d["message_count"] == fmap.messages - c.messages
-    # --quick trusts the summary, which checks out: its counts are shown; the chunk is found
-    # damaged only because the session_end event is looked for in every chunk
+    # --quick trusts the summary, which checks out: its counts are shown, and only the last
+    # chunk holding /events (the session_end) is read
     rc, q = run_json(["info", str(bad), "--json", "--quick"], capsys)
     assert rc == 0 and not q["verified"] and q["message_count"] == fmap.messages
-    assert q["damaged"]
+    assert not q["damaged"] and q["session"]["reason"] == "duration"
 
 
 def _statistics(fm: mu.FileMap) -> mu.Record:

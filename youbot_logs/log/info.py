@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
-from youbot_logs.log.messages import Log
+from youbot_logs.log.messages import Log, Record
 from youbot_logs.log.reader import LogReader
 from youbot_logs.terminal import human_size, say
 
@@ -59,10 +59,15 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
     session_end_s: float | None = None
     events = reader.summary.topics.get("/events")
     if events is not None and events.count:
-        for _, t, rec in reader.iter_messages(["/events"]):
-            if isinstance(rec, Log) and rec.name == SESSION_END:
-                session = rec.details()
-                session_end_s = t / 1e9
+        # session_end is the last event: look in the last chunk(s) first, then everywhere
+        found = [(t, r) for _, t, r in reader.last_messages("/events") if _is_end(r)]
+        if not found:
+            found = [(t, r) for _, t, r in reader.iter_messages(["/events"]) if _is_end(r)]
+        if found:
+            t, rec = found[-1]
+            assert isinstance(rec, Log)
+            session = rec.details()
+            session_end_s = t / 1e9
     s = reader.summary  # after reading: includes anything found damaged on the way
     topics = [
         {
@@ -107,6 +112,10 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "session": session,
         "session_end_s": session_end_s,
     }
+
+
+def _is_end(rec: Record) -> bool:
+    return isinstance(rec, Log) and rec.name == SESSION_END
 
 
 def _fmt(v: float | None, spec: str) -> str:

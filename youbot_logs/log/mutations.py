@@ -411,17 +411,33 @@ def mutate(src: Path, fm: FileMap, kind: str, seed: int, dst: Path) -> Mutation:
     data = src.read_bytes()
     out, text, touched = MUTATORS[kind](data, fm, rng)
     dst.write_bytes(out)
-    chunks = tuple(
-        c.offset for c in fm.chunks if any(a < c.end and c.offset < b for a, b in touched)
-    )
+    hit = [c for c in fm.chunks if any(a < c.end and c.offset < b for a, b in touched)]
+    if len(out) == len(data):  # in place: a chunk whose bytes still decode the same is intact
+        hit = [c for c in hit if not _same_contents(data, out, c)]
     lost = None
-    if kind in ("bit_flip", "chunk_bit") and len(chunks) == 1:
-        c = fm.at(touched[0][0])
+    if kind in ("bit_flip", "chunk_bit") and len(hit) == 1:
+        c = hit[0]
         # A flip in the opcode, the length field or the time fields is repaired (or harmless);
         # from the uncompressed size on (size, CRC, compression, data) the chunk is lost.
-        if c is not None and c.opcode == Opcode.CHUNK and touched[0][0] - c.offset - 9 >= 16:
+        if touched[0][0] - c.offset - 9 >= 16:
             lost = c.messages
-    return Mutation(kind, seed, text, tuple(touched), chunks, lost)
+    return Mutation(kind, seed, text, tuple(touched), tuple(c.offset for c in hit), lost)
+
+
+def _same_contents(before: bytes, after: bytes, c: Record) -> bool:
+    """Whether the chunk ``c`` of ``before`` still holds the same records in ``after`` (a
+    changed bit in a compressed stream can decode to the very same bytes: nothing to detect)."""
+    if after[c.offset : c.offset + 9] != before[c.offset : c.offset + 9]:
+        return False
+    try:
+        new = memoryview(after)[c.offset + 9 : c.end]
+        new_head = m.parse_chunk_head(new)
+        if new_head.body_length != len(new):
+            return False
+        old = memoryview(before)[c.offset + 9 : c.end]
+        return m.decompress(new_head, new) == m.decompress(m.parse_chunk_head(old), old)
+    except m.Corrupt:
+        return False
 
 
 # -- running the commands on a mutant, and judging what they did -----------------------------------

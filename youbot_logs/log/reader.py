@@ -747,6 +747,48 @@ class LogReader:
             srcs = _survey_sources(lay, want, stop_at)
             yield from self._merge(srcs, want, info, on_damage, unexpected, None)
 
+    def last_messages(self, topic: str) -> list[tuple[str, int, Record]]:
+        """The messages of ``topic`` in the last chunk(s) that hold it (those with its latest
+        end time), decoded, in log-time order: the end of a session without reading the rest
+        (``info --quick``). A damaged chunk there is reported by :attr:`summary` and skipped."""
+        if self._index is not None:
+            s = self._index
+            want = {cid for cid, ch in s.channels.items() if ch.topic == topic}
+            chunks = _chunks_in_order(s, want, False)
+            sources = [
+                _Source(ci.message_start_time, ci.chunk_start_offset, ci.chunk_length)
+                for ci in chunks
+            ]
+            ends = [ci.message_end_time for ci in chunks]
+            by_offset = {ci.chunk_start_offset: ci for ci in chunks}
+
+            def damaged(src: _Source, exc: Corrupt) -> None:
+                self._gaps[src.offset] = self._index_loss(by_offset[src.offset], exc)
+
+            info = _info(s.channels, s.schemas, want)
+            known: set[int] | None = set(s.channels)
+        else:
+            lay = self._survey()
+            channels, schemas = self._channels()
+            want = {cid for cid, ch in channels.items() if ch.topic == topic}
+            refs = [c for c in lay.chunks if not want.isdisjoint(c.channels)]
+            sources = [_Source(c.start_ns, c.offset, c.length) for c in refs]
+            ends = [c.end_ns for c in refs]
+
+            def damaged(src: _Source, exc: Corrupt) -> None:
+                raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
+
+            info = _info(channels, schemas, want)
+            known = None
+        if not sources:
+            return []
+        last = max(ends)
+        tail = [src for src, end in zip(sources, ends, strict=True) if end == last]
+        out = []
+        for raw in self._merge(tail, want, info, "skip", damaged, known):
+            out.append((raw.topic, raw.log_time_ns, self._checked(raw)))
+        return out
+
     def iter_messages(
         self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
     ) -> Iterator[tuple[str, int, Record]]:
@@ -756,15 +798,18 @@ class LogReader:
         reported by :attr:`summary`), ends the iteration (``on_damage="stop"``) or raises.
         """
         for raw in self.iter_raw(topics, on_damage=on_damage):
-            rec = self._decode(raw)
-            if isinstance(rec, LaserScan):
-                problem = scan_problem(rec)
-                if problem is not None:
-                    raise LogError(
-                        f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: "
-                        f"{problem}"
-                    )
-            yield raw.topic, raw.log_time_ns, rec
+            yield raw.topic, raw.log_time_ns, self._checked(raw)
+
+    def _checked(self, raw: RawMessage) -> Record:
+        """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
+        rec = self._decode(raw)
+        if isinstance(rec, LaserScan):
+            problem = scan_problem(rec)
+            if problem is not None:
+                raise LogError(
+                    f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: {problem}"
+                )
+        return rec
 
     def _decode(self, raw: RawMessage) -> Record:
         fn = self._decoders.get(raw.schema_name)
