@@ -472,7 +472,8 @@ class FrontierBehaviour:
         out = StepOutput()
         self._sense(grid, pose, scanned)
         if self.goal is None or self.drive is None:
-            if self.plan_counter == 0 or self.k - self.last_eval_k >= max(self.period, 1):
+            idle = self.period or max(1, round(1.0 / self.dt))  # retry a search once a second
+            if self.plan_counter == 0 or self.k - self.last_eval_k >= idle:
                 self._retarget(grid, pose, out, "start" if self.plan_counter == 0 else "no_path")
         else:
             self._follow(grid, pose, scanned, out)

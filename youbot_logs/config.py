@@ -154,8 +154,10 @@ class ExploreConfig:
     frontier_hysteresis_m: float = 1.0
     """frontier: a new target must beat the current one's score by this much (metres of
     travel) to replace it, so the robot does not dither between two goals."""
-    frontier_period_s: float = 1.0
-    """frontier: how often the targets are re-scored while driving, s (0 = only on arrival)."""
+    frontier_period_s: float = 0.0
+    """frontier: how often the targets are re-scored while driving, s (0 = only on arrival;
+    with the seed's random PRM and pure pursuit, switching targets on the way costs more than it
+    saves)."""
     frontier_progress_s: float = 10.0
     """frontier: a target the robot gets no closer to (by 0.3 m along its path) for this long
     is set aside, s."""

@@ -26,6 +26,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
             {
                 "explore.strategy": "frontier",
                 "explore.frontier_info_weight": 0.3,
+                "explore.frontier_period_s": 1.0,
                 "explore.frontier_visit_limit": 0,
                 "mapping.cells_per_m": 10,
                 "mapping.update": "per_cell",
