@@ -5,8 +5,12 @@ MCAP writing). The named baseline is the bare simulator over the same number of 
 (``World.drive`` + ``World.scan`` every ``sensor.period_s``, no stack, no log), so the ratio shows
 what the explore stack and the log cost on top of the physics.
 
-Run: ``python bench/record.py`` (``--duration S``, ``--out PATH``). Prints a table and writes JSON
-(default ``bench/results/record.json``). Target: real-time factor >= 20.
+Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
+``--out PATH``). Prints a table and writes JSON (default ``bench/results/record.json``; with a
+scene or preset, ``record_PRESET_SCENE.json``). Targets: real-time factor >= 20 on the house,
+>= 10 on a 40 m floor (issue 11: ``--preset best --scene office:7``, 39 m). A session that ends
+before ``--duration`` (the best stack's ``explored``) is timed over the sim time it ran, and so is
+its baseline.
 """
 
 from __future__ import annotations
@@ -23,14 +27,16 @@ from rich.table import Table
 
 from recorder.session import Session
 from youbot_logs.config import Config
-from youbot_logs.sim import World, load_scene, pybullet_version
+from youbot_logs.presets import preset_config
+from youbot_logs.sim import Scene, World, load_scene, pybullet_version
 
 TARGET_RTF = 20.0
+TARGET_RTF_FLOOR = 10.0
+"""On a 40 m floor (any scene but the house)."""
 
 
-def bare_sim(duration: float, cfg: Config) -> float:
-    """Wall seconds of the simulator alone for ``duration`` sim seconds."""
-    scene = load_scene("house")
+def bare_sim(duration: float, cfg: Config, scene: Scene) -> float:
+    """Wall seconds of the simulator alone for ``duration`` sim seconds in ``scene``."""
     steps = round(duration / cfg.sim.dt)
     every = round(cfg.sensor.period_s / cfg.sim.dt)
     with World(scene, cfg) as world:
@@ -45,21 +51,26 @@ def bare_sim(duration: float, cfg: Config) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=300.0)
-    ap.add_argument("--out", default="bench/results/record.json")
+    ap.add_argument("--scene", default="house", help="house, random:N, office:N, ... (house)")
+    ap.add_argument("--preset", default="seed", help="seed (the defaults) or best")
+    ap.add_argument("--out", default=None, help="default bench/results/record[_PRESET_SCENE].json")
     args = ap.parse_args()
-    cfg = Config()
+    cfg = preset_config(args.preset)
+    scene = load_scene(args.scene)
     with tempfile.TemporaryDirectory() as d:
         # Warm-up: numba kernels are compiled (or loaded from cache) outside the timing.
-        Session(load_scene("house"), cfg, Path(d) / "warm.mcap", duration=2.0).run()
+        Session(scene, cfg, Path(d) / "warm.mcap", duration=2.0).run()
         t0 = time.perf_counter()
-        summary = Session(
-            load_scene("house"), cfg, Path(d) / "bench.mcap", duration=args.duration
-        ).run()
+        summary = Session(scene, cfg, Path(d) / "bench.mcap", duration=args.duration).run()
         wall = time.perf_counter() - t0
-    sim_wall = bare_sim(args.duration, cfg)
+    sim_wall = bare_sim(summary.sim_time, cfg, scene)
     rtf = summary.sim_time / wall
-    rtf_sim = args.duration / sim_wall
+    rtf_sim = summary.sim_time / sim_wall
+    target = TARGET_RTF if args.scene == "house" else TARGET_RTF_FLOOR
     result = {
+        "scene": args.scene,
+        "preset": args.preset,
+        "end": summary.reason,
         "duration_s": summary.sim_time,
         "wall_s": wall,
         "real_time_factor": rtf,
@@ -67,8 +78,8 @@ def main() -> None:
         "baseline_wall_s": sim_wall,
         "baseline_real_time_factor": rtf_sim,
         "ratio_session_over_baseline_wall": wall / sim_wall,
-        "target_real_time_factor": TARGET_RTF,
-        "meets_target": rtf >= TARGET_RTF,
+        "target_real_time_factor": target,
+        "meets_target": rtf >= target,
         "coverage": summary.coverage,
         "collisions": summary.collisions,
         "messages": summary.messages,
@@ -76,17 +87,25 @@ def main() -> None:
         "python": platform.python_version(),
         "pybullet": pybullet_version(),
     }
-    t = Table(title=f"record: house, seed strategy, {args.duration:.0f} s sim")
+    t = Table(
+        title=f"record: {args.scene}, {args.preset} stack, {summary.sim_time:.0f} s sim "
+        f"({summary.reason})"
+    )
     for col in ("run", "wall s", "real-time factor", "vs baseline"):
         t.add_column(col, justify="right")
     t.add_row("full session", f"{wall:.2f}", f"{rtf:.1f}x", f"{wall / sim_wall:.2f}x wall")
     t.add_row("bare simulator (baseline)", f"{sim_wall:.2f}", f"{rtf_sim:.1f}x", "1.00x")
     Console().print(t)
     Console().print(
-        f"target >= {TARGET_RTF:.0f}x: {'met' if rtf >= TARGET_RTF else 'NOT met'}; coverage "
+        f"target >= {target:.0f}x: {'met' if rtf >= target else 'NOT met'}; coverage "
         f"{summary.coverage:.1%}, collisions {summary.collisions}"
     )
-    out = Path(args.out)
+    default = (
+        "record"
+        if (args.preset, args.scene) == ("seed", "house")
+        else (f"record_{args.preset}_{args.scene.replace(':', '_')}")
+    )
+    out = Path(args.out or f"bench/results/{default}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
 

@@ -7,7 +7,6 @@ There is no second copy: that is what makes a replay with the logged configurati
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -21,7 +20,6 @@ from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
-from youbot_logs.planning._common import to_grid_units
 from youbot_logs.planning.astar import plan_astar
 
 F64 = NDArray[np.float64]
@@ -75,7 +73,7 @@ def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
 class NavigationGrid:
     """:func:`navigation_free` of a growing map, kept up to date scan by scan.
 
-    A scan inserted at ``pose`` changes only cells within ``sensor.range_m`` of the laser, so
+    A scan changes only cells in the box its rays span (:attr:`OccupancyGrid.last_box`), so
     only those, grown by the inflation radius, can change in the traversable mask; :meth:`update`
     recomputes that window (from the blocking cells within twice the radius, so the window is
     exact) and leaves the rest. :attr:`free` is always equal to ``navigation_free(grid, cfg)``
@@ -89,17 +87,18 @@ class NavigationGrid:
         self.free = navigation_free(grid, cfg)
 
     def update(self, grid: OccupancyGrid, pose: Sequence[float]) -> tuple[int, int, int, int]:
-        """After a scan taken at ``pose`` was inserted: refresh the window it can change.
+        """After a scan taken at ``pose`` was inserted: refresh the window it can change (the
+        box of the cells the insertion touched, :attr:`OccupancyGrid.last_box`, grown by the
+        inflation radius; ``pose`` is accepted for callers without that box and unused).
 
         Returns that window ``(y0, y1, x0, x1)`` (half-open cell ranges, clipped to the map)."""
-        spec = grid.spec
-        h, w = spec.shape
-        gx, gy = (float(v) for v in to_grid_units(spec, np.asarray(pose[:2], dtype=np.float64)))
-        reach = self.cfg.sensor.range_m * spec.cells_per_m + 2.0
+        del pose
+        h, w = grid.spec.shape
         r = self.radius_cells
-        iy0, iy1 = math.floor(gy - reach) - r, math.floor(gy + reach) + 1 + r
-        ix0, ix1 = math.floor(gx - reach) - r, math.floor(gx + reach) + 1 + r
-        y0, y1, x0, x1 = max(iy0, 0), min(iy1, h), max(ix0, 0), min(ix1, w)
+        by0, by1, bx0, bx1 = grid.last_box
+        if by0 >= by1 or bx0 >= bx1:
+            return (0, 0, 0, 0)
+        y0, y1, x0, x1 = max(by0 - r, 0), min(by1 + r, h), max(bx0 - r, 0), min(bx1 + r, w)
         if y0 >= y1 or x0 >= x1:
             return (y0, y0, x0, x0)
         traversable_window(

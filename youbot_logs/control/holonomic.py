@@ -27,6 +27,7 @@ world-frame motion stays straight while the base turns. Pure functions and one s
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -95,6 +96,11 @@ class PathTracker:
         self.s = 0.0
         """Arc length of the robot's projection on the path (never decreases)."""
         self.turns = _turn_angles(self.pts)
+        # plain floats for the per-step loops (the same values as the arrays)
+        self._p: list[tuple[float, float]] = [(float(a), float(b)) for a, b in self.pts]
+        self._cum: list[float] = [float(c) for c in self.cum]
+        self._len: list[float] = [float(v) for v in self.seg_len]
+        self._turn: list[float] = [float(v) for v in self.turns]
 
     @property
     def goal(self) -> tuple[float, float]:
@@ -106,17 +112,17 @@ class PathTracker:
 
     def update(self, pose: ArrayLike) -> float:
         """Advance the projection of ``pose`` on the path; returns the remaining length."""
-        x, y, _ = check_pose(pose)
+        x, y, _ = _pose(pose)
         if self.pts.shape[0] < 2:
             return 0.0
-        i0 = max(0, int(np.searchsorted(self.cum, self.s, side="right")) - 1)
-        i1 = min(len(self.seg_len), int(np.searchsorted(self.cum, self.s + SEARCH_AHEAD)) + 1)
+        i0 = max(0, bisect.bisect_right(self._cum, self.s) - 1)
+        i1 = min(len(self._len), bisect.bisect_left(self._cum, self.s + SEARCH_AHEAD) + 1)
         best_d2 = math.inf
         best_s = self.s
         for i in range(i0, i1):
-            ax, ay = self.pts[i]
-            bx, by = self.pts[i + 1]
-            L = float(self.seg_len[i])
+            ax, ay = self._p[i]
+            bx, by = self._p[i + 1]
+            L = self._len[i]
             if L <= 0.0:
                 continue
             t = ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / (L * L)
@@ -125,7 +131,7 @@ class PathTracker:
             d2 = (px - x) * (px - x) + (py - y) * (py - y)
             if d2 < best_d2:
                 best_d2 = d2
-                best_s = float(self.cum[i]) + t * L
+                best_s = self._cum[i] + t * L
         self.s = max(self.s, best_s)
         return self.remaining()
 
@@ -134,37 +140,37 @@ class PathTracker:
         if self.pts.shape[0] < 2 or s >= self.length:
             return self.goal
         if s <= 0.0:
-            return (float(self.pts[0, 0]), float(self.pts[0, 1]))
-        i = max(0, int(np.searchsorted(self.cum, s, side="right")) - 1)
-        i = min(i, len(self.seg_len) - 1)
-        t = (s - float(self.cum[i])) / float(self.seg_len[i])
-        a, b = self.pts[i], self.pts[i + 1]
-        return (float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1])))
+            return self._p[0]
+        i = max(0, bisect.bisect_right(self._cum, s) - 1)
+        i = min(i, len(self._len) - 1)
+        t = (s - self._cum[i]) / self._len[i]
+        (ax, ay), (bx, by) = self._p[i], self._p[i + 1]
+        return (ax + t * (bx - ax), ay + t * (by - ay))
 
     def tangent(self, s: float) -> float:
         """Direction (radians) of the path segment at arc length ``s`` (clamped)."""
         if self.pts.shape[0] < 2:
             return 0.0
-        i = int(np.searchsorted(self.cum, min(max(s, 0.0), self.length), side="right")) - 1
-        i = min(max(i, 0), len(self.seg_len) - 1)
-        a, b = self.pts[i], self.pts[i + 1]
-        return pmath.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
+        i = bisect.bisect_right(self._cum, min(max(s, 0.0), self.length)) - 1
+        i = min(max(i, 0), len(self._len) - 1)
+        (ax, ay), (bx, by) = self._p[i], self._p[i + 1]
+        return pmath.atan2(by - ay, bx - ax)
 
     def speed_limit(self, pose: ArrayLike) -> float:
         """The speed profile at the robot's projection (module docstring)."""
-        x, y, _ = check_pose(pose)
+        x, y, _ = _pose(pose)
         cfg = self.cfg
         v = min(cfg.speed, self.robot.max_speed)
         gx, gy = self.goal
         to_goal = self.remaining() + pmath.hypot(*self._offset(x, y))
         v = min(v, math.sqrt(2.0 * cfg.decel * to_goal), 2.0 * to_goal)
-        for j in range(1, self.pts.shape[0] - 1):
-            d = float(self.cum[j]) - self.s
+        for j in range(1, len(self._p) - 1):
+            d = self._cum[j] - self.s
             if d < -cfg.lookahead:
                 continue  # the corner is behind the look-ahead point: taken
             if d > 3.0:
                 break
-            phi = float(self.turns[j])
+            phi = self._turn[j]
             if phi <= STRAIGHT_TURN:
                 continue
             vc = cfg.corner_speed * (0.5 * pmath.PI) / phi
@@ -178,7 +184,7 @@ class PathTracker:
 
     def command(self, pose: ArrayLike) -> TrackCommand:
         """The body twist for this control period (module docstring)."""
-        x, y, yaw = check_pose(pose)
+        x, y, yaw = _pose(pose)
         cfg = self.cfg
         lx, ly = self.point_at(self.s + cfg.lookahead)
         dx, dy = lx - x, ly - y
@@ -229,6 +235,15 @@ class PathTracker:
         grid = np.ascontiguousarray(free)
         g = to_grid_units(spec, rest)
         return not bool(np.all(segments_free_grid(grid, g[:-1], g[1:])))
+
+
+def _pose(pose: ArrayLike) -> tuple[float, float, float]:
+    """A finite ``(x, y, yaw)``: a tuple of floats as it is, anything else checked."""
+    if isinstance(pose, tuple) and len(pose) == 3:
+        x, y, yaw = (float(v) for v in pose)
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
+            return (x, y, yaw)
+    return check_pose(pose)
 
 
 def _turn_angles(pts: F64) -> F64:

@@ -55,7 +55,7 @@ from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
-from youbot_logs.mapping.levels import Levels, levels_for, probability_table
+from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
 
 FREE: int = 0
 """Class of a cell with p < 0.5 (level < 0)."""
@@ -99,6 +99,9 @@ class OccupancyGrid:
         self.spec = spec
         self.logodds = np.zeros(spec.shape, dtype=np.int16)
         self.scans_inserted = 0
+        self.last_box: tuple[int, int, int, int] = (0, spec.shape[0], 0, spec.shape[1])
+        """``(y0, y1, x0, x1)``: the cells the last insertion can have changed lie in this box
+        (the whole grid until a scan is inserted)."""
 
     @property
     def levels(self) -> Levels:
@@ -230,6 +233,16 @@ class OccupancyGrid:
             float(self.cfg.min_chord_m * self.spec.cells_per_m),
         )
         self.scans_inserted += 1
+        # every cell a ray touches lies in the box of its start and end points
+        h, w = self.spec.shape
+        if g1x.size:
+            xs0 = min(math.floor(gx0), math.floor(float(g1x.min())))
+            xs1 = max(math.floor(gx0), math.floor(float(g1x.max()))) + 1
+            ys0 = min(math.floor(gy0), math.floor(float(g1y.min())))
+            ys1 = max(math.floor(gy0), math.floor(float(g1y.max()))) + 1
+            self.last_box = (max(ys0, 0), min(ys1, h), max(xs0, 0), min(xs1, w))
+        else:
+            self.last_box = (0, 0, 0, 0)
 
     # -- views --------------------------------------------------------------------------------
 
@@ -256,12 +269,8 @@ class OccupancyGrid:
         raised to at least 51, so the ROS value always tells the same class as :meth:`classes`;
         -1 exactly where the level is 0.
         """
-        lvl = self.logodds
-        v = np.rint(self.probabilities() * 100.0).astype(np.int16)
-        v = np.where(lvl < 0, np.minimum(v, 49), v)
-        v = np.where(lvl > 0, np.maximum(v, 51), v)
-        v = np.where(lvl == 0, -1, v)
-        return v.astype(np.int8)
+        out: NDArray[np.int8] = ros_table()[self.logodds.astype(np.int32) + 32768]
+        return out
 
     def inflated(self, radius_m: float) -> NDArray[np.float64]:
         """Probabilities after :func:`inflate` by ``inflation_radius_cells(radius_m, ...)``."""

@@ -99,6 +99,21 @@ def probability_table() -> NDArray[np.float64]:
     return table
 
 
+@functools.cache
+def ros_table() -> NDArray[np.int8]:
+    """The ``nav_msgs/OccupancyGrid`` value of every int16 level, indexed by ``level + 32768``
+    (read-only): ``rint(p * 100)``, at most 49 for a free level, at least 51 for an occupied
+    one, -1 for level 0 (:meth:`OccupancyGrid.to_ros` is a lookup in it)."""
+    lvl = np.arange(-32768, 32768, dtype=np.int32)
+    v = np.rint(probability_table() * 100.0).astype(np.int16)
+    v = np.where(lvl < 0, np.minimum(v, 49), v)
+    v = np.where(lvl > 0, np.maximum(v, 51), v)
+    v = np.where(lvl == 0, -1, v)
+    table: NDArray[np.int8] = v.astype(np.int8)
+    table.setflags(write=False)
+    return table
+
+
 __all__ = [
     "LEVEL_LIMIT",
     "LOGODDS_SCALE",
@@ -108,4 +123,5 @@ __all__ = [
     "logit",
     "logodds_level",
     "probability_table",
+    "ros_table",
 ]

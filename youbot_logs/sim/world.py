@@ -276,7 +276,7 @@ class World:
             starts, ends, numThreads=self.ray_threads, physicsClientId=self._ray_cid
         )
         # one pass over pybullet's tuples: the hit fraction, or -1 for a ray that hit nothing
-        fraction = np.fromiter((h[2] if h[0] >= 0 else -1.0 for h in hits), np.float64, count=n)
+        fraction = np.array([h[2] if h[0] >= 0 else -1.0 for h in hits], dtype=np.float64)
         ranges = np.where(fraction >= 0.0, fraction * r, np.inf)
         if self.cfg.sensor.noise:
             ranges = range_noise(ranges, r, self._rng(rng, "sensor.noise"))
