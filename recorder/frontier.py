@@ -5,10 +5,11 @@ interface, same events for what both do), with what the seed lacks:
 
 * **Targets** from frontiers (:func:`~youbot_logs.explore.analyze_frontiers`): scored by the
   information gain at the goal (``explore.frontier_info_weight``), the frontier's length, a
-  corner bonus and a penalty near earlier targets, against the travel distance over the
-  inflated map. They are re-scored every ``frontier_period_s`` while driving; the current one
-  is kept unless a new one scores ``frontier_hysteresis_m`` more (no dithering), and dropped
-  at once when its frontier is gone (seen from on the way).
+  corner bonus and a penalty near the targets reached so far, against the travel distance
+  over the inflated map. With ``frontier_period_s`` > 0 (the best preset: 1 s) they are
+  re-scored that often while driving; the current one is kept unless a new one scores
+  ``frontier_hysteresis_m`` more (no dithering), and dropped at once when its frontier is gone
+  (seen from on the way). With 0 (the default) a target is kept until it is reached.
 * **Set aside, not given up**: a target whose plan fails, that the robot gets no closer to for
   ``frontier_progress_s``, or whose frontier is still there when the robot stands on it, is set
   aside for ``frontier_retry_s`` (doubled at each retry) together with the candidates within
