@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.inflation import traversable_window
+from youbot_logs.mapping.regions import connected_region
 from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
 from youbot_logs.planning.astar import plan_astar
 
@@ -121,9 +121,7 @@ def reachable_region(
     if snap.point is None:
         return np.zeros_like(free)
     ix, iy = (int(v) for v in spec.gps_to_cell(snap.point))
-    labels, _count = ndimage.label(free)  # default structure: 4-connectivity
-    region: NDArray[np.bool_] = labels == labels[iy, ix]
-    return region
+    return connected_region(free, iy, ix)
 
 
 @dataclass(frozen=True)

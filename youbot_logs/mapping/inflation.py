@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
 from youbot_logs.errors import InputError
 
@@ -65,6 +64,8 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
     y0, y1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
     x0, x1 = max(int(cols[0]) - r, 0), min(int(cols[-1]) + r + 1, w)
     py0, py1, px0, px1 = max(y0 - r, 0), min(y1 + r, h), max(x0 - r, 0), min(x1 + r, w)
+    from scipy import ndimage  # only here: the replay and info never load scipy
+
     sub = ndimage.maximum_filter(
         p[py0:py1, px0:px1], footprint=disk(r), mode="constant", cval=-np.inf
     )
@@ -82,8 +83,9 @@ def traversable(
     """Cells whose inflated probability is below 0.5 (``<= 0.5`` with ``unknown_is_free``).
 
     Exactly ``inflate(p, r) < 0.5`` (resp. ``<= 0.5``), computed from the log-odds levels by a
-    binary dilation of the blocking cells, restricted to the bounding box of the cells that can
-    come out traversable: many times faster than the grey-scale filter on a mostly unknown map.
+    binary dilation of the blocking cells (the compiled :func:`traversable_window` kernel),
+    restricted to the bounding box of the cells that can come out traversable: many times
+    faster than the grey-scale filter on a mostly unknown map.
     """
     lo = np.asarray(logodds)
     blocking = lo > 0 if unknown_is_free else lo >= 0
@@ -94,12 +96,12 @@ def traversable(
         return out
     cols = np.flatnonzero(candidates.any(axis=0))
     r = int(radius_cells)
-    # Blocking cells up to r outside the box still reach into it.
-    r0, r1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, lo.shape[0])
-    c0, c1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, lo.shape[1])
-    sub = blocking[r0:r1, c0:c1]
-    grown = ndimage.binary_dilation(sub, structure=disk(r), border_value=0) if r > 0 else sub
-    out[r0:r1, c0:c1] = ~grown
+    if r <= 0:
+        return candidates
+    # Outside the box every cell blocks (False there); the kernel itself reads the blocking
+    # cells up to r outside the box.
+    box = (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+    traversable_window(lo, out, r, unknown_is_free, box)
     return out
 
 

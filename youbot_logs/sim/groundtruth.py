@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec
@@ -59,9 +58,9 @@ def reachable_free(occupied: Mask, start_cell: tuple[int, int]) -> Mask:
         raise InputError(f"start cell {(ix, iy)} lies outside the {cols} x {rows} grid")
     if occ[iy, ix]:
         return np.zeros_like(occ)
-    labels, _count = ndimage.label(~occ)  # default structure: 4-connectivity
-    out: Mask = labels == labels[iy, ix]
-    return out
+    from youbot_logs.mapping.regions import connected_region
+
+    return connected_region(~occ, iy, ix)
 
 
 def _index_range(
