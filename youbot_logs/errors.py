@@ -35,6 +35,16 @@ class CdrError(LogError):
     """Bytes that are not a valid CDR encoding of the expected message type."""
 
 
+class BagError(LogError):
+    """A bag this tool did not write (an ``.mcap`` file or a rosbag2 folder) that lacks what a
+    command needs: a LaserScan topic, a ``metadata.yaml``, a readable split, ..."""
+
+
+class TransformError(BagError):
+    """No transform between two frames of a bag at a stamp: an unknown frame name, no TF path
+    between the frames, or a stamp beyond the samples by more than the transform timeout."""
+
+
 class RerunOutputError(YoubotLogsError):
     """The recording cannot be written (an ``.rrd`` path that cannot be created, ...)."""
 

@@ -1,0 +1,135 @@
+"""What a foreign replay compares: the re-made map against another map of the same place.
+
+Both sides are sampled on the cells of the re-made map (``GridSpec``): the other map's class at
+each cell centre (nearest pixel; ``UNKNOWN`` outside it). The other map is
+
+* a map topic of the bag (``nav_msgs/OccupancyGrid``, e.g. slam_toolbox's or map_server's
+  ``/map``): 0..``free_max`` free, ``occupied_min``..100 occupied, -1 unknown (map_server's
+  thresholds 0.25 / 0.65 by default);
+* a map_server ground truth (:func:`youbot_logs.bag.mapfile.load_map`): accuracy, false-free
+  rate and coverage as :mod:`youbot_logs.metrics` defines them for own logs (coverage over the
+  truth's free cells connected to the cell of the first pose).
+
+The fixed frame of the bag is taken to be the frame of the other map (``map`` or ``odom``);
+frames are not converted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import metrics
+from youbot_logs.bag.mapfile import MapFile
+from youbot_logs.frames import GridSpec
+from youbot_logs.log.messages import OccupancyGrid as RosGrid
+from youbot_logs.mapping import FREE, OCCUPIED, UNKNOWN
+from youbot_logs.sim.groundtruth import reachable_free
+
+Classes = NDArray[np.int8]
+
+
+def cell_centres(spec: GridSpec) -> NDArray[np.float64]:
+    """``(rows * cols, 2)`` fixed-frame centres of the cells of ``spec``, row-major ``[iy, ix]``."""
+    n = spec.cells
+    c = (np.arange(n, dtype=np.float64) + 0.5) / spec.cells_per_m
+    xs = spec.corner[0] + c
+    ys = spec.corner[1] + c
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def ros_classes(grid: RosGrid, free_max: int = 25, occupied_min: int = 65) -> MapFile:
+    """A ``nav_msgs/OccupancyGrid`` as classes (its yaw must be 0; frames are not converted)."""
+    data = np.asarray(grid.grid, dtype=np.int16)
+    out = np.full(data.shape, UNKNOWN, dtype=np.int8)
+    out[(data >= 0) & (data <= free_max)] = FREE
+    out[data >= occupied_min] = OCCUPIED
+    o = grid.info.origin.position
+    return MapFile(_name(grid), out, float(grid.info.resolution), (float(o.x), float(o.y)))
+
+
+def _name(grid: RosGrid) -> Path:
+    return Path(grid.header.frame_id or "map")
+
+
+def resample(other: MapFile, spec: GridSpec) -> Classes:
+    """``other``'s classes on the cells of ``spec`` (shape ``spec.shape``)."""
+    return other.class_at(cell_centres(spec)).reshape(spec.shape)
+
+
+@dataclass(frozen=True)
+class MapAgreement:
+    """A re-made map against another map of the same place, cell by cell."""
+
+    known_both: int
+    """Cells both maps call free or occupied."""
+    agreement: float
+    """Share of ``known_both`` with the same class (1.0 when none)."""
+    occupied_iou: float
+    only_replayed: int
+    """Cells known in the re-made map, unknown in the other."""
+    only_other: int
+
+
+def agreement(replayed: Classes, other: Classes) -> MapAgreement:
+    """Cell-by-cell agreement of two class arrays of one shape."""
+    kr, ko = replayed != UNKNOWN, other != UNKNOWN
+    both = kr & ko
+    n = int(np.count_nonzero(both))
+    same = int(np.count_nonzero(both & (replayed == other)))
+    return MapAgreement(
+        n,
+        same / n if n else 1.0,
+        metrics.occupied_iou(replayed, other),
+        int(np.count_nonzero(kr & ~ko)),
+        int(np.count_nonzero(ko & ~kr)),
+    )
+
+
+@dataclass(frozen=True)
+class TruthFigures:
+    """A re-made map against a ground truth (DESIGN.md §5 definitions)."""
+
+    accuracy: float
+    false_free: float
+    coverage: float
+    known_cells: int
+
+
+def truth_figures(
+    replayed: Classes, spec: GridSpec, truth: MapFile, start_xy: tuple[float, float]
+) -> TruthFigures:
+    """Accuracy, false-free rate and coverage of ``replayed`` (on ``spec``) against ``truth``.
+
+    Only cells the truth knows count (an unknown truth pixel is neither free nor occupied);
+    coverage is over the truth's free cells connected to the cell of ``start_xy``.
+    """
+    gt = resample(truth, spec)
+    judged = gt != UNKNOWN
+    occ = gt == OCCUPIED
+    masked = np.where(judged, replayed, np.int8(UNKNOWN)).astype(np.int8)
+    ix, iy = (int(v) for v in spec.gps_to_cell(np.asarray(start_xy, dtype=np.float64)))
+    reach = np.zeros(spec.shape, dtype=np.bool_)
+    if 0 <= ix < spec.cells and 0 <= iy < spec.cells and gt[iy, ix] == FREE:
+        reach = reachable_free(~(gt == FREE), (ix, iy))
+    return TruthFigures(
+        metrics.accuracy(masked, occ),
+        metrics.false_free_rate(masked, occ),
+        metrics.coverage(replayed, reach),
+        int(np.count_nonzero(masked != UNKNOWN)),
+    )
+
+
+__all__ = [
+    "MapAgreement",
+    "TruthFigures",
+    "agreement",
+    "cell_centres",
+    "resample",
+    "ros_classes",
+    "truth_figures",
+]

@@ -1,0 +1,363 @@
+"""A TF buffer for offline use: static and dynamic transforms, chain lookups at a stamp.
+
+Semantics follow tf2:
+
+* every ``TransformStamped`` is an edge ``header.frame_id`` (parent) -> ``child_frame_id``;
+  ``/tf_static`` edges hold at every time, ``/tf`` edges are sampled at their header stamps;
+* a lookup of ``source`` in ``target`` at a stamp walks the tree between the two frames and
+  evaluates every edge of the chain at that same stamp;
+* between two samples of an edge: translation interpolated linearly, rotation by spherical
+  linear interpolation (slerp, the shorter arc);
+* no extrapolation: a stamp before the first or after the last sample of an edge takes that
+  sample if it lies within ``timeout`` of it, else the lookup fails
+  (:class:`~youbot_logs.errors.TransformError`, one line naming the bag, the edge and the stamp).
+
+Leading ``/`` of frame names are dropped (ROS 1 habit). A child with a second parent keeps its
+first one (tf2 would re-parent; bags with that are broken). Maths: only + − × ÷, sqrt and the
+portable :mod:`youbot_logs.pmath` functions, so the poses that reach a map are the same bits on
+every CPU.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import pmath
+from youbot_logs.errors import TransformError
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+"""``(x, y, z, w)``."""
+
+
+@dataclass(frozen=True)
+class Transform:
+    """A rigid transform: ``p_parent = R(rotation) p_child + translation``."""
+
+    translation: Vec3 = (0.0, 0.0, 0.0)
+    rotation: Quat = (0.0, 0.0, 0.0, 1.0)
+
+    def __mul__(self, other: Transform) -> Transform:
+        """``self ∘ other`` (``other`` expressed in ``self``'s child frame)."""
+        t = _rotate(self.rotation, other.translation)
+        a = self.translation
+        return Transform(
+            (a[0] + t[0], a[1] + t[1], a[2] + t[2]), _qmul(self.rotation, other.rotation)
+        )
+
+    def inverse(self) -> Transform:
+        x, y, z, w = self.rotation
+        conj = (-x, -y, -z, w)
+        t = _rotate(conj, self.translation)
+        return Transform((-t[0], -t[1], -t[2]), conj)
+
+    @property
+    def yaw(self) -> float:
+        """Heading of the child's x axis projected on the parent's xy plane."""
+        x, y, z, w = self.rotation
+        return pmath.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+    @property
+    def upside_down(self) -> bool:
+        """The child's z axis points downwards in the parent (a laser mounted upside down)."""
+        x, y, _z, _w = self.rotation
+        return 1.0 - 2.0 * (x * x + y * y) < 0.0
+
+    def planar(self) -> tuple[float, float, float]:
+        """``(x, y, yaw)`` in the parent frame."""
+        return (self.translation[0], self.translation[1], self.yaw)
+
+
+def _qmul(a: Quat, b: Quat) -> Quat:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def _rotate(q: Quat, v: Vec3) -> Vec3:
+    x, y, z, w = q
+    vx, vy, vz = v
+    # t = 2 q_vec × v; v' = v + w t + q_vec × t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
+def _normalized(q: Quat) -> Quat:
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if not n > 0.0 or not math.isfinite(n):
+        return (0.0, 0.0, 0.0, 1.0)
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def slerp(a: Quat, b: Quat, t: float) -> Quat:
+    """Spherical linear interpolation from ``a`` (t = 0) to ``b`` (t = 1), the shorter arc."""
+    d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+    if d < 0.0:
+        b = (-b[0], -b[1], -b[2], -b[3])
+        d = -d
+    if d > 0.9999995:  # nearly equal: normalized linear interpolation
+        s0, s1 = 1.0 - t, t
+    else:
+        theta = pmath.atan2(math.sqrt(max(0.0, 1.0 - d * d)), d)
+        sin_theta = pmath.sin(theta)
+        s0 = pmath.sin((1.0 - t) * theta) / sin_theta
+        s1 = pmath.sin(t * theta) / sin_theta
+    return _normalized(
+        (s0 * a[0] + s1 * b[0], s0 * a[1] + s1 * b[1], s0 * a[2] + s1 * b[2], s0 * a[3] + s1 * b[3])
+    )
+
+
+def interpolate(a: Transform, b: Transform, t: float) -> Transform:
+    """tf2's interpolation: translation linear, rotation slerp; ``t`` in [0, 1]."""
+    ta, tb = a.translation, b.translation
+    return Transform(
+        (
+            ta[0] + (tb[0] - ta[0]) * t,
+            ta[1] + (tb[1] - ta[1]) * t,
+            ta[2] + (tb[2] - ta[2]) * t,
+        ),
+        slerp(a.rotation, b.rotation, t),
+    )
+
+
+def frame_name(name: str) -> str:
+    """A frame id as tf2 compares it (without a leading ``/``)."""
+    return name.lstrip("/")
+
+
+class _Edge:
+    """The samples of one dynamic edge, sorted by stamp on first use."""
+
+    __slots__ = ("_count", "_rows", "_stamps", "_values", "parent")
+
+    def __init__(self, parent: str) -> None:
+        self.parent = parent
+        self._rows: list[tuple[int, float, float, float, float, float, float, float]] = []
+        self._stamps: NDArray[np.int64] | None = None
+        self._values: NDArray[np.float64] | None = None
+        self._count = 0
+
+    def add(self, stamp_ns: int, t: Transform) -> None:
+        self._rows.append((stamp_ns, *t.translation, *t.rotation))
+        self._count += 1
+
+    def _arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        if self._rows or self._stamps is None or self._values is None:
+            # the samples move to two arrays (64 bytes a sample); new ones are merged in
+            rows = self._rows
+            stamps = np.array([r[0] for r in rows], dtype=np.int64)
+            values = np.array([r[1:] for r in rows], dtype=np.float64).reshape(-1, 7)
+            self._rows = []
+            if self._stamps is not None and self._values is not None:
+                stamps = np.concatenate([self._stamps, stamps])
+                values = np.concatenate([self._values, values])
+            order = np.argsort(stamps, kind="stable")
+            stamps, values = stamps[order], values[order]
+            # equal stamps: the last sample received wins
+            keep = np.ones(stamps.size, dtype=np.bool_)
+            if stamps.size > 1:
+                keep[:-1] = stamps[1:] != stamps[:-1]
+            self._stamps, self._values = stamps[keep], values[keep]
+        return self._stamps, self._values
+
+    def span(self) -> tuple[int, int]:
+        stamps, _ = self._arrays()
+        return int(stamps[0]), int(stamps[-1])
+
+    @property
+    def count(self) -> int:
+        return self._count
+
+    def at(self, stamp_ns: int, timeout_ns: int) -> Transform | None:
+        stamps, values = self._arrays()
+        n = stamps.size
+        i = int(np.searchsorted(stamps, stamp_ns, side="right")) - 1
+        if i < 0:
+            return _row(values[0]) if stamps[0] - stamp_ns <= timeout_ns else None
+        if i >= n - 1:
+            return _row(values[n - 1]) if stamp_ns - stamps[n - 1] <= timeout_ns else None
+        s0, s1 = int(stamps[i]), int(stamps[i + 1])
+        t = (stamp_ns - s0) / (s1 - s0)
+        return interpolate(_row(values[i]), _row(values[i + 1]), t)
+
+
+def _row(v: NDArray[np.float64]) -> Transform:
+    a = v.tolist()
+    return Transform((a[0], a[1], a[2]), _normalized((a[3], a[4], a[5], a[6])))
+
+
+@dataclass(frozen=True)
+class Link:
+    """One edge of a chain: the child frame, its parent, and whether it is static."""
+
+    parent: str
+    child: str
+    static: bool
+
+
+class TfBuffer:
+    """Static and dynamic transforms of a bag (module docstring); ``source`` names the bag in
+    error messages."""
+
+    def __init__(self, source: str = "bag") -> None:
+        self.source = source
+        self._static: dict[str, tuple[str, Transform]] = {}
+        self._dynamic: dict[str, _Edge] = {}
+        self._chains: dict[tuple[str, str], tuple[list[Link], list[Link]]] = {}
+
+    # -- filling -------------------------------------------------------------------------------
+
+    def add(self, parent: str, child: str, stamp_ns: int, t: Transform, *, static: bool) -> None:
+        """One transform ``parent -> child`` (sampled at ``stamp_ns`` unless ``static``)."""
+        parent, child = frame_name(parent), frame_name(child)
+        if not parent or not child or parent == child:
+            return
+        if child in self._static or child in self._dynamic:
+            known = self._static[child][0] if child in self._static else self._dynamic[child].parent
+            if known != parent:
+                return
+        self._chains.clear()
+        if static:
+            self._static[child] = (parent, t)
+            return
+        edge = self._dynamic.get(child)
+        if edge is None:
+            edge = self._dynamic[child] = _Edge(parent)
+        edge.add(stamp_ns, t)
+
+    def add_message(self, transforms: Iterable[object], *, static: bool) -> None:
+        """The ``transforms`` of a ``tf2_msgs/TFMessage`` record (project records)."""
+        for ts in transforms:
+            tr = ts.transform  # type: ignore[attr-defined]
+            h = ts.header  # type: ignore[attr-defined]
+            t = Transform(
+                (tr.translation.x, tr.translation.y, tr.translation.z),
+                _normalized((tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w)),
+            )
+            self.add(h.frame_id, ts.child_frame_id, h.stamp.to_ns(), t, static=static)  # type: ignore[attr-defined]
+
+    # -- queries -------------------------------------------------------------------------------
+
+    @property
+    def frames(self) -> frozenset[str]:
+        out: set[str] = set()
+        for child, (parent, _t) in self._static.items():
+            out.update((child, parent))
+        for child, edge in self._dynamic.items():
+            out.update((child, edge.parent))
+        return frozenset(out)
+
+    def parent(self, frame: str) -> str | None:
+        frame = frame_name(frame)
+        if frame in self._static:
+            return self._static[frame][0]
+        edge = self._dynamic.get(frame)
+        return edge.parent if edge is not None else None
+
+    def static_parent(self, frame: str) -> str | None:
+        """The parent of ``frame`` when it hangs from a static transform."""
+        got = self._static.get(frame_name(frame))
+        return got[0] if got is not None else None
+
+    def dynamic_edges(self) -> list[tuple[str, str, int]]:
+        """``(parent, child, samples)`` of every dynamic edge."""
+        return [(e.parent, c, e.count) for c, e in sorted(self._dynamic.items())]
+
+    def _ancestors(self, frame: str) -> list[Link]:
+        out: list[Link] = []
+        seen = {frame}
+        while True:
+            if frame in self._static:
+                parent, static = self._static[frame][0], True
+            elif frame in self._dynamic:
+                parent, static = self._dynamic[frame].parent, False
+            else:
+                return out
+            if parent in seen:  # a loop: stop there
+                return out
+            out.append(Link(parent, frame, static))
+            seen.add(parent)
+            frame = parent
+
+    def chain(self, target: str, source: str) -> tuple[list[Link], list[Link]]:
+        """The links from ``source`` up to the common ancestor, and from ``target`` up to it.
+
+        Raises :class:`TransformError` for an unknown frame or frames in separate trees.
+        """
+        target, source = frame_name(target), frame_name(source)
+        key = (target, source)
+        got = self._chains.get(key)
+        if got is not None:
+            return got
+        frames = self.frames
+        for f in (target, source):
+            if f not in frames:
+                have = ", ".join(sorted(frames)) or "none"
+                raise TransformError(
+                    f"{self.source}: frame {f!r} does not exist in /tf or /tf_static "
+                    f"(frames: {have})"
+                )
+        up_s = self._ancestors(source)
+        up_t = self._ancestors(target)
+        path_s = [source] + [lk.parent for lk in up_s]
+        path_t = [target] + [lk.parent for lk in up_t]
+        common = next((f for f in path_s if f in set(path_t)), None)
+        if common is None:
+            raise TransformError(
+                f"{self.source}: no TF path between {source!r} (root {path_s[-1]!r}) and "
+                f"{target!r} (root {path_t[-1]!r}): they are in separate trees"
+            )
+        result = (up_s[: path_s.index(common)], up_t[: path_t.index(common)])
+        self._chains[key] = result
+        return result
+
+    def _edge(self, link: Link, stamp_ns: int, timeout_ns: int) -> Transform:
+        if link.static:
+            return self._static[link.child][1]
+        edge = self._dynamic[link.child]
+        got = edge.at(stamp_ns, timeout_ns)
+        if got is None:
+            first, last = edge.span()
+            raise TransformError(
+                f"{self.source}: no transform {link.parent} -> {link.child} at "
+                f"{stamp_ns / 1e9:.3f} s within the transform timeout of {timeout_ns / 1e9:g} s "
+                f"(samples from {first / 1e9:.3f} s to {last / 1e9:.3f} s)"
+            )
+        return got
+
+    def lookup(self, target: str, source: str, stamp_ns: int, timeout_ns: int = 0) -> Transform:
+        """The pose of ``source`` in ``target`` at ``stamp_ns`` (``p_target = T p_source``)."""
+        up_s, up_t = self.chain(target, source)
+        to_common = Transform()
+        for link in reversed(up_s):
+            to_common = to_common * self._edge(link, stamp_ns, timeout_ns)
+        t_common = Transform()
+        for link in reversed(up_t):
+            t_common = t_common * self._edge(link, stamp_ns, timeout_ns)
+        return t_common.inverse() * to_common
+
+    def can_lookup(self, target: str, source: str, stamp_ns: int, timeout_ns: int = 0) -> bool:
+        try:
+            self.lookup(target, source, stamp_ns, timeout_ns)
+        except TransformError:
+            return False
+        return True
+
+
+__all__ = ["Link", "TfBuffer", "Transform", "frame_name", "interpolate", "slerp"]
