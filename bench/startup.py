@@ -5,6 +5,11 @@ Times ``youbot-logs --help``, ``info`` and ``replay --json`` on the 10 s referen
 the same run: ``python -c pass`` and ``python -c "import numpy"``. Also reports each command's
 peak memory. Median of ``--repeats`` runs (after one unmeasured run that fills numba's cache).
 
+Python's bytecode cache is on for the measured processes (``PYTHONDONTWRITEBYTECODE`` unset,
+``PYTHONPYCACHEPREFIX`` a temporary folder filled by the unmeasured run), as for an installed
+package whose ``.pyc`` files pip wrote: without it every start re-compiles some 50 modules of
+the package (about 0.2 s). ``--no-bytecode`` measures that case instead.
+
 Run: ``python bench/startup.py`` (``--repeats N``, ``--out PATH``). Prints a table, writes JSON
 (default ``bench/results/startup.json``). Targets (issue 15): ``replay --json`` on a 10 s log
 <= 1.0 s and <= 15x ``import numpy``; ``info`` <= 0.5 s.
@@ -61,9 +66,14 @@ def _commands(tmp: Path) -> list[tuple[str, list[str], bool]]:
     ]
 
 
+_ENV: dict[str, str] = dict(os.environ)
+
+
 def _time(argv: list[str]) -> float:
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, *argv], capture_output=True, text=True, cwd=ROOT, env=_ENV
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed: {proc.stderr[-500:]}")
@@ -74,7 +84,7 @@ def _peak(argv: list[str]) -> int:
     """Peak resident memory (bytes) of the same command, run under a small wrapper."""
     spec = argv if argv[0] == "-c" else ["cli", *argv[2:]]
     proc = subprocess.run(
-        [sys.executable, "-c", _WRAP, *spec], capture_output=True, text=True, cwd=ROOT
+        [sys.executable, "-c", _WRAP, *spec], capture_output=True, text=True, cwd=ROOT, env=_ENV
     )
     for line in proc.stderr.splitlines():
         if line.startswith("BENCH "):
@@ -86,9 +96,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default="bench/results/startup.json")
+    ap.add_argument(
+        "--no-bytecode", action="store_true", help="no .pyc cache (PYTHONDONTWRITEBYTECODE=1)"
+    )
     args = ap.parse_args()
     rows = []
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, tempfile.TemporaryDirectory() as pyc:
+        if args.no_bytecode:
+            _ENV["PYTHONDONTWRITEBYTECODE"] = "1"
+        else:
+            _ENV.pop("PYTHONDONTWRITEBYTECODE", None)
+            _ENV["PYTHONPYCACHEPREFIX"] = pyc
         for name, argv, baseline in _commands(Path(d)):
             _time(argv)  # unmeasured: fills caches (numba, the OS's file cache)
             walls = [_time(argv) for _ in range(args.repeats)]
@@ -102,7 +120,8 @@ def main() -> None:
                 }
             )
     numpy_s = rows[1]["median_s"]
-    table = Table(title=f"start-up: whole processes, median of {args.repeats}")
+    pyc_note = "no .pyc cache" if args.no_bytecode else ".pyc cache on"
+    table = Table(title=f"start-up: whole processes, median of {args.repeats} ({pyc_note})")
     for col in ("command", "median s", "min s", "vs import numpy", "peak MB"):
         table.add_column(col, justify="left" if col == "command" else "right")
     for r in rows:
@@ -120,7 +139,13 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
         json.dumps(
-            {"rows": rows, "python": platform.python_version(), "cpus": os.cpu_count()}, indent=2
+            {
+                "rows": rows,
+                "bytecode_cache": not args.no_bytecode,
+                "python": platform.python_version(),
+                "cpus": os.cpu_count(),
+            },
+            indent=2,
         )
         + "\n"
     )

@@ -173,7 +173,12 @@ def warm_up_grid(cfg: Config) -> OccupancyGrid:
     """A 12 m map around the origin after a few scans with ``cfg``'s sensor geometry (hits at
     3.5 m; every 7th ray and an open sector ahead without return). Building it compiles the
     mapping kernel of ``cfg.mapping.update`` (numba, the first time after an install) or loads it
-    from its cache, so the wait happens before a progress bar starts rather than inside it."""
+    from its cache, so the wait happens before a progress bar starts rather than inside it.
+    numba's target is started first without the scipy import it would make
+    (:func:`youbot_logs._numba_init.start_target`)."""
+    from youbot_logs._numba_init import start_target
+
+    start_target()
     small = dataclasses.replace(cfg.mapping, size_m=12.0)
     grid = OccupancyGrid(small, GridSpec((0.0, 0.0), 12.0, small.cells_per_m))
     amin, _amax, inc = scan_geometry(cfg)
