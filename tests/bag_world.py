@@ -191,6 +191,8 @@ class Spec:
     static_parent: str = "base_footprint"
     zero_rays_at: int | None = None
     tf_until_s: float | None = None
+    map_every_s: float | None = None
+    """Publish the ground truth as a /map OccupancyGrid this often (as a map_server would)."""
     splits: int = 1
 
 
@@ -284,6 +286,28 @@ def write_bag(out: Path, spec: Spec) -> Path:
                 intensities=np.zeros(0, dtype=np.float32),
             )
             msgs.append((ns + 5_000_000, "/scan", "sensor_msgs/msg/LaserScan", m))
+    if spec.map_every_s is not None:
+        n = 240
+        occ = truth_occupied((-1.0, -1.0), n, 20)
+        data = np.where(occ, 100, 0).astype(np.int8).ravel()
+        k = 0
+        while (ns := T0_NS + round((k + 1) * spec.map_every_s * 1e9)) <= end_ns:
+            m = T["nav_msgs/msg/OccupancyGrid"](
+                header=header(ns, "odom"),
+                info=T["nav_msgs/msg/MapMetaData"](
+                    map_load_time=Time(sec=0, nanosec=0),
+                    resolution=0.05,
+                    width=n,
+                    height=n,
+                    origin=T["geometry_msgs/msg/Pose"](
+                        position=Point(x=-1.0, y=-1.0, z=0.0),
+                        orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
+                    ),
+                ),
+                data=data,
+            )
+            msgs.append((ns, "/map", "nav_msgs/msg/OccupancyGrid", m))
+            k += 1
     msgs.sort(key=lambda r: r[0])
     version = 9 if spec.distro == "jazzy" else 8
     parts: list[Path] = []

@@ -275,6 +275,10 @@ class TfBuffer:
         got = self._static.get(frame_name(frame))
         return got[0] if got is not None else None
 
+    def static_links(self) -> list[tuple[str, str]]:
+        """``(parent, child)`` of every static edge."""
+        return [(p, c) for c, (p, _t) in sorted(self._static.items())]
+
     def dynamic_edges(self) -> list[tuple[str, str, int]]:
         """``(parent, child, samples)`` of every dynamic edge."""
         return [(e.parent, c, e.count) for c, e in sorted(self._dynamic.items())]

@@ -1,0 +1,88 @@
+"""A foreign replay (A vs B on one bag, against its /map and a ground truth), the export
+tables and the info summary of a foreign bag."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from bag_world import bag
+
+from youbot_logs.bag import RemapOptions, open_bag
+from youbot_logs.bag.info import describe
+from youbot_logs.bag.session import INSTANT_COLUMNS, replay_bag, summary
+from youbot_logs.bag.tables import export_bag, plan, tables
+from youbot_logs.config import Config
+from youbot_logs.errors import OutputError
+
+BASE = Config().with_values({"mapping.cells_per_m": 20, "mapping.size_m": 20.0})
+
+
+@pytest.fixture(scope="module")
+def mapped() -> Path:
+    return bag("with_map", duration_s=12.0, map_every_s=4.0)
+
+
+def test_same_config_gives_zero_differences(mapped: Path) -> None:
+    r = replay_bag(open_bag(mapped), BASE, BASE, every_s=2.0)
+    assert not r.differs and not r.changes
+    assert len(r.instants) >= 5
+    assert all(i.cells_changed == 0 and i.max_abs_dp == 0.0 for i in r.instants)
+    assert r.instants[-1].scans == r.scans
+    assert r.trajectory.shape == (r.scans, 4) and r.trajectory[0, 0] >= 0.0
+
+
+def test_a_vs_b_against_the_map_topic(mapped: Path) -> None:
+    b_cfg = BASE.with_values({"mapping.p_free": 0.45})
+    r = replay_bag(open_bag(mapped), BASE, b_cfg, map_topic="/map")
+    assert r.differs
+    assert [k for k, _a, _b in r.changes] == ["mapping.p_free"]
+    # one instant per /map message (at 4 and 8 s; 12 s is past the last scan) and the end
+    assert [round(i.t, 3) for i in r.instants[:2]] == [4.0, 8.0]
+    for i in r.instants[:2]:
+        assert i.map_agreement_a is not None and i.map_agreement_a > 0.95
+        assert i.map_agreement_b is not None
+        assert i.cells_changed > 0
+    s = summary(r)
+    assert s["plans"].startswith("skipped") and s["scans"] == r.scans  # type: ignore[union-attr]
+    assert set(INSTANT_COLUMNS) - {"t"} <= set(s)
+
+
+def test_different_grids_are_compared_by_resampling(mapped: Path) -> None:
+    coarse = BASE.with_values({"mapping.cells_per_m": 10})
+    r = replay_bag(open_bag(mapped), BASE, coarse, RemapOptions(), every_s=5.0)
+    assert r.final.max_abs_dp is None and r.final.cells_changed > 0
+
+
+def test_export_tables_and_skipped_topics(mapped: Path, tmp_path: Path) -> None:
+    b = open_bag(mapped)
+    keep, skipped = plan(b)
+    assert set(keep) == {"/scan", "/tf", "/tf_static", "/odom", "/map"} and not skipped
+    t = tables(b)
+    odom = t["/odom"]
+    assert len(odom) == b.topics["/odom"].count
+    assert odom["child"].iloc[0] == "base_footprint" and odom["stamp"].iloc[0] > 1.7e9
+    scan = t["/scan"]
+    assert (scan["n"] == 360).all() and (scan["n_invalid"] > 0).all()
+    assert t["/tf"]["parent"].iloc[0] == "odom"
+    files, skipped = export_bag(b, tmp_path / "out", "csv")
+    assert sorted(f.name for f in files) == sorted(
+        ["scan.csv", "tf.csv", "tf_static.csv", "odom.csv", "map.csv"]
+    )
+    assert len(pd.read_csv(tmp_path / "out" / "odom.csv")) == len(odom)
+    with pytest.raises(OutputError):
+        export_bag(b, tmp_path / "out", "csv")
+
+
+def test_info_of_a_foreign_bag(mapped: Path) -> None:
+    info = describe(open_bag(mapped))
+    assert info.scan_topics == ("/scan",)
+    assert ("base_footprint", "base_scan") in info.static_links
+    assert info.dynamic_links[0][:2] == ("odom", "base_footprint")
+    rows = {r.topic: r for r in info.topics}
+    assert rows["/scan"].rate_hz == pytest.approx(15.0, rel=1e-3)
+    assert rows["/tf"].rate_hz == pytest.approx(30.0, rel=1e-3)
+    assert info.duration_s == pytest.approx(12.0, abs=0.1)
+    assert np.isclose(rows["/tf_static"].first_s or 0.0, 0.0)

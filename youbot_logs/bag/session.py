@@ -1,0 +1,304 @@
+"""A replay of a foreign bag: A vs B re-mapping on the same scans, at instants of the bag.
+
+A foreign bag has no logged map state and no plans, so what a replay compares is (issue 10):
+
+* **A vs B, always**: a baseline configuration (A, e.g. the defaults) against the changed one
+  (B), both re-mapped in one pass over the same scans at the same poses — cells whose class
+  changed, occupied IoU, max |Δp|, as for own logs;
+* **against the bag's map topic** (``map_topic``, e.g. slam_toolbox's ``/map``): at each of its
+  messages, A's and B's agreement with it (:mod:`youbot_logs.bag.compare`);
+* **against a map_server ground truth** (``truth``): accuracy, false-free rate, coverage of A and
+  B.
+
+Instants are the map topic's messages when there is one, else every ``every_s`` seconds of bag
+time, and always the end. Times are relative to the bag's first message. Plans: a bag has none
+to re-run; the plan comparison is skipped.
+
+An :class:`Observer` sees every placed scan and every instant (``replay/`` draws them in
+Rerun); the library itself prints and draws nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import metrics
+from youbot_logs.bag import compare
+from youbot_logs.bag.mapfile import MapFile
+from youbot_logs.bag.remap import (
+    OCCUPANCY_GRID,
+    PlacedScan,
+    Placement,
+    RayCounts,
+    RemapOptions,
+    load_transforms,
+    map_spec,
+    place,
+    placed_scans,
+)
+from youbot_logs.bag.source import Bag
+from youbot_logs.config import Config
+from youbot_logs.errors import BagError
+from youbot_logs.log.messages import OccupancyGrid as RosGrid
+from youbot_logs.mapping import OccupancyGrid
+
+INSTANT_COLUMNS = (
+    "t",
+    "scans",
+    "cells_changed",
+    "occupied_iou",
+    "max_abs_dp",
+    "map_agreement_a",
+    "map_agreement_b",
+    "map_iou_a",
+    "map_iou_b",
+    "accuracy_a",
+    "accuracy_b",
+    "false_free_a",
+    "false_free_b",
+    "coverage_a",
+    "coverage_b",
+)
+
+
+@dataclass(frozen=True)
+class Instant:
+    """The comparisons at one instant (None: not measured, e.g. no map topic / no truth)."""
+
+    t: float
+    """Seconds since the bag's first message."""
+    log_time_ns: int
+    scans: int
+    cells_changed: int
+    occupied_iou: float
+    max_abs_dp: float | None
+    """None when A and B have different grids (compared by resampling B on A's cells)."""
+    map_agreement_a: float | None = None
+    map_agreement_b: float | None = None
+    map_iou_a: float | None = None
+    map_iou_b: float | None = None
+    accuracy_a: float | None = None
+    accuracy_b: float | None = None
+    false_free_a: float | None = None
+    false_free_b: float | None = None
+    coverage_a: float | None = None
+    coverage_b: float | None = None
+
+    def row(self) -> dict[str, float | int | None]:
+        return {c: getattr(self, c) for c in INSTANT_COLUMNS}
+
+
+class Observer(Protocol):
+    """What a drawing sink receives while a foreign replay runs."""
+
+    def scan(self, t: float, scan: PlacedScan) -> None: ...
+
+    def instant(
+        self,
+        instant: Instant,
+        a: OccupancyGrid,
+        b: OccupancyGrid,
+        other: MapFile | None,
+    ) -> None: ...
+
+
+@dataclass(frozen=True)
+class ForeignReplay:
+    """The outcome of :func:`replay_bag`."""
+
+    bag: Bag
+    placement: Placement
+    base: Config
+    cfg: Config
+    changes: tuple[tuple[str, object, object], ...]
+    """``(key, A value, B value)`` of every key that differs."""
+    instants: tuple[Instant, ...]
+    a: OccupancyGrid
+    b: OccupancyGrid
+    scans: int
+    rays: RayCounts
+    trajectory: NDArray[np.float64] = field(repr=False)
+    """``(N, 4)``: time since the bag's start, base ``x, y, yaw`` in the fixed frame."""
+    map_topic: str | None = None
+    truth: MapFile | None = None
+
+    @property
+    def final(self) -> Instant:
+        return self.instants[-1]
+
+    @property
+    def differs(self) -> bool:
+        """B's map differs from A's at some instant (what ``--fail-on-diff`` checks)."""
+        return any(i.cells_changed or (i.max_abs_dp or 0.0) > 0.0 for i in self.instants)
+
+
+def _b_on_a(a: OccupancyGrid, b: OccupancyGrid) -> tuple[NDArray[np.int8], float | None]:
+    if a.spec == b.spec:
+        return b.classes(), metrics.max_abs_dp(a.probabilities(), b.probabilities())
+    other = MapFile(Path("B"), b.classes(), b.spec.resolution, (b.spec.corner[0], b.spec.corner[1]))
+    return compare.resample(other, a.spec), None
+
+
+def measure(
+    t: float,
+    log_time_ns: int,
+    scans: int,
+    a: OccupancyGrid,
+    b: OccupancyGrid,
+    other: MapFile | None,
+    truth: MapFile | None,
+    start_xy: tuple[float, float],
+) -> Instant:
+    """The comparisons of one instant."""
+    ca = a.classes()
+    cb, dp = _b_on_a(a, b)
+    fields: dict[str, float | None] = {}
+    if other is not None:
+        for name, g in (("a", a), ("b", b)):
+            ag = compare.agreement(g.classes(), compare.resample(other, g.spec))
+            fields[f"map_agreement_{name}"] = ag.agreement
+            fields[f"map_iou_{name}"] = ag.occupied_iou
+    if truth is not None:
+        for name, g in (("a", a), ("b", b)):
+            f = compare.truth_figures(g.classes(), g.spec, truth, start_xy)
+            fields[f"accuracy_{name}"] = f.accuracy
+            fields[f"false_free_{name}"] = f.false_free
+            fields[f"coverage_{name}"] = f.coverage
+    return Instant(
+        t,
+        log_time_ns,
+        scans,
+        metrics.cells_changed(ca, cb),
+        metrics.occupied_iou(ca, cb),
+        dp,
+        **fields,  # type: ignore[arg-type]
+    )
+
+
+def replay_bag(
+    bag: Bag,
+    base: Config,
+    cfg: Config,
+    opts: RemapOptions | None = None,
+    *,
+    map_topic: str | None = None,
+    truth: MapFile | None = None,
+    every_s: float = 1.0,
+    observer: Observer | None = None,
+) -> ForeignReplay:
+    """Re-map ``bag`` with ``base`` (A) and ``cfg`` (B) in one pass; compare at the instants
+    (module docstring)."""
+    opts = opts or RemapOptions()
+    if opts.extent != "first":
+        raise BagError(f"{bag.path}: a replay centres its maps on the first pose (extent 'first')")
+    if not (math.isfinite(every_s) and every_s > 0):
+        raise BagError(f"{bag.path}: the instant period must be > 0 s, got {every_s}")
+    if map_topic is not None:
+        bag.require(map_topic, OCCUPANCY_GRID)
+    tf = load_transforms(bag, pose_topic=opts.pose_topic, base_frame=opts.base_frame)
+    pl = place(bag, tf, opts)
+    t0 = bag.start_ns or 0
+    a: OccupancyGrid | None = None
+    b: OccupancyGrid | None = None
+    instants: list[Instant] = []
+    traj: list[tuple[float, float, float, float]] = []
+    rays = RayCounts()
+    scans = 0
+    start_xy = (0.0, 0.0)
+    next_t = every_s
+    last_ns = t0
+    extra = [map_topic] if map_topic else []
+    for item in placed_scans(bag, tf, pl, extra):
+        if isinstance(item, PlacedScan):
+            t = (item.log_time_ns - t0) / 1e9
+            if a is None or b is None:
+                start_xy = (item.base[0], item.base[1])
+                a = OccupancyGrid(base.mapping, map_spec(base, start_xy))
+                b = OccupancyGrid(cfg.mapping, map_spec(cfg, start_xy))
+            if map_topic is None and t >= next_t and scans:
+                instants.append(measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy))
+                if observer is not None:
+                    observer.instant(instants[-1], a, b, None)
+                next_t = (math.floor(t / every_s) + 1) * every_s
+            a.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
+            b.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
+            scans += 1
+            rays = rays + item.rays
+            traj.append((t, *item.base))
+            last_ns = item.log_time_ns
+            if observer is not None:
+                observer.scan(t, item)
+        elif a is not None and b is not None and isinstance(item.value, RosGrid):
+            other = compare.ros_classes(item.value)
+            t = (item.log_time_ns - t0) / 1e9
+            instants.append(measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy))
+            if observer is not None:
+                observer.instant(instants[-1], a, b, other)
+            last_ns = max(last_ns, item.log_time_ns)
+    if a is None or b is None:
+        raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
+    if not instants or instants[-1].scans != scans:
+        t = (last_ns - t0) / 1e9
+        instants.append(measure(t, last_ns, scans, a, b, None, truth, start_xy))
+        if observer is not None:
+            observer.instant(instants[-1], a, b, None)
+    return ForeignReplay(
+        bag,
+        pl,
+        base,
+        cfg,
+        tuple(base.diff(cfg)),
+        tuple(instants),
+        a,
+        b,
+        scans,
+        rays,
+        np.array(traj, dtype=np.float64).reshape(-1, 4),
+        map_topic,
+        truth,
+    )
+
+
+def summary(r: ForeignReplay) -> dict[str, object]:
+    """The figures a terminal summary / ``--json`` shows (plain values)."""
+    f = r.final
+    out: dict[str, object] = {
+        "bag": str(r.bag.path),
+        "files": len(r.bag.files),
+        "scan_topic": r.placement.scan_topic,
+        "fixed_frame": r.placement.fixed_frame,
+        "base_frame": r.placement.base_frame,
+        "laser_frame": r.placement.laser_frame,
+        "pose_source": r.placement.pose_topic or "tf",
+        "scans": r.scans,
+        "rays_used": r.rays.used,
+        "rays_no_return": r.rays.no_return,
+        "rays_skipped_nan": r.rays.nan,
+        "rays_skipped_too_close": r.rays.too_close,
+        "rays_skipped_below_min": r.rays.below_min,
+        "duration_s": r.bag.duration_s,
+        "changes": [f"{k}: {va} -> {vb}" for k, va, vb in r.changes],
+        "instants": len(r.instants),
+        "plans": "skipped (a foreign bag has no plans)",
+        "map_topic": r.map_topic,
+        "truth": str(r.truth.path) if r.truth is not None else None,
+    }
+    out.update({k: v for k, v in f.row().items() if k != "t"})
+    return out
+
+
+__all__ = [
+    "INSTANT_COLUMNS",
+    "ForeignReplay",
+    "Instant",
+    "Observer",
+    "measure",
+    "replay_bag",
+    "summary",
+]
