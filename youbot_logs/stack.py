@@ -60,7 +60,7 @@ def insert(
     grid: OccupancyGrid, pose: Sequence[float], ranges: F64, angles: F64, max_range: float
 ) -> None:
     """Insert one scan taken at ``pose`` (the laser pose in GPS) into ``grid``."""
-    grid.insert_scan(np.asarray(pose, dtype=np.float64), ranges, angles, max_range)
+    grid.insert_scan(tuple(pose) if type(pose) is not tuple else pose, ranges, angles, max_range)
 
 
 def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:

@@ -98,8 +98,14 @@ def _insert_rays_py(
     hi: int,
     per_cell: bool,
     min_chord: float,
+    box: NDArray[np.int64],
 ) -> None:
     """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
+
+    ``box`` (4 int64) receives ``(y0, y1, x0, x1)``: half-open cell ranges, clipped to the map,
+    holding every cell a ray can touch (the box of the start and end cells: a walk never
+    leaves it); all 0 without rays. ``per_cell`` marks cells in an array of that box only, so
+    its cost follows the scan's extent, not the map's size.
 
     ``min_chord > 0`` (grid units): a cell the ray crosses over a shorter length than that (it
     clips a corner of the cell) gets no free update from it. The length is ``(t_out - t_in) *
@@ -118,9 +124,32 @@ def _insert_rays_py(
     n = g1x.shape[0]
     c0x = math.floor(gx0)
     c0y = math.floor(gy0)
+    if n == 0:
+        box[0] = 0
+        box[1] = 0
+        box[2] = 0
+        box[3] = 0
+    else:
+        mnx = g1x[0]
+        mxx = g1x[0]
+        mny = g1y[0]
+        mxy = g1y[0]
+        for k in range(1, n):
+            mnx = min(mnx, g1x[k])
+            mxx = max(mxx, g1x[k])
+            mny = min(mny, g1y[k])
+            mxy = max(mxy, g1y[k])
+        box[0] = max(min(c0y, math.floor(mny)), 0)
+        box[1] = min(max(c0y, math.floor(mxy)) + 1, h)
+        box[2] = max(min(c0x, math.floor(mnx)), 0)
+        box[3] = min(max(c0x, math.floor(mxx)) + 1, w)
+    by0 = box[0]
+    bx0 = box[2]
+    bh = max(box[1] - by0, 0)
+    bw = max(box[3] - bx0, 0)
     if per_cell:
-        mark = np.zeros((h, w), np.uint8)
-        touched = np.empty(h * w, np.int32)
+        mark = np.zeros((bh, bw), np.uint8)
+        touched = np.empty(bh * bw, np.int32)
     else:
         mark = np.zeros((1, 1), np.uint8)
         touched = np.empty(1, np.int32)
@@ -170,9 +199,9 @@ def _insert_rays_py(
                 t_in = t_out
             if crossed and 0 <= cx < w and 0 <= cy < h:
                 if per_cell:
-                    if mark[cy, cx] == 0:
-                        mark[cy, cx] = 1
-                        touched[m] = cy * w + cx
+                    if mark[cy - by0, cx - bx0] == 0:
+                        mark[cy - by0, cx - bx0] = 1
+                        touched[m] = (cy - by0) * bw + (cx - bx0)
                         m += 1
                 else:
                     _add(logodds, cy, cx, l_free, lo, hi)
@@ -192,18 +221,20 @@ def _insert_rays_py(
                     ty = (by - gy0) / dy
         if hk and 0 <= cx < w and 0 <= cy < h:
             if per_cell:
-                if mark[cy, cx] == 0:
-                    touched[m] = cy * w + cx
+                if mark[cy - by0, cx - bx0] == 0:
+                    touched[m] = (cy - by0) * bw + (cx - bx0)
                     m += 1
-                mark[cy, cx] = 2
+                mark[cy - by0, cx - bx0] = 2
             else:
                 _add(logodds, cy, cx, l_end, lo, hi)
     if per_cell:
         for j in range(m):
             idx = touched[j]
-            iy = idx // w
-            ix = idx - iy * w
-            if mark[iy, ix] == 2:
+            my = idx // bw
+            mx = idx - my * bw
+            iy = by0 + my
+            ix = bx0 + mx
+            if mark[my, mx] == 2:
                 _add(logodds, iy, ix, l_end, lo, hi)
                 _add(logodds, iy, ix, l_occ, lo, hi)
             else:
@@ -311,4 +342,68 @@ fill_region: Callable[..., NDArray[np.bool_]] = _jit(_fill_region_py)
 traversable_window: Callable[..., None] = _jit(_traversable_window_py)
 insert_rays: Callable[..., None] = _jit(_insert_rays_py)
 
-__all__ = ["fill_region", "insert_rays", "scan_endpoints", "traversable_window"]
+
+def _insert_scan_py(
+    logodds: NDArray[np.int16],
+    x: float,
+    y: float,
+    yaw: float,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    ranges: F64,
+    angles: F64,
+    max_range: float,
+    stride: int,
+    hit_offset: float,
+    l_free: int,
+    l_end: int,
+    l_occ: int,
+    lo: int,
+    hi: int,
+    per_cell: bool,
+    min_chord: float,
+    box: NDArray[np.int64],
+) -> int:
+    """One scan in one call: check the ranges and angles, :func:`scan_endpoints`, then
+    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y).
+
+    Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
+    ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
+    angle (``n`` rays)."""
+    n: int = ranges.shape[0]
+    for k in range(n):
+        if ranges[k] != ranges[k]:
+            return k + 1
+    for k in range(n):
+        if ranges[k] < 0.0:
+            return n + k + 1
+    for k in range(n):
+        if not math.isfinite(angles[k]):
+            return 2 * n + 1
+    g1x, g1y, hit = scan_endpoints(
+        x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
+    )
+    insert_rays(
+        logodds,
+        ((x - ox) + half) * cpm,
+        ((y - oy) + half) * cpm,
+        g1x,
+        g1y,
+        hit,
+        l_free,
+        l_end,
+        l_occ,
+        lo,
+        hi,
+        per_cell,
+        min_chord,
+        box,
+    )
+    return 0
+
+
+insert_scan: Callable[..., int] = _jit(_insert_scan_py)
+
+__all__ = ["fill_region", "insert_rays", "insert_scan", "scan_endpoints", "traversable_window"]

@@ -147,13 +147,17 @@ class OccupancyGrid:
         ``cfg.scan_stride`` (module docstring).
         """
         x, y, yaw = _check_pose(pose)
-        r, a = _check_scan(ranges, angles)
+        r, a = _scan_arrays(ranges, angles)
         mr = _check_max_range(max_range)
         ox, oy = self.spec.origin_pos
         half = self.spec.size_m / 2.0
         cpm = float(self.spec.cells_per_m)
         _check_offset(x - ox, y - oy)
-        g1x, g1y, hit = _kernel.scan_endpoints(
+        lo = self._checked_logodds()
+        lv = self._levels
+        box = np.empty(4, dtype=np.int64)
+        status = _kernel.insert_scan(
+            lo,
             x,
             y,
             yaw,
@@ -166,8 +170,19 @@ class OccupancyGrid:
             mr,
             int(self.cfg.scan_stride),
             float(self.cfg.hit_offset_m),
+            lv.free,
+            lv.end,
+            lv.occ,
+            lv.lo,
+            lv.hi,
+            self.cfg.update == "per_cell",
+            float(self.cfg.min_chord_m * self.spec.cells_per_m),
+            box,
         )
-        self._insert(((x - ox) + half) * cpm, ((y - oy) + half) * cpm, g1x, g1y, hit)
+        if status:
+            _raise_scan_problem(status, r)
+        self.scans_inserted += 1
+        self.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
 
     def insert_segments(
         self, start: ArrayLike, endpoints: ArrayLike, hits: ArrayLike | None = None
@@ -213,10 +228,9 @@ class OccupancyGrid:
         g1y: NDArray[np.float64],
         hit: NDArray[np.bool_],
     ) -> None:
-        lo = self.logodds
-        if lo.dtype != np.int16 or lo.shape != self.spec.shape or not lo.flags.c_contiguous:
-            raise InputError("OccupancyGrid.logodds must stay a C-contiguous int16 array")
+        lo = self._checked_logodds()
         lv = self._levels
+        box = np.empty(4, dtype=np.int64)
         _kernel.insert_rays(
             lo,
             float(gx0),
@@ -231,18 +245,17 @@ class OccupancyGrid:
             lv.hi,
             self.cfg.update == "per_cell",
             float(self.cfg.min_chord_m * self.spec.cells_per_m),
+            box,
         )
         self.scans_inserted += 1
         # every cell a ray touches lies in the box of its start and end points
-        h, w = self.spec.shape
-        if g1x.size:
-            xs0 = min(math.floor(gx0), math.floor(float(g1x.min())))
-            xs1 = max(math.floor(gx0), math.floor(float(g1x.max()))) + 1
-            ys0 = min(math.floor(gy0), math.floor(float(g1y.min())))
-            ys1 = max(math.floor(gy0), math.floor(float(g1y.max()))) + 1
-            self.last_box = (max(ys0, 0), min(ys1, h), max(xs0, 0), min(xs1, w))
-        else:
-            self.last_box = (0, 0, 0, 0)
+        self.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
+
+    def _checked_logodds(self) -> NDArray[np.int16]:
+        lo = self.logodds
+        if lo.dtype != np.int16 or lo.shape != self.spec.shape or not lo.flags.c_contiguous:
+            raise InputError("OccupancyGrid.logodds must stay a C-contiguous int16 array")
+        return lo
 
     # -- views --------------------------------------------------------------------------------
 
@@ -313,6 +326,10 @@ def _check_offset(dx: float, dy: float) -> None:
 
 
 def _check_pose(pose: ArrayLike) -> tuple[float, float, float]:
+    if isinstance(pose, tuple) and len(pose) == 3 and all(type(v) is float for v in pose):
+        x, y, yaw = pose  # the replay's and the recorder's poses: no array needed
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
+            return x, y, yaw
     try:
         p = np.asarray(pose, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -324,9 +341,11 @@ def _check_pose(pose: ArrayLike) -> tuple[float, float, float]:
     return float(p[0]), float(p[1]), float(p[2])
 
 
-def _check_scan(
+def _scan_arrays(
     ranges: ArrayLike, angles: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """C-contiguous float64 1-D ``ranges`` and ``angles`` of equal length (the values are
+    checked by the kernel: :func:`_raise_scan_problem`)."""
     try:
         r = np.ascontiguousarray(ranges, dtype=np.float64)
         a = np.ascontiguousarray(angles, dtype=np.float64)
@@ -336,14 +355,18 @@ def _check_scan(
         raise InputError(
             f"scan ranges and angles must be 1-D of equal length, got {r.shape} and {a.shape}"
         )
-    if np.isnan(r).any():
-        raise InputError(f"scan ranges contain NaN (first at ray {int(np.flatnonzero(r != r)[0])})")
-    if (r < 0).any():
-        k = int(np.flatnonzero(r < 0)[0])
-        raise InputError(f"scan ranges must be >= 0 (ray {k} has {r[k]})")
-    if not np.isfinite(a).all():
-        raise InputError("scan angles must be finite")
     return r, a
+
+
+def _raise_scan_problem(status: int, r: NDArray[np.float64]) -> None:
+    """The :class:`InputError` for a non-zero status of :func:`_kernel.insert_scan`."""
+    n = r.shape[0]
+    if status <= n:
+        raise InputError(f"scan ranges contain NaN (first at ray {status - 1})")
+    if status <= 2 * n:
+        k = status - n - 1
+        raise InputError(f"scan ranges must be >= 0 (ray {k} has {r[k]})")
+    raise InputError("scan angles must be finite")
 
 
 def _check_max_range(max_range: float) -> float:
