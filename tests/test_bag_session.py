@@ -86,3 +86,15 @@ def test_info_of_a_foreign_bag(mapped: Path) -> None:
     assert rows["/tf"].rate_hz == pytest.approx(30.0, rel=1e-3)
     assert info.duration_s == pytest.approx(12.0, abs=0.1)
     assert np.isclose(rows["/tf_static"].first_s or 0.0, 0.0)
+
+
+def test_tiles_equal_the_whole_grid_figures(mapped: Path) -> None:
+    from youbot_logs import metrics
+
+    b_cfg = BASE.with_values({"mapping.update": "per_cell"})
+    r = replay_bag(open_bag(mapped), BASE, b_cfg, every_s=3.0)
+    ca, cb = r.a.classes(), r.b.classes()
+    f = r.final
+    assert f.cells_changed == metrics.cells_changed(ca, cb) > 0
+    assert f.occupied_iou == metrics.occupied_iou(ca, cb)
+    assert f.max_abs_dp == metrics.max_abs_dp(r.a.probabilities(), r.b.probabilities())

@@ -47,6 +47,7 @@ from youbot_logs.config import Config
 from youbot_logs.errors import BagError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.levels import probability_table
 
 INSTANT_COLUMNS = (
     "t",
@@ -145,6 +146,71 @@ def _b_on_a(a: OccupancyGrid, b: OccupancyGrid) -> tuple[NDArray[np.int8], float
     return compare.resample(other, a.spec), None
 
 
+TILE = 64
+"""Side (cells) of the tiles :class:`PairTiles` keeps its counts in."""
+
+
+class PairTiles:
+    """A vs B figures of two grids of one geometry, kept per tile of ``TILE`` x ``TILE`` cells
+    and refreshed only over the box the scans touched since the last refresh: cells whose class
+    differs, occupied intersection and union, max |Δp|. Equal to the whole-grid figures of
+    :mod:`youbot_logs.metrics` (tested)."""
+
+    def __init__(self, a: OccupancyGrid, b: OccupancyGrid) -> None:
+        if a.spec != b.spec:
+            raise BagError("PairTiles needs two grids of one geometry")
+        self.a, self.b = a, b
+        h, w = a.spec.shape
+        self._shape = (h, w)
+        n = (-(-h // TILE), -(-w // TILE))
+        self.changed = np.zeros(n, dtype=np.int64)
+        self.inter = np.zeros(n, dtype=np.int64)
+        self.union = np.zeros(n, dtype=np.int64)
+        self.maxdp = np.zeros(n, dtype=np.float64)
+        # fresh grids agree everywhere (all zeros): nothing to count until a scan lands
+        fresh = not (a.logodds.any() or b.logodds.any())
+        self._box: tuple[int, int, int, int] | None = None if fresh else (0, h, 0, w)
+
+    def touch(self, box: tuple[int, int, int, int]) -> None:
+        """Cells in ``box`` = ``(y0, y1, x0, x1)`` may have changed."""
+        y0, y1, x0, x1 = box
+        if y1 <= y0 or x1 <= x0:
+            return
+        if self._box is None:
+            self._box = box
+        else:
+            b = self._box
+            self._box = (min(b[0], y0), max(b[1], y1), min(b[2], x0), max(b[3], x1))
+
+    def refresh(self) -> tuple[int, float, float]:
+        """``(cells_changed, occupied_iou, max_abs_dp)`` of the whole grids."""
+        if self._box is not None:
+            y0, y1, x0, x1 = self._box
+            ty0, ty1 = y0 // TILE, -(-y1 // TILE)
+            tx0, tx1 = x0 // TILE, -(-x1 // TILE)
+            h, w = self._shape
+            ys, ye = ty0 * TILE, min(ty1 * TILE, h)
+            xs, xe = tx0 * TILE, min(tx1 * TILE, w)
+            ny, nx = ty1 - ty0, tx1 - tx0
+            la = np.zeros((ny * TILE, nx * TILE), dtype=np.int16)
+            lb = np.zeros_like(la)
+            la[: ye - ys, : xe - xs] = self.a.logodds[ys:ye, xs:xe]
+            lb[: ye - ys, : xe - xs] = self.b.logodds[ys:ye, xs:xe]
+            oa, ob = la > 0, lb > 0
+            diff = (np.sign(la) != np.sign(lb)).reshape(ny, TILE, nx, TILE)
+            table = probability_table()
+            dp = np.abs(table[la.astype(np.int32) + 32768] - table[lb.astype(np.int32) + 32768])
+            sel = (slice(ty0, ty1), slice(tx0, tx1))
+            self.changed[sel] = diff.sum(axis=(1, 3))
+            self.inter[sel] = (oa & ob).reshape(ny, TILE, nx, TILE).sum(axis=(1, 3))
+            self.union[sel] = (oa | ob).reshape(ny, TILE, nx, TILE).sum(axis=(1, 3))
+            self.maxdp[sel] = dp.reshape(ny, TILE, nx, TILE).max(axis=(1, 3))
+            self._box = None
+        union = int(self.union.sum())
+        iou = int(self.inter.sum()) / union if union else 1.0
+        return int(self.changed.sum()), iou, float(self.maxdp.max())
+
+
 def measure(
     t: float,
     log_time_ns: int,
@@ -154,10 +220,16 @@ def measure(
     other: MapFile | None,
     truth: MapFile | None,
     start_xy: tuple[float, float],
+    tiles: PairTiles | None = None,
 ) -> Instant:
-    """The comparisons of one instant."""
-    ca = a.classes()
-    cb, dp = _b_on_a(a, b)
+    """The comparisons of one instant (A vs B from ``tiles`` when given)."""
+    dp: float | None
+    if tiles is not None:
+        changed, iou, dp = tiles.refresh()
+    else:
+        ca = a.classes()
+        cb, dp = _b_on_a(a, b)
+        changed, iou = metrics.cells_changed(ca, cb), metrics.occupied_iou(ca, cb)
     fields: dict[str, float | None] = {}
     if other is not None:
         for name, g in (("a", a), ("b", b)):
@@ -170,15 +242,7 @@ def measure(
             fields[f"accuracy_{name}"] = f.accuracy
             fields[f"false_free_{name}"] = f.false_free
             fields[f"coverage_{name}"] = f.coverage
-    return Instant(
-        t,
-        log_time_ns,
-        scans,
-        metrics.cells_changed(ca, cb),
-        metrics.occupied_iou(ca, cb),
-        dp,
-        **fields,  # type: ignore[arg-type]
-    )
+    return Instant(t, log_time_ns, scans, changed, iou, dp, **fields)  # type: ignore[arg-type]
 
 
 def replay_bag(
@@ -206,6 +270,7 @@ def replay_bag(
     t0 = bag.start_ns or 0
     a: OccupancyGrid | None = None
     b: OccupancyGrid | None = None
+    tiles: PairTiles | None = None
     instants: list[Instant] = []
     traj: list[tuple[float, float, float, float]] = []
     rays = RayCounts()
@@ -221,13 +286,19 @@ def replay_bag(
                 start_xy = (item.base[0], item.base[1])
                 a = OccupancyGrid(base.mapping, map_spec(base, start_xy))
                 b = OccupancyGrid(cfg.mapping, map_spec(cfg, start_xy))
+                tiles = PairTiles(a, b) if a.spec == b.spec else None
             if map_topic is None and t >= next_t and scans:
-                instants.append(measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy))
+                instants.append(
+                    measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy, tiles)
+                )
                 if observer is not None:
                     observer.instant(instants[-1], a, b, None)
                 next_t = (math.floor(t / every_s) + 1) * every_s
             a.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
             b.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
+            if tiles is not None:
+                tiles.touch(a.last_box)
+                tiles.touch(b.last_box)
             scans += 1
             rays = rays + item.rays
             traj.append((t, *item.base))
@@ -237,7 +308,9 @@ def replay_bag(
         elif a is not None and b is not None and isinstance(item.value, RosGrid):
             other = compare.ros_classes(item.value)
             t = (item.log_time_ns - t0) / 1e9
-            instants.append(measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy))
+            instants.append(
+                measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy, tiles)
+            )
             if observer is not None:
                 observer.instant(instants[-1], a, b, other)
             last_ns = max(last_ns, item.log_time_ns)
@@ -245,7 +318,7 @@ def replay_bag(
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
     if not instants or instants[-1].scans != scans:
         t = (last_ns - t0) / 1e9
-        instants.append(measure(t, last_ns, scans, a, b, None, truth, start_xy))
+        instants.append(measure(t, last_ns, scans, a, b, None, truth, start_xy, tiles))
         if observer is not None:
             observer.instant(instants[-1], a, b, None)
     return ForeignReplay(
