@@ -3,7 +3,7 @@
 The campaign: ``--logs`` recordings of the house (seeds 0, 1, ...; ``--duration`` sim seconds
 each, recorded once into ``bench/results/campaign_logs/``) × a 3-point grid
 (``mapping.p_free=0.3,0.35,0.4``). Baseline: the same runs one after the other in this process
-(:func:`youbot_logs.campaign.replay_task` in a loop, no Ray), after one warm-up run so that
+(:func:`youbot_logs.replay.campaign.replay_task` in a loop, no Ray), after one warm-up run so that
 neither side pays numba's cache loading in this process. Reported: Ray's own overhead (1 worker
 vs sequential, start-up of the runtime and its workers included), and the speed-up of 2 workers
 over 1.
@@ -32,7 +32,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from youbot_logs import campaign as cmp  # noqa: E402
+from youbot_logs.replay import campaign as cmp  # noqa: E402
 
 GRID = ("mapping.p_free", ("0.3", "0.35", "0.4"))
 

@@ -62,8 +62,8 @@ def run_one(scene_spec: str, stack: str, duration: float, out_dir: str, replay: 
     """One session in this (worker) process; its figures as a JSON-able dict."""
     import numpy as np
 
-    from recorder.session import Progress, Session
     from youbot_logs import metrics
+    from youbot_logs.recorder.session import Progress, Session
     from youbot_logs.sim.groundtruth import ground_truth, reachable_free
     from youbot_logs.sim.scenes import load_scene
 
@@ -121,7 +121,7 @@ def run_one(scene_spec: str, stack: str, duration: float, out_dir: str, replay: 
         row[f"t{round(th * 100)}"] = hit[0] if hit else None
     if replay and stack != "seed":
         try:
-            from replay.run import replay_file
+            from youbot_logs.replay.run import replay_file
 
             rep = replay_file(path).summary
             row["replay_cells_changed_max"] = rep["cells_changed_max"]

@@ -5,7 +5,7 @@ writes ``--files`` mutated copies (every kind of :mod:`youbot_logs.log.mutations
 ``--long-share`` of them from the long session) and runs ``info``, ``recover``, ``replay``,
 ``export`` and ``view --rrd`` on each, in ``--jobs`` worker processes whose address space is
 capped (``--memory-gib``) and where each command has ``--timeout`` s before the worker is killed
-(a hang). Every run is judged by :func:`youbot_logs.log.mutations.judge` (tracebacks, exit codes,
+(a hang). Every run is judged by :func:`youbot_logs.cli.mutants.judge` (tracebacks, exit codes,
 one-line errors, damage said, recover's losses). The baseline is the intact recording: every
 command must exit 0 on it without a damage note.
 
@@ -40,6 +40,7 @@ from rich.console import Console
 from rich.table import Table
 
 from youbot_logs.cli import main as cli_main
+from youbot_logs.cli import mutants as cm
 from youbot_logs.log import mutations as mu
 
 RESULTS = Path(__file__).resolve().parent / "results" / "mutations.json"
@@ -77,13 +78,13 @@ def worker(timeout: int, memory_gib: float, recycle: int) -> None:
             "lost_messages": m.lost_messages,
             "messages": fm.messages,
         }
-        for command in mu.COMMANDS:  # each result as it comes: a hang loses only the rest
+        for command in cm.COMMANDS:  # each result as it comes: a hang loses only the rest
             out.write(json.dumps({"event": "start", "command": command}) + "\n")
             out.flush()
             signal.alarm(timeout)
-            o = mu.run(command, path, work)
+            o = cm.run(command, path, work)
             signal.alarm(0)
-            problems = mu.judge(m, fm, path, o, work)
+            problems = cm.judge(m, fm, path, o, work)
             kept = None
             if command == "recover" and o.rc in (0, 3):
                 kept = json.loads(o.out)["messages_kept"]
@@ -200,10 +201,10 @@ def campaign(args: argparse.Namespace, tmp: Path) -> tuple[Tally, dict[str, Any]
     for name, path in logs.items():  # the intact recordings: exit 0, no damage note
         fm = mu.file_map(path)
         intact = mu.Mutation("intact", 0, "the recording itself", ())
-        for command in mu.COMMANDS:
-            o = mu.run(command, path, tmp)
+        for command in cm.COMMANDS:
+            o = cm.run(command, path, tmp)
             baseline[f"{name} {command}"] = {"rc": o.rc, "seconds": o.seconds}
-            problems = mu.judge(intact, fm, path, o, tmp)
+            problems = cm.judge(intact, fm, path, o, tmp)
             noted = "damaged (" in o.err or '"damaged": true' in o.out
             if o.rc != 0 or problems or noted:
                 raise SystemExit(f"the intact {name} recording fails {command}: {o.err[-300:]}")
@@ -270,7 +271,7 @@ def campaign(args: argparse.Namespace, tmp: Path) -> tuple[Tally, dict[str, Any]
 
     for w in workers:
         feed(w)
-    watchdog = args.timeout * len(mu.COMMANDS) + 120
+    watchdog = args.timeout * len(cm.COMMANDS) + 120
     while any(w.task is not None or w.retiring for w in workers):
         for key, _ in sel.select(timeout=1.0):
             w = key.data
@@ -304,7 +305,7 @@ def campaign(args: argparse.Namespace, tmp: Path) -> tuple[Tally, dict[str, Any]
 
 def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> dict[str, Any]:
     table = Table(
-        title=f"mutation campaign: {args.files} files x {len(mu.COMMANDS)} commands",
+        title=f"mutation campaign: {args.files} files x {len(cm.COMMANDS)} commands",
         box=box.SIMPLE_HEAD,
         caption="exit codes 0 / 1 / 3; traceback, hang (over the time limit), crash (the worker "
         "died otherwise), wrong (any broken rule), silent (a damaged chunk not reported)",
@@ -319,7 +320,7 @@ def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> 
             min_width=widths.get(col, len(col)),
         )
     rows = {}
-    for c in mu.COMMANDS:
+    for c in cm.COMMANDS:
         rc = tally.rc.get(c, Counter())
         secs = tally.seconds.get(c, [0.0])
         rows[c] = {

@@ -25,9 +25,9 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from recorder.session import Session
 from youbot_logs.config import Config
 from youbot_logs.presets import preset_config
+from youbot_logs.recorder.session import Session
 from youbot_logs.sim import Scene, World, load_scene, pybullet_version
 
 TARGET_RTF = 20.0

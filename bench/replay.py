@@ -32,7 +32,7 @@ _CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
 from youbot_logs.log.reader import LogReader
-from replay.run import open_inputs, replay_log, REPLAY_TOPICS
+from youbot_logs.replay.run import open_inputs, replay_log, REPLAY_TOPICS
 mode, log, rrd = sys.argv[1], Path(sys.argv[2]), sys.argv[3]
 with LogReader(log) as reader:
     inputs = open_inputs(reader, log, None, ["mapping.update=per_cell"] if mode == "cell" else [])
@@ -44,14 +44,14 @@ with LogReader(log) as reader:
     else:
         sink = None
         if mode == "rrd":
-            from replay import rerun_out as ro
-            from replay.rerun_replay import RerunReplaySink
+            from youbot_logs.replay import rerun_out as ro
+            from youbot_logs.replay.rerun_replay import RerunReplaySink
             out = ro.RerunSink.to_file(rrd, ro.replay_blueprint())
             sink = RerunReplaySink(out)
         res = replay_log(reader, inputs, sink=sink)
         if sink is not None:
             out.close()
-        same = res.summary["cells_changed_max"] == 0 and res.summary["plans_changed"] == 0
+        same = res.summary.cells_changed_max == 0 and res.summary.plans_changed == 0
         assert same == (mode != "cell"), res.summary
         scans = res.scans
     wall = time.perf_counter() - t0

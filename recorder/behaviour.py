@@ -259,20 +259,3 @@ class SeedBehaviour:
         v = min(v, self.follower.speed_limit(pose))
         fwd, lat, yaw_rate = omni_command(pose, self.follower.current, v, omega)
         return (float(fwd), float(lat), float(yaw_rate))
-
-
-def warm_up(cfg: Config) -> None:
-    """Run the behaviour's first decisions on :func:`youbot_logs.stack.warm_up_grid`: target
-    choice (``cfg.explore.strategy``), a plan, the controller, the safety layer and the blocked
-    check, so numba compiles (or loads) every kernel a session uses before it starts."""
-    grid = stack.warm_up(cfg)  # the map, and a plan with cfg.planner.kind
-    behaviour: Any
-    if cfg.explore.strategy == "frontier":
-        from recorder.frontier import FrontierBehaviour
-
-        behaviour = FrontierBehaviour(cfg, seed=0)
-    else:
-        behaviour = SeedBehaviour(cfg, seed=0)
-    obstacles = np.array([[3.5, 0.0], [0.0, 3.5], [-3.5, 0.0]])
-    for _ in range(2):
-        behaviour.step(grid, (0.0, 0.0, 0.0), True, obstacles)

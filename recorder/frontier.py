@@ -1,7 +1,8 @@
 """The better stack's explore behaviour (``explore.strategy = "frontier"``).
 
-A small state machine over the map, like :class:`~recorder.behaviour.SeedBehaviour` (same step
-interface, same events for what both do), with what the seed lacks:
+A small state machine over the map, like
+:class:`~youbot_logs.recorder.behaviour.SeedBehaviour` (same step interface, same events for
+what both do), with what the seed lacks:
 
 * **Targets** from frontiers (:func:`~youbot_logs.explore.analyze_frontiers`): scored by the
   information gain at the goal (``explore.frontier_info_weight``), the frontier's length, a
@@ -38,19 +39,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from recorder.behaviour import PlanOutcome, StepOutput, frontier_params
 from youbot_logs import pmath, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
 from youbot_logs.control.guard import blocked_cells, guard_command, mark_swept
 from youbot_logs.control.holonomic import PathTracker
+from youbot_logs.control.kinematics import Twist, limit_twist
 from youbot_logs.control.safety import safe_command
 from youbot_logs.explore import FrontierAnalysis, analyze_frontiers
 from youbot_logs.frames import GridSpec, wrap_angle
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.planning import PlanResult
-from youbot_logs.sim.kinematics import Twist, limit_twist
+from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, frontier_params
 
 Pose = tuple[float, float, float]
 Command = tuple[float, float, float]

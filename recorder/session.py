@@ -21,8 +21,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 import youbot_logs
-from recorder.behaviour import PlanOutcome, SeedBehaviour
-from recorder.frontier import FrontierBehaviour
 from youbot_logs import metrics, pmath, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
@@ -31,6 +29,8 @@ from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
+from youbot_logs.recorder.frontier import FrontierBehaviour
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 

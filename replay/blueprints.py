@@ -3,8 +3,9 @@
 A blueprint here is built twice: once when a recording starts (the layout, so a viewer that
 watches it live has its views at once) and once when it closes, from what the recording turned
 out to hold (:class:`Seen`): map views framed to the explored area with a margin, plot axes with
-room for their legends. :class:`Framed` carries the builder; :class:`replay.rerun_out.RerunSink`
-calls it with what it logged and sends the result last, so it is the active blueprint.
+room for their legends. :class:`Framed` carries the builder;
+:class:`youbot_logs.replay.rerun_out.RerunSink` calls it with what it logged and sends the result
+last, so it is the active blueprint.
 
 What every default blueprint does:
 
@@ -14,7 +15,8 @@ What every default blueprint does:
 - **time**: the cursor at the end of the session, nothing playing (``play_state = following``:
   the cursor goes to the last instant as the data arrives and stays there once it is loaded);
 - **plots** show the whole session on their time axes (not Rerun's ±30 s window around the
-  cursor for data over 60 s), one idea each, coloured from :mod:`replay.palette`, a legend
+  cursor for data over 60 s), one idea each, coloured from
+  :mod:`youbot_logs.replay.palette`, a legend
   only where a plot has two or more series and in a corner the axis range leaves empty;
 - the **diff key**: a small view of the diff classes' colours with their names.
 """
@@ -30,8 +32,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.encodings import TimeRange, TimeRangeBoundary
 
-from replay import palette
-from replay.entities import (
+from youbot_logs import metrics
+from youbot_logs.replay import palette
+from youbot_logs.replay.entities import (
     DIFF,
     DIFF_KEY,
     EVENTS,
@@ -46,7 +49,6 @@ from replay.entities import (
     SCAN,
     TIMELINE,
 )
-from youbot_logs import metrics
 
 Box = tuple[float, float, float, float]
 """World-frame ``(x_min, y_min, x_max, y_max)`` in metres."""
@@ -113,8 +115,8 @@ def framed(box: Box) -> Box:
 def visual_bounds(box: Box | None) -> rrb.VisualBounds2D | None:
     """Bounds of a 2-D view with origin ``/`` that show the world ``box`` plus the margin.
 
-    The views draw +y downwards and ``world`` is flipped (y → −y, see :mod:`replay.rerun_out`),
-    so world y ∈ [a, b] is view y ∈ [−b, −a].
+    The views draw +y downwards and ``world`` is flipped (y → −y, see
+    :mod:`youbot_logs.replay.rerun_out`), so world y ∈ [a, b] is view y ∈ [−b, −a].
     """
     if box is None:
         return None

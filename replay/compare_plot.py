@@ -13,18 +13,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from replay import palette
 from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.errors import OutputError
+from youbot_logs.replay import palette
 
 PLOT_SUFFIXES = (".png", ".svg")
 
 LOG_COLOURS: tuple[str, ...] = tuple(palette.hex_rgb(c) for c in palette.LOG_COLOURS)
-"""One colour per log (:data:`replay.palette.LOG_COLOURS`: Okabe–Ito), as ``#rrggbb``."""
+"""One colour per log (:data:`~youbot_logs.replay.palette.LOG_COLOURS`: Okabe–Ito), as
+``#rrggbb``."""
 
 
 def log_colour(k: int) -> str:
-    """The colour of the ``k``-th log in every compare output (see :mod:`replay.palette`)."""
+    """The colour of the ``k``-th log in every compare output (see
+    :mod:`youbot_logs.replay.palette`)."""
     return palette.hex_rgb(palette.log_colour(k))
 
 

@@ -22,6 +22,7 @@ from youbot_logs import metrics, stack
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.replay.summary import ReplaySummary
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -74,11 +75,11 @@ class ReplayResult:
     plan_rows: list[dict[str, Any]]
     scans: int
     changes: list[tuple[str, Any, Any]]
+    summary: ReplaySummary
     unresolved: int = 0
     """Map states or plans whose scans never arrived (a truncated log)."""
     sim_time_s: float = 0.0
     """Log time of the last pose replayed (how far a truncated log could be read)."""
-    summary: dict[str, Any] = field(default_factory=dict)
     _frames: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -101,12 +102,7 @@ class ReplayResult:
     @property
     def differs(self) -> bool:
         """Whether any compared map or plan differs from the log."""
-        return summary_differs(self.summary)
-
-
-def summary_differs(summary: dict[str, Any]) -> bool:
-    """Whether a replay summary (``replay --json``) shows any map or plan differing."""
-    return bool(summary.get("cells_changed_max", 0)) or bool(summary.get("plans_changed", 0))
+        return self.summary.differs
 
 
 def resample_to(values: NDArray[Any], src: GridSpec, dst: GridSpec, fill: Any) -> NDArray[Any]:
@@ -305,17 +301,21 @@ class ReplayEngine:
 
     def finish(self) -> ReplayResult:
         """The tables and the summary (pending items whose scans never came are counted)."""
+        changes = self.logged_cfg.diff(self.cfg)
+        unresolved = len(self._pending) + self._pending_lost
         res = ReplayResult(
             map_rows=self._map_rows,
             plan_rows=self._plan_rows,
             scans=self.scans,
-            changes=self.logged_cfg.diff(self.cfg),
-            unresolved=len(self._pending) + self._pending_lost,
+            changes=changes,
+            summary=summarize(
+                self._map_rows, self._plan_rows, self.scans, self._last_t, unresolved, changes
+            ),
+            unresolved=unresolved,
             sim_time_s=self._last_t,
         )
         if self.sink is not None and self._map_rows:
             self.sink.metrics(res.maps)
-        res.summary = summarize(res)
         return res
 
 
@@ -325,29 +325,35 @@ def _last(rows: list[dict[str, Any]], col: str) -> float:
     return float(rows[-1][col])
 
 
-def summarize(res: ReplayResult) -> dict[str, Any]:
+def summarize(
+    m: list[dict[str, Any]],
+    p: list[dict[str, Any]],
+    scans: int,
+    sim_time_s: float,
+    unresolved: int,
+    changes: list[tuple[str, Any, Any]],
+) -> ReplaySummary:
     """The replay's headline numbers (the keys of ``replay --json``), from the rows."""
-    m, p = res.map_rows, res.plan_rows
     changed = [int(r["cells_changed"]) for r in m]
-    return {
-        "scans": res.scans,
-        "sim_time_s": res.sim_time_s,
-        "maps_compared": len(m),
-        "cells_changed_max": max(changed, default=0),
-        "cells_changed_final": changed[-1] if changed else 0,
-        "occupied_iou_final": _last(m, "occupied_iou"),
-        "max_abs_dp_max": max((float(r["max_abs_dp"]) for r in m), default=0.0),
-        "plans_compared": len(p),
-        "plans_changed": sum(1 for r in p if not r["identical"]),
-        "plan_success_flips": sum(1 for r in p if r["success_flip"]),
-        "plans_ok_logged": sum(1 for r in p if r["ok_logged"]),
-        "plans_ok_replayed": sum(1 for r in p if r["ok_replayed"]),
-        "coverage_logged": _last(m, "coverage_logged"),
-        "coverage_replayed": _last(m, "coverage_replayed"),
-        "accuracy_logged": _last(m, "accuracy_logged"),
-        "accuracy_replayed": _last(m, "accuracy_replayed"),
-        "false_free_logged": _last(m, "false_free_logged"),
-        "false_free_replayed": _last(m, "false_free_replayed"),
-        "unresolved": res.unresolved,
-        "changes": {k: [a, b] for k, a, b in res.changes},
-    }
+    return ReplaySummary(
+        scans=scans,
+        sim_time_s=sim_time_s,
+        maps_compared=len(m),
+        cells_changed_max=max(changed, default=0),
+        cells_changed_final=changed[-1] if changed else 0,
+        occupied_iou_final=_last(m, "occupied_iou"),
+        max_abs_dp_max=max((float(r["max_abs_dp"]) for r in m), default=0.0),
+        plans_compared=len(p),
+        plans_changed=sum(1 for r in p if not r["identical"]),
+        plan_success_flips=sum(1 for r in p if r["success_flip"]),
+        plans_ok_logged=sum(1 for r in p if r["ok_logged"]),
+        plans_ok_replayed=sum(1 for r in p if r["ok_replayed"]),
+        coverage_logged=_last(m, "coverage_logged"),
+        coverage_replayed=_last(m, "coverage_replayed"),
+        accuracy_logged=_last(m, "accuracy_logged"),
+        accuracy_replayed=_last(m, "accuracy_replayed"),
+        false_free_logged=_last(m, "false_free_logged"),
+        false_free_replayed=_last(m, "false_free_replayed"),
+        unresolved=unresolved,
+        changes=tuple(changes),
+    )

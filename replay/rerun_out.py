@@ -68,8 +68,10 @@ import numpy as np
 import rerun as rr
 from numpy.typing import ArrayLike, NDArray
 
-from replay import palette
-from replay.blueprints import (
+from youbot_logs import metrics, pmath
+from youbot_logs.errors import RerunOutputError, ViewerUnavailable
+from youbot_logs.replay import palette
+from youbot_logs.replay.blueprints import (
     COUNT_SERIES,
     KEY_LABEL_OFFSET,
     BlueprintSpec,
@@ -79,7 +81,7 @@ from replay.blueprints import (
     replay_blueprint,
     view_blueprint,
 )
-from replay.entities import (
+from youbot_logs.replay.entities import (
     APPLICATION_ID,
     DIFF,
     DIFF_KEY,
@@ -97,10 +99,8 @@ from replay.entities import (
     TIMELINE,
     WORLD,
 )
-from replay.events import event_line, parse_details
-from replay.palette import Rgba
-from youbot_logs import metrics, pmath
-from youbot_logs.errors import RerunOutputError, ViewerUnavailable
+from youbot_logs.replay.events import event_line, parse_details
+from youbot_logs.replay.palette import Rgba
 
 __all__ = [
     "APPLICATION_ID",
@@ -439,7 +439,7 @@ class RerunSink:
     """One Rerun recording with its own stream; build it with :meth:`to_file`, :meth:`spawn` or
     :meth:`serve`.
 
-    A :class:`~replay.blueprints.Framed` blueprint is sent framed to what was logged
+    A :class:`~youbot_logs.replay.blueprints.Framed` blueprint is sent framed to what was logged
     (:attr:`seen`) when the recording closes; a live viewer also gets the bare layout when it
     starts (the framed one, sent last, is the active one).
     """
@@ -519,7 +519,7 @@ class RerunSink:
         rec = cls._new_stream()
         try:
             rec.connect_grpc(viewer.grpc_url)
-        except Exception as exc:  # the bindings raise plain RuntimeError
+        except (RuntimeError, OSError) as exc:  # what the bindings raise
             raise ViewerUnavailable(f"cannot reach the Rerun web viewer: {exc}") from exc
         cls._send_blueprint(rec, blueprint)
         if name is not None:
@@ -541,7 +541,7 @@ class RerunSink:
         rec = cls._new_stream()
         try:
             rr.spawn(port=port, connect=True, executable_path=exe, recording=rec)
-        except Exception as exc:  # the bindings raise plain RuntimeError/OSError
+        except (RuntimeError, OSError) as exc:  # what the bindings raise
             raise ViewerUnavailable(f"cannot start the Rerun viewer: {exc}") from exc
         cls._send_blueprint(rec, blueprint)
         if name is not None:
@@ -843,8 +843,8 @@ class RerunSink:
         self, t: float, kind: str, text: str, *, level: str | None = None, entity: str = EVENTS
     ) -> None:
         """An event at ``entity`` (``events``) as one readable line, ``kind: summary``
-        (:func:`replay.events.event_line`); when ``text`` is a JSON object (the logged details)
-        it is kept beside the line as the ``details`` component. The level defaults to
+        (:func:`youbot_logs.replay.events.event_line`); when ``text`` is a JSON object (the logged
+        details) it is kept beside the line as the ``details`` component. The level defaults to
         :func:`event_level` of ``kind``."""
         self._at(t)
         line = rr.TextLog(event_line(kind, text), level=level or event_level(kind))

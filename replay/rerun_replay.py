@@ -1,28 +1,25 @@
-"""The replay engine's output to Rerun: a :class:`~replay.engine.Sink` over a
-:class:`~replay.rerun_out.RerunSink`, and how a replay opens one (an ``.rrd``, a served web
-viewer, or a native viewer). Library code: ``replay_file(..., sink=RerunReplaySink(...))``
-needs no CLI module, and the CLI imports this (and rerun) only when a view is asked for."""
+"""The replay engine's output to Rerun: a :class:`~youbot_logs.replay.engine.Sink` over a
+:class:`~youbot_logs.replay.rerun_out.RerunSink`. Where it goes (an ``.rrd``, a served web
+viewer, a native viewer) is the CLI's choice; library code passes
+``replay_file(..., sink=RerunReplaySink(...))`` and needs no CLI module."""
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from rich.console import Console
 
-from replay import rerun_out as ro
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.terminal import warn
+from youbot_logs.replay import rerun_out as ro
 
 if TYPE_CHECKING:
     import pandas as pd
 
 
 class RerunReplaySink:
-    """The engine's :class:`~replay.engine.Sink` over a :class:`~replay.rerun_out.RerunSink`."""
+    """The engine's :class:`~youbot_logs.replay.engine.Sink` over a
+    :class:`~youbot_logs.replay.rerun_out.RerunSink`."""
 
     def __init__(self, out: ro.RerunSink) -> None:
         self.out = out
@@ -64,26 +61,4 @@ class RerunReplaySink:
         self.out.log_scalars(ro.METRICS, table["t"].to_numpy(dtype=np.float64), cols)
 
 
-def open_sink(
-    args: argparse.Namespace, console: Console, rrd: Path | None, viewer: ro.WebViewer | None
-) -> ro.RerunSink | None:
-    if rrd is not None:
-        return ro.RerunSink.to_file(
-            rrd, ro.replay_blueprint(), name=Path(args.log).stem, serve=viewer
-        )
-    if viewer is not None:
-        return ro.RerunSink.serve(ro.replay_blueprint(), viewer, name=Path(args.log).stem)
-    if args.json:
-        return None
-    try:
-        return ro.RerunSink.spawn(ro.replay_blueprint(), name=Path(args.log).stem)
-    except ro.ViewerUnavailable as exc:
-        warn(
-            console,
-            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with `rerun OUT.rrd` "
-            "where there is a display",
-        )
-        return None
-
-
-__all__ = ["RerunReplaySink", "open_sink"]
+__all__ = ["RerunReplaySink"]

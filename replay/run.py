@@ -1,23 +1,28 @@
-"""Drive a :class:`~replay.engine.ReplayEngine` from a log file (streaming)."""
+"""Drive a :class:`~youbot_logs.replay.engine.ReplayEngine` from a log file (streaming)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from replay.engine import ReplayEngine, ReplayResult, Sink
 from youbot_logs import config as configmod
 from youbot_logs import stack
-from youbot_logs.errors import InputError, LogError
+from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.replay.engine import ReplayEngine, ReplayResult, Sink
+from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
 from youbot_logs.sim.scenes import Scene
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 REQUIRED_TOPICS = ("/scan", "/pose", "/map/state")
 REPLAY_TOPICS = ("/pose", "/scan", "/map/state", "/events")
@@ -112,6 +117,22 @@ def replay_log(
     return engine.finish()
 
 
+def log_summary(
+    result: ReplayResult, inputs: ReplayInputs, path: Path, reader: LogReader
+) -> ReplaySummary:
+    """``result``'s summary with the file's facts: its path, its scans, whether (and where) it
+    is damaged, and which changed keys a replay does not re-run."""
+    return result.summary.replace(
+        log=str(path),
+        scans_in_log=inputs.scans_in_log,
+        damaged=reader.damaged,
+        damage=reader.problem if reader.damaged else None,
+        changes_without_effect=tuple(
+            sorted(k for k, _, _ in result.summary.changes if not replayed_key(k))
+        ),
+    )
+
+
 def replay_file(
     path: str | Path,
     overrides: list[str] | tuple[str, ...] = (),
@@ -119,9 +140,24 @@ def replay_file(
     sink: Sink | None = None,
 ) -> ReplayResult:
     """Replay the log at ``path`` from Python: its configuration, then ``config_file``, then the
-    ``key=value`` ``overrides``; returns the per-instant and per-plan tables and the summary
-    (``result.summary`` has the keys of ``replay --json``)."""
+    ``key=value`` ``overrides``; returns the per-instant and per-plan tables and the
+    :class:`~youbot_logs.replay.summary.ReplaySummary` (``result.summary.as_dict()`` is the
+    ``replay --json`` object)."""
     p = Path(path)
     with LogReader(p) as reader:
         inputs = open_inputs(reader, p, config_file, list(overrides))
-        return replay_log(reader, inputs, sink=sink)
+        result = replay_log(reader, inputs, sink=sink)
+        return replace(result, summary=log_summary(result, inputs, p, reader))
+
+
+Outcome = tuple["ReplaySummary | ReplayFailure", "pd.DataFrame | None", "pd.DataFrame | None"]
+"""One log of a batch: its summary and tables, or its failure and no tables."""
+
+
+def replay_one(path: str, config_file: str | None, overrides: list[str]) -> Outcome:
+    """Replay one log of a batch; a known failure becomes a :class:`ReplayFailure`."""
+    try:
+        result = replay_file(path, overrides, config_file)
+    except YoubotLogsError as exc:
+        return ReplayFailure(path, str(exc)), None, None
+    return result.summary, result.maps, result.plans

@@ -3,24 +3,29 @@ events, and coverage / command series)."""
 
 from __future__ import annotations
 
-import numpy as np
-from rich.progress import Progress
+from collections.abc import Callable
 
-from replay import rerun_out as ro
+import numpy as np
+
 from youbot_logs import stack
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
+from youbot_logs.replay import rerun_out as ro
 
 VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
 
 
-def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None = None) -> int:
-    """Stream every viewable message of ``reader`` into ``out``; returns the messages used."""
+def log_to_rerun(
+    reader: LogReader,
+    out: ro.RerunSink,
+    progress: Callable[[int, int], None] | None = None,
+) -> int:
+    """Stream every viewable message of ``reader`` into ``out``; returns the messages used.
+    ``progress(done, total)`` is called every 500 messages and at the end."""
     reader.require_topics(("/pose", "/scan"))
     counts = {name: t.count for name, t in reader.summary.topics.items()}
     total = sum(counts.get(t, 0) for t in VIEW_TOPICS)
-    task = progress.add_task("view", total=total) if progress is not None else None
     pose: tuple[float, float, float] | None = None
     cmd_t: list[float] = []
     cmd_cols: dict[str, list[float]] = {"cmd_forward": [], "cmd_lateral": [], "cmd_yaw_rate": []}
@@ -28,8 +33,8 @@ def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None
     for topic, t_ns, rec in reader.iter_messages(VIEW_TOPICS):
         t = t_ns * 1e-9
         n += 1
-        if progress is not None and task is not None and n % 500 == 0:
-            progress.update(task, completed=n)
+        if progress is not None and n % 500 == 0:
+            progress(n, total)
         if isinstance(rec, msg.PoseStamped) and topic == "/pose":
             pose = rec.pose.xy_yaw()
             out.log_pose(ro.ROBOT, t, *pose)
@@ -71,6 +76,6 @@ def log_to_rerun(reader: LogReader, out: ro.RerunSink, progress: Progress | None
         out.log_scalars(
             ro.METRICS, np.asarray(cmd_t), {k: np.asarray(v) for k, v in cmd_cols.items()}
         )
-    if progress is not None and task is not None:
-        progress.update(task, completed=total)
+    if progress is not None:
+        progress(total, total)
     return n

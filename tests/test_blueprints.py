@@ -13,13 +13,13 @@ import pytest
 import rerun as rr
 import rerun.blueprint as rrb
 
-from replay import blueprints as bp
-from replay import palette
-from replay import rerun_out as ro
 from youbot_logs import metrics
 from youbot_logs.cli import main
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
+from youbot_logs.replay import blueprints as bp
+from youbot_logs.replay import palette
+from youbot_logs.replay import rerun_out as ro
 
 Views = dict[str, dict[str, Any]]
 
@@ -155,7 +155,7 @@ def test_series_colours_distinct_and_from_the_palette(replay_rrd: Path) -> None:
 
 
 def test_legends_only_where_needed_and_with_room(replay_rrd: Path, house_log: Path) -> None:
-    from replay import replay_file
+    from youbot_logs.replay import replay_file
 
     maps = replay_file(house_log, ["mapping.p_free=0.4"]).maps
     _, views = _views(replay_rrd)
@@ -215,7 +215,7 @@ def test_events_are_readable_text_with_json_kept(replay_rrd: Path, house_log: Pa
 
 
 def test_event_lines() -> None:
-    from replay.events import event_line
+    from youbot_logs.replay.events import event_line
 
     failed = '{"counter":3,"attempts":11,"goal":[-2.43,1.31],"reason":"no path","nodes":110}'
     assert (

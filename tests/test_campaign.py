@@ -16,9 +16,9 @@ import pytest
 from conftest import message_digest, record, run_json
 from PIL import Image
 
-from replay.compare_plot import log_colour
-from youbot_logs import campaign as cmp
 from youbot_logs.cli import main
+from youbot_logs.replay import campaign as cmp
+from youbot_logs.replay.compare_plot import log_colour
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 6.0

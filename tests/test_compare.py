@@ -15,8 +15,6 @@ import pytest
 from conftest import record, run_json
 from PIL import Image
 
-from replay import rerun_out as ro
-from replay.compare_plot import log_colour
 from youbot_logs.cli import main
 from youbot_logs.compare import (
     CURVE_COLUMNS,
@@ -27,6 +25,8 @@ from youbot_logs.compare import (
     short_names,
 )
 from youbot_logs.log import tables
+from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.compare_plot import log_colour
 
 DURATION = 40.0
 

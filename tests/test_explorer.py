@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from conftest import record
 
-from recorder.frontier import FrontierBehaviour
 from youbot_logs import stack
 from youbot_logs.cli import main
 from youbot_logs.config import Config
@@ -18,6 +17,7 @@ from youbot_logs.log.reader import LogReader
 from youbot_logs.log.tables import events
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.presets import PRESETS, preset_config
+from youbot_logs.recorder.frontier import FrontierBehaviour
 from youbot_logs.sim.scenes import Scene
 
 DOOR = 1.0

@@ -12,10 +12,10 @@ from youbot_logs.control.guard import (
     mark_swept,
     stopping_sweep,
 )
+from youbot_logs.control.kinematics import limit_twist
 from youbot_logs.control.safety import safe_command
 from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.sim import World
-from youbot_logs.sim.kinematics import limit_twist
 from youbot_logs.sim.scenes import Scene
 
 ROBOT = RobotConfig()

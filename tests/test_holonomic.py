@@ -10,8 +10,8 @@ import pytest
 
 from youbot_logs.config import ControlConfig, RobotConfig
 from youbot_logs.control.holonomic import PathTracker
+from youbot_logs.control.kinematics import integrate, limit_twist
 from youbot_logs.frames import GridSpec, wrap_angle
-from youbot_logs.sim.kinematics import integrate, limit_twist
 
 CFG = ControlConfig(mode="holonomic", speed=0.8, lookahead=0.35)
 ROBOT = RobotConfig()

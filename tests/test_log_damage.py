@@ -22,6 +22,7 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 from rich.console import Console
 
+from youbot_logs.cli.recover import render_report
 from youbot_logs.errors import LogError
 from youbot_logs.log import LogReader, cdr, recover, schemas
 from youbot_logs.log.messages import PoseStamped
@@ -231,7 +232,7 @@ def test_recover_intact_file_is_lossless(intact: Path, tmp_path: Path) -> None:
     json.dumps(d)
     assert d["messages_kept"] == rep.messages_kept and d["lost_bytes"] == 0
     console = Console(record=True, width=140)
-    rep.render(console)
+    render_report(rep, console)
     assert "/scan" in console.export_text()
     with LogReader(out) as reader:
         assert reader.summary.message_count == rep.messages_kept

@@ -12,8 +12,9 @@ import pytest
 from rich.console import Console
 from rich.table import Table
 
+from youbot_logs.cli.info import render_info
 from youbot_logs.errors import InputError
-from youbot_logs.log import LogReader, LogWriter, info, render_info
+from youbot_logs.log import LogReader, LogWriter, info
 from youbot_logs.log import tables as T
 from youbot_logs.log.messages import Log, MapState
 from youbot_logs.log.sample import sample_messages, write_sample

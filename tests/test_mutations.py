@@ -2,12 +2,12 @@
 damage of :mod:`youbot_logs.log.mutations`, every command that reads a log.
 
 Each mutant goes through ``info`` and ``recover``, and in turn through ``replay``, ``export`` or
-``view`` (so each of those sees 100 mutants of every kind). :func:`mutations.judge` holds the
-rules: no traceback, no hang (30 s each), a documented exit code, an error that is one line naming
-the file, a damaged chunk always said so (or the file refused), and ``recover`` keeping exactly
-every chunk but the one a flipped bit hit, never a duplicate, exit 3 whenever it kept less.
-``bench/mutations.py`` runs the longer campaign (1,000 files, a 300 s recording too, memory capped).
-"""
+``view`` (so each of those sees 100 mutants of every kind).
+:func:`youbot_logs.cli.mutants.judge` holds the rules: no traceback, no hang (30 s each), a
+documented exit code, an error that is one line naming the file, a damaged chunk always said so
+(or the file refused), and ``recover`` keeping exactly every chunk but the one a flipped bit
+hit, never a duplicate, exit 3 whenever it kept less. ``bench/mutations.py`` runs the longer
+campaign (1,000 files, a 300 s recording too, memory capped)."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ import pytest
 import rerun as rr
 from conftest import record
 
+from youbot_logs.cli import mutants as cm
 from youbot_logs.log import mutations as mu
 
 MUTANTS = 300
@@ -59,7 +60,7 @@ def test_the_suite_covers_every_kind_and_command() -> None:
     mutants = _mutants()
     assert len(mutants) == MUTANTS
     assert {k for k, _ in mutants} == set(mu.KINDS)
-    third = {mu.COMMANDS[2 + i % 3] for i in range(len(mutants))}
+    third = {cm.COMMANDS[2 + i % 3] for i in range(len(mutants))}
     assert third == {"replay", "export", "view"}
 
 
@@ -74,10 +75,10 @@ def test_every_mutant_ends_in_one_line_or_a_salvage(
     for i, (kind, seed) in enumerate(_mutants()):
         path = tmp_path / f"{kind}-{seed}.mcap"
         m = mu.mutate(src, fm, kind, seed, path)
-        for command in ("info", "recover", mu.COMMANDS[2 + i % 3]):
+        for command in ("info", "recover", cm.COMMANDS[2 + i % 3]):
             signal.alarm(TIME_LIMIT_S)
             try:
-                outcome = mu.run(command, path, tmp_path)
+                outcome = cm.run(command, path, tmp_path)
             except Hang:
                 findings.append(f"{kind} {seed} {command}: no answer in {TIME_LIMIT_S} s")
                 continue
@@ -85,7 +86,7 @@ def test_every_mutant_ends_in_one_line_or_a_salvage(
                 signal.alarm(0)
             findings.extend(
                 f"{kind} {seed} ({m.description}) {command}: {p}"
-                for p in mu.judge(m, fm, path, outcome, tmp_path)
+                for p in cm.judge(m, fm, path, outcome, tmp_path)
             )
             if command == "recover" and m.lost_messages is not None and outcome.rc in (0, 3):
                 kept = json.loads(outcome.out)["messages_kept"]

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("youbot_logs", "recorder", "replay")
+PACKAGES = ("youbot_logs", "recorder", "replay")  # recorder, replay: youbot_logs.recorder, .replay
 
 
 def _sources() -> list[Path]:

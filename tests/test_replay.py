@@ -9,9 +9,9 @@ import pytest
 import rerun as rr
 from conftest import cut_log, run_json
 
-from replay import rerun_out as ro
 from youbot_logs.cli import EXIT_DIFF, main
 from youbot_logs.log.reader import LogReader
+from youbot_logs.replay import rerun_out as ro
 
 KEYS = {
     "scans",
@@ -241,8 +241,9 @@ def test_readme_python_snippet_runs(
     scope: dict[str, object] = {}
     exec(compile(code.group(1), "README.md", "exec"), scope)
     result = scope["result"]
-    assert result.summary["cells_changed_max"] > 0  # type: ignore[attr-defined]
+    assert result.summary.cells_changed_max > 0
     assert len(scope["plans"]) > 0  # type: ignore[arg-type]
+    assert scope["session"].sim_time == 20.0  # type: ignore[attr-defined]
 
 
 def test_many_logs_one_table_errors_do_not_stop_the_others(
@@ -289,7 +290,7 @@ def test_many_logs_refuse_rrd_and_check_the_overrides_once(
 def test_blueprint_series_split_names_real_columns(house_log: Path) -> None:
     """The blueprint's 'Cells changed' view lists metric entities by name: they must be columns
     the replay writes, and every other column must be a [0, 1] quantity."""
-    from replay import replay_file
+    from youbot_logs.replay import replay_file
 
     maps = replay_file(house_log, ["mapping.update=per_cell"]).maps
     counts = set(ro.COUNT_SERIES)

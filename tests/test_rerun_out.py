@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from replay import rerun_out as ro
 from youbot_logs import metrics as m
 from youbot_logs.errors import YoubotLogsError
+from youbot_logs.replay import rerun_out as ro
 
 H, W, RES = 40, 30, 0.05
 ORIGIN = (-1.25, 2.5)

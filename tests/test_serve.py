@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from replay import rerun_out as ro
+from youbot_logs.replay import rerun_out as ro
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 60.0

@@ -14,9 +14,9 @@ import pytest
 from numpy.typing import NDArray
 
 from youbot_logs.config import Config, GpsConfig, RobotConfig, SensorConfig
+from youbot_logs.control.kinematics import integrate, limit_twist, trs_to_twist
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.sim import World
-from youbot_logs.sim.kinematics import integrate, limit_twist, trs_to_twist
 from youbot_logs.sim.scenes import Scene, house_scene, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -65,7 +65,8 @@ def test_diagonal_contact_is_not_a_passage() -> None:
 def test_warm_up_runs_the_real_first_decisions(strategy: str) -> None:
     """The warm-up must reach the kernels a session uses: a map with free and occupied cells,
     a target, a successful plan and a non-zero command."""
-    from recorder.behaviour import SeedBehaviour, warm_up
+    from youbot_logs.recorder.behaviour import SeedBehaviour
+    from youbot_logs.recorder.record import warm_up
 
     cfg = Config().with_overrides([f"explore.strategy={strategy}"])
     grid = stack.warm_up_grid(cfg)

@@ -12,8 +12,8 @@ gentler variants (half speed, quarter speed, no turn, turn only, half the transl
 a quarter of the translation backwards: the last ones let a base that cut a corner slide along
 a door jamb, or free one wedged at an angle), and sends the first whose **stopping sweep** is
 clear; braking when none is. The stopping sweep of a command is every pose the simulator itself
-would check (:func:`youbot_logs.sim.kinematics.substeps`) while the base first follows the
-command for one period (through :func:`~youbot_logs.sim.kinematics.limit_twist` from its current
+would check (:func:`youbot_logs.control.kinematics.substeps`) while the base first follows the
+command for one period (through :func:`~youbot_logs.control.kinematics.limit_twist` from its current
 twist, exactly as the simulator limits it) and then brakes as hard as the limits allow until it
 stands still. It is clear when the base rectangle grown by ``margin`` contains no obstacle point
 and overlaps no blocked cell's square (separating axes). The caller passes what is blocked:
@@ -40,14 +40,14 @@ from numpy.typing import NDArray
 from youbot_logs import _pmath_nb as pmath_nb
 from youbot_logs import pmath
 from youbot_logs.config import RobotConfig
-from youbot_logs.frames import GridSpec
-from youbot_logs.sim.kinematics import (
+from youbot_logs.control.kinematics import (
     MAX_STEP_M,
     MAX_STEP_RAD,
     Twist,
     limit_twist,
     substeps,
 )
+from youbot_logs.frames import GridSpec
 
 F64 = NDArray[np.float64]
 Command = tuple[float, float, float]
@@ -102,7 +102,7 @@ TOUCH_MARGIN = 0.01
 
 
 # -- the base's kinematics, compiled (the same operations in the same order as
-# youbot_logs.sim.kinematics, so the same bits: tests/test_guard.py compares them) ------------
+# youbot_logs.control.kinematics, so the same bits: tests/test_guard.py compares them) ------------
 
 
 def _wrap_py(a: float) -> float:
@@ -122,7 +122,7 @@ def _limit_py(
     lim: F64,
     dt: float,
 ) -> tuple[float, float, float]:
-    """:func:`youbot_logs.sim.kinematics.limit_twist`; ``lim`` = (max_speed, max_accel,
+    """:func:`youbot_logs.control.kinematics.limit_twist`; ``lim`` = (max_speed, max_accel,
     max_yaw_rate, max_yaw_accel)."""
     speed = pmath_nb.hypot(vf, vl)
     if speed > lim[0]:
@@ -146,7 +146,7 @@ _limit = numba.njit(cache=True)(_limit_py)
 def _integrate_py(
     x: float, y: float, yaw: float, vf: float, vl: float, w: float, dt: float
 ) -> tuple[float, float, float]:
-    """:func:`youbot_logs.sim.kinematics.integrate`."""
+    """:func:`youbot_logs.control.kinematics.integrate`."""
     th = w * dt
     if abs(th) < 1e-9:
         bx = (vf - vl * th / 2.0) * dt

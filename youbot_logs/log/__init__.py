@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from youbot_logs.log.info import info, render_info
+from youbot_logs.log.info import info
 from youbot_logs.log.reader import LogReader, LogSummary, RawMessage, TopicInfo
 from youbot_logs.log.recover import RecoverReport, recover
 from youbot_logs.log.topics import TOPICS, TopicSpec
@@ -26,5 +26,4 @@ __all__ = [
     "TopicSpec",
     "info",
     "recover",
-    "render_info",
 ]

@@ -31,12 +31,10 @@ must report (a damaged chunk, what ``recover`` must keep). Kinds:
 from __future__ import annotations
 
 import io
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from mcap.opcode import Opcode
@@ -413,7 +411,7 @@ def mutate(src: Path, fm: FileMap, kind: str, seed: int, dst: Path) -> Mutation:
     dst.write_bytes(out)
     hit = [c for c in fm.chunks if any(a < c.end and c.offset < b for a, b in touched)]
     if len(out) == len(data):  # in place: a chunk whose bytes still decode the same is intact
-        hit = [c for c in hit if not _same_contents(data, out, c)]
+        hit = [c for c in hit if not same_contents(data, out, c)]
     lost = None
     if kind in ("bit_flip", "chunk_bit") and len(hit) == 1:
         c = hit[0]
@@ -424,7 +422,7 @@ def mutate(src: Path, fm: FileMap, kind: str, seed: int, dst: Path) -> Mutation:
     return Mutation(kind, seed, text, tuple(touched), tuple(c.offset for c in hit), lost)
 
 
-def _same_contents(before: bytes, after: bytes, c: Record) -> bool:
+def same_contents(before: bytes, after: bytes, c: Record) -> bool:
     """Whether the chunk ``c`` of ``before`` still holds the same records in ``after`` (a
     changed bit in a compressed stream can decode to the very same bytes: nothing to detect)."""
     if after[c.offset : c.offset + 9] != before[c.offset : c.offset + 9]:
@@ -440,140 +438,16 @@ def _same_contents(before: bytes, after: bytes, c: Record) -> bool:
         return False
 
 
-# -- running the commands on a mutant, and judging what they did -----------------------------------
-
-COMMANDS = ("info", "recover", "replay", "export", "view")
-"""Every command that reads a log."""
-EXIT_CODES = {
-    "info": (0, 1),
-    "recover": (0, 1, 3),
-    "replay": (0, 1),
-    "export": (0, 1),
-    "view": (0, 1),
-}
-"""What each command may exit with on a damaged file (3: recover lost something)."""
-
-
-def argv(command: str, path: Path, work: Path) -> list[str]:
-    """The command line of ``command`` on ``path``, its outputs in ``work``."""
-    return {
-        "info": ["info", str(path), "--json"],
-        "recover": ["recover", str(path), "-o", str(work / "recovered.mcap"), "--force", "--json"],
-        "replay": ["replay", str(path), "--json"],
-        "export": ["export", str(path), "-o", str(work / "tables"), "--force"],
-        "view": ["view", str(path), "--rrd", str(work / "view.rrd"), "--force"],
-    }[command]
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """One command on one mutant."""
-
-    command: str
-    rc: int | None
-    """None: an exception escaped the CLI (a traceback)."""
-    seconds: float
-    out: str
-    err: str
-
-    @property
-    def traceback(self) -> bool:
-        return self.rc is None or "Traceback (most recent call last)" in self.err
-
-
-def run(command: str, path: Path, work: Path) -> Outcome:
-    """Run ``command`` on ``path`` in this process (stdout and stderr captured)."""
-    import contextlib
-    import time
-    import traceback
-
-    from youbot_logs.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    t0 = time.perf_counter()
-    rc: int | None
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main(argv(command, path, work))
-        except Exception:  # the harness's point: whatever escapes the CLI is a finding
-            rc = None
-            traceback.print_exc(file=err)
-    return Outcome(command, rc, time.perf_counter() - t0, out.getvalue(), err.getvalue())
-
-
-def judge(mutation: Mutation, fm: FileMap, path: Path, o: Outcome, work: Path) -> list[str]:
-    """What ``o`` did wrong on the mutant ``path`` (empty: nothing). The rules of issue 12: no
-    traceback; a documented exit code; an error is one line naming the file (after, at most,
-    one-line damage warnings); a file whose chunk bytes were touched is either refused or said
-    to be damaged; ``recover`` never invents or duplicates messages, says something was lost
-    whenever it kept fewer, keeps every chunk but the one a single flipped bit hit, and writes a
-    valid indexed file."""
-    problems: list[str] = []
-    if o.traceback:
-        return [f"traceback: {o.err.strip().splitlines()[-1] if o.err.strip() else '?'}"]
-    if o.rc not in EXIT_CODES[o.command]:
-        problems.append(f"exit code {o.rc}")
-    lines = o.err.strip().splitlines()
-    if o.rc == 1:
-        if not lines or not lines[-1].startswith("youbot-logs: ") or path.name not in lines[-1]:
-            problems.append(f"error is not one line naming the file: {o.err.strip()[:200]!r}")
-        elif any("damaged (" not in ln for ln in lines[:-1]):
-            problems.append(f"more than the error on stderr: {o.err.strip()[:200]!r}")
-        return problems
-    if o.command in ("info", "recover", "replay"):
-        try:
-            report = json.loads(o.out)
-        except ValueError:
-            return [*problems, f"--json printed no JSON object: {o.out[:200]!r}"]
-        noted = bool(report.get("damaged"))
-    else:
-        report = {}
-        noted = any(ln.startswith(f"{path}: damaged (") for ln in lines)
-    if mutation.damaged_chunks and not mutation.rewritten and not noted:
-        problems.append("a chunk was damaged, and the command did not say so")
-    if o.command == "recover":
-        problems.extend(_judge_recover(mutation, fm, report, o, work))
-    return problems
-
-
-def _judge_recover(
-    mutation: Mutation, fm: FileMap, report: dict[str, Any], o: Outcome, work: Path
-) -> list[str]:
-    problems: list[str] = []
-    kept = int(report["messages_kept"])
-    if not mutation.rewritten:
-        if kept > fm.messages:
-            problems.append(f"recover kept {kept} messages of {fm.messages}: duplicates")
-        if o.rc == 0 and kept != fm.messages:
-            problems.append(f"recover kept {kept} of {fm.messages} and said nothing was lost")
-        if mutation.lost_messages is not None and kept not in (
-            fm.messages,
-            fm.messages - mutation.lost_messages,
-        ):
-            problems.append(
-                f"one flipped bit: kept {kept}, expected {fm.messages - mutation.lost_messages}"
-            )
-    recovered = LogReader(work / "recovered.mcap")
-    if not recovered.indexed or recovered.damaged or recovered.summary.message_count != kept:
-        problems.append("recover wrote an invalid file")
-    return problems
-
-
 __all__ = [
     "BAD_SCANS",
-    "COMMANDS",
-    "EXIT_CODES",
     "KINDS",
     "MUTATORS",
     "FileMap",
     "Mutation",
-    "Outcome",
     "Record",
-    "argv",
     "bad_scan",
     "file_map",
-    "judge",
     "mutate",
-    "run",
+    "same_contents",
     "unrelated_mcap",
 ]

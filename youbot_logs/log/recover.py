@@ -22,13 +22,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from rich import box
-from rich.console import Console
-from rich.table import Table
-
 from youbot_logs.config import LogConfig
 from youbot_logs.errors import LogError
-from youbot_logs.log.damage import Loss, TopicLosses, by_topic, span_text
+from youbot_logs.log.damage import Loss, TopicLosses, by_topic
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.writer import LogWriter
 
@@ -98,38 +94,6 @@ class RecoverReport:
             "lost_records": list(self.lost_records),
         }
 
-    def table(self) -> Table:
-        """Per topic: messages kept, messages lost and when."""
-        lost = self.lost_by_topic
-        table = Table(
-            title=f"recovered {self.in_path} -> {self.out_path}",
-            title_justify="left",
-            box=box.SIMPLE_HEAD,
-        )
-        table.add_column("topic", style="bold", no_wrap=True)
-        table.add_column("kept", justify="right", no_wrap=True)
-        table.add_column("lost", justify="right", no_wrap=True)
-        table.add_column("lost at")
-        for topic in [*self.messages, *(t for t in lost if t not in self.messages)]:
-            tl = lost.get(topic)
-            table.add_row(
-                topic,
-                str(self.messages.get(topic, 0)),
-                "" if tl is None else ("?" if tl.messages is None else str(tl.messages)),
-                "" if tl is None else _spans(tl),
-            )
-        return table
-
-    def render(self, console: Console | None = None) -> Table:
-        """The :meth:`table`, then :meth:`describe`'s lines (never folded into the table);
-        printed to ``console`` when one is given."""
-        table = self.table()
-        if console is not None:
-            console.print(table)
-            for line in self.describe().splitlines()[1:]:
-                console.print(line, soft_wrap=True, markup=False, highlight=False)
-        return table
-
     def describe(self) -> str:
         """A few human-readable lines."""
         lines = [
@@ -150,13 +114,6 @@ class RecoverReport:
         elif self.damaged:
             lines.append("nothing was lost")
         return "\n".join(lines)
-
-
-def _spans(tl: TopicLosses) -> str:
-    parts = [span_text(s) for s in tl.spans[:2]]
-    if len(tl.spans) > 2:
-        parts.append(f"+{len(tl.spans) - 2} more")
-    return ", ".join(parts)
 
 
 def _same(a: Path, b: Path) -> bool:

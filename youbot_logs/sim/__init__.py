@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from youbot_logs.control.kinematics import DriveResult
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
-from youbot_logs.sim.kinematics import DriveResult
 from youbot_logs.sim.scenes import Scene, house_scene, load_scene
 from youbot_logs.sim.sensors import Scan
 

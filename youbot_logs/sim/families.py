@@ -39,7 +39,7 @@ import numpy as np
 from youbot_logs.errors import SceneError
 from youbot_logs.rng import generator
 from youbot_logs.sim.procedural import is_connected
-from youbot_logs.sim.scenes import (
+from youbot_logs.sim.scene import (
     WALL_HEIGHT,
     WALL_THICKNESS,
     Box,

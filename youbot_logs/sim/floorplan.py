@@ -26,7 +26,8 @@ from scipy import ndimage
 
 from youbot_logs.config import RobotConfig
 from youbot_logs.errors import SceneError
-from youbot_logs.sim.scenes import WALL_HEIGHT, Box, Pose, Scene
+from youbot_logs.sim.scene import WALL_HEIGHT, Box, Pose, Scene
+from youbot_logs.sim.scene import one_line as _one_line
 
 OCCUPIED = 1
 FREE = 0
@@ -291,10 +292,6 @@ def _start(v: Any, where: str) -> Pose:
         raise SceneError(f"{where}: start must be [x, y, yaw], got {v!r}")
     x, y, yaw = (_number({"start": e}, "start", where) for e in v)
     return (x, y, yaw)
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
 
 
 __all__ = [

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import pmath
-from youbot_logs.sim.scenes import Box, Cylinder
+from youbot_logs.sim.scene import Box, Cylinder
 
 CYLINDER_SEGMENTS = 128
 """Sides of the prism standing for a cylinder in ray tests (vertices on the circle)."""

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec
-from youbot_logs.sim.scenes import Scene
+from youbot_logs.sim.scene import Scene
 
 Mask = NDArray[np.bool_]
 

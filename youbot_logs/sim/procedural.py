@@ -25,7 +25,7 @@ from youbot_logs import pmath
 from youbot_logs.errors import SceneError
 from youbot_logs.frames import GridSpec
 from youbot_logs.rng import generator
-from youbot_logs.sim.scenes import (
+from youbot_logs.sim.scene import (
     WALL_HEIGHT,
     WALL_THICKNESS,
     Box,

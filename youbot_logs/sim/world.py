@@ -34,11 +34,11 @@ from numpy.typing import NDArray
 
 from youbot_logs import pmath
 from youbot_logs.config import Config
+from youbot_logs.control.kinematics import DriveResult, Pose, Twist, limit_twist, substeps
+from youbot_logs.control.kinematics import trs_to_twist as _trs_to_twist
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.frames import wrap_angle, yaw_to_quaternion
 from youbot_logs.sim.geometry import obstacle_meshes
-from youbot_logs.sim.kinematics import DriveResult, Pose, Twist, limit_twist, substeps
-from youbot_logs.sim.kinematics import trs_to_twist as _trs_to_twist
 from youbot_logs.sim.scenes import Scene
 from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
 

@@ -1,11 +1,10 @@
-"""``youbot-logs record``: options → a :class:`~recorder.session.Session` → a summary."""
+"""``youbot-logs record``: options → :func:`~youbot_logs.recorder.record.prepare_session` → a
+progress bar and the summary table."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
-import math
 import signal
 import time
 from pathlib import Path
@@ -15,48 +14,14 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
-from recorder.behaviour import warm_up
-from recorder.session import Progress as SessionProgress
-from recorder.session import Session, SessionSummary
-from youbot_logs import config as configmod
 from youbot_logs import stack
-from youbot_logs.cli import EXIT_INTERRUPTED
-from youbot_logs.commands import print_json
-from youbot_logs.errors import ConfigError
+from youbot_logs.cli.codes import EXIT_INTERRUPTED
+from youbot_logs.cli.common import print_json
+from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.outputs import Output, check_outputs
-from youbot_logs.presets import apply_preset
-from youbot_logs.sim.scenes import Scene, load_scene
-from youbot_logs.terminal import human_size, say
-
-
-def resolve_config(args: argparse.Namespace) -> configmod.Config:
-    """Defaults, then ``--preset``, then ``--config``, then ``--strategy``, then ``--set``."""
-    cfg = configmod.Config()
-    if getattr(args, "preset", None):
-        cfg = apply_preset(cfg, args.preset)
-    if args.config:
-        cfg = configmod.load(args.config, base=cfg)
-    if args.strategy is not None:
-        cfg = cfg.with_values({"explore.strategy": args.strategy}, source="--strategy")
-    return cfg.with_overrides(args.overrides)
-
-
-def parse_start(text: str, scene: Scene | None = None) -> tuple[float, float, float]:
-    """``X,Y,YAW`` (metres, metres, radians), finite, and inside ``scene``'s bounds if given."""
-    try:
-        x, y, yaw = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ConfigError(f"--start {text!r}: expected X,Y,YAW, e.g. --start -2,-5,-1.57") from None
-    if not all(math.isfinite(v) for v in (x, y, yaw)):
-        raise ConfigError(f"--start {text!r}: X, Y and YAW must be finite numbers")
-    if scene is not None:
-        x0, y0, x1, y1 = scene.bounds
-        if not (x0 <= x <= x1 and y0 <= y <= y1):
-            raise ConfigError(
-                f"--start {text!r}: ({x:g}, {y:g}) lies outside scene {scene.name!r}, which spans "
-                f"x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m"
-            )
-    return (x, y, yaw)
+from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
+from youbot_logs.recorder.session import Progress as SessionProgress
+from youbot_logs.recorder.session import SessionSummary
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -64,10 +29,7 @@ def run_record(args: argparse.Namespace) -> int:
     # The log is written in place (not renamed into place): a killed recording stays on disk
     # under its name, for `recover`.
     check_outputs([Output(out)], force=args.force)
-    cfg = resolve_config(args)
-    scene: Scene = load_scene(args.scene)
-    if args.start:
-        scene = dataclasses.replace(scene, start=parse_start(args.start, scene))
+    cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
 
     interrupted = False
 
@@ -77,8 +39,6 @@ def run_record(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
-    with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
-        warm_up(cfg)
     bar = Progress(
         TextColumn("[bold]recording[/]"),
         BarColumn(bar_width=10),
@@ -103,18 +63,20 @@ def run_record(args: argparse.Namespace) -> int:
             failed=p.plans_failed,
         )
 
-    session = Session(
-        scene=scene,
-        cfg=cfg,
-        out_path=out,
+    session = prepare_session(
+        out,
+        cfg,
+        scene=args.scene,
         seed=args.seed,
         duration=args.duration,
         until_coverage=args.until_coverage,
-        scene_spec=args.scene,
-        preset=getattr(args, "preset", None) or "",
+        start=args.start,
+        preset=args.preset,
         progress=progress,
         stop_requested=lambda: interrupted,
     )
+    with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
+        warm_up(cfg)
     previous = signal.signal(signal.SIGINT, on_sigint)
     wall = time.perf_counter()
     try:
@@ -162,3 +124,6 @@ def render_summary(s: SessionSummary, wall: float, console: Console) -> None:
     t.add_row("messages", f"{s.messages:,}")
     t.add_row("file size", human_size(s.file_size))
     console.print(t)
+
+
+__all__ = ["render_summary", "run_record"]

@@ -11,31 +11,27 @@ from typing import TYPE_CHECKING, Any
 from rich.console import Console
 from rich.table import Table
 
-from replay.batch import log_summary, replay_progress
-from replay.engine import ReplayResult
-from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
-from replay.serve import keep_serving, serving
 from youbot_logs import stack
-from youbot_logs.cli import EXIT_DIFF
-from youbot_logs.commands import damage_note, print_json
-from youbot_logs.errors import LogError
+from youbot_logs.cli.codes import EXIT_DIFF
+from youbot_logs.cli.common import damage_note, print_json
+from youbot_logs.cli.replay_many import replay_progress
+from youbot_logs.cli.serve import keep_serving, serving
+from youbot_logs.cli.tables import metrics_paths, write_metrics
+from youbot_logs.cli.terminal import human_size, say, warn
+from youbot_logs.errors import LogError, ViewerUnavailable
 from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
-from youbot_logs.terminal import human_size, say, warn
+from youbot_logs.replay.run import (
+    ReplayInputs,
+    log_summary,
+    open_inputs,
+    replay_log,
+    replayed_key,
+)
 
 if TYPE_CHECKING:
-    import pandas as pd
-
-    from replay import rerun_out as ro
-    from replay.rerun_replay import RerunReplaySink
-
-
-def metrics_paths(target: Path) -> list[Path]:
-    """``--metrics OUT.parquet``: the per-instant table there, the per-plan one beside it
-    (``OUT_plans.parquet``); a LogError unless the name ends in .parquet or .csv."""
-    if target.suffix.lower() not in (".parquet", ".csv"):
-        raise LogError(f"--metrics {target}: the file name must end in .parquet or .csv")
-    return [target, target.with_name(f"{target.stem}_plans{target.suffix}")]
+    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.rerun_replay import RerunReplaySink
 
 
 def check_replay_outputs(args: argparse.Namespace) -> None:
@@ -48,35 +44,12 @@ def check_replay_outputs(args: argparse.Namespace) -> None:
     check_outputs(outs, force=args.force, inputs=[Path(x) for x in args.logs])
 
 
-def write_metrics(result: ReplayResult, target: Path) -> list[Path]:
-    """The per-instant table at ``target`` and the per-plan table beside it
-    (``NAME_plans.EXT``)."""
-    return write_tables(result.maps, result.plans, target)
-
-
-def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[Path]:
-    """``maps`` at ``target`` (``.parquet`` or ``.csv``) and ``plans`` at ``NAME_plans.EXT``,
-    each written beside its name and renamed into place (nothing partial on failure)."""
-    paths = metrics_paths(target)
-    csv = target.suffix.lower() == ".csv"
-    with staged(paths) as tmps:
-        for df, tmp in zip((maps, plans), tmps, strict=True):
-            try:
-                if csv:
-                    df.to_csv(tmp, index=False)
-                else:
-                    df.to_parquet(tmp, index=False)
-            except OSError as exc:
-                raise LogError(f"{tmp}: cannot write metrics ({exc.strerror or exc})") from None
-    return paths
-
-
 def run_replay(args: argparse.Namespace) -> int:
     check_replay_outputs(args)
     if getattr(args, "serve", False) and len(args.logs) > 1:
         raise LogError("--serve shows one replay: give one log")
     if len(args.logs) > 1:
-        from replay.batch import run_replay_many
+        from youbot_logs.cli.replay_many import run_replay_many
 
         return run_replay_many(args)
     console = Console(stderr=True)
@@ -102,7 +75,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
         sink: ro.RerunSink | None = None
         engine_sink: RerunReplaySink | None = None
         if rrd is not None or viewer is not None or not args.json:
-            from replay.rerun_replay import RerunReplaySink, open_sink
+            from youbot_logs.replay.rerun_replay import RerunReplaySink
 
             sink = open_sink(args, console, tmps[0] if tmps else None, viewer)
             engine_sink = RerunReplaySink(sink) if sink is not None else None
@@ -128,9 +101,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     damaged = reader.damaged
     if damaged and not inputs.damaged:
         warn(console, damage_note(path, reader.problem, "replayed up to the damage"))
-    summary = log_summary(result, inputs, path)
-    summary["damaged"] = damaged
-    summary["damage"] = reader.problem if damaged else None
+    summary = log_summary(result, inputs, path, reader).as_dict()
     if rrd is not None:
         summary["rrd"] = str(rrd)
     if args.metrics:
@@ -154,6 +125,32 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     if args.fail_on_diff and result.differs:
         return EXIT_DIFF
     return 0
+
+
+def open_sink(
+    args: argparse.Namespace, console: Console, rrd: Path | None, viewer: ro.WebViewer | None
+) -> ro.RerunSink | None:
+    """Where the replay's Rerun output goes: ``--rrd`` (and the served viewer with
+    ``--serve``), the served viewer alone, nothing with ``--json``, else a native viewer
+    (a warning and no viewer where none can start)."""
+    from youbot_logs.replay import rerun_out as ro
+
+    name = Path(args.log).stem
+    if rrd is not None:
+        return ro.RerunSink.to_file(rrd, ro.replay_blueprint(), name=name, serve=viewer)
+    if viewer is not None:
+        return ro.RerunSink.serve(ro.replay_blueprint(), viewer, name=name)
+    if args.json:
+        return None
+    try:
+        return ro.RerunSink.spawn(ro.replay_blueprint(), name=name)
+    except ViewerUnavailable as exc:
+        warn(
+            console,
+            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with `rerun OUT.rrd` "
+            "where there is a display",
+        )
+        return None
 
 
 def _print_changes(inputs: ReplayInputs, console: Console, quiet: bool) -> None:

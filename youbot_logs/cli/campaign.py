@@ -1,4 +1,4 @@
-"""``youbot-logs campaign record|replay``: options -> :mod:`youbot_logs.campaign` -> DIR."""
+"""``youbot-logs campaign record|replay``: options -> :mod:`youbot_logs.replay.campaign` -> DIR."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from youbot_logs import campaign as cmp
+from youbot_logs.cli.terminal import say, warn
 from youbot_logs.errors import InputError, OutputError
-from youbot_logs.terminal import say, warn
+from youbot_logs.replay import campaign as cmp
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -133,7 +133,7 @@ def run_campaign_record(args: argparse.Namespace) -> int:
         cmp.write_table(table, out / cmp.SESSIONS_TABLE)
         files.append(out / cmp.SESSIONS_TABLE)
         if plot is not None:
-            from replay.campaign_plot import plot_record_campaign
+            from youbot_logs.replay.campaign_plot import plot_record_campaign
 
             plot_record_campaign(table, plot)
             files.append(plot)
@@ -157,7 +157,7 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
         cmp.write_table(table, out / cmp.REPLAYS_TABLE)
         files += [out / cmp.REPLAYS_TABLE, out / cmp.INSTANTS_DIR]
         if plot is not None:
-            from replay.campaign_plot import plot_replay_campaign
+            from youbot_logs.replay.campaign_plot import plot_replay_campaign
 
             plot_replay_campaign(table, camp.grid, plot)
             files.append(plot)
@@ -167,7 +167,7 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
 def _plot_path(args: argparse.Namespace) -> Path | None:
     if not args.plot:
         return None
-    from replay.compare_plot import check_plot_path
+    from youbot_logs.replay.compare_plot import check_plot_path
 
     p = Path(args.plot)
     check_plot_path(p)

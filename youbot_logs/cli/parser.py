@@ -1,32 +1,14 @@
-"""The ``youbot-logs`` command line: a thin layer over the library.
-
-Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one line on stderr and
-exit code 1; ``--debug`` shows the traceback instead. Subcommands import their heavy dependencies
-(pybullet, rerun) only when they run.
-"""
+"""The argument parser of every ``youbot-logs`` subcommand (help texts, option checks)."""
 
 from __future__ import annotations
 
 import argparse
-import os
-import signal
-import sys
 import textwrap
-from collections.abc import Sequence
 
 from youbot_logs import __version__
 from youbot_logs import config as configmod
-from youbot_logs.errors import YoubotLogsError
+from youbot_logs.cli.codes import EXIT_DIFF, EXIT_INTERRUPTED, EXIT_LOST
 from youbot_logs.presets import PRESETS
-
-EXIT_OK = 0
-EXIT_ERROR = 1
-EXIT_USAGE = 2
-EXIT_DIFF = 3
-"""``replay --fail-on-diff``: the replay differs from the log."""
-EXIT_LOST = 3
-"""``recover``: something was (or may have been) lost."""
-EXIT_INTERRUPTED = 130
 
 _EPILOG = """\
 typical loop:
@@ -324,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("--force", action="store_true", help="replace existing output files")
 
-    from youbot_logs.campaign_cli import add_parser as add_campaign_parser
+    from youbot_logs.cli.campaign import add_parser as add_campaign_parser
 
     add_campaign_parser(sub, _positive_int)
 
@@ -341,75 +323,3 @@ def build_parser() -> argparse.ArgumentParser:
     cfg.add_argument("log", nargs="?", metavar="FILE.mcap", help="print this log's configuration")
     _add_config_args(cfg)
     return parser
-
-
-def _dispatch(args: argparse.Namespace) -> int:
-    cmd: str = args.command
-    if cmd == "record":
-        from recorder.cli import run_record
-
-        return run_record(args)
-    if cmd == "replay":
-        from replay.cli import run_replay
-
-        return run_replay(args)
-    if cmd == "view":
-        from replay.view_cli import run_view
-
-        return run_view(args)
-    if cmd in ("info", "export", "recover"):
-        from youbot_logs import commands
-
-        return int(getattr(commands, f"run_{cmd}")(args))
-    if cmd == "campaign":
-        from youbot_logs.campaign_cli import run_campaign
-
-        return run_campaign(args)
-    if cmd == "compare":
-        from replay.compare_cli import run_compare
-
-        return run_compare(args)
-    if cmd == "config":
-        from youbot_logs import commands
-
-        return commands.run_config(args)
-    raise AssertionError(cmd)  # pragma: no cover
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``youbot-logs`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return EXIT_USAGE
-    try:
-        return _dispatch(args)
-    except YoubotLogsError as exc:
-        if args.debug:
-            raise
-        print(f"youbot-logs: {exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
-        if args.debug:
-            raise
-        print("youbot-logs: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except BrokenPipeError:
-        return EXIT_OK
-
-
-def run() -> None:
-    """The console script: :func:`main`, and after an interruption the process ends by SIGINT
-    (status 130 in the shell) so that a shell loop around it stops as well."""
-    code = main()
-    if code == EXIT_INTERRUPTED:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGINT)
-    sys.exit(code)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    run()

@@ -1,4 +1,5 @@
-"""``youbot-logs view``: options -> :func:`replay.view.log_to_rerun` -> a viewer or an ``.rrd``."""
+"""``youbot-logs view``: options -> :func:`youbot_logs.replay.view.log_to_rerun` -> a viewer or
+an ``.rrd``."""
 
 from __future__ import annotations
 
@@ -8,14 +9,14 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-from replay import rerun_out as ro
-from replay.serve import keep_serving, serving
-from replay.view import VIEW_TOPICS, log_to_rerun
-from youbot_logs.commands import damage_note
+from youbot_logs.cli.common import damage_note
+from youbot_logs.cli.serve import keep_serving, serving
+from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError
 from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
-from youbot_logs.terminal import human_size, say, warn
+from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.view import VIEW_TOPICS, log_to_rerun
 
 
 def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
@@ -50,16 +51,21 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
         console=console,
         disable=not console.is_terminal,  # a bar is for a person at a terminal, not a log file
     )
+    task = bar.add_task("view", total=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(task, completed=done, total=total)
+
     if rrd is not None:
         with (
             staged([rrd], keep_on_interrupt=True) as (tmp,),
             ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
             bar,
         ):
-            n = log_to_rerun(reader, out, bar)
+            n = log_to_rerun(reader, out, progress)
     elif viewer is not None:
         with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out, bar:
-            n = log_to_rerun(reader, out, bar)
+            n = log_to_rerun(reader, out, progress)
     else:
         try:
             sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
@@ -69,7 +75,7 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
                 "there is a display"
             ) from None
         with sink as out, bar:
-            n = log_to_rerun(reader, out, bar)
+            n = log_to_rerun(reader, out, progress)
     if reader.damaged and not warned:
         warn(console, damage_note(path, reader.problem, "what could be read is shown"))
     shown, left_out = shown_topics(reader)

@@ -12,10 +12,10 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from youbot_logs.cli.terminal import say
 from youbot_logs.compare import COVERAGE_AT_S, COVERAGE_TO, figures_of, json_rows, table
 from youbot_logs.errors import InputError
 from youbot_logs.outputs import Output, check_outputs, staged
-from youbot_logs.terminal import say
 
 _TRANSPOSED_MAX = 4
 """Up to this many logs the terminal table has one column per log (it fits 80 columns)."""
@@ -115,7 +115,7 @@ def _outputs(args: argparse.Namespace) -> list[Output]:
 def run_compare(args: argparse.Namespace) -> int:
     logs = [Path(p) for p in args.logs]
     if args.plot:
-        from replay.compare_plot import check_plot_path
+        from youbot_logs.replay.compare_plot import check_plot_path
 
         check_plot_path(Path(args.plot))
     if args.rrd and Path(args.rrd).suffix != ".rrd":
@@ -132,11 +132,11 @@ def run_compare(args: argparse.Namespace) -> int:
         if "--parquet" in written:
             df.to_parquet(written["--parquet"], index=False)
         if "--plot" in written:
-            from replay.compare_plot import write_plot
+            from youbot_logs.replay.compare_plot import write_plot
 
             _write_via(written["--plot"], Path(args.plot).suffix, write_plot, figures)
         if "--rrd" in written:
-            from replay.compare_rrd import write_rrd
+            from youbot_logs.replay.compare_rrd import write_rrd
 
             write_rrd(figures, written["--rrd"])
     if args.json:
@@ -153,8 +153,8 @@ def run_compare(args: argparse.Namespace) -> int:
 
 def _serve(figures: Sequence[Any], args: argparse.Namespace) -> None:
     """``--serve``: the side-by-side recording streamed to Rerun's web viewer on 127.0.0.1."""
-    from replay.compare_rrd import write_rrd
-    from replay.serve import keep_serving, serving
+    from youbot_logs.cli.serve import keep_serving, serving
+    from youbot_logs.replay.compare_rrd import write_rrd
 
     console = Console(stderr=True)
     with serving(args, console) as viewer:

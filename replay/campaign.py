@@ -23,7 +23,6 @@ started and stopped by the command, or an existing cluster (``address``); withou
 from __future__ import annotations
 
 import contextlib
-import io
 import itertools
 import json
 import math
@@ -263,26 +262,12 @@ class TaskResult:
     skipped: bool = False
 
 
-def _cli(argv: list[str]) -> tuple[int, str, str]:
-    """Run ``youbot-logs argv`` in this process; ``(exit code, stdout, stderr)``."""
-    from youbot_logs.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
-
-
-def _error_line(stderr: str, fallback: str) -> str:
-    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
-    line = lines[-1] if lines else fallback
-    return line.removeprefix("youbot-logs: ")
-
-
 def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
     """Record ``spec`` into ``out_dir/<name>.mcap`` (skipped when it is already there), then
     compute its :mod:`~youbot_logs.compare` figures."""
     from youbot_logs.compare import session_figures
+    from youbot_logs.errors import YoubotLogsError
+    from youbot_logs.recorder import record_session, resolve_config
 
     out = Path(out_dir) / f"{spec.name}.mcap"
     skipped = out.exists()
@@ -292,11 +277,15 @@ def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
         tmp = out.with_name(f".{spec.name}.partial.mcap")
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-        rc, _stdout, stderr = _cli([*spec.argv(tmp), "--force"])
-        if rc != 0:
+        try:
+            cfg = resolve_config(
+                strategy=spec.strategy, overrides=[f"{k}={v}" for k, v in spec.point]
+            )
+            record_session(tmp, cfg, scene=spec.scene, seed=spec.seed, duration=spec.duration)
+        except YoubotLogsError as exc:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
-            return TaskResult(index, spec.name, None, _error_line(stderr, f"record exited {rc}"))
+            return TaskResult(index, spec.name, None, str(exc))
         os.replace(tmp, out)
     figures = session_figures(out)
     changes = "; ".join(f"{k}={v}" for k, v in spec.point)
@@ -313,8 +302,8 @@ def replay_task(index: int, run: ReplayRun, out_dir: str) -> TaskResult:
     row_file = Path(out_dir) / RUNS_DIR / run.log_name / f"{run.config_name}.json"
     if row_file.exists():
         return TaskResult(index, name, json.loads(row_file.read_text()), skipped=True)
-    from replay import replay_file
     from youbot_logs.errors import YoubotLogsError
+    from youbot_logs.replay.run import replay_file
 
     try:
         result = replay_file(run.log, run.overrides)
@@ -328,7 +317,7 @@ def replay_task(index: int, run: ReplayRun, out_dir: str) -> TaskResult:
     tmp = part / ".part-0.parquet.partial"
     maps.to_parquet(tmp, index=False)
     os.replace(tmp, part / "part-0.parquet")
-    summary = dict(result.summary)
+    summary = result.summary.as_dict()
     summary.setdefault("log", run.log)
     row: dict[str, Any] = {"log": run.log_name, "config": run.config_name, **dict(run.point)}
     row["path"] = str(summary.get("log", run.log))

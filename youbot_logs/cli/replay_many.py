@@ -20,18 +20,16 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from replay.engine import ReplayResult, summary_differs
-from replay.run import ReplayInputs, open_inputs, replay_log, replayed_key
 from youbot_logs import config as configmod
-from youbot_logs.commands import damage_note, print_json
-from youbot_logs.errors import LogError, YoubotLogsError
-from youbot_logs.log.reader import LogReader
-from youbot_logs.terminal import say, warn
+from youbot_logs.cli.codes import EXIT_DIFF, EXIT_ERROR
+from youbot_logs.cli.common import damage_note, print_json
+from youbot_logs.cli.terminal import say, warn
+from youbot_logs.errors import LogError
+from youbot_logs.replay.run import Outcome, replay_one
+from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
 
 if TYPE_CHECKING:
     import pandas as pd
-
-Outcome = tuple[dict[str, Any], "pd.DataFrame | None", "pd.DataFrame | None"]
 
 
 def replay_progress(unit: str, console: Console, show: bool) -> Progress:
@@ -45,33 +43,6 @@ def replay_progress(unit: str, console: Console, show: bool) -> Progress:
         console=console,
         disable=not show or not console.is_terminal,
     )
-
-
-def log_summary(result: ReplayResult, inputs: ReplayInputs, path: Path) -> dict[str, Any]:
-    """The ``replay --json`` object of one log (without the output file names)."""
-    summary = dict(result.summary)
-    summary["log"] = str(path)
-    summary["damaged"] = inputs.damaged
-    summary["scans_in_log"] = inputs.scans_in_log
-    summary["changes_without_effect"] = sorted(k for k in summary["changes"] if not replayed_key(k))
-    return summary
-
-
-def replay_one(path: str, config_file: str | None, overrides: list[str]) -> Outcome:
-    """Replay one log; a known failure becomes ``{"log": path, "error": ...}``."""
-    p = Path(path)
-    try:
-        with LogReader(p) as reader:
-            inputs = open_inputs(reader, p, config_file, overrides)
-            result = replay_log(reader, inputs)
-            damaged = reader.damaged
-            damage = reader.problem
-    except YoubotLogsError as exc:
-        return {"log": path, "error": str(exc)}, None, None
-    summary = log_summary(result, inputs, p)
-    summary["damaged"] = damaged
-    summary["damage"] = damage if damaged else None
-    return summary, result.maps, result.plans
 
 
 def _ignore_sigint() -> None:
@@ -100,8 +71,6 @@ def _outcomes(args: argparse.Namespace, logs: list[str]) -> Iterator[Outcome]:
 def run_replay_many(args: argparse.Namespace) -> int:
     """Replay every log of ``args.logs``; exit 1 if any failed, else 3 on ``--fail-on-diff``
     when any differs, else 0."""
-    from youbot_logs.cli import EXIT_DIFF, EXIT_ERROR
-
     logs: list[str] = list(args.logs)
     if args.rrd:
         raise LogError(
@@ -117,29 +86,28 @@ def run_replay_many(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
     bar = replay_progress("logs", console, show)
-    summaries: list[dict[str, Any]] = []
+    outcomes: list[ReplaySummary | ReplayFailure] = []
     maps: list[pd.DataFrame] = []
     plans: list[pd.DataFrame] = []
     with bar:
         task = bar.add_task("logs", total=len(logs))
-        for summary, m, p in _outcomes(args, logs):
-            summaries.append(summary)
-            if "error" in summary:
-                say(console, f"youbot-logs: {summary['error']}")
-            elif summary["damaged"]:
+        for outcome, m, p in _outcomes(args, logs):
+            outcomes.append(outcome)
+            if isinstance(outcome, ReplayFailure):
+                say(console, f"youbot-logs: {outcome.error}")
+            elif outcome.damaged:
                 warn(
                     console,
-                    damage_note(
-                        Path(summary["log"]), summary["damage"], "replayed up to the damage"
-                    ),
+                    damage_note(Path(outcome.log), outcome.damage, "replayed up to the damage"),
                 )
             if m is not None and p is not None:
-                maps.append(m.assign(log=summary["log"]))
-                plans.append(p.assign(log=summary["log"]))
+                maps.append(m.assign(log=outcome.log))
+                plans.append(p.assign(log=outcome.log))
             bar.update(task, advance=1)
 
-    failed = [s for s in summaries if "error" in s]
-    differ = [s for s in summaries if "error" not in s and summary_differs(s)]
+    failed = [o for o in outcomes if isinstance(o, ReplayFailure)]
+    differ = [o for o in outcomes if not isinstance(o, ReplayFailure) and o.differs]
+    summaries = [o.as_dict() for o in outcomes]
     out: dict[str, Any] = {
         "logs": summaries,
         "replayed": len(summaries) - len(failed),
@@ -164,7 +132,7 @@ def run_replay_many(args: argparse.Namespace) -> int:
 def _write_tables(maps: list[pd.DataFrame], plans: list[pd.DataFrame], target: Path) -> list[Path]:
     import pandas as pd
 
-    from replay.cli import write_tables
+    from youbot_logs.cli.tables import write_tables
 
     def stack(frames: list[pd.DataFrame]) -> pd.DataFrame:
         if not frames:
