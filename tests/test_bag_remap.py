@@ -155,3 +155,26 @@ def test_rep117_rays() -> None:
     assert a.tolist() == pytest.approx([-1.0, -0.6, -0.5, -0.4, -0.3], abs=1e-6)
     _r, flipped, _c = usable_rays(_scan([1.0, 2.0]), flipped=True)
     assert flipped.tolist() == pytest.approx([1.0, 0.9], abs=1e-6)
+
+
+def test_an_own_log_read_as_a_foreign_bag_remaps_bit_for_bit() -> None:
+    """The project's own log through the foreign path (TF world -> base_link -> laser, the
+    logged configuration): the same map as the last logged /map/state."""
+    from pathlib import Path
+
+    from youbot_logs.log.logged import logged_config
+    from youbot_logs.log.reader import LogReader
+
+    p = Path(__file__).parent / "data" / "house_seed0_10s.mcap"
+    b = open_bag(p)
+    cfg = logged_config(LogReader(p), p)
+    last = None
+    for m in b.messages(["/map/state"]):
+        last = m.value
+    assert isinstance(last, dict)
+    r = remap(b, [cfg])
+    assert r.placement.fixed_frame == "world" and r.placement.base_frame == "base_link"
+    assert r.scans == last["scans_inserted"]
+    assert np.array_equal(
+        np.asarray(last["logodds"]).reshape(r.grids[0].spec.shape), r.grids[0].logodds
+    )
