@@ -3,14 +3,19 @@
 Records a 300 s and a 1,200 s session on the house (seed 0), then replays each in a fresh
 process: with the logged configuration and no output (the ``--json`` path), with
 ``--set mapping.update=per_cell`` (every map and plan differs, so nothing takes the identical-map
-shortcut), and with the logged configuration and a ``.rrd`` written. The named baseline is
-reading and decoding the same topics without re-mapping (``LogReader.iter_messages``), so the
-ratio shows what mapping, comparison and re-planning add.
-Peak memory is the child process's maximum resident set size.
+shortcut), with the logged configuration and a ``.rrd`` written, and on a 4x finer grid
+(``--set mapping.cells_per_m=20``: 16x the cells, every logged map resampled and compared).
+The named baseline is reading and decoding the same topics without re-mapping
+(``LogReader.iter_messages``), so the ratio (rate over the read-only rate) shows what mapping,
+comparison and re-planning add. Last, ``youbot-logs replay LOG --json`` as a whole process
+(start-up included). Peak memory is the child process's maximum resident set size. The long
+log is 4x the short one: time should grow 4x (linear in scans), memory stay flat.
 
 Run: ``python bench/replay.py`` (``--short S --long S``, ``--out PATH``). Prints a table and
 writes JSON (default ``bench/results/replay.json``). Targets: >= 2,000 scans/s without ``.rrd``;
-peak memory of the long log <= 1.5x the short one.
+peak memory of the long log <= 1.5x the short one; issue 15: replay >= 0.4 of the read-only
+rate (per_cell >= 0.3, with ``.rrd`` >= 0.25), ``replay --json`` on the long log >= 5,000 scans/s
+end to end.
 """
 
 from __future__ import annotations
@@ -20,22 +25,28 @@ import json
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.table import Table
 
 TARGET_SCANS_PER_S = 2000.0
 TARGET_MEMORY_RATIO = 1.5
+TARGET_RATE_RATIO = {"replay": 0.4, "cell": 0.3, "rrd": 0.25}
+"""Replay rate over the read-only rate in the same run (issue 15)."""
+TARGET_CLI_SCANS_PER_S = 5000.0
+OVERRIDES = {"cell": ["mapping.update=per_cell"], "fine": ["mapping.cells_per_m=20"]}
 
 _CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
 from youbot_logs.log.reader import LogReader
 from youbot_logs.replay.run import open_inputs, replay_log, REPLAY_TOPICS
-mode, log, rrd = sys.argv[1], Path(sys.argv[2]), sys.argv[3]
+mode, log, rrd, overrides = sys.argv[1], Path(sys.argv[2]), sys.argv[3], sys.argv[4:]
 with LogReader(log) as reader:
-    inputs = open_inputs(reader, log, None, ["mapping.update=per_cell"] if mode == "cell" else [])
+    inputs = open_inputs(reader, log, None, overrides)
     # Warm-up outside the timing: numba kernels load from their cache, imports settle.
     t0 = time.perf_counter()
     if mode == "read":
@@ -52,7 +63,7 @@ with LogReader(log) as reader:
         if sink is not None:
             out.close()
         same = res.summary.cells_changed_max == 0 and res.summary.plans_changed == 0
-        assert same == (mode != "cell"), res.summary
+        assert same == (mode not in ("cell", "fine")), res.summary
         scans = res.scans
     wall = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -70,14 +81,41 @@ g.insert_scan(np.zeros(3), np.ones(4), np.linspace(-1, 1, 4), 5.0)
 
 
 def child(mode: str, log: Path, rrd: Path) -> dict[str, float]:
+    if mode == "cli":
+        return whole_process(log)
     out = subprocess.run(
-        [sys.executable, "-c", _WARM + _CHILD, mode, str(log), str(rrd)],
+        [sys.executable, "-c", _WARM + _CHILD, mode, str(log), str(rrd), *OVERRIDES.get(mode, [])],
         capture_output=True,
         text=True,
         check=True,
     )
     result: dict[str, float] = json.loads(out.stdout.strip().splitlines()[-1])
     return result
+
+
+_CLI = r"""
+import contextlib, io, json, resource, sys, time
+from youbot_logs.cli import main
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    rc = main(["replay", sys.argv[1], "--json"])
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+sys.stderr.write("BENCH " + json.dumps({"rc": rc, "peak": peak, "summary": out.getvalue()}) + "\n")
+"""
+
+
+def whole_process(log: Path) -> dict[str, float]:
+    """``youbot-logs replay LOG --json`` from exec to exit (wall), and its peak memory."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", _CLI, str(log)], capture_output=True, text=True, check=True
+    )
+    wall = time.perf_counter() - t0
+    line = [x for x in proc.stderr.splitlines() if x.startswith("BENCH ")][-1]
+    got = json.loads(line[len("BENCH ") :])
+    summary = json.loads(got["summary"])
+    assert got["rc"] == 0 and summary["cells_changed_max"] == 0, summary
+    return {"wall_s": wall, "scans": float(summary["scans"]), "peak_bytes": float(got["peak"])}
 
 
 def record(path: Path, duration: float) -> None:
@@ -105,12 +143,12 @@ def main() -> None:
     ap.add_argument("--long", type=float, default=1200.0)
     ap.add_argument("--out", default="bench/results/replay.json")
     args = ap.parse_args()
-    rows: list[dict[str, object]] = []
+    rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as d:
         for duration in (args.short, args.long):
             log = Path(d) / f"s{duration:.0f}.mcap"
             record(log, duration)
-            for mode in ("read", "replay", "cell", "rrd"):
+            for mode in ("read", "replay", "cell", "rrd", "fine", "cli"):
                 r = child(mode, log, Path(d) / f"s{duration:.0f}.rrd")
                 rows.append(
                     {
@@ -123,41 +161,78 @@ def main() -> None:
                 )
     by = {(r["log_s"], r["mode"]): r for r in rows}
     t = Table(title="replay (decode included)")
-    for col in ("log", "mode", "scans", "wall s", "scans/s", "vs read-only", "peak MB"):
+    for col in ("log", "mode", "scans", "wall s", "scans/s", "rate / read-only", "peak MB"):
         t.add_column(col, justify="right")
     names = {
         "read": "read only (baseline)",
         "replay": "replay",
         "cell": "replay per_cell",
         "rrd": "replay + .rrd",
+        "fine": "replay 20 cells/m",
+        "cli": "replay --json (process)",
     }
-    for r in rows:
-        base = by[(r["log_s"], "read")]
+    for row in rows:
+        base = by[(row["log_s"], "read")]
+        row["rate_over_read"] = float(r["scans_per_s"]) / float(base["scans_per_s"])
         t.add_row(
             f"{r['log_s']:.0f} s",
             names[str(r["mode"])],
-            f"{r['scans']:,}",
+            f"{r['scans']:,.0f}",
             f"{r['wall_s']:.2f}",
             f"{r['scans_per_s']:,.0f}",
-            f"{float(r['wall_s']) / float(base['wall_s']):.2f}x",
+            f"{r['rate_over_read']:.2f}",
             f"{float(r['peak_bytes']) / 1e6:.0f}",
         )
-    console = Console()
+    console = Console(width=100)
     console.print(t)
     speed = float(by[(args.short, "replay")]["scans_per_s"])
     speed_cell = float(by[(args.short, "cell")]["scans_per_s"])
+    modes = ("replay", "cell", "rrd", "fine")
     mem_ratio = {
         mode: float(by[(args.long, mode)]["peak_bytes"])
         / float(by[(args.short, mode)]["peak_bytes"])
-        for mode in ("replay", "rrd")
+        for mode in modes
     }
+    time_ratio = {
+        mode: float(by[(args.long, mode)]["wall_s"]) / float(by[(args.short, mode)]["wall_s"])
+        for mode in modes
+    }
+    scans_ratio = float(by[(args.long, "replay")]["scans"]) / float(
+        by[(args.short, "replay")]["scans"]
+    )
+    rate_ratio = {
+        mode: min(float(by[(d, mode)]["rate_over_read"]) for d in (args.short, args.long))
+        for mode in TARGET_RATE_RATIO
+    }
+    cli_speed = float(by[(args.long, "cli")]["scans_per_s"])
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
     console.print(
         f"scans/s without .rrd: {speed:,.0f} (target >= {TARGET_SCANS_PER_S:,.0f}: "
-        f"{'met' if speed >= TARGET_SCANS_PER_S else 'NOT met'}), with a changed parameter "
+        f"{verdict(speed >= TARGET_SCANS_PER_S)}), with a changed parameter "
         f"(mapping.update=per_cell: every map and plan differs) {speed_cell:,.0f} "
-        f"({'met' if speed_cell >= TARGET_SCANS_PER_S else 'NOT met'}); peak memory long/short: "
-        f"{mem_ratio['replay']:.2f} without .rrd, {mem_ratio['rrd']:.2f} with "
-        f"(target <= {TARGET_MEMORY_RATIO})"
+        f"({verdict(speed_cell >= TARGET_SCANS_PER_S)})"
+    )
+    console.print(
+        "rate / read-only (the lower of the two logs): "
+        + ", ".join(
+            f"{m} {rate_ratio[m]:.2f} (>= {TARGET_RATE_RATIO[m]}: "
+            f"{verdict(rate_ratio[m] >= TARGET_RATE_RATIO[m])})"
+            for m in TARGET_RATE_RATIO
+        )
+    )
+    console.print(
+        f"replay --json whole process, {args.long:.0f} s log: {cli_speed:,.0f} scans/s "
+        f"(>= {TARGET_CLI_SCANS_PER_S:,.0f}: {verdict(cli_speed >= TARGET_CLI_SCANS_PER_S)})"
+    )
+    console.print(
+        f"long/short ({scans_ratio:.2f}x the scans): time "
+        + ", ".join(f"{m} {time_ratio[m]:.2f}x" for m in modes)
+        + "; peak memory "
+        + ", ".join(f"{m} {mem_ratio[m]:.2f}" for m in modes)
+        + f" (target <= {TARGET_MEMORY_RATIO})"
     )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -168,8 +243,17 @@ def main() -> None:
                 "baseline": "read only: LogReader.iter_messages over the replay topics",
                 "scans_per_s_without_rrd": speed,
                 "scans_per_s_per_cell_override": speed_cell,
+                "rate_over_read_only": rate_ratio,
+                "cli_scans_per_s_long": cli_speed,
+                "time_ratio_long_over_short": time_ratio,
+                "scans_ratio_long_over_short": scans_ratio,
                 "peak_memory_ratio_long_over_short": mem_ratio,
-                "targets": {"scans_per_s": TARGET_SCANS_PER_S, "memory_ratio": TARGET_MEMORY_RATIO},
+                "targets": {
+                    "scans_per_s": TARGET_SCANS_PER_S,
+                    "memory_ratio": TARGET_MEMORY_RATIO,
+                    "rate_over_read_only": TARGET_RATE_RATIO,
+                    "cli_scans_per_s": TARGET_CLI_SCANS_PER_S,
+                },
             },
             indent=2,
         )
