@@ -10,9 +10,9 @@ Layers, top to bottom; a module may import its own layer and the ones below:
     cli          youbot_logs.cli                      argparse, rich, exit codes
     replay       youbot_logs.replay                   log -> recomputed -> diffs -> Rerun
     recorder     youbot_logs.recorder                 sim + stack -> log
-    io           log, sim, stack, compare, outputs    files, the simulator, the shared stack
+    io           log, bag, sim, stack, compare, outputs   files, bags, the simulator, the stack
     algorithms   mapping, planning, explore, control, metrics
-    base         errors, config, frames, pmath, _pmath_nb, rng, presets, the package itself
+    base         cells, errors, config, frames, pmath, _pmath_nb, rng, presets, the package itself
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ LAYERS: dict[str, int] = {
     "replay": 4,
     "recorder": 3,
     "log": 2,
+    "bag": 2,
     "sim": 2,
     "stack": 2,
     "compare": 2,
@@ -41,11 +42,13 @@ LAYERS: dict[str, int] = {
     "explore": 1,
     "control": 1,
     "metrics": 1,
+    "cells": 0,
     "errors": 0,
     "config": 0,
     "frames": 0,
     "pmath": 0,
     "_pmath_nb": 0,
+    "_numba_init": 0,
     "rng": 0,
     "presets": 0,
     "": 0,

@@ -18,11 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import pmath
+from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.frames import polyline_length
-
-FREE = 0
-OCCUPIED = 1
-UNKNOWN = -1
 
 # Classes of a logged -> replayed map difference (values of :func:`diff_classes`).
 DIFF_SAME = 0

@@ -13,7 +13,9 @@ from rich.table import Table
 
 from youbot_logs.cli.common import SESSION_TOPICS, print_json
 from youbot_logs.cli.terminal import human_size, say
+from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
+from youbot_logs.log.schemas import short_name
 
 
 def run_info(args: argparse.Namespace) -> int:
@@ -36,6 +38,14 @@ def _fmt(v: float | None, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
+def _short(type_name: str) -> str:
+    """``pkg/msg/Type`` as ``pkg/Type`` for the table (a name that is not one, unchanged)."""
+    try:
+        return short_name(type_name)
+    except LogError:
+        return type_name
+
+
 def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     """A rich table of :func:`info`'s dict: one row per topic, the session in title and
     caption. Printed to ``console`` when one is given; returned either way."""
@@ -47,7 +57,7 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     rows = [
         (
             str(t["topic"]),
-            str(t["type"]).replace("/msg/", "/"),
+            _short(str(t["type"])),
             str(t["count"]),
             _fmt(t["rate_hz"], ".2f"),
             _fmt(t["first_s"], ".3f"),

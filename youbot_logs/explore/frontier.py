@@ -81,6 +81,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import pmath
+from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.explore._kernels import (
@@ -92,15 +93,10 @@ from youbot_logs.explore._kernels import (
     piece_goals,
     split,
 )
-from youbot_logs.explore.seed import FREE, TargetChoice
+from youbot_logs.explore.seed import TargetChoice
 from youbot_logs.frames import GridSpec
 from youbot_logs.planning import snap_to_free
 from youbot_logs.planning._common import from_grid_units
-
-OCCUPIED: int = 1
-"""Class value of an occupied cell (the mapping package's ``OCCUPIED``)."""
-UNKNOWN: int = -1
-"""Class value of an unknown cell (the mapping package's ``UNKNOWN``)."""
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]

@@ -9,12 +9,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from youbot_logs import pmath
+from youbot_logs.cells import FREE
 from youbot_logs.config import ExploreConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
-
-FREE: int = 0
-"""Class value of a known-free cell (the mapping package's ``FREE``)."""
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from youbot_logs.errors import CdrError, InputError
+from youbot_logs.errors import CdrError, InputError, LogError
 from youbot_logs.log.messages import (
     ColorRGBA,
     CompressedImage,
@@ -48,6 +48,7 @@ from youbot_logs.log.messages import (
     Vector3,
     unchecked,
 )
+from youbot_logs.log.schemas import full_name
 
 ENCAPSULATION_CDR_LE = b"\x00\x01\x00\x00"
 
@@ -655,10 +656,15 @@ SUPPORTED_TYPES: frozenset[str] = frozenset(_DECODERS)
 
 
 def _normalize(type_name: str) -> str:
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        return f"{parts[0]}/msg/{parts[1]}"
-    return type_name
+    try:
+        return full_name(type_name)
+    except LogError:
+        return type_name
+
+
+def supports(type_name: str) -> bool:
+    """Whether the codec decodes ``type_name`` (``pkg/msg/Type`` or ``pkg/Type``)."""
+    return _normalize(type_name) in _DECODERS
 
 
 def decode(type_name: str, data: bytes) -> Record:

@@ -818,9 +818,7 @@ class LogReader:
                 raise LogError(
                     f"{self.path}: {raw.topic} is {raw.message_encoding!r}-encoded, not cdr"
                 )
-            if raw.schema_name.replace("/msg/", "/") not in {
-                t.replace("/msg/", "/") for t in cdr.SUPPORTED_TYPES
-            }:
+            if not cdr.supports(raw.schema_name):
                 raise LogError(
                     f"{self.path}: {raw.topic} has type {raw.schema_name!r}, "
                     "which youbot-logs cannot decode"

@@ -50,19 +50,13 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import MappingConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
 from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
-
-FREE: int = 0
-"""Class of a cell with p < 0.5 (level < 0)."""
-OCCUPIED: int = 1
-"""Class of a cell with p > 0.5 (level > 0)."""
-UNKNOWN: int = -1
-"""Class of a cell with p = 0.5 exactly (level 0)."""
 
 UPDATE_MODES: tuple[str, ...] = ("per_ray", "per_cell")
 

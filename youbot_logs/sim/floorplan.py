@@ -24,14 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import RobotConfig
 from youbot_logs.errors import SceneError
 from youbot_logs.sim.scene import WALL_HEIGHT, Box, Pose, Scene
 from youbot_logs.sim.scene import one_line as _one_line
-
-OCCUPIED = 1
-FREE = 0
-UNKNOWN = -1
 
 _MODES = ("trinary", "scale", "raw")
 
