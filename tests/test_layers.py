@@ -166,22 +166,26 @@ def test_no_import_cycles() -> None:
     assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
+def _top_level_imports(path: Path) -> set[str]:
+    """The first name of every absolute import in ``path``."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
 def test_no_top_level_recorder_or_replay_imports() -> None:
     """Only youbot_logs.recorder / youbot_logs.replay exist once installed."""
-    offenders = []
-    for folder in ("youbot_logs", "recorder", "replay", "tests", "bench", "tools"):
-        for path in sorted((ROOT / folder).rglob("*.py")):
-            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-                names = (
-                    [a.name for a in node.names]
-                    if isinstance(node, ast.Import)
-                    else [node.module or ""]
-                    if isinstance(node, ast.ImportFrom) and node.level == 0
-                    else []
-                )
-                if any(n.split(".")[0] in ("recorder", "replay") for n in names):
-                    offenders.append(path.relative_to(ROOT).as_posix())
-    assert not offenders, sorted(set(offenders))
+    offenders = [
+        path.relative_to(ROOT).as_posix()
+        for folder in ("youbot_logs", "recorder", "replay", "tests", "bench", "tools")
+        for path in sorted((ROOT / folder).rglob("*.py"))
+        if _top_level_imports(path) & {"recorder", "replay"}
+    ]
+    assert not offenders, offenders
 
 
 @pytest.mark.parametrize("module", ["argparse", "rich", "rerun", "pybullet"])
@@ -191,18 +195,28 @@ def test_importing_the_package_loads_no_cli_viewer_or_simulator(module: str) -> 
 
 
 def test_argparse_and_rich_only_in_the_cli() -> None:
+    offenders = [
+        module
+        for module, path in sorted(MODULES.items())
+        if not module.startswith("youbot_logs.cli")
+        and _top_level_imports(path) & {"argparse", "rich"}
+    ]
+    assert not offenders, offenders
+
+
+def test_message_records_are_used_through_their_module() -> None:
+    """Outside the log package, ``msg.OccupancyGrid`` and ``msg.Path`` (or an alias such as
+    ``RosGrid``), never the bare names: the ROS records must not meet
+    ``youbot_logs.mapping.OccupancyGrid`` or ``pathlib.Path`` in one namespace."""
     offenders = []
     for module, path in sorted(MODULES.items()):
-        if module.startswith("youbot_logs.cli"):
+        if module.startswith("youbot_logs.log"):
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            names = (
-                [a.name for a in node.names]
-                if isinstance(node, ast.Import)
-                else [node.module or ""]
-                if isinstance(node, ast.ImportFrom) and node.level == 0
-                else []
-            )
-            if any(n.split(".")[0] in ("argparse", "rich") for n in names):
-                offenders.append(module)
-    assert not offenders, sorted(set(offenders))
+            if isinstance(node, ast.ImportFrom) and node.module == "youbot_logs.log.messages":
+                offenders.extend(
+                    f"{module} imports {a.name}"
+                    for a in node.names
+                    if a.name in ("OccupancyGrid", "Path") and a.asname is None
+                )
+    assert not offenders, offenders
