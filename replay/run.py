@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from youbot_logs import config as configmod
 from youbot_logs import stack
@@ -15,6 +16,7 @@ from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config
+from youbot_logs.log.prefetch import prefetched
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.engine import ReplayEngine, ReplayResult, Sink
@@ -23,6 +25,8 @@ from youbot_logs.sim.scenes import Scene
 
 if TYPE_CHECKING:
     import pandas as pd
+
+F64 = NDArray[np.float64]
 
 REQUIRED_TOPICS = ("/scan", "/pose", "/map/state")
 REPLAY_TOPICS = ("/pose", "/scan", "/map/state", "/events")
@@ -89,6 +93,40 @@ def replay_log(
 ) -> ReplayResult:
     """Feed every needed message of ``reader`` to a fresh engine, in log-time order."""
     engine = ReplayEngine(inputs.cfg, inputs.logged, inputs.scene, sink=sink, progress=progress)
+    # Decoding and preparing the messages runs ahead in a thread (youbot_logs.log.prefetch)
+    # while this one maps: the mapping kernel releases the GIL, so the two share both cores.
+    for topic, t_ns, item in prefetched(_prepared(reader, inputs)):
+        try:
+            if topic == "/scan":
+                ranges, angles, max_range = item
+                engine.on_scan(t_ns, ranges, angles, max_range)
+            elif topic == "/pose":
+                engine.on_pose(t_ns, item)
+            elif topic == "/map/state":
+                scans, grid = item
+                engine.on_map_state(t_ns, scans, grid)
+            elif topic == "plan":
+                details, ok = item
+                engine.on_plan(t_ns, details, ok)
+            else:
+                kind, text = item
+                engine.on_event(t_ns, kind, text)
+        except InputError as exc:
+            raise _message_error(reader, topic, t_ns, exc) from None
+    return engine.finish()
+
+
+def _message_error(reader: LogReader, topic: str, t_ns: int, exc: Exception) -> LogError:
+    topic = "/events" if topic == "plan" else topic
+    return LogError(f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}")
+
+
+def _prepared(reader: LogReader, inputs: ReplayInputs) -> Iterator[tuple[str, int, Any]]:
+    """The replay topics' messages as the engine takes them: a scan as float64 ranges, its
+    angles (one array per distinct geometry, shared) and its range limit; a pose as
+    ``(x, y, yaw)``; a map state as a grid; a plan event as ``"plan"`` and its details, then
+    every event but ``waypoint_reached`` as ``(kind, text)``."""
+    angles_of: dict[tuple[float, float, int], F64] = {}
     # A replay stops at the first damaged chunk: past a gap in the scans the replayed map could
     # never be compared with the logged one again.
     for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS, on_damage="stop"):
@@ -96,25 +134,26 @@ def replay_log(
             if topic == "/scan":
                 assert isinstance(rec, msg.LaserScan)
                 ranges = rec.ranges.astype(np.float64)
-                angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
-                engine.on_scan(t_ns, ranges, angles, float(rec.range_max))
+                key = (rec.angle_min, rec.angle_increment, ranges.size)
+                angles = angles_of.get(key)
+                if angles is None:
+                    angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
+                    angles_of[key] = angles
+                yield topic, t_ns, (ranges, angles, float(rec.range_max))
             elif topic == "/pose":
                 assert isinstance(rec, msg.PoseStamped)
-                engine.on_pose(t_ns, rec.pose.xy_yaw())
+                yield topic, t_ns, rec.pose.xy_yaw()
             elif topic == "/map/state":
                 assert isinstance(rec, msg.MapState)
-                engine.on_map_state(t_ns, rec.scans_inserted, logged_grid(inputs.logged, rec))
+                yield topic, t_ns, (rec.scans_inserted, logged_grid(inputs.logged, rec))
             else:
                 assert isinstance(rec, msg.Log)
                 if rec.name in ("plan_ok", "plan_failed"):
-                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+                    yield "plan", t_ns, (rec.details(), rec.name == "plan_ok")
                 if rec.name != "waypoint_reached":
-                    engine.on_event(t_ns, rec.name, rec.msg)
+                    yield topic, t_ns, (rec.name, rec.msg)
         except InputError as exc:
-            raise LogError(
-                f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}"
-            ) from None
-    return engine.finish()
+            raise _message_error(reader, topic, t_ns, exc) from None
 
 
 def log_summary(
