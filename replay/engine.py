@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import metrics, stack
+from youbot_logs import cells, metrics, stack
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
@@ -231,7 +231,7 @@ class ReplayEngine:
             diff = np.zeros(spec.shape, dtype=np.uint8)
             max_dp = 0.0
         else:
-            logged_cls = resample_to(logged.classes(), logged.spec, spec, metrics.UNKNOWN)
+            logged_cls = resample_to(logged.classes(), logged.spec, spec, cells.UNKNOWN)
             logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
             diff = metrics.diff_classes(logged_cls, rep_cls)
             max_dp = metrics.max_abs_dp(logged_p, rep.probabilities())

@@ -22,7 +22,7 @@ from mcap.writer import Writer as McapWriter
 
 from youbot_logs.errors import LogError
 from youbot_logs.log import LogReader, LogWriter
-from youbot_logs.log import reader as reader_mod
+from youbot_logs.log import _index as index_mod
 from youbot_logs.log.reader import RawMessage
 from youbot_logs.log.sample import sample_messages, write_sample
 
@@ -184,7 +184,7 @@ def test_overlapping_chunks_merge_in_mcaps_order(
     summary = r._index
     assert summary is not None
     every = set(summary.channels)
-    assert reader_mod._overlapping(reader_mod._chunks_in_order(summary, every, True))
+    assert index_mod._overlapping(index_mod._chunks_in_order(summary, every, True))
     for topics in [None, ["/a"], ["/b", "/c"], ["/d", "/a", "/c"]]:
         want = _mcap_rows(path, topics)
         assert len(want) > 0

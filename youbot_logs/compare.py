@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import metrics, pmath
+from youbot_logs import cells, metrics, pmath
 from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
@@ -152,9 +152,9 @@ def _truth_scene(reader: LogReader, path: Path, truth: str | None) -> Scene | No
 
 def _classes(state: msg.MapState) -> NDArray[np.int8]:
     grid = state.grid
-    out = np.full(grid.shape, metrics.UNKNOWN, dtype=np.int8)
-    out[grid < 0] = metrics.FREE
-    out[grid > 0] = metrics.OCCUPIED
+    out = np.full(grid.shape, cells.UNKNOWN, dtype=np.int8)
+    out[grid < 0] = cells.FREE
+    out[grid > 0] = cells.OCCUPIED
     return out
 
 
