@@ -78,8 +78,13 @@ COMMANDS = {
 BAD_KINDS = ["missing", "not_mcap", "empty", "no_topics", "no_messages"]
 # A log with only /pose is not bad input for recover, which needs no particular topic: see
 # test_recover_salvages_a_log_without_the_stack_topics.
+# Nor for info, export and view, which read any MCAP (issue 10): a file with /pose alone is a
+# bag this tool did not write; its topics are listed, exported, drawn (tests/test_bag_cli.py).
 BAD_CASES = [
-    (c, k) for c in sorted(COMMANDS) for k in BAD_KINDS if (c, k) != ("recover", "no_topics")
+    (c, k)
+    for c in sorted(COMMANDS)
+    for k in BAD_KINDS
+    if not (k == "no_topics" and c in ("recover", "info", "export", "view"))
 ]
 
 

@@ -89,12 +89,17 @@ def save_map(path: str | os.PathLike[str], grid: OccupancyGrid) -> tuple[Path, P
     """
     yaml_path = Path(path)
     pgm_path = yaml_path.with_suffix(".pgm")
-    spec = grid.spec
     with staged([yaml_path, pgm_path]) as tmps:
-        tmp_yaml, tmp_pgm = tmps
-        tmp_pgm.write_bytes(pgm_bytes(grid.classes()))
-        tmp_yaml.write_text(yaml_text(pgm_path.name, spec.resolution, spec.corner), "utf-8")
+        write_map_files(tmps[0], tmps[1], grid, pgm_path.name)
     return yaml_path, pgm_path
+
+
+def write_map_files(yaml_path: Path, pgm_path: Path, grid: OccupancyGrid, image: str) -> None:
+    """The two files of :func:`save_map` written in place (the caller stages them); ``image``
+    is the name the YAML gives the PGM."""
+    spec = grid.spec
+    pgm_path.write_bytes(pgm_bytes(grid.classes()))
+    yaml_path.write_text(yaml_text(image, spec.resolution, spec.corner), "utf-8")
 
 
 def load_map(path: str | os.PathLike[str]) -> MapFile:
@@ -135,5 +140,6 @@ __all__ = [
     "load_map",
     "pgm_bytes",
     "save_map",
+    "write_map_files",
     "yaml_text",
 ]

@@ -13,10 +13,13 @@ from youbot_logs.outputs import check_output_folder
 
 
 def run_export(args: argparse.Namespace) -> int:
+    from youbot_logs.cli import foreign
     from youbot_logs.log.reader import LogReader
     from youbot_logs.log.tables import TABLES, export
 
     src, out = Path(args.log), Path(args.output)
+    if foreign.is_foreign(src, args, EXPORT_TOPICS):
+        return foreign.run_export(args)
     check_output_folder(out, [out / f"{n}.{args.format}" for n in TABLES], force=args.force)
     err = Console(stderr=True)
     reader = LogReader(src)

@@ -19,9 +19,12 @@ from youbot_logs.log.schemas import short_name
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from youbot_logs.cli import foreign
     from youbot_logs.log.info import info
     from youbot_logs.log.reader import LogReader
 
+    if foreign.is_foreign(Path(args.log), args, SESSION_TOPICS):
+        return foreign.run_info(args)
     reader = LogReader(Path(args.log))
     if not args.quick:
         reader.verify()

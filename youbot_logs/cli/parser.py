@@ -7,6 +7,7 @@ import textwrap
 
 from youbot_logs import __version__
 from youbot_logs import config as configmod
+from youbot_logs.cli.bag_args import add_bag_args
 from youbot_logs.cli.codes import EXIT_DIFF, EXIT_INTERRUPTED, EXIT_LOST
 from youbot_logs.presets import PRESETS
 
@@ -188,6 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="with several logs: replay N at a time in worker processes (default 1)",
     )
+    add_bag_args(rep, replay=True)
 
     view = sub.add_parser(
         "view",
@@ -203,6 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
     _add_serve_args(view)
     view.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    add_bag_args(view, replay=False)
 
     info = sub.add_parser(
         "info",

@@ -45,6 +45,10 @@ def check_replay_outputs(args: argparse.Namespace) -> None:
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    from youbot_logs.cli import foreign
+
+    if foreign.is_foreign(Path(args.logs[0]), args, ("/pose", "/scan", "/map/state")):
+        return foreign.run_replay(args)
     check_replay_outputs(args)
     if getattr(args, "serve", False) and len(args.logs) > 1:
         raise LogError("--serve shows one replay: give one log")

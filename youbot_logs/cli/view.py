@@ -37,7 +37,11 @@ def run_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | None) -> int:
+    from youbot_logs.cli import foreign
+
     path = Path(args.log)
+    if foreign.is_foreign(path, args, ("/pose", "/scan")):
+        return foreign.run_view(args, viewer)
     rrd = Path(args.rrd) if args.rrd else None
     reader = LogReader(path)
     reader.require_topics(("/pose", "/scan"))

@@ -1,0 +1,372 @@
+"""``info``, ``view``, ``export`` and ``replay`` on bags this tool did not write (issue 10).
+
+A path is a *foreign bag* when it is a folder (rosbag2: ``metadata.yaml`` + ``.mcap`` splits), a
+``metadata.yaml``, when a foreign-bag option is given (``--scan-topic``, ``--fixed-frame``,
+``--base-frame``, ``--pose-topic``, ``--map-topic``, ``--truth``, ``--base-set``,
+``--base-config``, ``--save-map``), or when an MCAP file lacks the topics the command needs in
+a youbot-logs recording (``/pose`` and ``/scan``; ``replay`` also ``/map/state``). Everything
+else goes the own-log way, unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rich import box
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from youbot_logs.cli.bag_args import PLACE_OPTIONS, REPLAY_OPTIONS
+from youbot_logs.cli.codes import EXIT_DIFF
+from youbot_logs.cli.common import print_json
+from youbot_logs.cli.terminal import human_size, say, warn
+from youbot_logs.errors import ConfigError, LogError
+from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged
+
+if TYPE_CHECKING:
+    from youbot_logs.bag.remap import RemapOptions
+    from youbot_logs.bag.source import Bag
+    from youbot_logs.config import Config
+
+
+def _given(args: argparse.Namespace, names: tuple[str, ...]) -> bool:
+    return any(getattr(args, n, None) for n in names)
+
+
+def is_foreign(path: Path, args: argparse.Namespace, own_topics: tuple[str, ...]) -> bool:
+    """Whether ``path`` goes the foreign-bag way (module docstring)."""
+    if path.is_dir() or path.name == "metadata.yaml":
+        return True
+    if _given(args, PLACE_OPTIONS + REPLAY_OPTIONS):
+        return True
+    if not path.is_file():
+        return False
+    from youbot_logs.log.reader import LogReader
+
+    try:
+        topics = LogReader(path).summary.topics
+    except LogError:
+        return False  # the own-log way says what is wrong with it
+    return not all(t in topics and topics[t].count for t in own_topics)
+
+
+def options(args: argparse.Namespace) -> RemapOptions:
+    from youbot_logs.bag.remap import RemapOptions
+
+    timeout = float(getattr(args, "transform_timeout", 0.1))
+    if not (math.isfinite(timeout) and timeout >= 0):
+        raise ConfigError(f"--transform-timeout {timeout}: must be >= 0 seconds")
+    return RemapOptions(
+        scan_topic=getattr(args, "scan_topic", None),
+        fixed_frame=getattr(args, "fixed_frame", None),
+        base_frame=getattr(args, "base_frame", None),
+        transform_timeout_s=timeout,
+        pose_topic=getattr(args, "pose_topic", None),
+    )
+
+
+def _with_messages(bag: Bag) -> Bag:
+    if bag.message_count == 0:
+        raise LogError(f"{bag.path}: holds no messages")
+    return bag
+
+
+# -- info -------------------------------------------------------------------------------------
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from youbot_logs.bag import open_bag
+    from youbot_logs.bag.info import describe
+
+    info = describe(_with_messages(open_bag(Path(args.log))))
+    if args.json:
+        print_json(info.to_dict())
+        return 0
+    console = Console()
+    what = f"{len(info.files)} file{'s' if len(info.files) > 1 else ''}"
+    distro = f", {info.distro}" if info.distro else ""
+    table = Table(
+        title=escape(f"{info.path} (a bag this tool did not write: {what}{distro})"),
+        title_justify="left",
+        caption_justify="left",
+        box=box.SIMPLE_HEAD,
+    )
+    for name, just in (
+        ("topic", "left"),
+        ("type", "left"),
+        ("count", "right"),
+        ("Hz", "right"),
+        ("first s", "right"),
+        ("last s", "right"),
+    ):
+        table.add_column(name, justify=just)  # type: ignore[arg-type]
+
+    def f(v: float | None, spec: str) -> str:
+        return "-" if v is None else format(v, spec)
+
+    for r in info.topics:
+        table.add_row(
+            escape(r.topic),
+            escape(r.type_name.replace("/msg/", "/")),
+            str(r.count),
+            f(r.rate_hz, ".2f"),
+            f(r.first_s, ".3f"),
+            f(r.last_s, ".3f"),
+        )
+    tf = [f"{p} → {c} (static)" for p, c in info.static_links]
+    tf += [f"{p} → {c} ({n} samples)" for p, c, n in info.dynamic_links]
+    table.caption = escape(
+        f"duration {info.duration_s:.3f} s, {info.message_count:,} messages; "
+        f"LaserScan: {', '.join(info.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
+    )
+    console.print(table)
+    return 0
+
+
+# -- export -----------------------------------------------------------------------------------
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from youbot_logs.bag import open_bag
+    from youbot_logs.bag.tables import export_bag, plan, table_name
+
+    bag = open_bag(Path(args.log))
+    out = Path(args.output)
+    keep, _skipped = plan(bag)
+    check_output_folder(
+        out, [out / f"{table_name(t)}.{args.format}" for t in keep], force=args.force
+    )
+    written, skipped = export_bag(bag, out, args.format, force=args.force)
+    console = Console()
+    for p in written:
+        say(console, f"wrote {p}")
+    err = Console(stderr=True)
+    for topic, why in skipped:
+        warn(err, f"skipped {topic}: {why}")
+    if not written:
+        raise LogError(f"{bag.path}: no topic of a type export has a table for")
+    return 0
+
+
+# -- view -------------------------------------------------------------------------------------
+
+
+def run_view(args: argparse.Namespace, viewer: Any) -> int:
+    from youbot_logs.bag import open_bag
+    from youbot_logs.replay import foreign as fr
+    from youbot_logs.replay import rerun_out as ro
+
+    path = Path(args.log)
+    rrd = Path(args.rrd) if args.rrd else None
+    bag = _with_messages(open_bag(path))
+    opts = options(args)
+    console = Console(stderr=True)
+    if rrd is not None:
+        with (
+            staged([rrd]) as (tmp,),
+            ro.RerunSink.to_file(tmp, fr.view_blueprint(), name=path.stem, serve=viewer) as out,
+        ):
+            n, shown, left = fr.bag_to_rerun(bag, out, opts)
+    elif viewer is not None:
+        with ro.RerunSink.serve(fr.view_blueprint(), viewer, name=path.stem) as out:
+            n, shown, left = fr.bag_to_rerun(bag, out, opts)
+    else:
+        try:
+            sink = ro.RerunSink.spawn(fr.view_blueprint(), name=path.stem)
+        except ro.ViewerUnavailable as exc:
+            raise LogError(
+                f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
+                "there is a display"
+            ) from None
+        with sink as out:
+            n, shown, left = fr.bag_to_rerun(bag, out, opts)
+    not_shown = f"; not shown: {', '.join(left)}" if left else ""
+    if rrd is not None:
+        say(
+            Console(),
+            f"wrote {rrd} ({human_size(rrd.stat().st_size)}, {n:,} messages of "
+            f"{', '.join(shown)}{not_shown}); open it with `rerun {rrd}`",
+        )
+    else:
+        say(console, f"sent {n:,} messages of {', '.join(shown)}{not_shown}")
+    return 0
+
+
+# -- replay -----------------------------------------------------------------------------------
+
+
+def configs(args: argparse.Namespace) -> tuple[Config, Config]:
+    """A (defaults, then --base-config, then --base-set) and B (A, then --config, --set)."""
+    from youbot_logs import config as configmod
+
+    a = configmod.Config()
+    if getattr(args, "base_config", None):
+        a = configmod.load(args.base_config, base=a)
+    a = a.with_overrides(getattr(args, "base_set", []) or [])
+    b = a
+    if args.config:
+        b = configmod.load(args.config, base=b)
+    b = b.with_overrides(args.overrides)
+    return a, b
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    from youbot_logs.bag import open_bag
+    from youbot_logs.bag.mapfile import load_map, write_map_files
+    from youbot_logs.bag.session import INSTANT_COLUMNS, replay_bag, summary
+    from youbot_logs.cli.serve import keep_serving, serving
+
+    if len(args.logs) > 1:
+        raise LogError("a bag this tool did not write is replayed alone: give one bag")
+    path = Path(args.logs[0])
+    outs: list[Output] = []
+    rrd = Path(args.rrd) if args.rrd else None
+    metrics_path = Path(args.metrics) if args.metrics else None
+    save = Path(args.save_map) if args.save_map else None
+    if rrd is not None:
+        outs.append(Output(rrd, "--rrd"))
+    if metrics_path is not None:
+        if metrics_path.suffix.lower() not in (".parquet", ".csv"):
+            raise LogError(f"--metrics {metrics_path}: the file name must end in .parquet or .csv")
+        outs.append(Output(metrics_path, "--metrics"))
+    if save is not None:
+        if save.suffix.lower() not in (".yaml", ".yml"):
+            raise LogError(f"--save-map {save}: the file name must end in .yaml")
+        outs += [Output(save, "--save-map"), Output(save.with_suffix(".pgm"), "--save-map")]
+    check_outputs(outs, force=args.force, inputs=[path])
+    if not (math.isfinite(args.every) and args.every > 0):
+        raise ConfigError(f"--every {args.every}: must be > 0 seconds")
+    a_cfg, b_cfg = configs(args)
+    bag = open_bag(path)
+    truth = load_map(args.truth) if args.truth else None
+    opts = options(args)
+    console = Console(stderr=True)
+    if not args.json:
+        changes = a_cfg.diff(b_cfg)
+        if not changes:
+            say(console, "B = A (every difference must be zero); change B with --set / --config")
+        for key, old, new in changes:
+            say(console, f"{key}: {old!r} → {new!r}")
+    targets = [o.path for o in outs]
+    with serving(args, console) as viewer:
+        with staged(targets, keep_on_interrupt=rrd is not None) as tmps:
+            tmp_of = dict(zip(targets, tmps, strict=True))
+            sink: Any = None
+            observer: Any = None
+            if rrd is not None or viewer is not None:
+                from youbot_logs.replay import foreign as fr
+                from youbot_logs.replay import rerun_out as ro
+
+                bp = fr.replay_blueprint()
+                if rrd is not None:
+                    sink = ro.RerunSink.to_file(tmp_of[rrd], bp, name=path.stem, serve=viewer)
+                elif viewer is not None:
+                    sink = ro.RerunSink.serve(bp, viewer, name=path.stem)
+                observer = fr.ForeignReplaySink(sink, bag.duration_s, args.every)
+            try:
+                result = replay_bag(
+                    bag,
+                    a_cfg,
+                    b_cfg,
+                    opts,
+                    map_topic=args.map_topic,
+                    truth=truth,
+                    every_s=args.every,
+                    observer=observer,
+                )
+                if observer is not None:
+                    observer.finish()
+            finally:
+                if sink is not None:
+                    sink.close()
+            written: list[Path] = []
+            if metrics_path is not None:
+                import pandas as pd
+
+                rows = [i.row() for i in result.instants]
+                df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
+                tmp = tmp_of[metrics_path]
+                if metrics_path.suffix.lower() == ".csv":
+                    df.to_csv(tmp, index=False)
+                else:
+                    df.to_parquet(tmp, index=False)
+                written.append(metrics_path)
+            if save is not None:
+                pgm = save.with_suffix(".pgm")
+                write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
+                written += [save, pgm]
+        s = summary(result)
+        if rrd is not None:
+            s["rrd"] = str(rrd)
+        s["written"] = [str(p) for p in written]
+        if args.json:
+            print_json(s)
+        else:
+            _render(s, Console())
+            if rrd is not None:
+                say(console, f"wrote {rrd} ({human_size(rrd.stat().st_size)}): `rerun {rrd}`")
+            for p in written:
+                say(console, f"wrote {p}")
+        keep_serving(viewer, console)
+    if args.fail_on_diff and result.differs:
+        return EXIT_DIFF
+    return 0
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return "—" if math.isnan(v) else f"{v:.4f}"
+    return str(v)
+
+
+def _render(s: dict[str, Any], console: Console) -> None:
+    t = Table(
+        title=escape(
+            f"replay of {s['bag']} ({s['scans']:,} scans of {s['scan_topic']} in "
+            f"{s['fixed_frame']}, poses from {s['pose_source']})"
+        ),
+        title_justify="left",
+    )
+    t.add_column("metric", style="bold")
+    t.add_column("A", justify="right")
+    t.add_column("B", justify="right")
+    t.add_row("cells changed A → B (final)", "", _fmt(s["cells_changed"]))
+    t.add_row("occupied IoU A / B (final)", "", _fmt(s["occupied_iou"]))
+    t.add_row("max |Δp| (final)", "", _fmt(s["max_abs_dp"]))
+    if s.get("map_topic"):
+        t.add_row(
+            f"agreement with {s['map_topic']}",
+            _fmt(s["map_agreement_a"]),
+            _fmt(s["map_agreement_b"]),
+        )
+        t.add_row(f"occupied IoU with {s['map_topic']}", _fmt(s["map_iou_a"]), _fmt(s["map_iou_b"]))
+    if s.get("truth"):
+        t.add_row("accuracy vs truth", _fmt(s["accuracy_a"]), _fmt(s["accuracy_b"]))
+        t.add_row("false-free rate vs truth", _fmt(s["false_free_a"]), _fmt(s["false_free_b"]))
+        t.add_row("coverage vs truth", _fmt(s["coverage_a"]), _fmt(s["coverage_b"]))
+    t.add_row("instants compared", "", str(s["instants"]))
+    t.add_row("plans", "", str(s["plans"]))
+    t.caption = escape(
+        f"rays: {s['rays_used']:,} used ({s['rays_no_return']:,} no-return), skipped "
+        f"{s['rays_skipped_nan']:,} NaN, {s['rays_skipped_too_close']:,} -inf, "
+        f"{s['rays_skipped_below_min']:,} below range_min"
+    )
+    t.caption_justify = "left"
+    console.print(t)
+
+
+__all__ = [
+    "configs",
+    "is_foreign",
+    "options",
+    "run_export",
+    "run_info",
+    "run_replay",
+    "run_view",
+]
