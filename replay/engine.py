@@ -18,11 +18,12 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import cells, metrics, stack
+from youbot_logs import metrics, stack
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.summary import ReplaySummary
+from youbot_logs.replay.tally import MapTally
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -148,6 +149,7 @@ class ReplayEngine:
         self._gt: dict[GridSpec, tuple[NDArray[np.bool_], NDArray[np.bool_]]] = {}
         self._start: tuple[float, float] | None = None
         self._last_t = 0.0
+        self._tally: MapTally | None = None
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -165,6 +167,8 @@ class ReplayEngine:
         if self.grid is None or self.pose is None:
             return  # no pose yet: nothing to anchor the map to (never happens in our logs)
         stack.insert(self.grid, self.pose, ranges, angles, max_range)
+        if self._tally is not None:
+            self._tally.touch(self.grid.last_box)
         self.scans += 1
         t = t_ns * 1e-9
         if self.sink is not None:
@@ -222,50 +226,17 @@ class ReplayEngine:
         assert self.grid is not None
         rep = self.grid
         spec = rep.spec
-        rep_cls = rep.classes()
-        same_grid = logged.spec == spec
-        identical = same_grid and np.array_equal(logged.logodds, rep.logodds)
-        if identical:
-            # The common case of a replay with the logged configuration: skip the arithmetic.
-            logged_cls = rep_cls
-            diff = np.zeros(spec.shape, dtype=np.uint8)
-            max_dp = 0.0
-        else:
-            logged_cls = resample_to(logged.classes(), logged.spec, spec, cells.UNKNOWN)
-            logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
-            diff = metrics.diff_classes(logged_cls, rep_cls)
-            max_dp = metrics.max_abs_dp(logged_p, rep.probabilities())
-        row: dict[str, Any] = {
-            "t": t_ns / 1e9,
-            "scans": self.scans,
-            "cells_changed": 0 if identical else metrics.cells_changed(logged_cls, rep_cls),
-            "occupied_iou": 1.0 if identical else metrics.occupied_iou(logged_cls, rep_cls),
-            "max_abs_dp": max_dp,
-        }
-        counts = np.bincount(diff.ravel(), minlength=len(metrics.DIFF_LABELS))
-        for cid in metrics.DIFF_LABELS:
-            if cid != metrics.DIFF_SAME:
-                row[metrics.diff_column(cid)] = int(counts[cid])
-        if self.scene is not None:
-            occ, reach = self._truth(spec)
-            scores = {
-                "coverage": metrics.coverage(logged_cls, reach),
-                "accuracy": metrics.accuracy(logged_cls, occ),
-                "false_free": metrics.false_free_rate(logged_cls, occ),
-            }
-            for key, value in scores.items():
-                row[f"{key}_logged"] = value
-            if not identical:
-                scores = {
-                    "coverage": metrics.coverage(rep_cls, reach),
-                    "accuracy": metrics.accuracy(rep_cls, occ),
-                    "false_free": metrics.false_free_rate(rep_cls, occ),
-                }
-            for key, value in scores.items():
-                row[f"{key}_replayed"] = value
+        if self._tally is None:
+            # Kept per tile and refreshed only where either map changed since the last instant
+            # (youbot_logs.replay.tally): the same figures as the whole-grid metrics.
+            self._tally = MapTally(spec, self._truth(spec) if self.scene is not None else None)
+        row: dict[str, Any] = {"t": t_ns / 1e9, "scans": self.scans}
+        row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))
         self._map_rows.append(row)
         if self.sink is not None:
-            self.sink.maps(row["t"], logged, rep, diff)
+            lo = self._tally.logged
+            logged_cls = (lo > 0).view(np.int8) - (lo == 0).view(np.int8)
+            self.sink.maps(row["t"], logged, rep, metrics.diff_classes(logged_cls, rep.classes()))
 
     def _compare_plan(self, t_ns: int, details: dict[str, Any], ok: bool) -> None:
         assert self.grid is not None

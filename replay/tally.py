@@ -1,0 +1,227 @@
+"""The figures of a logged-vs-replayed map comparison, refreshed only where cells changed.
+
+A replay compares the logged and the replayed map at every logged ``/map/state`` instant. Between
+two instants a few scans change a few thousand cells, so :class:`MapTally` keeps every figure
+of :func:`~youbot_logs.replay.engine.ReplayEngine._compare_map` per tile of ``TILE`` x ``TILE``
+cells (counts, and the largest |Δp|) and recomputes only the tiles meeting the box of the cells
+that changed in either map since the last instant. The sums over the tiles are the whole-grid
+figures of :mod:`youbot_logs.metrics`, exactly (integer counts, the same divisions; a test
+checks every row against them). A logged map of another geometry is resampled to the replayed
+grid (nearest cell) once, then only over the box where it changed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import cells, metrics
+from youbot_logs.frames import GridSpec
+from youbot_logs.mapping.levels import probability_table
+
+TILE = 32
+"""Side (cells) of a tile."""
+
+Box = tuple[int, int, int, int]
+"""``(y0, y1, x0, x1)``: half-open cell ranges."""
+
+_DIFFS = tuple(cid for cid in metrics.DIFF_LABELS if cid != metrics.DIFF_SAME)
+# columns of the per-tile counts
+_CHANGED, _INTER, _UNION = 0, 1, 2
+_DIFF0 = 3
+_TRUTH0 = _DIFF0 + len(_DIFFS)  # (reach&free, reach, known, correct, free&occ) x (logged, rep)
+_N = _TRUTH0 + 10
+
+
+def _union(a: Box | None, b: Box) -> Box | None:
+    if b[1] <= b[0] or b[3] <= b[2]:
+        return a
+    if a is None:
+        return b
+    return (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))
+
+
+def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
+    """The bounding box of the cells where ``a`` and ``b`` differ (None where none does)."""
+    ne = a != b
+    rows = np.flatnonzero(ne.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(ne.any(axis=0))
+    return (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+
+
+class _Resampler:
+    """Nearest-cell resampling of ``src`` arrays onto ``dst`` (``engine.resample_to``), by box."""
+
+    def __init__(self, src: GridSpec, dst: GridSpec) -> None:
+        idx = np.arange(dst.cells)
+        cx = dst.cell_to_gps(np.stack([idx, np.zeros_like(idx)], axis=1))[:, 0]
+        cy = dst.cell_to_gps(np.stack([np.zeros_like(idx), idx], axis=1))[:, 1]
+        sx = src.gps_to_cell(np.stack([cx, np.zeros_like(cx) + src.origin_pos[1]], 1))[:, 0]
+        sy = src.gps_to_cell(np.stack([np.zeros_like(cy) + src.origin_pos[0], cy], 1))[:, 1]
+        self.ix = sx.astype(np.int64)
+        self.iy = sy.astype(np.int64)
+        self.n = src.cells
+
+    def _range(self, s: NDArray[np.int64], lo: int, hi: int) -> tuple[int, int]:
+        # destination cells whose source index lies in [lo, hi) (s is non-decreasing)
+        return int(np.searchsorted(s, lo, "left")), int(np.searchsorted(s, hi, "left"))
+
+    def box(self, src_box: Box) -> Box:
+        """The destination box whose cells read from ``src_box``."""
+        y0, y1 = self._range(self.iy, src_box[0], src_box[1])
+        x0, x1 = self._range(self.ix, src_box[2], src_box[3])
+        return (y0, y1, x0, x1)
+
+    def fill(self, out: NDArray[np.int16], src: NDArray[np.int16], box: Box) -> None:
+        """``out[box]`` resampled from ``src`` (0 where the source cell is off the map)."""
+        y0, y1, x0, x1 = box
+        iy, ix = self.iy[y0:y1], self.ix[x0:x1]
+        oky, okx = (iy >= 0) & (iy < self.n), (ix >= 0) & (ix < self.n)
+        sub = np.zeros((y1 - y0, x1 - x0), dtype=np.int16)
+        sub[np.ix_(oky, okx)] = src[np.ix_(iy[oky], ix[okx])]
+        out[y0:y1, x0:x1] = sub
+
+
+class MapTally:
+    """Logged-vs-replayed figures of one replay, per tile (module docstring).
+
+    Call :meth:`touch` with the box every replayed scan changed (``OccupancyGrid.last_box``),
+    then :meth:`compare` at each instant with the logged log-odds and the replayed grid's."""
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        truth: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None,
+    ) -> None:
+        self.spec = spec
+        self.truth = truth
+        h, w = spec.shape
+        self.shape = (h, w)
+        nt = (-(-h // TILE), -(-w // TILE))
+        self.counts = np.zeros((*nt, _N), dtype=np.int64)
+        self.maxdp = np.zeros(nt, dtype=np.float64)
+        self.logged = np.zeros((h, w), dtype=np.int16)
+        """The last logged log-odds, on the replayed grid."""
+        self._dirty: Box | None = None
+        self._first = True
+        self._resamplers: dict[GridSpec, _Resampler] = {}
+        self._src: tuple[GridSpec, NDArray[np.int16]] | None = None
+        if truth is not None:
+            occ, reach = truth
+            self._occ_total = int(np.count_nonzero(occ))
+            self._reach_total = int(np.count_nonzero(reach))
+
+    def touch(self, box: Box) -> None:
+        """Cells of the replayed map in ``box`` may have changed."""
+        self._dirty = _union(self._dirty, box)
+
+    def _take_logged(self, spec: GridSpec, logodds: NDArray[np.int16]) -> None:
+        """Bring :attr:`logged` up to ``logodds`` (of grid ``spec``), marking what changed."""
+        h, w = self.shape
+        prev = self._src
+        if spec == self.spec:
+            box = (0, h, 0, w) if self._first else changed_box(self.logged, logodds)
+            if box is not None:
+                y0, y1, x0, x1 = box
+                self.logged[y0:y1, x0:x1] = logodds[y0:y1, x0:x1]
+                self._dirty = _union(self._dirty, box)
+        else:
+            rs = self._resamplers.get(spec)
+            if rs is None:
+                rs = self._resamplers[spec] = _Resampler(spec, self.spec)
+            if self._first or prev is None or prev[0] != spec:
+                src_box: Box | None = (0, spec.shape[0], 0, spec.shape[1])
+            else:
+                src_box = changed_box(prev[1], logodds)
+            if src_box is not None:
+                box = rs.box(src_box)
+                if box[1] > box[0] and box[3] > box[2]:
+                    rs.fill(self.logged, logodds, box)
+                    self._dirty = _union(self._dirty, box)
+        self._src = (spec, logodds.copy()) if spec != self.spec else None
+        self._first = False
+
+    def compare(
+        self, spec: GridSpec, logged: NDArray[np.int16], replayed: NDArray[np.int16]
+    ) -> dict[str, float]:
+        """The instant's figures: the keys of a per-instant row after ``t`` and ``scans``."""
+        self._take_logged(spec, logged)
+        if self._dirty is not None:
+            self._refresh(self._dirty, replayed)
+            self._dirty = None
+        c = self.counts.sum(axis=(0, 1))
+        union = int(c[_UNION])
+        row: dict[str, float] = {
+            "cells_changed": int(c[_CHANGED]),
+            "occupied_iou": int(c[_INTER]) / union if union else 1.0,
+            "max_abs_dp": float(self.maxdp.max()) if self.maxdp.size else 0.0,
+        }
+        for k, cid in enumerate(_DIFFS):
+            row[metrics.diff_column(cid)] = int(c[_DIFF0 + k])
+        if self.truth is not None:
+            for j, who in enumerate(("logged", "replayed")):
+                base = _TRUTH0 + 5 * j
+                reach_free, known, correct, free_occ = (int(c[base + i]) for i in (0, 2, 3, 4))
+                row[f"coverage_{who}"] = (
+                    reach_free / self._reach_total if self._reach_total else 0.0
+                )
+                row[f"accuracy_{who}"] = correct / known if known else 1.0
+                row[f"false_free_{who}"] = free_occ / self._occ_total if self._occ_total else 0.0
+        return row
+
+    def _refresh(self, box: Box, replayed: NDArray[np.int16]) -> None:
+        h, w = self.shape
+        ty0, ty1 = box[0] // TILE, -(-box[1] // TILE)
+        tx0, tx1 = box[2] // TILE, -(-box[3] // TILE)
+        ys, ye = ty0 * TILE, min(ty1 * TILE, h)
+        xs, xe = tx0 * TILE, min(tx1 * TILE, w)
+        ny, nx = ty1 - ty0, tx1 - tx0
+        shape = (ny * TILE, nx * TILE)
+
+        def padded(a: NDArray[np.int16]) -> NDArray[np.int16]:
+            out = np.zeros(shape, dtype=np.int16)
+            out[: ye - ys, : xe - xs] = a[ys:ye, xs:xe]
+            return out
+
+        la, lb = padded(self.logged), padded(replayed)
+        # padding cells are 0 (unknown) in both maps: they add to no count below
+        ca = np.sign(la).astype(np.int8)
+        cb = np.sign(lb).astype(np.int8)
+
+        def per_tile(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+            out: NDArray[np.int64] = np.count_nonzero(mask.reshape(ny, TILE, nx, TILE), axis=(1, 3))
+            return out
+
+        counts = np.zeros((ny, nx, _N), dtype=np.int64)
+        oa, ob = ca > 0, cb > 0
+        counts[..., _CHANGED] = per_tile(ca != cb)
+        counts[..., _INTER] = per_tile(oa & ob)
+        counts[..., _UNION] = per_tile(oa | ob)
+        # the diff classes of metrics.diff_classes (the last assignment wins there)
+        cls_a = np.where(ca < 0, cells.FREE, np.where(ca > 0, cells.OCCUPIED, cells.UNKNOWN))
+        cls_b = np.where(cb < 0, cells.FREE, np.where(cb > 0, cells.OCCUPIED, cells.UNKNOWN))
+        diff = metrics.diff_classes(cls_a.astype(np.int8), cls_b.astype(np.int8))
+        for k, cid in enumerate(_DIFFS):
+            counts[..., _DIFF0 + k] = per_tile(diff == cid)
+        if self.truth is not None:
+            occ_full, reach_full = self.truth
+            occ = np.zeros(shape, dtype=np.bool_)
+            reach = np.zeros(shape, dtype=np.bool_)
+            occ[: ye - ys, : xe - xs] = occ_full[ys:ye, xs:xe]
+            reach[: ye - ys, : xe - xs] = reach_full[ys:ye, xs:xe]
+            for j, cls in enumerate((ca, cb)):
+                base = _TRUTH0 + 5 * j
+                free, occupied, known = cls < 0, cls > 0, cls != 0
+                counts[..., base] = per_tile(reach & free)
+                counts[..., base + 2] = per_tile(known)
+                counts[..., base + 3] = per_tile((occupied & occ) | (free & ~occ))
+                counts[..., base + 4] = per_tile(occ & free)
+        table = probability_table()
+        dp = np.abs(table[la.astype(np.int32) + 32768] - table[lb.astype(np.int32) + 32768])
+        self.counts[ty0:ty1, tx0:tx1] = counts
+        self.maxdp[ty0:ty1, tx0:tx1] = dp.reshape(ny, TILE, nx, TILE).max(axis=(1, 3))
+
+
+__all__ = ["TILE", "MapTally", "changed_box"]

@@ -1,0 +1,120 @@
+"""The per-tile map comparison of a replay (youbot_logs.replay.tally) gives, at every instant,
+exactly the whole-grid figures of youbot_logs.metrics, and the sink the same diff."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import REFERENCE_LOG, record
+from numpy.typing import NDArray
+
+from youbot_logs import cells, metrics
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.replay.engine import resample_to
+from youbot_logs.replay.run import replay_file
+from youbot_logs.replay.tally import changed_box
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+from youbot_logs.sim.scenes import Scene
+
+
+class _Capture:
+    """A sink keeping copies of both maps and the diff at every instant."""
+
+    def __init__(self) -> None:
+        self.instants: list[tuple[OccupancyGrid, OccupancyGrid, NDArray[np.uint8]]] = []
+
+    def maps(
+        self, t: float, logged: OccupancyGrid, replayed: OccupancyGrid, diff: NDArray[np.uint8]
+    ) -> None:
+        self.instants.append((logged.copy(), replayed.copy(), diff.copy()))
+
+    def scan(self, t: float, points_xy: Any) -> None: ...
+
+    def pose(self, t: float, pose: tuple[float, float, float]) -> None: ...
+
+    def plans(self, t: float, logged: Any, replayed: Any, goal: tuple[float, float]) -> None: ...
+
+    def event(self, t: float, kind: str, text: str) -> None: ...
+
+    def metrics(self, table: Any) -> None: ...
+
+
+def _expected(
+    logged: OccupancyGrid, rep: OccupancyGrid, truth: tuple[Any, Any]
+) -> tuple[dict[str, Any], NDArray[np.uint8]]:
+    spec = rep.spec
+    rep_cls = rep.classes()
+    logged_cls = resample_to(logged.classes(), logged.spec, spec, cells.UNKNOWN)
+    logged_p = resample_to(logged.probabilities(), logged.spec, spec, 0.5)
+    diff = metrics.diff_classes(logged_cls, rep_cls)
+    row: dict[str, Any] = {
+        "cells_changed": metrics.cells_changed(logged_cls, rep_cls),
+        "occupied_iou": metrics.occupied_iou(logged_cls, rep_cls),
+        "max_abs_dp": metrics.max_abs_dp(logged_p, rep.probabilities()),
+    }
+    counts = np.bincount(diff.ravel(), minlength=len(metrics.DIFF_LABELS))
+    for cid in metrics.DIFF_LABELS:
+        if cid != metrics.DIFF_SAME:
+            row[metrics.diff_column(cid)] = int(counts[cid])
+    occ, reach = truth
+    for who, cls in (("logged", logged_cls), ("replayed", rep_cls)):
+        row[f"coverage_{who}"] = metrics.coverage(cls, reach)
+        row[f"accuracy_{who}"] = metrics.accuracy(cls, occ)
+        row[f"false_free_{who}"] = metrics.false_free_rate(cls, occ)
+    return row, diff
+
+
+def _check(log: Path, overrides: list[str]) -> int:
+    sink = _Capture()
+    result = replay_file(log, overrides, sink=sink)
+    assert len(sink.instants) == len(result.map_rows) > 0
+    scene_json = None
+    from youbot_logs.log.reader import LogReader
+
+    with LogReader(log) as reader:
+        scene_json = reader.attachments()["scene.json"]
+    scene = Scene.from_json(scene_json, source="scene.json")
+    spec = sink.instants[0][1].spec
+    occ = ground_truth(scene, spec)
+    changed = 0
+    for (logged, rep, diff), row in zip(sink.instants, result.map_rows, strict=True):
+        start = spec.gps_to_cell(np.array(scene.start[:2]))
+        reach = reachable_free(occ, (int(start[0]), int(start[1])))
+        want, want_diff = _expected(logged, rep, (occ, reach))
+        got = {k: row[k] for k in want}
+        assert got == want, (row["t"], {k: (got[k], want[k]) for k in want if got[k] != want[k]})
+        assert np.array_equal(diff, want_diff)
+        changed += int(row["cells_changed"])
+    return changed
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        ["mapping.update=per_cell"],
+        ["mapping.cells_per_m=10"],
+        ["mapping.cells_per_m=3", "mapping.size_m=40"],
+        ["mapping.p_occ=0.9", "mapping.scan_stride=3"],
+    ],
+)
+def test_every_row_equals_the_whole_grid_figures(overrides: list[str]) -> None:
+    changed = _check(REFERENCE_LOG, overrides)
+    assert (changed == 0) == (overrides == [])
+
+
+def test_a_longer_log_with_an_override(tmp_path: Path) -> None:
+    log = record(tmp_path / "r.mcap", duration=40.0)
+    assert _check(log, ["mapping.update=per_cell"]) > 0
+
+
+def test_changed_box() -> None:
+    a = np.zeros((5, 7), dtype=np.int16)
+    assert changed_box(a, a.copy()) is None
+    b = a.copy()
+    b[1, 2] = 3
+    b[3, 5] = -1
+    assert changed_box(a, b) == (1, 4, 2, 6)
