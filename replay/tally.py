@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import cells, metrics
+from youbot_logs import metrics
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping.levels import probability_table
 
@@ -172,56 +172,30 @@ class MapTally:
         return row
 
     def _refresh(self, box: Box, replayed: NDArray[np.int16]) -> None:
-        h, w = self.shape
+        from youbot_logs.mapping._kernel import tile_counts
+
         ty0, ty1 = box[0] // TILE, -(-box[1] // TILE)
         tx0, tx1 = box[2] // TILE, -(-box[3] // TILE)
-        ys, ye = ty0 * TILE, min(ty1 * TILE, h)
-        xs, xe = tx0 * TILE, min(tx1 * TILE, w)
-        ny, nx = ty1 - ty0, tx1 - tx0
-        shape = (ny * TILE, nx * TILE)
+        occ, reach = self.truth if self.truth is not None else (_NO_TRUTH, _NO_TRUTH)
+        tile_counts(
+            self.logged,
+            np.ascontiguousarray(replayed, dtype=np.int16),
+            occ,
+            reach,
+            self.truth is not None,
+            _TABLE,
+            ty0,
+            ty1,
+            tx0,
+            tx1,
+            TILE,
+            self.counts,
+            self.maxdp,
+        )
 
-        def padded(a: NDArray[np.int16]) -> NDArray[np.int16]:
-            out = np.zeros(shape, dtype=np.int16)
-            out[: ye - ys, : xe - xs] = a[ys:ye, xs:xe]
-            return out
 
-        la, lb = padded(self.logged), padded(replayed)
-        # padding cells are 0 (unknown) in both maps: they add to no count below
-        ca = np.sign(la).astype(np.int8)
-        cb = np.sign(lb).astype(np.int8)
-
-        def per_tile(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
-            out: NDArray[np.int64] = np.count_nonzero(mask.reshape(ny, TILE, nx, TILE), axis=(1, 3))
-            return out
-
-        counts = np.zeros((ny, nx, _N), dtype=np.int64)
-        oa, ob = ca > 0, cb > 0
-        counts[..., _CHANGED] = per_tile(ca != cb)
-        counts[..., _INTER] = per_tile(oa & ob)
-        counts[..., _UNION] = per_tile(oa | ob)
-        # the diff classes of metrics.diff_classes (the last assignment wins there)
-        cls_a = np.where(ca < 0, cells.FREE, np.where(ca > 0, cells.OCCUPIED, cells.UNKNOWN))
-        cls_b = np.where(cb < 0, cells.FREE, np.where(cb > 0, cells.OCCUPIED, cells.UNKNOWN))
-        diff = metrics.diff_classes(cls_a.astype(np.int8), cls_b.astype(np.int8))
-        for k, cid in enumerate(_DIFFS):
-            counts[..., _DIFF0 + k] = per_tile(diff == cid)
-        if self.truth is not None:
-            occ_full, reach_full = self.truth
-            occ = np.zeros(shape, dtype=np.bool_)
-            reach = np.zeros(shape, dtype=np.bool_)
-            occ[: ye - ys, : xe - xs] = occ_full[ys:ye, xs:xe]
-            reach[: ye - ys, : xe - xs] = reach_full[ys:ye, xs:xe]
-            for j, cls in enumerate((ca, cb)):
-                base = _TRUTH0 + 5 * j
-                free, occupied, known = cls < 0, cls > 0, cls != 0
-                counts[..., base] = per_tile(reach & free)
-                counts[..., base + 2] = per_tile(known)
-                counts[..., base + 3] = per_tile((occupied & occ) | (free & ~occ))
-                counts[..., base + 4] = per_tile(occ & free)
-        table = probability_table()
-        dp = np.abs(table[la.astype(np.int32) + 32768] - table[lb.astype(np.int32) + 32768])
-        self.counts[ty0:ty1, tx0:tx1] = counts
-        self.maxdp[ty0:ty1, tx0:tx1] = dp.reshape(ny, TILE, nx, TILE).max(axis=(1, 3))
+_NO_TRUTH = np.zeros((1, 1), dtype=np.bool_)
+_TABLE = probability_table()
 
 
 __all__ = ["TILE", "MapTally", "changed_box"]

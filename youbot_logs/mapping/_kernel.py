@@ -406,4 +406,91 @@ def _insert_scan_py(
 
 insert_scan: Callable[..., int] = _jit(_insert_scan_py)
 
-__all__ = ["fill_region", "insert_rays", "insert_scan", "scan_endpoints", "traversable_window"]
+
+def _tile_counts_py(
+    logged: NDArray[np.int16],
+    replayed: NDArray[np.int16],
+    occ: NDArray[np.bool_],
+    reach: NDArray[np.bool_],
+    has_truth: bool,
+    table: F64,
+    ty0: int,
+    ty1: int,
+    tx0: int,
+    tx1: int,
+    tile: int,
+    counts: NDArray[np.int64],
+    maxdp: F64,
+) -> None:
+    """Per tile ``[ty, tx]`` of ``tile`` x ``tile`` cells (tiles ``ty0..ty1``, ``tx0..tx1``):
+    the counts of a logged-vs-replayed comparison (``counts[ty, tx, :]``, the columns of
+    :mod:`youbot_logs.replay.tally`) and the largest ``|table[a] - table[b]|`` (``maxdp``).
+
+    Columns: 0 class differs, 1 both occupied, 2 either occupied, 3-7 the diff classes 1-5 of
+    :func:`youbot_logs.metrics.diff_classes`, then for the logged (8-12) and the replayed map
+    (13-17): reachable and free, (unused), known, known and matching the truth, free on a
+    truth-occupied cell. A class is the sign of the level (-1 free, 0 unknown, 1 occupied)."""
+    h, w = logged.shape
+    for ty in range(ty0, ty1):
+        for tx in range(tx0, tx1):
+            c = counts[ty, tx]
+            for k in range(c.shape[0]):
+                c[k] = 0
+            best = 0.0
+            for y in range(ty * tile, min((ty + 1) * tile, h)):
+                for x in range(tx * tile, min((tx + 1) * tile, w)):
+                    la = logged[y, x]
+                    lb = replayed[y, x]
+                    a = 1 if la > 0 else (-1 if la < 0 else 0)
+                    b = 1 if lb > 0 else (-1 if lb < 0 else 0)
+                    if a != b:
+                        c[0] += 1
+                        if a == -1 and b == 1:
+                            c[3] += 1
+                        elif a == 1 and b == -1:
+                            c[4] += 1
+                        elif a == 0 and b == 1:
+                            c[5] += 1
+                        elif a == 0 and b == -1:
+                            c[6] += 1
+                        elif b == 0:
+                            c[7] += 1
+                        d = abs(table[la + 32768] - table[lb + 32768])
+                        if d > best:
+                            best = d
+                    elif la != lb:
+                        d = abs(table[la + 32768] - table[lb + 32768])
+                        if d > best:
+                            best = d
+                    if a == 1 and b == 1:
+                        c[1] += 1
+                    if a == 1 or b == 1:
+                        c[2] += 1
+                    if has_truth:
+                        o = occ[y, x]
+                        r = reach[y, x]
+                        for j in range(2):
+                            v = a if j == 0 else b
+                            base = 8 + 5 * j
+                            if v != 0:
+                                c[base + 2] += 1
+                                if (v == 1 and o) or (v == -1 and not o):
+                                    c[base + 3] += 1
+                                if v == -1:
+                                    if r:
+                                        c[base] += 1
+                                    if o:
+                                        c[base + 4] += 1
+            maxdp[ty, tx] = best
+
+
+tile_counts: Callable[..., None] = _jit(_tile_counts_py)
+
+__all__ = [
+    "fill_region",
+    "insert_rays",
+    "insert_scan",
+    "scan_endpoints",
+    "tile_counts",
+    "traversable_window",
+]
