@@ -83,15 +83,21 @@ class SeedBehaviour:
         self.plans_failed = 0
         self.safety_stops = 0
         self.visited: list[tuple[float, float]] = []
+        self.nav: stack.NavigationGrid | None = None
+        """``navigation_free`` of the map, kept up to date scan by scan (from the first step)."""
 
     # -- decisions ---------------------------------------------------------------------------
+
+    def _free(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """:func:`stack.navigation_free` of ``grid`` (the kept copy once stepping started)."""
+        return self.nav.free if self.nav is not None else stack.navigation_free(grid, self.cfg)
 
     def _choose_target(self, grid: OccupancyGrid, pose: Pose, out: StepOutput) -> bool:
         counter = self.target_counter
         self.target_counter += 1
         # The seed keeps known-free cells; we also require the robot to fit there (free in the
         # inflated map) and, with explore.reachable_only, a way there on the current map.
-        nav = stack.navigation_free(grid, self.cfg)
+        nav = self._free(grid)
         rng = rngmod.generator(self.seed, "target", counter)
         ecfg = self.cfg.explore
         if ecfg.strategy == "frontier":
@@ -147,7 +153,7 @@ class SeedBehaviour:
             scans=grid.scans_inserted,
         )
         self.plan_counter += 1
-        result = stack.plan(grid, self.cfg, req)
+        result = stack.plan(grid, self.cfg, req, free=self._free(grid))
         out.plans.append(PlanOutcome(req, result))
         details: dict[str, Any] = {
             "start": list(req.start),
@@ -205,6 +211,10 @@ class SeedBehaviour:
         ``obstacles`` are recently seen obstacle points (world frame) for the safety layer.
         """
         out = StepOutput()
+        if self.nav is None:
+            self.nav = stack.NavigationGrid(grid, self.cfg)
+        elif scanned:
+            self.nav.update(grid, pose)  # the scan of this step: only the box it touched
         if self.follower is not None:
             upd = self.follower.update(pose)
             for wp in upd.popped:
@@ -215,7 +225,7 @@ class SeedBehaviour:
                 self.follower = None
                 self._new_goal(grid, pose, out, why)
             elif scanned and self.follower.blocked(
-                stack.navigation_free(grid, self.cfg),
+                self._free(grid),
                 grid.spec,
                 pose,
                 clearance=self.cfg.robot.radius,
