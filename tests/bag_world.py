@@ -384,3 +384,33 @@ def bag(name: str = "world", **kw: object) -> Path:
     """A bag of the world (made once per test process)."""
     spec = Spec(**kw)  # type: ignore[arg-type]
     return write_bag(_root() / name, spec)
+
+
+def write_truth(folder: Path, cells_per_m: int = 20) -> Path:
+    """The world's ground truth as a map_server ``truth.yaml`` + trinary ``truth.pgm`` in
+    ``folder`` (free 254, occupied 0; unknown 205 outside the room and its walls), written here
+    from the analytic world, as a map_server user would draw it."""
+    res = 1.0 / cells_per_m
+    x0, y0, n = -1.0, -1.0, 12 * cells_per_m
+    occ = truth_occupied((x0, y0), n, cells_per_m)
+    c = x0 + (np.arange(n) + 0.5) * res
+    cx, cy = np.meshgrid(c - SHIFT[0], c - SHIFT[1])
+    inside = ((cx > -0.2) & (cx < 8.2) & (cy > -0.2) & (cy < 4.2)) | (
+        (cx > -0.2) & (cx < 4.2) & (cy > -0.2) & (cy < 8.2)
+    )
+    img = np.where(occ, 0, 254).astype(np.uint8)
+    img[~inside] = 205
+    img = img[::-1]  # PGM rows run from the top (+y) down
+    (folder / "truth.pgm").write_bytes(b"P5\n%d %d\n255\n" % (n, n) + img.tobytes())
+    (folder / "truth.yaml").write_text(
+        f"image: truth.pgm\nresolution: {res}\norigin: [{x0}, {y0}, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    return folder / "truth.yaml"
+
+
+def path_length(duration_s: float = DURATION_S, step_s: float = 0.01) -> float:
+    """Distance the base drives in the first ``duration_s`` seconds (fine sampling)."""
+    ts = np.arange(0.0, duration_s + step_s / 2, step_s)
+    xy = np.array([true_pose(float(t))[:2] for t in ts])
+    return float(np.hypot(*np.diff(xy, axis=0).T).sum())

@@ -13,6 +13,13 @@ coverage is always of each log's own reachable area.
 
 Figures that a log cannot give (no ``/map/state``, no scene attachment and no ``truth``, a
 session shorter than 300 s for ``coverage_300s``) are NaN and named in ``unavailable``.
+
+A ROS 2 bag this tool did not write (a rosbag2 folder, or an ``.mcap`` without ``/pose``: a
+LaserScan and TF) is re-mapped once with known poses (:func:`youbot_logs.bag.session.replay_bag`,
+the configuration given; the defaults otherwise) and scored against ``truth``, a map_server
+``PLAN.yaml``, at every second of the bag: coverage, accuracy, false-free rate and distance driven,
+as for a recording. What a bag cannot give (strategy, seed, end reason, plans, replans, safety
+stops, collisions; the map figures without ``truth``) is named in ``unavailable``.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import cells, metrics, pmath
+from youbot_logs.config import Config
 from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
@@ -117,7 +125,8 @@ class SessionFigures:
     coverage_end: float
     accuracy_end: float
     false_free_end: float
-    counts: dict[str, int]
+    counts: dict[str, int | None]
+    """Event counts; None where the log has no events (a foreign bag)."""
     unavailable: tuple[str, ...]
     curves: SessionCurves = field(repr=False)
 
@@ -158,21 +167,24 @@ def _classes(state: msg.MapState) -> NDArray[np.int8]:
     return out
 
 
-def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> SessionFigures:
+def session_figures(
+    path: str | os.PathLike[str], truth: str | None = None, config: Config | None = None
+) -> SessionFigures:
     """Stream one log and compute its figures and curves.
 
     ``truth``: a scene spec (``house``, ``PLAN.yaml``, ``random:N``, ...) to score the maps
-    against instead of the log's own ``scene.json`` attachment.
+    against instead of the log's own ``scene.json`` attachment; for a foreign bag, a map_server
+    ``PLAN.yaml``. ``config``: the mapping of a foreign bag (own logs keep their logged maps).
     """
     p = Path(path)
+    if is_foreign(p):
+        return bag_figures(p, truth, config or Config())
     with LogReader(p) as reader:
         meta = reader.metadata()
         info = meta.get("youbot_logs", {})
-        config = dict(meta.get("config", {}))
+        logged = dict(meta.get("config", {}))
         scene = _truth_scene(reader, p, truth)
         present = {t for t, i in reader.summary.topics.items() if i.count}
-        if "/pose" not in present:
-            raise LogError(f"{p}: has no /pose messages: nothing to compare")
         unavailable: list[str] = []
         if "/map/state" not in present:
             unavailable.append("map figures (no /map/state)")
@@ -226,6 +238,36 @@ def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> S
                 )
     arr = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
     curves = SessionCurves(*(arr[:, k].copy() for k in range(5)))
+    seed_text = info.get("seed")
+    return _figures(
+        str(p),
+        info.get("scene"),
+        info.get("strategy"),
+        int(seed_text) if seed_text is not None and seed_text.isdigit() else None,
+        logged,
+        end_t,
+        end_reason,
+        distance,
+        curves,
+        dict(counts),
+        unavailable,
+    )
+
+
+def _figures(
+    path: str,
+    scene: str | None,
+    strategy: str | None,
+    seed: int | None,
+    config: dict[str, str],
+    end_t: float,
+    end_reason: str | None,
+    distance: float,
+    curves: SessionCurves,
+    counts: dict[str, int | None],
+    unavailable: list[str],
+) -> SessionFigures:
+    """The figures that follow from a session's curves (coverage at and time to)."""
     cov = curves.coverage
     # A session that ended by itself (everything explored, or no target left) keeps its final
     # map: its coverage at a later time is the final one. One cut short (duration, Ctrl-C,
@@ -243,12 +285,11 @@ def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> S
     later = [] if finished else [str(at) for at in COVERAGE_AT_S if end_t < at]
     if cov.size and later:
         unavailable.append(f"coverage at {', '.join(later)} s (a {end_t:.0f} s session)")
-    seed_text = info.get("seed")
     return SessionFigures(
-        path=str(p),
-        scene=info.get("scene"),
-        strategy=info.get("strategy"),
-        seed=int(seed_text) if seed_text is not None and seed_text.isdigit() else None,
+        path=path,
+        scene=scene,
+        strategy=strategy,
+        seed=seed,
         config=config,
         duration_s=end_t,
         end_reason=end_reason,
@@ -261,6 +302,79 @@ def session_figures(path: str | os.PathLike[str], truth: str | None = None) -> S
         counts=counts,
         unavailable=tuple(unavailable),
         curves=curves,
+    )
+
+
+def is_foreign(path: Path) -> bool:
+    """Whether ``path`` is a bag this tool did not write: a rosbag2 folder or its
+    ``metadata.yaml``, or an MCAP file without ``/pose`` messages (every youbot-logs recording
+    has them), as for the other commands (:mod:`youbot_logs.cli.foreign`)."""
+    if path.is_dir() or path.name == "metadata.yaml":
+        return True
+    if not path.is_file():
+        return False
+    try:
+        with LogReader(path) as reader:
+            pose = reader.summary.topics.get("/pose")
+    except LogError:
+        return False  # not readable as MCAP: the own-log path says what is wrong
+    return pose is None or not pose.count
+
+
+def bag_figures(path: Path, truth: str | None, config: Config) -> SessionFigures:
+    """A foreign bag's figures: re-mapped once with ``config`` at its known poses (TF), scored
+    against the map_server ground truth ``truth`` at every second of the bag."""
+    from youbot_logs.bag import open_bag
+    from youbot_logs.bag.mapfile import load_map
+    from youbot_logs.bag.session import replay_bag
+
+    bag = open_bag(path)
+    unavailable = [
+        "strategy, seed, end reason (a foreign bag)",
+        "plans, replans, safety stops, collisions (a foreign bag has no events)",
+    ]
+    plan = None
+    if truth is None:
+        unavailable.append("map figures (a foreign bag: give --truth PLAN.yaml)")
+    elif Path(truth).suffix.lower() in (".yaml", ".yml"):
+        plan = load_map(truth)
+    else:
+        raise InputError(
+            f"--truth {truth}: a foreign bag ({path}) is scored against a map_server PLAN.yaml"
+        )
+    r = replay_bag(bag, config, config, truth=plan, every_s=1.0)
+    traj = r.trajectory
+    steps = np.zeros(len(traj))
+    for k in range(1, len(traj)):
+        steps[k] = pmath.hypot(traj[k, 1] - traj[k - 1, 1], traj[k, 2] - traj[k - 1, 2])
+    travelled = np.cumsum(steps)
+    rows = []
+    if plan is not None:
+        for inst in r.instants:
+            k = int(np.searchsorted(traj[:, 0], inst.t + 1e-9, side="right")) - 1
+            rows.append(
+                (
+                    inst.t,
+                    math.nan if inst.coverage_a is None else inst.coverage_a,
+                    math.nan if inst.accuracy_a is None else inst.accuracy_a,
+                    math.nan if inst.false_free_a is None else inst.false_free_a,
+                    float(travelled[k]) if k >= 0 else 0.0,
+                )
+            )
+    arr = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+    curves = SessionCurves(*(arr[:, k].copy() for k in range(5)))
+    return _figures(
+        str(path),
+        None,
+        None,
+        None,
+        {k: str(v) for k, v in config.flat().items()},
+        bag.duration_s,
+        None,
+        float(travelled[-1]) if len(travelled) else 0.0,
+        curves,
+        dict.fromkeys(_COUNTED_EVENTS.values()),
+        unavailable,
     )
 
 
@@ -301,15 +415,20 @@ def config_changes(base: dict[str, str], other: dict[str, str]) -> str:
     return "; ".join(f"{k}={other.get(k, '')}" for k in keys if base.get(k) != other.get(k))
 
 
-def _figures_job(args: tuple[str, str | None]) -> SessionFigures:
-    return session_figures(args[0], args[1])
+def _figures_job(args: tuple[str, str | None, Config | None]) -> SessionFigures:
+    return session_figures(*args)
 
 
 def figures_of(
-    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    truth: str | None = None,
+    jobs: int = 1,
+    config: Config | None = None,
 ) -> list[SessionFigures]:
-    """:func:`session_figures` of every log, in order (``jobs`` worker processes)."""
-    items = [(str(p), truth) for p in paths]
+    """:func:`session_figures` of every log, in order (``jobs`` worker processes); ``config``
+    maps the foreign bags among them."""
+    items = [(str(p), truth, config) for p in paths]
     if not items:
         raise InputError("compare needs at least one log")
     if jobs < 1:
@@ -353,18 +472,27 @@ def curves_table(figures: Sequence[SessionFigures]) -> Any:
 
 
 def compare(
-    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    truth: str | None = None,
+    jobs: int = 1,
+    config: Config | None = None,
 ) -> Any:
-    """One row per log (:data:`FIGURE_COLUMNS`), as a pandas DataFrame."""
-    return table(figures_of(paths, truth=truth, jobs=jobs))
+    """One row per log (:data:`FIGURE_COLUMNS`), as a pandas DataFrame (``config``: the
+    mapping of the foreign bags among ``paths``)."""
+    return table(figures_of(paths, truth=truth, jobs=jobs, config=config))
 
 
 def curves(
-    paths: Iterable[str | os.PathLike[str]], *, truth: str | None = None, jobs: int = 1
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    truth: str | None = None,
+    jobs: int = 1,
+    config: Config | None = None,
 ) -> Any:
     """Coverage, accuracy, false-free rate and distance per logged map instant of every log,
     as one long DataFrame (``log, t, coverage, accuracy, false_free, distance``)."""
-    return curves_table(figures_of(paths, truth=truth, jobs=jobs))
+    return curves_table(figures_of(paths, truth=truth, jobs=jobs, config=config))
 
 
 def json_rows(df: Any) -> list[dict[str, Any]]:
@@ -397,11 +525,13 @@ __all__ = [
     "FINISHED_REASONS",
     "SessionCurves",
     "SessionFigures",
+    "bag_figures",
     "compare",
     "config_changes",
     "curves",
     "curves_table",
     "figures_of",
+    "is_foreign",
     "json_rows",
     "session_figures",
     "short_names",

@@ -12,8 +12,10 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from youbot_logs import config as configmod
 from youbot_logs.cli.terminal import say
 from youbot_logs.compare import COVERAGE_AT_S, COVERAGE_TO, figures_of, json_rows, table
+from youbot_logs.config import Config
 from youbot_logs.errors import InputError
 from youbot_logs.outputs import Output, check_outputs, staged
 
@@ -122,7 +124,13 @@ def run_compare(args: argparse.Namespace) -> int:
         raise InputError(f"{args.rrd}: --rrd writes a .rrd file")
     outs = _outputs(args)
     check_outputs(outs, force=args.force, inputs=logs)
-    figures = figures_of(logs, truth=args.truth, jobs=args.jobs)
+    config = None
+    if args.config or args.overrides:
+        config = Config()
+        if args.config:
+            config = configmod.load(args.config, base=config)
+        config = config.with_overrides(args.overrides)
+    figures = figures_of(logs, truth=args.truth, jobs=args.jobs, config=config)
     df = table(figures)
     paths = [o.path for o in outs]
     with staged(paths) as tmps:

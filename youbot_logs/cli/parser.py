@@ -302,10 +302,24 @@ def build_parser() -> argparse.ArgumentParser:
         "--truth",
         metavar="SCENE",
         help="score the maps against this scene (house, PLAN.yaml, random:N, ...) instead of "
-        "each log's own scene attachment",
+        "each log's own scene attachment; a foreign bag (a rosbag2 folder, an MCAP without "
+        "/pose) is re-mapped from its TF poses and scored against a map_server PLAN.yaml",
     )
     cmp.add_argument(
         "--jobs", type=_positive_int, default=1, metavar="N", help="worker processes (default 1)"
+    )
+    cmp.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="foreign bags: the mapping they are re-mapped with (own logs keep their maps)",
+    )
+    cmp.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="foreign bags: one mapping key, e.g. --set mapping.cells_per_m=20 (repeatable)",
     )
     cmp.add_argument("--force", action="store_true", help="replace existing output files")
 
