@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -15,6 +17,10 @@ F64 = NDArray[np.float64]
 
 def check_pose(pose: ArrayLike) -> tuple[float, float, float]:
     """A finite ``(x, y, yaw)``."""
+    if isinstance(pose, tuple) and len(pose) == 3 and all(type(v) is float for v in pose):
+        x, y, yaw = pose  # the common case (the recorder's poses): no array needed
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
+            return x, y, yaw
     p = np.asarray(pose, dtype=np.float64).reshape(-1)
     if p.size != 3 or not np.all(np.isfinite(p)):
         raise InputError(f"pose must be a finite (x, y, yaw), got {pose!r}")

@@ -80,14 +80,20 @@ def safe_command(
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     close = pts[:0]
     if len(pts):
-        near = (
-            pmath.hypot_array(pts[:, 0] - pose[0], pts[:, 1] - pose[1])
-            < pmath.hypot(length, width) / 2.0
+        reach = (
+            pmath.hypot(length, width) / 2.0
             + margin
             + horizon * (abs(cmd[0]) + abs(cmd[1]) + 0.5)
             + 0.1
         )
-        pts = pts[near]
+        dx = pts[:, 0] - pose[0]
+        dy = pts[:, 1] - pose[1]
+        # A point off the square round the reach (by more than rounding) is not near: only the
+        # others get the distance, so the same points pass as with the distance of every one.
+        lim = reach * (1.0 + 1e-9) + 1e-12
+        box = (np.abs(dx) < lim) & (np.abs(dy) < lim)
+        pts, dx, dy = pts[box], dx[box], dy[box]
+        pts = pts[pmath.hypot_array(dx, dy) < reach]
         if len(pts):
             x, y, yaw = pose
             s, c = pmath.sincos(yaw)
