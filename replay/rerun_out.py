@@ -50,16 +50,8 @@ draws nothing and reports "3D visualizers require a pinhole at the origin of the
 from __future__ import annotations
 
 import os
-import shutil
-import signal
-import socket
-import subprocess
-import sys
-import time
-import urllib.parse
 import uuid
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Final, Self
@@ -101,10 +93,17 @@ from youbot_logs.replay.entities import (
 )
 from youbot_logs.replay.events import event_line, parse_details
 from youbot_logs.replay.palette import Rgba
+from youbot_logs.replay.viewer import (
+    DEFAULT_WEB_PORT,
+    WebViewer,
+    check_display,
+    viewer_executable,
+)
 
 __all__ = [
     "APPLICATION_ID",
     "COUNT_SERIES",
+    "DEFAULT_WEB_PORT",
     "DIFF",
     "DIFF_CLASSES",
     "DIFF_KEY",
@@ -127,16 +126,11 @@ __all__ = [
     "Framed",
     "RerunOutputError",
     "RerunSink",
-    "RrdSummary",
     "Seen",
     "ViewerUnavailable",
     "WebViewer",
     "event_level",
     "replay_blueprint",
-    "rrd_blueprint",
-    "rrd_entity_counts",
-    "rrd_has_blueprint",
-    "rrd_summary",
     "view_blueprint",
 ]
 
@@ -257,184 +251,6 @@ def _grid(arr: ArrayLike, dtype: type[np.generic], what: str) -> NDArray[Any]:
     return g
 
 
-def _check_display() -> None:
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        raise ViewerUnavailable(
-            "cannot start the Rerun viewer: no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
-        )
-
-
-def _viewer_executable() -> str:
-    """The ``rerun`` executable: next to this interpreter (a venv not on PATH), else on PATH."""
-    name = "rerun.exe" if sys.platform == "win32" else "rerun"
-    local = Path(sys.executable).parent / name
-    if local.is_file():
-        return str(local)
-    found = shutil.which("rerun")
-    if found is None:
-        raise ViewerUnavailable(
-            "cannot start the Rerun viewer: no `rerun` executable next to the Python interpreter "
-            "or on PATH (it comes with the rerun-sdk package)"
-        )
-    return found
-
-
-DEFAULT_WEB_PORT: Final = 9090
-"""``--serve``: the web viewer's HTTP port; its gRPC data server listens on the next one."""
-SERVER_MEMORY_LIMIT: Final = "50%"
-"""What the served viewer's gRPC server may buffer for viewers that connect late."""
-
-
-def _port_free(port: int) -> bool:
-    """Whether nothing listens on ``port`` of 127.0.0.1 (closed connections waiting out their
-    TIME_WAIT do not count: a server rebinds over them)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
-def _port_answers(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.settimeout(0.5)
-        return s.connect_ex(("127.0.0.1", port)) == 0
-
-
-class WebViewer:
-    """Rerun's web viewer served on 127.0.0.1 (``--serve``): a ``rerun --serve-web`` process
-    with its HTTP server on ``port`` and its gRPC data server on ``port + 1``, both bound to the
-    loopback address only (reach them from another machine through an SSH port forward).
-
-    The server keeps every message it received for viewers that connect later (up to
-    :data:`SERVER_MEMORY_LIMIT`), so the URL can be opened while a replay runs or after.
-    """
-
-    def __init__(
-        self, port: int = DEFAULT_WEB_PORT, files: Sequence[str | os.PathLike[str]] = ()
-    ) -> None:
-        """``files``: ``.rrd`` files the server loads and serves (none: a recording streams in
-        through :meth:`RerunSink.serve`)."""
-        if not 1024 <= port <= 65534:
-            raise ViewerUnavailable(f"--port {port}: choose a port in 1024..65534")
-        self.port = port
-        self.grpc_port = port + 1
-        self.files = [str(f) for f in files]
-        self._proc: subprocess.Popen[bytes] | None = None
-
-    @property
-    def grpc_url(self) -> str:
-        return f"rerun+http://127.0.0.1:{self.grpc_port}/proxy"
-
-    @property
-    def url(self) -> str:
-        """The address to open in a browser (it tells the viewer where the data is)."""
-        return f"http://127.0.0.1:{self.port}/?url={urllib.parse.quote(self.grpc_url, safe='')}"
-
-    def start(self, timeout_s: float = 30.0) -> None:
-        """Start the server and wait until both ports answer; a clean error when a port is
-        taken (another viewer there would receive this recording) or the server does not
-        come up within ``timeout_s``."""
-        for p in (self.port, self.grpc_port):
-            if not _port_free(p):
-                raise ViewerUnavailable(
-                    f"cannot serve the Rerun viewer: port {p} on 127.0.0.1 is in use; "
-                    "choose others with --port N (uses N and N + 1)"
-                )
-        cmd = [
-            _viewer_executable(),
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--port",
-            str(self.grpc_port),
-            "--web-viewer-port",
-            str(self.port),
-            "--server-memory-limit",
-            SERVER_MEMORY_LIMIT,
-            *self.files,
-        ]
-        try:
-            # Its own process group: the `rerun` on PATH may be a launcher that starts the
-            # viewer binary as a child, and stop() must end both.
-            self._proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE,
-                start_new_session=sys.platform != "win32",
-            )
-        except OSError as exc:
-            raise ViewerUnavailable(f"cannot start the Rerun web viewer: {exc}") from exc
-        deadline = time.monotonic() + timeout_s
-        while not (_port_answers(self.port) and _port_answers(self.grpc_port)):
-            if self._proc.poll() is not None:
-                err = self._proc.stderr.read().decode(errors="replace") if self._proc.stderr else ""
-                last = err.strip().splitlines()[-1:] or ["no message"]
-                raise ViewerUnavailable(
-                    f"the Rerun web viewer exited at start (code {self._proc.returncode}): "
-                    f"{last[0][-200:]}"
-                )
-            if time.monotonic() > deadline:
-                self.stop()
-                raise ViewerUnavailable(
-                    f"the Rerun web viewer did not answer on ports {self.port} and "
-                    f"{self.grpc_port} within {timeout_s:.0f} s"
-                )
-            time.sleep(0.1)
-        if self._proc.stderr is not None:
-            self._proc.stderr.close()  # nothing reads its log from here on: never block it
-
-    @property
-    def running(self) -> bool:
-        return self._proc is not None and self._proc.poll() is None
-
-    def wait(self) -> None:
-        """Block until the server ends (Ctrl-C: stop it and return)."""
-        if self._proc is None:
-            return
-        try:
-            self._proc.wait()
-        except KeyboardInterrupt:
-            pass
-        finally:
-            self.stop()
-
-    def stop(self) -> None:
-        """End the server process (idempotent)."""
-        proc, self._proc = self._proc, None
-        if proc is None:
-            return
-        self._signal(proc, signal.SIGTERM)
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self._signal(proc, signal.SIGKILL)
-            proc.wait()
-
-    @staticmethod
-    def _signal(proc: subprocess.Popen[bytes], sig: int) -> None:
-        """``sig`` to the server's process group (the launcher and the viewer binary)."""
-        try:
-            if sys.platform == "win32":
-                proc.terminate() if sig == signal.SIGTERM else proc.kill()
-            else:
-                os.killpg(proc.pid, sig)
-        except (ProcessLookupError, PermissionError):
-            pass
-
-    def __enter__(self) -> Self:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
-
 class RerunSink:
     """One Rerun recording with its own stream; build it with :meth:`to_file`, :meth:`spawn` or
     :meth:`serve`.
@@ -536,8 +352,8 @@ class RerunSink:
         (Linux without ``DISPLAY`` / ``WAYLAND_DISPLAY``: the viewer would not start and the data
         would be dropped silently), or when spawning fails.
         """
-        _check_display()
-        exe = _viewer_executable()
+        check_display()
+        exe = viewer_executable()
         rec = cls._new_stream()
         try:
             rr.spawn(port=port, connect=True, executable_path=exe, recording=rec)
@@ -895,101 +711,3 @@ class RerunSink:
             if finite.size:
                 self.seen.add_values(path, float(finite.min()), float(finite.max()))
             self._rec.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=v))
-
-
-# ---------------------------------------------------------------------- reading .rrd back
-
-
-@dataclass(frozen=True)
-class RrdSummary:
-    """What an ``.rrd`` holds, per entity path (written without the leading ``/``).
-
-    ``rows``: temporal rows; ``times``: distinct instants on the timeline asked for;
-    ``static``: entities with static data; ``blueprints``: number of blueprint stores;
-    ``application_ids``: of the recording stores.
-    """
-
-    rows: dict[str, int] = field(default_factory=dict)
-    times: dict[str, int] = field(default_factory=dict)
-    static: frozenset[str] = frozenset()
-    blueprints: int = 0
-    application_ids: tuple[str, ...] = ()
-
-
-def rrd_summary(path: str | os.PathLike[str], timeline: str = TIMELINE) -> RrdSummary:
-    """Read an ``.rrd`` back with ``rerun.chunk.RrdReader`` (the first recording store).
-
-    The internal ``__properties`` entity is left out.
-    """
-    reader = rr.chunk.RrdReader(Path(path))
-    rows: dict[str, int] = {}
-    instants: dict[str, set[int]] = {}
-    static: set[str] = set()
-    for chunk in reader.stream():
-        entity = chunk.entity_path.lstrip("/")
-        if entity.startswith("__"):
-            continue
-        if chunk.is_static:
-            static.add(entity)
-            continue
-        rows[entity] = rows.get(entity, 0) + chunk.num_rows
-        seen = instants.setdefault(entity, set())
-        if timeline in chunk.timeline_names:
-            column = chunk.to_record_batch().column(timeline)
-            seen.update(int(v) for v in column.cast("int64").to_pylist() if v is not None)
-    return RrdSummary(
-        rows=rows,
-        times={k: len(v) for k, v in instants.items()},
-        static=frozenset(static),
-        blueprints=len(reader.blueprints()),
-        application_ids=tuple(s.application_id for s in reader.recordings()),
-    )
-
-
-def rrd_entity_counts(path: str | os.PathLike[str], timeline: str = TIMELINE) -> dict[str, int]:
-    """Entity path (no leading ``/``) → number of distinct instants on ``timeline``.
-
-    Entities holding only static data map to 0.
-    """
-    s = rrd_summary(path, timeline)
-    counts = dict.fromkeys(s.static, 0)
-    counts.update(s.times)
-    return counts
-
-
-def rrd_has_blueprint(path: str | os.PathLike[str]) -> bool:
-    """Whether the ``.rrd`` carries a blueprint store (with at least one chunk)."""
-    reader = rr.chunk.RrdReader(Path(path))
-    return any(next(iter(reader.stream(store=b)), None) is not None for b in reader.blueprints())
-
-
-def rrd_blueprint(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
-    """The last blueprint store of an ``.rrd`` (the one a viewer ends up with), as blueprint
-    entity path (no leading ``/``) → component name (e.g. ``VisualBounds2D:range``) → its
-    latest value (static data wins, as in the viewer), in Python form (``to_pylist``)."""
-    reader = rr.chunk.RrdReader(Path(path))
-    stores = reader.blueprints()
-    if not stores:
-        return {}
-    # Chunk ids are time-ordered (TUIDs): the last store sent has the greatest ones.
-    last = max(stores, key=lambda b: max((c.id for c in reader.stream(store=b)), default=""))
-    latest: dict[str, dict[str, tuple[int, Any]]] = {}
-    for chunk in reader.stream(store=last):
-        entity = chunk.entity_path.lstrip("/")
-        batch = chunk.to_record_batch()
-        times: list[Any] = []
-        if not chunk.is_static:
-            index = [n for n in batch.schema.names if n in chunk.timeline_names]
-            times = batch.column(index[0]).cast("int64").to_pylist() if index else []
-        for name in batch.schema.names:
-            if name in chunk.timeline_names or name.startswith("rerun."):
-                continue
-            values = batch.column(name).to_pylist()
-            for k, value in enumerate(values):
-                if value is None:
-                    continue
-                key = 2**62 if chunk.is_static else int(times[k] if k < len(times) else 0)
-                old = latest.setdefault(entity, {}).get(name)
-                if old is None or key >= old[0]:
-                    latest[entity][name] = (key, value)
-    return {e: {c: v for c, (_, v) in comps.items()} for e, comps in latest.items()}

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import rrd_readback as rb
 from bag_world import bag
 
 from youbot_logs.cli.codes import EXIT_DIFF
@@ -56,15 +57,14 @@ def test_export_says_what_it_skipped(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 
 def test_view_rrd(room: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from youbot_logs.replay import rerun_out as ro
 
     rrd = tmp_path / "v.rrd"
     rc, _out, err = _run(["view", str(room), "--rrd", str(rrd)], capsys)
     assert rc == 0, err
-    counts = ro.rrd_entity_counts(rrd)
+    counts = rb.rrd_entity_counts(rrd)
     assert counts["world/scan"] > 0 and counts["world/logged/map"] == 2
     assert counts["world/bag/paths/odom"] == 1 and counts["world/bag/tf"] > 0
-    assert ro.rrd_has_blueprint(rrd)
+    assert rb.rrd_has_blueprint(rrd)
 
 
 def test_replay_a_vs_b(room: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import rerun as rr
 import rerun.blueprint as rrb
+import rrd_readback as rb
 
 from youbot_logs import metrics
 from youbot_logs.cli import main
@@ -41,7 +42,7 @@ def view_rrd(house_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _views(rrd: Path) -> tuple[dict[str, dict[str, Any]], Views]:
     """The last blueprint, and its views by display name (each with its sub-entities)."""
-    store = ro.rrd_blueprint(rrd)
+    store = rb.rrd_blueprint(rrd)
     views: Views = {}
     for entity, comps in store.items():
         if entity.count("/") == 1 and entity.startswith("view/"):
@@ -128,7 +129,7 @@ def test_time_cursor_at_the_end_and_whole_session_on_time_axes(
 
 def test_series_colours_distinct_and_from_the_palette(replay_rrd: Path) -> None:
     _, views = _views(replay_rrd)
-    recorded = set(ro.rrd_entity_counts(replay_rrd))
+    recorded = set(rb.rrd_entity_counts(replay_rrd))
     seen: dict[str, int] = {}
     for plot in bp.REPLAY_PLOTS:
         colours = _series_colours(views[plot.title])

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import rrd_readback as rb
 from conftest import record, run_json
 from PIL import Image
 
@@ -25,7 +26,6 @@ from youbot_logs.compare import (
     short_names,
 )
 from youbot_logs.log import tables
-from youbot_logs.replay import rerun_out as ro
 from youbot_logs.replay.compare_plot import log_colour
 
 DURATION = 40.0
@@ -139,7 +139,7 @@ def test_plot_svg_has_one_line_per_log_and_panel(logs: list[Path], tmp_path: Pat
 def test_rrd_holds_one_map_entity_per_log(logs: list[Path], tmp_path: Path) -> None:
     out = tmp_path / "cmp.rrd"
     assert main(["compare", *map(str, logs), "--rrd", str(out)]) == 0
-    counts = ro.rrd_entity_counts(out)
+    counts = rb.rrd_entity_counts(out)
     names = ["seed_0", "frontier_0", "seed_1"]
     for name in names:
         assert counts[f"world/logs/{name}/map"] > 0
@@ -147,7 +147,7 @@ def test_rrd_holds_one_map_entity_per_log(logs: list[Path], tmp_path: Path) -> N
         assert counts[f"coverage/{name}"] > 0
     maps = [e for e in counts if re.fullmatch(r"world/logs/[^/]+/map", e)]
     assert sorted(maps) == sorted(f"world/logs/{n}/map" for n in names)
-    assert ro.rrd_has_blueprint(out)
+    assert rb.rrd_has_blueprint(out)
 
 
 def test_bad_input_one_line_and_nothing_left_behind(

@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import rerun as rr
+import rrd_readback as rb
 from conftest import cut_log, run_json
 
 from youbot_logs.cli import EXIT_DIFF, main
@@ -83,14 +84,14 @@ def test_changed_parameter_shows_in_rrd_and_tables(
     assert (maps["cells_changed"] > 0).any()
     assert {"occupied_iou", "max_abs_dp", "coverage_replayed", "false_free_logged"} <= set(maps)
     assert {"success_flip", "hausdorff", "length_logged", "identical"} <= set(plans)
-    counts = ro.rrd_entity_counts(rrd)
+    counts = rb.rrd_entity_counts(rrd)
     assert counts[ro.DIFF] == s["maps_compared"]
     assert counts[ro.LOGGED_MAP] == s["maps_compared"]
     assert counts[ro.REPLAYED_MAP] == s["maps_compared"]
     assert counts[ro.SCAN] == s["scans"]
     assert any(k.startswith("metrics/") for k in counts)
     assert counts[ro.EVENTS] > 0
-    assert ro.rrd_has_blueprint(rrd)
+    assert rb.rrd_has_blueprint(rrd)
     # The same replay fails a regression check.
     assert main(["replay", str(house_log), "--set", override, "--json", "--fail-on-diff"]) == (
         EXIT_DIFF
@@ -140,13 +141,13 @@ def test_no_viewer_says_so_and_still_reports(
 def test_view_writes_rrd(house_log: Path, tmp_path: Path) -> None:
     rrd = tmp_path / "view.rrd"
     assert main(["view", str(house_log), "--rrd", str(rrd)]) == 0
-    counts = ro.rrd_entity_counts(rrd)
+    counts = rb.rrd_entity_counts(rrd)
     with LogReader(house_log) as r:
         topics = r.summary.topics
     assert counts[ro.LOGGED_MAP] == topics["/map"].count
     assert counts[ro.SCAN] == topics["/scan"].count
     assert counts[ro.LOGGED_PLAN] > 0
-    assert ro.rrd_has_blueprint(rrd)
+    assert rb.rrd_has_blueprint(rrd)
 
 
 def _copy_with_nan_scan(src: Path, dst: Path, scan_index: int, ray: int) -> float:

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 import rerun as rr
+import rrd_readback as rb
 
 from youbot_logs import metrics as m
 from youbot_logs.errors import YoubotLogsError
@@ -95,7 +96,7 @@ def replay_rrd(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_entities_and_instants(replay_rrd: Path) -> None:
-    counts = ro.rrd_entity_counts(replay_rrd)
+    counts = rb.rrd_entity_counts(replay_rrd)
     for entity in (
         ro.LOGGED_MAP,
         ro.REPLAYED_MAP,
@@ -115,7 +116,7 @@ def test_entities_and_instants(replay_rrd: Path) -> None:
     assert counts[ro.WORLD] == 0  # static only: the y-flip
     assert not any(e.startswith("__") for e in counts)
 
-    summary = ro.rrd_summary(replay_rrd)
+    summary = rb.rrd_summary(replay_rrd)
     # one row per instant: image and transform share a row; the palette/context is static
     assert summary.rows[ro.DIFF] == len(MAP_TIMES)
     assert summary.rows[ro.LOGGED_MAP] == len(MAP_TIMES)
@@ -125,8 +126,8 @@ def test_entities_and_instants(replay_rrd: Path) -> None:
 
 
 def test_blueprint_is_stored(replay_rrd: Path) -> None:
-    assert ro.rrd_has_blueprint(replay_rrd)
-    assert ro.rrd_summary(replay_rrd).blueprints == 1
+    assert rb.rrd_has_blueprint(replay_rrd)
+    assert rb.rrd_summary(replay_rrd).blueprints == 1
 
 
 def test_view_blueprint_file(tmp_path: Path) -> None:
@@ -134,8 +135,8 @@ def test_view_blueprint_file(tmp_path: Path) -> None:
     with ro.RerunSink.to_file(path, ro.view_blueprint()) as sink:
         sink.log_map(ro.LOGGED_MAP, 0.0, _ros(0), ORIGIN, RES)
         sink.log_roadmap(ro.LOGGED_PRM, 0.0, np.zeros((0, 2)), np.zeros((0, 2), dtype=np.int64))
-    assert ro.rrd_has_blueprint(path)
-    counts = ro.rrd_entity_counts(path)
+    assert rb.rrd_has_blueprint(path)
+    counts = rb.rrd_entity_counts(path)
     assert counts[ro.LOGGED_MAP] == 1
     assert counts[f"{ro.LOGGED_PRM}/edges"] == 1
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay import viewer
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 60.0
@@ -25,7 +26,7 @@ def _free_pair() -> int:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = int(s.getsockname()[1])
-        if port < 65000 and ro._port_free(port) and ro._port_free(port + 1):
+        if port < 65000 and viewer.port_free(port) and viewer.port_free(port + 1):
             return port
     pytest.skip("no two free neighbouring ports")
 
@@ -74,7 +75,7 @@ def test_replay_serve_answers_on_loopback_and_stops_on_ctrl_c(house_log: Path) -
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert not ro._port_answers(port) and not ro._port_answers(port + 1)  # it went with it
+    assert not viewer.port_answers(port) and not viewer.port_answers(port + 1)  # it went with it
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM])
@@ -87,7 +88,7 @@ def test_serve_stops_its_server_on_sigterm(house_log: Path, sig: int) -> None:
     )
     try:
         _wait_for_line(proc, "Ctrl-C to stop")
-        assert ro._port_answers(port)
+        assert viewer.port_answers(port)
         proc.send_signal(sig)
         proc.wait(timeout=TIMEOUT_S)
     finally:
@@ -95,9 +96,9 @@ def test_serve_stops_its_server_on_sigterm(house_log: Path, sig: int) -> None:
             proc.kill()
             proc.wait()
     deadline = time.monotonic() + 10
-    while ro._port_answers(port) and time.monotonic() < deadline:
+    while viewer.port_answers(port) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert not ro._port_answers(port) and not ro._port_answers(port + 1)
+    assert not viewer.port_answers(port) and not viewer.port_answers(port + 1)
 
 
 def test_serve_refuses_a_taken_port() -> None:
