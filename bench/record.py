@@ -3,7 +3,9 @@
 The session is the real one (``recorder.session.Session``: pybullet, mapping, planning, control,
 MCAP writing). The named baseline is the bare simulator over the same number of control steps
 (``World.drive`` + ``World.scan`` every ``sensor.period_s``, no stack, no log), so the ratio shows
-what the explore stack and the log cost on top of the physics.
+what the explore stack and the log cost on top of the physics. Also ``youbot-logs record`` of the
+same session as a whole process (start-up included; issue 15: >= 60x real time, >= 0.5 of the
+bare simulator's rate).
 
 Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
 ``--out PATH``). Prints a table and writes JSON (default ``bench/results/record.json``; with a
@@ -18,6 +20,8 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -48,6 +52,32 @@ def bare_sim(duration: float, cfg: Config, scene: Scene) -> float:
         return time.perf_counter() - t0
 
 
+def whole_process(path: Path, duration: float, scene: str, preset: str) -> float:
+    """Wall seconds of ``youbot-logs record`` of the same session, from exec to exit."""
+    t0 = time.perf_counter()
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "youbot_logs.cli",
+            "record",
+            "-o",
+            str(path),
+            "--duration",
+            str(duration),
+            "--scene",
+            scene,
+            "--preset",
+            preset,
+            "--quiet",
+            "--force",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=300.0)
@@ -63,6 +93,7 @@ def main() -> None:
         t0 = time.perf_counter()
         summary = Session(scene, cfg, Path(d) / "bench.mcap", duration=args.duration).run()
         wall = time.perf_counter() - t0
+        process_wall = whole_process(Path(d) / "cli.mcap", args.duration, args.scene, args.preset)
     sim_wall = bare_sim(summary.sim_time, cfg, scene)
     rtf = summary.sim_time / wall
     rtf_sim = summary.sim_time / sim_wall
@@ -78,6 +109,9 @@ def main() -> None:
         "baseline_wall_s": sim_wall,
         "baseline_real_time_factor": rtf_sim,
         "ratio_session_over_baseline_wall": wall / sim_wall,
+        "process_wall_s": process_wall,
+        "process_real_time_factor": summary.sim_time / process_wall,
+        "process_rtf_over_baseline_rtf": sim_wall / process_wall,
         "target_real_time_factor": target,
         "meets_target": rtf >= target,
         "coverage": summary.coverage,
@@ -94,11 +128,23 @@ def main() -> None:
     for col in ("run", "wall s", "real-time factor", "vs baseline"):
         t.add_column(col, justify="right")
     t.add_row("full session", f"{wall:.2f}", f"{rtf:.1f}x", f"{wall / sim_wall:.2f}x wall")
+    t.add_row(
+        "youbot-logs record (process)",
+        f"{process_wall:.2f}",
+        f"{summary.sim_time / process_wall:.1f}x",
+        f"{process_wall / sim_wall:.2f}x wall",
+    )
     t.add_row("bare simulator (baseline)", f"{sim_wall:.2f}", f"{rtf_sim:.1f}x", "1.00x")
     Console().print(t)
     Console().print(
         f"target >= {target:.0f}x: {'met' if rtf >= target else 'NOT met'}; coverage "
         f"{summary.coverage:.1%}, collisions {summary.collisions}"
+    )
+    prtf = summary.sim_time / process_wall
+    Console().print(
+        f"whole process: {prtf:.1f}x real time (issue 15: >= 60x: "
+        f"{'met' if prtf >= 60 else 'NOT met'}), {sim_wall / process_wall:.2f} of the bare "
+        f"simulator's rate (>= 0.5: {'met' if sim_wall / process_wall >= 0.5 else 'NOT met'})"
     )
     default = (
         "record"

@@ -19,7 +19,8 @@ with contextlib.redirect_stdout(out):
     rc = main(sys.argv[1:])
 heavy = ("rerun", "pandas", "pyarrow", "matplotlib", "ray", "pybullet")
 heavy = [m for m in heavy if m in sys.modules]
-print(json.dumps({"rc": rc, "heavy": heavy}))
+compiled = [m for m in ("numba", "scipy", "scipy.ndimage", "scipy.linalg") if m in sys.modules]
+print(json.dumps({"rc": rc, "heavy": heavy, "compiled": compiled}))
 """
 
 
@@ -31,6 +32,29 @@ def _loaded(*argv: str) -> list[str]:
     assert result["rc"] == 0, proc.stderr
     heavy: list[str] = result["heavy"]
     return heavy
+
+
+def _compiled(*argv: str) -> list[str]:
+    proc = subprocess.run(
+        [sys.executable, "-c", _PROBE, *argv], capture_output=True, text=True, cwd=ROOT, check=True
+    )
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["rc"] == 0, proc.stderr
+    compiled: list[str] = result["compiled"]
+    return compiled
+
+
+def test_info_and_config_load_neither_numba_nor_scipy() -> None:
+    assert _compiled("info", str(REFERENCE_LOG), "--json") == []
+    assert _compiled("config") == []
+
+
+def test_replay_json_loads_numba_but_no_scipy_module() -> None:
+    # The mapping kernel needs numba (whose import checks scipy's version: the bare package);
+    # neither scipy.ndimage nor scipy.linalg (numba's BLAS probe, youbot_logs._numba_init).
+    loaded = _compiled("replay", str(REFERENCE_LOG), "--json")
+    assert "numba" in loaded
+    assert "scipy.ndimage" not in loaded and "scipy.linalg" not in loaded
 
 
 def test_replay_json_loads_neither_rerun_nor_pandas() -> None:
