@@ -64,8 +64,7 @@ def run_replay(args: argparse.Namespace) -> int:
 
 
 def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
-    args.log = args.logs[0]
-    path = Path(args.log)
+    path = Path(args.logs[0])
     rrd = Path(args.rrd) if args.rrd else None
     console = Console(stderr=True)
     reader = LogReader(path)
@@ -81,7 +80,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
         if rrd is not None or viewer is not None or not args.json:
             from youbot_logs.replay.rerun_replay import RerunReplaySink
 
-            sink = open_sink(args, console, tmps[0] if tmps else None, viewer)
+            sink = open_sink(path.stem, args.json, console, tmps[0] if tmps else None, viewer)
             engine_sink = RerunReplaySink(sink) if sink is not None else None
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
             stack.warm_up(inputs.cfg)
@@ -132,19 +131,22 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
 
 
 def open_sink(
-    args: argparse.Namespace, console: Console, rrd: Path | None, viewer: ro.WebViewer | None
+    name: str,
+    quiet: bool,
+    console: Console,
+    rrd: Path | None,
+    viewer: ro.WebViewer | None,
 ) -> ro.RerunSink | None:
-    """Where the replay's Rerun output goes: ``--rrd`` (and the served viewer with
-    ``--serve``), the served viewer alone, nothing with ``--json``, else a native viewer
-    (a warning and no viewer where none can start)."""
+    """Where the replay's Rerun output goes: ``rrd`` (and the served viewer with ``--serve``),
+    the served viewer alone, nothing when ``quiet`` (``--json``), else a native viewer (a
+    warning and no viewer where none can start). ``name``: the recording's name."""
     from youbot_logs.replay import rerun_out as ro
 
-    name = Path(args.log).stem
     if rrd is not None:
         return ro.RerunSink.to_file(rrd, ro.replay_blueprint(), name=name, serve=viewer)
     if viewer is not None:
         return ro.RerunSink.serve(ro.replay_blueprint(), viewer, name=name)
-    if args.json:
+    if quiet:
         return None
     try:
         return ro.RerunSink.spawn(ro.replay_blueprint(), name=name)
