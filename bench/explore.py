@@ -124,10 +124,10 @@ def run_one(scene_spec: str, stack: str, duration: float, out_dir: str, replay: 
             from youbot_logs.replay.run import replay_file
 
             rep = replay_file(path).summary
-            row["replay_cells_changed_max"] = rep["cells_changed_max"]
-            row["replay_plans_changed"] = rep["plans_changed"]
-            row["replay_plans_compared"] = rep["plans_compared"]
-            row["replay_unresolved"] = rep["unresolved"]
+            row["replay_cells_changed_max"] = rep.cells_changed_max
+            row["replay_plans_changed"] = rep.plans_changed
+            row["replay_plans_compared"] = rep.plans_compared
+            row["replay_unresolved"] = rep.unresolved
         except Exception:  # a failed replay is a finding, not a lost session
             row["replay_error"] = traceback.format_exc(limit=3)
     return row
@@ -258,12 +258,18 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--keep", default=None, metavar="DIR", help="keep the logs in DIR")
     ap.add_argument("--no-replay", action="store_true", help="skip the zero-difference replays")
+    ap.add_argument(
+        "--no-seed",
+        action="store_true",
+        help="leave the seed baseline out (a check of the other stacks' targets only)",
+    )
     ap.add_argument("--out", default="bench/results/explore.json")
     args = ap.parse_args()
     scenes = [f"{f}:{n}" for f in args.families.split(",") if f for n in _parse_n(args.n)]
     if not args.no_house:
         scenes.append("house")
-    stacks = ["seed", *[s for s in args.stacks.split(",") if s and s != "seed"]]
+    stacks = [] if args.no_seed else ["seed"]
+    stacks += [s for s in args.stacks.split(",") if s and s != "seed"]
     jobs = [(sc, st) for sc in scenes for st in stacks]
     # longest first: seed sessions run the whole duration, big floors are slower
     jobs.sort(key=lambda j: (j[1] != "seed", j[0] == "house"))
