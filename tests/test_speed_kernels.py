@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from youbot_logs.mapping.inflation import disk, traversable
+from youbot_logs.mapping.inflation import disk, inflate, traversable
 from youbot_logs.mapping.regions import connected_region
 
 
@@ -42,3 +42,19 @@ def test_traversable_equals_binary_dilation(seed: int, unknown_is_free: bool) ->
             else blocking
         )
         assert np.array_equal(traversable(lo, r, unknown_is_free), ~grown)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_inflate_equals_the_scipy_maximum_filter(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(1, 40, 2))
+    p = np.full((h, w), 0.5)
+    touched = rng.random((h, w)) < rng.uniform(0.0, 0.5)
+    p[touched] = rng.choice(np.array([0.001, 0.2, 0.45, 0.7, 0.999]), size=int(touched.sum()))
+    for r in range(6):
+        expected = (
+            ndimage.maximum_filter(p, footprint=disk(r), mode="constant", cval=-np.inf)
+            if r > 0
+            else p
+        )
+        assert np.array_equal(inflate(p, r), expected)

@@ -486,7 +486,37 @@ def _tile_counts_py(
 
 tile_counts: Callable[..., None] = _jit(_tile_counts_py)
 
+
+def _disk_max_py(p: F64, out: F64, r: int, y0: int, y1: int, x0: int, x1: int) -> None:
+    """``out[y, x]`` for the window ``[y0, y1) x [x0, x1)``: the maximum of ``p`` over the
+    cells of the map within the disk ``dx^2 + dy^2 <= r^2`` round ``(y, x)`` (a grey-scale
+    dilation; cells off the map contribute nothing)."""
+    h, w = p.shape
+    half = np.zeros(2 * r + 1, dtype=np.int64)
+    for dy in range(-r, r + 1):
+        k = 0
+        while (k + 1) * (k + 1) + dy * dy <= r * r:
+            k += 1
+        half[dy + r] = k
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            best = -np.inf
+            for dy in range(-r, r + 1):
+                yy = y + dy
+                if yy < 0 or yy >= h:
+                    continue
+                k = half[dy + r]
+                for xx in range(max(x - k, 0), min(x + k + 1, w)):
+                    v = p[yy, xx]
+                    if v > best:
+                        best = v
+            out[y, x] = best
+
+
+disk_max: Callable[..., None] = _jit(_disk_max_py)
+
 __all__ = [
+    "disk_max",
     "fill_region",
     "insert_rays",
     "insert_scan",

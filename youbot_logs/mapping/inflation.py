@@ -53,7 +53,7 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
         return p.copy()
     r = int(radius_cells)
     # Where every cell of a disk is exactly 0.5 (untouched map) the maximum is 0.5: filter only
-    # the box round the other cells (grown by r, and by r again for the disks reaching into it).
+    # the box round the other cells (grown by r; the disks reach r further into the map).
     # The same values as filtering the whole grid, many times faster on a mostly unknown map.
     touched = p != 0.5
     rows = np.flatnonzero(touched.any(axis=1))
@@ -63,14 +63,10 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
     h, w = p.shape
     y0, y1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
     x0, x1 = max(int(cols[0]) - r, 0), min(int(cols[-1]) + r + 1, w)
-    py0, py1, px0, px1 = max(y0 - r, 0), min(y1 + r, h), max(x0 - r, 0), min(x1 + r, w)
-    from scipy import ndimage  # only here: the replay and info never load scipy
+    from youbot_logs.mapping._kernel import disk_max
 
-    sub = ndimage.maximum_filter(
-        p[py0:py1, px0:px1], footprint=disk(r), mode="constant", cval=-np.inf
-    )
     out = np.full(p.shape, 0.5, dtype=np.float64)
-    out[y0:y1, x0:x1] = sub[y0 - py0 : y1 - py0, x0 - px0 : x1 - px0]
+    disk_max(np.ascontiguousarray(p), out, r, y0, y1, x0, x1)  # compiled: no scipy
     return out
 
 
