@@ -173,15 +173,15 @@ def main() -> None:
     }
     for row in rows:
         base = by[(row["log_s"], "read")]
-        row["rate_over_read"] = float(r["scans_per_s"]) / float(base["scans_per_s"])
+        row["rate_over_read"] = float(row["scans_per_s"]) / float(base["scans_per_s"])
         t.add_row(
-            f"{r['log_s']:.0f} s",
-            names[str(r["mode"])],
-            f"{r['scans']:,.0f}",
-            f"{r['wall_s']:.2f}",
-            f"{r['scans_per_s']:,.0f}",
-            f"{r['rate_over_read']:.2f}",
-            f"{float(r['peak_bytes']) / 1e6:.0f}",
+            f"{row['log_s']:.0f} s",
+            names[str(row["mode"])],
+            f"{row['scans']:,.0f}",
+            f"{row['wall_s']:.2f}",
+            f"{row['scans_per_s']:,.0f}",
+            f"{row['rate_over_read']:.2f}",
+            f"{float(row['peak_bytes']) / 1e6:.0f}",
         )
     console = Console(width=100)
     console.print(t)
