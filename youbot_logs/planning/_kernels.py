@@ -34,6 +34,23 @@ def _cell_ok_py(free: BoolGrid, ix: int, iy: int) -> bool:
 _cell_ok: Callable[[BoolGrid, int, int], bool] = numba.njit(cache=True)(_cell_ok_py)
 
 
+def _axis_py(g0: float, g1: float, i: int) -> tuple[int, float, float]:
+    """One axis of a supercover traversal (Amanatides-Woo) from ``g0`` to ``g1`` starting in
+    cell ``i``: the cell step (-1, 0, 1), the segment parameter per cell, and the parameter of
+    the first cell edge crossed (inf when the segment does not move along this axis)."""
+    d = g1 - g0
+    if d > 0.0:
+        td = 1.0 / d
+        return 1, td, (i + 1.0 - g0) * td
+    if d < 0.0:
+        td = -1.0 / d
+        return -1, td, (g0 - i) * td
+    return 0, math.inf, math.inf
+
+
+_axis: Callable[[float, float, int], tuple[int, float, float]] = numba.njit(cache=True)(_axis_py)
+
+
 def _segment_free_py(
     free: BoolGrid, gx0: float, gy0: float, gx1: float, gy1: float, escape_t: float
 ) -> bool:
@@ -48,33 +65,8 @@ def _segment_free_py(
     iy = math.floor(gy0)
     ex = math.floor(gx1)
     ey = math.floor(gy1)
-    dx = gx1 - gx0
-    dy = gy1 - gy0
-    inf = math.inf
-    if dx > 0.0:
-        sx = 1
-        tdx = 1.0 / dx
-        tmx = (ix + 1.0 - gx0) * tdx
-    elif dx < 0.0:
-        sx = -1
-        tdx = -1.0 / dx
-        tmx = (gx0 - ix) * tdx
-    else:
-        sx = 0
-        tdx = inf
-        tmx = inf
-    if dy > 0.0:
-        sy = 1
-        tdy = 1.0 / dy
-        tmy = (iy + 1.0 - gy0) * tdy
-    elif dy < 0.0:
-        sy = -1
-        tdy = -1.0 / dy
-        tmy = (gy0 - iy) * tdy
-    else:
-        sy = 0
-        tdy = inf
-        tmy = inf
+    sx, tdx, tmx = _axis(gx0, gx1, ix)
+    sy, tdy, tmy = _axis(gy0, gy1, iy)
     skipping = escape_t >= 0.0
     t = 0.0
     n_max = abs(ex - ix) + abs(ey - iy) + 3
@@ -501,33 +493,8 @@ def _segment_min_clear_py(
     iy = math.floor(gy0)
     ex = math.floor(gx1)
     ey = math.floor(gy1)
-    dx = gx1 - gx0
-    dy = gy1 - gy0
-    inf = math.inf
-    if dx > 0.0:
-        sx = 1
-        tdx = 1.0 / dx
-        tmx = (ix + 1.0 - gx0) * tdx
-    elif dx < 0.0:
-        sx = -1
-        tdx = -1.0 / dx
-        tmx = (gx0 - ix) * tdx
-    else:
-        sx = 0
-        tdx = inf
-        tmx = inf
-    if dy > 0.0:
-        sy = 1
-        tdy = 1.0 / dy
-        tmy = (iy + 1.0 - gy0) * tdy
-    elif dy < 0.0:
-        sy = -1
-        tdy = -1.0 / dy
-        tmy = (gy0 - iy) * tdy
-    else:
-        sy = 0
-        tdy = inf
-        tmy = inf
+    sx, tdx, tmx = _axis(gx0, gx1, ix)
+    sy, tdy, tmy = _axis(gy0, gy1, iy)
     best = _clear_at(clear, ix, iy)
     if best < stop:
         return best
