@@ -48,6 +48,22 @@ class StepOutput:
     """Why the session must end (e.g. ``no_target``), or None."""
 
 
+def plan_details(req: stack.PlanRequest, result: PlanResult, why: str) -> dict[str, Any]:
+    """The plan event's details: what a replay needs to redo the plan, and its outcome."""
+    return {
+        "start": list(req.start),
+        "goal": list(req.goal),
+        "seed": [req.seed, rngmod.PURPOSES["plan"], req.counter],
+        "counter": req.counter,
+        "scans": req.scans,
+        "attempts": result.attempts,
+        "nodes": len(result.nodes),
+        "length": result.length if math.isfinite(result.length) else None,
+        "reason": result.reason,
+        "why": why,
+    }
+
+
 def frontier_params(e: ExploreConfig) -> dict[str, Any]:
     """The ``explore.frontier_*`` keys as keyword arguments of ``choose_target_frontier``."""
     return {
@@ -155,18 +171,7 @@ class SeedBehaviour:
         self.plan_counter += 1
         result = stack.plan(grid, self.cfg, req, free=self._free(grid))
         out.plans.append(PlanOutcome(req, result))
-        details: dict[str, Any] = {
-            "start": list(req.start),
-            "goal": list(req.goal),
-            "seed": [req.seed, rngmod.PURPOSES["plan"], req.counter],
-            "counter": req.counter,
-            "scans": req.scans,
-            "attempts": result.attempts,
-            "nodes": len(result.nodes),
-            "length": result.length if math.isfinite(result.length) else None,
-            "reason": result.reason,
-            "why": why,
-        }
+        details = plan_details(req, result, why)
         if result.attempts > 1:
             out.events.append(
                 (

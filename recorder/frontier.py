@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,8 +49,7 @@ from youbot_logs.control.safety import safe_command
 from youbot_logs.explore import FrontierAnalysis, analyze_frontiers
 from youbot_logs.frames import GridSpec, wrap_angle
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.planning import PlanResult
-from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, frontier_params
+from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, frontier_params, plan_details
 
 Pose = tuple[float, float, float]
 Command = tuple[float, float, float]
@@ -368,7 +366,7 @@ class FrontierBehaviour:
         result = stack.plan(grid, self.cfg, req, free=self.nav.free)
         out.plans.append(PlanOutcome(req, result))
         kind = "plan_ok" if result.ok else "plan_failed"
-        out.events.append((kind, _plan_details(req, result, why)))
+        out.events.append((kind, plan_details(req, result, why)))
         if result.attempts > 1:
             out.events.append(
                 (
@@ -550,22 +548,6 @@ class FrontierBehaviour:
                 self._set_aside(target, out, "plan_failed")
                 self._retarget(grid, pose, out, "collision")
         return out
-
-
-def _plan_details(req: stack.PlanRequest, result: PlanResult, why: str) -> dict[str, Any]:
-    """The plan event's details: what a replay needs to redo the plan, and its outcome."""
-    return {
-        "start": list(req.start),
-        "goal": list(req.goal),
-        "seed": [req.seed, rngmod.PURPOSES["plan"], req.counter],
-        "counter": req.counter,
-        "scans": req.scans,
-        "attempts": result.attempts,
-        "nodes": len(result.nodes),
-        "length": result.length if math.isfinite(result.length) else None,
-        "reason": result.reason,
-        "why": why,
-    }
 
 
 __all__ = ["FrontierBehaviour"]
