@@ -159,6 +159,54 @@ def snap_to_free(free: BoolGrid, spec: GridSpec, p: F64, radius: float, name: st
     return Snap(None, math.inf, f"{name} cell is not free and no free cell lies within {radius} m")
 
 
+@dataclass(frozen=True)
+class Endpoints:
+    """A grid planner's checked inputs: the free mask, the requested start and goal, where each
+    was snapped to (the points planned between), the snap notes, and the cells of the snapped
+    points."""
+
+    free: BoolGrid
+    start: F64
+    goal: F64
+    start_snap: Snap
+    goal_snap: Snap
+    start_point: F64
+    goal_point: F64
+    notes: tuple[str, ...]
+    start_cell: tuple[int, int]
+    goal_cell: tuple[int, int]
+
+
+def grid_endpoints(
+    free: ArrayLike, spec: GridSpec, start: ArrayLike, goal: ArrayLike, snap_radius: float
+) -> Endpoints | PlanResult:
+    """Check a grid planner's inputs and snap its start and goal (:func:`snap_to_free`); the
+    failed :class:`PlanResult` when either cannot be snapped."""
+    grid = check_free(free, spec)
+    s_req = check_point(start, "start")
+    g_req = check_point(goal, "goal")
+    s_snap = snap_to_free(grid, spec, s_req, snap_radius, "start")
+    g_snap = snap_to_free(grid, spec, g_req, snap_radius, "goal")
+    if s_snap.point is None:
+        return PlanResult(ok=False, reason=s_snap.note)
+    if g_snap.point is None:
+        return PlanResult(ok=False, reason=g_snap.note)
+    sc = spec.gps_to_cell(s_snap.point)
+    gc = spec.gps_to_cell(g_snap.point)
+    return Endpoints(
+        grid,
+        s_req,
+        g_req,
+        s_snap,
+        g_snap,
+        s_snap.point,
+        g_snap.point,
+        tuple(n for n in (s_snap.note, g_snap.note) if n),
+        (int(sc[0]), int(sc[1])),
+        (int(gc[0]), int(gc[1])),
+    )
+
+
 def polyline_length(points: F64) -> float:
     """Sum of the segment lengths of ``(K, 2)`` points."""
     return frames.polyline_length(points)

@@ -32,11 +32,9 @@ from youbot_logs.frames import GridSpec
 from youbot_logs.planning._common import (
     DEFAULT_SNAP_RADIUS,
     PlanResult,
-    check_free,
-    check_point,
     dedupe_consecutive,
+    grid_endpoints,
     polyline_length,
-    snap_to_free,
     to_grid_units,
 )
 from youbot_logs.planning._kernels import CLEAR_STRAIGHT, astar_clear, clearance, smooth
@@ -63,18 +61,10 @@ def plan_astar(
     kept cell centres, and the requested goal (its snapped point when the goal was snapped).
     Deterministic; never raises for an unreachable goal (``ok`` False, ``reason`` says why).
     """
-    grid = check_free(free, spec)
-    s_req = check_point(start, "start")
-    g_req = check_point(goal, "goal")
-    s_snap = snap_to_free(grid, spec, s_req, snap_radius, "start")
-    g_snap = snap_to_free(grid, spec, g_req, snap_radius, "goal")
-    for snap in (s_snap, g_snap):
-        if snap.point is None:
-            return PlanResult(ok=False, reason=snap.note)
-    assert s_snap.point is not None and g_snap.point is not None
-    notes = [n for n in (s_snap.note, g_snap.note) if n]
-    sc = spec.gps_to_cell(s_snap.point)
-    gc = spec.gps_to_cell(g_snap.point)
+    ends = grid_endpoints(free, spec, start, goal, snap_radius)
+    if isinstance(ends, PlanResult):
+        return ends
+    grid, notes = ends.free, list(ends.notes)
     cap = clearance_cap(cfg, spec.cells_per_m)
     clear = clearance(grid, cap)
     flat = astar_clear(
@@ -82,18 +72,20 @@ def plan_astar(
         clear,
         cap,
         cfg.clearance_weight,
-        (int(sc[0]), int(sc[1])),
-        (int(gc[0]), int(gc[1])),
+        ends.start_cell,
+        ends.goal_cell,
     )
     if flat.size == 0:
         return PlanResult(ok=False, attempts=1, reason="; ".join(["no path", *notes]))
     w = spec.cells
     cells = np.stack([flat % w, flat // w], axis=1)
     # the polyline: the point planned from, the centres of the cells between, the point planned to
-    gps = np.vstack([s_snap.point[None, :], spec.cell_to_gps(cells[1:-1]), g_snap.point[None, :]])
+    gps = np.vstack(
+        [ends.start_point[None, :], spec.cell_to_gps(cells[1:-1]), ends.goal_point[None, :]]
+    )
     if cfg.smooth and gps.shape[0] > 2:
         gps = gps[smooth(to_grid_units(spec, gps), clear, cap)]
-    head = [s_req[None, :]] if s_snap.distance > 0.0 else []
+    head = [ends.start[None, :]] if ends.start_snap.distance > 0.0 else []
     waypoints = dedupe_consecutive(np.vstack([*head, gps]))
     return PlanResult(
         ok=True,

@@ -11,11 +11,9 @@ from youbot_logs.planning._common import (
     F64,
     I64,
     PlanResult,
-    check_free,
-    check_point,
     dedupe_consecutive,
+    grid_endpoints,
     polyline_length,
-    snap_to_free,
     to_grid_units,
 )
 from youbot_logs.planning._kernels import grid_astar, segment_free_grid
@@ -38,35 +36,35 @@ def plan_grid_astar(
     so are the start / goal cell centres when the straight leg past them is free.
     Deterministic (no randomness); ``nodes`` and ``edges`` are empty, ``attempts`` is 1.
     """
-    grid = check_free(free, spec)
-    s_req = check_point(start, "start")
-    g_req = check_point(goal, "goal")
-    s_snap = snap_to_free(grid, spec, s_req, snap_radius, "start")
-    g_snap = snap_to_free(grid, spec, g_req, snap_radius, "goal")
-    for snap in (s_snap, g_snap):
-        if snap.point is None:
-            return PlanResult(ok=False, reason=snap.note)
-    assert s_snap.point is not None and g_snap.point is not None
-    notes = [n for n in (s_snap.note, g_snap.note) if n]
-    sc = spec.gps_to_cell(s_snap.point)
-    gc = spec.gps_to_cell(g_snap.point)
-    flat = grid_astar(grid, (int(sc[0]), int(sc[1])), (int(gc[0]), int(gc[1])))
+    ends = grid_endpoints(free, spec, start, goal, snap_radius)
+    if isinstance(ends, PlanResult):
+        return ends
+    grid, notes = ends.free, list(ends.notes)
+    flat = grid_astar(grid, ends.start_cell, ends.goal_cell)
     if flat.size == 0:
         return PlanResult(ok=False, attempts=1, reason="; ".join(["no path", *notes]))
     w = spec.cells
     cells = np.stack([flat % w, flat // w], axis=1)
     centres = spec.cell_to_gps(_turning_cells(cells))
-    tail = [g_req[None, :]] if g_snap.distance == 0.0 else []
-    waypoints = dedupe_consecutive(np.vstack([s_req[None, :], centres, *tail]))
+    tail = [ends.goal[None, :]] if ends.goal_snap.distance == 0.0 else []
+    waypoints = dedupe_consecutive(np.vstack([ends.start[None, :], centres, *tail]))
 
     # The requested start / goal lie inside their cells: skip those cells' centres when the
     # straight leg past them is free (avoids a back-and-forth of up to a cell).
     def clear(a: F64, b: F64) -> bool:
         return segment_free_grid(grid, to_grid_units(spec, a), to_grid_units(spec, b))
 
-    if s_snap.distance == 0.0 and waypoints.shape[0] >= 3 and clear(waypoints[0], waypoints[2]):
+    if (
+        ends.start_snap.distance == 0.0
+        and waypoints.shape[0] >= 3
+        and clear(waypoints[0], waypoints[2])
+    ):
         waypoints = np.delete(waypoints, 1, axis=0)
-    if g_snap.distance == 0.0 and waypoints.shape[0] >= 3 and clear(waypoints[-3], waypoints[-1]):
+    if (
+        ends.goal_snap.distance == 0.0
+        and waypoints.shape[0] >= 3
+        and clear(waypoints[-3], waypoints[-1])
+    ):
         waypoints = np.delete(waypoints, -2, axis=0)
     return PlanResult(
         ok=True,
