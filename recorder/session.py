@@ -27,6 +27,7 @@ from youbot_logs.config import Config
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.log import messages as msg
+from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
@@ -288,6 +289,9 @@ class Session:
         writer.add_metadata("config", {k: str(v) for k, v in cfg.flat().items()})
         writer.add_attachment("config.toml", "application/toml", cfg.to_toml().encode("utf-8"))
         writer.add_attachment("scene.json", "application/json", self.scene.to_json().encode())
+        # the same on latched topics: rosbag2 tools keep messages, not metadata or attachments
+        writer.write(CONFIG_TOPIC, 0, msg.String(cfg.to_toml()))
+        writer.write(SCENE_TOPIC, 0, msg.String(self.scene.to_json()))
 
     def _progress(
         self,

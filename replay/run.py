@@ -15,7 +15,7 @@ from youbot_logs import stack
 from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
-from youbot_logs.log.logged import logged_config
+from youbot_logs.log.logged import logged_config, logged_scene
 from youbot_logs.log.prefetch import prefetched
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
@@ -64,7 +64,7 @@ def open_inputs(
     if config_file:
         cfg = configmod.load(config_file, base=cfg)
     cfg = cfg.with_overrides(overrides)
-    scene_bytes = reader.attachments().get("scene.json")
+    scene_bytes = logged_scene(reader)
     scene = (
         Scene.from_json(scene_bytes, source=f"{path}:scene.json")
         if scene_bytes is not None

@@ -584,7 +584,15 @@ def test_view_says_which_topics_it_leaves_out(
     (line,) = out.splitlines()
     assert "messages of /tf" not in line
     skipped = line.split("not shown: ")[1].split(")")[0].split(", ")
-    assert set(skipped) == {"/tf", "/tf_static", "/map/state", "/map/inflated", "/ground_truth/map"}
+    assert set(skipped) == {
+        "/tf",
+        "/tf_static",
+        "/map/state",
+        "/map/inflated",
+        "/ground_truth/map",
+        "/youbot_logs/config",
+        "/youbot_logs/scene",
+    }
 
 
 def test_recover_library_refuses_nothing_readable(tmp_path: Path) -> None:

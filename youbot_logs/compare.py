@@ -40,6 +40,7 @@ from youbot_logs.config import Config
 from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
+from youbot_logs.log.logged import logged_scene
 from youbot_logs.log.reader import LogReader
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene, load_scene
@@ -155,7 +156,7 @@ class SessionFigures:
 def _truth_scene(reader: LogReader, path: Path, truth: str | None) -> Scene | None:
     if truth is not None:
         return load_scene(truth)
-    data = reader.attachments().get("scene.json")
+    data = logged_scene(reader)
     return None if data is None else Scene.from_json(data, source=f"{path}:scene.json")
 
 

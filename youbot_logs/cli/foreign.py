@@ -136,7 +136,10 @@ def run_export(args: argparse.Namespace) -> int:
 
     bag = open_bag(Path(args.log))
     out = Path(args.output)
-    keep, _skipped = plan(bag)
+    keep, skipped_before = plan(bag)
+    if not keep:
+        have = ", ".join(f"{t} ({why})" for t, why in skipped_before) or "no topics"
+        raise LogError(f"{bag.path}: no topic of a type export has a table for; it has: {have}")
     check_output_folder(
         out, [out / f"{table_name(t)}.{args.format}" for t in keep], force=args.force
     )
@@ -147,8 +150,6 @@ def run_export(args: argparse.Namespace) -> int:
     err = Console(stderr=True)
     for topic, why in skipped:
         warn(err, f"skipped {topic}: {why}")
-    if not written:
-        raise LogError(f"{bag.path}: no topic of a type export has a table for")
     return 0
 
 

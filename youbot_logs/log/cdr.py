@@ -39,6 +39,7 @@ from youbot_logs.log.messages import (
     PoseStamped,
     Quaternion,
     Record,
+    String,
     TFMessage,
     Time,
     Transform,
@@ -252,6 +253,10 @@ def _w_log(w: _Writer, m: Log) -> None:
     w.u32(m.line)
 
 
+def _w_string_msg(w: _Writer, m: String) -> None:
+    w.string(m.data)
+
+
 def _w_map_state(w: _Writer, m: MapState) -> None:
     _w_header(w, m.header)
     w.u32(m.scans_inserted)
@@ -297,6 +302,7 @@ _ENCODERS: dict[type[Record], Callable[[_Writer, Any], None]] = {
     Marker: _w_marker,
     MarkerArray: _w_marker_array,
     Log: _w_log,
+    String: _w_string_msg,
     MapState: _w_map_state,
 }
 
@@ -608,6 +614,10 @@ def _r_log(r: _Reader) -> Log:
     return _Log(stamp, level, name, msg, file, function, r.u32())
 
 
+def _r_string_msg(r: _Reader) -> String:
+    return String(r.string())
+
+
 def _r_map_state(r: _Reader) -> MapState:
     h = _r_header(r)
     scans = r.u32()
@@ -648,6 +658,7 @@ _DECODERS: dict[str, Callable[[_Reader], Record]] = {
     Marker.TYPE: _r_marker,
     MarkerArray.TYPE: _r_marker_array,
     Log.TYPE: _r_log,
+    String.TYPE: _r_string_msg,
     MapState.TYPE: _r_map_state,
 }
 

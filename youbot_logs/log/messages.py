@@ -687,6 +687,19 @@ class MarkerArray(Record):
 
 
 @dataclass(frozen=True, slots=True, eq=False)
+class String(Record):
+    """``std_msgs/msg/String``; on ``/youbot_logs/config`` (the configuration as TOML) and
+    ``/youbot_logs/scene`` (the scene as JSON), latched, so that they survive tools that drop
+    MCAP metadata and attachments (rosbag2 conversions)."""
+
+    TYPE: ClassVar[str] = "std_msgs/msg/String"
+    data: str = ""
+
+    def __post_init__(self) -> None:
+        _str(self, "data")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Log(Record):
     """``rcl_interfaces/msg/Log``; on ``/events``: ``name`` = event kind, ``msg`` = JSON details
     with sorted keys (:meth:`event`, :meth:`details`)."""
@@ -883,6 +896,7 @@ TOP_LEVEL: tuple[type[Record], ...] = (
     Path,
     MarkerArray,
     Log,
+    String,
 )
 """The record types written as whole messages on the log's topics."""
 
@@ -909,6 +923,7 @@ __all__ = [
     "PoseStamped",
     "Quaternion",
     "Record",
+    "String",
     "TFMessage",
     "Time",
     "Transform",

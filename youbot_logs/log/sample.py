@@ -27,12 +27,14 @@ from youbot_logs.log.messages import (
     Pose,
     PoseStamped,
     Record,
+    String,
     TFMessage,
     Time,
     TransformStamped,
     TwistStamped,
     prm_markers,
 )
+from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping.levels import LOGODDS_SCALE
 
@@ -54,6 +56,9 @@ def sample_messages(
     plan_period_s: float = 3.0,
 ) -> Iterator[tuple[str, int, Record]]:
     """``(topic, log_time_ns, record)`` of a synthetic session, in log-time order."""
+    # the configuration and scene on their latched topics first, as the recorder writes them
+    yield CONFIG_TOPIC, 0, String(Config().to_toml())
+    yield SCENE_TOPIC, 0, String('{"name": "sample"}')
     rng = np.random.default_rng(seed)
     step_ns = round(dt * 1e9)
     steps = round(duration_s / dt)

@@ -17,6 +17,7 @@ from youbot_logs.log.messages import (
     Path,
     PoseStamped,
     Record,
+    String,
     TFMessage,
     TwistStamped,
 )
@@ -80,7 +81,15 @@ _SPECS = (
     TopicSpec("/prm", MarkerArray, False, "roadmap nodes and edges, at every PRM plan"),
     TopicSpec("/events", Log, False, "name = event kind, msg = JSON details"),
     TopicSpec("/ground_truth/map", OccupancyGrid, True, "ground truth, same grid as /map"),
+    TopicSpec("/youbot_logs/config", String, True, "the configuration as TOML, once"),
+    TopicSpec("/youbot_logs/scene", String, True, "the scene as JSON, once"),
+    # (CONFIG_TOPIC and SCENE_TOPIC below name these two)
 )
+
+CONFIG_TOPIC = "/youbot_logs/config"
+"""The session's configuration as TOML (a copy of the ``config.toml`` attachment)."""
+SCENE_TOPIC = "/youbot_logs/scene"
+"""The session's scene as JSON (a copy of the ``scene.json`` attachment)."""
 
 TOPICS: Mapping[str, TopicSpec] = MappingProxyType({s.topic: s for s in _SPECS})
 """Every topic of the log, in DESIGN.md order."""
@@ -96,4 +105,12 @@ def topic_spec(topic: str) -> TopicSpec:
     return spec
 
 
-__all__ = ["QOS_LATCHED", "QOS_VOLATILE", "TOPICS", "TopicSpec", "topic_spec"]
+__all__ = [
+    "CONFIG_TOPIC",
+    "QOS_LATCHED",
+    "QOS_VOLATILE",
+    "SCENE_TOPIC",
+    "TOPICS",
+    "TopicSpec",
+    "topic_spec",
+]
