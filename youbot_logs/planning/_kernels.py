@@ -158,6 +158,33 @@ _first_visible: Callable[[BoolGrid, float, float, F64, I64], int] = numba.njit(c
 )
 
 
+def _octile_py(ax: int, ay: int) -> float:
+    """The octile distance of a cell offset ``(ax, ay)`` (both >= 0): the A* heuristic of an
+    8-connected grid with unit straight and sqrt(2) diagonal steps."""
+    return float(max(ax, ay)) + (math.sqrt(2.0) - 1.0) * min(ax, ay)
+
+
+_octile: Callable[[int, int], float] = numba.njit(cache=True)(_octile_py)
+
+
+def _walk_back_py(parent: I64, start: int, goal: int) -> I64:
+    """The node path ``start .. goal`` read back from an A* search's ``parent`` links."""
+    count = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    cur = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
+
+
+_walk_back: Callable[[I64, int, int], I64] = numba.njit(cache=True)(_walk_back_py)
+
+
 def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) -> I64:
     """A* on a CSR graph with Euclidean edge costs and heuristic; the route start..goal.
 
@@ -194,17 +221,7 @@ def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) 
                 heapq.heappush(heap, (ng + pmath.hypot(pos[nb, 0] - gx, pos[nb, 1] - gy), nb))
     if not found:
         return np.zeros(0, dtype=np.int64)
-    count = 1
-    cur = goal
-    while cur != start:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, dtype=np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
+    return _walk_back(parent, start, goal)
 
 
 _graph_astar: Callable[[F64, I64, I64, int, int], I64] = numba.njit(cache=True)(_graph_astar_py)
@@ -227,9 +244,7 @@ def _grid_astar_py(free: BoolGrid, sx: int, sy: int, gx: int, gy: int) -> I64:
     ddx = np.array([1, -1, 0, 0, 1, 1, -1, -1])
     ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
     g[start] = 0.0
-    ax = abs(gx - sx)
-    ay = abs(gy - sy)
-    heap = [(float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay), start)]
+    heap = [(_octile(abs(gx - sx), abs(gy - sy)), start)]
     found = False
     while len(heap) > 0:
         _, cur = heapq.heappop(heap)
@@ -256,23 +271,10 @@ def _grid_astar_py(free: BoolGrid, sx: int, sy: int, gx: int, gy: int) -> I64:
             if ng < g[ni]:
                 g[ni] = ng
                 parent[ni] = cur
-                ax = abs(gx - nx)
-                ay = abs(gy - ny)
-                hh = float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay)
-                heapq.heappush(heap, (ng + hh, ni))
+                heapq.heappush(heap, (ng + _octile(abs(gx - nx), abs(gy - ny)), ni))
     if not found:
         return np.zeros(0, dtype=np.int64)
-    count = 1
-    cur = goal
-    while cur != start:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, dtype=np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
+    return _walk_back(parent, start, goal)
 
 
 _grid_astar: Callable[[BoolGrid, int, int, int, int], I64] = numba.njit(cache=True)(_grid_astar_py)
@@ -418,9 +420,7 @@ def _astar_clear_py(
     ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
     inv_cap = 1.0 / cap
     g[start] = 0.0
-    ax = abs(gx - sx)
-    ay = abs(gy - sy)
-    heap = [(float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay), start)]
+    heap = [(_octile(abs(gx - sx), abs(gy - sy)), start)]
     found = False
     while len(heap) > 0:
         _, cur = heapq.heappop(heap)
@@ -451,23 +451,10 @@ def _astar_clear_py(
             if ng < g[ni]:
                 g[ni] = ng
                 parent[ni] = cur
-                ax = abs(gx - nx)
-                ay = abs(gy - ny)
-                hh = float(max(ax, ay)) + (sq2 - 1.0) * min(ax, ay)
-                heapq.heappush(heap, (ng + hh, ni))
+                heapq.heappush(heap, (ng + _octile(abs(gx - nx), abs(gy - ny)), ni))
     if not found:
         return np.zeros(0, dtype=np.int64)
-    count = 1
-    cur = goal
-    while cur != start:
-        cur = parent[cur]
-        count += 1
-    out = np.empty(count, dtype=np.int64)
-    cur = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = cur
-        cur = parent[cur]
-    return out
+    return _walk_back(parent, start, goal)
 
 
 _astar_clear: Callable[..., I64] = numba.njit(cache=True)(_astar_clear_py)
