@@ -120,3 +120,16 @@ def test_generic_decoder_constants_arrays_strings() -> None:
     msg = Decoder("pkg/msg/T", text)(data)
     assert msg["values"].tolist() == [5, -5] and msg["label"] == "ok"
     assert msg["pair"].tolist() == [1.5, -2.0] and msg["flag"]
+
+
+def test_many_samples_out_of_order_and_repeated() -> None:
+    tf = TfBuffer("many")
+    n = 10_000  # more than one block of samples
+    order = np.random.default_rng(0).permutation(n)
+    for k in order.tolist():
+        tf.add("odom", "base", k * S // 10, _yaw(0.0, k * 0.01, 0.0), static=False)
+    tf.add("odom", "base", 5 * S, _yaw(0.0, 99.0, 0.0), static=False)  # the last one wins
+    assert tf.lookup("odom", "base", 5 * S).translation[0] == 99.0
+    assert tf.lookup("odom", "base", 123 * S + S // 20).translation[0] == pytest.approx(12.305)
+    tf.add("odom", "base", n * S // 10, _yaw(0.0, 1e3, 0.0), static=False)  # added after use
+    assert tf.lookup("odom", "base", n * S // 10).translation[0] == 1e3

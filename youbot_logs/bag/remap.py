@@ -27,6 +27,7 @@ Several configurations can be re-mapped in the same pass (A vs B on one bag).
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -419,10 +420,9 @@ def _run(
     cfgs: Sequence[tuple[Config, tuple[float, float] | None]],
 ) -> RemapResult:
     grids: list[OccupancyGrid] = []
-    times: list[int] = []
-    stamps: list[int] = []
-    lasers: list[tuple[float, float, float]] = []
-    bases: list[tuple[float, float, float]] = []
+    # compact columns (8 bytes a value), not a tuple per scan: memory stays flat on long bags
+    times, stamps = array("q"), array("q")
+    lasers, bases = array("d"), array("d")
     rays = RayCounts()
     for s in placed_scans(bag, tf, pl):
         if not isinstance(s, PlacedScan):
@@ -435,18 +435,18 @@ def _run(
             g.insert_scan(s.laser, s.ranges, s.angles, s.max_range)
         times.append(s.log_time_ns)
         stamps.append(s.stamp_ns)
-        lasers.append(s.laser)
-        bases.append(s.base)
+        lasers.extend(s.laser)
+        bases.extend(s.base)
         rays = rays + s.rays
     if not grids:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
     return RemapResult(
         pl,
         tuple(grids),
-        np.array(times, dtype=np.int64),
-        np.array(stamps, dtype=np.int64),
-        np.array(lasers, dtype=np.float64).reshape(-1, 3),
-        np.array(bases, dtype=np.float64).reshape(-1, 3),
+        np.frombuffer(times, dtype=np.int64).copy(),
+        np.frombuffer(stamps, dtype=np.int64).copy(),
+        np.frombuffer(lasers, dtype=np.float64).reshape(-1, 3).copy(),
+        np.frombuffer(bases, dtype=np.float64).reshape(-1, 3).copy(),
         rays,
     )
 

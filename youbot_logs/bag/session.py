@@ -21,6 +21,7 @@ Rerun); the library itself prints and draws nothing.
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -272,7 +273,7 @@ def replay_bag(
     b: OccupancyGrid | None = None
     tiles: PairTiles | None = None
     instants: list[Instant] = []
-    traj: list[tuple[float, float, float, float]] = []
+    traj = array("d")  # (t, x, y, yaw) per scan, 8 bytes a value
     rays = RayCounts()
     scans = 0
     start_xy = (0.0, 0.0)
@@ -301,7 +302,7 @@ def replay_bag(
                 tiles.touch(b.last_box)
             scans += 1
             rays = rays + item.rays
-            traj.append((t, *item.base))
+            traj.extend((t, *item.base))
             last_ns = item.log_time_ns
             if observer is not None:
                 observer.scan(t, item)
@@ -332,7 +333,7 @@ def replay_bag(
         b,
         scans,
         rays,
-        np.array(traj, dtype=np.float64).reshape(-1, 4),
+        np.frombuffer(traj, dtype=np.float64).reshape(-1, 4).copy(),
         map_topic,
         truth,
     )

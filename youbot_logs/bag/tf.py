@@ -142,13 +142,17 @@ def frame_name(name: str) -> str:
 
 
 class _Edge:
-    """The samples of one dynamic edge, sorted by stamp on first use."""
+    """The samples of one dynamic edge: gathered in blocks of arrays (64 bytes a sample, not a
+    Python tuple each), sorted by stamp on first use."""
 
-    __slots__ = ("_count", "_rows", "_stamps", "_values", "parent")
+    __slots__ = ("_blocks", "_count", "_rows", "_stamps", "_values", "parent")
+
+    BLOCK = 4096
 
     def __init__(self, parent: str) -> None:
         self.parent = parent
         self._rows: list[tuple[int, float, float, float, float, float, float, float]] = []
+        self._blocks: list[tuple[NDArray[np.int64], NDArray[np.float64]]] = []
         self._stamps: NDArray[np.int64] | None = None
         self._values: NDArray[np.float64] | None = None
         self._count = 0
@@ -156,17 +160,26 @@ class _Edge:
     def add(self, stamp_ns: int, t: Transform) -> None:
         self._rows.append((stamp_ns, *t.translation, *t.rotation))
         self._count += 1
+        if len(self._rows) >= self.BLOCK:
+            self._block()
 
-    def _arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-        if self._rows or self._stamps is None or self._values is None:
-            # the samples move to two arrays (64 bytes a sample); new ones are merged in
-            rows = self._rows
+    def _block(self) -> None:
+        rows = self._rows
+        if rows:
             stamps = np.array([r[0] for r in rows], dtype=np.int64)
             values = np.array([r[1:] for r in rows], dtype=np.float64).reshape(-1, 7)
+            self._blocks.append((stamps, values))
             self._rows = []
+
+    def _arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        if self._rows or self._blocks or self._stamps is None or self._values is None:
+            self._block()
+            parts = self._blocks
             if self._stamps is not None and self._values is not None:
-                stamps = np.concatenate([self._stamps, stamps])
-                values = np.concatenate([self._values, values])
+                parts = [(self._stamps, self._values), *parts]
+            self._blocks = []
+            stamps = np.concatenate([p[0] for p in parts])
+            values = np.concatenate([p[1] for p in parts])
             order = np.argsort(stamps, kind="stable")
             stamps, values = stamps[order], values[order]
             # equal stamps: the last sample received wins
