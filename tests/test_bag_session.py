@@ -98,3 +98,11 @@ def test_tiles_equal_the_whole_grid_figures(mapped: Path) -> None:
     assert f.cells_changed == metrics.cells_changed(ca, cb) > 0
     assert f.occupied_iou == metrics.occupied_iou(ca, cb)
     assert f.max_abs_dp == metrics.max_abs_dp(r.a.probabilities(), r.b.probabilities())
+
+
+def test_trajectory_extent_in_a_replay(mapped: Path) -> None:
+    r = replay_bag(open_bag(mapped), BASE, BASE, RemapOptions(extent="trajectory"), every_s=6.0)
+    assert r.a.spec == r.b.spec and r.a.spec.size_m > 24.0  # 12 m rays each side
+    lo = r.trajectory[:, 1:3].min(axis=0) - 12.0
+    assert r.a.spec.corner[0] <= lo[0] and r.a.spec.corner[1] <= lo[1]
+    assert not r.differs

@@ -33,6 +33,7 @@ from youbot_logs import metrics
 from youbot_logs.bag import compare
 from youbot_logs.bag.mapfile import MapFile
 from youbot_logs.bag.remap import (
+    EXTENTS,
     OCCUPANCY_GRID,
     PlacedScan,
     Placement,
@@ -42,8 +43,10 @@ from youbot_logs.bag.remap import (
     map_spec,
     place,
     placed_scans,
+    trajectory_extent,
 )
 from youbot_logs.bag.source import Bag
+from youbot_logs.bag.tf import TfBuffer
 from youbot_logs.config import Config
 from youbot_logs.errors import BagError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
@@ -246,6 +249,26 @@ def measure(
     return Instant(t, log_time_ns, scans, changed, iou, dp, **fields)  # type: ignore[arg-type]
 
 
+def _sized(
+    bag: Bag, tf: TfBuffer, pl: Placement, a: Config, b: Config
+) -> tuple[Config, Config, tuple[tuple[float, float], tuple[float, float]]]:
+    """A and B with ``mapping.size_m`` sized to the trajectory, and the two map centres."""
+    poses = array("d")
+    rmax = 0.0
+    for s in placed_scans(bag, tf, pl):
+        if isinstance(s, PlacedScan):
+            poses.extend(s.base)
+            rmax = max(rmax, s.max_range)
+    if not poses:
+        raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
+    base = np.frombuffer(poses, dtype=np.float64).reshape(-1, 3)
+    out = []
+    for c in (a, b):
+        centre, size = trajectory_extent(base, rmax, c.mapping.cells_per_m)
+        out.append((c.with_values({"mapping.size_m": size}, source="trajectory"), centre))
+    return out[0][0], out[1][0], (out[0][1], out[1][1])
+
+
 def replay_bag(
     bag: Bag,
     base: Config,
@@ -260,14 +283,17 @@ def replay_bag(
     """Re-map ``bag`` with ``base`` (A) and ``cfg`` (B) in one pass; compare at the instants
     (module docstring)."""
     opts = opts or RemapOptions()
-    if opts.extent != "first":
-        raise BagError(f"{bag.path}: a replay centres its maps on the first pose (extent 'first')")
+    if opts.extent not in EXTENTS:
+        raise BagError(f"{bag.path}: map extent {opts.extent!r} is not one of {', '.join(EXTENTS)}")
     if not (math.isfinite(every_s) and every_s > 0):
         raise BagError(f"{bag.path}: the instant period must be > 0 s, got {every_s}")
     if map_topic is not None:
         bag.require(map_topic, OCCUPANCY_GRID)
     tf = load_transforms(bag, pose_topic=opts.pose_topic, base_frame=opts.base_frame)
     pl = place(bag, tf, opts)
+    centres: tuple[tuple[float, float], tuple[float, float]] | None = None
+    if opts.extent == "trajectory":  # one more pass: the poses first, then the maps
+        base, cfg, centres = _sized(bag, tf, pl, base, cfg)
     t0 = bag.start_ns or 0
     a: OccupancyGrid | None = None
     b: OccupancyGrid | None = None
@@ -285,8 +311,9 @@ def replay_bag(
             t = (item.log_time_ns - t0) / 1e9
             if a is None or b is None:
                 start_xy = (item.base[0], item.base[1])
-                a = OccupancyGrid(base.mapping, map_spec(base, start_xy))
-                b = OccupancyGrid(cfg.mapping, map_spec(cfg, start_xy))
+                ca, cb = centres if centres is not None else (start_xy, start_xy)
+                a = OccupancyGrid(base.mapping, map_spec(base, ca))
+                b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
                 tiles = PairTiles(a, b) if a.spec == b.spec else None
             if map_topic is None and t >= next_t and scans:
                 instants.append(

@@ -69,6 +69,13 @@ def add_bag_args(p: argparse.ArgumentParser, *, replay: bool) -> None:
         help="write B's map as map_server YAML + PGM (loadable by Nav2 and record --scene)",
     )
     g.add_argument(
+        "--map-extent",
+        choices=("first", "trajectory"),
+        default="first",
+        help="first: mapping.size_m centred on the first pose (default); trajectory: sized to "
+        "hold the whole trajectory and its rays (one more pass over the bag)",
+    )
+    g.add_argument(
         "--every",
         type=float,
         default=1.0,

@@ -66,6 +66,7 @@ def options(args: argparse.Namespace) -> RemapOptions:
         base_frame=getattr(args, "base_frame", None),
         transform_timeout_s=timeout,
         pose_topic=getattr(args, "pose_topic", None),
+        extent=getattr(args, "map_extent", "first"),
     )
 
 
