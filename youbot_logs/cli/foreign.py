@@ -253,6 +253,13 @@ def run_replay(args: argparse.Namespace) -> int:
             say(console, "B = A (every difference must be zero); change B with --set / --config")
         for key, old, new in changes:
             say(console, f"{key}: {old!r} → {new!r}")
+        if a_cfg.mapping.cells_per_m <= 5:
+            say(
+                console,
+                f"note: A maps at {a_cfg.mapping.cells_per_m} cells/m, coarse for a real "
+                "robot's walls: try --base-set mapping.cells_per_m=20",
+                style="yellow",
+            )
     targets = [o.path for o in outs]
     with serving(args, console) as viewer:
         with staged(targets, keep_on_interrupt=rrd is not None) as tmps:
