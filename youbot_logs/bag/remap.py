@@ -41,6 +41,7 @@ from youbot_logs.config import Config
 from youbot_logs.errors import BagError, ConfigError, TransformError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
+from youbot_logs.log.prefetch import prefetched
 from youbot_logs.log.reader import scan_problem
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.stack import scan_angles
@@ -424,7 +425,8 @@ def _run(
     times, stamps = array("q"), array("q")
     lasers, bases = array("d"), array("d")
     rays = RayCounts()
-    for s in placed_scans(bag, tf, pl):
+    # decoding and placing (Python) run ahead in a thread while the mapping kernel (nogil) runs
+    for s in prefetched(placed_scans(bag, tf, pl)):
         if not isinstance(s, PlacedScan):
             continue
         if not grids:

@@ -50,6 +50,7 @@ from youbot_logs.bag.tf import TfBuffer
 from youbot_logs.config import Config
 from youbot_logs.errors import BagError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
+from youbot_logs.log.prefetch import prefetched
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.levels import probability_table
 
@@ -306,7 +307,8 @@ def replay_bag(
     next_t = every_s
     last_ns = t0
     extra = [map_topic] if map_topic else []
-    for item in placed_scans(bag, tf, pl, extra):
+    # decoding and placing (Python) run ahead in a thread while the mapping kernel (nogil) runs
+    for item in prefetched(placed_scans(bag, tf, pl, extra)):
         if isinstance(item, PlacedScan):
             t = (item.log_time_ns - t0) / 1e9
             if a is None or b is None:
