@@ -172,53 +172,100 @@ def _insert_rays_py(
         ty = (by - gy0) / dy if ny > 0 else 0.0
         cx = c0x
         cy = c0y
-        length = math.sqrt(dx * dx + dy * dy) if min_chord > 0.0 else 0.0
-        t_in = 0.0
-        while True:
-            last = nx == 0 and ny == 0
-            if last and hk:
-                break
-            step_x = False
-            step_y = False
-            if not last:
-                if nx > 0 and (ny == 0 or tx < ty):
-                    step_x = True
-                elif ny > 0 and (nx == 0 or ty < tx):
-                    step_y = True
-                elif sx == sy:
-                    step_x = True
-                    step_y = True
-                elif sx > 0:
-                    step_x = True
-                else:
-                    step_y = True
-            crossed = True
-            if min_chord > 0.0:
-                t_out = 1.0 if last else (tx if step_x else ty)
-                crossed = (t_out - t_in) * length >= min_chord
-                t_in = t_out
-            if crossed and 0 <= cx < w and 0 <= cy < h:
+        if min_chord <= 0.0 and 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
+            # The ray lies inside the map and every cell it crosses counts: the same walk
+            # without the bounds and chord tests on every cell.
+            while True:
+                last = nx == 0 and ny == 0
+                if last and hk:
+                    break
                 if per_cell:
                     if mark[cy - by0, cx - bx0] == 0:
                         mark[cy - by0, cx - bx0] = 1
                         touched[m] = (cy - by0) * bw + (cx - bx0)
                         m += 1
                 else:
-                    _add(logodds, cy, cx, l_free, lo, hi)
-            if last:
-                break
-            if step_x:
-                cx += sx
-                nx -= 1
-                bx += sx
-                if nx > 0:
-                    tx = (bx - gx0) / dx
-            if step_y:
-                cy += sy
-                ny -= 1
-                by += sy
-                if ny > 0:
-                    ty = (by - gy0) / dy
+                    v = int(logodds[cy, cx]) + l_free
+                    if v < lo:
+                        v = lo
+                    elif v > hi:
+                        v = hi
+                    logodds[cy, cx] = np.int16(v)
+                if last:
+                    break
+                if nx > 0 and (ny == 0 or tx < ty):
+                    cx += sx
+                    nx -= 1
+                    bx += sx
+                    if nx > 0:
+                        tx = (bx - gx0) / dx
+                elif ny > 0 and (nx == 0 or ty < tx):
+                    cy += sy
+                    ny -= 1
+                    by += sy
+                    if ny > 0:
+                        ty = (by - gy0) / dy
+                else:  # a tie: both when the signs agree, else x going right, y going left
+                    if sx == sy or sx > 0:
+                        cx += sx
+                        nx -= 1
+                        bx += sx
+                        if nx > 0:
+                            tx = (bx - gx0) / dx
+                    if sx == sy or sx < 0:
+                        cy += sy
+                        ny -= 1
+                        by += sy
+                        if ny > 0:
+                            ty = (by - gy0) / dy
+        else:
+            length = math.sqrt(dx * dx + dy * dy) if min_chord > 0.0 else 0.0
+            t_in = 0.0
+            while True:
+                last = nx == 0 and ny == 0
+                if last and hk:
+                    break
+                step_x = False
+                step_y = False
+                if not last:
+                    if nx > 0 and (ny == 0 or tx < ty):
+                        step_x = True
+                    elif ny > 0 and (nx == 0 or ty < tx):
+                        step_y = True
+                    elif sx == sy:
+                        step_x = True
+                        step_y = True
+                    elif sx > 0:
+                        step_x = True
+                    else:
+                        step_y = True
+                crossed = True
+                if min_chord > 0.0:
+                    t_out = 1.0 if last else (tx if step_x else ty)
+                    crossed = (t_out - t_in) * length >= min_chord
+                    t_in = t_out
+                if crossed and 0 <= cx < w and 0 <= cy < h:
+                    if per_cell:
+                        if mark[cy - by0, cx - bx0] == 0:
+                            mark[cy - by0, cx - bx0] = 1
+                            touched[m] = (cy - by0) * bw + (cx - bx0)
+                            m += 1
+                    else:
+                        _add(logodds, cy, cx, l_free, lo, hi)
+                if last:
+                    break
+                if step_x:
+                    cx += sx
+                    nx -= 1
+                    bx += sx
+                    if nx > 0:
+                        tx = (bx - gx0) / dx
+                if step_y:
+                    cy += sy
+                    ny -= 1
+                    by += sy
+                    if ny > 0:
+                        ty = (by - gy0) / dy
         if hk and 0 <= cx < w and 0 <= cy < h:
             if per_cell:
                 if mark[cy - by0, cx - bx0] == 0:
