@@ -50,6 +50,31 @@ def footprint_hits(
     return bool(np.any((np.abs(bx) <= hx) & (np.abs(by) <= hy)))
 
 
+def _hits(
+    pose: tuple[float, float, float],
+    points: F64,
+    close: F64,
+    length: float,
+    width: float,
+    margin: float,
+) -> bool:
+    """``footprint_hits(pose, points, ..., margin) or footprint_hits(pose, close, ..., 0.0)``,
+    the same arithmetic with one ``sincos`` of the pose."""
+    x, y, yaw = pose
+    s, c = pmath.sincos(yaw)
+    for pts, m in ((points, margin), (close, 0.0)):
+        if len(pts) == 0:
+            continue
+        dx = pts[:, 0] - x
+        dy = pts[:, 1] - y
+        bx = c * dx + s * dy
+        by = -s * dx + c * dy
+        hx, hy = length / 2.0 + m, width / 2.0 + m
+        if np.any((np.abs(bx) <= hx) & (np.abs(by) <= hy)):
+            return True
+    return False
+
+
 def predict(pose: tuple[float, float, float], cmd: Command, t: float) -> tuple[float, float, float]:
     """The pose after driving the body twist ``cmd`` for ``t`` seconds (straight-line
     approximation of the arc, yaw at the midpoint)."""
@@ -101,6 +126,8 @@ def safe_command(
             by = -s * (pts[:, 0] - x) + c * (pts[:, 1] - y)
             inside = (np.abs(bx) <= length / 2.0 + margin) & (np.abs(by) <= width / 2.0 + margin)
             close, pts = pts[inside], pts[~inside]
+    if len(pts) == 0 and len(close) == 0:
+        return SafetyResult(cmd, "ok")  # nothing near: every footprint is clear
     candidates: tuple[tuple[Command, str], ...] = (
         (cmd, "ok"),
         ((cmd[0], cmd[1], 0.0), "no_turn"),
@@ -110,11 +137,7 @@ def safe_command(
         if action != "ok" and candidate == cmd:
             continue
         poses = [predict(pose, candidate, horizon * k / steps) for k in range(1, steps + 1)]
-        clear = not any(
-            footprint_hits(p, pts, length, width, margin)
-            or footprint_hits(p, close, length, width, 0.0)
-            for p in poses
-        )
+        clear = not any(_hits(p, pts, close, length, width, margin) for p in poses)
         if clear:
             return SafetyResult(candidate, action)
     return SafetyResult((0.0, 0.0, 0.0), "stop")
