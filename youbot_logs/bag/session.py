@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from array import array
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -50,7 +51,6 @@ from youbot_logs.bag.tf import TfBuffer
 from youbot_logs.config import Config
 from youbot_logs.errors import BagError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
-from youbot_logs.log.prefetch import prefetched
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.levels import probability_table
 
@@ -307,43 +307,54 @@ def replay_bag(
     next_t = every_s
     last_ns = t0
     extra = [map_topic] if map_topic else []
-    # decoding and placing (Python) run ahead in a thread while the mapping kernel (nogil) runs
-    for item in prefetched(placed_scans(bag, tf, pl, extra)):
-        if isinstance(item, PlacedScan):
-            t = (item.log_time_ns - t0) / 1e9
-            if a is None or b is None:
-                start_xy = (item.base[0], item.base[1])
-                ca, cb = centres if centres is not None else (start_xy, start_xy)
-                a = OccupancyGrid(base.mapping, map_spec(base, ca))
-                b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
-                tiles = PairTiles(a, b) if a.spec == b.spec else None
-            if map_topic is None and t >= next_t and scans:
+    # A's and B's kernels (nogil) run on both cores at once (measured: 1,200-1,500 scans/s on a
+    # 100 m map at 20 cells/m, 975 one after the other; a read-ahead thread on top only
+    # competed with them)
+    worker = ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-map-b")
+    try:
+        for item in placed_scans(bag, tf, pl, extra):
+            if isinstance(item, PlacedScan):
+                t = (item.log_time_ns - t0) / 1e9
+                if a is None or b is None:
+                    start_xy = (item.base[0], item.base[1])
+                    ca, cb = centres if centres is not None else (start_xy, start_xy)
+                    a = OccupancyGrid(base.mapping, map_spec(base, ca))
+                    b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
+                    tiles = PairTiles(a, b) if a.spec == b.spec else None
+                if map_topic is None and t >= next_t and scans:
+                    instants.append(
+                        measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy, tiles)
+                    )
+                    if observer is not None:
+                        observer.instant(instants[-1], a, b, None)
+                    next_t = (math.floor(t / every_s) + 1) * every_s
+                # A's and B's kernels (nogil) run at the same time, B's in the worker thread
+                job = worker.submit(
+                    b.insert_scan, item.laser, item.ranges, item.angles, item.max_range
+                )
+                a.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
+                job.result()
+                if tiles is not None:
+                    tiles.touch(a.last_box)
+                    tiles.touch(b.last_box)
+                scans += 1
+                rays = rays + item.rays
+                traj.extend((t, *item.base))
+                last_ns = item.log_time_ns
+                if observer is not None:
+                    observer.scan(t, item)
+            elif a is not None and b is not None and isinstance(item.value, RosGrid):
+                other = compare.ros_classes(item.value)
+                t = (item.log_time_ns - t0) / 1e9
                 instants.append(
-                    measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy, tiles)
+                    measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy, tiles)
                 )
                 if observer is not None:
-                    observer.instant(instants[-1], a, b, None)
-                next_t = (math.floor(t / every_s) + 1) * every_s
-            a.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
-            b.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
-            if tiles is not None:
-                tiles.touch(a.last_box)
-                tiles.touch(b.last_box)
-            scans += 1
-            rays = rays + item.rays
-            traj.extend((t, *item.base))
-            last_ns = item.log_time_ns
-            if observer is not None:
-                observer.scan(t, item)
-        elif a is not None and b is not None and isinstance(item.value, RosGrid):
-            other = compare.ros_classes(item.value)
-            t = (item.log_time_ns - t0) / 1e9
-            instants.append(
-                measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy, tiles)
-            )
-            if observer is not None:
-                observer.instant(instants[-1], a, b, other)
-            last_ns = max(last_ns, item.log_time_ns)
+                    observer.instant(instants[-1], a, b, other)
+                last_ns = max(last_ns, item.log_time_ns)
+    finally:
+        worker.shutdown(wait=True)
+
     if a is None or b is None:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
     if not instants or instants[-1].scans != scans:
