@@ -266,7 +266,7 @@ def run_replay(args: argparse.Namespace) -> int:
             tmp_of = dict(zip(targets, tmps, strict=True))
             sink: Any = None
             observer: Any = None
-            if rrd is not None or viewer is not None:
+            if rrd is not None or viewer is not None or not args.json:
                 from youbot_logs.replay import foreign as fr
                 from youbot_logs.replay import rerun_out as ro
 
@@ -275,7 +275,17 @@ def run_replay(args: argparse.Namespace) -> int:
                     sink = ro.RerunSink.to_file(tmp_of[rrd], bp, name=path.stem, serve=viewer)
                 elif viewer is not None:
                     sink = ro.RerunSink.serve(bp, viewer, name=path.stem)
-                observer = fr.ForeignReplaySink(sink, bag.duration_s, args.every)
+                else:  # as for own logs: a viewer when one can start, else say so
+                    try:
+                        sink = ro.RerunSink.spawn(bp, name=path.stem)
+                    except ro.ViewerUnavailable as exc:
+                        warn(
+                            console,
+                            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with "
+                            "`rerun OUT.rrd` where there is a display",
+                        )
+                if sink is not None:
+                    observer = fr.ForeignReplaySink(sink, bag.duration_s, args.every)
             try:
                 result = replay_bag(
                     bag,
