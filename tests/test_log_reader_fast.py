@@ -22,7 +22,6 @@ from mcap.writer import Writer as McapWriter
 
 from youbot_logs.errors import LogError
 from youbot_logs.log import LogReader, LogWriter
-from youbot_logs.log import _index as index_mod
 from youbot_logs.log.reader import RawMessage
 from youbot_logs.log.sample import sample_messages, write_sample
 
@@ -181,10 +180,9 @@ def test_overlapping_chunks_merge_in_mcaps_order(
     assert r.indexed
     chunks = _chunk_indexes(path)
     assert len(chunks) == 20
-    summary = r._index
-    assert summary is not None
-    every = set(summary.channels)
-    assert index_mod._overlapping(index_mod._chunks_in_order(summary, every, True))
+    # the file really has chunks whose time ranges overlap (read with mcap's own reader)
+    by_start = sorted(chunks, key=lambda c: (c.message_start_time, c.chunk_start_offset))
+    assert any(b.message_start_time < a.message_end_time for a, b in pairwise(by_start))
     for topics in [None, ["/a"], ["/b", "/c"], ["/d", "/a", "/c"]]:
         want = _mcap_rows(path, topics)
         assert len(want) > 0
