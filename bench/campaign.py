@@ -1,16 +1,23 @@
 """Benchmark: one replay campaign run sequentially, on Ray with 1 worker and with 2 workers.
 
 The campaign: ``--logs`` recordings of the house (seeds 0, 1, ...; ``--duration`` sim seconds
-each, recorded once into ``bench/results/campaign_logs/``) × a 3-point grid
-(``mapping.p_free=0.3,0.35,0.4``). Baseline: the same runs one after the other in this process
-(:func:`youbot_logs.replay.campaign.replay_task` in a loop, no Ray), after one warm-up run so that
-neither side pays numba's cache loading in this process. Reported: Ray's own overhead (1 worker
-vs sequential, start-up of the runtime and its workers included), and the speed-up of 2 workers
-over 1.
+each, recorded once into ``bench/results/campaign_logs/``) x a 3-point grid
+(``mapping.p_free=0.3,0.35,0.4``). Two kinds of rows, both in the same run:
 
-Run: ``python bench/campaign.py`` (``--logs N``, ``--duration S``, ``--out PATH``). Prints a
-table, writes JSON (default ``bench/results/campaign.json``). Targets: speed-up >= 1.8x on 2
-cores, Ray's overhead <= 10 % of the sequential time.
+* **whole commands**, what a user waits for: ``youbot-logs campaign replay ... --backend local
+  --jobs 1`` (the baseline: the runs one after the other in one fresh process, no Ray) against
+  ``--backend ray --jobs 1`` and ``--jobs 2``, each a fresh process from start to exit. Ray's
+  overhead is ray-1 over local-1 (the runtime's start and stop, scheduling, a worker process
+  loading our code); the speed-up is ray-1 over ray-2.
+* **in process**: :func:`youbot_logs.replay.campaign.replay_task` in a loop after one warm-up run
+  (nothing but the runs themselves), against :func:`~youbot_logs.replay.campaign.run_tasks` on
+  Ray with 1 and 2 workers started from this process (which pays the runtime and a cold worker:
+  the strictest view of Ray's cost).
+
+Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 24 runs; ``--duration
+S``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed costs (starting and stopping its
+runtime, a worker loading our code: about 5 s on 2 quiet cores) weigh less the longer the campaign. Prints a table, writes JSON (default ``bench/results/campaign.json``). Targets: speed-up
+>= 1.8x on 2 cores, Ray's overhead <= 10 % of the sequential time.
 """
 
 from __future__ import annotations
@@ -81,44 +88,73 @@ def _ray(logs: list[Path], jobs: int) -> float:
     return wall
 
 
+def _command(logs: list[Path], backend: str, jobs: int) -> float:
+    """``youbot-logs campaign replay`` over ``logs`` as a whole process (seconds, start to exit)."""
+    with tempfile.TemporaryDirectory() as d:
+        argv = [sys.executable, "-m", "youbot_logs.cli", "campaign", "replay", *map(str, logs)]
+        argv += ["--grid", f"{GRID[0]}={','.join(GRID[1])}", "-o", str(Path(d) / "c")]
+        argv += ["--backend", backend, "--jobs", str(jobs), "--json"]
+        t0 = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--logs", type=int, default=4)
+    ap.add_argument("--logs", type=int, default=8)
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default="bench/results/campaign.json")
     args = ap.parse_args()
     logs = _logs(args.logs, args.duration, Path("bench/results/campaign_logs"))
     runs = len(_campaign(logs).runs())
+    cmd_local = min(_command(logs, "local", 1) for _ in range(args.repeats))
+    cmd_ray1 = min(_command(logs, "ray", 1) for _ in range(args.repeats))
+    cmd_ray2 = min(_command(logs, "ray", 2) for _ in range(args.repeats))
     seq = min(_sequential(logs) for _ in range(args.repeats))
     ray1 = min(_ray(logs, 1) for _ in range(args.repeats))
     ray2 = min(_ray(logs, 2) for _ in range(args.repeats))
-    overhead = (ray1 - seq) / seq
-    speedup = ray1 / ray2
+    overhead = (cmd_ray1 - cmd_local) / cmd_local
+    speedup = cmd_ray1 / cmd_ray2
+    overhead_in_process = (ray1 - seq) / seq
+    speedup_in_process = ray1 / ray2
     table = Table(title=f"replay campaign: {args.logs} logs x 3 grid points = {runs} runs")
-    for col in ("run", "wall s", "runs/s", "vs sequential"):
+    for col in ("run", "wall s", "runs/s", "vs baseline"):
         table.add_column(col, justify="right")
-    for name, wall in (
-        ("sequential (baseline)", seq),
-        ("Ray, 1 worker", ray1),
-        ("Ray, 2 workers", ray2),
+    for name, wall, base in (
+        ("command, local, 1 job (baseline)", cmd_local, cmd_local),
+        ("command, Ray, 1 worker", cmd_ray1, cmd_local),
+        ("command, Ray, 2 workers", cmd_ray2, cmd_local),
+        ("in process, warm loop (baseline)", seq, seq),
+        ("in process, Ray, 1 worker", ray1, seq),
+        ("in process, Ray, 2 workers", ray2, seq),
     ):
-        table.add_row(name, f"{wall:.2f}", f"{runs / wall:.2f}", f"{seq / wall:.2f}x")
+        table.add_row(name, f"{wall:.2f}", f"{runs / wall:.2f}", f"{base / wall:.2f}x")
     console = Console(width=80)
     console.print(table)
     console.print(
-        f"Ray overhead (1 worker vs sequential): {100 * overhead:+.1f} % (target <= 10 %); "
-        f"speed-up 2 workers vs 1: {speedup:.2f}x (target >= 1.8x) on {os.cpu_count()} cores"
+        f"whole commands: Ray overhead (1 worker vs local) {100 * overhead:+.1f} % (target "
+        f"<= 10 %); speed-up 2 workers vs 1: {speedup:.2f}x (target >= 1.8x) on "
+        f"{os.cpu_count()} cores"
+    )
+    console.print(
+        f"in process: Ray 1 worker vs a warm loop {100 * overhead_in_process:+.1f} %; 2 vs 1 "
+        f"workers {speedup_in_process:.2f}x"
     )
     result = {
         "runs": runs,
         "logs": args.logs,
         "duration_s": args.duration,
-        "sequential_s": seq,
-        "ray_1_worker_s": ray1,
-        "ray_2_workers_s": ray2,
+        "command_local_1_s": cmd_local,
+        "command_ray_1_s": cmd_ray1,
+        "command_ray_2_s": cmd_ray2,
         "ray_overhead": overhead,
         "speedup_2_vs_1": speedup,
+        "in_process_sequential_s": seq,
+        "in_process_ray_1_worker_s": ray1,
+        "in_process_ray_2_workers_s": ray2,
+        "in_process_ray_overhead": overhead_in_process,
+        "in_process_speedup_2_vs_1": speedup_in_process,
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
         "python": platform.python_version(),
