@@ -14,10 +14,11 @@ each, recorded once into ``bench/results/campaign_logs/``) x a 3-point grid
   Ray with 1 and 2 workers started from this process (which pays the runtime and a cold worker:
   the strictest view of Ray's cost).
 
-Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 24 runs; ``--duration
-S``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed costs (starting and stopping its
-runtime, a worker loading our code: about 5 s on 2 quiet cores) weigh less the longer the campaign. Prints a table, writes JSON (default ``bench/results/campaign.json``). Targets: speed-up
->= 1.8x on 2 cores, Ray's overhead <= 10 % of the sequential time.
+Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 24 runs;
+``--duration S``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed costs (starting and
+stopping its runtime, a worker loading our code: about 5 s on 2 quiet cores) weigh less the longer
+the campaign. Prints a table, writes JSON (default ``bench/results/campaign.json``). Targets:
+speed-up >= 1.8x on 2 cores, Ray's overhead <= 10 % of the sequential time.
 """
 
 from __future__ import annotations
