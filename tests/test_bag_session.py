@@ -56,6 +56,16 @@ def test_different_grids_are_compared_by_resampling(mapped: Path) -> None:
     assert r.final.max_abs_dp is None and r.final.cells_changed > 0
 
 
+
+def test_a_finer_b_is_gathered_onto_a_coarser_a(mapped: Path) -> None:
+    """B at 20 cells/m against A at 5: B's one-cell walls gathered onto A's cells (any occupied
+    cell in an A cell makes it occupied), not sampled at A's cell centres, where they vanish."""
+    coarse = BASE.with_values({"mapping.cells_per_m": 5})
+    r = replay_bag(open_bag(mapped), coarse, BASE, RemapOptions(), every_s=5.0)
+    assert r.final.max_abs_dp is None
+    assert r.final.occupied_iou > 0.5
+
+
 def test_export_tables_and_skipped_topics(mapped: Path, tmp_path: Path) -> None:
     b = open_bag(mapped)
     keep, skipped = plan(b)

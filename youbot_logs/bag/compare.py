@@ -61,6 +61,28 @@ def resample(other: MapFile, spec: GridSpec) -> Classes:
     return other.class_at(cell_centres(spec)).reshape(spec.shape)
 
 
+def pooled(other: MapFile, spec: GridSpec) -> Classes:
+    """``other``'s classes gathered onto the cells of ``spec``: a cell is occupied when any
+    ``other`` cell whose centre lies in it is occupied, else free when any is free, else
+    unknown. For a finer ``other`` (sampling it at ``spec``'s cell centres would miss most of
+    its one-cell-thick walls); a coarser or equal one goes through :func:`resample`."""
+    if other.resolution >= spec.resolution:
+        return resample(other, spec)
+    h, w = other.classes.shape
+    cx = other.origin[0] + (np.arange(w) + 0.5) * other.resolution
+    cy = other.origin[1] + (np.arange(h) + 0.5) * other.resolution
+    ix = np.floor((cx - spec.corner[0]) * spec.cells_per_m).astype(np.int64)
+    iy = np.floor((cy - spec.corner[1]) * spec.cells_per_m).astype(np.int64)
+    gx, gy = np.meshgrid(ix, iy)
+    n = spec.cells
+    inside = (gx >= 0) & (gx < n) & (gy >= 0) & (gy < n)
+    rank = np.where(other.classes == OCCUPIED, 2, np.where(other.classes == FREE, 1, 0))
+    out = np.zeros(n * n, dtype=np.int8)
+    np.maximum.at(out, (gy[inside] * n + gx[inside]), rank[inside].astype(np.int8))
+    classes = np.where(out == 2, OCCUPIED, np.where(out == 1, FREE, UNKNOWN)).astype(np.int8)
+    return classes.reshape(spec.shape)
+
+
 @dataclass(frozen=True)
 class MapAgreement:
     """A re-made map against another map of the same place, cell by cell."""
@@ -129,6 +151,7 @@ __all__ = [
     "TruthFigures",
     "agreement",
     "cell_centres",
+    "pooled",
     "resample",
     "ros_classes",
     "truth_figures",

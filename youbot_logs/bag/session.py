@@ -148,7 +148,7 @@ def _b_on_a(a: OccupancyGrid, b: OccupancyGrid) -> tuple[NDArray[np.int8], float
     if a.spec == b.spec:
         return b.classes(), metrics.max_abs_dp(a.probabilities(), b.probabilities())
     other = MapFile(Path("B"), b.classes(), b.spec.resolution, (b.spec.corner[0], b.spec.corner[1]))
-    return compare.resample(other, a.spec), None
+    return compare.pooled(other, a.spec), None
 
 
 TILE = 64
