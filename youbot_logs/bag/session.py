@@ -404,6 +404,12 @@ def summary(r: ForeignReplay) -> dict[str, object]:
         "truth": str(r.truth.path) if r.truth is not None else None,
     }
     out.update({k: v for k, v in f.row().items() if k != "t"})
+    # the bag's map is compared at its own instants: the last one that had a map, not the end
+    with_map = [i for i in r.instants if i.map_agreement_a is not None]
+    if with_map:
+        last = with_map[-1].row()
+        out.update({k: last[k] for k in last if k.startswith("map_")})
+        out["map_compared_at_s"] = with_map[-1].t
     return out
 
 
