@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_world import SHIFT, bag, truth_occupied
+from bag_world import bag, write_truth
 
 from youbot_logs.bag import open_bag, remap
 from youbot_logs.bag.compare import agreement, resample, ros_classes, truth_figures
@@ -89,24 +89,8 @@ def test_save_map_leaves_nothing_on_failure(world_map, tmp_path: Path) -> None: 
 
 
 def test_truth_figures_against_a_map_server_ground_truth(world_map, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    # the truth at 20 px/m over the room, written here as a plain trinary PGM
-    res, x0, y0, n = 0.05, -1.0, -1.0, 240
-    occ = truth_occupied((x0, y0), n, 20)
-    # known only over the room and its walls (outside the doorway: unknown)
-    c = x0 + (np.arange(n) + 0.5) * res
-    cx, cy = np.meshgrid(c - SHIFT[0], c - SHIFT[1])
-    inside = ((cx > -0.2) & (cx < 8.2) & (cy > -0.2) & (cy < 4.2)) | (
-        (cx > -0.2) & (cx < 4.2) & (cy > -0.2) & (cy < 8.2)
-    )
-    img = np.where(occ, 0, 254).astype(np.uint8)
-    img[~inside] = 205
-    img = img[::-1]
-    (tmp_path / "truth.pgm").write_bytes(b"P5\n%d %d\n255\n" % (n, n) + img.tobytes())
-    (tmp_path / "truth.yaml").write_text(
-        f"image: truth.pgm\nresolution: {res}\norigin: [{x0}, {y0}, 0.0]\nnegate: 0\n"
-        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
-    )
-    truth = load_map(tmp_path / "truth.yaml")
+    # the truth at 20 px/m over the room (outside the room and its walls: unknown)
+    truth = load_map(write_truth(tmp_path))
     g = world_map.grids[0]
     f = truth_figures(g.classes(), g.spec, truth, tuple(world_map.base_poses[0, :2]))
     assert f.accuracy >= 0.97  # pixels not aligned with the cells: sampled at cell centres
