@@ -56,7 +56,6 @@ def test_different_grids_are_compared_by_resampling(mapped: Path) -> None:
     assert r.final.max_abs_dp is None and r.final.cells_changed > 0
 
 
-
 def test_a_finer_b_is_gathered_onto_a_coarser_a(mapped: Path) -> None:
     """B at 20 cells/m against A at 5: B's one-cell walls gathered onto A's cells (any occupied
     cell in an A cell makes it occupied), not sampled at A's cell centres, where they vanish."""
