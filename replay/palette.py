@@ -114,10 +114,18 @@ _HUES: Final[Mapping[str, tuple[Rgba, Rgba]]] = {
     "false_free": ((190, 70, 0, 255), (250, 165, 95, 255)),
     "accuracy": ((0, 120, 85, 255), (110, 205, 160, 255)),
 }
+_BAG_HUES: Final[Mapping[str, tuple[Rgba, Rgba]]] = {
+    # a foreign replay: the same hue per metric, A (the baseline) dark, B (the change) light
+    **_HUES,
+    "map_agreement": ((70, 60, 150, 255), (160, 150, 230, 255)),
+    "map_iou": ((120, 40, 110, 255), (215, 140, 205, 255)),
+}
 
 SERIES: Final[Mapping[str, SeriesStyle]] = {
     **{f"{m}_logged": SeriesStyle(dark, 5.0) for m, (dark, _) in _HUES.items()},
     **{f"{m}_replayed": SeriesStyle(light, 1.5, "Circle") for m, (_, light) in _HUES.items()},
+    **{f"{m}_a": SeriesStyle(dark, 5.0) for m, (dark, _) in _BAG_HUES.items()},
+    **{f"{m}_b": SeriesStyle(light, 1.5, "Circle") for m, (_, light) in _BAG_HUES.items()},
     "occupied_iou": SeriesStyle((110, 60, 160, 255), 2.0, "Circle"),
     "max_abs_dp": SeriesStyle((150, 110, 0, 255), 2.0, "Circle"),
     "cells_changed": SeriesStyle((70, 70, 70, 255), 4.0),

@@ -232,9 +232,18 @@ def test_event_lines() -> None:
 def test_palette_families_are_distinct() -> None:
     assert len(set(palette.LOG_COLOURS)) == len(palette.LOG_COLOURS)
     styles = {
-        n: s.colour for n, s in palette.SERIES.items() if not n.startswith(("cmd_", "coverage"))
+        n: s.colour
+        for n, s in palette.SERIES.items()
+        if not n.startswith(("cmd_", "coverage")) and not n.endswith(("_a", "_b"))
     }
     assert len(set(styles.values())) == len(styles)
+    for m in ("coverage", "false_free", "accuracy"):  # a foreign replay's A and B: the same hues
+        assert palette.SERIES[f"{m}_a"] == palette.SERIES[f"{m}_logged"]
+        assert palette.SERIES[f"{m}_b"] == palette.SERIES[f"{m}_replayed"]
+    for m in ("map_agreement", "map_iou"):
+        a, b = palette.SERIES[f"{m}_a"], palette.SERIES[f"{m}_b"]
+        assert sum(a.colour[:3]) < sum(b.colour[:3]) and a.width > b.width
+        assert a.colour not in styles.values() and b.colour not in styles.values()
     for m in ("coverage", "false_free", "accuracy"):  # one hue pair: dark logged, light replayed
         dark, light = palette.SERIES[f"{m}_logged"].colour, palette.SERIES[f"{m}_replayed"].colour
         assert sum(dark[:3]) < sum(light[:3])
