@@ -283,13 +283,14 @@ def key_positions(n: int) -> list[tuple[float, float]]:
     return [(KEY_COLUMN_WIDTH * (k % KEY_COLUMNS), float(k // KEY_COLUMNS)) for k in range(n)]
 
 
-def diff_key_view() -> rrb.Spatial2DView:
-    """The diff classes' colours with their names (the static discs at :data:`DIFF_KEY`)."""
+def diff_key_view(sides: str = "logged → replayed") -> rrb.Spatial2DView:
+    """The diff classes' colours with their names (the static discs at :data:`DIFF_KEY`);
+    ``sides`` names what the diff goes from and to in the view's title."""
     rows = -(-(len(metrics.DIFF_LABELS) - 1) // KEY_COLUMNS)
     width = KEY_COLUMN_WIDTH * KEY_COLUMNS
     return rrb.Spatial2DView(
         origin=f"/{DIFF_KEY}",
-        name="Diff key (logged → replayed)",
+        name=f"Diff key ({sides})",
         contents=[f"+ /{DIFF_KEY}/**"],
         visual_bounds=rrb.VisualBounds2D(x_range=[-0.6, width - 0.4], y_range=[-0.8, rows + 0.1]),
         background=(255, 255, 255, 255),

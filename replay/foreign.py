@@ -110,7 +110,7 @@ def _replay(seen: Seen) -> rrb.Blueprint:
             ),
             rrb.Horizontal(
                 rrb.Grid(*(time_series_view(p, seen) for p in REPLAY_PLOTS), grid_columns=3),
-                diff_key_view(),
+                diff_key_view("A → B"),
                 column_shares=[3.0, 1.0],
             ),
             row_shares=[3.0, 2.2],
