@@ -295,9 +295,11 @@ def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
     return TaskResult(index, spec.name, row, skipped=skipped)
 
 
-def replay_task(index: int, run: ReplayRun, out_dir: str) -> TaskResult:
+def replay_task(index: int, run: ReplayRun, out_dir: str, background: bool = False) -> TaskResult:
     """Replay ``run.log`` with ``run.point``'s overrides as ``replay --json`` would; write the
-    summary row to ``runs/<log>/<config>.json`` and the per-instant table to the dataset."""
+    summary row to ``runs/<log>/<config>.json`` and the per-instant table to the dataset.
+    A campaign's parallelism is its workers, one core each: the task maps on its own thread
+    unless ``background`` (a second thread, as a single ``replay`` does)."""
     name = f"{run.log_name}/{run.config_name}"
     row_file = Path(out_dir) / RUNS_DIR / run.log_name / f"{run.config_name}.json"
     if row_file.exists():
@@ -306,7 +308,7 @@ def replay_task(index: int, run: ReplayRun, out_dir: str) -> TaskResult:
     from youbot_logs.replay.run import replay_file
 
     try:
-        result = replay_file(run.log, run.overrides)
+        result = replay_file(run.log, run.overrides, background=background)
     except YoubotLogsError as exc:
         return TaskResult(index, name, None, str(exc))
     part = Path(out_dir) / INSTANTS_DIR / f"log={run.log_name}" / f"config={run.config_name}"

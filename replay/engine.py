@@ -20,8 +20,10 @@ from numpy.typing import NDArray
 
 from youbot_logs import metrics, stack
 from youbot_logs.config import Config
+from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec, scan_hits_to_gps
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
 from youbot_logs.replay.summary import ReplaySummary
 from youbot_logs.replay.tally import MapTally
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
@@ -122,9 +124,22 @@ def resample_to(values: NDArray[Any], src: GridSpec, dst: GridSpec, fill: Any) -
     return out
 
 
+class ScanRefused(InputError):
+    """A scan's values were refused by the mapper: :attr:`t_ns` is the scan's log time."""
+
+    def __init__(self, message: str, t_ns: int) -> None:
+        super().__init__(message)
+        self.t_ns = t_ns
+
+
 class ReplayEngine:
     """Re-maps and re-plans a log with ``cfg``; compares against what was logged with
-    ``logged_cfg``."""
+    ``logged_cfg``.
+
+    The scans are mapped in batches on a background thread (:class:`~youbot_logs.stack.MapFeed`;
+    ``background=False``: in the caller's) while the caller decodes the next messages; the
+    comparisons run on copies of the map taken at their instants, in log order, so the tables
+    and the sink's calls are those of a scan-by-scan replay."""
 
     def __init__(
         self,
@@ -133,13 +148,19 @@ class ReplayEngine:
         scene: Scene | None,
         sink: Sink | None = None,
         progress: Callable[[int], None] | None = None,
+        background: bool = True,
     ) -> None:
         self.cfg = cfg
         self.logged_cfg = logged_cfg
         self.scene = scene
         self.sink = sink
         self.progress = progress
+        self.background = background
         self.grid: OccupancyGrid | None = None
+        """The replayed map; its array belongs to the mapping thread until :meth:`finish`."""
+        self._feed: stack.MapFeed | None = None
+        self.inserted = 0
+        """Scans the mapping thread has inserted and the engine has handled."""
         self.pose: tuple[float, float, float] | None = None
         self.scans = 0
         self._pending: list[_Pending] = []
@@ -157,6 +178,7 @@ class ReplayEngine:
         """A logged ``/pose`` (the GPS reading the stack used)."""
         if self.grid is None:
             self.grid = stack.new_map(self.cfg, pose[:2])
+            self._feed = stack.MapFeed(self.grid, background=self.background)
             self._start = (pose[0], pose[1])
             self._resolve()
         self.pose = pose
@@ -164,20 +186,16 @@ class ReplayEngine:
 
     def on_scan(self, t_ns: int, ranges: F64, angles: F64, max_range: float) -> None:
         """A logged ``/scan``: inserted at the latest logged pose."""
-        if self.grid is None or self.pose is None:
+        if self._feed is None or self.pose is None:
             return  # no pose yet: nothing to anchor the map to (never happens in our logs)
-        stack.insert(self.grid, self.pose, ranges, angles, max_range)
-        if self._tally is not None:
-            self._tally.touch(self.grid.last_box)
+        tag: Any = (
+            t_ns
+            if self.sink is None
+            else (t_ns, self.pose, scan_hits_to_gps(ranges, angles, self.pose))
+        )
+        self._handle(self._feed.add(self.pose, ranges, angles, max_range, tag))
         self.scans += 1
-        t = t_ns * 1e-9
-        if self.sink is not None:
-            pts = scan_hits_to_gps(ranges, angles, self.pose)
-            self.sink.pose(t, self.pose)
-            self.sink.scan(t, pts)
         self._resolve()
-        if self.progress is not None:
-            self.progress(self.scans)
 
     def on_map_state(self, t_ns: int, scans: int, logged: OccupancyGrid) -> None:
         """A logged ``/map/state``: compared once the replayed map holds ``scans`` scans."""
@@ -190,14 +208,52 @@ class ReplayEngine:
         self._resolve()
 
     def on_event(self, t_ns: int, kind: str, text: str) -> None:
-        """Any logged event, forwarded to the sink's event log."""
-        if self.sink is not None:
+        """Any logged event, forwarded to the sink's event log (after the scans before it)."""
+        if self.sink is None:
+            return
+        if self._feed is None:
             self.sink.event(t_ns * 1e-9, kind, text)
+        else:
+            self._handle(self._feed.mark((t_ns, kind, text)))
+
+    def close(self) -> None:
+        """Stop the mapping thread (:meth:`finish` does; call it when a replay is abandoned)."""
+        if self._feed is not None:
+            self._feed.close()
 
     # -- work --------------------------------------------------------------------------------
 
+    def _handle(self, items: list[stack.FeedItem]) -> None:
+        """What the mapping thread finished, in feeding order: scans (the tally's boxes, the
+        sink's scan and pose), copies of the map for the comparisons, marks (events)."""
+        for it in items:
+            if isinstance(it, ScanDone):
+                self.inserted += 1
+                if self._tally is not None:
+                    self._tally.touch(it.box)
+                if self.sink is not None:
+                    t_ns, pose, pts = it.tag
+                    self.sink.pose(t_ns * 1e-9, pose)
+                    self.sink.scan(t_ns * 1e-9, pts)
+                if self.progress is not None:
+                    self.progress(self.inserted)
+            elif isinstance(it, MapCopy):
+                p = it.tag
+                if p.kind == "map":
+                    self._compare_map(p.t_ns, p.payload, it.grid)
+                else:
+                    details, ok = p.payload
+                    self._compare_plan(p.t_ns, details, ok, it.grid)
+            elif isinstance(it, Mark):
+                assert self.sink is not None
+                t_ns, kind, text = it.tag
+                self.sink.event(t_ns * 1e-9, kind, text)
+            else:
+                t_ns = it.tag if self.sink is None else it.tag[0]
+                raise ScanRefused(str(it), t_ns)
+
     def _resolve(self) -> None:
-        if self.grid is None or not self._pending:
+        if self._feed is None or not self._pending:
             return
         ready = [p for p in self._pending if p.scans <= self.scans]
         if not ready:
@@ -208,11 +264,7 @@ class ReplayEngine:
                 # Its scans were inserted past it: messages out of order beyond one timestamp.
                 self._pending_lost += 1
                 continue
-            if p.kind == "map":
-                self._compare_map(p.t_ns, p.payload)
-            else:
-                details, ok = p.payload
-                self._compare_plan(p.t_ns, details, ok)
+            self._handle(self._feed.snapshot(p))
 
     def _truth(self, spec: GridSpec) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         if spec not in self._gt:
@@ -222,15 +274,13 @@ class ReplayEngine:
             self._gt[spec] = (occ, reachable_free(occ, (int(start_cell[0]), int(start_cell[1]))))
         return self._gt[spec]
 
-    def _compare_map(self, t_ns: int, logged: OccupancyGrid) -> None:
-        assert self.grid is not None
-        rep = self.grid
+    def _compare_map(self, t_ns: int, logged: OccupancyGrid, rep: OccupancyGrid) -> None:
         spec = rep.spec
         if self._tally is None:
             # Kept per tile and refreshed only where either map changed since the last instant
             # (youbot_logs.replay.tally): the same figures as the whole-grid metrics.
             self._tally = MapTally(spec, self._truth(spec) if self.scene is not None else None)
-        row: dict[str, Any] = {"t": t_ns / 1e9, "scans": self.scans}
+        row: dict[str, Any] = {"t": t_ns / 1e9, "scans": rep.scans_inserted}
         row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))
         self._map_rows.append(row)
         if self.sink is not None:
@@ -238,8 +288,9 @@ class ReplayEngine:
             logged_cls = (lo > 0).view(np.int8) - (lo == 0).view(np.int8)
             self.sink.maps(row["t"], logged, rep, metrics.diff_classes(logged_cls, rep.classes()))
 
-    def _compare_plan(self, t_ns: int, details: dict[str, Any], ok: bool) -> None:
-        assert self.grid is not None
+    def _compare_plan(
+        self, t_ns: int, details: dict[str, Any], ok: bool, grid: OccupancyGrid
+    ) -> None:
         req = stack.PlanRequest(
             start=(float(details["start"][0]), float(details["start"][1])),
             goal=(float(details["goal"][0]), float(details["goal"][1])),
@@ -247,7 +298,7 @@ class ReplayEngine:
             counter=int(details["counter"]),
             scans=int(details["scans"]),
         )
-        result = stack.plan(self.grid, self.cfg, req)
+        result = stack.plan(grid, self.cfg, req)
         logged_wp = np.asarray(details.get("waypoints", []), dtype=np.float64).reshape(-1, 2)
         rep_wp = result.waypoints
         same = ok == result.ok and np.array_equal(logged_wp, rep_wp)
@@ -272,6 +323,11 @@ class ReplayEngine:
 
     def finish(self) -> ReplayResult:
         """The tables and the summary (pending items whose scans never came are counted)."""
+        if self._feed is not None:
+            try:
+                self._handle(self._feed.drain())
+            finally:
+                self._feed.close()
         changes = self.logged_cfg.diff(self.cfg)
         unresolved = len(self._pending) + self._pending_lost
         res = ReplayResult(

@@ -16,10 +16,9 @@ from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config, logged_scene
-from youbot_logs.log.prefetch import prefetched
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.replay.engine import ReplayEngine, ReplayResult, Sink
+from youbot_logs.replay.engine import ReplayEngine, ReplayResult, ScanRefused, Sink
 from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
 from youbot_logs.sim.scenes import Scene
 
@@ -90,30 +89,48 @@ def replay_log(
     inputs: ReplayInputs,
     sink: Sink | None = None,
     progress: Callable[[int], None] | None = None,
+    background: bool = True,
 ) -> ReplayResult:
-    """Feed every needed message of ``reader`` to a fresh engine, in log-time order."""
-    engine = ReplayEngine(inputs.cfg, inputs.logged, inputs.scene, sink=sink, progress=progress)
-    # Decoding and preparing the messages runs ahead in a thread (youbot_logs.log.prefetch)
-    # while this one maps: the mapping kernel releases the GIL, so the two share both cores.
-    for topic, t_ns, item in prefetched(_prepared(reader, inputs)):
+    """Feed every needed message of ``reader`` to a fresh engine, in log-time order
+    (``background``: the scans are mapped on a second thread; off where several replays
+    already share the cores)."""
+    engine = ReplayEngine(
+        inputs.cfg,
+        inputs.logged,
+        inputs.scene,
+        sink=sink,
+        progress=progress,
+        background=background,
+    )
+    # Decoding and preparing the messages runs here while the engine maps the scans in batches
+    # on a second thread (youbot_logs.stack.MapFeed: the kernel releases the GIL).
+    try:
+        for topic, t_ns, item in _prepared(reader, inputs):
+            try:
+                if topic == "/scan":
+                    ranges, angles, max_range = item
+                    engine.on_scan(t_ns, ranges, angles, max_range)
+                elif topic == "/pose":
+                    engine.on_pose(t_ns, item)
+                elif topic == "/map/state":
+                    scans, grid = item
+                    engine.on_map_state(t_ns, scans, grid)
+                elif topic == "plan":
+                    details, ok = item
+                    engine.on_plan(t_ns, details, ok)
+                else:
+                    kind, text = item
+                    engine.on_event(t_ns, kind, text)
+            except ScanRefused as exc:
+                raise _message_error(reader, "/scan", exc.t_ns, exc) from None
+            except InputError as exc:
+                raise _message_error(reader, topic, t_ns, exc) from None
         try:
-            if topic == "/scan":
-                ranges, angles, max_range = item
-                engine.on_scan(t_ns, ranges, angles, max_range)
-            elif topic == "/pose":
-                engine.on_pose(t_ns, item)
-            elif topic == "/map/state":
-                scans, grid = item
-                engine.on_map_state(t_ns, scans, grid)
-            elif topic == "plan":
-                details, ok = item
-                engine.on_plan(t_ns, details, ok)
-            else:
-                kind, text = item
-                engine.on_event(t_ns, kind, text)
-        except InputError as exc:
-            raise _message_error(reader, topic, t_ns, exc) from None
-    return engine.finish()
+            return engine.finish()
+        except ScanRefused as exc:
+            raise _message_error(reader, "/scan", exc.t_ns, exc) from None
+    finally:
+        engine.close()
 
 
 def _message_error(reader: LogReader, topic: str, t_ns: int, exc: Exception) -> LogError:
@@ -177,15 +194,16 @@ def replay_file(
     overrides: list[str] | tuple[str, ...] = (),
     config_file: str | None = None,
     sink: Sink | None = None,
+    background: bool = True,
 ) -> ReplayResult:
     """Replay the log at ``path`` from Python: its configuration, then ``config_file``, then the
     ``key=value`` ``overrides``; returns the per-instant and per-plan tables and the
     :class:`~youbot_logs.replay.summary.ReplaySummary` (``result.summary.as_dict()`` is the
-    ``replay --json`` object)."""
+    ``replay --json`` object). ``background``: map on a second thread (:func:`replay_log`)."""
     p = Path(path)
     with LogReader(p) as reader:
         inputs = open_inputs(reader, p, config_file, list(overrides))
-        result = replay_log(reader, inputs, sink=sink)
+        result = replay_log(reader, inputs, sink=sink, background=background)
         return replace(result, summary=log_summary(result, inputs, p, reader))
 
 
@@ -193,10 +211,12 @@ Outcome = tuple["ReplaySummary | ReplayFailure", "pd.DataFrame | None", "pd.Data
 """One log of a batch: its summary and tables, or its failure and no tables."""
 
 
-def replay_one(path: str, config_file: str | None, overrides: list[str]) -> Outcome:
+def replay_one(
+    path: str, config_file: str | None, overrides: list[str], background: bool = True
+) -> Outcome:
     """Replay one log of a batch; a known failure becomes a :class:`ReplayFailure`."""
     try:
-        result = replay_file(path, overrides, config_file)
+        result = replay_file(path, overrides, config_file, background=background)
     except YoubotLogsError as exc:
         return ReplayFailure(path, str(exc)), None, None
     return result.summary, result.maps, result.plans

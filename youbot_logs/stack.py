@@ -7,8 +7,11 @@ There is no second copy: that is what makes a replay with the logged configurati
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +20,7 @@ from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
+from youbot_logs.mapping.batch import BatchScanError, MapCopy, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.mapping.regions import connected_region
 from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
@@ -61,6 +65,105 @@ def insert(
 ) -> None:
     """Insert one scan taken at ``pose`` (the laser pose in GPS) into ``grid``."""
     grid.insert_scan(tuple(pose) if type(pose) is not tuple else pose, ranges, angles, max_range)
+
+
+FeedItem = ScanDone | MapCopy | Mark | BatchScanError
+"""What a :class:`MapFeed` hands back, in the order it was fed: a scan inserted, a copy of the
+map, a mark, or (last) the refusal of a scan."""
+
+
+class MapFeed:
+    """Scans into ``grid`` in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), mapped on
+    a background thread while the caller decodes the next ones (``background=False``: in the
+    caller's thread, when the batch is complete).
+
+    :meth:`add` a scan, :meth:`snapshot` for a copy of the map after the scans fed so far,
+    :meth:`mark` for a point in the sequence; each call returns the items of the batches mapped
+    since (:data:`FeedItem`, in feeding order), and :meth:`drain` maps the rest and returns all
+    that is left. Until then the grid's array belongs to the feed: read the copies. At most
+    ``depth`` batches wait, so memory stays bounded whatever the length of the input. After a
+    refused scan nothing more is inserted; its :class:`BatchScanError` is the last item.
+    """
+
+    def __init__(
+        self, grid: OccupancyGrid, *, background: bool = True, capacity: int = 128, depth: int = 2
+    ) -> None:
+        self.grid = grid
+        self.capacity = capacity
+        self.depth = max(int(depth), 1)
+        self._batch = ScanBatch(grid, capacity)
+        self._queued: deque[tuple[ScanBatch, Future[bool] | bool]] = deque()
+        self._pool = (
+            ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-mapper") if background else None
+        )
+        self._refused = False
+
+    def add(
+        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
+    ) -> list[FeedItem]:
+        """Feed a scan (checked at once but for its range and angle values)."""
+        self._batch.add(pose, ranges, angles, max_range, tag)
+        if self._batch.full:
+            self._submit()
+        return self._collect(False)
+
+    def snapshot(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
+        self._batch.snapshot(tag)
+        return self._collect(False)
+
+    def mark(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.Mark` after the scans fed so far."""
+        self._batch.mark(tag)
+        return self._collect(False)
+
+    def drain(self) -> list[FeedItem]:
+        """Map what is fed and return every item left; the grid is the caller's again."""
+        self._submit()
+        return self._collect(True)
+
+    def close(self) -> None:
+        """Stop the thread (after the batch it maps, if any); pending batches are dropped."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def _run(self, batch: ScanBatch) -> bool:
+        if self._refused:
+            return False
+        batch.run()
+        if batch.refused:
+            self._refused = True
+        return True
+
+    def _submit(self) -> None:
+        batch, self._batch = self._batch, ScanBatch(self.grid, self.capacity)
+        if batch.empty:
+            return
+        if self._pool is None:
+            self._queued.append((batch, self._run(batch)))
+        else:
+            self._queued.append((batch, self._pool.submit(self._run, batch)))
+
+    def _collect(self, everything: bool) -> list[FeedItem]:
+        out: list[FeedItem] = []
+        while self._queued:
+            batch, fut = self._queued[0]
+            if (
+                isinstance(fut, Future)
+                and not fut.done()
+                and not everything
+                and len(self._queued) <= self.depth
+            ):
+                break
+            ran = fut.result() if isinstance(fut, Future) else fut
+            self._queued.popleft()
+            if not ran:
+                continue  # after a refused scan: never run
+            out.extend(batch.apply())
+            if batch.error is not None:
+                out.append(batch.error)
+        return out
 
 
 def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
@@ -169,13 +272,14 @@ WARM_UP_NOTE = "loading the compiled kernels (the first run after an install com
 """What a CLI shows while :func:`warm_up` runs."""
 
 
-def warm_up_grid(cfg: Config) -> OccupancyGrid:
+def warm_up_grid(cfg: Config, batched: bool = False) -> OccupancyGrid:
     """A 12 m map around the origin after a few scans with ``cfg``'s sensor geometry (hits at
     3.5 m; every 7th ray and an open sector ahead without return). Building it compiles the
     mapping kernel of ``cfg.mapping.update`` (numba, the first time after an install) or loads it
     from its cache, so the wait happens before a progress bar starts rather than inside it.
     numba's target is started first without the scipy import it would make
-    (:func:`youbot_logs._numba_init.start_target`)."""
+    (:func:`youbot_logs._numba_init.start_target`). ``batched``: the scans go in through a
+    :class:`~youbot_logs.mapping.batch.ScanBatch` (the kernel a replay uses), the same map."""
     from youbot_logs._numba_init import start_target
 
     start_target()
@@ -187,20 +291,29 @@ def warm_up_grid(cfg: Config) -> OccupancyGrid:
     ranges[::7] = np.inf
     n = cfg.sensor.rays
     ranges[(4 * n) // 10 : (6 * n) // 10] = np.inf  # an open sector: a frontier at the range limit
+    batch = ScanBatch(grid, 3)
     for yaw in (0.0, 2.1, 4.2):
-        insert(grid, (0.0, 0.0, yaw), ranges, angles, cfg.sensor.range_m)
+        if batched:
+            batch.add((0.0, 0.0, yaw), ranges, angles, cfg.sensor.range_m, yaw)
+        else:
+            insert(grid, (0.0, 0.0, yaw), ranges, angles, cfg.sensor.range_m)
+    if batched:
+        batch.run()
+        batch.apply()
     return grid
 
 
-def warm_up(cfg: Config) -> OccupancyGrid:
+def warm_up(cfg: Config, batched: bool = False) -> OccupancyGrid:
     """:func:`warm_up_grid`, then one plan across it: the planner's kernels too."""
-    grid = warm_up_grid(cfg)
+    grid = warm_up_grid(cfg, batched)
     plan(grid, cfg, PlanRequest(start=(-1.0, 0.0), goal=(1.5, 0.5), seed=0, counter=0, scans=3))
     return grid
 
 
 __all__ = [
     "WARM_UP_NOTE",
+    "FeedItem",
+    "MapFeed",
     "NavigationGrid",
     "PlanRequest",
     "grid_spec",

@@ -41,10 +41,10 @@ from youbot_logs.config import Config
 from youbot_logs.errors import BagError, ConfigError, TransformError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
-from youbot_logs.log.prefetch import prefetched
 from youbot_logs.log.reader import scan_problem
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.stack import scan_angles
+from youbot_logs.mapping.batch import BatchScanError
+from youbot_logs.stack import FeedItem, MapFeed, scan_angles
 
 F64 = NDArray[np.float64]
 
@@ -421,25 +421,35 @@ def _run(
     cfgs: Sequence[tuple[Config, tuple[float, float] | None]],
 ) -> RemapResult:
     grids: list[OccupancyGrid] = []
+    feeds: list[MapFeed] = []
     # compact columns (8 bytes a value), not a tuple per scan: memory stays flat on long bags
     times, stamps = array("q"), array("q")
     lasers, bases = array("d"), array("d")
     rays = RayCounts()
-    # decoding and placing (Python) run ahead in a thread while the mapping kernel (nogil) runs
-    for s in prefetched(placed_scans(bag, tf, pl)):
-        if not isinstance(s, PlacedScan):
-            continue
-        if not grids:
-            grids = [
-                OccupancyGrid(c.mapping, map_spec(c, centre or s.base[:2])) for c, centre in cfgs
-            ]
-        for g in grids:
-            g.insert_scan(s.laser, s.ranges, s.angles, s.max_range)
-        times.append(s.log_time_ns)
-        stamps.append(s.stamp_ns)
-        lasers.extend(s.laser)
-        bases.extend(s.base)
-        rays = rays + s.rays
+    # decoding and placing (Python) run here while each configuration's map is made in batches
+    # on a thread of its own (the kernel releases the GIL)
+    try:
+        for s in placed_scans(bag, tf, pl):
+            if not isinstance(s, PlacedScan):
+                continue
+            if not grids:
+                grids = [
+                    OccupancyGrid(c.mapping, map_spec(c, centre or s.base[:2]))
+                    for c, centre in cfgs
+                ]
+                feeds = [MapFeed(g) for g in grids]
+            for f in feeds:
+                _raise_refused(f.add(s.laser, s.ranges, s.angles, s.max_range, s.log_time_ns))
+            times.append(s.log_time_ns)
+            stamps.append(s.stamp_ns)
+            lasers.extend(s.laser)
+            bases.extend(s.base)
+            rays = rays + s.rays
+        for f in feeds:
+            _raise_refused(f.drain())
+    finally:
+        for f in feeds:
+            f.close()
     if not grids:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
     return RemapResult(
@@ -451,6 +461,13 @@ def _run(
         np.frombuffer(bases, dtype=np.float64).reshape(-1, 3).copy(),
         rays,
     )
+
+
+def _raise_refused(items: list[FeedItem]) -> None:
+    """A scan the mapper refused (its values), raised as the :class:`InputError` it is."""
+    for it in items:
+        if isinstance(it, BatchScanError):
+            raise it
 
 
 __all__ = [

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from array import array
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -52,7 +51,9 @@ from youbot_logs.config import Config
 from youbot_logs.errors import BagError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.batch import BatchScanError, ScanDone
 from youbot_logs.mapping.levels import probability_table
+from youbot_logs.stack import FeedItem, MapFeed
 
 INSTANT_COLUMNS = (
     "t",
@@ -307,10 +308,22 @@ def replay_bag(
     next_t = every_s
     last_ns = t0
     extra = [map_topic] if map_topic else []
-    # A's and B's kernels (nogil) run on both cores at once (measured: 1,200-1,500 scans/s on a
-    # 100 m map at 20 cells/m, 975 one after the other; a read-ahead thread on top only
-    # competed with them)
-    worker = ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-map-b")
+    # A's and B's maps are made in batches, each on a thread of its own (the kernel releases
+    # the GIL), while this thread decodes and places the scans; at an instant both are brought
+    # up to date first
+    feeds: list[MapFeed] = []
+
+    def sync(items: list[FeedItem]) -> None:
+        for it in items:
+            if isinstance(it, BatchScanError):
+                raise it
+            if tiles is not None and isinstance(it, ScanDone):
+                tiles.touch(it.box)
+
+    def drained() -> None:
+        for f in feeds:
+            sync(f.drain())
+
     try:
         for item in placed_scans(bag, tf, pl, extra):
             if isinstance(item, PlacedScan):
@@ -321,22 +334,17 @@ def replay_bag(
                     a = OccupancyGrid(base.mapping, map_spec(base, ca))
                     b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
                     tiles = PairTiles(a, b) if a.spec == b.spec else None
+                    feeds = [MapFeed(a), MapFeed(b)]
                 if map_topic is None and t >= next_t and scans:
+                    drained()
                     instants.append(
                         measure(t, item.log_time_ns, scans, a, b, None, truth, start_xy, tiles)
                     )
                     if observer is not None:
                         observer.instant(instants[-1], a, b, None)
                     next_t = (math.floor(t / every_s) + 1) * every_s
-                # A's and B's kernels (nogil) run at the same time, B's in the worker thread
-                job = worker.submit(
-                    b.insert_scan, item.laser, item.ranges, item.angles, item.max_range
-                )
-                a.insert_scan(item.laser, item.ranges, item.angles, item.max_range)
-                job.result()
-                if tiles is not None:
-                    tiles.touch(a.last_box)
-                    tiles.touch(b.last_box)
+                for f in feeds:
+                    sync(f.add(item.laser, item.ranges, item.angles, item.max_range, None))
                 scans += 1
                 rays = rays + item.rays
                 traj.extend((t, *item.base))
@@ -346,14 +354,17 @@ def replay_bag(
             elif a is not None and b is not None and isinstance(item.value, RosGrid):
                 other = compare.ros_classes(item.value)
                 t = (item.log_time_ns - t0) / 1e9
+                drained()
                 instants.append(
                     measure(t, item.log_time_ns, scans, a, b, other, truth, start_xy, tiles)
                 )
                 if observer is not None:
                     observer.instant(instants[-1], a, b, other)
                 last_ns = max(last_ns, item.log_time_ns)
+        drained()
     finally:
-        worker.shutdown(wait=True)
+        for f in feeds:
+            f.close()
 
     if a is None or b is None:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")

@@ -150,7 +150,8 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     plot = _plot_path(args)
     out.mkdir(exist_ok=True)
     runs = camp.runs()
-    outcome = _run(args, cmp.replay_task, [(k, r, str(out)) for k, r in enumerate(runs)], "replays")
+    tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
+    outcome = _run(args, cmp.replay_task, tasks, "replays")
     files: list[Path] = []
     if outcome.finished:
         table = cmp.replays_table(outcome.results)

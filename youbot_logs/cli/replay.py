@@ -83,7 +83,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
             sink = open_sink(path.stem, args.json, console, tmps[0] if tmps else None, viewer)
             engine_sink = RerunReplaySink(sink) if sink is not None else None
         with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
-            stack.warm_up(inputs.cfg)
+            stack.warm_up(inputs.cfg, batched=True)
         bar = replay_progress("scans", console, show)
         task = bar.add_task("replay", total=inputs.scans_in_log or None)
         try:

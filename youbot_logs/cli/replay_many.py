@@ -57,7 +57,8 @@ def _outcomes(args: argparse.Namespace, logs: list[str]) -> Iterator[Outcome]:
         return
     pool = cf.ProcessPoolExecutor(max_workers=min(args.jobs, len(logs)), initializer=_ignore_sigint)
     try:
-        futures = [pool.submit(replay_one, log, args.config, args.overrides) for log in logs]
+        # the worker processes share the cores: each maps on its own thread (no second one)
+        futures = [pool.submit(replay_one, log, args.config, args.overrides, False) for log in logs]
         for f in futures:
             yield f.result()
     except KeyboardInterrupt:

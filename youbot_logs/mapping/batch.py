@@ -1,0 +1,253 @@
+"""Scans gathered for one compiled call, with copies of the map between them.
+
+A :class:`ScanBatch` collects scans for one :class:`~youbot_logs.mapping.OccupancyGrid` (each
+checked as it is added, as :meth:`OccupancyGrid.insert_scan` checks it) and the points between
+them where a copy of the map is wanted; :meth:`ScanBatch.run` then inserts them all in one call
+of the compiled kernel (which releases the GIL) and :meth:`ScanBatch.apply` hands the copies
+over in order. The map ends exactly as the same scans inserted one by one would leave it, and
+each copy is the map as it was at its point.
+
+A batch holds at most ``capacity`` scans, of any geometry (scans that share one ``angles``
+array share its copy in the batch).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from youbot_logs.errors import InputError
+from youbot_logs.mapping import _batch
+from youbot_logs.mapping.grid import (
+    OccupancyGrid,
+    _check_max_range,
+    _check_offset,
+    _check_pose,
+    _raise_scan_problem,
+    _scan_arrays,
+)
+
+F64 = NDArray[np.float64]
+Box = tuple[int, int, int, int]
+
+
+class BatchScanError(InputError):
+    """A scan of a batch was refused by the kernel (NaN or negative ranges, bad angles);
+    :attr:`tag` is what the scan was added with."""
+
+    def __init__(self, message: str, tag: Any) -> None:
+        super().__init__(message)
+        self.tag = tag
+
+
+@dataclass(frozen=True)
+class ScanDone:
+    """Scan ``tag`` was inserted; ``box`` is its :attr:`OccupancyGrid.last_box`."""
+
+    tag: Any
+    box: Box
+
+
+@dataclass(frozen=True)
+class Mark:
+    """A point in the sequence of scans, asked for with :meth:`ScanBatch.mark` (no copy)."""
+
+    tag: Any
+
+
+@dataclass(frozen=True)
+class MapCopy:
+    """The map as it was at the point ``tag`` was asked for (its own copy)."""
+
+    tag: Any
+    grid: OccupancyGrid
+
+
+class ScanBatch:
+    """Scans and copy points for one compiled call on ``grid`` (module docstring)."""
+
+    def __init__(self, grid: OccupancyGrid, capacity: int = 128) -> None:
+        self.grid = grid
+        self.capacity = max(int(capacity), 1)
+        self._poses = np.empty((self.capacity, 3), dtype=np.float64)
+        self._limits = np.empty(self.capacity, dtype=np.float64)
+        self._r_off = np.zeros(self.capacity + 1, dtype=np.int64)
+        self._a_off = np.zeros(self.capacity, dtype=np.int64)
+        self._ranges = np.empty(0, dtype=np.float64)
+        self._angles = np.empty(0, dtype=np.float64)
+        self._a_used = 0
+        self._last_angles: tuple[object, int, int] | None = None  # (array, offset, size)
+        self._tags: list[Any] = []
+        self._snaps: list[tuple[int, Any, bool]] = []  # (scans before it, tag, copy?)
+        self._boxes = np.zeros((0, 4), dtype=np.int64)
+        self._copies: NDArray[np.int16] | None = None
+        self._status = np.zeros(2, dtype=np.int64)
+        self._ran = False
+
+    def __len__(self) -> int:
+        return len(self._tags)
+
+    @property
+    def empty(self) -> bool:
+        """Neither a scan nor a copy or mark point was added."""
+        return not self._tags and not self._snaps
+
+    @property
+    def full(self) -> bool:
+        """No further scan fits."""
+        return self._ran or len(self._tags) >= self.capacity
+
+    @property
+    def refused(self) -> bool:
+        """After :meth:`run`: the kernel refused a scan."""
+        return bool(self._status[1] != 0)
+
+    def add(
+        self,
+        pose: ArrayLike,
+        ranges: ArrayLike,
+        angles: ArrayLike,
+        max_range: float,
+        tag: Any,
+    ) -> None:
+        """Add a scan, checked now as :meth:`OccupancyGrid.insert_scan` checks it but for the
+        range and angle values, which the kernel checks (:attr:`error` after :meth:`apply`).
+        The batch must not be :attr:`full`. Successive scans with the same ``angles`` object
+        share one copy of it: do not change an angles array in place while it is in a batch."""
+        x, y, yaw = _check_pose(pose)
+        r, a = _scan_arrays(ranges, angles)
+        mr = _check_max_range(max_range)
+        ox, oy = self.grid.spec.origin_pos
+        _check_offset(x - ox, y - oy)
+        if self.full:
+            raise ValueError("ScanBatch.add: the batch is full")
+        i = len(self._tags)
+        m = r.shape[0]
+        r0 = int(self._r_off[i])
+        self._ranges = _room(self._ranges, r0 + m, m * (self.capacity - i))
+        self._ranges[r0 : r0 + m] = r
+        self._r_off[i + 1] = r0 + m
+        last = self._last_angles
+        if last is not None and last[0] is angles and last[2] == m:
+            self._a_off[i] = last[1]
+        else:
+            a0 = self._a_used
+            self._angles = _room(self._angles, a0 + m, m)
+            self._angles[a0 : a0 + m] = a
+            self._a_off[i] = a0
+            self._a_used = a0 + m
+            self._last_angles = (angles, a0, m)
+        self._poses[i] = (x, y, yaw)
+        self._limits[i] = mr
+        self._tags.append(tag)
+
+    def snapshot(self, tag: Any) -> None:
+        """Ask for a copy of the map as it is after the scans added so far."""
+        self._snaps.append((len(self._tags), tag, True))
+
+    def mark(self, tag: Any) -> None:
+        """Put ``tag`` in the sequence after the scans added so far (:class:`Mark`, no copy)."""
+        self._snaps.append((len(self._tags), tag, False))
+
+    def _points(self) -> list[int]:
+        return sorted({p for p, _, want in self._snaps if want})
+
+    def run(self) -> None:
+        """Insert the scans into the grid's array and take the copies (one compiled call; the
+        GIL is released, so this may run on another thread while the caller goes on, as long as
+        nothing else touches the grid). Call once."""
+        if self._ran:
+            raise RuntimeError("ScanBatch.run called twice")
+        self._ran = True
+        g = self.grid
+        lo = g._checked_logodds()
+        lv = g.levels
+        n = len(self._tags)
+        # Copies asked for at the same point share one array.
+        points = self._points()
+        self._copies = np.empty((len(points), *g.spec.shape), dtype=np.int16)
+        self._boxes = np.zeros((n, 4), dtype=np.int64)
+        _batch.insert_batch(
+            lo,
+            self._poses,
+            self._ranges,
+            self._r_off,
+            self._angles,
+            self._a_off,
+            self._limits,
+            n,
+            float(g.spec.origin_pos[0]),
+            float(g.spec.origin_pos[1]),
+            g.spec.size_m / 2.0,
+            float(g.spec.cells_per_m),
+            int(g.cfg.scan_stride),
+            float(g.cfg.hit_offset_m),
+            lv.free,
+            lv.end,
+            lv.occ,
+            lv.lo,
+            lv.hi,
+            g.cfg.update == "per_cell",
+            float(g.cfg.min_chord_m * g.spec.cells_per_m),
+            np.asarray(points, dtype=np.int64),
+            self._copies,
+            self._boxes,
+            self._status,
+        )
+
+    def apply(self) -> list[ScanDone | MapCopy | Mark]:
+        """After :meth:`run`, on the caller's thread: bring the grid's count and
+        :attr:`~OccupancyGrid.last_box` up to date and return, in the order they were added, a
+        :class:`ScanDone` per scan inserted, a :class:`MapCopy` per copy point and a
+        :class:`Mark` per mark. When the kernel refused a scan, the items up to it are returned
+        and :attr:`error` says why."""
+        if not self._ran or self._copies is None:
+            raise RuntimeError("ScanBatch.apply before run")
+        g = self.grid
+        done, code = int(self._status[0]), int(self._status[1])
+        index = {p: k for k, p in enumerate(self._points())}
+        out: list[ScanDone | MapCopy | Mark] = []
+        s = 0
+        for i in range(done + 1):  # i scans inserted so far
+            while s < len(self._snaps) and self._snaps[s][0] == i:
+                _, tag, want = self._snaps[s]
+                if want:
+                    c = copy.copy(g)
+                    c.logodds = self._copies[index[i]]
+                    out.append(MapCopy(tag, c))
+                else:
+                    out.append(Mark(tag))
+                s += 1
+            if i == done:
+                break
+            box = self._boxes[i]
+            g.scans_inserted += 1
+            g.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
+            out.append(ScanDone(self._tags[i], g.last_box))
+        if code != 0:
+            try:
+                _raise_scan_problem(code, self._ranges[self._r_off[done] : self._r_off[done + 1]])
+            except InputError as exc:
+                self.error = BatchScanError(str(exc), self._tags[done])
+        return out
+
+    error: BatchScanError | None = None
+    """After :meth:`apply`: the refusal of a scan by the kernel, if any (the items before it
+    were returned by :meth:`apply`; nothing of it or after it was inserted)."""
+
+
+def _room(buf: F64, need: int, more: int) -> F64:
+    """``buf``, or a larger copy of it holding at least ``need`` values (and ``more`` besides
+    when it grows, so that a batch of similar scans grows once)."""
+    if need <= buf.shape[0]:
+        return buf
+    out = np.empty(max(need + more, 2 * buf.shape[0]), dtype=np.float64)
+    out[: buf.shape[0]] = buf
+    return out
+
+
+__all__ = ["BatchScanError", "MapCopy", "Mark", "ScanBatch", "ScanDone"]
