@@ -6,7 +6,10 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from youbot_logs.log.reader import LogReader
 
 
 def json_safe(value: Any) -> Any:
@@ -40,9 +43,49 @@ def require(path: Path, topics: tuple[str, ...]) -> None:
         reader.require_topics(topics)
 
 
+_looked_at: dict[tuple[str, int, int], LogReader] = {}
+
+
+def _key(path: Path) -> tuple[str, int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+
+def keep_open(path: Path, reader: LogReader) -> None:
+    """Hand ``reader`` (just opened to look at ``path``) on to the command's :func:`open_log`,
+    so that a command opens its log's index once."""
+    key = _key(path)
+    if key is not None:
+        _looked_at.clear()
+        _looked_at[key] = reader
+
+
+def open_log(path: Path) -> LogReader:
+    """The :class:`LogReader` of ``path``: the one :func:`keep_open` handed on, if the file is
+    unchanged since, else a new one."""
+    from youbot_logs.log.reader import LogReader
+
+    key = _key(path)
+    kept = _looked_at.pop(key, None) if key is not None else None
+    _looked_at.clear()
+    return kept if kept is not None else LogReader(path)
+
+
 def damage_note(path: Path, damage: str | None, doing: str) -> str:
     """The one-line warning every command prints when it reads a damaged file."""
     return f"{path}: damaged ({damage or 'incomplete file'}); {doing}"
 
 
-__all__ = ["EXPORT_TOPICS", "SESSION_TOPICS", "damage_note", "json_safe", "print_json", "require"]
+__all__ = [
+    "EXPORT_TOPICS",
+    "SESSION_TOPICS",
+    "damage_note",
+    "json_safe",
+    "keep_open",
+    "open_log",
+    "print_json",
+    "require",
+]

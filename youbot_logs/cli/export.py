@@ -7,14 +7,13 @@ from pathlib import Path
 
 from rich.console import Console
 
-from youbot_logs.cli.common import EXPORT_TOPICS, damage_note
+from youbot_logs.cli.common import EXPORT_TOPICS, damage_note, open_log
 from youbot_logs.cli.terminal import say, warn
 from youbot_logs.outputs import check_output_folder
 
 
 def run_export(args: argparse.Namespace) -> int:
     from youbot_logs.cli import foreign
-    from youbot_logs.log.reader import LogReader
     from youbot_logs.log.tables import TABLES, export
 
     src, out = Path(args.log), Path(args.output)
@@ -22,7 +21,7 @@ def run_export(args: argparse.Namespace) -> int:
         return foreign.run_export(args)
     check_output_folder(out, [out / f"{n}.{args.format}" for n in TABLES], force=args.force)
     err = Console(stderr=True)
-    reader = LogReader(src)
+    reader = open_log(src)
     reader.require_topics(EXPORT_TOPICS)
     warned = reader.damaged
     if warned:

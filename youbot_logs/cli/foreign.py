@@ -45,13 +45,18 @@ def is_foreign(path: Path, args: argparse.Namespace, own_topics: tuple[str, ...]
         return True
     if not path.is_file():
         return False
+    from youbot_logs.cli.common import keep_open
     from youbot_logs.log.reader import LogReader
 
     try:
-        topics = LogReader(path).summary.topics
+        reader = LogReader(path)
+        topics = reader.summary.topics
     except LogError:
         return False  # the own-log way says what is wrong with it
-    return not all(t in topics and topics[t].count for t in own_topics)
+    own = all(t in topics and topics[t].count for t in own_topics)
+    if own:
+        keep_open(path, reader)  # the command reads it on: its index is not read twice
+    return not own
 
 
 def options(args: argparse.Namespace) -> RemapOptions:

@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from youbot_logs.cli.common import SESSION_TOPICS, print_json
+from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
@@ -21,11 +21,10 @@ from youbot_logs.log.schemas import short_name
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.cli import foreign
     from youbot_logs.log.info import info
-    from youbot_logs.log.reader import LogReader
 
     if foreign.is_foreign(Path(args.log), args, SESSION_TOPICS):
         return foreign.run_info(args)
-    reader = LogReader(Path(args.log))
+    reader = open_log(Path(args.log))
     if not args.quick:
         reader.verify()
     reader.require_topics(SESSION_TOPICS)

@@ -13,13 +13,12 @@ from rich.table import Table
 
 from youbot_logs import stack
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import damage_note, print_json
+from youbot_logs.cli.common import damage_note, open_log, print_json
 from youbot_logs.cli.replay_many import replay_progress
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.tables import metrics_paths, write_metrics
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError, ViewerUnavailable
-from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
 from youbot_logs.replay.run import (
     ReplayInputs,
@@ -67,7 +66,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     path = Path(args.logs[0])
     rrd = Path(args.rrd) if args.rrd else None
     console = Console(stderr=True)
-    reader = LogReader(path)
+    reader = open_log(path)
     inputs = open_inputs(reader, path, args.config, args.overrides)
     _print_changes(inputs, console, quiet=args.json)
     if inputs.damaged:

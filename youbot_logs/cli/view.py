@@ -9,7 +9,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-from youbot_logs.cli.common import damage_note
+from youbot_logs.cli.common import damage_note, open_log
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError
@@ -43,7 +43,7 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     if foreign.is_foreign(path, args, ("/pose", "/scan")):
         return foreign.run_view(args, viewer)
     rrd = Path(args.rrd) if args.rrd else None
-    reader = LogReader(path)
+    reader = open_log(path)
     reader.require_topics(("/pose", "/scan"))
     warned = reader.damaged
     if warned:

@@ -302,8 +302,8 @@ def _check_index(s: Summary, f: IO[bytes], summary_start: int, size: int) -> str
                 return f"chunk at byte {off} indexes unknown channel {cid}"
             if not off + length <= mo < off + length + ci.message_index_length:
                 return f"chunk at byte {off} has a message index outside its index area"
-        f.seek(off)
-        peek = f.read(_CHUNK_PEEK)
+        # pread: a few dozen bytes per chunk, not a buffer refill (8 KiB) per seek
+        peek = _pread(f, _CHUNK_PEEK, off)
         if (
             len(peek) < 9 + m.CHUNK_HEAD.size
             or peek[0] != _CHUNK
@@ -333,6 +333,18 @@ def _check_index(s: Summary, f: IO[bytes], summary_start: int, size: int) -> str
         if not _record_at(f, ai.offset, ai.length, _ATTACHMENT, data_end):
             return f"attachment {ai.name!r} is not where its index says"
     return None
+
+
+def _pread(f: IO[bytes], n: int, offset: int) -> bytes:
+    """``n`` bytes at ``offset`` (fewer at the end of the file), leaving ``f``'s position."""
+    try:
+        fd = f.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = -1
+    if fd < 0:
+        f.seek(offset)
+        return f.read(n)
+    return os.pread(fd, n, offset)
 
 
 def _record_at(f: IO[bytes], offset: int, length: int, opcode: int, data_end: int) -> bool:
