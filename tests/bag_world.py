@@ -193,6 +193,12 @@ class Spec:
     tf_until_s: float | None = None
     map_every_s: float | None = None
     """Publish the ground truth as a /map OccupancyGrid this often (as a map_server would)."""
+    map_frame: str = "odom"
+    """The /map's frame; with ``map_offset`` its grid origin is placed (and turned) so that it
+    shows the same world."""
+    map_offset: tuple[float, float, float] | None = None
+    """``(x, y, yaw)`` of ``odom`` in ``map_frame``, published on /tf (``map_frame -> odom``)
+    with every odom sample."""
     splits: int = 1
 
 
@@ -244,6 +250,12 @@ def write_bag(out: Path, spec: Spec) -> Path:
             transforms=[tfs(ns, "odom", "base_footprint", x, y, 0.0, yaw)]
         )
         msgs.append((ns + 1_000_000, "/tf", "tf2_msgs/msg/TFMessage", m))
+        if spec.map_offset is not None:
+            mx, my, myaw = spec.map_offset
+            m = T["tf2_msgs/msg/TFMessage"](
+                transforms=[tfs(ns, spec.map_frame, "odom", mx, my, 0.0, myaw)]
+            )
+            msgs.append((ns + 1_500_000, "/tf", "tf2_msgs/msg/TFMessage", m))
     cov = np.zeros(36, dtype=np.float64)
     for ns, (x, y, yaw) in odom_samples():
         if ns > end_ns:
@@ -290,18 +302,24 @@ def write_bag(out: Path, spec: Spec) -> Path:
         n = 240
         occ = truth_occupied((-1.0, -1.0), n, 20)
         data = np.where(occ, 100, 0).astype(np.int8).ravel()
+        ox, oy, oyaw = -1.0, -1.0, 0.0  # the grid's corner in odom
+        if spec.map_offset is not None:  # the same corner, in map_frame
+            mx, my, myaw = spec.map_offset
+            c, sn = math.cos(myaw), math.sin(myaw)
+            ox, oy, oyaw = mx + c * ox - sn * oy, my + sn * ox + c * oy, myaw
+        oq = _quat(oyaw)
         k = 0
         while (ns := T0_NS + round((k + 1) * spec.map_every_s * 1e9)) <= end_ns:
             m = T["nav_msgs/msg/OccupancyGrid"](
-                header=header(ns, "odom"),
+                header=header(ns, spec.map_frame),
                 info=T["nav_msgs/msg/MapMetaData"](
                     map_load_time=Time(sec=0, nanosec=0),
                     resolution=0.05,
                     width=n,
                     height=n,
                     origin=T["geometry_msgs/msg/Pose"](
-                        position=Point(x=-1.0, y=-1.0, z=0.0),
-                        orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
+                        position=Point(x=ox, y=oy, z=0.0),
+                        orientation=Quat(x=oq[0], y=oq[1], z=oq[2], w=oq[3]),
                     ),
                 ),
                 data=data,

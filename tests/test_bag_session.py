@@ -15,7 +15,7 @@ from youbot_logs.bag.info import describe
 from youbot_logs.bag.session import INSTANT_COLUMNS, replay_bag, summary
 from youbot_logs.bag.tables import export_bag, plan, tables
 from youbot_logs.config import Config
-from youbot_logs.errors import OutputError
+from youbot_logs.errors import BagError, OutputError
 
 BASE = Config().with_values({"mapping.cells_per_m": 20, "mapping.size_m": 20.0})
 
@@ -32,6 +32,29 @@ def test_same_config_gives_zero_differences(mapped: Path) -> None:
     assert all(i.cells_changed == 0 and i.max_abs_dp == 0.0 for i in r.instants)
     assert r.instants[-1].scans == r.scans
     assert r.trajectory.shape == (r.scans, 4) and r.trajectory[0, 0] >= 0.0
+
+
+@pytest.mark.parametrize("fixed", ["odom", None])
+def test_a_map_topic_in_another_frame_is_placed_in_the_fixed_frame(fixed: str | None) -> None:
+    """slam_toolbox's /map is in ``map``; re-mapped in ``odom`` it is brought there through TF
+    (map -> odom shifted 2.5 m, -1.5 m and turned 0.7 rad); by default the fixed frame is
+    ``map`` and the re-made map is drawn there. Either way the two maps agree."""
+    path = bag("map_frame", duration_s=9.0, map_every_s=4.0, map_frame="map",
+               map_offset=(2.5, -1.5, 0.7))  # fmt: skip
+    opts = RemapOptions(fixed_frame=fixed)
+    r = replay_bag(open_bag(path), BASE, BASE, opts, map_topic="/map")
+    assert r.placement.fixed_frame == (fixed or "map")
+    for i in r.instants[:2]:  # not placed: agreement 0.91, occupied IoU 0.01
+        assert i.map_agreement_a is not None and i.map_agreement_a > 0.95, i
+        assert i.map_iou_a is not None and i.map_iou_a > 0.1, i
+
+
+def test_a_map_topic_whose_frame_tf_does_not_reach_is_one_line() -> None:
+    path = bag("map_frame_lost", duration_s=5.0, map_every_s=4.0, map_frame="map")
+    with pytest.raises(BagError) as err:
+        replay_bag(open_bag(path), BASE, BASE, map_topic="/map")
+    msg = str(err.value)
+    assert "\n" not in msg and "/map is in frame 'map'" in msg and "fixed frame 'odom'" in msg
 
 
 def test_a_vs_b_against_the_map_topic(mapped: Path) -> None:

@@ -10,8 +10,10 @@ each cell centre (nearest pixel; ``UNKNOWN`` outside it). The other map is
   rate and coverage as :mod:`youbot_logs.metrics` defines them for own logs (coverage over the
   truth's free cells connected to the cell of the first pose).
 
-The fixed frame of the bag is taken to be the frame of the other map (``map`` or ``odom``);
-frames are not converted.
+A map topic in another frame than the fixed frame (slam_toolbox's ``map`` while the re-mapping
+runs in ``odom``) is placed in the fixed frame first (:func:`ros_classes` with ``pose``: the
+pose of the map's frame in the fixed frame, from TF at the map's stamp); a map_server ground
+truth is taken to be in the fixed frame.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import metrics
+from youbot_logs import metrics, pmath
 from youbot_logs.bag.mapfile import MapFile
 from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
@@ -42,14 +44,64 @@ def cell_centres(spec: GridSpec) -> NDArray[np.float64]:
     return np.stack([gx.ravel(), gy.ravel()], axis=1)
 
 
-def ros_classes(grid: RosGrid, free_max: int = 25, occupied_min: int = 65) -> MapFile:
-    """A ``nav_msgs/OccupancyGrid`` as classes (its yaw must be 0; frames are not converted)."""
+def ros_classes(
+    grid: RosGrid,
+    free_max: int = 25,
+    occupied_min: int = 65,
+    pose: tuple[float, float, float] | None = None,
+) -> MapFile:
+    """A ``nav_msgs/OccupancyGrid`` as classes in the fixed frame.
+
+    ``pose``: ``(x, y, yaw)`` of the map's ``header.frame_id`` in the fixed frame (None: the
+    same frame). The map's own ``info.origin`` (position and yaw) is composed with it; when the
+    result turns the grid (a yaw other than 0) the map is resampled onto an axis-aligned grid of
+    its resolution covering it (nearest pixel), else only its origin moves."""
     data = np.asarray(grid.grid, dtype=np.int16)
     out = np.full(data.shape, UNKNOWN, dtype=np.int8)
     out[(data >= 0) & (data <= free_max)] = FREE
     out[data >= occupied_min] = OCCUPIED
-    o = grid.info.origin.position
-    return MapFile(_name(grid), out, float(grid.info.resolution), (float(o.x), float(o.y)))
+    o = grid.info.origin
+    q = o.orientation
+    origin = (
+        float(o.position.x),
+        float(o.position.y),
+        pmath.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)),
+    )
+    x, y, yaw = origin if pose is None else compose(pose, origin)
+    res = float(grid.info.resolution)
+    if yaw == 0.0:
+        return MapFile(_name(grid), out, res, (x, y))
+    return _turned(_name(grid), out, res, (x, y, yaw))
+
+
+def compose(
+    a: tuple[float, float, float], b: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """The 2-D pose ``a ∘ b`` (``b`` expressed in ``a``'s frame)."""
+    s, c = pmath.sincos(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def _turned(name: Path, classes: Classes, res: float, pose: tuple[float, float, float]) -> MapFile:
+    """``classes`` (pixel ``(0, 0)``'s corner at ``pose``, its rows along the pose's y axis)
+    resampled onto an axis-aligned grid of pitch ``res`` (nearest pixel, UNKNOWN outside)."""
+    h, w = classes.shape
+    x, y, yaw = pose
+    s, c = pmath.sincos(yaw)
+    lx = np.array([0.0, w * res, 0.0, w * res])
+    ly = np.array([0.0, 0.0, h * res, h * res])
+    cx, cy = x + c * lx - s * ly, y + s * lx + c * ly
+    x0, y0 = float(cx.min()), float(cy.min())
+    nw = max(int(np.ceil((float(cx.max()) - x0) / res)), 1)
+    nh = max(int(np.ceil((float(cy.max()) - y0) / res)), 1)
+    gx, gy = np.meshgrid(x0 + (np.arange(nw) + 0.5) * res, y0 + (np.arange(nh) + 0.5) * res)
+    dx, dy = gx - x, gy - y
+    ix = np.floor((c * dx + s * dy) / res).astype(np.int64)
+    iy = np.floor((-s * dx + c * dy) / res).astype(np.int64)
+    inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+    out = np.full((nh, nw), UNKNOWN, dtype=np.int8)
+    out[inside] = classes[iy[inside], ix[inside]]
+    return MapFile(name, out, res, (x0, y0))
 
 
 def _name(grid: RosGrid) -> Path:

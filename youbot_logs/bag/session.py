@@ -45,10 +45,10 @@ from youbot_logs.bag.remap import (
     placed_scans,
     trajectory_extent,
 )
-from youbot_logs.bag.source import Bag
-from youbot_logs.bag.tf import TfBuffer
+from youbot_logs.bag.source import Bag, BagMessage
+from youbot_logs.bag.tf import TfBuffer, frame_name
 from youbot_logs.config import Config
-from youbot_logs.errors import BagError
+from youbot_logs.errors import BagError, TransformError
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.batch import BatchScanError, ScanDone
@@ -271,6 +271,32 @@ def _sized(
     return out[0][0], out[1][0], (out[0][1], out[1][1])
 
 
+def _map_pose(
+    bag: Bag, tf: TfBuffer, pl: Placement, item: BagMessage
+) -> tuple[float, float, float] | None:
+    """The pose of a map message's frame in the fixed frame (None: it is the fixed frame), from
+    TF at the map's header stamp (its log time without one)."""
+    grid = item.value
+    assert isinstance(grid, RosGrid)
+    frame = frame_name(grid.header.frame_id) or pl.fixed_frame
+    if frame == pl.fixed_frame:
+        return None
+    stamp = grid.header.stamp.to_ns() or item.log_time_ns
+    try:
+        t = tf.lookup(pl.fixed_frame, frame, stamp, pl.timeout_ns)
+    except TransformError as exc:
+        raise TransformError(
+            f"{bag.path}: {item.topic} is in frame {frame!r}, which TF does not place in the "
+            f"fixed frame {pl.fixed_frame!r} at {_rel(bag, item.log_time_ns)} ({exc}); "
+            f"give --fixed-frame {frame} or a bag whose TF links the two"
+        ) from None
+    return (t.translation[0], t.translation[1], t.yaw)
+
+
+def _rel(bag: Bag, t_ns: int) -> str:
+    return f"{(t_ns - (bag.start_ns or 0)) / 1e9:.3f} s"
+
+
 def replay_bag(
     bag: Bag,
     base: Config,
@@ -352,7 +378,7 @@ def replay_bag(
                 if observer is not None:
                     observer.scan(t, item)
             elif a is not None and b is not None and isinstance(item.value, RosGrid):
-                other = compare.ros_classes(item.value)
+                other = compare.ros_classes(item.value, pose=_map_pose(bag, tf, pl, item))
                 t = (item.log_time_ns - t0) / 1e9
                 drained()
                 instants.append(
