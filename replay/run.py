@@ -16,7 +16,7 @@ from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config, logged_scene
-from youbot_logs.log.reader import LogReader
+from youbot_logs.log.reader import LogReader, RawMessage
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.engine import ReplayEngine, ReplayResult, ScanRefused, Sink
 from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
@@ -144,10 +144,22 @@ def _prepared(reader: LogReader, inputs: ReplayInputs) -> Iterator[tuple[str, in
     ``(x, y, yaw)``; a map state as a grid; a plan event as ``"plan"`` and its details, then
     every event but ``waypoint_reached`` as ``(kind, text)``."""
     angles_of: dict[tuple[float, float, int], F64] = {}
+    # Only the last /pose before a scan is used (and the first, which places the map, and the
+    # last, the replay's end): the others are passed over undecoded (2 poses a scan at 20 Hz).
+    held: RawMessage | None = None
+    first_pose = True
     # A replay stops at the first damaged chunk: past a gap in the scans the replayed map could
     # never be compared with the logged one again.
-    for topic, t_ns, rec in reader.iter_messages(REPLAY_TOPICS, on_damage="stop"):
+    for raw in reader.iter_raw(REPLAY_TOPICS, on_damage="stop"):
+        topic, t_ns = raw.topic, raw.log_time_ns
+        if topic == "/pose" and not first_pose:
+            held = raw
+            continue
+        if held is not None and topic == "/scan":
+            yield "/pose", held.log_time_ns, _pose(reader, held)
+            held = None
         try:
+            rec = reader.decode(raw)
             if topic == "/scan":
                 assert isinstance(rec, msg.LaserScan)
                 ranges = rec.ranges.astype(np.float64)
@@ -159,6 +171,7 @@ def _prepared(reader: LogReader, inputs: ReplayInputs) -> Iterator[tuple[str, in
                 yield topic, t_ns, (ranges, angles, float(rec.range_max))
             elif topic == "/pose":
                 assert isinstance(rec, msg.PoseStamped)
+                first_pose = False
                 yield topic, t_ns, rec.pose.xy_yaw()
             elif topic == "/map/state":
                 assert isinstance(rec, msg.MapState)
@@ -171,6 +184,17 @@ def _prepared(reader: LogReader, inputs: ReplayInputs) -> Iterator[tuple[str, in
                     yield topic, t_ns, (rec.name, rec.msg)
         except InputError as exc:
             raise _message_error(reader, topic, t_ns, exc) from None
+    if held is not None:
+        yield "/pose", held.log_time_ns, _pose(reader, held)
+
+
+def _pose(reader: LogReader, raw: RawMessage) -> tuple[float, float, float]:
+    try:
+        rec = reader.decode(raw)
+        assert isinstance(rec, msg.PoseStamped)
+        return rec.pose.xy_yaw()
+    except InputError as exc:
+        raise _message_error(reader, "/pose", raw.log_time_ns, exc) from None
 
 
 def log_summary(

@@ -796,6 +796,11 @@ class LogReader:
         for raw in self.iter_raw(topics, on_damage=on_damage):
             yield raw.topic, raw.log_time_ns, self._checked(raw)
 
+    def decode(self, raw: RawMessage) -> Record:
+        """One message of :meth:`iter_raw` decoded, as :meth:`iter_messages` decodes it (a
+        caller that needs only some messages decodes only those)."""
+        return self._checked(raw)
+
     def _checked(self, raw: RawMessage) -> Record:
         """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
         rec = self._decode(raw)
