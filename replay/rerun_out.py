@@ -40,6 +40,13 @@ classes ("same" is transparent, so the map under it shows). An image draws pixel
 local ``y = v``, so grids are logged in ROS row order (no flip), with a ``Transform3D``
 (translation = world corner of cell (0, 0), scale = resolution) in the same row of the entity.
 
+Rows go out as columns. Scans, poses, map and diff images, paths, goals and events are
+buffered per entity and sent with ``send_columns`` (:data:`BATCH_ROWS` rows, or
+:data:`IMAGE_BATCH_BYTES` of pixels, at a time; everything at :meth:`RerunSink.close`; on a live
+stream within :data:`LIVE_LATENCY_S`): the file holds the very rows one ``log`` call per row
+would give (same times, components and order of rows sharing an instant), in fewer chunks, at
+a fraction of the cost of building each archetype in Python.
+
 Why not ``rr.GridMap`` (rerun-sdk 0.41 has it, with the ``RvizMap`` colormap, and its docs list
 the 2-D view)? Its visualizer is a 3-D one: in a ``Spatial2DView`` without a pinhole the viewer
 draws nothing and reports "3D visualizers require a pinhole at the origin of the 2D view"
@@ -49,7 +56,10 @@ draws nothing and reports "3D visualizers require a pinhole at the origin of the
 
 from __future__ import annotations
 
+import functools
+import math
 import os
+import time
 import uuid
 from collections.abc import Mapping
 from pathlib import Path
@@ -57,6 +67,7 @@ from types import TracebackType
 from typing import Any, Final, Self
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 from numpy.typing import ArrayLike, NDArray
 
@@ -135,7 +146,12 @@ __all__ = [
 ]
 
 BATCH_ROWS: Final = 100
-"""Scan and pose rows per ``send_columns`` call (10 s of sim time at the Hokuyo's 10 Hz)."""
+"""Scan and pose rows per ``send_columns`` call (10 s of sim time at the Hokuyo's 10 Hz); also
+the most image rows (maps, diffs) or event rows per call."""
+
+IMAGE_BATCH_BYTES: Final = 4 << 20
+"""Image rows of one entity are sent once their pixels reach this many bytes (64 instants of a
+250 x 250 grid; 4 of a 1,000 x 1,000 one), or :data:`BATCH_ROWS` rows."""
 
 LOGGED_COLOR: Final[Rgba] = palette.LOGGED_PATH
 REPLAYED_COLOR: Final[Rgba] = palette.REPLAYED_PATH
@@ -190,35 +206,6 @@ def _map_palette() -> rr.AnnotationContext:
     return rr.AnnotationContext(infos)
 
 
-def _cell_transform(origin_xy: tuple[float, float] | ArrayLike, resolution: float) -> Any:
-    """Image pixel ``(col, row)`` → world: the corner of cell (0, 0) at ``origin_xy``, one cell
-    per pixel. An image draws row ``v`` at local ``y = v``, so ROS row order needs no flip."""
-    ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
-    res = float(resolution)
-    if not res > 0.0:
-        raise ValueError(f"resolution must be positive, got {resolution}")
-    return rr.Transform3D(translation=[ox, oy, 0.0], scale=[res, res, 1.0])
-
-
-def _known_box(
-    ros_grid: NDArray[np.int8], origin_xy: tuple[float, float] | ArrayLike, resolution: float
-) -> tuple[float, float, float, float] | None:
-    """World extent of the known cells (not -1) of a ROS grid, or None when all are unknown."""
-    known = ros_grid != -1
-    rows = np.flatnonzero(known.any(axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(known.any(axis=0))
-    ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
-    r = float(resolution)
-    return (
-        ox + r * float(cols[0]),
-        oy + r * float(rows[0]),
-        ox + r * float(cols[-1] + 1),
-        oy + r * float(rows[-1] + 1),
-    )
-
-
 def _ns(t: float) -> np.timedelta64:
     """Seconds → ``timedelta64[ns]``, rounded (``rr.TimeColumn`` would truncate float seconds)."""
     return np.timedelta64(_ns_int(t), "ns")
@@ -251,6 +238,165 @@ def _grid(arr: ArrayLike, dtype: type[np.generic], what: str) -> NDArray[Any]:
     return g
 
 
+LIVE_LATENCY_S: Final = 0.5
+"""On a live stream (a viewer), the longest a buffered row waits before it is sent (wall clock)."""
+
+_STRIP_TYPE: Final = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+
+
+def _rgba(color: Rgba | tuple[int, int, int]) -> tuple[int, int, int, int]:
+    """An RGB or RGBA colour as RGBA (opaque when no alpha is given, as Rerun reads RGB)."""
+    c = tuple(int(v) for v in color)
+    return (c[0], c[1], c[2], c[3] if len(c) > 3 else 255)
+
+
+def _strips(points: ArrayLike, offsets: ArrayLike) -> Any:
+    """A ``LineStrip2D`` batch of the strips ``points[offsets[i]:offsets[i + 1]]`` (one per
+    row), built as arrow arrays at once instead of strip by strip."""
+    flat = np.ascontiguousarray(points, dtype=np.float32).reshape(-1)
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_STRIP_TYPE.value_type)
+    arr = pa.ListArray.from_arrays(
+        pa.array(np.asarray(offsets, dtype=np.int32)), inner, type=_STRIP_TYPE
+    )
+    return arr  # an arrow array of the component's own type is taken as it is
+
+
+def _row_columns(kind: str, payloads: list[Any]) -> list[Any]:
+    """The columns of a run of buffered rows of one ``kind``: the components ``log`` would
+    have written for each row.
+
+    ``clear``: ``Clear(recursive=False)``. ``path`` (points, rgba, draw order): a line strip
+    through the points (radius 0.03) and a dot at each (radius 0.05). ``goal`` (x, y, label): a
+    dot of radius 0.14 whose label shows on hover only (a label box drawn on the map hides the
+    map). ``text`` (line, level): a ``TextLog``; ``text+details`` (line, level, JSON): the same
+    and the JSON as the ``details`` component.
+    """
+    n = len(payloads)
+    if kind == "clear":
+        return [*rr.Clear.columns(is_recursive=[False] * n)]
+    if kind == "path":
+        points = [p for p, _, _ in payloads]
+        lengths = [len(p) for p in points]
+        colors = np.asarray([c for _, c, _ in payloads], dtype=np.uint8)
+        z = np.asarray([d for _, _, d in payloads], dtype=np.float32)
+        flat = np.concatenate(points)
+        return [
+            *rr.LineStrips2D.columns(
+                strips=_strips(flat, np.concatenate([[0], np.cumsum(lengths)])),
+                radii=np.full(n, 0.03, dtype=np.float32),
+                colors=colors,
+                draw_order=z,
+            ),
+            *rr.Points2D.columns(positions=flat).partition(lengths),
+            *rr.Points2D.columns(
+                radii=np.full(n, 0.05, dtype=np.float32), colors=colors, draw_order=z
+            ),
+        ]
+    if kind == "goal":
+        return [
+            *rr.Points2D.columns(
+                positions=np.asarray([(x, y) for x, y, _ in payloads], dtype=np.float64),
+                radii=np.full(n, 0.14, dtype=np.float32),
+                colors=np.asarray([_rgba(GOAL_COLOR)] * n, dtype=np.uint8),
+                labels=[label for _, _, label in payloads],
+                show_labels=[False] * n,
+                draw_order=np.full(n, _Z_GOAL, dtype=np.float32),
+            )
+        ]
+    if kind in ("text", "text+details"):
+        cols = [*rr.TextLog.columns(text=[p[0] for p in payloads], level=[p[1] for p in payloads])]
+        if kind == "text+details":
+            cols.extend(rr.AnyValues.columns(details=[p[2] for p in payloads]))
+        return cols
+    raise ValueError(f"unknown row kind {kind!r}")
+
+
+class _ImageRows:
+    """Buffered image rows of one entity: a palette image and its cell transform per row, the
+    pixels of all rows in one flat buffer (a new one per batch: what was sent stays intact)."""
+
+    def __init__(self, draw_order: float, known_box: bool) -> None:
+        self.draw_order = draw_order
+        self.known_box = known_box
+        """Whether the known cells (not 255) of the rows frame the blueprint (maps, not diffs)."""
+        self.times: list[int] = []
+        self.shapes: list[tuple[int, int]] = []
+        self.cells: list[tuple[float, float, float]] = []
+        """``(origin x, origin y, resolution)`` per row."""
+        self.offsets: list[int] = [0]
+        self.pixels = np.empty(0, dtype=np.uint8)
+
+    def fits(self, size: int) -> bool:
+        return self.offsets[-1] + size <= self.pixels.size
+
+    def reserve(
+        self, t_ns: int, shape: tuple[int, int], cells: tuple[float, float, float]
+    ) -> NDArray[np.uint8]:
+        """A new row: its pixels, ``shape``, to be written by the caller (which checked
+        :meth:`fits` or the buffer is empty)."""
+        h, w = int(shape[0]), int(shape[1])
+        start, size = self.offsets[-1], h * w
+        if not self.times:
+            self.pixels = np.empty(max(IMAGE_BATCH_BYTES, size), dtype=np.uint8)
+        self.offsets.append(start + size)
+        self.times.append(t_ns)
+        self.shapes.append((h, w))
+        self.cells.append(cells)
+        return self.pixels[start : start + size].reshape(h, w)
+
+    def clear(self) -> None:
+        self.times = []
+        self.shapes = []
+        self.cells = []
+        self.offsets = [0]
+        self.pixels = np.empty(0, dtype=np.uint8)
+
+
+_BLOB_TYPE: Final = rr.encodings.BlobBatch._ARROW_DATATYPE
+"""The arrow type of an image buffer column (``list<uint8>``)."""
+
+
+@functools.cache
+def _u8_format(height: int, width: int) -> Any:
+    """The ``ImageFormat`` of a one-channel uint8 image (what ``SegmentationImage(u8)`` logs)."""
+    return rr.components.ImageFormat(
+        width=width, height=height, channel_datatype=rr.ChannelDatatype.U8
+    )
+
+
+def _cells_of(
+    origin_xy: tuple[float, float] | ArrayLike, resolution: float
+) -> tuple[float, float, float]:
+    """``(origin x, origin y, resolution)`` of a grid image as floats (the resolution checked):
+    its cell transform, translation = the corner of cell (0, 0), scale = the resolution."""
+    if isinstance(origin_xy, tuple) and len(origin_xy) == 2:
+        ox, oy = float(origin_xy[0]), float(origin_xy[1])
+    else:
+        ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
+    res = float(resolution)
+    if not res > 0.0:
+        raise ValueError(f"resolution must be positive, got {resolution}")
+    return ox, oy, res
+
+
+def _known_extent(
+    known: NDArray[np.bool_], cells: tuple[float, float, float]
+) -> tuple[float, float, float, float] | None:
+    """World extent of the ``True`` cells of ``known (rows, cols)`` (ROS row order) on the grid
+    ``cells``, or None when there are none."""
+    rows = np.flatnonzero(known.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(known.any(axis=0))
+    ox, oy, r = cells
+    return (
+        ox + r * float(cols[0]),
+        oy + r * float(rows[0]),
+        ox + r * float(cols[-1] + 1),
+        oy + r * float(rows[-1] + 1),
+    )
+
+
 class RerunSink:
     """One Rerun recording with its own stream; build it with :meth:`to_file`, :meth:`spawn` or
     :meth:`serve`.
@@ -261,9 +407,17 @@ class RerunSink:
     """
 
     def __init__(
-        self, stream: rr.RecordingStream, target: str, blueprint: BlueprintSpec | None = None
+        self,
+        stream: rr.RecordingStream,
+        target: str,
+        blueprint: BlueprintSpec | None = None,
+        *,
+        live: bool = True,
     ) -> None:
-        """Wrap a stream whose sink is already set; prefer :meth:`to_file` / :meth:`spawn`."""
+        """Wrap a stream whose sink is already set; prefer :meth:`to_file` / :meth:`spawn`.
+
+        ``live``: a viewer watches the stream, so buffered rows wait at most
+        :data:`LIVE_LATENCY_S` (wall clock); a file alone takes them in full batches."""
         self._rec = stream
         self.target = target
         self._framed = blueprint if isinstance(blueprint, Framed) else None
@@ -272,11 +426,17 @@ class RerunSink:
         self._annotated: set[str] = set()
         self._series: set[str] = set()
         self._closed = False
-        # Per-scan rows (scans, poses) are buffered and sent as columns, BATCH_ROWS at a time:
-        # one row per instant as before, at a fraction of the cost of one ``log`` call each.
+        # Per-scan rows (scans, poses) and per-instant images (maps, diffs) are buffered and
+        # sent as columns, BATCH_ROWS (or IMAGE_BATCH_BYTES) at a time: one row per instant as
+        # with ``log``, at a fraction of the cost of one ``log`` call each.
         self._scan_rows: dict[str, tuple[list[int], list[NDArray[np.float64]]]] = {}
         self._pose_rows: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
         self._footprints: dict[str, tuple[float, float]] = {}
+        self._image_rows: dict[str, _ImageRows] = {}
+        # Other rows (paths, goals, events), per entity: (time ns, kind, payload).
+        self._rows: dict[str, list[tuple[int, str, Any]]] = {}
+        self._live = live
+        self._oldest: float | None = None
         stream.set_log_time_enabled(False)
         stream.set_log_tick_enabled(False)
         stream.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
@@ -323,7 +483,7 @@ class RerunSink:
         cls._send_blueprint(rec, blueprint, live=serve is not None)
         if name is not None:
             rec.send_recording_name(name)
-        return cls(rec, str(path), blueprint)
+        return cls(rec, str(path), blueprint, live=serve is not None)
 
     @classmethod
     def serve(
@@ -416,23 +576,28 @@ class RerunSink:
         ``origin_xy`` is the world position of the outer corner of cell ``(0, 0)``;
         ``resolution`` the cell side in metres. Drawn as a palette image (see the module
         docstring): white free … black occupied, unknown blue-grey, hover shows the value.
+        The row is buffered (a copy) and sent with the next ones as columns.
         """
         g = _grid(ros_grid, np.int8, "ros_grid")
         if int(g.min()) < -1 or int(g.max()) > 100:
             raise ValueError("ros_grid values must be -1 (unknown) or 0..100")
+        self.map_row(entity, t, g.shape, origin_xy, resolution)[...] = g
+
+    def map_row(
+        self,
+        entity: str,
+        t: float,
+        shape: tuple[int, ...],
+        origin_xy: tuple[float, float] | ArrayLike,
+        resolution: float,
+    ) -> NDArray[np.int8]:
+        """:meth:`log_map` for a caller that writes the grid itself: the row's ROS values,
+        ``shape`` (int8, uninitialised), to be filled at once (before the next call on this
+        sink) with values -1 or 0..100, which are not checked."""
         if entity not in self._annotated:
             self._annotated.add(entity)
             self._rec.log(entity, _map_palette(), static=True)
-        self._at(t)
-        transform = _cell_transform(origin_xy, resolution)
-        self._rec.log(
-            entity,
-            rr.SegmentationImage(g.view(np.uint8), opacity=1.0, draw_order=_Z_MAP),
-            transform,
-        )
-        box = _known_box(g, origin_xy, resolution)
-        if box is not None:
-            self.seen.add_box(entity, box)
+        return self._image_row(entity, t, shape, origin_xy, resolution, _Z_MAP, True).view(np.int8)
 
     def log_diff(
         self,
@@ -442,8 +607,10 @@ class RerunSink:
         origin_xy: tuple[float, float] | ArrayLike,
         resolution: float,
     ) -> None:
-        """A per-cell diff of :data:`DIFF_CLASSES` ids (uint8, ROS row order), as one image."""
+        """A per-cell diff of :data:`DIFF_CLASSES` ids (uint8, ROS row order), as one image
+        (buffered, as :meth:`log_map`)."""
         c = _grid(classes, np.uint8, "classes")
+        cells = _cells_of(origin_xy, resolution)
         if entity not in self._annotated:
             self._annotated.add(entity)
             self._rec.log(
@@ -457,12 +624,90 @@ class RerunSink:
                 static=True,
             )
             self.log_diff_key()
-        self._at(t)
-        self._rec.log(
-            entity,
-            rr.SegmentationImage(np.ascontiguousarray(c), opacity=1.0, draw_order=_Z_DIFF),
-            _cell_transform(origin_xy, resolution),
+        self._image_row(entity, t, c.shape, cells[:2], cells[2], _Z_DIFF, False)[...] = c
+
+    def _image_row(
+        self,
+        entity: str,
+        t: float,
+        shape: tuple[int, ...],
+        origin_xy: tuple[float, float] | ArrayLike,
+        resolution: float,
+        draw_order: float,
+        known_box: bool,
+    ) -> NDArray[np.uint8]:
+        """A new buffered image row, ``shape`` pixels for the caller to write: a
+        ``SegmentationImage`` (opacity 1) and its cell transform (translation = ``origin_xy``,
+        scale = ``resolution``), the row ``log`` would have written at ``t``. A full buffer is
+        sent before the row is added, never after (its pixels are not written yet)."""
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        if len(shape) != 2:
+            raise ValueError(f"an image row needs a 2-D shape, got {shape}")
+        cells = _cells_of(origin_xy, resolution)
+        self._buffered()
+        rows = self._image_rows.get(entity)
+        if rows is not None and (rows.draw_order != draw_order or rows.known_box != known_box):
+            self._flush_images(entity)
+            rows = None
+        if rows is None:
+            rows = self._image_rows[entity] = _ImageRows(draw_order, known_box)
+        elif rows.times and (
+            len(rows.times) >= BATCH_ROWS or not rows.fits(int(shape[0]) * int(shape[1]))
+        ):
+            self._flush_images(entity)
+        return rows.reserve(_ns_int(t), (int(shape[0]), int(shape[1])), cells)
+
+    def _flush_images(self, entity: str) -> None:
+        rows = self._image_rows.get(entity)
+        if rows is None or not rows.times:
+            return
+        n = len(rows.times)
+        cells = np.asarray(rows.cells, dtype=np.float64)
+        zeros, ones = np.zeros((n, 1)), np.ones((n, 1))
+        # The rows' pixels as one arrow list array over the flat buffer (no copy in Python).
+        blobs: Any = pa.ListArray.from_arrays(
+            pa.array(np.asarray(rows.offsets, dtype=np.int32)),
+            pa.array(rows.pixels[: rows.offsets[-1]]),
+            type=_BLOB_TYPE,
         )
+        self._rec.send_columns(
+            entity,
+            indexes=[_time_column(rows.times)],
+            columns=[
+                *rr.SegmentationImage.columns(
+                    buffer=blobs,
+                    format=[_u8_format(h, w) for h, w in rows.shapes],
+                    opacity=np.ones(n, dtype=np.float32),
+                    draw_order=np.full(n, rows.draw_order, dtype=np.float32),
+                ),
+                *rr.Transform3D.columns(
+                    translation=np.hstack([cells[:, :2], zeros]),
+                    scale=np.hstack([cells[:, 2:], cells[:, 2:], ones]),
+                ),
+            ],
+        )
+        if rows.known_box:
+            self._frame_known(entity, rows)
+        rows.clear()
+
+    def _frame_known(self, entity: str, rows: _ImageRows) -> None:
+        """Add the extent of the known cells of the buffered rows to :attr:`seen`: the union
+        of the rows' boxes, from one mask per run of rows on the same grid."""
+        start, n = 0, len(rows.times)
+        while start < n:
+            end = start + 1
+            key = (rows.shapes[start], rows.cells[start])
+            while end < n and (rows.shapes[end], rows.cells[end]) == key:
+                end += 1
+            # A cell known in some row: the run's rows lie back to back in the buffer, and the
+            # least value over them is 255 (unknown) only where every row has 255.
+            h, w = rows.shapes[start]
+            block = rows.pixels[rows.offsets[start] : rows.offsets[end]].reshape(end - start, h, w)
+            box = _known_extent(block.min(axis=0) != 255, rows.cells[start])
+            if box is not None:
+                self.seen.add_box(entity, box)
+            start = end
 
     def log_diff_key(self, entity: str = DIFF_KEY) -> None:
         """The colour key of the diff classes: one labelled disc per class (static; the
@@ -487,10 +732,12 @@ class RerunSink:
 
     # ------------------------------------------------------------------ geometry
 
-    def log_scan(self, entity: str, t: float, points_xy: ArrayLike) -> None:
-        """Laser end points in world coordinates, (N, 2); non-finite rows are dropped."""
+    def log_scan(self, entity: str, t: float, points_xy: ArrayLike, *, copy: bool = True) -> None:
+        """Laser end points in world coordinates, (N, 2); non-finite rows are dropped.
+
+        The points are buffered until their batch is sent: ``copy=False`` keeps the caller's
+        array itself (which must then stay unchanged)."""
         p = _xy(points_xy, "points_xy")
-        p = p[np.isfinite(p).all(axis=1)]
         if self._closed:
             raise RuntimeError("RerunSink is closed")
         if entity not in self._scan_rows:
@@ -502,9 +749,12 @@ class RerunSink:
             )
         times, rows = self._scan_rows[entity]
         times.append(_ns_int(t))
-        rows.append(p)
+        # Non-finite rows are dropped when the batch goes out (one check for all its rows).
+        rows.append(p.copy() if copy and p is points_xy else p)
         if len(times) >= BATCH_ROWS:
             self._flush_scans(entity)
+        else:
+            self._buffered()
 
     def log_pose(
         self,
@@ -519,7 +769,8 @@ class RerunSink:
         """The robot: a heading arrow from its centre plus its rectangular footprint outline."""
         if self._closed:
             raise RuntimeError("RerunSink is closed")
-        if not all(np.isfinite((x, y, yaw))):
+        x, y, yaw = float(x), float(y), float(yaw)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
             raise ValueError(f"pose must be finite, got {(x, y, yaw)}")
         if self._footprints.get(entity, footprint) != footprint:
             self._flush_poses(entity)
@@ -534,27 +785,80 @@ class RerunSink:
         self._footprints[entity] = footprint
         times, rows = self._pose_rows[entity]
         times.append(_ns_int(t))
-        rows.append((float(x), float(y), float(yaw)))
-        self.seen.add_box(entity, (float(x), float(y), float(x), float(y)))
+        rows.append((x, y, yaw))
         if len(times) >= BATCH_ROWS:
             self._flush_poses(entity)
+        else:
+            self._buffered()
 
     def flush_rows(self) -> None:
-        """Send every buffered scan and pose row now (:meth:`close` does it too)."""
+        """Send every buffered row (scans, poses, images) now (:meth:`close` does it too)."""
         for entity in list(self._scan_rows):
             self._flush_scans(entity)
         for entity in list(self._pose_rows):
             self._flush_poses(entity)
+        for entity in list(self._image_rows):
+            self._flush_images(entity)
+        for entity in list(self._rows):
+            self._flush_row_buffer(entity)
+        self._oldest = None
+
+    def _add_row(self, entity: str, t: float, kind: str, payload: Any) -> None:
+        """Buffer one row of ``entity`` (``kind`` and its ``payload``, see :meth:`_row_columns`)."""
+        if self._closed:
+            raise RuntimeError("RerunSink is closed")
+        rows = self._rows.setdefault(entity, [])
+        rows.append((_ns_int(t), kind, payload))
+        if len(rows) >= BATCH_ROWS:
+            self._flush_row_buffer(entity)
+        else:
+            self._buffered()
+
+    def _buffered(self) -> None:
+        """A row was buffered: on a live stream, send every buffer once the oldest row has
+        waited :data:`LIVE_LATENCY_S` (a viewer shows what happened, a moment later)."""
+        if not self._live:
+            return
+        now = time.monotonic()
+        if self._oldest is None:
+            self._oldest = now
+        elif now - self._oldest > LIVE_LATENCY_S:
+            self.flush_rows()
+
+    def _flush_row_buffer(self, entity: str) -> None:
+        """Send the buffered rows of ``entity``: one ``send_columns`` per run of rows of one
+        kind, in order (so rows at one instant keep their order)."""
+        rows = self._rows.get(entity)
+        if not rows:
+            return
+        start = 0
+        while start < len(rows):
+            kind = rows[start][1]
+            end = start + 1
+            while end < len(rows) and rows[end][1] == kind:
+                end += 1
+            run = rows[start:end]
+            self._rec.send_columns(
+                entity,
+                indexes=[_time_column([r[0] for r in run])],
+                columns=_row_columns(kind, [r[2] for r in run]),
+            )
+            start = end
+        rows.clear()
 
     def _flush_scans(self, entity: str) -> None:
         times, rows = self._scan_rows[entity]
         if not times:
             return
         flat = np.concatenate(rows)  # one row per time: non-empty whenever times is
+        if not math.isfinite(float(flat.sum())):  # a point is not finite (or the sum overflowed)
+            rows = [r[np.isfinite(r).all(axis=1)] for r in rows]
+            flat = np.concatenate(rows)
+        lengths = [len(r) for r in rows]
         self._rec.send_columns(
             entity,
             indexes=[_time_column(times)],
-            columns=rr.Points2D.columns(positions=flat).partition([len(r) for r in rows]),
+            columns=rr.Points2D.columns(positions=flat).partition(lengths),
         )
         times.clear()
         rows.clear()
@@ -567,6 +871,8 @@ class RerunSink:
         pose = np.asarray(rows, dtype=np.float64)
         sn, c = pmath.sincos_array(pose[:, 2])
         xy = pose[:, :2]
+        lo, hi = xy.min(axis=0), xy.max(axis=0)  # the union of the poses' point boxes
+        self.seen.add_box(entity, (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
         hl, hw = length / 2.0, width / 2.0
         corners = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw], [hl, hw]])
         # R(yaw) p + pos for every pose at once: (T, 5, 2)
@@ -587,7 +893,9 @@ class RerunSink:
             indexes=[_time_column(times)],
             columns=[
                 *rr.Arrows2D.columns(origins=xy, vectors=vectors),
-                *rr.LineStrips2D.columns(strips=list(outlines)),
+                *rr.LineStrips2D.columns(
+                    strips=_strips(outlines.reshape(-1, 2), np.arange(len(outlines) + 1) * 5)
+                ),
             ],
         )
         times.clear()
@@ -596,40 +904,24 @@ class RerunSink:
     def log_path(
         self, entity: str, t: float, waypoints: ArrayLike, color: Rgba | tuple[int, int, int]
     ) -> None:
-        """A path as one line strip with dots at the waypoints; an empty path clears it."""
+        """A path as one line strip with dots at the waypoints; an empty path clears it
+        (buffered, sent with the next rows of ``entity`` as columns)."""
         p = _xy(waypoints, "waypoints")
-        self._at(t)
         if len(p) == 0:
-            self._rec.log(entity, rr.Clear(recursive=False))
+            self._add_row(entity, t, "clear", None)
             return
         z = _Z_REPLAYED_PLAN if entity == REPLAYED_PLAN else _Z_LOGGED_PLAN
-        self._rec.log(
-            entity,
-            rr.LineStrips2D([p], radii=0.03, colors=[color], draw_order=z),
-            rr.Points2D(p, radii=0.05, colors=[color], draw_order=z),
-        )
+        self._add_row(entity, t, "path", (p.copy() if p is waypoints else p, _rgba(color), z))
 
     def log_goal(
         self, entity: str, t: float, goal_xy: ArrayLike | None, *, label: str = "goal"
     ) -> None:
-        """The current goal as a labelled dot; ``None`` clears it."""
-        self._at(t)
+        """The current goal as a labelled dot; ``None`` clears it (buffered, as paths)."""
         if goal_xy is None:
-            self._rec.log(entity, rr.Clear(recursive=False))
+            self._add_row(entity, t, "clear", None)
             return
-        g = np.asarray(goal_xy, dtype=np.float64).reshape(1, 2)
-        self._rec.log(
-            entity,
-            # The label shows on hover only: a label box drawn on the map hides the map.
-            rr.Points2D(
-                g,
-                radii=0.14,
-                colors=[GOAL_COLOR],
-                labels=[label],
-                show_labels=False,
-                draw_order=_Z_GOAL,
-            ),
-        )
+        g = np.asarray(goal_xy, dtype=np.float64).reshape(2)
+        self._add_row(entity, t, "goal", (float(g[0]), float(g[1]), str(label)))
 
     def log_roadmap(self, entity: str, t: float, nodes: ArrayLike, edges: ArrayLike) -> None:
         """A PRM: ``nodes`` (M, 2) world points at ``entity/nodes``, ``edges`` (E, 2) indices at
@@ -661,13 +953,12 @@ class RerunSink:
         """An event at ``entity`` (``events``) as one readable line, ``kind: summary``
         (:func:`youbot_logs.replay.events.event_line`); when ``text`` is a JSON object (the logged
         details) it is kept beside the line as the ``details`` component. The level defaults to
-        :func:`event_level` of ``kind``."""
-        self._at(t)
-        line = rr.TextLog(event_line(kind, text), level=level or event_level(kind))
+        :func:`event_level` of ``kind``. Buffered, sent with the next events as columns."""
+        line = (event_line(kind, text), level or event_level(kind))
         if parse_details(text) is None:
-            self._rec.log(entity, line)
+            self._add_row(entity, t, "text", line)
         else:
-            self._rec.log(entity, line, rr.AnyValues(details=text))
+            self._add_row(entity, t, "text+details", (*line, text))
 
     def log_trajectory(self, entity: str, t: float, xy: ArrayLike, color: Rgba) -> None:
         """The path driven so far, as one line strip (replaces the previous one)."""

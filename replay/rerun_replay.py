@@ -11,10 +11,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.levels import ros_table
 from youbot_logs.replay import rerun_out as ro
 
 if TYPE_CHECKING:
     import pandas as pd
+
+
+def _ros_by_u16() -> NDArray[np.int8]:
+    """:func:`~youbot_logs.mapping.levels.ros_table` indexed by a level's uint16 bits (level
+    ``v`` at ``v & 0xFFFF``): ``np.take`` of it over ``logodds.view(np.uint16)`` is
+    :meth:`OccupancyGrid.to_ros` without the int32 index array."""
+    table = ros_table()
+    out: NDArray[np.int8] = np.concatenate([table[32768:], table[:32768]])
+    out.setflags(write=False)
+    return out
 
 
 class RerunReplaySink:
@@ -23,19 +34,50 @@ class RerunReplaySink:
 
     def __init__(self, out: ro.RerunSink) -> None:
         self.out = out
+        self._ros_u16: NDArray[np.int8] | None = None
+        self._fast_ros: bool | None = None
+        """Whether the uint16 lookup gives :meth:`OccupancyGrid.to_ros` (checked once)."""
+
+    def _write_ros(self, grid: OccupancyGrid, out: NDArray[np.int8]) -> None:
+        """``out[...] = grid.to_ros()``, computed as a ``np.take`` over the level bits straight
+        into ``out`` (checked against ``to_ros`` on the first grid; ``to_ros`` itself if they
+        ever differed)."""
+        lo = grid.logodds
+        if self._fast_ros is False or lo.dtype != np.int16 or lo.shape != out.shape:
+            out[...] = grid.to_ros()
+            return
+        if self._ros_u16 is None:
+            self._ros_u16 = _ros_by_u16()
+        # mode="clip" (a uint16 index is always in range): numpy then writes into `out`
+        # directly instead of through a buffer.
+        np.take(self._ros_u16, lo.view(np.uint16), out=out, mode="clip")
+        if self._fast_ros is None:
+            ros = grid.to_ros()
+            self._fast_ros = bool(np.array_equal(out, ros))
+            if not self._fast_ros:
+                out[...] = ros
 
     def maps(
         self, t: float, logged: OccupancyGrid, replayed: OccupancyGrid, diff: NDArray[np.uint8]
     ) -> None:
-        self.out.log_map(
-            ro.LOGGED_MAP, t, logged.to_ros(), logged.spec.corner, logged.spec.resolution
-        )
-        rs = replayed.spec
-        self.out.log_map(ro.REPLAYED_MAP, t, replayed.to_ros(), rs.corner, rs.resolution)
+        ls, rs = logged.spec, replayed.spec
+        logged_ros = self.out.map_row(ro.LOGGED_MAP, t, ls.shape, ls.corner, ls.resolution)
+        self._write_ros(logged, logged_ros)
+        replayed_ros = self.out.map_row(ro.REPLAYED_MAP, t, rs.shape, rs.corner, rs.resolution)
+        # The same levels give the same ROS values: a replay that reproduces the log converts
+        # one grid per instant, not two.
+        if (
+            ls == rs
+            and logged.cfg == replayed.cfg
+            and np.array_equal(logged.logodds, replayed.logodds)
+        ):
+            replayed_ros[...] = logged_ros
+        else:
+            self._write_ros(replayed, replayed_ros)
         self.out.log_diff(ro.DIFF, t, diff, rs.corner, rs.resolution)
 
     def scan(self, t: float, points_xy: NDArray[np.float64]) -> None:
-        self.out.log_scan(ro.SCAN, t, points_xy)
+        self.out.log_scan(ro.SCAN, t, points_xy, copy=False)  # the engine's own array
 
     def pose(self, t: float, pose: tuple[float, float, float]) -> None:
         self.out.log_pose(ro.ROBOT, t, *pose)

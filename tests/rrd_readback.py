@@ -9,7 +9,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rerun as rr
+from numpy.typing import NDArray
 
 from youbot_logs.replay.entities import TIMELINE
 
@@ -58,6 +60,66 @@ def rrd_summary(path: str | os.PathLike[str], timeline: str = TIMELINE) -> RrdSu
         blueprints=len(reader.blueprints()),
         application_ids=tuple(s.application_id for s in reader.recordings()),
     )
+
+
+Row = tuple[int | None, dict[str, Any]]
+"""One row: its time on the timeline (None for static data) and its non-null components."""
+
+
+def rrd_rows(path: str | os.PathLike[str], timeline: str = TIMELINE) -> dict[str, list[Row]]:
+    """Every row of the first recording store, per entity path (no leading ``/``), in the order
+    a viewer resolves them (time, then row id; static rows first): ``(time, {component:
+    value})`` with the non-null components only, so the result does not depend on how the rows
+    were cut into chunks (one ``log`` call per row or ``send_columns`` of many)."""
+    keyed: dict[str, list[tuple[int, bytes, dict[str, Any]]]] = {}
+    for chunk in rr.chunk.RrdReader(Path(path)).stream():
+        entity = chunk.entity_path.lstrip("/")
+        if entity.startswith("__"):
+            continue
+        batch = chunk.to_record_batch()
+        skip = {"rerun.controls.RowId", *chunk.timeline_names}
+        names = [n for n in batch.schema.names if n not in skip]
+        columns = {n: batch.column(n).to_pylist() for n in names}
+        row_ids = batch.column("rerun.controls.RowId").to_pylist()
+        if chunk.is_static or timeline not in chunk.timeline_names:
+            times: list[Any] = [None] * chunk.num_rows
+        else:
+            times = batch.column(timeline).cast("int64").to_pylist()
+        out = keyed.setdefault(entity, [])
+        for k in range(chunk.num_rows):
+            row = {n: columns[n][k] for n in names if columns[n][k] is not None}
+            t = -(2**63) if times[k] is None else int(times[k])
+            out.append((t, bytes(row_ids[k]), row))
+    return {
+        e: [(None if t == -(2**63) else t, row) for t, _, row in sorted(rows, key=lambda r: r[:2])]
+        for e, rows in keyed.items()
+    }
+
+
+def rrd_images(
+    path: str | os.PathLike[str], entity: str, timeline: str = TIMELINE
+) -> list[tuple[int, NDArray[np.uint8]]]:
+    """The ``SegmentationImage`` rows of ``entity``, sorted by time (then row id): ``(time ns,
+    pixels (height, width))``, read through arrow (no Python list of pixels)."""
+    rows: list[tuple[int, bytes, NDArray[np.uint8]]] = []
+    for chunk in rr.chunk.RrdReader(Path(path)).stream():
+        if chunk.entity_path.lstrip("/") != entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if "SegmentationImage:buffer" not in batch.schema.names:
+            continue
+        times = batch.column(timeline).cast("int64").to_pylist()
+        row_ids = batch.column("rerun.controls.RowId").to_pylist()
+        formats = batch.column("SegmentationImage:format").to_pylist()
+        buffers = batch.column("SegmentationImage:buffer")
+        for k in range(chunk.num_rows):
+            if not buffers[k].is_valid:
+                continue
+            blob = buffers[k].values[0].values  # the row's one image: a uint8 array
+            fmt = formats[k][0]
+            pixels = np.asarray(blob.to_numpy(zero_copy_only=False), dtype=np.uint8)
+            rows.append((int(times[k]), bytes(row_ids[k]), pixels.reshape(fmt["height"], -1)))
+    return [(t, px) for t, _, px in sorted(rows, key=lambda r: r[:2])]
 
 
 def rrd_entity_counts(path: str | os.PathLike[str], timeline: str = TIMELINE) -> dict[str, int]:

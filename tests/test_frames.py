@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from youbot_logs import frames
+from youbot_logs import frames, pmath, stack
 
 coord = st.floats(-100, 100, allow_nan=False)
 yaw = st.floats(-10, 10, allow_nan=False)
@@ -78,3 +79,48 @@ def test_canonical_yaw_is_what_a_reader_recovers(th: float) -> None:
     q = frames.yaw_to_quaternion(th)  # what the recorder writes
     assert frames.quaternion_to_yaw(*q) == c  # what the replay reads: bit for bit
     assert abs(frames.wrap_angle(c - th)) < 1e-12
+
+
+def _reference_scan_hits(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, ...]) -> Any:
+    """scan_hits_to_gps as first written (robot-frame points, then robot_to_gps's formula)."""
+    s, c = pmath.sincos_array(angles)
+    hit = np.isfinite(ranges)
+    rh = ranges[hit]
+    local = np.empty((rh.size, 2))
+    local[:, 0] = rh * c[hit]
+    local[:, 1] = rh * s[hit]
+    sy, cy = pmath.sincos(float(pose[2]))
+    out = np.empty(local.shape)
+    out[:, 0] = (cy * local[:, 0] - sy * local[:, 1]) + float(pose[0])
+    out[:, 1] = (sy * local[:, 0] + cy * local[:, 1]) + float(pose[1])
+    return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(0, 700),
+    st.integers(0, 2**32 - 1),
+    coord,
+    coord,
+    yaw,
+    st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_scan_hits_bit_identical_to_the_reference(
+    n: int, seed: int, x: float, y: float, th: float, no_return: float
+) -> None:
+    """The vectorized scan_hits_to_gps / robot_to_gps give the very bits of the formulas
+    written out (same operations in the same order), NaN / inf rays dropped, any pose form."""
+    rng = np.random.default_rng(seed)
+    angles = stack.scan_angles(float(rng.uniform(-3, 0)), float(rng.uniform(1e-4, 0.01)), n)
+    ranges = rng.uniform(0.0, 6.0, n) * 10.0 ** float(rng.integers(-3, 3))
+    ranges[rng.random(n) < no_return] = np.inf
+    if n:
+        ranges[rng.integers(n)] = np.nan
+    want = _reference_scan_hits(ranges, angles, (x, y, th))
+    for pose in ((x, y, th), [x, y, th], np.array([x, y, th])):
+        got = frames.scan_hits_to_gps(ranges, angles, pose)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    q = rng.normal(size=(n, 2)) * 50.0
+    sy, cy = pmath.sincos(th)
+    ref = np.stack([(cy * q[:, 0] - sy * q[:, 1]) + x, (sy * q[:, 0] + cy * q[:, 1]) + y], 1)
+    assert frames.robot_to_gps(q, (x, y, th)).tobytes() == ref.tobytes()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import rerun as rr
@@ -13,6 +14,8 @@ from conftest import cut_log, run_json
 from youbot_logs.cli import EXIT_DIFF, main
 from youbot_logs.log.reader import LogReader
 from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.rerun_replay import RerunReplaySink
+from youbot_logs.replay.run import logged_grid, open_inputs, replay_file
 
 KEYS = {
     "scans",
@@ -298,3 +301,36 @@ def test_blueprint_series_split_names_real_columns(house_log: Path) -> None:
     assert counts <= set(maps.columns)
     rest = [c for c in maps.columns if c not in counts | {"t", "scans"}]
     assert rest and ((maps[rest] >= 0) & (maps[rest] <= 1)).all().all()
+
+
+def test_rrd_holds_one_frame_per_instant(house_log: Path, tmp_path: Path) -> None:
+    """The ``.rrd`` of a replay (maps and scans sent as columns, in batches) holds one map
+    image per compared instant at that instant, for each of the three maps: the logged one is
+    the logged state in ROS values, the replayed one the same (an exact replay), the diff all
+    "same"; one scan and one pose row per scan."""
+    rrd = tmp_path / "frames.rrd"
+    with ro.RerunSink.to_file(rrd, ro.replay_blueprint()) as out:
+        res = replay_file(house_log, sink=RerunReplaySink(out))
+    assert res.summary.cells_changed_max == 0
+    instants = [round(t * 1e9) for t in res.maps["t"]]
+    assert len(instants) == res.summary.maps_compared > 5
+    with LogReader(house_log) as reader:
+        inputs = open_inputs(reader, house_log, None, [])
+        states = [
+            logged_grid(inputs.logged, rec) for _, _, rec in reader.iter_messages(["/map/state"])
+        ]
+        scan_times = [t for _, t, _ in reader.iter_messages(["/scan"])]
+    logged = rb.rrd_images(rrd, ro.LOGGED_MAP)
+    replayed = rb.rrd_images(rrd, ro.REPLAYED_MAP)
+    diff = rb.rrd_images(rrd, ro.DIFF)
+    for frames in (logged, replayed, diff):
+        assert [t for t, _ in frames] == instants
+    assert len(states) == len(instants)
+    for (_, px), state, (_, again) in zip(logged, states, replayed, strict=True):
+        np.testing.assert_array_equal(px, state.to_ros().view(np.uint8))
+        np.testing.assert_array_equal(again, px)
+    assert all(not px.any() for _, px in diff)
+    counts = rb.rrd_summary(rrd).rows
+    assert counts[ro.SCAN] == counts[ro.ROBOT] == res.scans == len(scan_times)
+    scans = rb.rrd_entity_counts(rrd)[ro.SCAN]
+    assert scans == len(set(scan_times))

@@ -15,6 +15,7 @@ import rrd_readback as rb
 from youbot_logs import metrics as m
 from youbot_logs.errors import YoubotLogsError
 from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.events import event_line, parse_details
 
 H, W, RES = 40, 30, 0.05
 ORIGIN = (-1.25, 2.5)
@@ -300,3 +301,110 @@ def test_batched_scans_and_poses_keep_every_row(tmp_path: Path) -> None:
         np.testing.assert_allclose(
             outline[0], [x + hl * c - hw * sn, y + hl * sn + hw * c], atol=1e-5
         )
+
+
+def _log_row_by_row(path: Path, rows: list[tuple[str, float, Any]]) -> None:
+    """The reference: each row with its own ``log`` call, as the sink wrote them before it
+    buffered maps, diffs, paths, goals and events into columns."""
+    rec = rr.RecordingStream(ro.APPLICATION_ID)
+    rec.save(path)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    for kind, t, payload in rows:
+        rec.set_time(ro.TIMELINE, duration=np.timedelta64(round(t * 1e9), "ns"))
+        if kind in ("map", "diff"):
+            entity, image, (ox, oy), res = payload
+            z = -20.0 if kind == "map" else -10.0
+            rec.log(
+                entity,
+                rr.SegmentationImage(image.view(np.uint8), opacity=1.0, draw_order=z),
+                rr.Transform3D(translation=[ox, oy, 0.0], scale=[res, res, 1.0]),
+            )
+        elif kind == "path":
+            entity, p, color = payload
+            if len(p) == 0:
+                rec.log(entity, rr.Clear(recursive=False))
+            else:
+                z = 21.0 if entity == ro.REPLAYED_PLAN else 20.0
+                rec.log(
+                    entity,
+                    rr.LineStrips2D([p], radii=0.03, colors=[color], draw_order=z),
+                    rr.Points2D(p, radii=0.05, colors=[color], draw_order=z),
+                )
+        elif kind == "goal":
+            if payload is None:
+                rec.log(ro.GOAL, rr.Clear(recursive=False))
+            else:
+                rec.log(
+                    ro.GOAL,
+                    rr.Points2D(
+                        np.asarray(payload, dtype=np.float64).reshape(1, 2),
+                        radii=0.14,
+                        colors=[ro.GOAL_COLOR],
+                        labels=["goal"],
+                        show_labels=False,
+                        draw_order=45.0,
+                    ),
+                )
+        else:
+            event, text = payload
+            line = rr.TextLog(event_line(event, text), level=ro.event_level(event))
+            if parse_details(text) is not None:
+                rec.log(ro.EVENTS, line, rr.AnyValues(details=text))
+            else:
+                rec.log(ro.EVENTS, line)
+    rec.flush()
+    rec.disconnect()
+
+
+def test_batched_rows_are_the_rows_logged_one_by_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Maps, diffs, paths, goals and events go out as columns (a batch per BATCH_ROWS rows or
+    IMAGE_BATCH_BYTES pixels, flushed at close): read back, the file holds exactly the rows one
+    ``log`` call per row gives — the same frames at the same times, the same pixels, transforms
+    and styles, rows sharing an instant in their order (a failed plan's clear, then the next
+    path) — across batch boundaries, a change of grid size and at close."""
+    monkeypatch.setattr(ro, "BATCH_ROWS", 7)
+    monkeypatch.setattr(ro, "IMAGE_BATCH_BYTES", 5 * H * W)
+    rng = np.random.default_rng(5)
+    rows: list[tuple[str, float, Any]] = []
+    for k in range(23):
+        t = 0.5 * k + (0.0 if k % 5 else 1e-9)  # odd nanoseconds too
+        if k % 9 == 8:
+            t = rows[-1][1]  # an instant shared with the previous one
+        h, w = (H, W) if k < 15 else (H + 6, W - 4)  # the grid grows
+        ros = rng.integers(-1, 101, size=(h, w)).astype(np.int8)
+        origin = (ORIGIN[0] - 0.05 * (k >= 15), ORIGIN[1])
+        rows.append(("map", t, (ro.LOGGED_MAP, ros, origin, RES)))
+        rows.append(("map", t, (ro.REPLAYED_MAP, np.flipud(ros).copy(), origin, RES)))
+        diff = rng.integers(0, 6, size=(h, w)).astype(np.uint8)
+        rows.append(("diff", t, (ro.DIFF, diff, origin, RES)))
+        path = rng.normal(size=(int(k % 4) * 2, 2))  # every 4th is empty: a clear
+        rows.append(("path", t, (ro.LOGGED_PLAN, path, ro.LOGGED_COLOR)))
+        rows.append(("path", t, (ro.REPLAYED_PLAN, path[::-1].copy(), (10, 200, 30))))
+        rows.append(("goal", t, None if k % 6 == 5 else (float(k), -1.0)))
+        text = f'{{"k": {k}}}' if k % 3 else f"plain {k}"
+        rows.append(("event", t, ("collision" if k % 7 == 3 else "plan_ok", text)))
+    batched, reference = tmp_path / "batched.rrd", tmp_path / "reference.rrd"
+    with ro.RerunSink.to_file(batched, ro.replay_blueprint()) as sink:
+        for kind, t, payload in rows:
+            if kind == "map":
+                sink.log_map(*payload[:1], t, *payload[1:])
+            elif kind == "diff":
+                sink.log_diff(*payload[:1], t, *payload[1:])
+            elif kind == "path":
+                sink.log_path(payload[0], t, payload[1], payload[2])
+            elif kind == "goal":
+                sink.log_goal(ro.GOAL, t, payload)
+            else:
+                sink.log_event(t, *payload)
+    _log_row_by_row(reference, rows)
+    got, want = rb.rrd_rows(batched), rb.rrd_rows(reference)
+    for entity in (ro.LOGGED_MAP, ro.REPLAYED_MAP, ro.DIFF, ro.LOGGED_PLAN, ro.GOAL, ro.EVENTS):
+        temporal = [r for r in got[entity] if r[0] is not None]
+        assert temporal == [r for r in want[entity] if r[0] is not None], entity
+    assert len([r for r in got[ro.LOGGED_MAP] if r[0] is not None]) == 23
+    assert got[ro.REPLAYED_PLAN] == want[ro.REPLAYED_PLAN]
+    chunks = [c for c in rr.chunk.RrdReader(batched).stream() if c.entity_path == "/world/diff"]
+    assert 1 < len([c for c in chunks if not c.is_static]) < 23  # batched, not one per row

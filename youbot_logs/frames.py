@@ -55,15 +55,44 @@ def rotation(yaw: float) -> F64:
     return np.array([[c, -s], [s, c]], dtype=np.float64)
 
 
+def _pose3(pose: ArrayLike) -> tuple[float, float, float]:
+    """``(x, y, yaw)`` of a pose as Python floats (a tuple of floats is taken as it is)."""
+    if isinstance(pose, tuple) and len(pose) >= 3:
+        x, y, yaw = pose[0], pose[1], pose[2]
+        if type(x) is float and type(y) is float and type(yaw) is float:
+            return x, y, yaw
+    x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
+    return x, y, yaw
+
+
+def _rotate_into(out: F64, qx: F64, qy: F64, c: float, s: float, x: float, y: float) -> F64:
+    """``out[:, 0] = (c*qx - s*qy) + x``, ``out[:, 1] = (s*qx + c*qy) + y`` for ``out (K, 2)``
+    and 1-D ``qx``, ``qy``: the roundings of those expressions (one multiply, add or subtract
+    at a time, in that order), each step on contiguous arrays."""
+    ox = np.multiply(qx, c)
+    tmp = np.multiply(qy, s)
+    np.subtract(ox, tmp, out=ox)
+    np.add(ox, x, out=ox)
+    oy = np.multiply(qx, s)
+    np.multiply(qy, c, out=tmp)
+    np.add(oy, tmp, out=oy)
+    np.add(oy, y, out=oy)
+    out[:, 0] = ox
+    out[:, 1] = oy
+    return out
+
+
 def robot_to_gps(p: ArrayLike, pose: ArrayLike) -> F64:
     """Seed: ``R(theta) * p + robotPos``; ``pose`` is ``(x, y, yaw)``.
 
     Written out elementwise (``c*px - s*py + x``), not as a matrix product: numpy hands ``@`` to
     BLAS, whose kernels differ per CPU (and may fuse multiply-adds).
     """
-    x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64)[:3])
+    x, y, yaw = _pose3(pose)
     s, c = pmath.sincos(yaw)
     q = _pts(p)
+    if q.ndim == 2 and q.shape[1] == 2:
+        return _rotate_into(np.empty(q.shape, dtype=np.float64), q[:, 0], q[:, 1], c, s, x, y)
     out: F64 = np.empty(np.broadcast_shapes(q.shape, (2,)), dtype=np.float64)
     out[..., 0] = (c * q[..., 0] - s * q[..., 1]) + x
     out[..., 1] = (s * q[..., 0] + c * q[..., 1]) + y
@@ -97,16 +126,24 @@ def _ray_trig(angle_bytes: bytes) -> tuple[F64, F64]:
 def scan_hits_to_gps(ranges: ArrayLike, angles: ArrayLike, pose: ArrayLike) -> F64:
     """GPS points ``(K, 2)`` of the rays of a scan taken at ``pose`` that returned (finite range).
 
-    Ray ``i`` at ``angles[i]`` in the robot frame ends at ``R(yaw) (r cos a, r sin a) + pos``.
+    Ray ``i`` at ``angles[i]`` in the robot frame ends at ``R(yaw) (r cos a, r sin a) + pos``:
+    the robot-frame point ``(r cos a, r sin a)`` first, then :func:`robot_to_gps`.
     """
     r = np.asarray(ranges, dtype=np.float64)
     s, c = _ray_trig(np.ascontiguousarray(angles, dtype=np.float64).tobytes())
     hit = np.isfinite(r)
-    rh = r[hit]
-    local = np.empty((rh.size, 2), dtype=np.float64)
-    local[:, 0] = rh * c[hit]
-    local[:, 1] = rh * s[hit]
-    return robot_to_gps(local, pose)
+    if r.ndim != 1 or r.shape != c.shape:
+        rh, ch, sh = r[hit], c[hit], s[hit]  # unusual shapes: boolean indexing decides
+    else:
+        idx = hit.nonzero()[0]
+        if idx.size == r.size:
+            rh, ch, sh = r, c, s  # every ray returned
+        else:
+            rh, ch, sh = r[idx], c[idx], s[idx]
+    x, y, yaw = _pose3(pose)
+    sy, cy = pmath.sincos(yaw)
+    out: F64 = np.empty((rh.size, 2), dtype=np.float64)
+    return _rotate_into(out, np.multiply(rh, ch), np.multiply(rh, sh), cy, sy, x, y)
 
 
 def polyline_length(points: ArrayLike) -> float:
