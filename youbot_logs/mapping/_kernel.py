@@ -24,9 +24,61 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import _pmath_nb as pmath
+from youbot_logs import _pmath_nb  # noqa: F401  (registers pmath's kernels with numba)
+from youbot_logs import pmath as _pm
 
 F64 = NDArray[np.float64]
+
+_INV_PIO2 = _pm._INV_PIO2
+_TRIG_LIMIT = _pm._TRIG_LIMIT
+_NAN = _pm._NAN
+
+
+def _endpoints_into(
+    x: float,
+    y: float,
+    yaw: float,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    ranges: F64,
+    angles: F64,
+    max_range: float,
+    hit_offset: float,
+    g1x: F64,
+    g1y: F64,
+    hit: NDArray[np.bool_],
+) -> None:
+    """The loop of :func:`scan_endpoints` over contiguous (already strided) rays.
+
+    :func:`youbot_logs.pmath.sincos` written without branches, so that the loop vectorizes:
+    the same operations on the same values (the argument reduction and the polynomials are the
+    very functions ``sincos`` calls; ``k`` is kept as the float ``floor(...)``, which is exactly
+    ``float(k)``, and ``k & 3`` is ``k - 4 floor(k / 4)``), then the quadrant picks and negates
+    ``s`` or ``c`` (exact), and ``NaN`` for ``|θ| ≥ 1e15`` as ``sincos`` returns it.
+    """
+    for j in range(ranges.shape[0]):
+        r = ranges[j]
+        h = r <= max_range
+        r = r + hit_offset if h else max_range
+        th = yaw + angles[j]
+        ok = abs(th) < _TRIG_LIMIT
+        th = th if ok else 0.0
+        kf = np.floor(th * _INV_PIO2 + 0.5)
+        rr = _pm._reduce_pio2(th, kf)
+        s = _pm._ksin(rr)
+        c = _pm._kcos(rr)
+        q = kf - 4.0 * np.floor(kf * 0.25)
+        sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+        cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+        sn = sn if ok else _NAN
+        cs = cs if ok else _NAN
+        ex = x + r * cs
+        ey = y + r * sn
+        g1x[j] = ((ex - ox) + half) * cpm
+        g1y[j] = ((ey - oy) + half) * cpm
+        hit[j] = h
 
 
 def _scan_endpoints_py(
@@ -48,27 +100,29 @@ def _scan_endpoints_py(
     A ray hits iff its range is ``<= max_range`` (``+inf`` and longer ranges are "no return" and
     end at ``max_range``). Endpoint in GPS: ``x + r * cos(yaw + angle)``, then grid units, where
     a hit's ``r`` is its range plus ``hit_offset`` (``r + 0.0`` is ``r``: the seed's endpoints).
+    The sine and cosine are :func:`youbot_logs.pmath.sincos`'s, bit for bit.
     """
     n = ranges.shape[0]
     m = (n + stride - 1) // stride
     g1x = np.empty(m, np.float64)
     g1y = np.empty(m, np.float64)
     hit = np.empty(m, np.bool_)
-    for j, k in enumerate(range(0, n, stride)):
-        r = ranges[k]
-        h = r <= max_range
-        r = r + hit_offset if h else max_range
-        th = yaw + angles[k]
-        s, c = pmath.sincos(th)
-        ex = x + r * c
-        ey = y + r * s
-        g1x[j] = ((ex - ox) + half) * cpm
-        g1y[j] = ((ey - oy) + half) * cpm
-        hit[j] = h
+    if stride == 1:
+        _endpoints(
+            x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, hit_offset, g1x, g1y, hit
+        )
+    else:
+        rs = np.empty(m, np.float64)
+        an = np.empty(m, np.float64)
+        for j in range(m):
+            rs[j] = ranges[j * stride]
+            an[j] = angles[j * stride]
+        _endpoints(x, y, yaw, ox, oy, half, cpm, rs, an, max_range, hit_offset, g1x, g1y, hit)
     return g1x, g1y, hit
 
 
 _jit: Callable[..., Any] = numba.njit(cache=True, nogil=True)
+_endpoints = _jit(_endpoints_into)
 
 
 def _add_impl(logodds: NDArray[np.int16], iy: int, ix: int, delta: int, lo: int, hi: int) -> None:
@@ -82,6 +136,126 @@ def _add_impl(logodds: NDArray[np.int16], iy: int, ix: int, delta: int, lo: int,
 
 
 _add = _jit(_add_impl)
+
+
+def _walk_free_impl(
+    flat: NDArray[np.int16],
+    idx: int,
+    xstep: int,
+    ystep: int,
+    txs: F64,
+    tys: F64,
+    rem: int,
+    tie_x: bool,
+    tie_y: bool,
+    hk: bool,
+    l_free: int,
+    lo: int,
+    hi: int,
+) -> None:
+    """The in-map walk of one ray, per ray: ``l_free`` into every cell (flat index ``idx``,
+    ``+ xstep`` per x step, ``+ ystep`` per y step) but a hit's last one. ``txs`` / ``tys``: the
+    x / y crossing parameters in order, +inf after the last; ``rem`` steps in all; ``tie_x`` /
+    ``tie_y``: which steps a tie takes."""
+    i = 0
+    j = 0
+    tx = txs[0]
+    ty = tys[0]
+    while rem > 0:
+        u = np.uint64(idx)
+        v = int(flat[u]) + l_free
+        if v < lo:
+            v = lo
+        elif v > hi:
+            v = hi
+        flat[u] = np.int16(v)
+        if tx < ty:
+            idx += xstep
+            i += 1
+            tx = txs[np.uint64(i)]
+            rem -= 1
+        elif ty < tx:
+            idx += ystep
+            j += 1
+            ty = tys[np.uint64(j)]
+            rem -= 1
+        else:  # a tie: both when the signs agree, else x going right, y going left
+            if tie_x:
+                idx += xstep
+                i += 1
+                tx = txs[np.uint64(i)]
+                rem -= 1
+            if tie_y:
+                idx += ystep
+                j += 1
+                ty = tys[np.uint64(j)]
+                rem -= 1
+    if not hk:
+        u = np.uint64(idx)
+        v = int(flat[u]) + l_free
+        if v < lo:
+            v = lo
+        elif v > hi:
+            v = hi
+        flat[u] = np.int16(v)
+
+
+def _walk_marks_impl(
+    mflat: NDArray[np.uint8],
+    touched: NDArray[np.int32],
+    m: int,
+    idx: int,
+    xstep: int,
+    ystep: int,
+    txs: F64,
+    tys: F64,
+    rem: int,
+    tie_x: bool,
+    tie_y: bool,
+    hk: bool,
+) -> int:
+    """:func:`_walk_free_impl` for ``per_cell``: mark the cells (flat indices into the box)
+    instead, list the newly marked ones in ``touched[m:]``; returns the new ``m``."""
+    i = 0
+    j = 0
+    tx = txs[0]
+    ty = tys[0]
+    while True:
+        if rem == 0 and hk:
+            break
+        u = np.uint64(idx)
+        if mflat[u] == 0:
+            mflat[u] = 1
+            touched[np.uint64(m)] = idx
+            m += 1
+        if rem == 0:
+            break
+        if tx < ty:
+            idx += xstep
+            i += 1
+            tx = txs[np.uint64(i)]
+            rem -= 1
+        elif ty < tx:
+            idx += ystep
+            j += 1
+            ty = tys[np.uint64(j)]
+            rem -= 1
+        else:
+            if tie_x:
+                idx += xstep
+                i += 1
+                tx = txs[np.uint64(i)]
+                rem -= 1
+            if tie_y:
+                idx += ystep
+                j += 1
+                ty = tys[np.uint64(j)]
+                rem -= 1
+    return m
+
+
+_walk_free = _jit(_walk_free_impl)
+_walk_marks = _jit(_walk_marks_impl)
 
 
 def _insert_rays_py(
@@ -154,6 +328,13 @@ def _insert_rays_py(
         mark = np.zeros((1, 1), np.uint8)
         touched = np.empty(1, np.int32)
     m = 0
+    # The in-map fast path: the crossing parameters of one ray (+inf after the last one), the
+    # map and the marks as flat arrays, ``ramp[i] = i``.
+    txs = np.empty(w + 1, np.float64)
+    tys = np.empty(h + 1, np.float64)
+    ramp = np.arange(max(w, h)).astype(np.float64)
+    flat = logodds.reshape(h * w)
+    mflat = mark.reshape(mark.size)
     for k in range(n):
         ex = g1x[k]
         ey = g1y[k]
@@ -168,57 +349,64 @@ def _insert_rays_py(
         dy = ey - gy0
         bx = c0x + 1 if sx > 0 else c0x
         by = c0y + 1 if sy > 0 else c0y
-        tx = (bx - gx0) / dx if nx > 0 else 0.0
-        ty = (by - gy0) / dy if ny > 0 else 0.0
         cx = c0x
         cy = c0y
         if min_chord <= 0.0 and 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
-            # The ray lies inside the map and every cell it crosses counts: the same walk
-            # without the bounds and chord tests on every cell.
-            while True:
-                last = nx == 0 and ny == 0
-                if last and hk:
-                    break
-                if per_cell:
-                    if mark[cy - by0, cx - bx0] == 0:
-                        mark[cy - by0, cx - bx0] = 1
-                        touched[m] = (cy - by0) * bw + (cx - bx0)
-                        m += 1
-                else:
-                    v = int(logodds[cy, cx]) + l_free
-                    if v < lo:
-                        v = lo
-                    elif v > hi:
-                        v = hi
-                    logodds[cy, cx] = np.int16(v)
-                if last:
-                    break
-                if nx > 0 and (ny == 0 or tx < ty):
-                    cx += sx
-                    nx -= 1
-                    bx += sx
-                    if nx > 0:
-                        tx = (bx - gx0) / dx
-                elif ny > 0 and (nx == 0 or ty < tx):
-                    cy += sy
-                    ny -= 1
-                    by += sy
-                    if ny > 0:
-                        ty = (by - gy0) / dy
-                else:  # a tie: both when the signs agree, else x going right, y going left
-                    if sx == sy or sx > 0:
-                        cx += sx
-                        nx -= 1
-                        bx += sx
-                        if nx > 0:
-                            tx = (bx - gx0) / dx
-                    if sx == sy or sx < 0:
-                        cy += sy
-                        ny -= 1
-                        by += sy
-                        if ny > 0:
-                            ty = (by - gy0) / dy
+            # The ray lies inside the map and every cell it crosses counts. All its crossing
+            # parameters first: the same divisions ``(X - gx0) / dx`` (``X`` an integer, so
+            # ``bx + i * sx`` is exact in floats too), independent of each other, so they
+            # vectorize; then the walk merges the two sorted lists, the same comparisons in the
+            # same order (an exhausted axis reads +inf, where the general walk tests nx, ny).
+            if nx > 0:
+                bxf = float(bx)
+                sxf = float(sx)
+                for i in range(nx):
+                    txs[i] = ((bxf + ramp[i] * sxf) - gx0) / dx
+            txs[nx] = np.inf
+            if ny > 0:
+                byf = float(by)
+                syf = float(sy)
+                for i in range(ny):
+                    tys[i] = ((byf + ramp[i] * syf) - gy0) / dy
+            tys[ny] = np.inf
+            tie_x = sx == sy or sx > 0
+            tie_y = sx == sy or sx < 0
+            if per_cell:
+                m = _walk_marks(
+                    mflat,
+                    touched,
+                    m,
+                    (cy - by0) * bw + (cx - bx0),
+                    sx,
+                    sy * bw,
+                    txs,
+                    tys,
+                    nx + ny,
+                    tie_x,
+                    tie_y,
+                    hk,
+                )
+            else:
+                _walk_free(
+                    flat,
+                    cy * w + cx,
+                    sx,
+                    sy * w,
+                    txs,
+                    tys,
+                    nx + ny,
+                    tie_x,
+                    tie_y,
+                    hk,
+                    l_free,
+                    lo,
+                    hi,
+                )
+            cx = c1x
+            cy = c1y
         else:
+            tx = (bx - gx0) / dx if nx > 0 else 0.0
+            ty = (by - gy0) / dy if ny > 0 else 0.0
             length = math.sqrt(dx * dx + dy * dy) if min_chord > 0.0 else 0.0
             t_in = 0.0
             while True:
