@@ -3,9 +3,10 @@
 ``view``: LaserScan end points in the fixed frame through TF (``world/scan``), the base pose
 (``world/robot``), every TF frame's origin (``world/bag/tf``, labelled), Odometry and PoseStamped
 paths (``world/bag/paths/<topic>``), OccupancyGrid topics (the first at ``world/logged/map``, the
-others at ``world/bag/maps/<topic>``), Path topics (``world/bag/plans/<topic>``) and the points of
-MarkerArray topics (``world/bag/markers/<topic>``). Times on ``sim_time`` are seconds since the
-bag's first message.
+others at ``world/bag/maps/<topic>``), Path topics (``world/bag/plans/<topic>``) and MarkerArray
+topics, each marker's top-down footprint placed through TF (:mod:`youbot_logs.bag.markers`) at
+``world/bag/markers/<topic>/<ns>/<id>`` (DELETE and DELETEALL clear them). Times on ``sim_time``
+are seconds since the bag's first message.
 
 ``replay``: A's map at ``world/logged/map``, B's at ``world/replayed/map``, the diff A -> B at
 ``world/diff``, the bag's map topic at ``world/bag/map``, scans and the robot, and the per-instant
@@ -26,12 +27,14 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from youbot_logs import metrics
+from youbot_logs.bag import markers
 from youbot_logs.bag.mapfile import MapFile
 from youbot_logs.bag.remap import (
     LASER_SCAN,
     ODOMETRY,
     POSE_STAMPED,
     PlacedScan,
+    Placement,
     RemapOptions,
     load_transforms,
     place,
@@ -39,7 +42,7 @@ from youbot_logs.bag.remap import (
 )
 from youbot_logs.bag.session import Instant
 from youbot_logs.bag.source import Bag
-from youbot_logs.bag.tf import frame_name
+from youbot_logs.bag.tf import TfBuffer, frame_name
 from youbot_logs.errors import BagError, TransformError
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
@@ -140,6 +143,83 @@ def _points(
         out.seen.add_box(entity, (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
 
 
+def _markers(
+    out: ro.RerunSink,
+    root: str,
+    t: float,
+    array: msg.MarkerArray,
+    tf: TfBuffer,
+    fixed: str | None,
+    placement: Placement | None,
+) -> int:
+    """A MarkerArray's footprints (:mod:`youbot_logs.bag.markers`), one entity per marker
+    (``root/<ns>/<id>``) so that a later DELETE or DELETEALL clears it; returns how many could
+    not be placed in the fixed frame (no transform)."""
+    rec = out.stream
+    rec.set_time(ro.TIMELINE, duration=np.timedelta64(round(t * 1e9), "ns"))
+    timeout = placement.timeout_ns if placement is not None else 0
+    lost = 0
+    for mk in array.markers:
+        entity = f"{root}/{mk.ns or '_'}/{mk.id}"
+        if mk.action == msg.Marker.DELETEALL:
+            rec.log(root, rr.Clear(recursive=True))
+            continue
+        if mk.action == msg.Marker.DELETE:
+            rec.log(entity, rr.Clear(recursive=True))
+            continue
+        frame = frame_name(mk.header.frame_id) or fixed
+        where = (0.0, 0.0, 0.0)
+        if fixed is not None and frame is not None and frame != fixed:
+            try:
+                where = tf.lookup(fixed, frame, mk.header.stamp.to_ns(), timeout).planar()
+            except TransformError:
+                lost += 1
+                continue
+        sh = markers.shapes(mk, where)
+        if sh.empty:
+            continue
+        if len(sh.discs):
+            rec.log(
+                f"{entity}/discs",
+                rr.Points2D(sh.discs, radii=sh.radius, colors=sh.disc_colors),
+            )
+        if sh.lines:
+            rec.log(
+                f"{entity}/lines",
+                rr.LineStrips2D(list(sh.lines), radii=sh.line_width / 2, colors=[sh.line_color]),
+            )
+        if sh.arrow is not None:
+            rec.log(
+                f"{entity}/arrow",
+                rr.Arrows2D(
+                    origins=[sh.arrow[0]],
+                    vectors=[sh.arrow[1]],
+                    radii=sh.line_width / 2,
+                    colors=[sh.line_color],
+                ),
+            )
+        if sh.label is not None:
+            rec.log(
+                f"{entity}/text",
+                rr.Points2D(
+                    [sh.label[0]],
+                    radii=0.02,
+                    colors=[sh.line_color],
+                    labels=[sh.label[1]],
+                    show_labels=True,
+                ),
+            )
+        every = [*([sh.discs] if len(sh.discs) else []), *sh.lines]
+        if sh.arrow is not None:
+            every.append(np.stack([sh.arrow[0], sh.arrow[0] + sh.arrow[1]]))
+        if sh.label is not None:
+            every.append(sh.label[0].reshape(1, 2))
+        allp = np.concatenate(every)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        out.seen.add_box(root, (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
+    return lost
+
+
 def _ros(classes: NDArray[np.int8]) -> NDArray[np.int8]:
     out = np.full(classes.shape, -1, dtype=np.int8)
     out[classes == 0] = 0
@@ -185,6 +265,7 @@ def bag_to_rerun(
     total = sum(bag.topics[t].count for t in shown)
     grids = [t for t in shown if kinds[t] == "nav_msgs/msg/OccupancyGrid"]
     paths: dict[str, list[tuple[float, float]]] = {}
+    unplaced: dict[str, int] = {}
     last_scan_t = -math.inf
     last_tf_t = -math.inf
     n = 0
@@ -247,12 +328,13 @@ def bag_to_rerun(
         elif isinstance(v, msg.Path):
             out.log_path(f"{BAG}/plans{m.topic}", t, v.xy(), PLAN_COLOR)
         elif isinstance(v, msg.MarkerArray):
-            pts_list = [mk.points[:, :2] for mk in v.markers if len(mk.points)]
-            if pts_list:
-                _points(out, f"{BAG}/markers{m.topic}", t, np.concatenate(pts_list), None)
+            lost = _markers(out, f"{BAG}/markers{m.topic}", t, v, tf, fixed, placement)
+            if lost:
+                unplaced[m.topic] = unplaced.get(m.topic, 0) + lost
     end = (bag.end_ns or t0) - t0
     for topic, xy in paths.items():
         out.log_trajectory(f"{BAG}/paths{topic}", end / 1e9, np.asarray(xy), PATH_COLOR)
+    left.extend(f"{n_} markers of {topic} (no transform)" for topic, n_ in unplaced.items())
     if skipped_scans:
         left.append(
             f"{skipped_scans} scans of {placement.scan_topic if placement else ''} (no transform)"

@@ -23,6 +23,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -200,6 +201,12 @@ class Spec:
     """``(x, y, yaw)`` of ``odom`` in ``map_frame``, published on /tf (``map_frame -> odom``)
     with every odom sample."""
     splits: int = 1
+    markers: bool = False
+    """A /markers MarkerArray at 2 s (a sphere, a line strip, a text in odom; an arrow in
+    base_footprint, placed through TF) and at 4 s (the sphere deleted), jazzy only."""
+
+
+MARKER_AT_S = (2.0, 4.0)
 
 
 def write_bag(out: Path, spec: Spec) -> Path:
@@ -326,6 +333,8 @@ def write_bag(out: Path, spec: Spec) -> Path:
             )
             msgs.append((ns, "/map", "nav_msgs/msg/OccupancyGrid", m))
             k += 1
+    if spec.markers:
+        msgs.extend(_markers(T, header))
     msgs.sort(key=lambda r: r[0])
     version = 9 if spec.distro == "jazzy" else 8
     parts: list[Path] = []
@@ -343,6 +352,57 @@ def write_bag(out: Path, spec: Spec) -> Path:
     _join(parts, out)
     shutil.rmtree(tmp)
     return out
+
+
+def _markers(T: Any, header: Any) -> list[tuple[int, str, str, object]]:
+    Point, Quat, Vec = (
+        T["geometry_msgs/msg/Point"],
+        T["geometry_msgs/msg/Quaternion"],
+        T["geometry_msgs/msg/Vector3"],
+    )
+    Color, Marker = T["std_msgs/msg/ColorRGBA"], T["visualization_msgs/msg/Marker"]
+
+    def marker(ns: int, name: str, mid: int, kind: int, frame: str, **kw: Any) -> object:
+        x, y = kw.pop("at", (0.0, 0.0))
+        return Marker(
+            header=header(ns, frame),
+            ns=name,
+            id=mid,
+            type=kind,
+            action=kw.pop("action", 0),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=Point(x=x, y=y, z=0.0), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)
+            ),
+            scale=Vec(x=kw.pop("scale", 0.1), y=0.1, z=0.1),
+            color=Color(r=1.0, g=0.0, b=0.0, a=1.0),
+            lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+            frame_locked=False,
+            points=[Point(x=px, y=py, z=0.0) for px, py in kw.pop("points", [])],
+            colors=[],
+            texture_resource="",
+            texture=T["sensor_msgs/msg/CompressedImage"](
+                header=header(ns, frame), format="", data=np.zeros(0, dtype=np.uint8)
+            ),
+            uv_coordinates=[],
+            text=kw.pop("text", ""),
+            mesh_resource="",
+            mesh_file=T["visualization_msgs/msg/MeshFile"](
+                filename="", data=np.zeros(0, dtype=np.uint8)
+            ),
+            mesh_use_embedded_materials=False,
+        )
+
+    a, b = (T0_NS + round(s * 1e9) for s in MARKER_AT_S)
+    first = [
+        marker(a, "goal", 0, 2, "odom", at=(1.0, 2.0), scale=0.4),
+        marker(a, "path", 1, 4, "odom", points=[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)]),
+        marker(a, "robot", 2, 0, "base_footprint", scale=0.5),
+        marker(a, "label", 3, 9, "odom", at=(2.0, 2.0), text="kitchen"),
+    ]
+    then = [marker(b, "goal", 0, 2, "odom", action=2)]
+    kind = "visualization_msgs/msg/MarkerArray"
+    array = T[kind]
+    return [(a, "/markers", kind, array(markers=first)), (b, "/markers", kind, array(markers=then))]
 
 
 def _join(parts: list[Path], out: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pandas as pd
@@ -170,3 +171,36 @@ def test_a_folder_without_metadata(tmp_path: Path, capsys: pytest.CaptureFixture
             args += ["-o", str(tmp_path / "x")]
         rc, _out, err = _run(args, capsys)
         assert rc == 1 and "without metadata.yaml" in err and len(err.strip().splitlines()) == 1
+
+
+def test_view_draws_markers_by_type_in_the_fixed_frame(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A MarkerArray: a sphere (a disc), a line strip, a text, and an arrow in base_footprint
+    placed at the robot's pose through TF; a later DELETE clears the sphere."""
+    from bag_world import MARKER_AT_S, true_pose
+
+    path = bag("markers", duration_s=5.0, markers=True)
+    rrd = tmp_path / "m.rrd"
+    rc, _out, err = _run(["view", str(path), "--rrd", str(rrd)], capsys)
+    assert rc == 0, err
+    rows = rb.rrd_rows(rrd)
+    root = "world/bag/markers/markers"
+    disc = rows[f"{root}/goal/0/discs"]
+    assert disc[0][1]["Points2D:positions"] == [[1.0, 2.0]]
+    assert disc[0][1]["Points2D:radii"] == [pytest.approx(0.2)]
+    assert disc[0][1]["Points2D:colors"] == [0xFF0000FF]
+    line = rows[f"{root}/path/1/lines"][0][1]["LineStrips2D:strips"]
+    assert line == [[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]
+    text = rows[f"{root}/label/3/text"][0][1]
+    assert text["Points2D:labels"] == ["kitchen"] and text["Points2D:positions"] == [[2.0, 2.0]]
+    arrow = rows[f"{root}/robot/2/arrow"][0][1]
+    x, y, yaw = true_pose(MARKER_AT_S[0])
+    (ox, oy), (vx, vy) = arrow["Arrows2D:origins"][0], arrow["Arrows2D:vectors"][0]
+    assert (ox, oy) == (pytest.approx(x, abs=1e-3), pytest.approx(y, abs=1e-3))
+    assert math.atan2(vy, vx) == pytest.approx(yaw, abs=1e-3)
+    assert math.hypot(vx, vy) == pytest.approx(0.5)
+    # the DELETE at 4 s: a clear of the sphere's entity (recursive)
+    cleared = rows[f"{root}/goal/0"]
+    clears = [t for t, r in cleared if any("Clear" in k for k in r)]
+    assert clears == [round(MARKER_AT_S[1] * 1e9)]
