@@ -20,7 +20,11 @@ from numpy.typing import NDArray
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.levels import Levels
-from youbot_logs.mapping.reference import insert_segments_reference, scan_segments
+from youbot_logs.mapping.reference import (
+    insert_segments_reference,
+    scan_segments,
+    segment_cells,
+)
 
 F64 = NDArray[np.float64]
 
@@ -189,3 +193,76 @@ def test_scan_endpoints_equal_the_reference_bit_for_bit(seed: int) -> None:
                 assert g1x.tobytes() == np.array([r[0] for r in rays], np.float64).tobytes()
                 assert g1y.tobytes() == np.array([r[1] for r in rays], np.float64).tobytes()
                 assert hit.tolist() == [r[2] for r in rays]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_insert_scan_status_names_the_first_problem(seed: int) -> None:
+    """0, or ``k + 1`` for the first NaN range, ``n + k + 1`` for the first negative one (no NaN),
+    ``2 n + 1`` for a non-finite angle; nothing is inserted then."""
+    rng = np.random.default_rng(2000 + seed)
+    for _ in range(40):
+        n = int(rng.integers(1, 30))
+        ranges = rng.uniform(0.0, 3.0, n)
+        angles = rng.uniform(-3.0, 3.0, n)
+        nan_at = [int(k) for k in rng.choice(n, min(n, int(rng.integers(0, 3))), replace=False)]
+        neg_at = [int(k) for k in rng.choice(n, min(n, int(rng.integers(0, 3))), replace=False)]
+        bad_angle = [int(k) for k in rng.choice(n, min(n, int(rng.integers(0, 2))), replace=False)]
+        ranges[neg_at] = -rng.uniform(1e-300, 1.0, len(neg_at))
+        ranges[nan_at] = np.nan
+        angles[bad_angle] = rng.choice(np.array([np.inf, -np.inf, np.nan]), len(bad_angle))
+        if rng.random() < 0.2:
+            ranges[0] = -0.0  # not negative
+        nans = [k for k in range(n) if ranges[k] != ranges[k]]
+        negs = [k for k in range(n) if ranges[k] < 0.0]
+        if nans:
+            want = nans[0] + 1
+        elif negs:
+            want = n + negs[0] + 1
+        elif not np.isfinite(angles).all():
+            want = 2 * n + 1
+        else:
+            want = 0
+        lo = np.zeros((20, 20), np.int16)
+        box = np.zeros(4, np.int64)
+        status = _kernel.insert_scan(
+            lo, 1.0, 1.0, 0.3, 0.0, 0.0, 2.0, 5.0, ranges, angles, 2.5, 1, 0.0,
+            -3, 0, 5, -50, 50, False, 0.0, box,
+        )  # fmt: skip
+        assert status == want
+        assert lo.any() == (want == 0)
+
+
+def _clamp_as_kernel(v: int, lo: int, hi: int) -> int:
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
+    """``lo > hi`` (no config gives it): each addition still ends ``lo`` below ``lo``, else
+    ``hi`` above ``hi``, the rule of ``_add``, on the in-map fast path's rays too."""
+    rng = np.random.default_rng(3000 + seed)
+    h, w = 12, 15
+    free, end, occ, lo, hi = -3, 1, 4, 5, -5
+    state = rng.integers(-9, 10, size=(h, w)).astype(np.int16)
+    gx0, gy0 = float(rng.uniform(1, w - 1)), float(rng.uniform(1, h - 1))
+    n = 30
+    ex = rng.uniform(-2, w + 2, n)
+    ey = rng.uniform(-2, h + 2, n)
+    hit = rng.random(n) < 0.6
+    kernel = state.copy()
+    box = np.empty(4, np.int64)
+    _kernel.insert_rays(kernel, gx0, gy0, ex, ey, hit, free, end, occ, lo, hi, False, 0.0, box)
+    grid = state.astype(np.int64)
+    for x1, y1, hk in zip(ex, ey, hit, strict=True):
+        cells = segment_cells(gx0, gy0, float(x1), float(y1))
+        for cx, cy in cells[:-1] if hk else cells:
+            if 0 <= cx < w and 0 <= cy < h:
+                grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + free, lo, hi)
+        cx, cy = cells[-1]
+        if hk and 0 <= cx < w and 0 <= cy < h:
+            grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + end, lo, hi)
+    for x1, y1, hk in zip(ex, ey, hit, strict=True):
+        cx, cy = math.floor(x1), math.floor(y1)
+        if hk and 0 <= cx < w and 0 <= cy < h:
+            grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + occ, lo, hi)
+    np.testing.assert_array_equal(kernel, grid)

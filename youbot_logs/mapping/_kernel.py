@@ -10,8 +10,11 @@ Numba notes: every function is compiled lazily with ``cache=True`` and always ca
 same argument types (C-contiguous float64 / int16 arrays, Python float / int / bool scalars), so
 there is exactly one specialization, compiled once per machine and then loaded from the cache.
 No ``fastmath``: the float operations run in IEEE order, exactly as in the pure-Python reference.
-The trigonometry calls :func:`youbot_logs.pmath.sincos` (compiled through
-:mod:`youbot_logs._pmath_nb`), not libm, so the endpoints are the same bits on every CPU.
+The trigonometry is :func:`youbot_logs.pmath.sincos` (its own functions, compiled through
+:mod:`youbot_logs._pmath_nb`, in a branch-free arrangement that vectorizes), not libm, so the
+endpoints are the same bits on every CPU. Vectorized loops compute each value with the same
+operations as the scalar ones (add, multiply, divide, floor: correctly rounded, no FMA), so they
+change the speed, never a bit.
 """
 
 from __future__ import annotations
@@ -154,21 +157,17 @@ def _walk_free_impl(
     hi: int,
 ) -> None:
     """The in-map walk of one ray, per ray: ``l_free`` into every cell (flat index ``idx``,
-    ``+ xstep`` per x step, ``+ ystep`` per y step) but a hit's last one. ``txs`` / ``tys``: the
-    x / y crossing parameters in order, +inf after the last; ``rem`` steps in all; ``tie_x`` /
-    ``tie_y``: which steps a tie takes."""
+    ``+ xstep`` per x step, ``+ ystep`` per y step) but a hit's last one, clamped to ``[lo,
+    hi]`` (``min(max(...))`` is the clamp of :func:`_add` only when ``lo <= hi``: the caller
+    checks). ``txs`` / ``tys``: the x / y crossing parameters in order, +inf after the last;
+    ``rem`` steps in all; ``tie_x`` / ``tie_y``: which steps a tie takes."""
     i = 0
     j = 0
     tx = txs[0]
     ty = tys[0]
     while rem > 0:
         u = np.uint64(idx)
-        v = int(flat[u]) + l_free
-        if v < lo:
-            v = lo
-        elif v > hi:
-            v = hi
-        flat[u] = np.int16(v)
+        flat[u] = np.int16(min(max(int(flat[u]) + l_free, lo), hi))  # the clamp, as lo <= hi
         if tx < ty:
             idx += xstep
             i += 1
@@ -192,12 +191,7 @@ def _walk_free_impl(
                 rem -= 1
     if not hk:
         u = np.uint64(idx)
-        v = int(flat[u]) + l_free
-        if v < lo:
-            v = lo
-        elif v > hi:
-            v = hi
-        flat[u] = np.int16(v)
+        flat[u] = np.int16(min(max(int(flat[u]) + l_free, lo), hi))
 
 
 def _walk_marks_impl(
@@ -254,8 +248,13 @@ def _walk_marks_impl(
     return m
 
 
-_walk_free = _jit(_walk_free_impl)
-_walk_marks = _jit(_walk_marks_impl)
+# inlined at numba's level: a call per ray would pass ~40 words of arguments
+_walk_free: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(
+    _walk_free_impl
+)
+_walk_marks: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
+    _walk_marks_impl
+)
 
 
 def _insert_rays_py(
@@ -335,6 +334,7 @@ def _insert_rays_py(
     ramp = np.arange(max(w, h)).astype(np.float64)
     flat = logodds.reshape(h * w)
     mflat = mark.reshape(mark.size)
+    fast = min_chord <= 0.0 and lo <= hi
     for k in range(n):
         ex = g1x[k]
         ey = g1y[k]
@@ -351,7 +351,7 @@ def _insert_rays_py(
         by = c0y + 1 if sy > 0 else c0y
         cx = c0x
         cy = c0y
-        if min_chord <= 0.0 and 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
+        if fast and 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
             # The ray lies inside the map and every cell it crosses counts. All its crossing
             # parameters first: the same divisions ``(X - gx0) / dx`` (``X`` an integer, so
             # ``bx + i * sx`` is exact in floats too), independent of each other, so they
@@ -461,7 +461,13 @@ def _insert_rays_py(
                     m += 1
                 mark[cy - by0, cx - bx0] = 2
             else:
-                _add(logodds, cy, cx, l_end, lo, hi)
+                u = np.uint64(cy * w + cx)
+                v = int(flat[u]) + l_end
+                if v < lo:
+                    v = lo
+                elif v > hi:
+                    v = hi
+                flat[u] = np.int16(v)
     if per_cell:
         for j in range(m):
             idx = touched[j]
@@ -480,7 +486,13 @@ def _insert_rays_py(
                 cx = math.floor(g1x[k])
                 cy = math.floor(g1y[k])
                 if 0 <= cx < w and 0 <= cy < h:
-                    _add(logodds, cy, cx, l_occ, lo, hi)
+                    u = np.uint64(cy * w + cx)
+                    v = int(flat[u]) + l_occ
+                    if v < lo:
+                        v = lo
+                    elif v > hi:
+                        v = hi
+                    flat[u] = np.int16(v)
 
 
 def _traversable_window_py(
@@ -608,15 +620,20 @@ def _insert_scan_py(
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
     angle (``n`` rays)."""
     n: int = ranges.shape[0]
-    for k in range(n):
-        if ranges[k] != ranges[k]:
-            return k + 1
-    for k in range(n):
-        if ranges[k] < 0.0:
-            return n + k + 1
-    for k in range(n):
-        if not math.isfinite(angles[k]):
-            return 2 * n + 1
+    bad = False
+    for k in range(n):  # one pass without branches (it vectorizes) finds any problem
+        r = ranges[k]
+        bad |= (r != r) | (r < 0.0) | (abs(angles[k]) == math.inf) | (angles[k] != angles[k])
+    if bad:
+        for k in range(n):
+            if ranges[k] != ranges[k]:
+                return k + 1
+        for k in range(n):
+            if ranges[k] < 0.0:
+                return n + k + 1
+        for k in range(n):
+            if not math.isfinite(angles[k]):
+                return 2 * n + 1
     g1x, g1y, hit = scan_endpoints(
         x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
     )
