@@ -7,19 +7,28 @@ different rooms. The map is centred on the start pose, as in a session.
 
 Run: ``python bench/mapping.py`` (``--repeats N``, ``--out PATH``). Prints a table, writes JSON
 (default ``bench/results/mapping.json``).
+
+``--baseline REV`` also times the compiled kernel of git revision ``REV`` (its
+``youbot_logs/mapping/_kernel.py``, loaded beside the current one) against the current kernel in
+the same run, scan by scan in alternation, for both update modes at 5 and 20 cells/m, and checks
+that both give the same maps and boxes: ``python bench/mapping.py --baseline 1f2727d``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numba
 import numpy as np
@@ -27,7 +36,8 @@ from numpy.typing import NDArray
 
 from youbot_logs.config import MappingConfig, SensorConfig
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping import OccupancyGrid, levels_for
+from youbot_logs.mapping import _kernel as current_kernel
 from youbot_logs.mapping.reference import insert_scan_reference
 
 F64 = NDArray[np.float64]
@@ -112,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=30, help="kernel repeats over all poses")
     ap.add_argument("--ref-repeats", type=int, default=3, help="reference repeats")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "mapping.json")
+    ap.add_argument("--baseline", metavar="REV", help="also time the kernel of git revision REV")
     args = ap.parse_args(argv)
 
     sensor = SensorConfig()
@@ -161,6 +172,11 @@ def main(argv: list[str] | None = None) -> int:
             }
         )
 
+    base_rows = (
+        _baseline_rows(args.baseline, scans, angles, sensor.range_m, args.repeats)
+        if args.baseline
+        else []
+    )
     hits = int(sum(np.isfinite(r).sum() for _, r in scans))
     result = {
         "benchmark": "mapping.insert_scan",
@@ -173,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         "baseline": "youbot_logs.mapping.reference.insert_scan_reference (pure Python)",
         "statistic": "median ms per scan (insert_scan incl. validation)",
         "results": rows,
+        "baseline_kernel": {"revision": args.baseline, "results": base_rows},
         "machine": {
             "python": sys.version.split()[0],
             "numpy": np.__version__,
@@ -185,8 +202,89 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     _print_table(rows, n, spec.shape)
+    for r in base_rows:
+        print(
+            f"kernel of {args.baseline} vs current, {r['mode']}, {r['cells_per_m']} cells/m: "
+            f"{r['baseline_us']:.1f} vs {r['current_us']:.1f} us per scan (median), "
+            f"{r['ratio_baseline_over_current']:.2f}x, identical: {r['identical']}"
+        )
     print(f"wrote {args.out}")
-    return 0 if all(r["kernel_equals_reference"] for r in rows) else 1
+    ok = all(r["kernel_equals_reference"] for r in rows) and all(r["identical"] for r in base_rows)
+    return 0 if ok else 1
+
+
+def _kernel_at(rev: str) -> ModuleType:
+    """``youbot_logs/mapping/_kernel.py`` of git revision ``rev`` as a module (not cached)."""
+    root = Path(__file__).resolve().parent.parent
+    src = subprocess.run(
+        ["git", "show", f"{rev}:youbot_logs/mapping/_kernel.py"],
+        cwd=root,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    path = Path(tempfile.mkdtemp(prefix="kernel_baseline_")) / "baseline_kernel.py"
+    path.write_text(src.replace("cache=True", "cache=False"), encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("baseline_kernel", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _baseline_rows(
+    rev: str,
+    scans: list[tuple[tuple[float, float, float], F64]],
+    angles: F64,
+    max_range: float,
+    repeats: int,
+) -> list[dict[str, object]]:
+    """Per mode and resolution: median µs per ``insert_scan`` call of the kernel at ``rev`` and
+    of the current one, timed in alternation on the same scans, and whether the maps and boxes
+    are the same."""
+    base = _kernel_at(rev)
+    rows: list[dict[str, object]] = []
+    for cpm in (5, 20):
+        for mode in ("per_ray", "per_cell"):
+            cfg = MappingConfig(update=mode, cells_per_m=cpm)
+            spec = GridSpec(START[:2], 50.0, cpm)
+            lv = levels_for(cfg)
+            ox, oy = spec.origin_pos
+            half = spec.size_m / 2.0
+            state = {"base": np.zeros(spec.shape, np.int16), "cur": np.zeros(spec.shape, np.int16)}
+            times: dict[str, list[float]] = {"base": [], "cur": []}
+            same = True
+            box = {"base": np.empty(4, np.int64), "cur": np.empty(4, np.int64)}
+            for rep in range(repeats + 1):  # the first round compiles
+                for k, (pose, r) in enumerate(scans):
+                    order = ("base", "cur") if (rep + k) % 2 == 0 else ("cur", "base")
+                    for name in order:
+                        kern = base if name == "base" else current_kernel
+                        t0 = time.perf_counter()
+                        status = kern.insert_scan(
+                            state[name], pose[0], pose[1], pose[2], ox, oy, half, float(cpm),
+                            r, angles, max_range, 1, 0.0, lv.free, lv.end, lv.occ, lv.lo,
+                            lv.hi, mode == "per_cell", 0.0, box[name],
+                        )  # fmt: skip
+                        if rep:
+                            times[name].append(time.perf_counter() - t0)
+                        same &= status == 0
+                    same &= bool(np.array_equal(box["base"], box["cur"]))
+                same &= bool(np.array_equal(state["base"], state["cur"]))
+            b_us = statistics.median(times["base"]) * 1e6
+            c_us = statistics.median(times["cur"]) * 1e6
+            rows.append(
+                {
+                    "mode": mode,
+                    "cells_per_m": cpm,
+                    "baseline_us": b_us,
+                    "current_us": c_us,
+                    "ratio_baseline_over_current": b_us / c_us,
+                    "samples": len(times["cur"]),
+                    "identical": same,
+                }
+            )
+    return rows
 
 
 def _print_table(rows: list[dict[str, object]], n: int, shape: tuple[int, int]) -> None:
