@@ -103,6 +103,9 @@ class Session:
     """The ``--preset`` the configuration was built from ("" for none), named in the metadata."""
     progress: Callable[[Progress], None] | None = None
     stop_requested: Callable[[], bool] = field(default=lambda: False)
+    background_writer: bool = True
+    """Encode and write the log in a writer process (:class:`LogWriter` ``background``), off
+    the loop's critical path; the same bytes either way."""
     final_map: OccupancyGrid | None = field(default=None, init=False)
     """The map as it was at the end of :meth:`run` (for benchmarks and tests)."""
 
@@ -138,10 +141,13 @@ class Session:
         gps_rng = rngmod.generator(self.seed, "gps_noise")
         amin, amax, ainc = stack.scan_geometry(cfg)
         angles = stack.scan_angles(amin, ainc, cfg.sensor.rays)
+        scan_geo = (amin, amax, ainc, cfg.sensor.period_s, cfg.sensor.range_m)
 
         with (
             World(self.scene, cfg, noise_rng=noise_rng) as world,
-            LogWriter.from_config(self.out_path, cfg.log) as writer,
+            LogWriter.from_config(
+                self.out_path, cfg.log, background=self.background_writer
+            ) as writer,
         ):
             self._write_header(writer)
             first = world.gps(gps_rng)
@@ -172,20 +178,9 @@ class Session:
                 if k > 0:
                     gps = world.gps(gps_rng)
                 pose = (float(gps[0]), float(gps[1]), canonical_yaw(float(gps[2])))
-                writer.write(
-                    "/pose", t_ns, msg.PoseStamped.planar(t_ns, "world", gps[0], gps[1], gps[2])
-                )
-                writer.write(
-                    "/tf",
-                    t_ns,
-                    msg.TFMessage(
-                        (
-                            msg.TransformStamped.planar(
-                                t_ns, "world", "base_link", gps[0], gps[1], gps[2]
-                            ),
-                        )
-                    ),
-                )
+                gx, gy, gyaw = float(gps[0]), float(gps[1]), float(gps[2])
+                writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, gx, gy, gyaw)
+                writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, gx, gy, gyaw)
                 if prev_xy is not None:
                     summary.distance += pmath.hypot(pose[0] - prev_xy[0], pose[1] - prev_xy[1])
                 prev_xy = (pose[0], pose[1])
@@ -193,21 +188,7 @@ class Session:
                 if scanned:
                     scan = world.scan()
                     ranges32 = scan.ranges.astype(np.float32)
-                    writer.write(
-                        "/scan",
-                        t_ns,
-                        msg.LaserScan(
-                            header=msg.Header.at(t_ns, "laser"),
-                            angle_min=amin,
-                            angle_max=amax,
-                            angle_increment=ainc,
-                            time_increment=0.0,
-                            scan_time=cfg.sensor.period_s,
-                            range_min=0.0,
-                            range_max=cfg.sensor.range_m,
-                            ranges=ranges32,
-                        ),
-                    )
+                    writer.write_deferred("/scan", t_ns, _scan_msg, t_ns, scan_geo, ranges32)
                     stack.insert(
                         grid, pose, ranges32.astype(np.float64), angles, cfg.sensor.range_m
                     )
@@ -227,8 +208,8 @@ class Session:
                     summary.reason = out.done
                     break
                 fwd, lat, yaw_rate = out.command
-                writer.write(
-                    "/cmd_vel", t_ns, msg.TwistStamped.planar(t_ns, "base_link", fwd, lat, yaw_rate)
+                writer.write_deferred(
+                    "/cmd_vel", t_ns, msg.TwistStamped.planar, t_ns, "base_link", fwd, lat, yaw_rate
                 )
                 res = world.drive(fwd, lat, yaw_rate)
                 if res.collided:
@@ -380,6 +361,35 @@ def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:
     if cfg.explore.strategy == "frontier":
         return FrontierBehaviour(cfg, seed)
     return SeedBehaviour(cfg, seed)
+
+
+def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> msg.PoseStamped:
+    """``/pose``: the GPS reading (built where the log is written)."""
+    return msg.PoseStamped.planar(t_ns, "world", x, y, yaw)
+
+
+def _tf_msg(t_ns: int, x: float, y: float, yaw: float) -> msg.TFMessage:
+    """``/tf``: world -> base_link at the GPS reading."""
+    return msg.TFMessage((msg.TransformStamped.planar(t_ns, "world", "base_link", x, y, yaw),))
+
+
+def _scan_msg(
+    t_ns: int, geometry: tuple[float, float, float, float, float], ranges32: NDArray[np.float32]
+) -> msg.LaserScan:
+    """``/scan``: ``geometry`` is ``(angle_min, angle_max, angle_increment, scan_time,
+    range_max)``."""
+    amin, amax, ainc, period, range_max = geometry
+    return msg.LaserScan(
+        header=msg.Header.at(t_ns, "laser"),
+        angle_min=amin,
+        angle_max=amax,
+        angle_increment=ainc,
+        time_increment=0.0,
+        scan_time=period,
+        range_min=0.0,
+        range_max=range_max,
+        ranges=ranges32,
+    )
 
 
 def _scale() -> float:

@@ -11,16 +11,33 @@ that one damaged chunk never makes the messages of the later ones undecodable.
 
 Output is deterministic: the same calls give the same bytes (attachment ``create_time`` is the
 log time, never the wall clock).
+
+``background=True`` (POSIX): the writer forks a writer process after the file is opened and its
+header written; the caller's calls go to it through a pipe, in order, and the records are encoded,
+compressed and written there, off the caller's critical path. The same calls give the same bytes as
+in process. :meth:`LogWriter.write_deferred` hands the writer process a function and its arguments
+instead of a record, so that building the record costs the caller nothing either. The crash
+semantics are the in-process ones: :meth:`LogWriter.close` (also on an exception inside ``with``)
+finishes the file and waits for it; a caller that dies without closing (SIGKILL) leaves the file
+as the writer process had it, its open chunk lost, for ``recover`` (the writer process sees the
+pipe end and stops without finishing; it ignores SIGINT, which the caller handles); an error of
+the writer process (disk full) comes back as the :class:`~youbot_logs.errors.LogError` of the next
+call, or of :meth:`close`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import pickle
+import signal
+import struct
+import sys
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import IO, NamedTuple
+from typing import IO, Any, NamedTuple
 
 import numpy as np
 from mcap.data_stream import RecordBuilder
@@ -32,7 +49,7 @@ from mcap.writer import Writer as McapWriter
 
 import youbot_logs
 from youbot_logs.config import LogConfig
-from youbot_logs.errors import ConfigError, LogError
+from youbot_logs.errors import ConfigError, LogError, YoubotLogsError
 from youbot_logs.log import cdr
 from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import QOS_VOLATILE, topic_spec
@@ -42,6 +59,12 @@ LIBRARY = f"youbot-logs/{youbot_logs.__version__} {MCAP_LIBRARY}"
 _NEVER = 2**62  # chunk_size handed to mcap: its own size trigger never fires
 _MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, two times
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}
+_BATCH_OPS = 256
+"""Deferred writes a background writer gathers before it sends them to its writer process."""
+_BATCH_NS = 250_000_000
+"""... or the log time they may span (what a SIGKILLed caller loses on top of the open chunk)."""
+_PIPE_BYTES = 1 << 20
+_LEN = struct.Struct("<Q")
 
 
 class _ChannelDef(NamedTuple):
@@ -80,6 +103,7 @@ class LogWriter:
         chunk_size: int = LogConfig.chunk_size,
         chunk_max_s: float = LogConfig.chunk_max_s,
         compression: str = "zstd",
+        background: bool = False,
     ) -> None:
         if chunk_size <= 0:
             raise ConfigError(f"log.chunk_size = {chunk_size} must be positive")
@@ -120,11 +144,23 @@ class LogWriter:
         self._closed = False
         self.messages_written = 0
         self.chunks_written = 0
+        self._bg: _Background | None = None
+        if background and hasattr(os, "fork"):
+            self._bg = _Background(self)
 
     @classmethod
-    def from_config(cls, path: str | os.PathLike[str], cfg: LogConfig) -> LogWriter:
+    def from_config(
+        cls, path: str | os.PathLike[str], cfg: LogConfig, *, background: bool = False
+    ) -> LogWriter:
         """A writer with the chunk policy of ``cfg``."""
-        return cls(path, chunk_size=cfg.chunk_size, chunk_max_s=cfg.chunk_max_s)
+        return cls(
+            path, chunk_size=cfg.chunk_size, chunk_max_s=cfg.chunk_max_s, background=background
+        )
+
+    @property
+    def background(self) -> bool:
+        """Whether a writer process encodes and writes (``background=True`` where it can)."""
+        return self._bg is not None
 
     # -- context manager ------------------------------------------------------------------
 
@@ -153,6 +189,11 @@ class LogWriter:
                 f"{topic} carries {spec.record.__name__} ({spec.type_name}), "
                 f"got {type(record).__name__}"
             )
+        if self._bg is not None:
+            self._check_open()
+            self._bg.put(("w", topic, _log_time(topic, log_time_ns), record), now=True)
+            self.messages_written += 1
+            return
 
         def channel() -> _ChannelDef:
             return _ChannelDef(
@@ -165,6 +206,21 @@ class LogWriter:
 
         data = cdr.encode(record)
         self._write(topic, spec.type_name, channel, data, log_time_ns, log_time_ns, None)
+
+    def write_deferred(
+        self, topic: str, log_time_ns: int, make: Callable[..., Record], *args: Any
+    ) -> None:
+        """``write(topic, log_time_ns, make(*args))``; a background writer calls ``make`` in its
+        writer process. ``make`` must then be picklable (a module-level function or a
+        classmethod) and ``args`` values that nothing changes afterwards: they are pickled with
+        the next batch, not at this call."""
+        if self._bg is None:
+            self.write(topic, log_time_ns, make(*args))
+            return
+        topic_spec(topic)
+        self._check_open()
+        self._bg.put(("d", topic, _log_time(topic, log_time_ns), make, args))
+        self.messages_written += 1
 
     def write_encoded(
         self,
@@ -190,6 +246,12 @@ class LogWriter:
             schema_name, schema_encoding, bytes(schema_data), message_encoding, meta
         )
         publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        if self._bg is not None:
+            self._check_open()
+            args = (topic, schema_name, definition, bytes(data), log_time_ns, publish, sequence)
+            self._bg.put(("e", *args), now=True)
+            self.messages_written += 1
+            return
         self._write(topic, schema_name, lambda: definition, data, log_time_ns, publish, sequence)
 
     def _write(
@@ -203,14 +265,7 @@ class LogWriter:
         sequence: int | None,
     ) -> None:
         self._check_open()
-        if isinstance(log_time, np.integer):
-            log_time = int(log_time)
-        if (
-            isinstance(log_time, bool)
-            or not isinstance(log_time, int)
-            or not (0 <= log_time < 2**64)
-        ):
-            raise LogError(f"{topic}: log time {log_time!r} must be an integer ns in [0, 2^64)")
+        log_time = _log_time(topic, log_time)
         # Time bound first, so that a new channel's record lands in the chunk of its message.
         if self._chunk_messages:
             start = min(self._chunk_start, log_time)
@@ -307,8 +362,12 @@ class LogWriter:
         self._definitions.clear()
 
     def flush(self) -> None:
-        """Close the open chunk now and flush the file."""
+        """Close the open chunk now and flush the file (a background writer: asks its writer
+        process to, without waiting)."""
         self._check_open()
+        if self._bg is not None:
+            self._bg.put(("f",), now=True)
+            return
         self._close_chunk()
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
@@ -317,6 +376,9 @@ class LogWriter:
         bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
         if bad:
             raise LogError(f"metadata {name!r}: values must be str (not for {bad[:3]})")
+        if self._bg is not None:
+            self._bg.put(("m", name, dict(data)), now=True)
+            return
         with self._io():
             self._mcap.add_metadata(name, dict(data))
             self._file.flush()
@@ -331,6 +393,10 @@ class LogWriter:
     ) -> None:
         """An attachment; ``create_time`` defaults to the log time (deterministic bytes)."""
         self._check_open()
+        if self._bg is not None:
+            op = ("a", name, media_type, bytes(data), log_time_ns, create_time_ns)
+            self._bg.put(op, now=True)
+            return
         with self._io():
             self._mcap.add_attachment(
                 create_time=log_time_ns if create_time_ns is None else create_time_ns,
@@ -346,6 +412,9 @@ class LogWriter:
         if self._closed:
             return
         self._closed = True
+        if self._bg is not None:
+            self.chunks_written = self._bg.finish()
+            return
         with self._io():
             try:
                 if self._chunk_messages:
@@ -358,6 +427,257 @@ class LogWriter:
     def _check_open(self) -> None:
         if self._closed:
             raise LogError(f"{self.path}: log writer is closed")
+
+
+def _log_time(topic: str, log_time: Any) -> int:
+    if isinstance(log_time, np.integer):
+        log_time = int(log_time)
+    if isinstance(log_time, bool) or not isinstance(log_time, int) or not (0 <= log_time < 2**64):
+        raise LogError(f"{topic}: log time {log_time!r} must be an integer ns in [0, 2^64)")
+    return log_time
+
+
+_PIPES: set[int] = set()
+"""Write ends of the pipes to live writer processes (a new writer process closes its copies)."""
+
+
+class _Background:
+    """The caller's side of a writer process: forked from a :class:`LogWriter` whose file is open
+    and its header written, it owns that writer from then on. Calls go to it as pickled batches
+    of operations (length-prefixed); it answers once, at the end (or at its first error), on a
+    second pipe."""
+
+    def __init__(self, writer: LogWriter) -> None:
+        self.path = writer.path
+        self._ops: list[tuple[Any, ...]] = []
+        self._first_ns = -1
+        self._sends = 0
+        self._status = b""
+        self._error: BaseException | None = None
+        self._raised = False
+        """The caller has seen ``_error`` (close then finishes the file without raising it)."""
+        rfd, wfd = os.pipe()
+        srfd, swfd = os.pipe()
+        with contextlib.suppress(OSError, AttributeError):
+            import fcntl
+
+            fcntl.fcntl(wfd, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)  # type: ignore[attr-defined]
+        for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
+            with contextlib.suppress(Exception):
+                stream.flush()
+        pid = os.fork()
+        if pid == 0:  # the writer process: never returns
+            code = 1
+            try:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller handles Ctrl-C
+                for fd in (wfd, srfd, *_PIPES):
+                    os.close(fd)
+                writer._bg = None
+                code = _serve(writer, rfd, swfd)
+            finally:
+                os._exit(code)
+        os.close(rfd)
+        os.close(swfd)
+        writer._file.close()  # the writer process's now (nothing is buffered: start() flushed)
+        self.pid = pid
+        self._fd = wfd
+        self._sfd = srfd
+        os.set_blocking(srfd, False)
+        _PIPES.add(wfd)
+        self._finalizer = weakref.finalize(self, _abandon, pid, wfd, srfd)
+
+    def put(self, op: tuple[Any, ...], now: bool = False) -> None:
+        """Queue ``op``; send the queue when it is full, spans ``_BATCH_NS`` or ``now``."""
+        ops = self._ops
+        ops.append(op)
+        if not now and len(ops) < _BATCH_OPS:
+            t = op[2]
+            if self._first_ns < 0:
+                self._first_ns = t
+                return
+            if t - self._first_ns < _BATCH_NS:
+                return
+        self.send()
+
+    def send(self) -> None:
+        if self._error is not None:
+            self._raise()
+        try:
+            self._send()
+        except OSError:  # the writer process is gone: its error, if it said one
+            self._poll(block=True)
+            raise self._failed() from None
+        self._sends += 1
+        if self._sends % 16 == 0:
+            self._poll(block=False)
+
+    def _send(self) -> None:
+        if not self._ops:
+            return
+        data = pickle.dumps(self._ops, protocol=pickle.HIGHEST_PROTOCOL)
+        self._ops = []
+        self._first_ns = -1
+        _write_all(self._fd, _LEN.pack(len(data)) + data)
+
+    def finish(self) -> int:
+        """Send the rest and close; wait until the file is finished. The chunks written."""
+        self._ops.append(("c",))
+        with contextlib.suppress(OSError):
+            self._send()
+        self._finalizer.detach()
+        _PIPES.discard(self._fd)
+        with contextlib.suppress(OSError):
+            os.close(self._fd)  # so a writer process that missed the close sees the end
+        self._poll(block=True)
+        with contextlib.suppress(OSError):
+            os.close(self._sfd)
+        _, status = os.waitpid(self.pid, 0)
+        report = _unpack_status(self._status)
+        if self._error is not None and not self._raised:
+            raise self._error  # not seen by the caller yet
+        if report is None:
+            raise self._failed(status)
+        return int(report[1])
+
+    def _poll(self, block: bool) -> None:
+        """Read what the writer process said (to its end with ``block``)."""
+        if block:
+            os.set_blocking(self._sfd, True)
+        while True:
+            try:
+                chunk = os.read(self._sfd, 65536)
+            except BlockingIOError:
+                break
+            except OSError:
+                break
+            if not chunk:
+                break
+            self._status += chunk
+        for report in _iter_status(self._status):
+            if report[0] == "error" and self._error is None:
+                self._error = report[1]
+        if self._error is not None and not block:
+            self._raise()
+
+    def _raise(self) -> None:
+        assert self._error is not None
+        self._raised = True
+        raise self._error
+
+    def _failed(self, status: int | None = None) -> BaseException:
+        if self._error is not None:
+            return self._error
+        how = ""
+        if status is not None and os.WIFSIGNALED(status):
+            how = f" (killed by signal {os.WTERMSIG(status)})"
+        elif status is not None and os.WIFEXITED(status):
+            how = f" (exit status {os.WEXITSTATUS(status)})"
+        return LogError(f"{self.path}: the writer process ended before the log was finished{how}")
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _iter_status(buf: bytes) -> Iterator[tuple[Any, ...]]:
+    o = 0
+    while o + _LEN.size <= len(buf):
+        (n,) = _LEN.unpack_from(buf, o)
+        if o + _LEN.size + n > len(buf):
+            return
+        yield pickle.loads(buf[o + _LEN.size : o + _LEN.size + n])
+        o += _LEN.size + n
+
+
+def _unpack_status(buf: bytes) -> tuple[Any, ...] | None:
+    last = None
+    for report in _iter_status(buf):
+        if report[0] == "done":
+            last = report
+    return last
+
+
+def _abandon(pid: int, wfd: int, srfd: int) -> None:
+    """A background writer dropped without :meth:`LogWriter.close`: its writer process sees the
+    pipe end and stops, leaving the file unfinished (as a killed caller would)."""
+    _PIPES.discard(wfd)
+    for fd in (wfd, srfd):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    with contextlib.suppress(OSError):
+        os.waitpid(pid, os.WNOHANG)
+
+
+def _serve(writer: LogWriter, rfd: int, sfd: int) -> int:
+    """The writer process's loop: apply the caller's operations to ``writer`` in order until it
+    closes (finish the file, report) or goes away (leave the file as it is). After an error
+    the operations are skipped, but a close still finishes the file."""
+
+    def report(*what: Any) -> None:
+        data = pickle.dumps(what, protocol=pickle.HIGHEST_PROTOCOL)
+        with contextlib.suppress(OSError):
+            _write_all(sfd, _LEN.pack(len(data)) + data)
+
+    failed = False
+    src = open(rfd, "rb", buffering=1 << 16)  # noqa: SIM115 - the process ends with it
+    while True:
+        head = src.read(_LEN.size)
+        if len(head) < _LEN.size:
+            return 0  # the caller is gone: the file stays as it is
+        (n,) = _LEN.unpack(head)
+        payload = src.read(n)
+        if len(payload) < n:
+            return 0
+        for op in pickle.loads(payload):
+            kind = op[0]
+            if kind == "c":
+                try:
+                    writer.close()
+                except BaseException as exc:
+                    if not failed:
+                        report("error", _portable(writer, exc))
+                    return 1
+                report("done", writer.chunks_written, writer.messages_written)
+                return 0
+            if failed:
+                continue
+            try:
+                _apply(writer, op)
+            except BaseException as exc:
+                failed = True
+                report("error", _portable(writer, exc))
+
+
+def _apply(writer: LogWriter, op: tuple[Any, ...]) -> None:
+    kind = op[0]
+    if kind == "d":
+        writer.write(op[1], op[2], op[3](*op[4]))
+    elif kind == "w":
+        writer.write(op[1], op[2], op[3])
+    elif kind == "e":
+        topic, schema_name, definition, data, log_time, publish, sequence = op[1:]
+        writer._write(topic, schema_name, lambda: definition, data, log_time, publish, sequence)
+    elif kind == "m":
+        writer.add_metadata(op[1], op[2])
+    elif kind == "a":
+        writer.add_attachment(op[1], op[2], op[3], op[4], op[5])
+    elif kind == "f":
+        writer.flush()
+
+
+def _portable(writer: LogWriter, exc: BaseException) -> BaseException:
+    """``exc`` as the caller can raise it: the project's own errors as they are, anything else
+    as a :class:`LogError` naming the file."""
+    if isinstance(exc, YoubotLogsError):
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            return LogError(str(exc))
+        return exc
+    return LogError(f"{writer.path}: cannot write ({type(exc).__name__}: {exc})")
 
 
 __all__ = ["LIBRARY", "PROFILE", "LogWriter", "close_chunk"]
