@@ -138,7 +138,8 @@ def test_insert_rays_equals_reference_on_adversarial_rays(block: int) -> None:
         _scene(seed)
 
 
-def test_ties_in_every_direction_and_on_the_map_border() -> None:
+@pytest.mark.parametrize("min_chord", [0.0, 0.3])
+def test_ties_in_every_direction_and_on_the_map_border(min_chord: float) -> None:
     """Every 45-degree and lattice-slope ray from every half-integer start of a small map."""
     h, w = 7, 9
     lv = Levels(-3, 1, 5, -40, 40)
@@ -153,11 +154,11 @@ def test_ties_in_every_direction_and_on_the_map_border() -> None:
                 kernel = np.zeros((h, w), np.int16)
                 box = np.empty(4, np.int64)
                 _kernel.insert_rays(
-                    kernel, gx0, gy0, ex, ey, hit, *lv, mode == "per_cell", 0.0, box
+                    kernel, gx0, gy0, ex, ey, hit, *lv, mode == "per_cell", min_chord, box
                 )
                 rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
                 ref = insert_segments_reference(
-                    np.zeros((h, w), np.int16), lv, mode, (gx0, gy0), rays
+                    np.zeros((h, w), np.int16), lv, mode, (gx0, gy0), rays, min_chord
                 )
                 np.testing.assert_array_equal(kernel, ref, err_msg=f"{mode} start {(gx0, gy0)}")
 

@@ -248,12 +248,90 @@ def _walk_marks_impl(
     return m
 
 
+def _walk_chord_impl(
+    flat: NDArray[np.int16],
+    mflat: NDArray[np.uint8],
+    touched: NDArray[np.int32],
+    m: int,
+    per_cell: bool,
+    idx: int,
+    midx: int,
+    xstep: int,
+    ystep: int,
+    mystep: int,
+    txs: F64,
+    tys: F64,
+    rem: int,
+    tie_x: bool,
+    tie_y: bool,
+    hk: bool,
+    l_free: int,
+    lo: int,
+    hi: int,
+    length: float,
+    min_chord: float,
+) -> int:
+    """The in-map walk of one ray with ``min_chord > 0``: the cells it crosses over at least
+    ``min_chord`` get :func:`_walk_free_impl`'s update (``per_cell``: :func:`_walk_marks_impl`'s
+    mark, ``midx`` the flat index in the box, ``+ mystep`` per y step); the chord test is the
+    general walk's, on the same crossing parameters. Returns the new ``m``."""
+    i = 0
+    j = 0
+    tx = txs[0]
+    ty = tys[0]
+    t_in = 0.0
+    while True:
+        last = rem == 0
+        if last and hk:
+            break
+        step_x = False
+        step_y = False
+        if not last:
+            if tx < ty:
+                step_x = True
+            elif ty < tx:
+                step_y = True
+            else:
+                step_x = tie_x
+                step_y = tie_y
+        t_out = 1.0 if last else (tx if step_x else ty)
+        if (t_out - t_in) * length >= min_chord:
+            if per_cell:
+                u = np.uint64(midx)
+                if mflat[u] == 0:
+                    mflat[u] = 1
+                    touched[np.uint64(m)] = midx
+                    m += 1
+            else:
+                u = np.uint64(idx)
+                flat[u] = np.int16(min(max(int(flat[u]) + l_free, lo), hi))
+        t_in = t_out
+        if last:
+            break
+        if step_x:
+            idx += xstep
+            midx += xstep
+            i += 1
+            tx = txs[np.uint64(i)]
+            rem -= 1
+        if step_y:
+            idx += ystep
+            midx += mystep
+            j += 1
+            ty = tys[np.uint64(j)]
+            rem -= 1
+    return m
+
+
 # inlined at numba's level: a call per ray would pass ~40 words of arguments
 _walk_free: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(
     _walk_free_impl
 )
 _walk_marks: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
     _walk_marks_impl
+)
+_walk_chord: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
+    _walk_chord_impl
 )
 
 
@@ -334,7 +412,7 @@ def _insert_rays_py(
     ramp = np.arange(max(w, h)).astype(np.float64)
     flat = logodds.reshape(h * w)
     mflat = mark.reshape(mark.size)
-    fast = min_chord <= 0.0 and lo <= hi
+    fast = lo <= hi  # the fast walks clamp with min(max(...)) (_walk_free_impl)
     for k in range(n):
         ex = g1x[k]
         ey = g1y[k]
@@ -352,11 +430,12 @@ def _insert_rays_py(
         cx = c0x
         cy = c0y
         if fast and 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
-            # The ray lies inside the map and every cell it crosses counts. All its crossing
-            # parameters first: the same divisions ``(X - gx0) / dx`` (``X`` an integer, so
-            # ``bx + i * sx`` is exact in floats too), independent of each other, so they
-            # vectorize; then the walk merges the two sorted lists, the same comparisons in the
-            # same order (an exhausted axis reads +inf, where the general walk tests nx, ny).
+            # The ray lies inside the map: no bounds tests. All its crossing parameters first:
+            # the same divisions ``(X - gx0) / dx`` (``X`` an integer, so ``bx + i * sx`` is
+            # exact in floats too), independent of each other, so they vectorize; then the walk
+            # merges the two sorted lists, the same comparisons in the same order (an exhausted
+            # axis reads +inf, where the general walk tests nx, ny), and with min_chord > 0 the
+            # same chord tests on the same parameters.
             if nx > 0:
                 bxf = float(bx)
                 sxf = float(sx)
@@ -371,7 +450,31 @@ def _insert_rays_py(
             tys[ny] = np.inf
             tie_x = sx == sy or sx > 0
             tie_y = sx == sy or sx < 0
-            if per_cell:
+            if min_chord > 0.0:
+                m = _walk_chord(
+                    flat,
+                    mflat,
+                    touched,
+                    m,
+                    per_cell,
+                    cy * w + cx,
+                    (cy - by0) * bw + (cx - bx0),
+                    sx,
+                    sy * w,
+                    sy * bw,
+                    txs,
+                    tys,
+                    nx + ny,
+                    tie_x,
+                    tie_y,
+                    hk,
+                    l_free,
+                    lo,
+                    hi,
+                    math.sqrt(dx * dx + dy * dy),
+                    min_chord,
+                )
+            elif per_cell:
                 m = _walk_marks(
                     mflat,
                     touched,
