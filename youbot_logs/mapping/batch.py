@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs.errors import InputError
-from youbot_logs.mapping import _batch
+from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.grid import (
     OccupancyGrid,
     _check_max_range,
@@ -171,7 +171,7 @@ class ScanBatch:
         points = self._points()
         self._copies = np.empty((len(points), *g.spec.shape), dtype=np.int16)
         self._boxes = np.zeros((n, 4), dtype=np.int64)
-        _batch.insert_batch(
+        _kernel.insert_batch(
             lo,
             self._poses,
             self._ranges,
