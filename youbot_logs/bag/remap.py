@@ -42,7 +42,7 @@ from youbot_logs.errors import BagError, ConfigError, TransformError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
 from youbot_logs.log.reader import scan_problem
-from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping import OccupancyGrid, _kernel
 from youbot_logs.mapping.batch import BatchScanError
 from youbot_logs.stack import FeedItem, MapFeed, scan_angles
 
@@ -289,30 +289,20 @@ def place(bag: Bag, tf: TfBuffer, opts: RemapOptions) -> Placement:
 # -- scans ----------------------------------------------------------------------------------------
 
 
-def usable_rays(scan: LaserScan, flipped: bool = False) -> tuple[F64, F64, RayCounts]:
-    """REP 117: the ranges and angles to insert (``+inf`` for a no-return) and the counts."""
-    r = np.asarray(scan.ranges, dtype=np.float64)
-    n = int(r.size)
-    a = scan_angles(scan.angle_min, scan.angle_increment, n)
-    nan = np.isnan(r)
-    too_close = r == -math.inf
-    below = ~nan & ~too_close & (r < float(scan.range_min))
-    keep = ~(nan | too_close | below)
-    rk = r[keep]
-    ak = a[keep]
-    rmax = float(scan.range_max)
-    no_ret = rk > rmax
-    rk = np.where(no_ret, math.inf, rk)
-    if flipped:
-        ak = -ak
-    counts = RayCounts(
-        int(rk.size),
-        int(np.count_nonzero(no_ret)),
-        int(np.count_nonzero(nan)),
-        int(np.count_nonzero(too_close)),
-        int(np.count_nonzero(below)),
+def usable_rays(
+    scan: LaserScan, flipped: bool = False, angles: F64 | None = None
+) -> tuple[F64, F64, RayCounts]:
+    """REP 117: the ranges and angles to insert (``+inf`` for a no-return) and the counts
+    (one compiled pass, :func:`youbot_logs.mapping._kernel.usable_rays`). ``angles``: the
+    scan's ray angles when the caller has them (:func:`scan_angles` of its geometry)."""
+    r = np.ascontiguousarray(scan.ranges, dtype=np.float64)
+    a = scan_angles(scan.angle_min, scan.angle_increment, int(r.size)) if angles is None else angles
+    counts = np.zeros(5, dtype=np.int64)
+    rk, ak = _kernel.usable_rays(
+        r, a, float(scan.range_min), float(scan.range_max), bool(flipped), counts
     )
-    return np.ascontiguousarray(rk), np.ascontiguousarray(ak), counts
+    used, no_ret, nan, close, below = (int(v) for v in counts)
+    return rk, ak, RayCounts(used, no_ret, nan, close, below)
 
 
 def placed_scans(
@@ -321,6 +311,7 @@ def placed_scans(
     """The scans of ``pl.scan_topic`` placed in the fixed frame, in log-time order, with the
     messages of ``extra_topics`` (as :class:`BagMessage`) at their instants."""
     extras = set(extra_topics) - {pl.scan_topic}
+    angles_of: dict[tuple[float, float, int], F64] = {}
     for m in bag.messages([pl.scan_topic, *extras]):
         if m.topic != pl.scan_topic:
             yield m
@@ -343,7 +334,11 @@ def placed_scans(
             if pl.base_frame == frame
             else tf.lookup(pl.fixed_frame, pl.base_frame, stamp, pl.timeout_ns)
         )
-        r, a, counts = usable_rays(scan, laser_t.upside_down)
+        key = (scan.angle_min, scan.angle_increment, len(scan.ranges))
+        angles = angles_of.get(key)
+        if angles is None:
+            angles = angles_of[key] = scan_angles(*key)
+        r, a, counts = usable_rays(scan, laser_t.upside_down, angles)
         yield PlacedScan(
             m.log_time_ns,
             stamp,

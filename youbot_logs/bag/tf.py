@@ -158,7 +158,8 @@ class _Edge:
         self._count = 0
 
     def add(self, stamp_ns: int, t: Transform) -> None:
-        self._rows.append((stamp_ns, *t.translation, *t.rotation))
+        # kept with the rotation normalized (once here, not at every look-up of the sample)
+        self._rows.append((stamp_ns, *t.translation, *_normalized(t.rotation)))
         self._count += 1
         if len(self._rows) >= self.BLOCK:
             self._block()
@@ -211,8 +212,9 @@ class _Edge:
 
 
 def _row(v: NDArray[np.float64]) -> Transform:
+    """A stored sample (its rotation normalized when it was added)."""
     a = v.tolist()
-    return Transform((a[0], a[1], a[2]), _normalized((a[3], a[4], a[5], a[6])))
+    return Transform((a[0], a[1], a[2]), (a[3], a[4], a[5], a[6]))
 
 
 @dataclass(frozen=True)
@@ -233,6 +235,8 @@ class TfBuffer:
         self._static: dict[str, tuple[str, Transform]] = {}
         self._dynamic: dict[str, _Edge] = {}
         self._chains: dict[tuple[str, str], tuple[list[Link], list[Link]]] = {}
+        self._last: dict[str, tuple[int, int, Transform]] = {}
+        """Per dynamic edge, its last look-up (a scan's laser and base share the stamp)."""
 
     # -- filling -------------------------------------------------------------------------------
 
@@ -246,6 +250,7 @@ class TfBuffer:
             if known != parent:
                 return
         self._chains.clear()
+        self._last.clear()
         if static:
             self._static[child] = (parent, t)
             return
@@ -347,8 +352,13 @@ class TfBuffer:
     def _edge(self, link: Link, stamp_ns: int, timeout_ns: int) -> Transform:
         if link.static:
             return self._static[link.child][1]
+        memo = self._last.get(link.child)
+        if memo is not None and memo[0] == stamp_ns and memo[1] == timeout_ns:
+            return memo[2]
         edge = self._dynamic[link.child]
         got = edge.at(stamp_ns, timeout_ns)
+        if got is not None:
+            self._last[link.child] = (stamp_ns, timeout_ns, got)
         if got is None:
             first, last = edge.span()
             raise TransformError(

@@ -848,6 +848,52 @@ def _insert_batch_py(
 insert_batch: Callable[..., None] = _jit(_insert_batch_py)
 
 
+def _usable_rays_py(
+    ranges: F64,
+    angles: F64,
+    range_min: float,
+    range_max: float,
+    flipped: bool,
+    counts: NDArray[np.int64],
+) -> tuple[F64, F64]:
+    """REP 117 in one pass: the rays to insert (NaN, ``-inf`` and ranges below ``range_min``
+    skipped; ranges above ``range_max`` become ``+inf``, no-returns) and their angles
+    (negated when ``flipped``); ``counts`` receives (used, no-return, NaN, too close, below the
+    minimum)."""
+    n = ranges.shape[0]
+    rk = np.empty(n, np.float64)
+    ak = np.empty(n, np.float64)
+    m = 0
+    nan = 0
+    close = 0
+    below = 0
+    no_ret = 0
+    for k in range(n):
+        r = ranges[k]
+        if r != r:
+            nan += 1
+        elif r == -math.inf:
+            close += 1
+        elif r < range_min:
+            below += 1
+        else:
+            if r > range_max:
+                r = math.inf
+                no_ret += 1
+            rk[m] = r
+            ak[m] = -angles[k] if flipped else angles[k]
+            m += 1
+    counts[0] = m
+    counts[1] = no_ret
+    counts[2] = nan
+    counts[3] = close
+    counts[4] = below
+    return rk[:m].copy(), ak[:m].copy()
+
+
+usable_rays: Callable[..., tuple[F64, F64]] = _jit(_usable_rays_py)
+
+
 def _tile_counts_py(
     logged: NDArray[np.int16],
     replayed: NDArray[np.int16],
@@ -965,4 +1011,5 @@ __all__ = [
     "scan_endpoints",
     "tile_counts",
     "traversable_window",
+    "usable_rays",
 ]
