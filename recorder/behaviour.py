@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from youbot_logs import rng as rngmod
 from youbot_logs import stack
 from youbot_logs.config import Config, ExploreConfig
-from youbot_logs.control import WaypointFollower, omni_command, pure_pursuit
+from youbot_logs.control import WaypointFollower
 from youbot_logs.control.safety import safe_command
 from youbot_logs.explore import choose_target, choose_target_frontier
 from youbot_logs.mapping import FREE, OCCUPIED, OccupancyGrid
@@ -269,8 +269,6 @@ class SeedBehaviour:
 
     def _command(self, pose: Pose) -> tuple[float, float, float]:
         assert self.follower is not None
-        path = self.follower.remaining_path(pose)
-        v, omega, _ = pure_pursuit(pose, path, self.cfg.control)
-        v = min(v, self.follower.speed_limit(pose))
-        fwd, lat, yaw_rate = omni_command(pose, self.follower.current, v, omega)
-        return (float(fwd), float(lat), float(yaw_rate))
+        # pure pursuit on the remaining path, capped by the approach speed, the omni
+        # composition toward the FIFO front (compiled; the same bits as the numpy functions)
+        return self.follower.drive_command(pose)

@@ -170,6 +170,7 @@ class Session:
             )
             behaviour = make_behaviour(cfg, self.seed)
             recent: deque[NDArray[np.float64]] = deque(maxlen=SAFETY_SCANS)
+            obstacles = np.zeros((0, 2), dtype=np.float64)
             prev_xy: tuple[float, float] | None = None
             gps = first
             for k in range(n_steps + 1):
@@ -194,6 +195,7 @@ class Session:
                     )
                     summary.scans += 1
                     recent.append(scan_hits_to_gps(scan.ranges, angles, pose))
+                    obstacles = np.concatenate(recent)  # changes with a scan only
                 if k == n_steps:
                     break  # the last instant is sensed and logged, not acted on
                 if k % map_every == 0:
@@ -202,7 +204,7 @@ class Session:
                     if self.until_coverage is not None and summary.coverage >= self.until_coverage:
                         summary.reason = "coverage"
                         break
-                out = behaviour.step(grid, pose, scanned, np.concatenate(recent))
+                out = behaviour.step(grid, pose, scanned, obstacles)
                 self._write_decisions(writer, t_ns, grid, out.events, out.goal, out.plans)
                 if out.done is not None:
                     summary.reason = out.done

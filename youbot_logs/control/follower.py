@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from itertools import pairwise
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import pmath
 from youbot_logs.config import ControlConfig
+from youbot_logs.control._kernels import PAIRWISE_MAX, seed_command
 from youbot_logs.control.pursuit import (
     F64,
     approach_speed,
@@ -21,6 +23,7 @@ from youbot_logs.control.pursuit import (
 )
 from youbot_logs.frames import GridSpec, polyline_length
 from youbot_logs.planning import DEFAULT_SNAP_RADIUS, segment_free
+from youbot_logs.planning._kernels import segment_free_grid, segments_free_grid
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,8 @@ class WaypointFollower:
         rest = pts[1:] if pts.shape[0] >= 2 else pts
         self._fifo: deque[tuple[float, float]] = deque((float(a), float(b)) for a, b in rest)
         self.goal: tuple[float, float] = (float(pts[-1, 0]), float(pts[-1, 1]))
+        self._path: F64 | None = None
+        """:meth:`path` until the FIFO next changes (the compiled command reads it)."""
 
     @property
     def remaining(self) -> int:
@@ -103,6 +108,7 @@ class WaypointFollower:
             if pmath.hypot(fx - x, fy - y) > self.cfg.waypoint_radius:
                 break
             self._prev = self._fifo.popleft()
+            self._path = None
             popped.append(self._prev)
         left = len(self._fifo)
         return FollowerStatus(
@@ -136,6 +142,39 @@ class WaypointFollower:
         fwd, lat, yaw_rate = omni_command((x, y, yaw), front, v, omega)
         return Command(fwd, lat, yaw_rate, front, look)
 
+    def drive_command(self, pose: ArrayLike) -> tuple[float, float, float]:
+        """``(forward, lateral, yaw_rate)`` the seed behaviour sends: pure pursuit on
+        :meth:`path` for the yaw rate, its speed capped by :meth:`speed_limit`, the omni
+        composition toward :attr:`current` (the goal once the FIFO is empty).
+
+        Compiled (:mod:`youbot_logs.control._kernels`), with the same bits as composing
+        :func:`pure_pursuit`, :meth:`speed_limit` and :func:`omni_command`, which run instead
+        where the kernel does not decide (a non-finite path, a FIFO longer than it sums as
+        numpy does, a look-ahead that is not positive: they raise or handle it)."""
+        x, y, yaw = check_pose(pose)
+        cfg = self.cfg
+        n = len(self._fifo)
+        if cfg.lookahead > 0.0 and n <= PAIRWISE_MAX:
+            if self._path is None:
+                self._path = self.path()
+            out = seed_command(
+                x,
+                y,
+                yaw,
+                self._path,
+                n,
+                self.current,
+                cfg.lookahead,
+                cfg.max_yaw_rate,
+                cfg.speed,
+            )
+            if out is not None:
+                return out
+        v, omega, _ = pure_pursuit((x, y, yaw), self.path(), cfg)
+        v = min(v, self.speed_limit((x, y, yaw)))
+        fwd, lat, yaw_rate = omni_command((x, y, yaw), self.current, v, omega)
+        return (float(fwd), float(lat), float(yaw_rate))
+
     def blocked(
         self,
         free: ArrayLike,
@@ -154,6 +193,38 @@ class WaypointFollower:
         x, y, _ = check_pose(pose)
         if not self._fifo:
             return False
+        arr = np.asarray(free)
+        if (
+            arr.dtype == np.bool_
+            and arr.shape == spec.shape
+            and arr.flags.c_contiguous
+            and clearance >= 0.0
+        ):
+            return self._blocked_fast(arr, spec, x, y, clearance)
         if not segment_free(free, spec, (x, y), self._fifo[0], escape_m=clearance):
             return True
         return any(not segment_free(free, spec, a, b) for a, b in pairwise(self._fifo))
+
+    def _blocked_fast(
+        self, free: NDArray[np.bool_], spec: GridSpec, x: float, y: float, clearance: float
+    ) -> bool:
+        """:meth:`blocked` on a checked mask: the grid units of
+        :func:`~youbot_logs.planning.segment_free` (``(p - origin + size / 2) * cells_per_m``)
+        and its escape parameter, computed on floats, and the legs between FIFO waypoints in
+        one call."""
+        ox, oy = (float(v) for v in spec.origin_pos)
+        half = spec.size_m / 2.0
+        cpm = spec.cells_per_m
+        fx, fy = self._fifo[0]
+        length = pmath.hypot(fx - x, fy - y)
+        escape_t = math.inf if length == 0.0 else clearance / length
+        a = np.array([((x - ox) + half) * cpm, ((y - oy) + half) * cpm])
+        b = np.array([((fx - ox) + half) * cpm, ((fy - oy) + half) * cpm])
+        if not segment_free_grid(free, a, b, escape_t):
+            return True
+        if len(self._fifo) < 2:
+            return False
+        if self._path is None:
+            self._path = self.path()
+        g = ((self._path[1:] - np.array([ox, oy])) + half) * cpm
+        return not bool(np.all(segments_free_grid(free, g[:-1], g[1:])))

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import pmath
+from youbot_logs.control._kernels import safe_choice
 
 F64 = NDArray[np.float64]
 Command = tuple[float, float, float]
@@ -50,31 +51,6 @@ def footprint_hits(
     return bool(np.any((np.abs(bx) <= hx) & (np.abs(by) <= hy)))
 
 
-def _hits(
-    pose: tuple[float, float, float],
-    points: F64,
-    close: F64,
-    length: float,
-    width: float,
-    margin: float,
-) -> bool:
-    """``footprint_hits(pose, points, ..., margin) or footprint_hits(pose, close, ..., 0.0)``,
-    the same arithmetic with one ``sincos`` of the pose."""
-    x, y, yaw = pose
-    s, c = pmath.sincos(yaw)
-    for pts, m in ((points, margin), (close, 0.0)):
-        if len(pts) == 0:
-            continue
-        dx = pts[:, 0] - x
-        dy = pts[:, 1] - y
-        bx = c * dx + s * dy
-        by = -s * dx + c * dy
-        hx, hy = length / 2.0 + m, width / 2.0 + m
-        if np.any((np.abs(bx) <= hx) & (np.abs(by) <= hy)):
-            return True
-    return False
-
-
 def predict(pose: tuple[float, float, float], cmd: Command, t: float) -> tuple[float, float, float]:
     """The pose after driving the body twist ``cmd`` for ``t`` seconds (straight-line
     approximation of the arc, yaw at the midpoint)."""
@@ -100,46 +76,19 @@ def safe_command(
     footprints over ``horizon`` touch no obstacle point.
 
     Points already within the margin at ``pose`` itself are checked against the bare
-    footprint only, so a base brushing an obstacle can still move away from it.
+    footprint only, so a base brushing an obstacle can still move away from it. Only the points
+    within reach of the footprints (the base's half diagonal, the margin, the travel over the
+    horizon and 0.1 m) are checked. Compiled (:func:`youbot_logs.control._kernels.safe_choice`):
+    the arithmetic of :func:`predict` and :func:`footprint_hits`, point by point.
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    close = pts[:0]
-    if len(pts):
-        reach = (
-            pmath.hypot(length, width) / 2.0
-            + margin
-            + horizon * (abs(cmd[0]) + abs(cmd[1]) + 0.5)
-            + 0.1
-        )
-        dx = pts[:, 0] - pose[0]
-        dy = pts[:, 1] - pose[1]
-        # A point off the square round the reach (by more than rounding) is not near: only the
-        # others get the distance, so the same points pass as with the distance of every one.
-        lim = reach * (1.0 + 1e-9) + 1e-12
-        box = (np.abs(dx) < lim) & (np.abs(dy) < lim)
-        pts, dx, dy = pts[box], dx[box], dy[box]
-        pts = pts[pmath.hypot_array(dx, dy) < reach]
-        if len(pts):
-            x, y, yaw = pose
-            s, c = pmath.sincos(yaw)
-            bx = c * (pts[:, 0] - x) + s * (pts[:, 1] - y)
-            by = -s * (pts[:, 0] - x) + c * (pts[:, 1] - y)
-            inside = (np.abs(bx) <= length / 2.0 + margin) & (np.abs(by) <= width / 2.0 + margin)
-            close, pts = pts[inside], pts[~inside]
-    if len(pts) == 0 and len(close) == 0:
-        return SafetyResult(cmd, "ok")  # nothing near: every footprint is clear
-    candidates: tuple[tuple[Command, str], ...] = (
-        (cmd, "ok"),
-        ((cmd[0], cmd[1], 0.0), "no_turn"),
-        ((0.0, 0.0, cmd[2]), "turn_only"),
-    )
-    for candidate, action in candidates:
-        if action != "ok" and candidate == cmd:
-            continue
-        poses = [predict(pose, candidate, horizon * k / steps) for k in range(1, steps + 1)]
-        clear = not any(_hits(p, pts, close, length, width, margin) for p in poses)
-        if clear:
-            return SafetyResult(candidate, action)
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    choice = safe_choice(pose, cmd, pts, length, width, margin, horizon, steps)
+    if choice == 0:
+        return SafetyResult(cmd, "ok")
+    if choice == 1:
+        return SafetyResult((cmd[0], cmd[1], 0.0), "no_turn")
+    if choice == 2:
+        return SafetyResult((0.0, 0.0, cmd[2]), "turn_only")
     return SafetyResult((0.0, 0.0, 0.0), "stop")
 
 
