@@ -75,8 +75,13 @@ import numpy as np
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.batch import ScanBatch
 g = OccupancyGrid(Config().mapping, GridSpec((0.0, 0.0), 50.0, 5))
 g.insert_scan(np.zeros(3), np.ones(4), np.linspace(-1, 1, 4), 5.0)
+b = ScanBatch(g, 1)  # the replay's batch kernel: loaded (or compiled) before the timing
+b.add((0.0, 0.0, 0.0), np.ones(4), np.linspace(-1, 1, 4), 5.0, 0)
+b.run()
+b.apply()
 """
 
 

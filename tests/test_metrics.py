@@ -54,3 +54,20 @@ def test_paths() -> None:
     assert abs(m.hausdorff(a, b) - 1.0) < 1e-9
     assert math.isnan(m.hausdorff(a, np.zeros((0, 2))))
     assert m.hausdorff(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0
+
+
+def test_hausdorff_is_the_dense_numpy_formula_bit_for_bit() -> None:
+    """The compiled pass gives the very floats of the N x M matrix it replaced."""
+
+    def dense(a: np.ndarray, b: np.ndarray) -> float:
+        da, db = m._densify(a, 0.05), m._densify(b, 0.05)
+        d2 = np.sum((da[:, None, :] - db[None, :, :]) ** 2, axis=-1)
+        return float(math.sqrt(max(float(d2.min(axis=1).max()), float(d2.min(axis=0).max()))))
+
+    rng = np.random.default_rng(15)
+    for k in range(400):
+        a = rng.normal(size=(int(rng.integers(1, 6)), 2)) * 3
+        b = a.copy() if k % 5 == 0 else rng.normal(size=(int(rng.integers(1, 6)), 2)) * 3
+        if k % 3 == 0:  # ties on a grid
+            a, b = np.round(a, 1), np.round(b, 1)
+        assert m.hausdorff(a, b) == dense(a, b)

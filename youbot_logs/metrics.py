@@ -134,9 +134,12 @@ def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64], step: float = 0.05
         return 0.0
     if len(a) == 0 or len(b) == 0:
         return math.nan
+    from youbot_logs.planning._kernels import hausdorff_sq
+
     da, db = _densify(np.asarray(a, np.float64), step), _densify(np.asarray(b, np.float64), step)
-    d2 = np.sum((da[:, None, :] - db[None, :, :]) ** 2, axis=-1)
-    return float(math.sqrt(max(float(d2.min(axis=1).max()), float(d2.min(axis=0).max()))))
+    # compiled: the same squared distances, minima and maxima as the dense numpy matrix
+    # (an N x M array of 400 x 400 points per plan), in one pass without it
+    return float(math.sqrt(hausdorff_sq(np.ascontiguousarray(da), np.ascontiguousarray(db))))
 
 
 __all__ = [

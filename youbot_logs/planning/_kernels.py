@@ -595,3 +595,35 @@ def smooth(pts: F64, clear: NDArray[np.int32], comfort: int) -> I64:
     """Typed entry point of the greedy shortcut smoothing (points in grid units)."""
     out: Any = _smooth(np.ascontiguousarray(pts, dtype=np.float64), clear, int(comfort))
     return np.asarray(out, dtype=np.int64)
+
+
+def _hausdorff_sq_py(a: F64, b: F64) -> float:
+    """The squared symmetric Hausdorff distance of two point sets ``(N, 2)``, ``(M, 2)`` (both
+    non-empty): ``max(max_i min_j d2, max_j min_i d2)`` with ``d2 = dx * dx + dy * dy``, the
+    arithmetic of the numpy expression it replaces (``np.sum((a - b) ** 2, axis=-1)``)."""
+    n = a.shape[0]
+    m = b.shape[0]
+    col = np.full(m, np.inf)
+    best_row = 0.0
+    for i in range(n):
+        ax = a[i, 0]
+        ay = a[i, 1]
+        row = np.inf
+        for j in range(m):
+            dx = ax - b[j, 0]
+            dy = ay - b[j, 1]
+            d = dx * dx + dy * dy
+            if d < row:
+                row = d
+            if d < col[j]:
+                col[j] = d
+        if row > best_row or i == 0:
+            best_row = row
+    best_col = col[0]
+    for j in range(1, m):
+        if col[j] > best_col:
+            best_col = col[j]
+    return best_row if best_row > best_col else best_col
+
+
+hausdorff_sq: Callable[[F64, F64], float] = numba.njit(cache=True, nogil=True)(_hausdorff_sq_py)
