@@ -1,8 +1,9 @@
 """Benchmark: one replay campaign run sequentially, on Ray with 1 worker and with 2 workers.
 
 The campaign: ``--logs`` recordings of the house (seeds 0, 1, ...; ``--duration`` sim seconds
-each, recorded once into ``bench/results/campaign_logs/``) x a 3-point grid
-(``mapping.p_free=0.3,0.35,0.4``). Two kinds of rows, both in the same run:
+each, default 1,200, recorded once into ``bench/results/campaign_logs/``) x a 6-point grid
+(``mapping.p_free=0.3,0.32,0.35,0.38,0.4,0.45``; ``--points K`` takes the first K). Two kinds
+of rows, both in the same run:
 
 * **whole commands**, what a user waits for: ``youbot-logs campaign replay ... --backend local
   --jobs 1`` (the baseline: the runs one after the other in one fresh process, no Ray) against
@@ -14,10 +15,12 @@ each, recorded once into ``bench/results/campaign_logs/``) x a 3-point grid
   Ray with 1 and 2 workers started from this process (which pays the runtime and a cold worker:
   the strictest view of Ray's cost).
 
-Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 24 runs;
-``--duration S``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed costs (starting and
-stopping its runtime, a worker loading our code: about 5 s on 2 quiet cores) weigh less the longer
-the campaign. Prints a table, writes JSON (default ``bench/results/campaign.json``). Targets:
+Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 48 runs;
+``--duration S``; ``--points K``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed
+costs (starting and stopping its runtime, a worker loading our code: about 5 s on 2 quiet cores)
+weigh less the longer the campaign; the table states them in seconds too. Each run maps on its
+worker's own thread (``replay_task``'s default), so the workers' runs are the same work as the
+baseline's. Prints a table, writes JSON (default ``bench/results/campaign.json``). Targets:
 speed-up >= 1.8x on 2 cores, Ray's overhead <= 10 % of the sequential time.
 """
 
@@ -42,7 +45,9 @@ from rich.table import Table  # noqa: E402
 
 from youbot_logs.replay import campaign as cmp  # noqa: E402
 
-GRID = ("mapping.p_free", ("0.3", "0.35", "0.4"))
+GRID_KEY = "mapping.p_free"
+GRID_VALUES = ("0.3", "0.32", "0.35", "0.38", "0.4", "0.45")
+GRID = (GRID_KEY, GRID_VALUES)
 
 
 def _logs(n: int, duration: float, folder: Path) -> list[Path]:
@@ -103,10 +108,15 @@ def _command(logs: list[Path], backend: str, jobs: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=8)
-    ap.add_argument("--duration", type=float, default=300.0)
+    ap.add_argument("--duration", type=float, default=1200.0)
+    ap.add_argument(
+        "--points", type=int, default=len(GRID_VALUES), help="grid points (of p_free, <= 6)"
+    )
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default="bench/results/campaign.json")
     args = ap.parse_args()
+    global GRID
+    GRID = (GRID_KEY, GRID_VALUES[: max(1, min(args.points, len(GRID_VALUES)))])
     logs = _logs(args.logs, args.duration, Path("bench/results/campaign_logs"))
     runs = len(_campaign(logs).runs())
     cmd_local = min(_command(logs, "local", 1) for _ in range(args.repeats))
@@ -119,7 +129,8 @@ def main() -> None:
     speedup = cmd_ray1 / cmd_ray2
     overhead_in_process = (ray1 - seq) / seq
     speedup_in_process = ray1 / ray2
-    table = Table(title=f"replay campaign: {args.logs} logs x 3 grid points = {runs} runs")
+    points = len(GRID[1])
+    table = Table(title=f"replay campaign: {args.logs} logs x {points} grid points = {runs} runs")
     for col in ("run", "wall s", "runs/s", "vs baseline"):
         table.add_column(col, justify="right")
     for name, wall, base in (
@@ -134,9 +145,9 @@ def main() -> None:
     console = Console(width=80)
     console.print(table)
     console.print(
-        f"whole commands: Ray overhead (1 worker vs local) {100 * overhead:+.1f} % (target "
-        f"<= 10 %); speed-up 2 workers vs 1: {speedup:.2f}x (target >= 1.8x) on "
-        f"{os.cpu_count()} cores"
+        f"whole commands: Ray overhead (1 worker vs local) {100 * overhead:+.1f} % "
+        f"({cmd_ray1 - cmd_local:+.1f} s; target <= 10 %); speed-up 2 workers vs 1: "
+        f"{speedup:.2f}x (target >= 1.8x) on {os.cpu_count()} cores"
     )
     console.print(
         f"in process: Ray 1 worker vs a warm loop {100 * overhead_in_process:+.1f} %; 2 vs 1 "
@@ -145,6 +156,8 @@ def main() -> None:
     result = {
         "runs": runs,
         "logs": args.logs,
+        "grid": {GRID[0]: list(GRID[1])},
+        "ray_overhead_s": cmd_ray1 - cmd_local,
         "duration_s": args.duration,
         "command_local_1_s": cmd_local,
         "command_ray_1_s": cmd_ray1,
