@@ -26,6 +26,7 @@ from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
+from youbot_logs.log import cdr
 from youbot_logs.log import messages as msg
 from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
@@ -210,9 +211,7 @@ class Session:
                     summary.reason = out.done
                     break
                 fwd, lat, yaw_rate = out.command
-                writer.write_deferred(
-                    "/cmd_vel", t_ns, msg.TwistStamped.planar, t_ns, "base_link", fwd, lat, yaw_rate
-                )
+                writer.write_deferred("/cmd_vel", t_ns, _cmd_msg, t_ns, fwd, lat, yaw_rate)
                 res = world.drive(fwd, lat, yaw_rate)
                 if res.collided:
                     summary.collisions += 1
@@ -365,33 +364,28 @@ def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:
     return SeedBehaviour(cfg, seed)
 
 
-def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> msg.PoseStamped:
-    """``/pose``: the GPS reading (built where the log is written)."""
-    return msg.PoseStamped.planar(t_ns, "world", x, y, yaw)
+def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:
+    """``/pose``: the GPS reading (encoded where the log is written)."""
+    return cdr.pose_stamped_planar(t_ns, "world", x, y, yaw)
 
 
-def _tf_msg(t_ns: int, x: float, y: float, yaw: float) -> msg.TFMessage:
+def _tf_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:
     """``/tf``: world -> base_link at the GPS reading."""
-    return msg.TFMessage((msg.TransformStamped.planar(t_ns, "world", "base_link", x, y, yaw),))
+    return cdr.tf_planar(t_ns, "world", "base_link", x, y, yaw)
+
+
+def _cmd_msg(t_ns: int, forward: float, lateral: float, yaw_rate: float) -> bytes:
+    """``/cmd_vel``: the body twist sent."""
+    return cdr.twist_stamped_planar(t_ns, "base_link", forward, lateral, yaw_rate)
 
 
 def _scan_msg(
     t_ns: int, geometry: tuple[float, float, float, float, float], ranges32: NDArray[np.float32]
-) -> msg.LaserScan:
+) -> bytes:
     """``/scan``: ``geometry`` is ``(angle_min, angle_max, angle_increment, scan_time,
     range_max)``."""
     amin, amax, ainc, period, range_max = geometry
-    return msg.LaserScan(
-        header=msg.Header.at(t_ns, "laser"),
-        angle_min=amin,
-        angle_max=amax,
-        angle_increment=ainc,
-        time_increment=0.0,
-        scan_time=period,
-        range_min=0.0,
-        range_max=range_max,
-        ranges=ranges32,
-    )
+    return cdr.laser_scan(t_ns, "laser", (amin, amax, ainc, 0.0, period, 0.0, range_max), ranges32)
 
 
 def _scale() -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import signal
 import time
 from pathlib import Path
@@ -77,6 +78,9 @@ def run_record(args: argparse.Namespace) -> int:
     )
     with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
         warm_up(cfg)
+    # Everything loaded so far (numba's compiler state above all) lives until the process ends:
+    # out of the collector's sight, no collection walks it again, nor the one at exit (0.3 s).
+    gc.freeze()
     previous = signal.signal(signal.SIGINT, on_sigint)
     wall = time.perf_counter()
     try:

@@ -13,6 +13,7 @@ The output is byte-identical to ``mcap_ros2``'s encoder on the same messages (te
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable
 from typing import Any
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from youbot_logs.errors import CdrError, InputError, LogError
+from youbot_logs.frames import yaw_to_quaternion
 from youbot_logs.log.messages import (
     ColorRGBA,
     CompressedImage,
@@ -318,6 +320,133 @@ def encode(record: Record) -> bytes:
     except struct.error as exc:
         raise CdrError(f"cannot encode {record.TYPE}: {exc}") from None
     return bytes(w.buf)
+
+
+# ---------------------------------------------------------------------------------------------
+# planar messages without their records (the recorder's busiest topics)
+#
+# ``encode(PoseStamped.planar(...))`` and friends, byte for byte, from plain values: the bytes
+# around the stamp and the frame names depend on the frame names only, so they are laid out
+# once per name (by the writer above) and the values are packed into them.
+
+
+_INT32 = range(-(2**31), 2**31)
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(lead: int, frames: tuple[str, ...], align: int) -> tuple[bytes, bytes]:
+    """``(before, after)``: the bytes between the encapsulation header and a stamp (``lead``
+    uint32 counts of 1 first), and the frame-name strings after it up to the alignment of what
+    follows."""
+    w = _Writer()
+    for _ in range(lead):
+        w.u32(1)
+    w.align(4)
+    before = bytes(w.buf[4:])
+    w.buf += _TIME.pack(0, 0)
+    start = len(w.buf)
+    for f in frames:
+        w.string(f)
+    w.align(align)
+    return before, bytes(w.buf[start:])
+
+
+def _stamp(stamp_ns: int) -> tuple[int, int] | None:
+    if type(stamp_ns) is not int:
+        return None
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return (sec, nanosec) if sec in _INT32 else None
+
+
+def pose_stamped_planar(stamp_ns: int, frame_id: str, x: float, y: float, yaw: float) -> bytes:
+    """``encode(PoseStamped.planar(stamp_ns, frame_id, x, y, yaw))``."""
+    st = _stamp(stamp_ns)
+    if st is None or type(frame_id) is not str:
+        return encode(PoseStamped.planar(stamp_ns, frame_id, x, y, yaw))
+    _, _, qz, qw = yaw_to_quaternion(yaw)
+    before, after = _layout(0, (frame_id,), 8)
+    return b"".join(
+        (
+            ENCAPSULATION_CDR_LE,
+            before,
+            _TIME.pack(*st),
+            after,
+            _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, float(qz), float(qw)),
+        )
+    )
+
+
+def tf_planar(
+    stamp_ns: int, parent: str, child: str, x: float, y: float, yaw: float, z: float = 0.0
+) -> bytes:
+    """``encode(TFMessage((TransformStamped.planar(stamp_ns, parent, child, x, y, yaw, z),)))``."""
+    st = _stamp(stamp_ns)
+    if st is None or type(parent) is not str or type(child) is not str:
+        ts = TransformStamped.planar(stamp_ns, parent, child, x, y, yaw, z)
+        return encode(TFMessage((ts,)))
+    _, _, qz, qw = yaw_to_quaternion(yaw)
+    before, after = _layout(1, (parent, child), 8)
+    return b"".join(
+        (
+            ENCAPSULATION_CDR_LE,
+            before,
+            _TIME.pack(*st),
+            after,
+            _POSE.pack(float(x), float(y), float(z), 0.0, 0.0, float(qz), float(qw)),
+        )
+    )
+
+
+def twist_stamped_planar(
+    stamp_ns: int, frame_id: str, forward: float, lateral: float, yaw_rate: float
+) -> bytes:
+    """``encode(TwistStamped.planar(stamp_ns, frame_id, forward, lateral, yaw_rate))``."""
+    st = _stamp(stamp_ns)
+    if st is None or type(frame_id) is not str:
+        return encode(TwistStamped.planar(stamp_ns, frame_id, forward, lateral, yaw_rate))
+    before, after = _layout(0, (frame_id,), 8)
+    twist = _V6.pack(float(forward), float(lateral), 0.0, 0.0, 0.0, float(yaw_rate))
+    return b"".join((ENCAPSULATION_CDR_LE, before, _TIME.pack(*st), after, twist))
+
+
+def laser_scan(
+    stamp_ns: int,
+    frame_id: str,
+    geometry: tuple[float, float, float, float, float, float, float],
+    ranges: np.ndarray[Any, Any],
+) -> bytes:
+    """``encode(LaserScan(Header.at(stamp_ns, frame_id), *geometry, ranges))``: ``geometry`` is
+    ``(angle_min, angle_max, angle_increment, time_increment, scan_time, range_min,
+    range_max)``, ``ranges`` float32 (no intensities)."""
+    st = _stamp(stamp_ns)
+    if (
+        st is not None
+        and type(frame_id) is str
+        and type(ranges) is np.ndarray
+        and ranges.dtype == np.float32
+        and ranges.ndim == 1
+    ):
+        try:
+            fields = _SCAN_N.pack(*(float(v) for v in geometry), ranges.shape[0])
+        except (OverflowError, struct.error):
+            pass  # beyond float32: the record rounds to infinity
+        else:
+            before, after = _layout(0, (frame_id,), 4)
+            return b"".join(
+                (
+                    ENCAPSULATION_CDR_LE,
+                    before,
+                    _TIME.pack(*st),
+                    after,
+                    fields,
+                    ranges.tobytes(),
+                    _ZERO_COUNT,
+                )
+            )
+    return encode(LaserScan(Header.at(stamp_ns, frame_id), *geometry, ranges))
+
+
+_ZERO_COUNT = _U32.pack(0)
 
 
 # ---------------------------------------------------------------------------------------------

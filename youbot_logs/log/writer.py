@@ -33,7 +33,10 @@ import pickle
 import signal
 import struct
 import sys
+import threading
+import time
 import weakref
+from collections import deque
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
@@ -52,7 +55,7 @@ from youbot_logs.config import LogConfig
 from youbot_logs.errors import ConfigError, LogError, YoubotLogsError
 from youbot_logs.log import cdr
 from youbot_logs.log.messages import Record
-from youbot_logs.log.topics import QOS_VOLATILE, topic_spec
+from youbot_logs.log.topics import QOS_VOLATILE, TopicSpec, topic_spec
 
 PROFILE = "ros2"
 LIBRARY = f"youbot-logs/{youbot_logs.__version__} {MCAP_LIBRARY}"
@@ -65,6 +68,9 @@ _BATCH_NS = 250_000_000
 """... or the log time they may span (what a SIGKILLed caller loses on top of the open chunk)."""
 _PIPE_BYTES = 1 << 20
 _LEN = struct.Struct("<Q")
+_INBOX_BYTES = 256 << 20
+"""Batches the writer process holds read but not yet written, at most (then the caller waits)."""
+_INBOX_POLL_S = 0.002
 
 
 class _ChannelDef(NamedTuple):
@@ -194,7 +200,9 @@ class LogWriter:
             self._bg.put(("w", topic, _log_time(topic, log_time_ns), record), now=True)
             self.messages_written += 1
             return
+        self._write_cdr(spec, topic, log_time_ns, cdr.encode(record))
 
+    def _write_cdr(self, spec: TopicSpec, topic: str, log_time_ns: int, data: bytes) -> None:
         def channel() -> _ChannelDef:
             return _ChannelDef(
                 spec.type_name,
@@ -204,23 +212,38 @@ class LogWriter:
                 {"offered_qos_profiles": spec.qos},
             )
 
-        data = cdr.encode(record)
         self._write(topic, spec.type_name, channel, data, log_time_ns, log_time_ns, None)
 
     def write_deferred(
-        self, topic: str, log_time_ns: int, make: Callable[..., Record], *args: Any
+        self, topic: str, log_time_ns: int, make: Callable[..., Record | bytes], *args: Any
     ) -> None:
         """``write(topic, log_time_ns, make(*args))``; a background writer calls ``make`` in its
         writer process. ``make`` must then be picklable (a module-level function or a
         classmethod) and ``args`` values that nothing changes afterwards: they are pickled with
-        the next batch, not at this call."""
+        the next batch, not at this call. ``make`` may return the record's CDR bytes instead
+        (what :func:`youbot_logs.log.cdr.encode` gives, e.g. :func:`~youbot_logs.log.cdr.
+        pose_stamped_planar`): they are written as they are, for a record of the topic's
+        type."""
         if self._bg is None:
-            self.write(topic, log_time_ns, make(*args))
+            self._make(topic, log_time_ns, make, args)
             return
         topic_spec(topic)
         self._check_open()
         self._bg.put(("d", topic, _log_time(topic, log_time_ns), make, args))
         self.messages_written += 1
+
+    def _make(
+        self,
+        topic: str,
+        log_time_ns: int,
+        make: Callable[..., Record | bytes],
+        args: tuple[Any, ...],
+    ) -> None:
+        made = make(*args)
+        if isinstance(made, bytes):
+            self._write_cdr(topic_spec(topic), topic, log_time_ns, made)
+        else:
+            self.write(topic, log_time_ns, made)
 
     def write_encoded(
         self,
@@ -622,15 +645,11 @@ def _serve(writer: LogWriter, rfd: int, sfd: int) -> int:
             _write_all(sfd, _LEN.pack(len(data)) + data)
 
     failed = False
-    src = open(rfd, "rb", buffering=1 << 16)  # noqa: SIM115 - the process ends with it
+    inbox = _Inbox(rfd)
     while True:
-        head = src.read(_LEN.size)
-        if len(head) < _LEN.size:
+        payload = inbox.get()
+        if payload is None:
             return 0  # the caller is gone: the file stays as it is
-        (n,) = _LEN.unpack(head)
-        payload = src.read(n)
-        if len(payload) < n:
-            return 0
         for op in pickle.loads(payload):
             kind = op[0]
             if kind == "c":
@@ -651,10 +670,71 @@ def _serve(writer: LogWriter, rfd: int, sfd: int) -> int:
                 report("error", _portable(writer, exc))
 
 
+class _Inbox:
+    """The writer process's end of the pipe: a thread takes the caller's batches as they come
+    (up to ``_INBOX_BYTES`` ahead of the writing), so the caller is not held up by a writer
+    process that waits for a core. It looks every ``_INBOX_POLL_S`` rather than sleeping in a
+    read: a reader asleep on a pipe is woken by each write as a "sync" wake-up, which puts it on
+    the writer's core, where it takes the caller's time (the scheduler's guess for a writer
+    about to wait, which the caller is not)."""
+
+    def __init__(self, fd: int) -> None:
+        self._fd = fd
+        os.set_blocking(fd, False)
+        self._items: deque[bytes | None] = deque()
+        self._bytes = 0
+        self._cond = threading.Condition()
+        threading.Thread(target=self._read, name="youbot-logs-inbox", daemon=True).start()
+
+    def _read(self) -> None:
+        buf = bytearray()
+        try:
+            while True:
+                try:
+                    chunk = os.read(self._fd, 1 << 20)
+                except BlockingIOError:
+                    time.sleep(_INBOX_POLL_S)
+                    continue
+                if not chunk:
+                    break  # the caller is gone (a cut last batch is dropped)
+                buf += chunk
+                ready: list[bytes] = []
+                o = 0
+                while len(buf) - o >= _LEN.size:
+                    (n,) = _LEN.unpack_from(buf, o)
+                    if len(buf) - o - _LEN.size < n:
+                        break
+                    ready.append(bytes(buf[o + _LEN.size : o + _LEN.size + n]))
+                    o += _LEN.size + n
+                del buf[:o]
+                if ready:
+                    with self._cond:
+                        while self._bytes > _INBOX_BYTES:
+                            self._cond.wait()
+                        self._items.extend(ready)
+                        self._bytes += sum(len(r) for r in ready)
+                        self._cond.notify_all()
+        finally:
+            with self._cond:
+                self._items.append(None)
+                self._cond.notify_all()
+
+    def get(self) -> bytes | None:
+        """The next batch; None once the caller is gone."""
+        with self._cond:
+            while not self._items:
+                self._cond.wait()
+            payload = self._items.popleft()
+            if payload is not None:
+                self._bytes -= len(payload)
+            self._cond.notify_all()
+            return payload
+
+
 def _apply(writer: LogWriter, op: tuple[Any, ...]) -> None:
     kind = op[0]
     if kind == "d":
-        writer.write(op[1], op[2], op[3](*op[4]))
+        writer._make(op[1], op[2], op[3], op[4])
     elif kind == "w":
         writer.write(op[1], op[2], op[3])
     elif kind == "e":
