@@ -21,9 +21,7 @@ from youbot_logs import stack
 from youbot_logs.config import Config
 from youbot_logs.errors import ConfigError
 from youbot_logs.presets import apply_preset
-from youbot_logs.recorder.behaviour import SeedBehaviour
-from youbot_logs.recorder.frontier import FrontierBehaviour
-from youbot_logs.recorder.session import Progress, Session, SessionSummary
+from youbot_logs.recorder.session import Progress, Session, SessionSummary, make_behaviour
 from youbot_logs.sim.scenes import Scene, load_scene
 
 
@@ -67,11 +65,7 @@ def warm_up(cfg: Config) -> None:
     choice (``cfg.explore.strategy``), a plan, the controller, the safety layer and the blocked
     check, so numba compiles (or loads) every kernel a session uses before it starts."""
     grid = stack.warm_up(cfg)  # the map, and a plan with cfg.planner.kind
-    behaviour: Any
-    if cfg.explore.strategy == "frontier":
-        behaviour = FrontierBehaviour(cfg, seed=0)
-    else:
-        behaviour = SeedBehaviour(cfg, seed=0)
+    behaviour: Any = make_behaviour(cfg, seed=0)
     obstacles = np.array([[3.5, 0.0], [0.0, 3.5], [-3.5, 0.0]])
     for _ in range(2):
         behaviour.step(grid, (0.0, 0.0, 0.0), True, obstacles)

@@ -15,7 +15,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 import youbot_logs
 from youbot_logs import metrics, pmath, stack
 from youbot_logs import rng as rngmod
-from youbot_logs.config import Config
+from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.log import cdr
@@ -32,9 +32,11 @@ from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
-from youbot_logs.recorder.frontier import FrontierBehaviour
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
+
+if TYPE_CHECKING:
+    from youbot_logs.recorder.frontier import FrontierBehaviour
 
 FORMAT_VERSION = "1"
 SAFETY_SCANS = 20
@@ -299,23 +301,11 @@ class Session:
         if self._last_map_ns == t_ns:
             return
         self._last_map_ns = t_ns
-        spec = grid.spec
-        writer.write("/map", t_ns, _grid_msg(t_ns, spec, grid.to_ros()))
-        writer.write(
-            "/map/state",
-            t_ns,
-            msg.MapState(
-                header=msg.Header.at(t_ns, "world"),
-                scans_inserted=grid.scans_inserted,
-                origin_x=spec.origin_pos[0],
-                origin_y=spec.origin_pos[1],
-                size_m=spec.size_m,
-                cells_per_m=spec.cells_per_m,
-                logodds_scale=_scale(),
-                width=spec.cells,
-                height=spec.cells,
-                logodds=grid.logodds,
-            ),
+        # built (and encoded) where the log is written, from a copy of the map as it is now
+        logodds = grid.logodds.copy()
+        writer.write_deferred("/map", t_ns, _ros_map_msg, t_ns, grid.cfg, grid.spec, logodds)
+        writer.write_deferred(
+            "/map/state", t_ns, _map_state_msg, t_ns, grid.spec, grid.scans_inserted, logodds
         )
 
     def _write_decisions(
@@ -328,9 +318,9 @@ class Session:
         plans: list[PlanOutcome],
     ) -> None:
         if goal is not None:
-            writer.write(
-                "/goal", t_ns, msg.PoseStamped.planar(t_ns, "world", goal[0], goal[1], 0.0)
-            )
+            gx, gy = float(goal[0]), float(goal[1])
+            make = cdr.pose_stamped_planar
+            writer.write_deferred("/goal", t_ns, make, t_ns, "world", gx, gy, 0.0)
         if plans:
             self._write_map(writer, t_ns, grid)
         plan_iter = iter(plans)
@@ -351,15 +341,20 @@ class Session:
         self, writer: LogWriter, t_ns: int, grid: OccupancyGrid, outcome: PlanOutcome
     ) -> None:
         res = outcome.result
-        inflated = _ros_values(grid.inflated(self.cfg.robot.radius))
-        writer.write("/map/inflated", t_ns, _grid_msg(t_ns, grid.spec, inflated))
-        writer.write("/plan", t_ns, msg.Path.from_xy(t_ns, "world", res.waypoints))
-        writer.write("/prm", t_ns, msg.prm_markers(t_ns, res.nodes, res.edges))
+        logodds = grid.logodds.copy()
+        radius = self.cfg.robot.radius
+        writer.write_deferred(
+            "/map/inflated", t_ns, _inflated_msg, t_ns, grid.cfg, grid.spec, logodds, radius
+        )
+        writer.write_deferred("/plan", t_ns, msg.Path.from_xy, t_ns, "world", res.waypoints)
+        writer.write_deferred("/prm", t_ns, msg.prm_markers, t_ns, res.nodes, res.edges)
 
 
 def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:
     """The explore behaviour of ``cfg.explore.strategy``: the seed's, or the frontier stack."""
     if cfg.explore.strategy == "frontier":
+        from youbot_logs.recorder.frontier import FrontierBehaviour  # only for that strategy
+
         return FrontierBehaviour(cfg, seed)
     return SeedBehaviour(cfg, seed)
 
@@ -386,6 +381,40 @@ def _scan_msg(
     range_max)``."""
     amin, amax, ainc, period, range_max = geometry
     return cdr.laser_scan(t_ns, "laser", (amin, amax, ainc, 0.0, period, 0.0, range_max), ranges32)
+
+
+def _ros_map_msg(
+    t_ns: int, cfg: MappingConfig, spec: GridSpec, logodds: NDArray[np.int16]
+) -> msg.OccupancyGrid:
+    """``/map``: the ROS values of the map state ``logodds``."""
+    grid = OccupancyGrid.from_state(cfg, spec, logodds, 0)
+    return _grid_msg(t_ns, spec, grid.to_ros())
+
+
+def _map_state_msg(
+    t_ns: int, spec: GridSpec, scans: int, logodds: NDArray[np.int16]
+) -> msg.MapState:
+    """``/map/state``: the map's integer log-odds after ``scans`` scans."""
+    return msg.MapState(
+        header=msg.Header.at(t_ns, "world"),
+        scans_inserted=scans,
+        origin_x=spec.origin_pos[0],
+        origin_y=spec.origin_pos[1],
+        size_m=spec.size_m,
+        cells_per_m=spec.cells_per_m,
+        logodds_scale=_scale(),
+        width=spec.cells,
+        height=spec.cells,
+        logodds=logodds,
+    )
+
+
+def _inflated_msg(
+    t_ns: int, cfg: MappingConfig, spec: GridSpec, logodds: NDArray[np.int16], radius: float
+) -> msg.OccupancyGrid:
+    """``/map/inflated``: the map state ``logodds`` inflated by ``radius`` (what plans see)."""
+    grid = OccupancyGrid.from_state(cfg, spec, logodds, 0)
+    return _grid_msg(t_ns, spec, _ros_values(grid.inflated(radius)))
 
 
 def _scale() -> float:

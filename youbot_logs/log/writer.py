@@ -197,7 +197,10 @@ class LogWriter:
             )
         if self._bg is not None:
             self._check_open()
-            self._bg.put(("w", topic, _log_time(topic, log_time_ns), record), now=True)
+            t = _log_time(topic, log_time_ns)
+            # pickled now: what the record holds is sent as it is at this call
+            blob = pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL)
+            self._bg.put(("w", topic, t, blob))
             self.messages_written += 1
             return
         self._write_cdr(spec, topic, log_time_ns, cdr.encode(record))
@@ -736,7 +739,7 @@ def _apply(writer: LogWriter, op: tuple[Any, ...]) -> None:
     if kind == "d":
         writer._make(op[1], op[2], op[3], op[4])
     elif kind == "w":
-        writer.write(op[1], op[2], op[3])
+        writer.write(op[1], op[2], pickle.loads(op[3]))
     elif kind == "e":
         topic, schema_name, definition, data, log_time, publish, sequence = op[1:]
         writer._write(topic, schema_name, lambda: definition, data, log_time, publish, sequence)

@@ -8,8 +8,9 @@ the seed's endpoint at ``range_m``.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,13 +34,31 @@ class Scan:
     ``ranges`` (N,) float64, ``+inf`` = no return; ``angles`` (N,) float64 in the robot frame;
     ``points`` (3, N) float64 endpoints in the robot frame (the seed's ``pts``: x forward, y
     left, z = 0 in the scan plane; a no-return ray gives its point at ``range_m``); ``contacts``
-    (N,) bool, True where the ray hit something.
+    (N,) bool, True where the ray hit something. ``points`` and ``contacts`` are computed on
+    first use (the recorder reads the ranges only).
     """
 
     ranges: F64
     angles: F64
-    points: F64
-    contacts: NDArray[np.bool_]
+    cos_a: F64 = field(repr=False)
+    """``cos`` of the angles (what :attr:`points` is built from)."""
+    sin_a: F64 = field(repr=False)
+    range_m: float = field(repr=False)
+
+    @functools.cached_property
+    def contacts(self) -> NDArray[np.bool_]:
+        contacts = np.isfinite(self.ranges)
+        contacts.setflags(write=False)
+        return contacts
+
+    @functools.cached_property
+    def points(self) -> F64:
+        reach = np.where(self.contacts, self.ranges, self.range_m)
+        points = np.zeros((3, self.ranges.size), dtype=np.float64)
+        points[0] = reach * self.cos_a
+        points[1] = reach * self.sin_a
+        points.setflags(write=False)
+        return points
 
 
 def scan_angles(sensor: SensorConfig) -> F64:
@@ -60,14 +79,8 @@ def make_scan(
     range_m: float,
 ) -> Scan:
     """Assemble a :class:`Scan` from ranges (``+inf`` = no return) and the angles' cos / sin."""
-    contacts = np.isfinite(ranges)
-    reach = np.where(contacts, ranges, range_m)
-    points = np.zeros((3, ranges.size), dtype=np.float64)
-    points[0] = reach * cos_a
-    points[1] = reach * sin_a
-    for a in (ranges, points, contacts):
-        a.setflags(write=False)
-    return Scan(ranges=ranges, angles=angles, points=points, contacts=contacts)
+    ranges.setflags(write=False)
+    return Scan(ranges=ranges, angles=angles, cos_a=cos_a, sin_a=sin_a, range_m=range_m)
 
 
 def range_noise(ranges: F64, range_m: float, rng: np.random.Generator) -> F64:

@@ -113,6 +113,8 @@ class World:
         self._sin, self._cos = pmath.sincos_array(self._angles)
         self._range = float(sensor.range_m)
         self._height = float(sensor.height_m)
+        self._starts = np.full((self._angles.size, 3), self._height, dtype=np.float64)
+        self._ends = self._starts.copy()
         self._pose: Pose = (
             float(scene.start[0]),
             float(scene.start[1]),
@@ -259,19 +261,16 @@ class World:
         Range noise (``cfg.sensor.noise``) comes from ``rng`` if given, else ``noise_rng``.
         """
         x, y, yaw = self._pose
-        n = self._angles.size
         r = self._range
         s, c = pmath.sincos(yaw)
         # Directions rotated by yaw from the precomputed cos / sin of the ray angles.
         dx = c * self._cos - s * self._sin
         dy = s * self._cos + c * self._sin
-        starts = np.empty((n, 3), dtype=np.float64)
+        starts, ends = self._starts, self._ends  # rayTestBatch copies them: reused
         starts[:, 0] = x
         starts[:, 1] = y
-        starts[:, 2] = self._height
-        ends = starts.copy()
-        ends[:, 0] += r * dx
-        ends[:, 1] += r * dy
+        np.add(x, r * dx, out=ends[:, 0])
+        np.add(y, r * dy, out=ends[:, 1])
         hits = p.rayTestBatch(
             starts, ends, numThreads=self.ray_threads, physicsClientId=self._ray_cid
         )
