@@ -7,18 +7,26 @@ what the explore stack and the log cost on top of the physics. Also ``youbot-log
 same session as a whole process (start-up included; issue 15: >= 60x real time, >= 0.5 of the
 bare simulator's rate).
 
+The whole process runs with Python's bytecode cache on (``PYTHONDONTWRITEBYTECODE`` unset,
+``PYTHONPYCACHEPREFIX`` a temporary folder filled by an unmeasured ``--duration 1`` run), as for
+an installed package whose ``.pyc`` files pip wrote (bench/startup.py does the same);
+``--no-bytecode`` measures a process that compiles the package's sources at every start.
+``--repeats N`` times the process and the bare simulator N times each, alternately, and keeps
+the fastest of each (the figures of a busy machine scatter).
+
 Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
-``--out PATH``). Prints a table and writes JSON (default ``bench/results/record.json``; with a
-scene or preset, ``record_PRESET_SCENE.json``). Targets: real-time factor >= 20 on the house,
->= 10 on a 40 m floor (issue 11: ``--preset best --scene office:7``, 39 m). A session that ends
-before ``--duration`` (the best stack's ``explored``) is timed over the sim time it ran, and so is
-its baseline.
+``--repeats N``, ``--no-bytecode``, ``--out PATH``). Prints a table and writes JSON (default
+``bench/results/record.json``; with a scene or preset, ``record_PRESET_SCENE.json``). Targets:
+real-time factor >= 20 on the house, >= 10 on a 40 m floor (issue 11: ``--preset best --scene
+office:7``, 39 m). A session that ends before ``--duration`` (the best stack's ``explored``) is
+timed over the sim time it ran, and so is its baseline.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -52,7 +60,9 @@ def bare_sim(duration: float, cfg: Config, scene: Scene) -> float:
         return time.perf_counter() - t0
 
 
-def whole_process(path: Path, duration: float, scene: str, preset: str) -> float:
+def whole_process(
+    path: Path, duration: float, scene: str, preset: str, env: dict[str, str] | None = None
+) -> float:
     """Wall seconds of ``youbot-logs record`` of the same session, from exec to exit."""
     t0 = time.perf_counter()
     subprocess.run(
@@ -74,6 +84,7 @@ def whole_process(path: Path, duration: float, scene: str, preset: str) -> float
         ],
         check=True,
         capture_output=True,
+        env=env,
     )
     return time.perf_counter() - t0
 
@@ -84,6 +95,10 @@ def main() -> None:
     ap.add_argument("--scene", default="house", help="house, random:N, office:N, ... (house)")
     ap.add_argument("--preset", default="seed", help="seed (the defaults) or best")
     ap.add_argument("--out", default=None, help="default bench/results/record[_PRESET_SCENE].json")
+    ap.add_argument("--repeats", type=int, default=1, help="process and baseline runs (fastest)")
+    ap.add_argument(
+        "--no-bytecode", action="store_true", help="no .pyc cache (PYTHONDONTWRITEBYTECODE=1)"
+    )
     args = ap.parse_args()
     cfg = preset_config(args.preset)
     scene = load_scene(args.scene)
@@ -93,8 +108,21 @@ def main() -> None:
         t0 = time.perf_counter()
         summary = Session(scene, cfg, Path(d) / "bench.mcap", duration=args.duration).run()
         wall = time.perf_counter() - t0
-        process_wall = whole_process(Path(d) / "cli.mcap", args.duration, args.scene, args.preset)
-    sim_wall = bare_sim(summary.sim_time, cfg, scene)
+        env = dict(os.environ)
+        if args.no_bytecode:
+            env["PYTHONDONTWRITEBYTECODE"] = "1"
+        else:
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
+            env["PYTHONPYCACHEPREFIX"] = str(Path(d) / "pyc")
+            whole_process(Path(d) / "fill.mcap", 1.0, args.scene, args.preset, env)
+        process_walls: list[float] = []
+        sim_walls: list[float] = []
+        for _ in range(max(1, args.repeats)):
+            cli = Path(d) / "cli.mcap"
+            process_walls.append(whole_process(cli, args.duration, args.scene, args.preset, env))
+            sim_walls.append(bare_sim(summary.sim_time, cfg, scene))
+    process_wall = min(process_walls)
+    sim_wall = min(sim_walls)
     rtf = summary.sim_time / wall
     rtf_sim = summary.sim_time / sim_wall
     target = TARGET_RTF if args.scene == "house" else TARGET_RTF_FLOOR
@@ -112,6 +140,10 @@ def main() -> None:
         "process_wall_s": process_wall,
         "process_real_time_factor": summary.sim_time / process_wall,
         "process_rtf_over_baseline_rtf": sim_wall / process_wall,
+        "process_walls_s": process_walls,
+        "baseline_walls_s": sim_walls,
+        "bytecode_cache": not args.no_bytecode,
+        "load_average": list(os.getloadavg()),
         "target_real_time_factor": target,
         "meets_target": rtf >= target,
         "coverage": summary.coverage,
