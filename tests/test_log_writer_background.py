@@ -147,3 +147,14 @@ def test_a_killed_caller_leaves_a_file_to_recover(tmp_path: Path) -> None:
         assert r.damaged
     rep = recover(path, tmp_path / "fixed.mcap")
     assert rep.messages_kept >= 300
+
+
+def test_an_exception_inside_with_still_finishes_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "x.mcap"
+    with pytest.raises(KeyboardInterrupt), LogWriter(path, background=True) as w:
+        for k in range(500):
+            t = k * 50_000_000
+            w.write_deferred("/pose", t, PoseStamped.planar, t, "world", 0.0, 0.0, 0.0)
+        raise KeyboardInterrupt
+    with LogReader(path) as r:
+        assert r.indexed and not r.damaged and r.summary.message_count == 500

@@ -19,8 +19,10 @@ in process. :meth:`LogWriter.write_deferred` hands the writer process a function
 instead of a record, so that building the record costs the caller nothing either. The crash
 semantics are the in-process ones: :meth:`LogWriter.close` (also on an exception inside ``with``)
 finishes the file and waits for it; a caller that dies without closing (SIGKILL) leaves the file
-as the writer process had it, its open chunk lost, for ``recover`` (the writer process sees the
-pipe end and stops without finishing; it ignores SIGINT, which the caller handles); an error of
+as the writer process had it, its open chunk lost, for ``recover`` (the writer process writes
+what reached it, sees the pipe end and stops without finishing; it ignores SIGINT, which the
+caller handles). What such a caller loses on top of the open chunk is the batch it had not sent
+yet: at most ``_BATCH_NS`` (0.25 s) of log time or ``_BATCH_OPS`` calls. An error of
 the writer process (disk full) comes back as the :class:`~youbot_logs.errors.LogError` of the next
 call, or of :meth:`close`.
 """
@@ -602,10 +604,19 @@ class _Background:
 
 
 def _write_all(fd: int, data: bytes) -> None:
-    view = memoryview(data)
-    while view:
-        n = os.write(fd, view)
-        view = view[n:]
+    """All of ``data``; SIGINT waits until it is written (a KeyboardInterrupt between two partial
+    writes would leave half a batch in the pipe, and the file could not be finished)."""
+    masked = hasattr(signal, "pthread_sigmask")
+    if masked:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        view = memoryview(data)
+        while view:
+            n = os.write(fd, view)
+            view = view[n:]
+    finally:
+        if masked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _iter_status(buf: bytes) -> Iterator[tuple[Any, ...]]:
