@@ -99,6 +99,14 @@ def robot_to_gps(p: ArrayLike, pose: ArrayLike) -> F64:
     return out
 
 
+def compose(
+    a: tuple[float, float, float], b: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """The 2-D pose ``a ∘ b``: ``b`` (``(x, y, yaw)`` in ``a``'s frame) in ``a``'s parent."""
+    s, c = pmath.sincos(a[2])
+    return ((c * b[0] - s * b[1]) + a[0], (s * b[0] + c * b[1]) + a[1], a[2] + b[2])
+
+
 def gps_to_robot(p: ArrayLike, pose: ArrayLike) -> F64:
     """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)`` (elementwise, as
     :func:`robot_to_gps`)."""
@@ -180,6 +188,7 @@ def canonical_yaw(yaw: float) -> float:
 __all__ = [
     "GridSpec",
     "canonical_yaw",
+    "compose",
     "gps_to_map",
     "gps_to_robot",
     "grid_to_map",

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from youbot_logs import metrics, pmath
 from youbot_logs.bag.mapfile import MapFile
-from youbot_logs.frames import GridSpec
+from youbot_logs.frames import GridSpec, compose, quaternion_to_yaw
 from youbot_logs.log.messages import OccupancyGrid as RosGrid
 from youbot_logs.mapping import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.sim.groundtruth import reachable_free
@@ -62,24 +62,12 @@ def ros_classes(
     out[data >= occupied_min] = OCCUPIED
     o = grid.info.origin
     q = o.orientation
-    origin = (
-        float(o.position.x),
-        float(o.position.y),
-        pmath.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)),
-    )
+    origin = (float(o.position.x), float(o.position.y), quaternion_to_yaw(q.x, q.y, q.z, q.w))
     x, y, yaw = origin if pose is None else compose(pose, origin)
     res = float(grid.info.resolution)
     if yaw == 0.0:
         return MapFile(_name(grid), out, res, (x, y))
     return _turned(_name(grid), out, res, (x, y, yaw))
-
-
-def compose(
-    a: tuple[float, float, float], b: tuple[float, float, float]
-) -> tuple[float, float, float]:
-    """The 2-D pose ``a ∘ b`` (``b`` expressed in ``a``'s frame)."""
-    s, c = pmath.sincos(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
 
 
 def _turned(name: Path, classes: Classes, res: float, pose: tuple[float, float, float]) -> MapFile:

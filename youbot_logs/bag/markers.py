@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import pmath
-from youbot_logs.frames import quaternion_to_yaw
+from youbot_logs.frames import compose, quaternion_to_yaw, robot_to_gps
 from youbot_logs.log.messages import Marker
 
 F64 = NDArray[np.float64]
@@ -59,19 +59,6 @@ def _rgba(c: object) -> tuple[int, int, int, int]:
     return (out[0], out[1], out[2], out[3])
 
 
-def _compose(a: Pose2, b: Pose2) -> Pose2:
-    s, c = pmath.sincos(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
-
-
-def _apply(p: Pose2, xy: F64) -> F64:
-    s, c = pmath.sincos(p[2])
-    out = np.empty((xy.shape[0], 2), dtype=np.float64)
-    out[:, 0] = p[0] + c * xy[:, 0] - s * xy[:, 1]
-    out[:, 1] = p[1] + s * xy[:, 0] + c * xy[:, 1]
-    return out
-
-
 def marker_pose(m: Marker) -> Pose2:
     """The marker's own ``pose`` as ``(x, y, yaw)`` in its frame."""
     p, q = m.pose.position, m.pose.orientation
@@ -80,10 +67,10 @@ def marker_pose(m: Marker) -> Pose2:
 
 def shapes(m: Marker, frame_in_fixed: Pose2 = (0.0, 0.0, 0.0)) -> Shapes:
     """The footprint of ``m`` (module docstring), its frame at ``frame_in_fixed``."""
-    pose = _compose(frame_in_fixed, marker_pose(m))
+    pose = compose(frame_in_fixed, marker_pose(m))
     color = _rgba(m.color)
     width = max(float(m.scale.x), 0.01)
-    pts = _apply(pose, m.points[:, :2]) if len(m.points) else np.zeros((0, 2))
+    pts = robot_to_gps(m.points[:, :2], pose) if len(m.points) else np.zeros((0, 2))
     if len(m.colors) == len(m.points) and len(m.points):
         cols = np.clip(np.rint(m.colors.astype(np.float64) * 255), 0, 255).astype(np.uint8)
     else:
@@ -99,7 +86,7 @@ def shapes(m: Marker, frame_in_fixed: Pose2 = (0.0, 0.0, 0.0)) -> Shapes:
     if kind == Marker.CUBE:
         hx, hy = float(m.scale.x) / 2.0, float(m.scale.y) / 2.0
         box = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
-        return Shapes(lines=(_apply(pose, box),), line_color=color, line_width=0.02)
+        return Shapes(lines=(robot_to_gps(box, pose),), line_color=color, line_width=0.02)
     if kind in (Marker.SPHERE, Marker.CYLINDER, Marker.MESH_RESOURCE):
         return Shapes(
             discs=centre.reshape(1, 2),

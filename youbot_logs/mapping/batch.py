@@ -24,11 +24,7 @@ from youbot_logs.errors import InputError
 from youbot_logs.mapping import _kernel
 from youbot_logs.mapping.grid import (
     OccupancyGrid,
-    _check_max_range,
-    _check_offset,
-    _check_pose,
     _raise_scan_problem,
-    _scan_arrays,
 )
 
 F64 = NDArray[np.float64]
@@ -118,11 +114,7 @@ class ScanBatch:
         range and angle values, which the kernel checks (:attr:`error` after :meth:`apply`).
         The batch must not be :attr:`full`. Successive scans with the same ``angles`` object
         share one copy of it: do not change an angles array in place while it is in a batch."""
-        x, y, yaw = _check_pose(pose)
-        r, a = _scan_arrays(ranges, angles)
-        mr = _check_max_range(max_range)
-        ox, oy = self.grid.spec.origin_pos
-        _check_offset(x - ox, y - oy)
+        x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
         if self.full:
             raise ValueError("ScanBatch.add: the batch is full")
         i = len(self._tags)

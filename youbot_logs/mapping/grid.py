@@ -140,13 +140,10 @@ class OccupancyGrid:
         mismatched shapes, or a non-positive ``max_range``. Honours ``cfg.update`` and
         ``cfg.scan_stride`` (module docstring).
         """
-        x, y, yaw = _check_pose(pose)
-        r, a = _scan_arrays(ranges, angles)
-        mr = _check_max_range(max_range)
+        x, y, yaw, r, a, mr = self.checked_scan(pose, ranges, angles, max_range)
         ox, oy = self.spec.origin_pos
         half = self.spec.size_m / 2.0
         cpm = float(self.spec.cells_per_m)
-        _check_offset(x - ox, y - oy)
         lo = self._checked_logodds()
         lv = self._levels
         box = np.empty(4, dtype=np.int64)
@@ -177,6 +174,19 @@ class OccupancyGrid:
             _raise_scan_problem(status, r)
         self.scans_inserted += 1
         self.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
+
+    def checked_scan(
+        self, pose: ArrayLike, ranges: ArrayLike, angles: ArrayLike, max_range: float
+    ) -> tuple[float, float, float, NDArray[np.float64], NDArray[np.float64], float]:
+        """The checks of :meth:`insert_scan` that come before the kernel (pose, shapes, range
+        limit, distance from the map centre): ``(x, y, yaw, ranges, angles, max_range)`` as
+        the kernel takes them. The kernel itself refuses NaN / negative ranges and bad angles."""
+        x, y, yaw = _check_pose(pose)
+        r, a = _scan_arrays(ranges, angles)
+        mr = _check_max_range(max_range)
+        ox, oy = self.spec.origin_pos
+        _check_offset(x - ox, y - oy)
+        return x, y, yaw, r, a, mr
 
     def insert_segments(
         self, start: ArrayLike, endpoints: ArrayLike, hits: ArrayLike | None = None
