@@ -7,15 +7,18 @@ shortcut), with the logged configuration and a ``.rrd`` written, and on a 4x fin
 (``--set mapping.cells_per_m=20``: 16x the cells, every logged map resampled and compared).
 The named baseline is reading and decoding the same topics without re-mapping
 (``LogReader.iter_messages``), so the ratio (rate over the read-only rate) shows what mapping,
-comparison and re-planning add. Last, ``youbot-logs replay LOG --json`` as a whole process
-(start-up included). Peak memory is the child process's maximum resident set size. The long
-log is 4x the short one: time should grow 4x (linear in scans), memory stay flat.
+comparison and re-planning add. Each child first runs its mode once, unmeasured, on the 10 s
+reference log (tests/data): imports (rerun for ``.rrd``), numba kernels loaded from their cache
+and Rerun's first stream are start-up, timed by bench/startup.py and by the last two rows,
+``youbot-logs replay LOG --json`` and ``... --rrd OUT --json`` as whole processes (start-up
+included). Peak memory is the child process's maximum resident set size. The long log is 4x the
+short one: time should grow 4x (linear in scans), memory stay flat.
 
 Run: ``python bench/replay.py`` (``--short S --long S``, ``--out PATH``). Prints a table and
 writes JSON (default ``bench/results/replay.json``). Targets: >= 2,000 scans/s without ``.rrd``;
 peak memory of the long log <= 1.5x the short one; issue 15: replay >= 0.4 of the read-only
 rate (per_cell >= 0.3, with ``.rrd`` >= 0.25), ``replay --json`` on the long log >= 5,000 scans/s
-end to end.
+end to end, with ``--rrd`` >= 3,000.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ TARGET_MEMORY_RATIO = 1.5
 TARGET_RATE_RATIO = {"replay": 0.4, "cell": 0.3, "rrd": 0.25}
 """Replay rate over the read-only rate in the same run (issue 15)."""
 TARGET_CLI_SCANS_PER_S = 5000.0
+TARGET_CLI_RRD_SCANS_PER_S = 3000.0
 OVERRIDES = {"cell": ["mapping.update=per_cell"], "fine": ["mapping.cells_per_m=20"]}
 
 _CHILD = r"""
@@ -44,52 +48,56 @@ import json, resource, sys, time
 from pathlib import Path
 from youbot_logs.log.reader import LogReader
 from youbot_logs.replay.run import open_inputs, replay_log, REPLAY_TOPICS
-mode, log, rrd, overrides = sys.argv[1], Path(sys.argv[2]), sys.argv[3], sys.argv[4:]
-with LogReader(log) as reader:
-    inputs = open_inputs(reader, log, None, overrides)
-    # Warm-up outside the timing: numba kernels load from their cache, imports settle.
-    t0 = time.perf_counter()
-    if mode == "read":
-        n = sum(1 for _ in reader.iter_messages(REPLAY_TOPICS))
-        scans = inputs.scans_in_log
-    else:
-        sink = None
-        if mode == "rrd":
-            from youbot_logs.replay import rerun_out as ro
-            from youbot_logs.replay.rerun_replay import RerunReplaySink
-            out = ro.RerunSink.to_file(rrd, ro.replay_blueprint())
-            sink = RerunReplaySink(out)
-        res = replay_log(reader, inputs, sink=sink)
-        if sink is not None:
-            out.close()
-        same = res.summary.cells_changed_max == 0 and res.summary.plans_changed == 0
-        assert same == (mode not in ("cell", "fine")), res.summary
-        scans = res.scans
-    wall = time.perf_counter() - t0
+mode, log, rrd, warm_log, overrides = (
+    sys.argv[1], Path(sys.argv[2]), sys.argv[3], Path(sys.argv[4]), sys.argv[5:]
+)
+
+
+def run(path, rrd_path):
+    with LogReader(path) as reader:
+        inputs = open_inputs(reader, path, None, overrides)
+        t0 = time.perf_counter()
+        if mode == "read":
+            n = sum(1 for _ in reader.iter_messages(REPLAY_TOPICS))
+            scans = inputs.scans_in_log
+        else:
+            sink = None
+            if mode == "rrd":
+                from youbot_logs.replay import rerun_out as ro
+                from youbot_logs.replay.rerun_replay import RerunReplaySink
+                out = ro.RerunSink.to_file(rrd_path, ro.replay_blueprint())
+                sink = RerunReplaySink(out)
+            res = replay_log(reader, inputs, sink=sink)
+            if sink is not None:
+                out.close()
+            same = res.summary.cells_changed_max == 0 and res.summary.plans_changed == 0
+            assert same == (mode not in ("cell", "fine")) or path == warm_log, res.summary
+            scans = res.scans
+        return time.perf_counter() - t0, scans
+
+
+# Warm-up outside the timing: the same mode on the 10 s reference log first, so that every
+# import (rerun for .rrd), numba kernel (mapping, planning, comparison: loaded from their
+# cache) and Rerun's first stream start before the clock does; start-up is bench/startup.py's
+# and the "process" rows' business.
+run(warm_log, rrd + ".warm.rrd")
+wall, scans = run(log, rrd)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps({"wall_s": wall, "scans": scans, "peak_bytes": peak}))
 """
 
-_WARM = r"""
-import numpy as np
-from youbot_logs.config import Config
-from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.mapping.batch import ScanBatch
-g = OccupancyGrid(Config().mapping, GridSpec((0.0, 0.0), 50.0, 5))
-g.insert_scan(np.zeros(3), np.ones(4), np.linspace(-1, 1, 4), 5.0)
-b = ScanBatch(g, 1)  # the replay's batch kernel: loaded (or compiled) before the timing
-b.add((0.0, 0.0, 0.0), np.ones(4), np.linspace(-1, 1, 4), 5.0, 0)
-b.run()
-b.apply()
-"""
+REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "data" / "house_seed0_10s.mcap"
+"""The 10 s log each child replays first, unmeasured, in the same mode (the warm-up)."""
 
 
 def child(mode: str, log: Path, rrd: Path) -> dict[str, float]:
     if mode == "cli":
         return whole_process(log)
+    if mode == "cli_rrd":
+        return whole_process(log, rrd)
+    argv = [mode, str(log), str(rrd), str(REFERENCE), *OVERRIDES.get(mode, [])]
     out = subprocess.run(
-        [sys.executable, "-c", _WARM + _CHILD, mode, str(log), str(rrd), *OVERRIDES.get(mode, [])],
+        [sys.executable, "-c", _CHILD, *argv],
         capture_output=True,
         text=True,
         check=True,
@@ -103,17 +111,19 @@ import contextlib, io, json, resource, sys, time
 from youbot_logs.cli import main
 out = io.StringIO()
 with contextlib.redirect_stdout(out):
-    rc = main(["replay", sys.argv[1], "--json"])
+    rc = main(["replay", *sys.argv[1:], "--json"])
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 sys.stderr.write("BENCH " + json.dumps({"rc": rc, "peak": peak, "summary": out.getvalue()}) + "\n")
 """
 
 
-def whole_process(log: Path) -> dict[str, float]:
-    """``youbot-logs replay LOG --json`` from exec to exit (wall), and its peak memory."""
+def whole_process(log: Path, rrd: Path | None = None) -> dict[str, float]:
+    """``youbot-logs replay LOG --json`` (with ``rrd``: ``--rrd RRD`` too) from exec to exit
+    (wall), and its peak memory."""
+    extra = [] if rrd is None else ["--rrd", str(rrd), "--force"]
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-c", _CLI, str(log)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", _CLI, str(log), *extra], capture_output=True, text=True, check=True
     )
     wall = time.perf_counter() - t0
     line = [x for x in proc.stderr.splitlines() if x.startswith("BENCH ")][-1]
@@ -153,7 +163,7 @@ def main() -> None:
         for duration in (args.short, args.long):
             log = Path(d) / f"s{duration:.0f}.mcap"
             record(log, duration)
-            for mode in ("read", "replay", "cell", "rrd", "fine", "cli"):
+            for mode in ("read", "replay", "cell", "rrd", "fine", "cli", "cli_rrd"):
                 r = child(mode, log, Path(d) / f"s{duration:.0f}.rrd")
                 rows.append(
                     {
@@ -175,6 +185,7 @@ def main() -> None:
         "rrd": "replay + .rrd",
         "fine": "replay 20 cells/m",
         "cli": "replay --json (process)",
+        "cli_rrd": "replay --rrd (process)",
     }
     for row in rows:
         base = by[(row["log_s"], "read")]
@@ -210,6 +221,7 @@ def main() -> None:
         for mode in TARGET_RATE_RATIO
     }
     cli_speed = float(by[(args.long, "cli")]["scans_per_s"])
+    cli_rrd_speed = float(by[(args.long, "cli_rrd")]["scans_per_s"])
 
     def verdict(ok: bool) -> str:
         return "met" if ok else "NOT met"
@@ -230,7 +242,9 @@ def main() -> None:
     )
     console.print(
         f"replay --json whole process, {args.long:.0f} s log: {cli_speed:,.0f} scans/s "
-        f"(>= {TARGET_CLI_SCANS_PER_S:,.0f}: {verdict(cli_speed >= TARGET_CLI_SCANS_PER_S)})"
+        f"(>= {TARGET_CLI_SCANS_PER_S:,.0f}: {verdict(cli_speed >= TARGET_CLI_SCANS_PER_S)}); "
+        f"with --rrd {cli_rrd_speed:,.0f} (>= {TARGET_CLI_RRD_SCANS_PER_S:,.0f}: "
+        f"{verdict(cli_rrd_speed >= TARGET_CLI_RRD_SCANS_PER_S)})"
     )
     console.print(
         f"long/short ({scans_ratio:.2f}x the scans): time "
@@ -250,6 +264,7 @@ def main() -> None:
                 "scans_per_s_per_cell_override": speed_cell,
                 "rate_over_read_only": rate_ratio,
                 "cli_scans_per_s_long": cli_speed,
+                "cli_rrd_scans_per_s_long": cli_rrd_speed,
                 "time_ratio_long_over_short": time_ratio,
                 "scans_ratio_long_over_short": scans_ratio,
                 "peak_memory_ratio_long_over_short": mem_ratio,
@@ -258,6 +273,7 @@ def main() -> None:
                     "memory_ratio": TARGET_MEMORY_RATIO,
                     "rate_over_read_only": TARGET_RATE_RATIO,
                     "cli_scans_per_s": TARGET_CLI_SCANS_PER_S,
+                    "cli_rrd_scans_per_s": TARGET_CLI_RRD_SCANS_PER_S,
                 },
             },
             indent=2,
