@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from youbot_logs import metrics, stack
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
-from youbot_logs.frames import GridSpec, scan_hits_to_gps
+from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
 from youbot_logs.replay.summary import ReplaySummary
@@ -178,7 +178,10 @@ class ReplayEngine:
         """A logged ``/pose`` (the GPS reading the stack used)."""
         if self.grid is None:
             self.grid = stack.new_map(self.cfg, pose[:2])
-            self._feed = stack.MapFeed(self.grid, background=self.background)
+            # With a sink, the scans' points for it are computed on the mapping thread too.
+            self._feed = stack.MapFeed(
+                self.grid, background=self.background, points=self.sink is not None
+            )
             self._start = (pose[0], pose[1])
             self._resolve()
         self.pose = pose
@@ -188,11 +191,7 @@ class ReplayEngine:
         """A logged ``/scan``: inserted at the latest logged pose."""
         if self._feed is None or self.pose is None:
             return  # no pose yet: nothing to anchor the map to (never happens in our logs)
-        tag: Any = (
-            t_ns
-            if self.sink is None
-            else (t_ns, self.pose, scan_hits_to_gps(ranges, angles, self.pose))
-        )
+        tag: Any = t_ns if self.sink is None else (t_ns, self.pose)
         self._handle(self._feed.add(self.pose, ranges, angles, max_range, tag))
         self.scans += 1
         self._resolve()
@@ -232,9 +231,10 @@ class ReplayEngine:
                 if self._tally is not None:
                     self._tally.touch(it.box)
                 if self.sink is not None:
-                    t_ns, pose, pts = it.tag
+                    t_ns, pose = it.tag
+                    assert it.points is not None
                     self.sink.pose(t_ns * 1e-9, pose)
-                    self.sink.scan(t_ns * 1e-9, pts)
+                    self.sink.scan(t_ns * 1e-9, it.points)
                 if self.progress is not None:
                     self.progress(self.inserted)
             elif isinstance(it, MapCopy):

@@ -155,3 +155,43 @@ def test_a_batch_takes_scans_of_any_geometry() -> None:
     feed.close()
     assert np.array_equal(grid.logodds, one.logodds)
     assert [it.tag for it in items] == list(range(len(scans)))
+
+
+@pytest.mark.parametrize("background", [True, False])
+def test_a_feed_with_points_gives_each_scan_its_gps_points_bit_for_bit(background: bool) -> None:
+    """The points a replay's sink draws, computed on the mapping thread: exactly
+    frames.scan_hits_to_gps of each scan at its pose (returns only, in ray order), also for
+    yaws and ray angles past +-pi, all-returns and no-return scans, and two geometries."""
+    from youbot_logs.frames import scan_hits_to_gps
+
+    rng = np.random.default_rng(7)
+    wide = np.linspace(-4.5, 4.5, 361)  # ray angles past +-pi
+    scans = [(p, r, _angles()) for p, r in _scans(3, 200)]
+    scans += [(p, r, wide) for p, r in _scans(4, 60, rays=361)]
+    scans.append(((0.1, 0.2, -7.5), np.full(90, np.inf), _angles()))  # nothing returned
+    scans.append(((-0.3, 0.4, 9.25), rng.uniform(0.2, 5.0, 90), _angles()))  # every ray did
+    order = rng.permutation(len(scans))
+    feed = stack.MapFeed(_grid(), background=background, capacity=16, points=True)
+    got: dict[int, np.ndarray] = {}
+    try:
+        items = []
+        for k in order:
+            pose, r, a = scans[k]
+            items += feed.add(pose, r, a, 5.0, int(k))
+        items += feed.drain()
+    finally:
+        feed.close()
+    for it in items:
+        assert isinstance(it, ScanDone) and it.points is not None
+        got[it.tag] = it.points
+    assert sorted(got) == list(range(len(scans)))
+    for k, (pose, r, a) in enumerate(scans):
+        want = scan_hits_to_gps(r, a, pose)
+        assert got[k].shape == want.shape
+        assert got[k].tobytes() == want.tobytes(), k
+    plain = stack.MapFeed(_grid(), background=False)
+    try:
+        done = plain.add(*scans[0][:1], scans[0][1], scans[0][2], 5.0, 0) + plain.drain()
+    finally:
+        plain.close()
+    assert all(it.points is None for it in done if isinstance(it, ScanDone))

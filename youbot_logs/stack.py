@@ -83,15 +83,24 @@ class MapFeed:
     that is left. Until then the grid's array belongs to the feed: read the copies. At most
     ``depth`` batches wait, so memory stays bounded whatever the length of the input. After a
     refused scan nothing more is inserted; its :class:`BatchScanError` is the last item.
+    ``points``: each :class:`~youbot_logs.mapping.batch.ScanDone` carries its scan's GPS
+    points, computed on the mapping thread too.
     """
 
     def __init__(
-        self, grid: OccupancyGrid, *, background: bool = True, capacity: int = 128, depth: int = 2
+        self,
+        grid: OccupancyGrid,
+        *,
+        background: bool = True,
+        capacity: int = 128,
+        depth: int = 2,
+        points: bool = False,
     ) -> None:
         self.grid = grid
         self.capacity = capacity
         self.depth = max(int(depth), 1)
-        self._batch = ScanBatch(grid, capacity)
+        self.points = points
+        self._batch = ScanBatch(grid, capacity, points)
         self._queued: deque[tuple[ScanBatch, Future[bool] | bool]] = deque()
         self._pool = (
             ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-mapper") if background else None
@@ -137,7 +146,7 @@ class MapFeed:
         return True
 
     def _submit(self) -> None:
-        batch, self._batch = self._batch, ScanBatch(self.grid, self.capacity)
+        batch, self._batch = self._batch, ScanBatch(self.grid, self.capacity, self.points)
         if batch.empty:
             return
         if self._pool is None:

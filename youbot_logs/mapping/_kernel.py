@@ -1013,3 +1013,55 @@ __all__ = [
     "traversable_window",
     "usable_rays",
 ]
+
+
+def _hits_to_gps_py(
+    poses: F64,
+    ranges: F64,
+    r_off: NDArray[np.int64],
+    angles: F64,
+    a_off: NDArray[np.int64],
+    n: int,
+    out: F64,
+    p_off: NDArray[np.int64],
+) -> None:
+    """:func:`youbot_logs.frames.scan_hits_to_gps` of scans ``0 .. n-1`` of a batch (the
+    layout of :func:`insert_batch`), bit for bit: scan ``i``'s points are
+    ``out[p_off[i]:p_off[i + 1]]``, one per finite range in ray order,
+    ``((qx c - qy s) + x, (qx s + qy c) + y)`` with ``(qx, qy) = (r cos a, r sin a)`` and
+    ``(s, c)`` the pose yaw's :func:`youbot_logs.pmath.sincos`; the ray's sine and cosine are
+    :func:`_endpoints_into`'s branch-free form of the same function."""
+    k = 0
+    for i in range(n):
+        x = poses[i, 0]
+        y = poses[i, 1]
+        sy, cy = _pm.sincos(poses[i, 2])
+        r0 = r_off[i]
+        m = r_off[i + 1] - r0
+        a0 = a_off[i]
+        p_off[i] = k
+        for j in range(m):
+            r = ranges[r0 + j]
+            if not math.isfinite(r):
+                continue
+            th = angles[a0 + j]
+            ok = abs(th) < _TRIG_LIMIT
+            th = th if ok else 0.0
+            kf = np.floor(th * _INV_PIO2 + 0.5)
+            rr = _pm._reduce_pio2(th, kf)
+            s = _pm._ksin(rr)
+            c = _pm._kcos(rr)
+            q = kf - 4.0 * np.floor(kf * 0.25)
+            sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+            cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+            sn = sn if ok else _NAN
+            cs = cs if ok else _NAN
+            qx = r * cs
+            qy = r * sn
+            out[k, 0] = (qx * cy - qy * sy) + x
+            out[k, 1] = (qx * sy + qy * cy) + y
+            k += 1
+    p_off[n] = k
+
+
+hits_to_gps: Callable[..., None] = _jit(_hits_to_gps_py)

@@ -42,10 +42,13 @@ class BatchScanError(InputError):
 
 @dataclass(frozen=True)
 class ScanDone:
-    """Scan ``tag`` was inserted; ``box`` is its :attr:`OccupancyGrid.last_box`."""
+    """Scan ``tag`` was inserted; ``box`` is its :attr:`OccupancyGrid.last_box`; ``points``
+    (for a batch made with ``points=True``, else None) the GPS points of its returns,
+    :func:`youbot_logs.frames.scan_hits_to_gps` at the pose it was added with."""
 
     tag: Any
     box: Box
+    points: F64 | None = None
 
 
 @dataclass(frozen=True)
@@ -66,9 +69,12 @@ class MapCopy:
 class ScanBatch:
     """Scans and copy points for one compiled call on ``grid`` (module docstring)."""
 
-    def __init__(self, grid: OccupancyGrid, capacity: int = 128) -> None:
+    def __init__(self, grid: OccupancyGrid, capacity: int = 128, points: bool = False) -> None:
         self.grid = grid
         self.capacity = max(int(capacity), 1)
+        self.points = points
+        self._hits = np.zeros((0, 2), dtype=np.float64)
+        self._p_off = np.zeros(self.capacity + 1, dtype=np.int64)
         self._poses = np.empty((self.capacity, 3), dtype=np.float64)
         self._limits = np.empty(self.capacity, dtype=np.float64)
         self._r_off = np.zeros(self.capacity + 1, dtype=np.int64)
@@ -151,7 +157,8 @@ class ScanBatch:
     def run(self) -> None:
         """Insert the scans into the grid's array and take the copies (one compiled call; the
         GIL is released, so this may run on another thread while the caller goes on, as long as
-        nothing else touches the grid). Call once."""
+        nothing else touches the grid), then, with ``points``, the scans' GPS points (another
+        such call). Call once."""
         if self._ran:
             raise RuntimeError("ScanBatch.run called twice")
         self._ran = True
@@ -190,6 +197,19 @@ class ScanBatch:
             self._boxes,
             self._status,
         )
+        if self.points:
+            done = int(self._status[0])
+            self._hits = np.empty((int(self._r_off[done]), 2), dtype=np.float64)
+            _kernel.hits_to_gps(
+                self._poses,
+                self._ranges,
+                self._r_off,
+                self._angles,
+                self._a_off,
+                done,
+                self._hits,
+                self._p_off,
+            )
 
     def apply(self) -> list[ScanDone | MapCopy | Mark]:
         """After :meth:`run`, on the caller's thread: bring the grid's count and
@@ -219,7 +239,8 @@ class ScanBatch:
             box = self._boxes[i]
             g.scans_inserted += 1
             g.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
-            out.append(ScanDone(self._tags[i], g.last_box))
+            pts = self._hits[self._p_off[i] : self._p_off[i + 1]] if self.points else None
+            out.append(ScanDone(self._tags[i], g.last_box, pts))
         if code != 0:
             try:
                 _raise_scan_problem(code, self._ranges[self._r_off[done] : self._r_off[done + 1]])
