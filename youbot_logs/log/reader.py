@@ -196,6 +196,7 @@ class LogReader:
                 raise LogError(f"{p}: not an MCAP file (bad magic {head!r})")
             self._notes.append(f"the leading MCAP magic is corrupt ({head!r})")
         self._decoders: dict[str, Callable[[bytes], Record]] = {}
+        self._scan_ok: tuple[float | int, ...] | None = None  # the last LaserScan geometry checked
         self._header = self._read_header()
         self._index: Summary | None
         self._summary_problem: str | None
@@ -805,11 +806,25 @@ class LogReader:
         """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
         rec = self._decode(raw)
         if isinstance(rec, LaserScan):
-            problem = scan_problem(rec)
-            if problem is not None:
-                raise LogError(
-                    f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: {problem}"
-                )
+            # A scan's geometry repeats from one message to the next: checked when it changes
+            # (a NaN in it never compares equal, so such a scan is always checked).
+            key = (
+                rec.angle_min,
+                rec.angle_max,
+                rec.angle_increment,
+                rec.range_min,
+                rec.range_max,
+                rec.ranges.shape[0],
+                rec.intensities.shape[0],
+            )
+            if key != self._scan_ok:
+                problem = scan_problem(rec)
+                if problem is not None:
+                    raise LogError(
+                        f"{self.path}: {raw.topic} message at {raw.log_time_ns / 1e9:.3f} s: "
+                        f"{problem}"
+                    )
+                self._scan_ok = key
         return rec
 
     def _decode(self, raw: RawMessage) -> Record:
