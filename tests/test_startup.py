@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
@@ -67,3 +69,62 @@ def test_info_loads_no_heavy_module() -> None:
 
 def test_help_loads_no_heavy_module() -> None:
     assert _loaded("config") == []
+
+
+def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
+    """``python -m youbot_logs.cli ARGV`` as a process (the console script's path: the collector
+    paused for the start-up, the fast exit of ``info`` and ``replay``)."""
+    return subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", *argv], capture_output=True, text=True, cwd=ROOT
+    )
+
+
+def test_fast_exit_keeps_output_and_exit_codes() -> None:
+    from youbot_logs.cli import main
+
+    for argv in (["replay", str(REFERENCE_LOG), "--json"], ["info", str(REFERENCE_LOG), "--json"]):
+        proc = _cli(*argv)
+        assert proc.returncode == 0, proc.stderr
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main(argv) == 0
+        assert json.loads(proc.stdout) == json.loads(out.getvalue())
+    missing = _cli("info", str(ROOT / "no-such-log.mcap"))
+    assert missing.returncode == 1
+    assert missing.stderr.startswith("youbot-logs: ") and "no-such-log.mcap" in missing.stderr
+
+
+_KERNELS = r"""
+import json, sys
+import numba, numpy as np
+from numba.core.registry import cpu_target
+from youbot_logs import config, stack
+grid = stack.warm_up(config.Config(), batched=True)  # every kernel from numba's cache
+registries = len(cpu_target.target_context._registries)
+
+@numba.njit
+def fresh(a):  # not cached: compiled here, after the light start
+    return a.sum(), np.empty(2).size, str(a.size)
+
+print(json.dumps({
+    "registries_after_cached": registries,
+    "fresh": list(fresh(np.arange(4.0))),
+    "registries_after_compile": len(cpu_target.target_context._registries),
+    "scipy_linalg": "scipy.linalg" in sys.modules,
+}))
+"""
+
+
+def test_cached_kernels_load_without_numba_registries_and_compiling_still_works() -> None:
+    # youbot_logs._numba_init: the cached kernels need numba's runtime, not its registries; a
+    # kernel compiled afterwards gets numba's full target, still without scipy.linalg. Twice:
+    # the first run fills numba's cache on a fresh checkout.
+    for _ in range(2):
+        proc = subprocess.run(
+            [sys.executable, "-c", _KERNELS], capture_output=True, text=True, cwd=ROOT, check=True
+        )
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert r["registries_after_cached"] == 0
+    assert r["fresh"] == [6.0, 2, "4"]
+    assert r["registries_after_compile"] > 0
+    assert r["scipy_linalg"] is False

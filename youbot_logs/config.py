@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -314,6 +313,8 @@ class Config:
 
 def loads(text: str, base: Config | None = None, source: str = "<string>") -> Config:
     """Parse TOML text into a Config layered over ``base`` (default: the seed's defaults)."""
+    import tomllib  # on first use: the commands that never read TOML skip its import
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -564,6 +565,8 @@ def _coerce(value: Any, typ: type, key: str, source: str) -> Scalar:
 
 
 def _parse_value(raw: str) -> Any:
+    import tomllib
+
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:

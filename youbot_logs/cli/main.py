@@ -4,15 +4,23 @@ Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one
 exit code 1; ``--debug`` shows the traceback instead. Each command lives in its own module of
 this package and is imported only when it runs, so its heavy dependencies (pybullet, rerun,
 pandas, numba) load only for the commands that need them.
+
+As a process (:func:`run`, the console script), start-up and exit are kept short too: the
+cyclic garbage collector is off while the command's modules are imported (tens of thousands of
+objects that live until the end, and would be walked by every collection), and ``info`` and
+``replay`` end without the interpreter's teardown (see :func:`_exit_now`).
 """
 
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import importlib
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 from youbot_logs.cli.codes import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
@@ -33,21 +41,50 @@ COMMANDS: dict[str, tuple[str, str]] = {
 """Command name -> (module, function taking the parsed arguments and returning the exit code)."""
 
 
+FAST_EXIT = frozenset({"info", "replay"})
+"""Commands whose process ends without the interpreter's teardown (:func:`_exit_now`)."""
+
+_gc_paused = False
+"""True while :func:`run` keeps the collector off for the start-up."""
+
+
 def _command(name: str) -> Callable[[argparse.Namespace], int]:
     module, func = COMMANDS[name]
     run: Callable[[argparse.Namespace], int] = getattr(importlib.import_module(module), func)
     return run
 
 
+def _start_up_over() -> None:
+    """After the command's imports: the collector back on (when :func:`run` turned it off), with
+    everything loaded so far out of its sight (``gc.freeze``: modules, classes and functions
+    live until the process ends anyway)."""
+    global _gc_paused
+    if _gc_paused:
+        _gc_paused = False
+        gc.freeze()
+        gc.enable()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``youbot-logs`` console script: the exit code."""
+    return _main(argv)[0]
+
+
+def _main(argv: Sequence[str] | None) -> tuple[int, str | None]:
+    """:func:`main`, and the command that ran."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
-        return EXIT_USAGE
+        return EXIT_USAGE, None
+    return _run_command(args), args.command
+
+
+def _run_command(args: argparse.Namespace) -> int:
     try:
-        return int(_command(args.command)(args))
+        command = _command(args.command)
+        _start_up_over()
+        return int(command(args))
     except YoubotLogsError as exc:
         if args.debug:
             raise
@@ -62,15 +99,48 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+def _exit_now(code: int) -> None:
+    """End the process with ``code`` now, without the interpreter's teardown, when that is safe;
+    else return (and the caller exits as usual).
+
+    After a replay the teardown (deallocating every module, numba's compiler state and the JIT's
+    code, a last full collection) takes 0.2-0.3 s of a 1 s command, and frees nothing the
+    operating system would not. What a normal exit does that matters is done here first: every
+    ``atexit`` handler (logging's flush, ``weakref.finalize`` callbacks, numba's, llvmlite's),
+    then stdout and stderr are flushed. Only when no other Python thread is alive (nothing left
+    to join) and rerun is not loaded (its recording streams flush in their own threads); a
+    flush that fails (a closed pipe) leaves the exit to the interpreter, as before.
+    """
+    run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
+    if run_exitfuncs is None or threading.active_count() > 1 or "rerun" in sys.modules:
+        return
+    run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        return
+    os._exit(code)
+
+
 def run() -> None:
     """The console script: :func:`main`, and after an interruption the process ends by SIGINT
     (status 130 in the shell) so that a shell loop around it stops as well."""
-    code = main()
+    global _gc_paused
+    if gc.isenabled():
+        gc.disable()
+        _gc_paused = True
+    try:
+        code, command = _main(None)
+    finally:
+        _start_up_over()
     if code == EXIT_INTERRUPTED:
         sys.stdout.flush()
         sys.stderr.flush()
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.kill(os.getpid(), signal.SIGINT)
+    if command in FAST_EXIT:
+        _exit_now(code)
     sys.exit(code)
 
 

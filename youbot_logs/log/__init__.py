@@ -5,15 +5,32 @@
   :mod:`~youbot_logs.log.topics` the topic registry.
 - :class:`LogWriter` / :class:`LogReader` (damaged files included), :func:`recover`,
   :func:`info`; pandas tables in :mod:`youbot_logs.log.tables` (imported on demand).
+
+:class:`LogWriter` is imported on first use (``from youbot_logs.log import LogWriter`` works as
+before): the writer and ``mcap.writer`` (which imports ``importlib.metadata``, some 30 ms) are
+not needed to read a file, and every ``youbot_logs.log.*`` import runs this module first.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 from youbot_logs.log.info import info
 from youbot_logs.log.reader import LogReader, LogSummary, RawMessage, TopicInfo
 from youbot_logs.log.recover import RecoverReport, recover
 from youbot_logs.log.topics import TOPICS, TopicSpec
-from youbot_logs.log.writer import LogWriter
+
+if TYPE_CHECKING:
+    from youbot_logs.log.writer import LogWriter
+
+
+def __getattr__(name: str) -> Any:
+    if name == "LogWriter":
+        from youbot_logs.log.writer import LogWriter
+
+        return LogWriter
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "TOPICS",

@@ -26,7 +26,6 @@ from youbot_logs.config import LogConfig
 from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLosses, by_topic
 from youbot_logs.log.reader import LogReader
-from youbot_logs.log.writer import LogWriter
 
 
 @dataclass(frozen=True)
@@ -147,6 +146,8 @@ def recover(
     per_topic: dict[str, int] = {}
     last_time: int | None = None
     tmp = dst.with_name(dst.name + ".partial")
+    from youbot_logs.log.writer import LogWriter  # not needed to read (youbot_logs.log)
+
     writer = LogWriter(tmp, chunk_size=chunk_size, chunk_max_s=chunk_max_s)
     try:
         metadata, attachments = reader.records()
