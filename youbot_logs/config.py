@@ -10,6 +10,7 @@ diffs), and both round-trip exactly.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -537,7 +538,11 @@ def _check_better_stack(cfg: Config) -> None:
             raise ConfigError(f"{key} = {value} must be positive")
 
 
+@functools.cache
 def _hints(cls: type) -> dict[str, type]:
+    """The public fields' types of a section class (once per class: get_type_hints evaluates
+    every annotation string, some 0.5 ms a class, and loading a log's configuration asks for
+    each section's)."""
     return {k: v for k, v in get_type_hints(cls).items() if not k.startswith("_")}
 
 
