@@ -370,15 +370,23 @@ def run_tasks(
     backend: str = "auto",
     address: str | None = None,
     on_result: Callable[[TaskResult], None] | None = None,
+    costs: Sequence[float] | None = None,
 ) -> Outcome:
     """Run ``fn(*a)`` for every ``a`` of ``args``; ``on_result`` is called as each finishes.
 
     ``backend``: ``ray``, ``local`` (worker processes) or ``auto`` (Ray if installed). A
     :class:`KeyboardInterrupt` cancels the runs not yet finished and returns what finished
     (``interrupted``); each run's own files are complete or absent.
+
+    ``costs``: an estimate of each run's length (any unit, e.g. its log's size). Workers take
+    the runs longest first (ties in the given order), so the last runs to start are the
+    short ones and the workers finish close together; the results stay in the given order.
     """
     if jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {jobs}")
+    if costs is not None and len(costs) != len(args):
+        raise InputError(f"{len(costs)} costs for {len(args)} runs")
+    order = submission_order(len(args), costs)
     use_ray = backend == "ray" or (backend == "auto" and (address is not None or ray_available()))
     if backend not in ("auto", "ray", "local"):
         raise InputError(f"unknown backend {backend!r} (auto, ray, local)")
@@ -389,8 +397,16 @@ def run_tasks(
             raise InputError(
                 "Ray is not installed: pip install 'youbot-logs[ray]' (or --backend local)"
             )
-        return _run_ray(fn, args, jobs=jobs, address=address, on_result=on_result)
-    return _run_local(fn, args, jobs=jobs, on_result=on_result)
+        return _run_ray(fn, args, order, jobs=jobs, address=address, on_result=on_result)
+    return _run_local(fn, args, order, jobs=jobs, on_result=on_result)
+
+
+def submission_order(n: int, costs: Sequence[float] | None) -> list[int]:
+    """The order to hand ``n`` runs to the workers: longest first by ``costs`` (ties, and no
+    costs at all, in the given order)."""
+    if costs is None:
+        return list(range(n))
+    return sorted(range(n), key=lambda k: -costs[k])
 
 
 def _crashed(index: int, args: Sequence[tuple[Any, ...]], exc: BaseException) -> TaskResult:
@@ -418,6 +434,7 @@ def _finish(out: Outcome, res: TaskResult, on_result: Callable[[TaskResult], Non
 def _run_local(
     fn: Callable[..., TaskResult],
     args: Sequence[tuple[Any, ...]],
+    order: Sequence[int],
     *,
     jobs: int,
     on_result: Callable[[TaskResult], None] | None,
@@ -427,9 +444,9 @@ def _run_local(
     out = Outcome([None] * len(args), backend="local")
     if jobs == 1:
         try:
-            for k, a in enumerate(args):
+            for k in order:
                 try:
-                    res = fn(*a)
+                    res = fn(*args[k])
                 except Exception as exc:  # a bug in one run must not stop the others
                     res = _crashed(k, args, exc)
                 _finish(out, res, on_result)
@@ -437,7 +454,7 @@ def _run_local(
             out.interrupted = True
         return out
     pool = ProcessPoolExecutor(max_workers=jobs)
-    index: dict[Future[TaskResult], int] = {pool.submit(fn, *a): k for k, a in enumerate(args)}
+    index: dict[Future[TaskResult], int] = {pool.submit(fn, *args[k]): k for k in order}
     pending: set[Future[TaskResult]] = set(index)
     try:
         while pending:
@@ -460,6 +477,7 @@ def _run_local(
 def _run_ray(
     fn: Callable[..., TaskResult],
     args: Sequence[tuple[Any, ...]],
+    order: Sequence[int],
     *,
     jobs: int,
     address: str | None,
@@ -486,9 +504,8 @@ def _run_ray(
                 f"cannot start or reach Ray{' at ' + address if address else ''}: {exc}"
             ) from None
     remote = ray.remote(num_cpus=1, max_retries=0)(fn)
-    refs = [remote.remote(*a) for a in args]
-    index = {ref: k for k, ref in enumerate(refs)}
-    pending = list(refs)
+    index = {remote.remote(*args[k]): k for k in order}
+    pending = list(index)
     try:
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
@@ -563,5 +580,6 @@ __all__ = [
     "replays_table",
     "run_tasks",
     "sessions_table",
+    "submission_order",
     "write_table",
 ]

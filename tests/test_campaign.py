@@ -17,6 +17,7 @@ from conftest import message_digest, record, run_json
 from PIL import Image
 
 from youbot_logs.cli import main
+from youbot_logs.errors import InputError
 from youbot_logs.replay import campaign as cmp
 from youbot_logs.replay.compare_plot import log_colour
 
@@ -203,3 +204,27 @@ def test_spec_file_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert not (tmp_path / "o").exists()  # checked before any work, nothing created
     assert main(["campaign", "replay", str(tmp_path / "none.mcap"), "-o", str(tmp_path / "o")]) == 1
     assert "none.mcap" in capsys.readouterr().err
+
+
+def test_runs_start_longest_first_and_come_back_in_campaign_order() -> None:
+    assert cmp.submission_order(4, None) == [0, 1, 2, 3]
+    assert cmp.submission_order(5, [1.0, 3.0, 2.0, 3.0, 0.5]) == [1, 3, 2, 0, 4]  # ties in order
+    started: list[int] = []
+
+    def fn(index: int) -> cmp.TaskResult:
+        started.append(index)
+        return cmp.TaskResult(index, f"run{index}", {"run": index})
+
+    seen: list[int] = []
+    out = cmp.run_tasks(
+        fn,
+        [(k,) for k in range(4)],
+        jobs=1,
+        backend="local",
+        costs=[10.0, 30.0, 20.0, 30.0],
+        on_result=lambda r: seen.append(r.index),
+    )
+    assert started == seen == [1, 3, 2, 0]
+    assert [r.row["run"] for r in out.finished if r.row] == [0, 1, 2, 3]
+    with pytest.raises(InputError, match="2 costs for 4 runs"):
+        cmp.run_tasks(fn, [(k,) for k in range(4)], jobs=1, backend="local", costs=[1.0, 2.0])

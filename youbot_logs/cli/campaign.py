@@ -62,10 +62,19 @@ def _progress(console: Console, what: str) -> Progress:
         TimeElapsedColumn(),
         console=console,
         disable=not console.is_terminal,
+        # The bar moves once a run (seconds apart): 2 redraws a second instead of rich's 10
+        # keep the driver off the cores the workers use.
+        refresh_per_second=2,
     )
 
 
-def _run(args: argparse.Namespace, fn: Any, tasks: list[tuple[Any, ...]], what: str) -> cmp.Outcome:
+def _run(
+    args: argparse.Namespace,
+    fn: Any,
+    tasks: list[tuple[Any, ...]],
+    what: str,
+    costs: list[float] | None = None,
+) -> cmp.Outcome:
     from rich.console import Console
 
     console = Console(stderr=True)
@@ -78,7 +87,13 @@ def _run(args: argparse.Namespace, fn: Any, tasks: list[tuple[Any, ...]], what: 
                 warn(console, f"{res.name}: {res.error}")
 
         return cmp.run_tasks(
-            fn, tasks, jobs=args.jobs, backend=args.backend, address=args.address, on_result=done
+            fn,
+            tasks,
+            jobs=args.jobs,
+            backend=args.backend,
+            address=args.address,
+            on_result=done,
+            costs=costs,
         )
 
 
@@ -151,7 +166,9 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     out.mkdir(exist_ok=True)
     runs = camp.runs()
     tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
-    outcome = _run(args, cmp.replay_task, tasks, "replays")
+    # A run's length goes with its log's: the largest logs' runs go to the workers first.
+    sizes = {log: float(Path(log).stat().st_size) for log in camp.logs}
+    outcome = _run(args, cmp.replay_task, tasks, "replays", [sizes[r.log] for r in runs])
     files: list[Path] = []
     if outcome.finished:
         table = cmp.replays_table(outcome.results)
