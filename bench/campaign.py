@@ -87,7 +87,11 @@ def _ray(logs: list[Path], jobs: int) -> float:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         out = cmp.run_tasks(
-            cmp.replay_task, [(k, r, d) for k, r in enumerate(runs)], jobs=jobs, backend="ray"
+            cmp.replay_task,
+            [(k, r, d) for k, r in enumerate(runs)],
+            jobs=jobs,
+            backend="ray",
+            costs=[float(Path(r.log).stat().st_size) for r in runs],  # largest first, as the CLI
         )
         wall = time.perf_counter() - t0
     assert not out.errors and len(out.finished) == len(runs), out.errors
