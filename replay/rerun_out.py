@@ -145,9 +145,11 @@ __all__ = [
     "view_blueprint",
 ]
 
-BATCH_ROWS: Final = 100
-"""Scan and pose rows per ``send_columns`` call (10 s of sim time at the Hokuyo's 10 Hz); also
-the most image rows (maps, diffs) or event rows per call."""
+BATCH_ROWS: Final = 1000
+"""Scan and pose rows per ``send_columns`` call (100 s of sim time at the Hokuyo's 10 Hz: a
+call's cost is mostly the SDK's per-call work, 2-3 ms, so fewer and longer calls; a live stream
+sends sooner, after :data:`LIVE_LATENCY_S`); also the most image rows (maps, diffs) or event
+rows per call."""
 
 IMAGE_BATCH_BYTES: Final = 4 << 20
 """Image rows of one entity are sent once their pixels reach this many bytes (64 instants of a
