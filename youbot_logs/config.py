@@ -10,7 +10,6 @@ diffs), and both round-trip exactly.
 from __future__ import annotations
 
 import difflib
-import functools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -538,12 +537,18 @@ def _check_better_stack(cfg: Config) -> None:
             raise ConfigError(f"{key} = {value} must be positive")
 
 
-@functools.cache
 def _hints(cls: type) -> dict[str, type]:
-    """The public fields' types of a section class (once per class: get_type_hints evaluates
-    every annotation string, some 0.5 ms a class, and loading a log's configuration asks for
-    each section's)."""
-    return {k: v for k, v in get_type_hints(cls).items() if not k.startswith("_")}
+    """The public fields' types of a section class, computed once per class
+    (``get_type_hints`` evaluates every annotation string, and loading a log's configuration
+    asks for each section's); the result is shared: read it, do not change it."""
+    hints = _HINTS.get(cls)
+    if hints is None:
+        hints = {k: v for k, v in get_type_hints(cls).items() if not k.startswith("_")}
+        _HINTS[cls] = hints
+    return hints
+
+
+_HINTS: dict[type, dict[str, type]] = {}
 
 
 def _coerce(value: Any, typ: type, key: str, source: str) -> Scalar:
