@@ -23,6 +23,7 @@ started and stopped by the command, or an existing cluster (``address``); withou
 from __future__ import annotations
 
 import contextlib
+import gc
 import itertools
 import json
 import math
@@ -262,6 +263,24 @@ class TaskResult:
     skipped: bool = False
 
 
+class _Worker:
+    """What a worker process does once, after its first run."""
+
+    settled = False
+
+    @classmethod
+    def settle(cls) -> None:
+        """At the end of the first run (every import done, the kernels loaded): what is alive
+        then, out of the cyclic garbage collector's sight (``gc.freeze``, as the console
+        script does after its imports). Modules, numba's state and the kernels live as long as
+        the process; unfrozen, every full collection of a later run's garbage walks them again
+        (0.1 s each after a replay)."""
+        if not cls.settled:
+            cls.settled = True
+            gc.collect()
+            gc.freeze()
+
+
 def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
     """Record ``spec`` into ``out_dir/<name>.mcap`` (skipped when it is already there), then
     compute its :mod:`~youbot_logs.compare` figures."""
@@ -292,6 +311,7 @@ def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
     row: dict[str, Any] = figures.row(spec.name, changes)
     row.update({k: v for k, v in spec.point})
     row["path"] = str(out)
+    _Worker.settle()
     return TaskResult(index, spec.name, row, skipped=skipped)
 
 
@@ -329,6 +349,7 @@ def replay_task(index: int, run: ReplayRun, out_dir: str, background: bool = Fal
     tmp_row = row_file.with_name(row_file.name + ".partial")
     tmp_row.write_text(json.dumps(row, allow_nan=True, sort_keys=True))
     os.replace(tmp_row, row_file)
+    _Worker.settle()
     return TaskResult(index, name, row)
 
 

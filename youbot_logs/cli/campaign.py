@@ -9,11 +9,12 @@ from typing import TYPE_CHECKING, Any
 
 from youbot_logs.cli.terminal import say, warn
 from youbot_logs.errors import InputError, OutputError
-from youbot_logs.replay import campaign as cmp
 
 if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress
+
+    from youbot_logs.replay import campaign as cmp
 
 
 def _csv(text: str | None) -> list[str]:
@@ -39,6 +40,8 @@ def _seeds(text: str | None) -> tuple[int, ...]:
 
 def record_campaign(args: argparse.Namespace) -> cmp.RecordCampaign:
     """The campaign of ``campaign record``: SPEC.toml, else (or overridden by) the options."""
+    from youbot_logs.replay import campaign as cmp
+
     base = cmp.load_spec(args.spec) if args.spec else None
     grid = cmp.parse_grid(args.grid) if args.grid else (base.grid if base else ())
     return cmp.RecordCampaign(
@@ -76,6 +79,8 @@ def _run(
     costs: list[float] | None = None,
 ) -> cmp.Outcome:
     from rich.console import Console
+
+    from youbot_logs.replay import campaign as cmp
 
     console = Console(stderr=True)
     with _progress(console, what) as bar:
@@ -129,6 +134,8 @@ def _report(args: argparse.Namespace, outcome: cmp.Outcome, files: list[Path], k
 
 
 def run_campaign_record(args: argparse.Namespace) -> int:
+    from youbot_logs.replay import campaign as cmp
+
     camp = record_campaign(args)
     cmp.check_grid_keys(camp.grid)
     from youbot_logs.sim.scenes import load_scene
@@ -156,6 +163,8 @@ def run_campaign_record(args: argparse.Namespace) -> int:
 
 
 def run_campaign_replay(args: argparse.Namespace) -> int:
+    from youbot_logs.replay import campaign as cmp
+
     for log in args.logs:
         if not Path(log).is_file():
             raise InputError(f"{log}: no such file")
