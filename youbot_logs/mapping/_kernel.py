@@ -37,6 +37,30 @@ _TRIG_LIMIT = _pm._TRIG_LIMIT
 _NAN = _pm._NAN
 
 
+def _sincos_bf_impl(th: float) -> tuple[float, float]:
+    """:func:`youbot_logs.pmath.sincos` of ``th`` written without branches, so that a loop
+    calling it (inlined) vectorizes: the same operations on the same values (the argument
+    reduction and the polynomials are the very functions ``sincos`` calls; ``k`` is kept as the
+    float ``floor(...)``, which is exactly ``float(k)``, and ``k & 3`` is ``k - 4 floor(k / 4)``),
+    then the quadrant picks and negates ``s`` or ``c`` (exact), and ``NaN`` for ``|θ| ≥ 1e15``
+    as ``sincos`` returns it."""
+    ok = abs(th) < _TRIG_LIMIT
+    th = th if ok else 0.0
+    kf = np.floor(th * _INV_PIO2 + 0.5)
+    rr = _pm._reduce_pio2(th, kf)
+    s = _pm._ksin(rr)
+    c = _pm._kcos(rr)
+    q = kf - 4.0 * np.floor(kf * 0.25)
+    sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    return (sn if ok else _NAN), (cs if ok else _NAN)
+
+
+_sincos_bf: Callable[..., tuple[float, float]] = numba.njit(
+    cache=True, nogil=True, inline="always"
+)(_sincos_bf_impl)
+
+
 def _endpoints_into(
     x: float,
     y: float,
@@ -55,28 +79,15 @@ def _endpoints_into(
 ) -> None:
     """The loop of :func:`scan_endpoints` over contiguous (already strided) rays.
 
-    :func:`youbot_logs.pmath.sincos` written without branches, so that the loop vectorizes:
-    the same operations on the same values (the argument reduction and the polynomials are the
-    very functions ``sincos`` calls; ``k`` is kept as the float ``floor(...)``, which is exactly
-    ``float(k)``, and ``k & 3`` is ``k - 4 floor(k / 4)``), then the quadrant picks and negates
-    ``s`` or ``c`` (exact), and ``NaN`` for ``|θ| ≥ 1e15`` as ``sincos`` returns it.
+    The sine and cosine are :func:`_sincos_bf`'s (``sincos`` without branches, inlined, so
+    that the loop vectorizes).
     """
     for j in range(ranges.shape[0]):
         r = ranges[j]
         h = r <= max_range
         r = r + hit_offset if h else max_range
         th = yaw + angles[j]
-        ok = abs(th) < _TRIG_LIMIT
-        th = th if ok else 0.0
-        kf = np.floor(th * _INV_PIO2 + 0.5)
-        rr = _pm._reduce_pio2(th, kf)
-        s = _pm._ksin(rr)
-        c = _pm._kcos(rr)
-        q = kf - 4.0 * np.floor(kf * 0.25)
-        sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
-        cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
-        sn = sn if ok else _NAN
-        cs = cs if ok else _NAN
+        sn, cs = _sincos_bf(th)
         ex = x + r * cs
         ey = y + r * sn
         g1x[j] = ((ex - ox) + half) * cpm
@@ -1030,7 +1041,7 @@ def _hits_to_gps_py(
     ``out[p_off[i]:p_off[i + 1]]``, one per finite range in ray order,
     ``((qx c - qy s) + x, (qx s + qy c) + y)`` with ``(qx, qy) = (r cos a, r sin a)`` and
     ``(s, c)`` the pose yaw's :func:`youbot_logs.pmath.sincos`; the ray's sine and cosine are
-    :func:`_endpoints_into`'s branch-free form of the same function."""
+    :func:`_sincos_bf`'s, the branch-free form of the same function."""
     k = 0
     for i in range(n):
         x = poses[i, 0]
@@ -1044,18 +1055,7 @@ def _hits_to_gps_py(
             r = ranges[r0 + j]
             if not math.isfinite(r):
                 continue
-            th = angles[a0 + j]
-            ok = abs(th) < _TRIG_LIMIT
-            th = th if ok else 0.0
-            kf = np.floor(th * _INV_PIO2 + 0.5)
-            rr = _pm._reduce_pio2(th, kf)
-            s = _pm._ksin(rr)
-            c = _pm._kcos(rr)
-            q = kf - 4.0 * np.floor(kf * 0.25)
-            sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
-            cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
-            sn = sn if ok else _NAN
-            cs = cs if ok else _NAN
+            sn, cs = _sincos_bf(angles[a0 + j])
             qx = r * cs
             qy = r * sn
             out[k, 0] = (qx * cy - qy * sy) + x
