@@ -191,6 +191,24 @@ _seed_command: Callable[..., tuple[float, float, float, bool]] = numba.njit(cach
 )
 
 
+def _any_in_rect_py(
+    pts: F64, n: int, x: float, y: float, s: float, c: float, hx: float, hy: float
+) -> bool:
+    """A point of ``pts[:n]`` within ``|bx| <= hx``, ``|by| <= hy`` in the frame of the pose
+    ``(x, y)`` turned by ``(s, c)`` = ``sincos(yaw)`` (``safety._hits``'s test, its order)."""
+    for i in range(n):
+        dx = pts[i, 0] - x
+        dy = pts[i, 1] - y
+        bx = c * dx + s * dy
+        by = -s * dx + c * dy
+        if abs(bx) <= hx and abs(by) <= hy:
+            return True
+    return False
+
+
+_any_in_rect = numba.njit(cache=True, inline="always")(_any_in_rect_py)
+
+
 def _footprint_hit_py(
     x: float,
     y: float,
@@ -206,25 +224,9 @@ def _footprint_hit_py(
     """``safety._hits``: a point of ``pts[:n]`` in the base rectangle at the pose grown by
     ``margin``, or one of ``close[:nc]`` in the bare rectangle."""
     s, c = pmath.sincos(yaw)
-    hx = length / 2.0 + margin
-    hy = width / 2.0 + margin
-    for i in range(n):
-        dx = pts[i, 0] - x
-        dy = pts[i, 1] - y
-        bx = c * dx + s * dy
-        by = -s * dx + c * dy
-        if abs(bx) <= hx and abs(by) <= hy:
-            return True
-    hx = length / 2.0 + 0.0
-    hy = width / 2.0 + 0.0
-    for i in range(nc):
-        dx = close[i, 0] - x
-        dy = close[i, 1] - y
-        bx = c * dx + s * dy
-        by = -s * dx + c * dy
-        if abs(bx) <= hx and abs(by) <= hy:
-            return True
-    return False
+    if _any_in_rect(pts, n, x, y, s, c, length / 2.0 + margin, width / 2.0 + margin):
+        return True
+    return _any_in_rect(close, nc, x, y, s, c, length / 2.0 + 0.0, width / 2.0 + 0.0)
 
 
 _footprint_hit = numba.njit(cache=True)(_footprint_hit_py)
