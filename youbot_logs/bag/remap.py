@@ -295,14 +295,30 @@ def usable_rays(
     """REP 117: the ranges and angles to insert (``+inf`` for a no-return) and the counts
     (one compiled pass, :func:`youbot_logs.mapping._kernel.usable_rays`). ``angles``: the
     scan's ray angles when the caller has them (:func:`scan_angles` of its geometry)."""
+    return _usable(scan, bool(flipped), angles, np.zeros(5, dtype=np.int64), {})
+
+
+def _usable(
+    scan: LaserScan,
+    flipped: bool,
+    angles: F64 | None,
+    counts: NDArray[np.int64],
+    known: dict[tuple[int, ...], RayCounts],
+) -> tuple[F64, F64, RayCounts]:
+    """:func:`usable_rays` with a scratch ``counts`` (every entry written by the kernel) and
+    the :class:`RayCounts` made so far (``known``, by their values: scans mostly repeat them)."""
     r = np.ascontiguousarray(scan.ranges, dtype=np.float64)
     a = scan_angles(scan.angle_min, scan.angle_increment, int(r.size)) if angles is None else angles
-    counts = np.zeros(5, dtype=np.int64)
     rk, ak = _kernel.usable_rays(
-        r, a, float(scan.range_min), float(scan.range_max), bool(flipped), counts
+        r, a, float(scan.range_min), float(scan.range_max), flipped, counts
     )
-    used, no_ret, nan, close, below = (int(v) for v in counts)
-    return rk, ak, RayCounts(used, no_ret, nan, close, below)
+    key = tuple(counts.tolist())
+    got = known.get(key)
+    if got is None:
+        if len(known) >= 4096:
+            known.clear()
+        got = known[key] = RayCounts(*key)
+    return rk, ak, got
 
 
 def placed_scans(
@@ -312,6 +328,8 @@ def placed_scans(
     messages of ``extra_topics`` (as :class:`BagMessage`) at their instants."""
     extras = set(extra_topics) - {pl.scan_topic}
     angles_of: dict[tuple[float, float, int], F64] = {}
+    counts = np.zeros(5, dtype=np.int64)
+    known: dict[tuple[int, ...], RayCounts] = {}
     for m in bag.messages([pl.scan_topic, *extras]):
         if m.topic != pl.scan_topic:
             yield m
@@ -328,26 +346,23 @@ def placed_scans(
             )
         stamp = _stamp(scan.header)
         frame = frame_name(scan.header.frame_id) or pl.laser_frame
-        laser_t = tf.lookup(pl.fixed_frame, frame, stamp, pl.timeout_ns)
-        base_t = (
-            laser_t
-            if pl.base_frame == frame
-            else tf.lookup(pl.fixed_frame, pl.base_frame, stamp, pl.timeout_ns)
+        laser, base, flipped = tf.planar_pair(
+            pl.fixed_frame, frame, pl.base_frame, stamp, pl.timeout_ns
         )
         key = (scan.angle_min, scan.angle_increment, len(scan.ranges))
         angles = angles_of.get(key)
         if angles is None:
             angles = angles_of[key] = scan_angles(*key)
-        r, a, counts = usable_rays(scan, laser_t.upside_down, angles)
+        r, a, rays = _usable(scan, flipped, angles, counts, known)
         yield PlacedScan(
             m.log_time_ns,
             stamp,
-            laser_t.planar(),
-            base_t.planar(),
+            laser,
+            base,
             r,
             a,
             float(scan.range_max),
-            counts,
+            rays,
         )
 
 

@@ -21,12 +21,15 @@ every CPU.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import NDArray
 
+import youbot_logs._pmath_nb  # noqa: F401  (registers pmath's kernels with numba)
 from youbot_logs import pmath
 from youbot_logs.errors import TransformError
 
@@ -44,33 +47,36 @@ class Transform:
 
     def __mul__(self, other: Transform) -> Transform:
         """``self ∘ other`` (``other`` expressed in ``self``'s child frame)."""
-        t = _rotate(self.rotation, other.translation)
-        a = self.translation
-        return Transform(
-            (a[0] + t[0], a[1] + t[1], a[2] + t[2]), _qmul(self.rotation, other.rotation)
-        )
+        t, q = _compose(self.translation, self.rotation, other.translation, other.rotation)
+        return Transform(t, q)
 
     def inverse(self) -> Transform:
-        x, y, z, w = self.rotation
-        conj = (-x, -y, -z, w)
-        t = _rotate(conj, self.translation)
-        return Transform((-t[0], -t[1], -t[2]), conj)
+        t, q = _invert(self.translation, self.rotation)
+        return Transform(t, q)
 
     @property
     def yaw(self) -> float:
         """Heading of the child's x axis projected on the parent's xy plane."""
-        x, y, z, w = self.rotation
-        return pmath.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return _yaw(self.rotation)
 
     @property
     def upside_down(self) -> bool:
         """The child's z axis points downwards in the parent (a laser mounted upside down)."""
-        x, y, _z, _w = self.rotation
-        return 1.0 - 2.0 * (x * x + y * y) < 0.0
+        return _upside_down(self.rotation)
 
     def planar(self) -> tuple[float, float, float]:
         """``(x, y, yaw)`` in the parent frame."""
         return (self.translation[0], self.translation[1], self.yaw)
+
+
+def _yaw(q: Quat) -> float:
+    x, y, z, w = q
+    return pmath.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _upside_down(q: Quat) -> bool:
+    x, y, _z, _w = q
+    return 1.0 - 2.0 * (x * x + y * y) < 0.0
 
 
 def _qmul(a: Quat, b: Quat) -> Quat:
@@ -98,6 +104,19 @@ def _rotate(q: Quat, v: Vec3) -> Vec3:
     )
 
 
+def _compose(at: Vec3, aq: Quat, bt: Vec3, bq: Quat) -> tuple[Vec3, Quat]:
+    """``(at, aq) ∘ (bt, bq)``: translation and rotation of the product."""
+    t = _rotate(aq, bt)
+    return (at[0] + t[0], at[1] + t[1], at[2] + t[2]), _qmul(aq, bq)
+
+
+def _invert(t: Vec3, q: Quat) -> tuple[Vec3, Quat]:
+    x, y, z, w = q
+    conj = (-x, -y, -z, w)
+    r = _rotate(conj, t)
+    return (-r[0], -r[1], -r[2]), conj
+
+
 def _normalized(q: Quat) -> Quat:
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if not n > 0.0 or not math.isfinite(n):
@@ -114,7 +133,8 @@ def slerp(a: Quat, b: Quat, t: float) -> Quat:
     if d > 0.9999995:  # nearly equal: normalized linear interpolation
         s0, s1 = 1.0 - t, t
     else:
-        theta = pmath.atan2(math.sqrt(max(0.0, 1.0 - d * d)), d)
+        c = 1.0 - d * d
+        theta = pmath.atan2(math.sqrt(c if c > 0.0 else 0.0), d)  # max(0.0, c), NaN -> 0.0
         sin_theta = pmath.sin(theta)
         s0 = pmath.sin((1.0 - t) * theta) / sin_theta
         s1 = pmath.sin(t * theta) / sin_theta
@@ -125,20 +145,176 @@ def slerp(a: Quat, b: Quat, t: float) -> Quat:
 
 def interpolate(a: Transform, b: Transform, t: float) -> Transform:
     """tf2's interpolation: translation linear, rotation slerp; ``t`` in [0, 1]."""
-    ta, tb = a.translation, b.translation
-    return Transform(
-        (
-            ta[0] + (tb[0] - ta[0]) * t,
-            ta[1] + (tb[1] - ta[1]) * t,
-            ta[2] + (tb[2] - ta[2]) * t,
-        ),
-        slerp(a.rotation, b.rotation, t),
+    return Transform(_lerp(a.translation, b.translation, t), slerp(a.rotation, b.rotation, t))
+
+
+def _lerp(ta: Vec3, tb: Vec3, t: float) -> Vec3:
+    return (
+        ta[0] + (tb[0] - ta[0]) * t,
+        ta[1] + (tb[1] - ta[1]) * t,
+        ta[2] + (tb[2] - ta[2]) * t,
     )
 
 
 def frame_name(name: str) -> str:
     """A frame id as tf2 compares it (without a leading ``/``)."""
     return name.lstrip("/")
+
+
+# -- compiled chains ------------------------------------------------------------------------------
+#
+# A scan needs two look-ups at its stamp (the laser's pose and the base's, both in the fixed
+# frame). :meth:`TfBuffer.planar_pair` makes both in one compiled call with the very helpers
+# above (_compose, _invert, _lerp, slerp, _normalized, _yaw: registered with numba, so the same
+# source runs in Python and compiled; no fastmath, so no FMA) in the order of
+# :meth:`TfBuffer.lookup`: the same bits. Anything the compiled path does not decide (a stamp
+# outside a link's samples beyond the timeout, stamps too far apart for an exact division) is
+# handed back to :meth:`TfBuffer.lookup`, which raises or answers as always.
+
+_EXACT_NS = 1 << 53
+"""Differences of stamps up to this are exact as floats (tf2's ``t`` is then the same)."""
+
+
+def _sample(
+    stamps: NDArray[np.int64],
+    vals: NDArray[np.float64],
+    lo: int,
+    hi: int,
+    stamp: int,
+    timeout: int,
+    out: NDArray[np.float64],
+    at: int,
+) -> bool:
+    """:meth:`_Edge.at` on the samples ``lo:hi`` into ``out[at:at + 7]``; False: not decided."""
+    a, b = lo, hi  # searchsorted(side="right") - 1
+    while a < b:
+        mid = (a + b) // 2
+        if stamps[mid] <= stamp:
+            a = mid + 1
+        else:
+            b = mid
+    i = a - 1
+    if i < lo or i >= hi - 1:
+        k = lo if i < lo else hi - 1
+        if (stamps[k] - stamp if i < lo else stamp - stamps[k]) > timeout:
+            return False
+        for j in range(7):
+            out[at + j] = vals[k, j]
+        return True
+    s0, s1 = stamps[i], stamps[i + 1]
+    if s1 - s0 > _EXACT_NS:
+        return False
+    t = (stamp - s0) / (s1 - s0)
+    v0, v1 = vals[i], vals[i + 1]
+    tr = _lerp((v0[0], v0[1], v0[2]), (v1[0], v1[1], v1[2]), t)
+    q = slerp((v0[3], v0[4], v0[5], v0[6]), (v1[3], v1[4], v1[5], v1[6]), t)
+    out[at], out[at + 1], out[at + 2] = tr
+    out[at + 3], out[at + 4], out[at + 5], out[at + 6] = q
+    return True
+
+
+def _chain_at(
+    rows: NDArray[np.float64], prog: NDArray[np.int64], s0: int, s1: int, t0: int, t1: int
+) -> tuple[Vec3, Quat]:
+    """:meth:`TfBuffer.lookup` from the links' values: ``prog[s0:s1]`` (source side) and
+    ``prog[t0:t1]`` (target side) are rows of ``rows``, from the common ancestor down."""
+    tt, tq = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+    for k in range(s0, s1):
+        r = rows[prog[k]]
+        tt, tq = _compose(tt, tq, (r[0], r[1], r[2]), (r[3], r[4], r[5], r[6]))
+    ct, cq = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+    for k in range(t0, t1):
+        r = rows[prog[k]]
+        ct, cq = _compose(ct, cq, (r[0], r[1], r[2]), (r[3], r[4], r[5], r[6]))
+    it, iq = _invert(ct, cq)
+    return _compose(it, iq, tt, tq)
+
+
+def _planar_pair_py(
+    stamp: int,
+    timeout: int,
+    stamps: NDArray[np.int64],
+    rows: NDArray[np.float64],
+    prog: NDArray[np.int64],
+    out: NDArray[np.float64],
+) -> bool:
+    """Two look-ups at ``stamp`` (a :class:`_Plan`): ``out[0:3]`` the source's ``(x, y, yaw)``,
+    ``out[3:6]`` the other frame's, ``out[6]`` 1.0 when the source is upside down. ``rows``
+    holds the static links first, then a row per dynamic link (written here from its samples,
+    ``rows[prog[0]:]``; those of dynamic link ``e`` are ``prog[2 + e]:prog[3 + e]`` of
+    ``stamps`` and of ``rows``, after the links' rows). False: not decided."""
+    first, n = prog[0], prog[1]
+    for e in range(n):
+        at = first + e
+        lo, hi = prog[2 + e], prog[3 + e]
+        if not _sample(stamps, rows, lo, hi, stamp, timeout, rows[at], 0):
+            return False
+    b = 3 + n
+    t1, q1 = _chain_at(rows, prog, prog[b], prog[b + 1], prog[b + 1], prog[b + 2])
+    t2, q2 = _chain_at(rows, prog, prog[b + 2], prog[b + 3], prog[b + 3], prog[b + 4])
+    out[0], out[1], out[2] = t1[0], t1[1], _yaw(q1)
+    out[3], out[4], out[5] = t2[0], t2[1], _yaw(q2)
+    out[6] = 1.0 if _upside_down(q1) else 0.0
+    return True
+
+
+for _fn in (_qmul, _rotate, _compose, _invert, _normalized, slerp, _lerp, _yaw, _upside_down):
+    register_jitable(_fn)
+register_jitable(_sample)
+register_jitable(_chain_at)
+# the GIL is kept: a plan's rows are its scratch space
+_planar_pair: Callable[..., bool] = numba.njit(cache=True)(_planar_pair_py)
+
+_STAMP_LIMIT = 1 << 62
+"""Stamps and timeouts the compiled path takes (int64 in numba; header stamps are far below)."""
+
+
+class _Plan:
+    """Two chains from one target frame (:meth:`TfBuffer.planar_pair`), laid out for
+    :func:`_planar_pair_py`: the static links' rows, a row per dynamic link, every dynamic
+    link's samples (copies of its arrays), the steps of the chains."""
+
+    __slots__ = ("out", "prog", "rows", "stamps")
+
+    def __init__(self, tf: TfBuffer, chains: Sequence[tuple[list[Link], list[Link]]]) -> None:
+        statics: dict[str, int] = {}
+        dynamic: dict[str, int] = {}
+        static_rows: list[Transform] = []
+        for up_s, up_t in chains:
+            for link in (*up_s, *up_t):
+                if not link.static:
+                    dynamic.setdefault(link.child, len(dynamic))
+                elif link.child not in statics:
+                    statics[link.child] = len(static_rows)
+                    static_rows.append(tf._static[link.child][1])
+        n_s, n_d = len(static_rows), len(dynamic)
+        edges = [tf._dynamic[child]._arrays() for child in dynamic]
+        total = n_s + n_d + sum(int(st.size) for st, _v in edges)
+        self.rows = np.zeros((total, 7), dtype=np.float64)
+        self.stamps = np.zeros(total, dtype=np.int64)
+        for k, t in enumerate(static_rows):
+            self.rows[k] = (*t.translation, *t.rotation)
+        offsets = []
+        at = n_s + n_d
+        for st, v in edges:
+            offsets.append(at)
+            self.rows[at : at + st.size] = v
+            self.stamps[at : at + st.size] = st
+            at += int(st.size)
+        offsets.append(at)
+        steps: list[int] = []
+        bounds: list[int] = []
+        head = 2 + len(offsets) + 5
+        for up_s, up_t in chains:
+            for part in (up_s, up_t):
+                bounds.append(head + len(steps))
+                steps.extend(
+                    statics[lk.child] if lk.static else n_s + dynamic[lk.child]
+                    for lk in reversed(part)
+                )
+        bounds.append(head + len(steps))
+        self.prog = np.array([n_s, n_d, *offsets, *bounds, *steps], dtype=np.int64)
+        self.out = np.zeros(7, dtype=np.float64)
 
 
 class _Edge:
@@ -237,6 +413,7 @@ class TfBuffer:
         self._chains: dict[tuple[str, str], tuple[list[Link], list[Link]]] = {}
         self._last: dict[str, tuple[int, int, Transform]] = {}
         """Per dynamic edge, its last look-up (a scan's laser and base share the stamp)."""
+        self._plans: dict[tuple[str, str, str], _Plan | None] = {}
 
     # -- filling -------------------------------------------------------------------------------
 
@@ -251,6 +428,7 @@ class TfBuffer:
                 return
         self._chains.clear()
         self._last.clear()
+        self._plans.clear()
         if static:
             self._static[child] = (parent, t)
             return
@@ -378,6 +556,34 @@ class TfBuffer:
         for link in reversed(up_t):
             t_common = t_common * self._edge(link, stamp_ns, timeout_ns)
         return t_common.inverse() * to_common
+
+    def planar_pair(
+        self, target: str, source: str, other: str, stamp_ns: int, timeout_ns: int = 0
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float], bool]:
+        """``(x, y, yaw)`` of ``source`` and of ``other`` in ``target`` at ``stamp_ns``, and
+        whether ``source`` is upside down: ``lookup(target, source, ...).planar()``,
+        ``lookup(target, other, ...).planar()`` and ``.upside_down``, the same bits (and the
+        same errors), in one compiled call (a scan's laser and base poses)."""
+        key = (target, source, other)
+        if key in self._plans:
+            plan = self._plans[key]
+        else:
+            try:
+                plan = _Plan(self, (self.chain(target, source), self.chain(target, other)))
+            except TransformError:
+                plan = None  # lookup raises it, in its order
+            self._plans[key] = plan
+        if (
+            plan is not None
+            and -_STAMP_LIMIT < stamp_ns < _STAMP_LIMIT
+            and 0 <= timeout_ns < _STAMP_LIMIT
+            and _planar_pair(stamp_ns, timeout_ns, plan.stamps, plan.rows, plan.prog, plan.out)
+        ):
+            o = plan.out.tolist()
+            return (o[0], o[1], o[2]), (o[3], o[4], o[5]), o[6] != 0.0
+        a = self.lookup(target, source, stamp_ns, timeout_ns)
+        b = a if other == source else self.lookup(target, other, stamp_ns, timeout_ns)
+        return a.planar(), b.planar(), a.upside_down
 
     def can_lookup(self, target: str, source: str, stamp_ns: int, timeout_ns: int = 0) -> bool:
         try:
