@@ -22,10 +22,11 @@ from youbot_logs import metrics, stack
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
+from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.replay.summary import ReplaySummary
-from youbot_logs.replay.tally import MapTally
+from youbot_logs.replay.tally import Box, MapTally, union_box
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -171,6 +172,10 @@ class ReplayEngine:
         self._start: tuple[float, float] | None = None
         self._last_t = 0.0
         self._tally: MapTally | None = None
+        self._nav: NDArray[np.bool_] | None = None
+        """The replayed map's navigation mask at the last plan (:meth:`_navigation_free`)."""
+        self._nav_dirty: Box | None = None
+        """The cells the scans since the last plan changed (None: none)."""
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -223,21 +228,35 @@ class ReplayEngine:
     # -- work --------------------------------------------------------------------------------
 
     def _handle(self, items: list[stack.FeedItem]) -> None:
-        """What the mapping thread finished, in feeding order: scans (the tally's boxes, the
-        sink's scan and pose), copies of the map for the comparisons, marks (events)."""
+        """What the mapping thread finished, in feeding order: scans (the boxes they changed,
+        the sink's scan and pose), copies of the map for the comparisons, marks (events).
+
+        A run of scans is handled at once: the union of their boxes goes to the tally and to
+        the re-planning's mask (:meth:`_touch`) when the next copy or the end of the items
+        comes (neither reads the boxes before that)."""
+        sink, progress = self.sink, self.progress
+        y0 = x0 = 1 << 62
+        y1 = x1 = -1
         for it in items:
-            if isinstance(it, ScanDone):
+            if type(it) is ScanDone:
                 self.inserted += 1
-                if self._tally is not None:
-                    self._tally.touch(it.box)
-                if self.sink is not None:
+                b0, b1, b2, b3 = it.box
+                if b1 > b0 and b3 > b2:  # an empty box changes nothing
+                    y0, y1 = min(y0, b0), max(y1, b1)
+                    x0, x1 = min(x0, b2), max(x1, b3)
+                if sink is not None:
                     t_ns, pose = it.tag
                     assert it.points is not None
-                    self.sink.pose(t_ns * 1e-9, pose)
-                    self.sink.scan(t_ns * 1e-9, it.points)
-                if self.progress is not None:
-                    self.progress(self.inserted)
-            elif isinstance(it, MapCopy):
+                    sink.pose(t_ns * 1e-9, pose)
+                    sink.scan(t_ns * 1e-9, it.points)
+                if progress is not None:
+                    progress(self.inserted)
+                continue
+            if y1 >= 0:
+                self._touch((y0, y1, x0, x1))
+                y0 = x0 = 1 << 62
+                y1 = x1 = -1
+            if isinstance(it, MapCopy):
                 p = it.tag
                 if p.kind == "map":
                     self._compare_map(p.t_ns, p.payload, it.grid)
@@ -251,6 +270,14 @@ class ReplayEngine:
             else:
                 t_ns = it.tag if self.sink is None else it.tag[0]
                 raise ScanRefused(str(it), t_ns)
+        if y1 >= 0:
+            self._touch((y0, y1, x0, x1))
+
+    def _touch(self, box: Box) -> None:
+        """The replayed map may have changed in ``box`` (a union of scans' boxes, non-empty)."""
+        if self._tally is not None:
+            self._tally.touch(box)
+        self._nav_dirty = box if self._nav_dirty is None else union_box(self._nav_dirty, box)
 
     def _resolve(self) -> None:
         if self._feed is None or not self._pending:
@@ -298,10 +325,14 @@ class ReplayEngine:
             counter=int(details["counter"]),
             scans=int(details["scans"]),
         )
-        result = stack.plan(grid, self.cfg, req)
+        result = stack.plan(grid, self.cfg, req, free=self._navigation_free(grid))
         logged_wp = np.asarray(details.get("waypoints", []), dtype=np.float64).reshape(-1, 2)
         rep_wp = result.waypoints
-        same = ok == result.ok and np.array_equal(logged_wp, rep_wp)
+        same_wp = np.array_equal(logged_wp, rep_wp)
+        same = ok == result.ok and same_wp
+        length_logged = metrics.path_length(logged_wp)
+        # Equal waypoints (values: array_equal) have the same length; computed once.
+        length_replayed = length_logged if same_wp else metrics.path_length(rep_wp)
         self._plan_rows.append(
             {
                 "t": t_ns / 1e9,
@@ -310,14 +341,34 @@ class ReplayEngine:
                 "ok_logged": ok,
                 "ok_replayed": result.ok,
                 "success_flip": ok != result.ok,
-                "length_logged": metrics.path_length(logged_wp),
-                "length_replayed": metrics.path_length(rep_wp),
+                "length_logged": length_logged,
+                "length_replayed": length_replayed,
                 "hausdorff": 0.0 if same else metrics.hausdorff(logged_wp, rep_wp),
                 "identical": bool(same),
             }
         )
         if self.sink is not None:
             self.sink.plans(t_ns * 1e-9, logged_wp, rep_wp, req.goal)
+
+    def _navigation_free(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """``stack.navigation_free(grid, cfg)`` of a copy of the replayed map, kept from the
+        last plan's and refreshed only in the window the scans since then can change: the box
+        they changed grown by the inflation radius (what the recorder's
+        :class:`~youbot_logs.stack.NavigationGrid` does scan by scan; the same array)."""
+        r = inflation_radius_cells(self.cfg.robot.radius, grid.spec.cells_per_m)
+        if self._nav is None or r <= 0:
+            nav = stack.navigation_free(grid, self.cfg)
+            if r > 0:
+                self._nav = nav.copy()
+                self._nav_dirty = None
+            return nav
+        if self._nav_dirty is not None:
+            h, w = grid.spec.shape
+            y0, y1, x0, x1 = self._nav_dirty
+            window = (max(y0 - r, 0), min(y1 + r, h), max(x0 - r, 0), min(x1 + r, w))
+            traversable_window(grid.logodds, self._nav, r, self.cfg.planner.unknown_is_free, window)
+            self._nav_dirty = None
+        return self._nav.copy()
 
     # -- output ------------------------------------------------------------------------------
 

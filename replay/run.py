@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import copy
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,7 +17,7 @@ from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config, logged_scene
-from youbot_logs.log.reader import LogReader, RawMessage
+from youbot_logs.log.reader import LogReader, RawMessage, RawRow
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.engine import ReplayEngine, ReplayResult, ScanRefused, Sink
 from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
@@ -105,26 +106,7 @@ def replay_log(
     # Decoding and preparing the messages runs here while the engine maps the scans in batches
     # on a second thread (youbot_logs.stack.MapFeed: the kernel releases the GIL).
     try:
-        for topic, t_ns, item in _prepared(reader, inputs):
-            try:
-                if topic == "/scan":
-                    ranges, angles, max_range = item
-                    engine.on_scan(t_ns, ranges, angles, max_range)
-                elif topic == "/pose":
-                    engine.on_pose(t_ns, item)
-                elif topic == "/map/state":
-                    scans, grid = item
-                    engine.on_map_state(t_ns, scans, grid)
-                elif topic == "plan":
-                    details, ok = item
-                    engine.on_plan(t_ns, details, ok)
-                else:
-                    kind, text = item
-                    engine.on_event(t_ns, kind, text)
-            except ScanRefused as exc:
-                raise _message_error(reader, "/scan", exc.t_ns, exc) from None
-            except InputError as exc:
-                raise _message_error(reader, topic, t_ns, exc) from None
+        _feed(reader, inputs, engine)
         try:
             return engine.finish()
         except ScanRefused as exc:
@@ -138,63 +120,98 @@ def _message_error(reader: LogReader, topic: str, t_ns: int, exc: Exception) -> 
     return LogError(f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}")
 
 
-def _prepared(reader: LogReader, inputs: ReplayInputs) -> Iterator[tuple[str, int, Any]]:
-    """The replay topics' messages as the engine takes them: a scan as float64 ranges, its
-    angles (one array per distinct geometry, shared) and its range limit; a pose as
-    ``(x, y, yaw)``; a map state as a grid; a plan event as ``"plan"`` and its details, then
-    every event but ``waypoint_reached`` as ``(kind, text)``."""
+def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None:
+    """The replay topics' messages into ``engine`` as it takes them: a scan as float64 ranges,
+    its angles (one array per distinct geometry, shared) and its range limit; a pose as
+    ``(x, y, yaw)``; a map state as a grid; a plan event as its details, then every event but
+    ``waypoint_reached`` as ``(kind, text)``.
+
+    The messages come as rows (:meth:`LogReader.iter_rows`: no object per message) and scans
+    and poses are read straight off their bytes (:meth:`LogReader.scan_values`,
+    :meth:`~LogReader.pose_values`: the values and checks of :meth:`LogReader.decode`)."""
     angles_of: dict[tuple[float, float, int], F64] = {}
+    grids = _LoggedGrids(inputs.logged)
     # Only the last /pose before a scan is used (and the first, which places the map, and the
     # last, the replay's end): the others are passed over undecoded (2 poses a scan at 20 Hz).
-    held: RawMessage | None = None
+    held: RawRow | None = None
     first_pose = True
+    on_scan = engine.on_scan
+    f64 = np.float64
     # A replay stops at the first damaged chunk: past a gap in the scans the replayed map could
     # never be compared with the logged one again.
-    for raw in reader.iter_raw(REPLAY_TOPICS, on_damage="stop"):
-        topic, t_ns = raw.topic, raw.log_time_ns
+    for row in reader.iter_rows(REPLAY_TOPICS, on_damage="stop"):
+        topic = row[0]
         if topic == "/pose" and not first_pose:
-            held = raw
+            held = row
             continue
-        if held is not None and topic == "/scan":
-            yield "/pose", held.log_time_ns, _pose(reader, held)
-            held = None
+        t_ns = row[1]
         try:
-            rec = reader.decode(raw)
             if topic == "/scan":
-                assert isinstance(rec, msg.LaserScan)
-                ranges = rec.ranges.astype(np.float64)
-                key = (rec.angle_min, rec.angle_increment, ranges.size)
+                if held is not None:
+                    topic, t_ns = "/pose", held[1]
+                    engine.on_pose(t_ns, reader.pose_values(held))
+                    held = None
+                    topic, t_ns = "/scan", row[1]
+                amin, inc, rmax, r32 = reader.scan_values(row)
+                ranges = r32.astype(f64)
+                key = (amin, inc, ranges.size)
                 angles = angles_of.get(key)
                 if angles is None:
-                    angles = stack.scan_angles(rec.angle_min, rec.angle_increment, ranges.size)
+                    angles = stack.scan_angles(amin, inc, ranges.size)
                     angles_of[key] = angles
-                yield topic, t_ns, (ranges, angles, float(rec.range_max))
+                on_scan(t_ns, ranges, angles, rmax)
             elif topic == "/pose":
-                assert isinstance(rec, msg.PoseStamped)
+                pose = reader.pose_values(row)
                 first_pose = False
-                yield topic, t_ns, rec.pose.xy_yaw()
+                engine.on_pose(t_ns, pose)
             elif topic == "/map/state":
+                rec = reader.decode(RawMessage(*row))
                 assert isinstance(rec, msg.MapState)
-                yield topic, t_ns, (rec.scans_inserted, logged_grid(inputs.logged, rec))
+                engine.on_map_state(t_ns, rec.scans_inserted, grids.get(rec))
             else:
+                rec = reader.decode(RawMessage(*row))
                 assert isinstance(rec, msg.Log)
                 if rec.name in ("plan_ok", "plan_failed"):
-                    yield "plan", t_ns, (rec.details(), rec.name == "plan_ok")
+                    topic = "plan"
+                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+                    topic = "/events"
                 if rec.name != "waypoint_reached":
-                    yield topic, t_ns, (rec.name, rec.msg)
+                    engine.on_event(t_ns, rec.name, rec.msg)
+        except ScanRefused as exc:
+            raise _message_error(reader, "/scan", exc.t_ns, exc) from None
         except InputError as exc:
             raise _message_error(reader, topic, t_ns, exc) from None
     if held is not None:
-        yield "/pose", held.log_time_ns, _pose(reader, held)
+        t_ns = held[1]
+        try:
+            engine.on_pose(t_ns, reader.pose_values(held))
+        except ScanRefused as exc:
+            raise _message_error(reader, "/scan", exc.t_ns, exc) from None
+        except InputError as exc:
+            raise _message_error(reader, "/pose", t_ns, exc) from None
 
 
-def _pose(reader: LogReader, raw: RawMessage) -> tuple[float, float, float]:
-    try:
-        rec = reader.decode(raw)
-        assert isinstance(rec, msg.PoseStamped)
-        return rec.pose.xy_yaw()
-    except InputError as exc:
-        raise _message_error(reader, "/pose", raw.log_time_ns, exc) from None
+class _LoggedGrids:
+    """:func:`logged_grid` of a replay's map states: the first of a geometry is built by it;
+    the next ones share that grid's checked configuration and hold their message's log-odds
+    (a read-only view), the same grid as :func:`logged_grid` builds."""
+
+    def __init__(self, logged_cfg: configmod.Config) -> None:
+        self.cfg = logged_cfg
+        self._made: dict[tuple[float, float, float, int], OccupancyGrid] = {}
+
+    def get(self, state: msg.MapState) -> OccupancyGrid:
+        key = (state.origin_x, state.origin_y, state.size_m, state.cells_per_m)
+        first = self._made.get(key)
+        levels = state.grid
+        if first is None or levels.dtype != np.int16 or levels.size != first.logodds.size:
+            grid = logged_grid(self.cfg, state)
+            self._made.setdefault(key, grid)
+            return grid
+        grid = copy.copy(first)
+        grid.logodds = levels.reshape(first.logodds.shape)
+        grid.scans_inserted = int(state.scans_inserted)
+        return grid
 
 
 def log_summary(

@@ -33,7 +33,8 @@ _TRUTH0 = _DIFF0 + len(_DIFFS)  # (reach&free, reach, known, correct, free&occ) 
 _N = _TRUTH0 + 10
 
 
-def _union(a: Box | None, b: Box) -> Box | None:
+def union_box(a: Box | None, b: Box) -> Box | None:
+    """The bounding box of ``a`` and ``b`` (an empty ``b`` leaves ``a``; None: no box)."""
     if b[1] <= b[0] or b[3] <= b[2]:
         return a
     if a is None:
@@ -115,7 +116,7 @@ class MapTally:
 
     def touch(self, box: Box) -> None:
         """Cells of the replayed map in ``box`` may have changed."""
-        self._dirty = _union(self._dirty, box)
+        self._dirty = union_box(self._dirty, box)
 
     def _take_logged(self, spec: GridSpec, logodds: NDArray[np.int16]) -> None:
         """Bring :attr:`logged` up to ``logodds`` (of grid ``spec``), marking what changed."""
@@ -126,7 +127,7 @@ class MapTally:
             if box is not None:
                 y0, y1, x0, x1 = box
                 self.logged[y0:y1, x0:x1] = logodds[y0:y1, x0:x1]
-                self._dirty = _union(self._dirty, box)
+                self._dirty = union_box(self._dirty, box)
         else:
             rs = self._resamplers.get(spec)
             if rs is None:
@@ -139,7 +140,7 @@ class MapTally:
                 box = rs.box(src_box)
                 if box[1] > box[0] and box[3] > box[2]:
                     rs.fill(self.logged, logodds, box)
-                    self._dirty = _union(self._dirty, box)
+                    self._dirty = union_box(self._dirty, box)
         self._src = (spec, logodds.copy()) if spec != self.spec else None
         self._first = False
 
@@ -198,4 +199,4 @@ _NO_TRUTH = np.zeros((1, 1), dtype=np.bool_)
 _TABLE = probability_table()
 
 
-__all__ = ["TILE", "MapTally", "changed_box"]
+__all__ = ["TILE", "Box", "MapTally", "changed_box", "union_box"]

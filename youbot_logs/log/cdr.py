@@ -19,6 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from youbot_logs.errors import CdrError, InputError, LogError
 from youbot_logs.frames import yaw_to_quaternion
@@ -652,6 +653,52 @@ def _r_scan(r: _Reader) -> LaserScan:
     return _LaserScan(h, a0, a1, da, dt, st, r0, r1, ranges, intens)
 
 
+def _header_end(data: bytes) -> int:
+    """Where the ``std_msgs/Header`` at the start of a message's CDR bytes ends (its frame
+    name decoded and dropped, so that bytes :func:`decode` refuses are refused here too)."""
+    if len(data) < 4 or data[0] != 0 or data[1] != 1:
+        raise CdrError("not CDR_LE data")
+    _sec, _nanosec, n = _HDR.unpack_from(data, 4)
+    end: int = 16 + n
+    if end > len(data):
+        raise CdrError("string runs past the end of the message")
+    if n:
+        data[16 : end - 1].decode("utf-8")
+    return end
+
+
+def scan_values(
+    data: bytes,
+) -> tuple[tuple[float, float, float, float, float, int, int], NDArray[np.float32]]:
+    """What a replay takes from a ``LaserScan``'s CDR bytes, without building the record:
+    ``((angle_min, angle_max, angle_increment, range_min, range_max, len(ranges),
+    len(intensities)), ranges)``, the values :func:`decode` gives (``ranges`` a read-only view
+    of ``data``). Raises :class:`CdrError`, ``struct.error`` or ``ValueError`` where
+    :func:`decode` would raise (the caller then decodes for the error's wording)."""
+    o = _header_end(data)
+    o += -(o - 4) % 4
+    a0, a1, da, _dt, _st, r0, r1, n = _SCAN_N.unpack_from(data, o)
+    o += 32
+    end = o + 4 * n
+    if end + 4 > len(data):
+        raise CdrError(f"sequence of {n} ranges runs past the end of the message")
+    ranges = np.frombuffer(data, _DT_F32, n, o)
+    (m,) = _U32.unpack_from(data, end)
+    if end + 4 + 4 * m > len(data):
+        raise CdrError(f"sequence of {m} intensities runs past the end of the message")
+    return (a0, a1, da, r0, r1, n, m), ranges
+
+
+def pose_stamped_values(data: bytes) -> tuple[float, float, float, float, float, float]:
+    """``(x, y, qx, qy, qz, qw)`` of a ``PoseStamped``'s CDR bytes, without building the record
+    (the values :func:`decode` gives). Raises where :func:`decode` would (as
+    :func:`scan_values`)."""
+    o = _header_end(data)
+    o += -(o - 4) % 8
+    x, y, _z, qx, qy, qz, qw = _POSE.unpack_from(data, o)
+    return x, y, qx, qy, qz, qw
+
+
 def _r_meta(r: _Reader) -> MapMetaData:
     s, n, res, w, h = r.unpack(_META, 4)
     return _MapMetaData(_Time(s, n), res, w, h, _r_pose(r))
@@ -826,4 +873,6 @@ __all__ = [
     "CdrError",
     "decode",
     "encode",
+    "pose_stamped_values",
+    "scan_values",
 ]

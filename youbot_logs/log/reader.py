@@ -26,18 +26,22 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
 from types import MappingProxyType, TracebackType
-from typing import Literal
+from typing import Literal, cast
 
+import numpy as np
 from mcap.records import Attachment, Channel, ChunkIndex, Header, Schema
 from mcap.summary import Summary
+from numpy.typing import NDArray
 
 from youbot_logs.errors import LogError
+from youbot_logs.frames import quaternion_to_yaw
 from youbot_logs.log import _mcap as m
 from youbot_logs.log import cdr
 from youbot_logs.log._index import (
@@ -68,7 +72,7 @@ from youbot_logs.log._index import (
 from youbot_logs.log._mcap import MAGIC, Corrupt
 from youbot_logs.log._scan import Layout, Region, survey
 from youbot_logs.log.damage import Loss, TopicLoss
-from youbot_logs.log.messages import LaserScan, Record
+from youbot_logs.log.messages import LaserScan, PoseStamped, Record
 
 OnDamage = Literal["skip", "stop", "raise"]
 """What message iteration does at a damaged chunk: step over it (and say so in the summary),
@@ -154,6 +158,9 @@ class RawMessage:
     message_encoding: str
     data: bytes
 
+
+RawRow = tuple[str, int, int, int, str, str, bytes]
+"""The fields of a :class:`RawMessage` as a tuple, in its order (:meth:`LogReader.iter_rows`)."""
 
 """A wanted message of an opened chunk: (log time, chunk offset, offset in the chunk, channel id,
 sequence, publish time, data). The first three are mcap's ``log_time_order`` key."""
@@ -709,6 +716,19 @@ class LogReader:
         self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
     ) -> Iterator[RawMessage]:
         """Messages as stored, in log-time order (ties in file order)."""
+        return cast(Iterator[RawMessage], self._iter(topics, on_damage, False))
+
+    def iter_rows(
+        self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
+    ) -> Iterator[RawRow]:
+        """:meth:`iter_raw` as plain tuples (:data:`RawRow`, the fields of a
+        :class:`RawMessage` in its order; ``RawMessage(*row)`` is that message), for a caller
+        that passes most messages over (a replay): no object is built per message."""
+        return cast(Iterator[RawRow], self._iter(topics, on_damage, True))
+
+    def _iter(
+        self, topics: Iterable[str] | None, on_damage: OnDamage, rows: bool
+    ) -> Iterator[RawMessage | RawRow]:
         wanted = None if topics is None else set(topics)
         if self._index is not None:
             s = self._index
@@ -724,7 +744,7 @@ class LogReader:
             def damaged(src: _Source, exc: Corrupt) -> None:
                 self._gaps[src.offset] = self._index_loss(by_offset[src.offset], exc)
 
-            yield from self._merge(sources, want, info, on_damage, damaged, set(s.channels))
+            yield from self._merge(sources, want, info, on_damage, damaged, set(s.channels), rows)
         else:
             lay = self._survey()
             channels, schemas = self._channels()
@@ -742,7 +762,7 @@ class LogReader:
                 raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
 
             srcs = _survey_sources(lay, want, stop_at)
-            yield from self._merge(srcs, want, info, on_damage, unexpected, None)
+            yield from self._merge(srcs, want, info, on_damage, unexpected, None, rows)
 
     def last_messages(self, topic: str) -> list[tuple[str, int, Record]]:
         """The messages of ``topic`` in the last chunk(s) that hold it (those with its latest
@@ -782,7 +802,9 @@ class LogReader:
         last = max(ends)
         tail = [src for src, end in zip(sources, ends, strict=True) if end == last]
         out = []
-        for raw in self._merge(tail, want, info, "skip", damaged, known):
+        for raw in cast(
+            Iterator[RawMessage], self._merge(tail, want, info, "skip", damaged, known)
+        ):
             out.append((raw.topic, raw.log_time_ns, self._checked(raw)))
         return out
 
@@ -801,6 +823,41 @@ class LogReader:
         """One message of :meth:`iter_raw` decoded, as :meth:`iter_messages` decodes it (a
         caller that needs only some messages decodes only those)."""
         return self._checked(raw)
+
+    def scan_values(self, row: RawRow) -> tuple[float, float, float, NDArray[np.float32]]:
+        """``(angle_min, angle_increment, range_max, ranges)`` of a ``/scan`` row of
+        :meth:`iter_rows`, read straight off its bytes (:func:`cdr.scan_values`): the values
+        :meth:`decode` gives, checked as it checks them (a geometry other than the last one
+        checked goes through :meth:`decode`; so does anything the short path does not read, and
+        it raises what :meth:`decode` raises)."""
+        if row[4] == LaserScan.TYPE and row[5] == "cdr":
+            try:
+                v = cdr.scan_values(row[6])
+            except (cdr.CdrError, struct.error, ValueError):
+                v = None
+            if v is not None and v[0] == self._scan_ok:
+                key = v[0]
+                return key[0], key[2], key[4], v[1]
+        rec = self._checked(RawMessage(*row))
+        if not isinstance(rec, LaserScan):
+            raise LogError(f"{self.path}: {row[0]} has type {row[4]!r}, not a LaserScan")
+        return rec.angle_min, rec.angle_increment, rec.range_max, rec.ranges
+
+    def pose_values(self, row: RawRow) -> tuple[float, float, float]:
+        """``(x, y, yaw)`` of a ``PoseStamped`` row of :meth:`iter_rows`, read straight off its
+        bytes (:func:`cdr.pose_stamped_values`): ``decode(...).pose.xy_yaw()``, bit for bit
+        (anything the short path does not read goes through :meth:`decode`)."""
+        if row[4] == PoseStamped.TYPE and row[5] == "cdr":
+            try:
+                x, y, qx, qy, qz, qw = cdr.pose_stamped_values(row[6])
+            except (cdr.CdrError, struct.error, ValueError):
+                pass
+            else:
+                return (x, y, quaternion_to_yaw(qx, qy, qz, qw))
+        rec = self._checked(RawMessage(*row))
+        if not isinstance(rec, PoseStamped):
+            raise LogError(f"{self.path}: {row[0]} has type {row[4]!r}, not a PoseStamped")
+        return rec.pose.xy_yaw()
 
     def _checked(self, raw: RawMessage) -> Record:
         """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
@@ -860,7 +917,8 @@ class LogReader:
         on_damage: OnDamage,
         damaged: Callable[[_Source, Corrupt], None],
         known: set[int] | None,
-    ) -> Iterator[RawMessage]:
+        rows: bool = False,
+    ) -> Iterator[RawMessage | RawRow]:
         """The wanted messages of ``sources`` (sorted by start time, then offset), in exactly the
         order of mcap's ``iter_messages(log_time_order=True)``.
 
@@ -883,7 +941,10 @@ class LogReader:
                     if e[0] > start or (e[0] == start and e[1] >= offset):
                         break
                     topic, schema_name, encoding = info[e[3]]
-                    yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+                    if rows:
+                        yield (topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+                    else:
+                        yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
                     pos += 1
                 try:
                     if src.loose:
@@ -907,7 +968,10 @@ class LogReader:
                 buf, pos = entries, 0
             for e in buf[pos:]:
                 topic, schema_name, encoding = info[e[3]]
-                yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+                if rows:
+                    yield (topic, e[0], e[5], e[4], schema_name, encoding, e[6])
+                else:
+                    yield RawMessage(topic, e[0], e[5], e[4], schema_name, encoding, e[6])
 
 
 # -- LaserScan geometry --------------------------------------------------------------------------
@@ -953,4 +1017,12 @@ def scan_problem(scan: LaserScan) -> str | None:
 # -- helpers -------------------------------------------------------------------------------------
 
 
-__all__ = ["LogReader", "LogSummary", "OnDamage", "RawMessage", "TopicInfo", "scan_problem"]
+__all__ = [
+    "LogReader",
+    "LogSummary",
+    "OnDamage",
+    "RawMessage",
+    "RawRow",
+    "TopicInfo",
+    "scan_problem",
+]
