@@ -174,6 +174,22 @@ def test_planar_pair_sees_samples_added_later() -> None:
     assert tf.planar_pair("odom", "base", "base", st)[0] == (7.0, 8.0, 0.0)
 
 
+def test_planar_pair_with_static_numbers_of_other_types() -> None:
+    """A static transform given as float32 (lookup computes partly in float32 then) is left to
+    lookup; ints and float64 are Python's doubles either way."""
+    for kind in (np.float32, np.float64, int):
+        tf, samples = _tree(5)
+        t = Transform(
+            tuple(map(kind, (1.1, 0.3, 0.2))),  # type: ignore[arg-type]
+            tuple(map(kind, (0.1, 0.2, 0.3, 0.927))) if kind is not int else (0, 0, 1, 0),  # type: ignore[arg-type]
+        )
+        tf.add("base", "odd", 0, t, static=True)
+        for st in samples[:50]:
+            want = _generic(tf, "odom", "odd", "base", st, 0)
+            got = tf.planar_pair("odom", "odd", "base", st)
+            assert (_bits(got[0], got[1]), got[2]) == want
+
+
 def _reference(bag_path: Path, opts: RemapOptions, flip: bool = False) -> None:
     """placed_scans against the look-ups and usable_rays of every scan, bit for bit."""
     b = open_bag(bag_path)

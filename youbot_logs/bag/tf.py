@@ -287,6 +287,9 @@ class _Plan:
                 elif link.child not in statics:
                     statics[link.child] = len(static_rows)
                     static_rows.append(tf._static[link.child][1])
+        for t in static_rows:  # Python numbers: float64 in the kernel is what lookup computes
+            if not all(isinstance(v, (float, int)) for v in (*t.translation, *t.rotation)):
+                raise TypeError("a static transform of other numbers (lookup decides)")
         n_s, n_d = len(static_rows), len(dynamic)
         edges = [tf._dynamic[child]._arrays() for child in dynamic]
         total = n_s + n_d + sum(int(st.size) for st, _v in edges)
@@ -570,8 +573,8 @@ class TfBuffer:
         else:
             try:
                 plan = _Plan(self, (self.chain(target, source), self.chain(target, other)))
-            except TransformError:
-                plan = None  # lookup raises it, in its order
+            except (TransformError, TypeError):
+                plan = None  # lookup raises or answers, as always
             self._plans[key] = plan
         if (
             plan is not None
