@@ -113,7 +113,7 @@ def _fast(
     finally:
         del tf.lookup
     assert not used, "answered by the generic look-up, not the compiled one"
-    assert all(type(v) is float for v in (*a, *b))
+    assert all(type(v) is float for v in (*a, *b)) and type(flipped) is bool
     return (_bits(a, b), flipped)
 
 

@@ -236,10 +236,10 @@ def _planar_pair_py(
     stamps: NDArray[np.int64],
     rows: NDArray[np.float64],
     prog: NDArray[np.int64],
-    out: NDArray[np.float64],
-) -> bool:
-    """Two look-ups at ``stamp`` (a :class:`_Plan`): ``out[0:3]`` the source's ``(x, y, yaw)``,
-    ``out[3:6]`` the other frame's, ``out[6]`` 1.0 when the source is upside down. ``rows``
+) -> tuple[bool, float, float, float, float, float, float, bool]:
+    """Two look-ups at ``stamp`` (a :class:`_Plan`): decided, the source's ``(x, y, yaw)``, the
+    other frame's, and whether the source is upside down (returned, not written: the GIL is
+    kept during the call, so a plan's scratch rows are never shared with another thread). ``rows``
     holds the static links first, then a row per dynamic link (written here from its samples,
     ``rows[prog[0]:]``; those of dynamic link ``e`` are ``prog[2 + e]:prog[3 + e]`` of
     ``stamps`` and of ``rows``, after the links' rows). False: not decided."""
@@ -248,14 +248,11 @@ def _planar_pair_py(
         at = first + e
         lo, hi = prog[2 + e], prog[3 + e]
         if not _sample(stamps, rows, lo, hi, stamp, timeout, rows[at], 0):
-            return False
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
     b = 3 + n
     t1, q1 = _chain_at(rows, prog, prog[b], prog[b + 1], prog[b + 1], prog[b + 2])
     t2, q2 = _chain_at(rows, prog, prog[b + 2], prog[b + 3], prog[b + 3], prog[b + 4])
-    out[0], out[1], out[2] = t1[0], t1[1], _yaw(q1)
-    out[3], out[4], out[5] = t2[0], t2[1], _yaw(q2)
-    out[6] = 1.0 if _upside_down(q1) else 0.0
-    return True
+    return True, t1[0], t1[1], _yaw(q1), t2[0], t2[1], _yaw(q2), _upside_down(q1)
 
 
 for _fn in (_qmul, _rotate, _compose, _invert, _normalized, slerp, _lerp, _yaw, _upside_down):
@@ -263,7 +260,9 @@ for _fn in (_qmul, _rotate, _compose, _invert, _normalized, slerp, _lerp, _yaw, 
 register_jitable(_sample)
 register_jitable(_chain_at)
 # the GIL is kept: a plan's rows are its scratch space
-_planar_pair: Callable[..., bool] = numba.njit(cache=True)(_planar_pair_py)
+_planar_pair: Callable[..., tuple[bool, float, float, float, float, float, float, bool]] = (
+    numba.njit(cache=True)(_planar_pair_py)
+)
 
 _STAMP_LIMIT = 1 << 62
 """Stamps and timeouts the compiled path takes (int64 in numba; header stamps are far below)."""
@@ -274,7 +273,7 @@ class _Plan:
     :func:`_planar_pair_py`: the static links' rows, a row per dynamic link, every dynamic
     link's samples (copies of its arrays), the steps of the chains."""
 
-    __slots__ = ("out", "prog", "rows", "stamps")
+    __slots__ = ("prog", "rows", "stamps")
 
     def __init__(self, tf: TfBuffer, chains: Sequence[tuple[list[Link], list[Link]]]) -> None:
         statics: dict[str, int] = {}
@@ -317,7 +316,6 @@ class _Plan:
                 )
         bounds.append(head + len(steps))
         self.prog = np.array([n_s, n_d, *offsets, *bounds, *steps], dtype=np.int64)
-        self.out = np.zeros(7, dtype=np.float64)
 
 
 class _Edge:
@@ -580,10 +578,12 @@ class TfBuffer:
             plan is not None
             and -_STAMP_LIMIT < stamp_ns < _STAMP_LIMIT
             and 0 <= timeout_ns < _STAMP_LIMIT
-            and _planar_pair(stamp_ns, timeout_ns, plan.stamps, plan.rows, plan.prog, plan.out)
         ):
-            o = plan.out.tolist()
-            return (o[0], o[1], o[2]), (o[3], o[4], o[5]), o[6] != 0.0
+            ok, x1, y1, yaw1, x2, y2, yaw2, flipped = _planar_pair(
+                stamp_ns, timeout_ns, plan.stamps, plan.rows, plan.prog
+            )
+            if ok:
+                return (x1, y1, yaw1), (x2, y2, yaw2), flipped
         a = self.lookup(target, source, stamp_ns, timeout_ns)
         b = a if other == source else self.lookup(target, other, stamp_ns, timeout_ns)
         return a.planar(), b.planar(), a.upside_down
