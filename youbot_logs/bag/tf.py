@@ -15,7 +15,9 @@ Semantics follow tf2:
 Leading ``/`` of frame names are dropped (ROS 1 habit). A child with a second parent keeps its
 first one (tf2 would re-parent; bags with that are broken). Maths: only + − × ÷, sqrt and the
 portable :mod:`youbot_logs.pmath` functions, so the poses that reach a map are the same bits on
-every CPU.
+every CPU. A scan's two look-ups (laser and base pose) are one compiled call,
+:meth:`TfBuffer.planar_pair`: the same helpers in the same order as :meth:`TfBuffer.lookup`,
+hence the same bits, at about a sixth of the cost of one look-up.
 """
 
 from __future__ import annotations
