@@ -173,6 +173,8 @@ class ReplayEngine:
         self._last_t = 0.0
         self._tally: MapTally | None = None
         self._nav: NDArray[np.bool_] | None = None
+        self._no_diff: dict[tuple[int, int], NDArray[np.uint8]] = {}
+        """A read-only all-:data:`~youbot_logs.metrics.DIFF_SAME` diff per grid shape."""
         """The replayed map's navigation mask at the last plan (:meth:`_navigation_free`)."""
         self._nav_dirty: Box | None = None
         """The cells the scans since the last plan changed (None: none)."""
@@ -311,9 +313,19 @@ class ReplayEngine:
         row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))
         self._map_rows.append(row)
         if self.sink is not None:
-            lo = self._tally.logged
-            logged_cls = (lo > 0).view(np.int8) - (lo == 0).view(np.int8)
-            self.sink.maps(row["t"], logged, rep, metrics.diff_classes(logged_cls, rep.classes()))
+            if row["cells_changed"] == 0:
+                # No cell changed class (the tally counts them over the whole grid): every
+                # diff class is DIFF_SAME (0), so the diff is all zeros, not computed.
+                diff = self._no_diff.get(rep.spec.shape)
+                if diff is None:
+                    diff = np.zeros(rep.spec.shape, dtype=np.uint8)
+                    diff.setflags(write=False)
+                    self._no_diff[rep.spec.shape] = diff
+            else:
+                lo = self._tally.logged
+                logged_cls = (lo > 0).view(np.int8) - (lo == 0).view(np.int8)
+                diff = metrics.diff_classes(logged_cls, rep.classes())
+            self.sink.maps(row["t"], logged, rep, diff)
 
     def _compare_plan(
         self, t_ns: int, details: dict[str, Any], ok: bool, grid: OccupancyGrid
