@@ -18,7 +18,6 @@ from youbot_logs.errors import LogError
 from youbot_logs.log import cdr
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader, RawMessage
-from youbot_logs.replay import engine as engine_mod
 from youbot_logs.replay.run import _LoggedGrids, logged_grid, open_inputs, replay_file
 
 REFERENCE = Path(__file__).parent / "data" / "house_seed0_10s.mcap"
@@ -30,7 +29,9 @@ def test_rows_are_the_raw_messages() -> None:
             rows = list(r.iter_rows(topics))
             raws = [astuple(x) for x in r.iter_raw(topics)]
             assert rows == raws and rows
-            assert all(RawMessage(*row) == RawMessage(*raw) for row, raw in zip(rows, raws))
+            assert all(
+                RawMessage(*row) == RawMessage(*raw) for row, raw in zip(rows, raws, strict=True)
+            )
 
 
 def test_scan_and_pose_values_are_the_decoded_ones() -> None:
@@ -91,7 +92,7 @@ def test_bad_frame_name_is_refused_by_both() -> None:
             with pytest.raises(cdr.CdrError):
                 cdr.decode(row[4], bad[6])
             with pytest.raises(LogError) as fast:
-                fn(bad)  # type: ignore[operator]
+                fn(bad)
             with pytest.raises(LogError) as slow:
                 r.decode(RawMessage(*bad))
             assert str(fast.value) == str(slow.value)
@@ -139,6 +140,6 @@ def test_navigation_mask_is_navigation_free_at_every_plan(
         seen.append(req.counter)
         return real(grid, cfg, req, free)
 
-    monkeypatch.setattr(engine_mod.stack, "plan", checked)
+    monkeypatch.setattr(stack, "plan", checked)
     res = replay_file(REFERENCE, overrides)
     assert len(seen) == len(res.plan_rows) > 1
