@@ -7,6 +7,7 @@ There is no second copy: that is what makes a replay with the logged configurati
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections import deque
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -22,6 +23,7 @@ from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.batch import BatchScanError, MapCopy, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.inflation import traversable_window
+from youbot_logs.mapping.pair import MapPair, PairBatch
 from youbot_logs.mapping.regions import connected_region
 from youbot_logs.planning import PlanResult, plan_prm, snap_to_free
 from youbot_logs.planning.astar import plan_astar
@@ -169,6 +171,123 @@ class MapFeed:
             self._queued.popleft()
             if not ran:
                 continue  # after a refused scan: never run
+            out.extend(batch.apply())
+            if batch.error is not None:
+                out.append(batch.error)
+        return out
+
+
+class PairFeed:
+    """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
+    B on the same scans): each batch is inserted into both maps by ``threads`` (1 or 2)
+    threads, one row band each (:class:`~youbot_logs.mapping.pair.PairBatch`; one thread: one
+    band, still off the caller's thread), while the caller decodes the next scans. :meth:`add`,
+    :meth:`mark`, :meth:`drain` and :meth:`close` as :class:`MapFeed`'s (no copies: read the
+    maps after a drain). A band of a batch starts once every band of the batch before is done,
+    so bands that move with the scans never overlap a running one."""
+
+    def __init__(
+        self, maps: MapPair, *, capacity: int = 128, depth: int = 2, threads: int = 2
+    ) -> None:
+        self.maps = maps
+        self.capacity = capacity
+        self.depth = max(int(depth), 1)
+        if threads not in (1, 2):
+            raise ValueError("PairFeed: threads must be 1 or 2")
+        self.threads = threads
+        self._batch = PairBatch(maps, capacity)
+        self._queued: deque[tuple[PairBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
+        self._pools = [
+            ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
+            for k in range(self.threads)
+        ]
+        self._last: list[Future[tuple[Any, Any] | None]] = []
+        self._busy = [0.0, 0.0]  # thread CPU seconds of the two bands of the last batch run
+        self._lean = 0.0
+        self._refused = False
+
+    def add(
+        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
+    ) -> list[FeedItem]:
+        """Feed a scan (checked at once but for its range and angle values)."""
+        self._batch.add(pose, ranges, angles, max_range, tag)
+        if self._batch.full:
+            self._submit()
+        return self._collect(False)
+
+    def mark(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.Mark` after the scans fed so far."""
+        self._batch.mark(tag)
+        return self._collect(False)
+
+    def drain(self) -> list[FeedItem]:
+        """Map what is fed and return every item left; the maps are up to date."""
+        self._submit()
+        return self._collect(True)
+
+    def close(self) -> None:
+        """Stop the threads (after the bands they map, if any); pending batches are dropped."""
+        for p in self._pools:
+            p.shutdown(wait=False, cancel_futures=True)
+        for p in self._pools:
+            p.shutdown(wait=True)
+        self._pools = []
+
+    def _band(
+        self, batch: PairBatch, r0: int, r1: int, before: list[Future[tuple[Any, Any] | None]]
+    ) -> tuple[Any, Any] | None:
+        for f in before:
+            f.result()  # the other bands of the batch before (this thread ran its own)
+        if self._refused:
+            return None
+        t = time.thread_time()
+        boxes, status = batch.run_band(r0, r1)
+        self._busy[0 if r0 == 0 else 1] = time.thread_time() - t
+        if status[1] != 0:
+            self._refused = True
+        return boxes, status
+
+    def _submit(self) -> None:
+        batch, self._batch = self._batch, PairBatch(self.maps, self.capacity)
+        if batch.empty:
+            return
+        rows = self.maps.rows
+        if self.threads == 1:
+            cuts = [0, rows]
+        else:
+            # the split follows the robot; it leans towards the band that took less time in
+            # the batch before (any split gives the same maps)
+            t0, t1 = self._busy
+            if t0 + t1 > 0.0:
+                self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -1.0), 1.0)
+            y0, y1 = batch.rows_spanned()
+            mid = batch.split() + round(self._lean * (y1 - y0) / 2)
+            cuts = [0, min(max(mid, 1), rows - 1), rows]
+        futs: list[Future[tuple[Any, Any] | None]] = []
+        last = self._last
+        for k, p in enumerate(self._pools):
+            before = [f for j, f in enumerate(last) if j != k]
+            futs.append(p.submit(self._band, batch, cuts[k], cuts[k + 1], before))
+        self._last = futs
+        self._queued.append((batch, futs))
+
+    def _collect(self, everything: bool) -> list[FeedItem]:
+        out: list[FeedItem] = []
+        while self._queued:
+            batch, futs = self._queued[0]
+            if (
+                not everything
+                and not all(f.done() for f in futs)
+                and (len(self._queued) <= self.depth)
+            ):
+                break
+            got = [f.result() for f in futs]
+            self._queued.popleft()
+            if any(g is None for g in got):
+                continue  # after a refused scan: never run
+            first = got[0]
+            assert first is not None
+            batch.finish(*first)
             out.extend(batch.apply())
             if batch.error is not None:
                 out.append(batch.error)

@@ -53,7 +53,8 @@ from youbot_logs.log.messages import OccupancyGrid as RosGrid
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.batch import BatchScanError, ScanDone
 from youbot_logs.mapping.levels import probability_table
-from youbot_logs.stack import FeedItem, MapFeed
+from youbot_logs.mapping.pair import MapPair, pairable
+from youbot_logs.stack import FeedItem, MapFeed, PairFeed
 
 INSTANT_COLUMNS = (
     "t",
@@ -334,10 +335,12 @@ def replay_bag(
     next_t = every_s
     last_ns = t0
     extra = [map_topic] if map_topic else []
-    # A's and B's maps are made in batches, each on a thread of its own (the kernel releases
-    # the GIL), while this thread decodes and places the scans; at an instant both are brought
-    # up to date first
-    feeds: list[MapFeed] = []
+    # A's and B's maps are made in batches on threads of their own (the kernel releases the
+    # GIL): both in one walk split in two row bands when they differ only in their levels, else
+    # a thread each, while this thread decodes and places the scans; at an instant both are
+    # brought up to date first
+    feeds: list[MapFeed | PairFeed] = []
+    maps: MapPair | None = None
 
     def sync(items: list[FeedItem]) -> None:
         for it in items:
@@ -360,7 +363,11 @@ def replay_bag(
                     a = OccupancyGrid(base.mapping, map_spec(base, ca))
                     b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
                     tiles = PairTiles(a, b) if a.spec == b.spec else None
-                    feeds = [MapFeed(a), MapFeed(b)]
+                    if pairable(a, b):  # one walk for both maps, in two row bands
+                        maps = MapPair(a, b)
+                        feeds = [PairFeed(maps)]
+                    else:
+                        feeds = [MapFeed(a), MapFeed(b)]
                 if map_topic is None and t >= next_t and scans:
                     drained()
                     instants.append(
@@ -391,6 +398,8 @@ def replay_bag(
     finally:
         for f in feeds:
             f.close()
+        if maps is not None:
+            maps.release()
 
     if a is None or b is None:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")

@@ -346,6 +346,38 @@ _walk_chord: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="alw
 )
 
 
+def _scan_box_impl(
+    gx0: float, gy0: float, g1x: F64, g1y: F64, h: int, w: int, box: NDArray[np.int64]
+) -> None:
+    """``box`` = ``(y0, y1, x0, x1)`` of the rays from ``(gx0, gy0)`` to ``(g1x, g1y)``
+    (:func:`insert_rays`'s box); all 0 without rays."""
+    n = g1x.shape[0]
+    c0x = math.floor(gx0)
+    c0y = math.floor(gy0)
+    if n == 0:
+        box[0] = 0
+        box[1] = 0
+        box[2] = 0
+        box[3] = 0
+        return
+    mnx = g1x[0]
+    mxx = g1x[0]
+    mny = g1y[0]
+    mxy = g1y[0]
+    for k in range(1, n):
+        mnx = min(mnx, g1x[k])
+        mxx = max(mxx, g1x[k])
+        mny = min(mny, g1y[k])
+        mxy = max(mxy, g1y[k])
+    box[0] = max(min(c0y, math.floor(mny)), 0)
+    box[1] = min(max(c0y, math.floor(mxy)) + 1, h)
+    box[2] = max(min(c0x, math.floor(mnx)), 0)
+    box[3] = min(max(c0x, math.floor(mxx)) + 1, w)
+
+
+_scan_box: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_scan_box_impl)
+
+
 def _insert_rays_py(
     logodds: NDArray[np.int16],
     gx0: float,
@@ -386,25 +418,7 @@ def _insert_rays_py(
     n = g1x.shape[0]
     c0x = math.floor(gx0)
     c0y = math.floor(gy0)
-    if n == 0:
-        box[0] = 0
-        box[1] = 0
-        box[2] = 0
-        box[3] = 0
-    else:
-        mnx = g1x[0]
-        mxx = g1x[0]
-        mny = g1y[0]
-        mxy = g1y[0]
-        for k in range(1, n):
-            mnx = min(mnx, g1x[k])
-            mxx = max(mxx, g1x[k])
-            mny = min(mny, g1y[k])
-            mxy = max(mxy, g1y[k])
-        box[0] = max(min(c0y, math.floor(mny)), 0)
-        box[1] = min(max(c0y, math.floor(mxy)) + 1, h)
-        box[2] = max(min(c0x, math.floor(mnx)), 0)
-        box[3] = min(max(c0x, math.floor(mxx)) + 1, w)
+    _scan_box(gx0, gy0, g1x, g1y, h, w, box)
     by0 = box[0]
     bx0 = box[2]
     bh = max(box[1] - by0, 0)
@@ -704,6 +718,32 @@ traversable_window: Callable[..., None] = _jit(_traversable_window_py)
 insert_rays: Callable[..., None] = _jit(_insert_rays_py)
 
 
+def _scan_code_impl(ranges: F64, angles: F64) -> int:
+    """0, or ``k + 1`` when ray ``k`` is the first NaN range, ``n + k + 1`` when it is the first
+    negative one (no NaN), ``2 n + 1`` for a non-finite angle (``n`` rays)."""
+    n: int = ranges.shape[0]
+    bad = False
+    for k in range(n):  # one pass without branches (it vectorizes) finds any problem
+        r = ranges[k]
+        bad |= (r != r) | (r < 0.0) | (abs(angles[k]) == math.inf) | (angles[k] != angles[k])
+    if bad:
+        for k in range(n):
+            if ranges[k] != ranges[k]:
+                return k + 1
+        for k in range(n):
+            if ranges[k] < 0.0:
+                return n + k + 1
+        for k in range(n):
+            if not math.isfinite(angles[k]):
+                return 2 * n + 1
+    return 0
+
+
+_scan_code: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
+    _scan_code_impl
+)
+
+
 def _insert_scan_py(
     logodds: NDArray[np.int16],
     x: float,
@@ -733,21 +773,9 @@ def _insert_scan_py(
     Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
     angle (``n`` rays)."""
-    n: int = ranges.shape[0]
-    bad = False
-    for k in range(n):  # one pass without branches (it vectorizes) finds any problem
-        r = ranges[k]
-        bad |= (r != r) | (r < 0.0) | (abs(angles[k]) == math.inf) | (angles[k] != angles[k])
-    if bad:
-        for k in range(n):
-            if ranges[k] != ranges[k]:
-                return k + 1
-        for k in range(n):
-            if ranges[k] < 0.0:
-                return n + k + 1
-        for k in range(n):
-            if not math.isfinite(angles[k]):
-                return 2 * n + 1
+    code = _scan_code(ranges, angles)
+    if code != 0:
+        return code
     g1x, g1y, hit = scan_endpoints(
         x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
     )
@@ -857,6 +885,424 @@ def _insert_batch_py(
 
 
 insert_batch: Callable[..., None] = _jit(_insert_batch_py)
+
+
+# -- two maps of one geometry in one walk, split in row bands over threads ----------------------
+#
+# A vs B on one bag (:class:`youbot_logs.mapping.pair.PairBatch`): two configurations that differ
+# only in their levels walk the same cells, so one walk updates both, their levels interleaved
+# cell by cell (``pair[y, x, 0]`` is A's, ``pair[y, x, 1]`` B's: one cache line serves both).
+# The walk of a scan is split in row bands ``[r0, r1)``, one per thread: every cell lies in one
+# band and its updates keep their order, so the maps end exactly as
+# :func:`insert_batch` leaves them, one configuration at a time (tested).
+
+
+def _walk_free2_impl(
+    pair: NDArray[np.int16],
+    idx: int,
+    xstep: int,
+    ystep: int,
+    txs: F64,
+    tys: F64,
+    rem: int,
+    tie_x: bool,
+    tie_y: bool,
+    hk: bool,
+    fa: int,
+    loa: int,
+    hia: int,
+    fb: int,
+    lob: int,
+    hib: int,
+) -> None:
+    """:func:`_walk_free_impl` into both levels of ``pair`` (flat, two values a cell: cell
+    ``idx``'s are ``pair[2 idx]`` and ``pair[2 idx + 1]``); the same steps in the same order."""
+    i = 0
+    j = 0
+    tx = txs[0]
+    ty = tys[0]
+    while rem > 0:
+        u = np.uint64(2 * idx)
+        pair[u] = np.int16(min(max(int(pair[u]) + fa, loa), hia))
+        pair[u + np.uint64(1)] = np.int16(min(max(int(pair[u + np.uint64(1)]) + fb, lob), hib))
+        if tx < ty:
+            idx += xstep
+            i += 1
+            tx = txs[np.uint64(i)]
+            rem -= 1
+        elif ty < tx:
+            idx += ystep
+            j += 1
+            ty = tys[np.uint64(j)]
+            rem -= 1
+        else:
+            if tie_x:
+                idx += xstep
+                i += 1
+                tx = txs[np.uint64(i)]
+                rem -= 1
+            if tie_y:
+                idx += ystep
+                j += 1
+                ty = tys[np.uint64(j)]
+                rem -= 1
+    if not hk:
+        u = np.uint64(2 * idx)
+        pair[u] = np.int16(min(max(int(pair[u]) + fa, loa), hia))
+        pair[u + np.uint64(1)] = np.int16(min(max(int(pair[u + np.uint64(1)]) + fb, lob), hib))
+
+
+_walk_free2: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(
+    _walk_free2_impl
+)
+
+
+def _add2_impl(pair: NDArray[np.int16], u: int, da: int, la: Any, db: int, lb: Any) -> None:
+    """``_add`` of ``da`` / ``db`` into cell ``u``'s two levels (``la`` / ``lb``: the levels,
+    ``[free, end, occ, lo, hi]``)."""
+    v = np.uint64(2 * u)
+    a = int(pair[v]) + da
+    if a < la[3]:
+        a = la[3]
+    elif a > la[4]:
+        a = la[4]
+    pair[v] = np.int16(a)
+    b = int(pair[v + np.uint64(1)]) + db
+    if b < lb[3]:
+        b = lb[3]
+    elif b > lb[4]:
+        b = lb[4]
+    pair[v + np.uint64(1)] = np.int16(b)
+
+
+_add2: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_add2_impl)
+
+
+def _pair_ray_impl(
+    pair: NDArray[np.int16],
+    h: int,
+    w: int,
+    gx0: float,
+    gy0: float,
+    ex: float,
+    ey: float,
+    hk: bool,
+    b0: int,
+    b1: int,
+    txs: F64,
+    tys: F64,
+    ramp: F64,
+    la: NDArray[np.int64],
+    lb: NDArray[np.int64],
+) -> None:
+    """One ray of :func:`insert_rays` (``per_ray``, ``min_chord = 0``, ``lo <= hi``) into both
+    levels of ``pair`` (flat, ``h x w`` cells of two values), only its cells in rows ``b0 ..
+    b1 - 1``: the free walk and, for a hit, ``l_end`` at its end cell.
+
+    A ray's rows are monotone along its walk, so its cells in the band are one stretch of the
+    walk: from the state after the y step that enters the band (the x steps before it counted by
+    a binary search over the crossing parameters, with the walk's tie rule) to the state before
+    the y step that leaves it (one x step fewer when that y step is half of a diagonal tie, whose
+    middle cell the walk does not visit). Only the crossing parameters around the stretch are
+    computed (the x crossing ``i`` lies between ``i / |dx|`` and ``(i + 1) / |dx|``, checked),
+    the same divisions as the whole walk's; the stretch is walked by :func:`_walk_free_impl`'s
+    steps, so every cell gets the updates the whole walk gives it. A ray leaving the map takes
+    the general walk, with the band test, up to where it leaves the band."""
+    c0x = math.floor(gx0)
+    c0y = math.floor(gy0)
+    c1x = math.floor(ex)
+    c1y = math.floor(ey)
+    if max(c0y, c1y) < b0 or min(c0y, c1y) >= b1:
+        return
+    nx = abs(c1x - c0x)
+    ny = abs(c1y - c0y)
+    sx = 1 if c1x > c0x else -1
+    sy = 1 if c1y > c0y else -1
+    dx = ex - gx0
+    dy = ey - gy0
+    bx = c0x + 1 if sx > 0 else c0x
+    by = c0y + 1 if sy > 0 else c0y
+    if 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
+        if sy > 0:  # the y step counts j of the cells in the band: rows c0y + sy * j
+            jl = max(0, b0 - c0y)
+            jh = min(ny, b1 - 1 - c0y)
+        else:
+            jl = max(0, c0y - b1 + 1)
+            jh = min(ny, c0y - b0)
+        tie_x = sx == sy or sx > 0
+        tie_y = sx == sy or sx < 0
+        byf = float(by)
+        syf = float(sy)
+        for j in range(max(jl - 1, 0), min(jh + 1, ny)):
+            tys[j] = ((byf + ramp[j] * syf) - gy0) / dy
+        tys[ny] = np.inf
+        t_in = -np.inf if jl == 0 else tys[jl - 1]
+        t_out = np.inf if jh == ny else tys[jh]
+        # the x crossings from the last one before the entry to the first one after the exit
+        bxf = float(bx)
+        sxf = float(sx)
+        adx = abs(dx)
+        lo_i = 0
+        hi_i = nx
+        if jl > 0:
+            lo_i = min(max(int(t_in * adx) - 2, 0), nx)
+            while lo_i > 0 and not (((bxf + ramp[lo_i - 1] * sxf) - gx0) / dx < t_in):
+                lo_i -= 1
+        if jh < ny:
+            hi_i = min(max(int(t_out * adx) + 2, lo_i), nx)
+            while hi_i < nx and not (((bxf + ramp[hi_i] * sxf) - gx0) / dx > t_out):
+                hi_i += 1
+        for i in range(lo_i, hi_i):
+            txs[i] = ((bxf + ramp[i] * sxf) - gx0) / dx
+        txs[hi_i] = np.inf  # past the exit: the walk never takes it
+        # the x steps before the entry / the exit: a few past the estimates (counted on the
+        # sorted crossings; txs[hi_i] = +inf stops both)
+        i0 = lo_i
+        if jl > 0:
+            while txs[i0] < t_in or (tie_x and txs[i0] == t_in):
+                i0 += 1
+        if jh == ny:
+            i1 = nx
+        else:
+            i1 = max(i0, min(int(t_out * adx) - 2, hi_i))
+            while i1 > i0 and not (txs[i1 - 1] < t_out or (tie_x and txs[i1 - 1] == t_out)):
+                i1 -= 1
+            while txs[i1] < t_out or (tie_x and txs[i1] == t_out):
+                i1 += 1
+            if tie_x and tie_y and i1 > i0 and txs[i1 - 1] == t_out:
+                i1 -= 1  # the exit is a diagonal step: its x half is not in the band
+        _walk_free2(
+            pair,
+            (c0y + sy * jl) * w + (c0x + sx * i0),
+            sx,
+            sy * w,
+            txs[i0:],
+            tys[jl:],
+            (i1 - i0) + (jh - jl),
+            tie_x,
+            tie_y,
+            hk and jh == ny,
+            la[0],
+            la[3],
+            la[4],
+            lb[0],
+            lb[3],
+            lb[4],
+        )
+    else:
+        cx = c0x
+        cy = c0y
+        tx = (bx - gx0) / dx if nx > 0 else 0.0
+        ty = (by - gy0) / dy if ny > 0 else 0.0
+        while True:
+            if (cy >= b1) if sy > 0 else (cy < b0):
+                break  # past the band (rows are monotone)
+            last = nx == 0 and ny == 0
+            if last and hk:
+                break
+            step_x = False
+            step_y = False
+            if not last:
+                if nx > 0 and (ny == 0 or tx < ty):
+                    step_x = True
+                elif ny > 0 and (nx == 0 or ty < tx):
+                    step_y = True
+                elif sx == sy:
+                    step_x = True
+                    step_y = True
+                elif sx > 0:
+                    step_x = True
+                else:
+                    step_y = True
+            if 0 <= cx < w and b0 <= cy < b1:
+                _add2(pair, cy * w + cx, la[0], la, lb[0], lb)
+            if last:
+                break
+            if step_x:
+                cx += sx
+                nx -= 1
+                bx += sx
+                if nx > 0:
+                    tx = (bx - gx0) / dx
+            if step_y:
+                cy += sy
+                ny -= 1
+                by += sy
+                if ny > 0:
+                    ty = (by - gy0) / dy
+    if hk and 0 <= c1x < w and b0 <= c1y < b1:
+        _add2(pair, c1y * w + c1x, la[1], la, lb[1], lb)
+
+
+_pair_ray: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_pair_ray_impl)
+
+
+def _walk_scratch_impl(h: int, w: int) -> tuple[F64, F64, F64]:
+    """Room for a ray's crossing parameters (x, y) and ``ramp[i] = i``."""
+    txs = np.empty(w + 1, np.float64)
+    tys = np.empty(h + 1, np.float64)
+    ramp = np.arange(max(w, h)).astype(np.float64)
+    return txs, tys, ramp
+
+
+_walk_scratch: Callable[..., tuple[F64, F64, F64]] = numba.njit(
+    cache=True, nogil=True, inline="always"
+)(_walk_scratch_impl)
+
+
+def _pair_rays_impl(
+    pair: NDArray[np.int16],
+    h: int,
+    w: int,
+    gx0: float,
+    gy0: float,
+    g1x: F64,
+    g1y: F64,
+    hit: NDArray[np.bool_],
+    la: NDArray[np.int64],
+    lb: NDArray[np.int64],
+    r0: int,
+    r1: int,
+    txs: F64,
+    tys: F64,
+    ramp: F64,
+) -> None:
+    """The rays of one scan (:func:`_pair_ray`, in order), then its hits' ``l_occ``: what
+    :func:`insert_rays` does to the cells of rows ``r0 .. r1 - 1``, into both levels."""
+    n = g1x.shape[0]
+    for k in range(n):
+        _pair_ray(pair, h, w, gx0, gy0, g1x[k], g1y[k], hit[k], r0, r1, txs, tys, ramp, la, lb)
+    for k in range(n):
+        if hit[k]:
+            cx = math.floor(g1x[k])
+            cy = math.floor(g1y[k])
+            if 0 <= cx < w and r0 <= cy < r1:
+                _add2(pair, cy * w + cx, la[2], la, lb[2], lb)
+
+
+_pair_rays: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(
+    _pair_rays_impl
+)
+
+
+def _insert_rays_pair_py(
+    pair: NDArray[np.int16],
+    gx0: float,
+    gy0: float,
+    g1x: F64,
+    g1y: F64,
+    hit: NDArray[np.bool_],
+    la: NDArray[np.int64],
+    lb: NDArray[np.int64],
+    r0: int,
+    r1: int,
+) -> None:
+    """:func:`insert_rays` of one scan's rays (grid units) into the cells of rows ``r0 .. r1 -
+    1`` of both maps of ``pair`` (``(h, w, 2)``): what :func:`insert_pair_batch` does per scan."""
+    h = pair.shape[0]
+    w = pair.shape[1]
+    txs, tys, ramp = _walk_scratch(h, w)
+    _pair_rays(
+        pair.reshape(h * w * 2), h, w, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1, txs, tys, ramp
+    )
+
+
+insert_rays_pair: Callable[..., None] = _jit(_insert_rays_pair_py)
+
+
+def _insert_pair_batch_py(
+    pair: NDArray[np.int16],
+    poses: F64,
+    ranges: F64,
+    r_off: NDArray[np.int64],
+    angles: F64,
+    a_off: NDArray[np.int64],
+    max_ranges: F64,
+    n: int,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    stride: int,
+    hit_offset: float,
+    la: NDArray[np.int64],
+    lb: NDArray[np.int64],
+    r0: int,
+    r1: int,
+    boxes: NDArray[np.int64],
+    status: NDArray[np.int64],
+) -> None:
+    """:func:`insert_batch` (no copies) into the two interleaved maps ``pair`` (``(h, w, 2)``
+    int16; ``la`` / ``lb`` the two maps' levels ``[free, end, occ, lo, hi]``), the cells of rows
+    ``r0 .. r1 - 1`` only; ``boxes`` and ``status`` as :func:`insert_batch` gives them.
+
+    First the endpoints and boxes of the scans (up to the first refused one), then the scans in
+    order, each its rays in order (:func:`_pair_ray`), then its hits' ``l_occ``. A cell gets its
+    updates in the order of the whole batch, so calls on disjoint bands covering the map (on
+    threads of their own) give :func:`insert_batch`'s maps, each with its levels."""
+    h = pair.shape[0]
+    w = pair.shape[1]
+    flat = pair.reshape(h * w * 2)
+    m_off = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        m_off[i + 1] = m_off[i] + (r_off[i + 1] - r_off[i] + stride - 1) // stride
+    g1x = np.empty(m_off[n], np.float64)
+    g1y = np.empty(m_off[n], np.float64)
+    hit = np.empty(m_off[n], np.bool_)
+    start = np.empty((n, 2), np.float64)
+    done = n
+    code = 0
+    for i in range(n):
+        q0 = r_off[i]
+        m = r_off[i + 1] - q0
+        a0 = a_off[i]
+        rs = ranges[q0 : q0 + m]
+        an = angles[a0 : a0 + m]
+        code = _scan_code(rs, an)
+        if code != 0:
+            done = i
+            break
+        x = poses[i, 0]
+        y = poses[i, 1]
+        ex, ey, hh = scan_endpoints(
+            x, y, poses[i, 2], ox, oy, half, cpm, rs, an, max_ranges[i], stride, hit_offset
+        )
+        k0 = m_off[i]
+        for k in range(ex.shape[0]):
+            g1x[k0 + k] = ex[k]
+            g1y[k0 + k] = ey[k]
+            hit[k0 + k] = hh[k]
+        start[i, 0] = ((x - ox) + half) * cpm
+        start[i, 1] = ((y - oy) + half) * cpm
+        _scan_box(start[i, 0], start[i, 1], ex, ey, h, w, boxes[i])
+    txs, tys, ramp = _walk_scratch(h, w)
+    for i in range(done):
+        if boxes[i, 1] <= r0 or boxes[i, 0] >= r1:
+            continue  # no ray of scan i has a cell in the band
+        k0 = m_off[i]
+        k1 = m_off[i + 1]
+        _pair_rays(
+            flat,
+            h,
+            w,
+            start[i, 0],
+            start[i, 1],
+            g1x[k0:k1],
+            g1y[k0:k1],
+            hit[k0:k1],
+            la,
+            lb,
+            r0,
+            r1,
+            txs,
+            tys,
+            ramp,
+        )
+    status[0] = done
+    status[1] = code
+
+
+insert_pair_batch: Callable[..., None] = _jit(_insert_pair_batch_py)
 
 
 def _usable_rays_py(

@@ -1,0 +1,165 @@
+"""Two maps of one geometry made in one pass: A vs B on the same scans.
+
+Two configurations that differ only in their levels (``p_free``, ``p_occ``, ``p_end``, the
+saturation limits) walk the same cells for every ray, so one walk can update both maps.
+:class:`MapPair` keeps their log-odds interleaved cell by cell in one ``(h, w, 2)`` array (one
+cache line serves both; ``a.logodds`` and ``b.logodds`` are views of it while it lives) and
+:class:`PairBatch` inserts a batch of scans into both, split in row bands: each band is one call
+of :func:`youbot_logs.mapping._kernel.insert_pair_batch`, which releases the GIL, so the bands run
+on threads of their own. Every cell lies in one band and keeps the order of its updates, so the
+maps end exactly as each configuration alone would leave them
+(:meth:`~youbot_logs.mapping.batch.ScanBatch.run` scan by scan), whatever the split.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.batch import MapCopy, Mark, ScanBatch, ScanDone
+from youbot_logs.mapping.grid import OccupancyGrid
+
+I64 = NDArray[np.int64]
+
+
+def pairable(a: OccupancyGrid, b: OccupancyGrid) -> bool:
+    """``a`` and ``b`` walk the same cells for every scan and the pair kernel covers their
+    update: one geometry, the same ray selection and endpoints (``scan_stride``,
+    ``hit_offset_m``), ``per_ray`` updates without a minimum chord, and ``lo <= hi`` levels."""
+    ca, cb = a.cfg, b.cfg
+    return (
+        a.spec == b.spec
+        and ca.scan_stride == cb.scan_stride
+        and ca.hit_offset_m == cb.hit_offset_m
+        and ca.update == cb.update == "per_ray"
+        and ca.min_chord_m == cb.min_chord_m == 0.0
+        and a.levels.lo <= a.levels.hi
+        and b.levels.lo <= b.levels.hi
+    )
+
+
+class MapPair:
+    """The log-odds of ``a`` and ``b`` interleaved in :attr:`cells` (``(h, w, 2)`` int16);
+    until :meth:`release`, ``a.logodds`` / ``b.logodds`` are (strided) views of it, which the
+    grids' own insertions refuse."""
+
+    def __init__(self, a: OccupancyGrid, b: OccupancyGrid) -> None:
+        if not pairable(a, b):
+            raise ValueError("MapPair: the two grids do not walk the same cells")
+        self.a, self.b = a, b
+        h, w = a.spec.shape
+        self.cells = np.empty((h, w, 2), dtype=np.int16)
+        self.cells[:, :, 0] = a.logodds
+        self.cells[:, :, 1] = b.logodds
+        a.logodds = self.cells[:, :, 0]
+        b.logodds = self.cells[:, :, 1]
+        self.levels = (
+            np.array(tuple(a.levels), dtype=np.int64),
+            np.array(tuple(b.levels), dtype=np.int64),
+        )
+
+    @property
+    def rows(self) -> int:
+        return int(self.cells.shape[0])
+
+    def release(self) -> None:
+        """Give each grid its own C-contiguous array again (the pair is not used after)."""
+        self.a.logodds = np.ascontiguousarray(self.cells[:, :, 0])
+        self.b.logodds = np.ascontiguousarray(self.cells[:, :, 1])
+
+
+class PairBatch(ScanBatch):
+    """A :class:`~youbot_logs.mapping.batch.ScanBatch` (its scans checked against ``maps.a``)
+    inserted into both maps of a :class:`MapPair`: :meth:`run_band` per row band (any split of
+    ``0 .. rows`` into disjoint bands, each band once), then :meth:`finish` and
+    :meth:`apply` (which bring both grids' counts and boxes up to date). No copy points
+    (:meth:`snapshot`); marks are kept."""
+
+    def __init__(self, maps: MapPair, capacity: int = 128) -> None:
+        super().__init__(maps.a, capacity)
+        self.maps = maps
+
+    def snapshot(self, tag: object) -> None:
+        raise NotImplementedError("PairBatch keeps no copies: read the maps after a drain")
+
+    def split(self) -> int:
+        """A row that splits the batch's work in two: the mean row of its laser positions."""
+        n = len(self)
+        spec = self.grid.spec
+        if n == 0:
+            return self.maps.rows // 2
+        y = float(self._poses[:n, 1].mean())
+        row = int(((y - float(spec.origin_pos[1])) + spec.size_m / 2.0) * float(spec.cells_per_m))
+        return min(max(row, 0), self.maps.rows)
+
+    def rows_spanned(self) -> tuple[int, int]:
+        """Rows from the lowest to the highest laser position of the batch, grown by the longest
+        range limit (where its rays can reach)."""
+        n = len(self)
+        spec = self.grid.spec
+        if n == 0:
+            return 0, self.maps.rows
+        cpm = float(spec.cells_per_m)
+        y = self._poses[:n, 1]
+        reach = float(np.minimum(self._limits[:n], spec.size_m).max())
+        oy = float(spec.origin_pos[1]) - spec.size_m / 2.0
+        lo = int((float(y.min()) - reach - oy) * cpm)
+        hi = int((float(y.max()) + reach - oy) * cpm) + 1
+        return max(lo, 0), min(max(hi, 0), self.maps.rows)
+
+    def run_band(self, r0: int, r1: int) -> tuple[I64, I64]:
+        """Insert the batch's scans into rows ``r0 .. r1 - 1`` of both maps (GIL released);
+        returns the scans' boxes and the ``(scans done, code)`` status of the kernel."""
+        g = self.grid
+        n = len(self)
+        boxes = np.zeros((n, 4), dtype=np.int64)
+        status = np.zeros(2, dtype=np.int64)
+        la, lb = self.maps.levels
+        _kernel.insert_pair_batch(
+            self.maps.cells,
+            self._poses,
+            self._ranges,
+            self._r_off,
+            self._angles,
+            self._a_off,
+            self._limits,
+            n,
+            float(g.spec.origin_pos[0]),
+            float(g.spec.origin_pos[1]),
+            g.spec.size_m / 2.0,
+            float(g.spec.cells_per_m),
+            int(g.cfg.scan_stride),
+            float(g.cfg.hit_offset_m),
+            la,
+            lb,
+            int(r0),
+            int(r1),
+            boxes,
+            status,
+        )
+        return boxes, status
+
+    def run(self) -> None:
+        """Both maps in one band, in this thread."""
+        self.finish(*self.run_band(0, self.maps.rows))
+
+    def finish(self, boxes: I64, status: I64) -> None:
+        """Record a band's boxes and status (every band gives the same) before :meth:`apply`."""
+        if self._ran:
+            raise RuntimeError("PairBatch finished twice")
+        self._ran = True
+        self._boxes = boxes
+        self._status = status
+        self._copies = np.empty((0, 0, 0), dtype=np.int16)
+
+    def apply(self) -> list[ScanDone | MapCopy | Mark]:
+        before = self.maps.a.scans_inserted
+        out = super().apply()
+        b = self.maps.b
+        b.scans_inserted += self.maps.a.scans_inserted - before
+        b.last_box = self.maps.a.last_box
+        return out
+
+
+__all__ = ["MapPair", "PairBatch", "pairable"]
