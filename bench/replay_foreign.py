@@ -7,13 +7,14 @@ mows the hall at 1 m/s. Then, each in a fresh process:
 
 * ``remap``: one configuration, 100 m x 100 m at 20 cells/m (the library's ``remap``);
 * ``a_vs_b``: the foreign replay, A = that configuration, B = ``mapping.p_free=0.35``, both
-  re-mapped in one pass and compared at an instant every ``--every`` seconds (only the box the
+  re-mapped in one walk (split in two row bands over two threads) and compared at an instant every ``--every`` seconds (only the box the
   scans touched since the last instant is compared);
 * ``read``: reading and decoding the scans and transforms only (the floor).
 
 Peak memory is the child's maximum resident set size; "flat" means the long bag's peak is within
-1.5x of the short one's. Run: ``python bench/replay_foreign.py`` (``--short S --long S --rate HZ
---out PATH``). Prints a table and writes JSON (default ``bench/results/replay_foreign.json``).
+1.5x of the short one's. Run: ``python bench/replay_foreign.py`` (``--short S --long S --rate
+HZ --out PATH``; ``--keep DIR`` writes the bags there once and reuses them). Prints a table and
+writes JSON (default ``bench/results/replay_foreign.json``).
 Target: >= 2,000 scans/s for ``remap`` and ``a_vs_b``.
 """
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -187,12 +189,23 @@ def main() -> None:
     ap.add_argument("--every", type=float, default=10.0, help="A vs B instant period (s)")
     ap.add_argument("--modes", default="read,remap,a_vs_b")
     ap.add_argument("--out", default="bench/results/replay_foreign.json")
+    ap.add_argument(
+        "--keep",
+        metavar="DIR",
+        help="write the bags into DIR and reuse them on the next run (default: a temporary "
+        "folder, written again every run: the one-hour bag takes minutes)",
+    )
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix="foreign_bench") as tmp:
+        folder = Path(args.keep) if args.keep else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
         for name, dur in (("short", args.short), ("long", args.long)):
-            path = Path(tmp) / name
-            write(path, dur, args.rate)
+            path = folder / f"{name}_{dur:g}s_{args.rate:g}hz"
+            if not (path / "metadata.yaml").exists():
+                if path.exists():
+                    shutil.rmtree(path)
+                write(path, dur, args.rate)
             size = sum(f.stat().st_size for f in path.iterdir())
             for mode in args.modes.split(","):
                 r = child(mode, path, args.every)
