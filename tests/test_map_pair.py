@@ -172,14 +172,14 @@ def test_a_refused_scan_stops_every_band_at_the_same_scan() -> None:
     assert np.array_equal(pa.logodds, a.logodds)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_a_pair_feed_gives_what_two_feeds_give(threads: int) -> None:
+@pytest.mark.parametrize("bands, caller", [(1, False), (1, True), (2, False), (2, True)])
+def test_a_pair_feed_gives_what_two_feeds_give(bands: int, caller: bool) -> None:
     ang = _angles()
     scans = _room_scans(2, 700)
     a, b, pa, pb = _grid(A), _grid(B), _grid(A), _grid(B)
     maps = MapPair(pa, pb)
     fa, fb = stack.MapFeed(a, capacity=64), stack.MapFeed(b, capacity=64)
-    fp = stack.PairFeed(maps, capacity=64, threads=threads)
+    fp = stack.PairFeed(maps, capacity=64, bands=bands, caller=caller)
     got: dict[str, list[object]] = {"a": [], "b": [], "p": []}
     try:
         for j, (pose, r) in enumerate(scans):
@@ -207,29 +207,34 @@ def test_a_pair_feed_gives_what_two_feeds_give(threads: int) -> None:
     assert pa.scans_inserted == pb.scans_inserted == len(scans)
 
 
-def test_a_pair_feed_stops_after_a_refused_scan() -> None:
-    ang = _angles()
-    scans = _room_scans(4, 300)
-    bad = scans[170][1].copy()
-    bad[3] = -1.0
-    scans[170] = (scans[170][0], bad)
-    a, pa, pb = _grid(A), _grid(A), _grid(B)
-    fa = stack.MapFeed(a, capacity=32)
-    fp = stack.PairFeed(MapPair(pa, pb), capacity=32)
-    ia: list[object] = []
-    ip: list[object] = []
-    try:
-        for j, (pose, r) in enumerate(scans):
-            ia += fa.add(pose, r, ang, 12.0, j)
-            ip += fp.add(pose, r, ang, 12.0, j)
-        ia += fa.drain()
-        ip += fp.drain()
-    finally:
-        fa.close()
-        fp.close()
-    assert isinstance(ip[-1], BatchScanError) and ip[-1].tag == 170
-    assert [getattr(i, "tag", None) for i in ip] == [getattr(i, "tag", None) for i in ia]
-    assert np.array_equal(pa.logodds, a.logodds)
+@pytest.mark.parametrize("bands, caller", [(2, False), (2, True)])
+def test_a_pair_feed_stops_after_a_refused_scan(bands: int, caller: bool) -> None:
+    """Every scan before the refused one is mapped and reported, whichever band of its batch
+    finishes first (a race once dropped the whole batch); nothing after it."""
+    ang = _angles(90)
+    base = [(pose, r[::4].copy()) for pose, r in _room_scans(4, 120)]
+    for at in (0, 31, 32, 45, 63, 64, 100, 119):
+        scans = list(base)
+        bad = scans[at][1].copy()
+        bad[3] = -1.0
+        scans[at] = (scans[at][0], bad)
+        a, pa, pb = _grid(A), _grid(A), _grid(B)
+        fa = stack.MapFeed(a, capacity=32)
+        fp = stack.PairFeed(MapPair(pa, pb), capacity=32, bands=bands, caller=caller)
+        ia: list[object] = []
+        ip: list[object] = []
+        try:
+            for j, (pose, r) in enumerate(scans):
+                ia += fa.add(pose, r, ang, 12.0, j)
+                ip += fp.add(pose, r, ang, 12.0, j)
+            ia += fa.drain()
+            ip += fp.drain()
+        finally:
+            fa.close()
+            fp.close()
+        assert isinstance(ip[-1], BatchScanError) and ip[-1].tag == at
+        assert [getattr(i, "tag", None) for i in ip] == [getattr(i, "tag", None) for i in ia]
+        assert np.array_equal(pa.logodds, a.logodds)
 
 
 def test_only_grids_that_walk_the_same_cells_pair() -> None:

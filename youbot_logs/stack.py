@@ -7,6 +7,7 @@ There is no second copy: that is what makes a replay with the logged configurati
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -179,32 +180,48 @@ class MapFeed:
 
 class PairFeed:
     """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
-    B on the same scans): each batch is inserted into both maps by ``threads`` (1 or 2)
-    threads, one row band each (:class:`~youbot_logs.mapping.pair.PairBatch`; one thread: one
-    band, still off the caller's thread), while the caller decodes the next scans. :meth:`add`,
-    :meth:`mark`, :meth:`drain` and :meth:`close` as :class:`MapFeed`'s (no copies: read the
-    maps after a drain). A band of a batch starts once every band of the batch before is done,
-    so bands that move with the scans never overlap a running one."""
+    B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
+    (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans.
+    With ``caller`` the first band is mapped on the caller's thread when the batch is complete
+    and the others on threads of their own (two bands: two threads in all, one a core, where a
+    thread per band besides the caller's would make three share two cores); without, every band
+    has a thread. :meth:`add`, :meth:`mark`, :meth:`drain` and :meth:`close` as
+    :class:`MapFeed`'s (no copies: read the maps after a drain). A band of a batch starts once
+    every band of the batch before is done, so bands that move with the scans never overlap a
+    running one. The split follows the robot and leans towards the side that took less time in
+    the batch before (the caller's side counts its decoding too); any split gives the same
+    maps."""
 
     def __init__(
-        self, maps: MapPair, *, capacity: int = 128, depth: int = 2, threads: int = 2
+        self,
+        maps: MapPair,
+        *,
+        capacity: int = 128,
+        depth: int = 2,
+        bands: int = 2,
+        caller: bool = True,
     ) -> None:
+        if bands not in (1, 2):
+            raise ValueError("PairFeed: bands must be 1 or 2")
         self.maps = maps
         self.capacity = capacity
         self.depth = max(int(depth), 1)
-        if threads not in (1, 2):
-            raise ValueError("PairFeed: threads must be 1 or 2")
-        self.threads = threads
+        self.bands = bands
+        self.caller = caller
         self._batch = PairBatch(maps, capacity)
         self._queued: deque[tuple[PairBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
         self._pools = [
             ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
-            for k in range(self.threads)
+            for k in range(bands - (1 if caller else 0))
         ]
         self._last: list[Future[tuple[Any, Any] | None]] = []
-        self._busy = [0.0, 0.0]  # thread CPU seconds of the two bands of the last batch run
+        # CPU seconds of each side per batch (the caller's: its band and the decoding until the
+        # next batch), for the split of the next one
+        self._times: dict[int, list[float]] = {}
+        self._mark: float | None = None
         self._lean = 0.0
-        self._refused = False
+        self._refused: float = math.inf  # the first batch with a refused scan
+        self._seq = 0
 
     def add(
         self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
@@ -223,6 +240,7 @@ class PairFeed:
     def drain(self) -> list[FeedItem]:
         """Map what is fed and return every item left; the maps are up to date."""
         self._submit()
+        self._mark = None  # the caller's time until the next batch is not decoding
         return self._collect(True)
 
     def close(self) -> None:
@@ -234,40 +252,67 @@ class PairFeed:
         self._pools = []
 
     def _band(
-        self, batch: PairBatch, r0: int, r1: int, before: list[Future[tuple[Any, Any] | None]]
+        self,
+        batch: PairBatch,
+        seq: int,
+        k: int,
+        r0: int,
+        r1: int,
+        before: list[Future[tuple[Any, Any] | None]],
     ) -> tuple[Any, Any] | None:
         for f in before:
             f.result()  # the other bands of the batch before (this thread ran its own)
-        if self._refused:
-            return None
+        if self._refused < seq:
+            return None  # a scan of a batch before was refused
         t = time.thread_time()
         boxes, status = batch.run_band(r0, r1)
-        self._busy[0 if r0 == 0 else 1] = time.thread_time() - t
+        if not (self.caller and k == 0):
+            self._times.setdefault(seq, [math.nan] * self.bands)[k] = time.thread_time() - t
         if status[1] != 0:
-            self._refused = True
+            self._refused = min(self._refused, seq)
         return boxes, status
 
-    def _submit(self) -> None:
-        batch, self._batch = self._batch, PairBatch(self.maps, self.capacity)
-        if batch.empty:
-            return
+    def _cuts(self, batch: PairBatch) -> list[int]:
         rows = self.maps.rows
-        if self.threads == 1:
-            cuts = [0, rows]
-        else:
-            # the split follows the robot; it leans towards the band that took less time in
-            # the batch before (any split gives the same maps)
-            t0, t1 = self._busy
+        if self.bands == 1:
+            return [0, rows]
+        done = [q for q, t in self._times.items() if not any(math.isnan(v) for v in t)]
+        if done:
+            t0, t1 = self._times[max(done)]
+            for q in [q for q in self._times if q <= max(done)]:
+                del self._times[q]
             if t0 + t1 > 0.0:
                 self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -1.0), 1.0)
-            y0, y1 = batch.rows_spanned()
-            mid = batch.split() + round(self._lean * (y1 - y0) / 2)
-            cuts = [0, min(max(mid, 1), rows - 1), rows]
-        futs: list[Future[tuple[Any, Any] | None]] = []
+        y0, y1 = batch.rows_spanned()
+        mid = batch.split() + round(self._lean * (y1 - y0) / 2)
+        return [0, min(max(mid, 1), rows - 1), rows]
+
+    def _submit(self) -> None:
+        if self._batch.empty:
+            return
+        batch, self._batch = self._batch, PairBatch(self.maps, self.capacity)
         last = self._last
-        for k, p in enumerate(self._pools):
-            before = [f for j, f in enumerate(last) if j != k]
-            futs.append(p.submit(self._band, batch, cuts[k], cuts[k + 1], before))
+        if self.caller:
+            # the other bands of the batch before first: then every time of it is known
+            for f in last[1:]:
+                f.result()
+            if self._mark is not None and last:
+                t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
+                t[0] = time.thread_time() - self._mark  # its band and its decoding since
+        cuts = self._cuts(batch)
+        seq = self._seq
+        self._seq += 1
+        futs: list[Future[tuple[Any, Any] | None]] = []
+        own = 1 if self.caller else 0
+        for k in range(own, self.bands):
+            before = [] if self.caller else [f for j, f in enumerate(last) if j != k]
+            pool = self._pools[k - own]
+            futs.append(pool.submit(self._band, batch, seq, k, cuts[k], cuts[k + 1], before))
+        if self.caller:
+            self._mark = time.thread_time()
+            done: Future[tuple[Any, Any] | None] = Future()
+            done.set_result(self._band(batch, seq, 0, cuts[0], cuts[1], []))
+            futs.insert(0, done)
         self._last = futs
         self._queued.append((batch, futs))
 
