@@ -7,8 +7,8 @@ mows the hall at 1 m/s. Then, each in a fresh process:
 
 * ``remap``: one configuration, 100 m x 100 m at 20 cells/m (the library's ``remap``);
 * ``a_vs_b``: the foreign replay, A = that configuration, B = ``mapping.p_free=0.35``, both
-  re-mapped in one walk (split in two row bands over two threads) and compared at an instant every ``--every`` seconds (only the box the
-  scans touched since the last instant is compared);
+  re-mapped in one walk (split in two row bands over two threads) and compared at an instant
+  every ``--every`` seconds (only the box the scans touched since the last instant is compared);
 * ``read``: reading and decoding the scans and transforms only (the floor).
 
 Peak memory is the child's maximum resident set size; "flat" means the long bag's peak is within

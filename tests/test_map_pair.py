@@ -268,3 +268,18 @@ def test_a_foreign_a_vs_b_is_the_same_with_one_walk_or_two(
     for g1, g2 in ((one.a, two.a), (one.b, two.b)):
         assert g1.logodds.flags.c_contiguous and np.array_equal(g1.logodds, g2.logodds)
         assert g1.scans_inserted == g2.scans_inserted == one.scans
+
+
+def test_remap_of_two_configurations_pairs_them_and_gives_each_its_own_map() -> None:
+    """remap(bag, [A, B]) (levels only differ): one walk in bands; each map equal to remap with
+    that configuration alone (a thread of its own)."""
+    from youbot_logs.bag import remap
+
+    path = bag("pair_remap", duration_s=6.0)
+    cfg = A.with_values({"mapping.p_free": 0.4})
+    both = remap(open_bag(path), [A, cfg])
+    alone = [remap(open_bag(path), [c]).grids[0] for c in (A, cfg)]
+    for g, ref in zip(both.grids, alone, strict=True):
+        assert g.logodds.flags.c_contiguous and np.array_equal(g.logodds, ref.logodds)
+        assert g.scans_inserted == ref.scans_inserted == both.scans
+    assert not np.array_equal(both.grids[0].logodds, both.grids[1].logodds)

@@ -44,7 +44,8 @@ from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
 from youbot_logs.log.reader import scan_problem
 from youbot_logs.mapping import OccupancyGrid, _kernel
 from youbot_logs.mapping.batch import BatchScanError
-from youbot_logs.stack import FeedItem, MapFeed, scan_angles
+from youbot_logs.mapping.pair import MapPair, pairable
+from youbot_logs.stack import FeedItem, MapFeed, PairFeed, scan_angles
 
 F64 = NDArray[np.float64]
 
@@ -431,13 +432,15 @@ def _run(
     cfgs: Sequence[tuple[Config, tuple[float, float] | None]],
 ) -> RemapResult:
     grids: list[OccupancyGrid] = []
-    feeds: list[MapFeed] = []
+    feeds: list[MapFeed | PairFeed] = []
+    pairs: list[MapPair] = []
     # compact columns (8 bytes a value), not a tuple per scan: memory stays flat on long bags
     times, stamps = array("q"), array("q")
     lasers, bases = array("d"), array("d")
     rays = RayCounts()
-    # decoding and placing (Python) run here while each configuration's map is made in batches
-    # on a thread of its own (the kernel releases the GIL)
+    # decoding and placing (Python) run here while the maps are made in batches on threads of
+    # their own (the kernel releases the GIL): two that differ only in their levels in one walk
+    # in two row bands (this thread maps one of them), else a thread per map
     try:
         for s in placed_scans(bag, tf, pl):
             if not isinstance(s, PlacedScan):
@@ -447,7 +450,9 @@ def _run(
                     OccupancyGrid(c.mapping, map_spec(c, centre or s.base[:2]))
                     for c, centre in cfgs
                 ]
-                feeds = [MapFeed(g) for g in grids]
+                if len(grids) == 2 and pairable(*grids):
+                    pairs = [MapPair(*grids)]
+                feeds = [PairFeed(p) for p in pairs] or [MapFeed(g) for g in grids]
             for f in feeds:
                 _raise_refused(f.add(s.laser, s.ranges, s.angles, s.max_range, s.log_time_ns))
             times.append(s.log_time_ns)
@@ -460,6 +465,8 @@ def _run(
     finally:
         for f in feeds:
             f.close()
+        for p in pairs:
+            p.release()
     if not grids:
         raise BagError(f"{bag.path}: no scan on {pl.scan_topic} to re-map")
     return RemapResult(
