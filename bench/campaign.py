@@ -3,18 +3,21 @@
 The campaign: ``--logs`` recordings of the house (seeds 0, 1, ...; ``--duration`` sim seconds
 each, default 1,200, recorded once into ``bench/results/campaign_logs/``) x a 6-point grid
 (``mapping.p_free=0.3,0.32,0.35,0.38,0.4,0.45``; ``--points K`` takes the first K). Two kinds
-of rows, both in the same run:
+of rows:
 
 * **whole commands**, what a user waits for: ``youbot-logs campaign replay ... --backend local
   --jobs 1`` (the baseline: the runs one after the other in one fresh process, no Ray) against
   ``--backend ray --jobs 1`` and ``--jobs 2``, each a fresh process from start to exit. Ray's
   overhead is ray-1 over local-1 (the runtime's start and stop, scheduling, a worker process
   loading our code); the speed-up is ray-1 over ray-2.
-* **in process**: :func:`youbot_logs.replay.campaign.replay_task` in a loop after one warm-up run
-  (nothing but the runs themselves), against :func:`~youbot_logs.replay.campaign.run_tasks` on
-  Ray with 1 and 2 workers started from this process (which pays the runtime and a cold worker:
-  the strictest view of Ray's cost).
+* **in process** (with ``--in-process``): :func:`youbot_logs.replay.campaign.replay_task` in a
+  loop after one warm-up run (nothing but the runs themselves), against
+  :func:`~youbot_logs.replay.campaign.run_tasks` on Ray with 1 and 2 workers started from this
+  process (which pays the runtime and a cold worker: the strictest view of Ray's cost).
 
+The commands run in rounds (local, Ray 1, Ray 2, then again), so that the runs compared lie
+minutes apart rather than a quarter of an hour: the figures are each row's best of
+``--repeats`` rounds, and each round's own overhead and speed-up are printed too.
 Run: ``python bench/campaign.py`` (``--logs N``, default 8, so the campaign is 48 runs;
 ``--duration S``; ``--points K``; ``--repeats K``, the best of K; ``--out PATH``). Ray's fixed
 costs (starting and stopping its runtime, a worker loading our code: about 5 s on 2 quiet cores)
@@ -117,18 +120,37 @@ def main() -> None:
         "--points", type=int, default=len(GRID_VALUES), help="grid points (of p_free, <= 6)"
     )
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument(
+        "--in-process",
+        action="store_true",
+        help="also the in-process rows (a warm loop against run_tasks on Ray; ~10 min more)",
+    )
     ap.add_argument("--out", default="bench/results/campaign.json")
     args = ap.parse_args()
     global GRID
     GRID = (GRID_KEY, GRID_VALUES[: max(1, min(args.points, len(GRID_VALUES)))])
     logs = _logs(args.logs, args.duration, Path("bench/results/campaign_logs"))
     runs = len(_campaign(logs).runs())
-    cmd_local = min(_command(logs, "local", 1) for _ in range(args.repeats))
-    cmd_ray1 = min(_command(logs, "ray", 1) for _ in range(args.repeats))
-    cmd_ray2 = min(_command(logs, "ray", 2) for _ in range(args.repeats))
-    seq = min(_sequential(logs) for _ in range(args.repeats))
-    ray1 = min(_ray(logs, 1) for _ in range(args.repeats))
-    ray2 = min(_ray(logs, 2) for _ in range(args.repeats))
+    # Rounds of the three commands one after the other, so that each round compares runs made
+    # minutes apart (this host's speed drifts by a third within half an hour): the figures are
+    # each row's best, and each round's own ratios are listed too.
+    rounds = []
+    for _ in range(args.repeats):
+        rounds.append(
+            {
+                "local_1": _command(logs, "local", 1),
+                "ray_1": _command(logs, "ray", 1),
+                "ray_2": _command(logs, "ray", 2),
+            }
+        )
+    cmd_local = min(r["local_1"] for r in rounds)
+    cmd_ray1 = min(r["ray_1"] for r in rounds)
+    cmd_ray2 = min(r["ray_2"] for r in rounds)
+    seq = ray1 = ray2 = float("nan")
+    if args.in_process:
+        seq = min(_sequential(logs) for _ in range(args.repeats))
+        ray1 = min(_ray(logs, 1) for _ in range(args.repeats))
+        ray2 = min(_ray(logs, 2) for _ in range(args.repeats))
     overhead = (cmd_ray1 - cmd_local) / cmd_local
     speedup = cmd_ray1 / cmd_ray2
     overhead_in_process = (ray1 - seq) / seq
@@ -137,14 +159,18 @@ def main() -> None:
     table = Table(title=f"replay campaign: {args.logs} logs x {points} grid points = {runs} runs")
     for col in ("run", "wall s", "runs/s", "vs baseline"):
         table.add_column(col, justify="right")
-    for name, wall, base in (
+    rows = [
         ("command, local, 1 job (baseline)", cmd_local, cmd_local),
         ("command, Ray, 1 worker", cmd_ray1, cmd_local),
         ("command, Ray, 2 workers", cmd_ray2, cmd_local),
-        ("in process, warm loop (baseline)", seq, seq),
-        ("in process, Ray, 1 worker", ray1, seq),
-        ("in process, Ray, 2 workers", ray2, seq),
-    ):
+    ]
+    if args.in_process:
+        rows += [
+            ("in process, warm loop (baseline)", seq, seq),
+            ("in process, Ray, 1 worker", ray1, seq),
+            ("in process, Ray, 2 workers", ray2, seq),
+        ]
+    for name, wall, base in rows:
         table.add_row(name, f"{wall:.2f}", f"{runs / wall:.2f}", f"{base / wall:.2f}x")
     console = Console(width=80)
     console.print(table)
@@ -153,10 +179,17 @@ def main() -> None:
         f"({cmd_ray1 - cmd_local:+.1f} s; target <= 10 %); speed-up 2 workers vs 1: "
         f"{speedup:.2f}x (target >= 1.8x) on {os.cpu_count()} cores"
     )
-    console.print(
-        f"in process: Ray 1 worker vs a warm loop {100 * overhead_in_process:+.1f} %; 2 vs 1 "
-        f"workers {speedup_in_process:.2f}x"
-    )
+    for k, r in enumerate(rounds):
+        console.print(
+            f"round {k + 1}: local {r['local_1']:.1f} s, Ray 1 {r['ray_1']:.1f} s, Ray 2 "
+            f"{r['ray_2']:.1f} s: overhead {100 * (r['ray_1'] / r['local_1'] - 1):+.1f} %, "
+            f"speed-up {r['ray_1'] / r['ray_2']:.2f}x"
+        )
+    if args.in_process:
+        console.print(
+            f"in process: Ray 1 worker vs a warm loop {100 * overhead_in_process:+.1f} %; 2 vs 1 "
+            f"workers {speedup_in_process:.2f}x"
+        )
     result = {
         "runs": runs,
         "logs": args.logs,
@@ -173,10 +206,14 @@ def main() -> None:
         "in_process_ray_2_workers_s": ray2,
         "in_process_ray_overhead": overhead_in_process,
         "in_process_speedup_2_vs_1": speedup_in_process,
+        "rounds": rounds,
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
         "python": platform.python_version(),
     }
+    if not args.in_process:
+        for k in [k for k in result if k.startswith("in_process")]:
+            result[k] = None
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
