@@ -75,7 +75,34 @@ FeedItem = ScanDone | MapCopy | Mark | BatchScanError
 map, a mark, or (last) the refusal of a scan."""
 
 
-class MapFeed:
+class _Feed:
+    """What both feeds take: scans and marks into the open batch, handed on when it is full
+    (:meth:`_submit`), the items of the batches mapped since returned (:meth:`_collect`)."""
+
+    _batch: ScanBatch
+
+    def _submit(self) -> None:
+        raise NotImplementedError
+
+    def _collect(self, everything: bool) -> list[FeedItem]:
+        raise NotImplementedError
+
+    def add(
+        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
+    ) -> list[FeedItem]:
+        """Feed a scan (checked at once but for its range and angle values)."""
+        self._batch.add(pose, ranges, angles, max_range, tag)
+        if self._batch.full:
+            self._submit()
+        return self._collect(False)
+
+    def mark(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.Mark` after the scans fed so far."""
+        self._batch.mark(tag)
+        return self._collect(False)
+
+
+class MapFeed(_Feed):
     """Scans into ``grid`` in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), mapped on
     a background thread while the caller decodes the next ones (``background=False``: in the
     caller's thread, when the batch is complete).
@@ -110,23 +137,9 @@ class MapFeed:
         )
         self._refused = False
 
-    def add(
-        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
-    ) -> list[FeedItem]:
-        """Feed a scan (checked at once but for its range and angle values)."""
-        self._batch.add(pose, ranges, angles, max_range, tag)
-        if self._batch.full:
-            self._submit()
-        return self._collect(False)
-
     def snapshot(self, tag: Any) -> list[FeedItem]:
         """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
         self._batch.snapshot(tag)
-        return self._collect(False)
-
-    def mark(self, tag: Any) -> list[FeedItem]:
-        """A :class:`~youbot_logs.mapping.batch.Mark` after the scans fed so far."""
-        self._batch.mark(tag)
         return self._collect(False)
 
     def drain(self) -> list[FeedItem]:
@@ -178,7 +191,7 @@ class MapFeed:
         return out
 
 
-class PairFeed:
+class PairFeed(_Feed):
     """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
     B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
     (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans.
@@ -208,7 +221,7 @@ class PairFeed:
         self.depth = max(int(depth), 1)
         self.bands = bands
         self.caller = caller
-        self._batch = PairBatch(maps, capacity)
+        self._batch: PairBatch = PairBatch(maps, capacity)
         self._queued: deque[tuple[PairBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
         self._pools = [
             ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
@@ -222,20 +235,6 @@ class PairFeed:
         self._lean = 0.0
         self._refused: float = math.inf  # the first batch with a refused scan
         self._seq = 0
-
-    def add(
-        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
-    ) -> list[FeedItem]:
-        """Feed a scan (checked at once but for its range and angle values)."""
-        self._batch.add(pose, ranges, angles, max_range, tag)
-        if self._batch.full:
-            self._submit()
-        return self._collect(False)
-
-    def mark(self, tag: Any) -> list[FeedItem]:
-        """A :class:`~youbot_logs.mapping.batch.Mark` after the scans fed so far."""
-        self._batch.mark(tag)
-        return self._collect(False)
 
     def drain(self) -> list[FeedItem]:
         """Map what is fed and return every item left; the maps are up to date."""

@@ -172,19 +172,7 @@ class ScanBatch:
         self._boxes = np.zeros((n, 4), dtype=np.int64)
         _kernel.insert_batch(
             lo,
-            self._poses,
-            self._ranges,
-            self._r_off,
-            self._angles,
-            self._a_off,
-            self._limits,
-            n,
-            float(g.spec.origin_pos[0]),
-            float(g.spec.origin_pos[1]),
-            g.spec.size_m / 2.0,
-            float(g.spec.cells_per_m),
-            int(g.cfg.scan_stride),
-            float(g.cfg.hit_offset_m),
+            *self._scan_args(),
             lv.free,
             lv.end,
             lv.occ,
@@ -210,6 +198,27 @@ class ScanBatch:
                 self._hits,
                 self._p_off,
             )
+
+    def _scan_args(self) -> tuple[Any, ...]:
+        """The scans and the grid geometry as the batch kernels take them: poses, ranges and
+        their offsets, angles and their offsets, range limits, count, origin, half size,
+        cells per metre, stride, hit offset."""
+        g = self.grid
+        return (
+            self._poses,
+            self._ranges,
+            self._r_off,
+            self._angles,
+            self._a_off,
+            self._limits,
+            len(self._tags),
+            float(g.spec.origin_pos[0]),
+            float(g.spec.origin_pos[1]),
+            g.spec.size_m / 2.0,
+            float(g.spec.cells_per_m),
+            int(g.cfg.scan_stride),
+            float(g.cfg.hit_offset_m),
+        )
 
     def apply(self) -> list[ScanDone | MapCopy | Mark]:
         """After :meth:`run`, on the caller's thread: bring the grid's count and

@@ -111,32 +111,12 @@ class PairBatch(ScanBatch):
     def run_band(self, r0: int, r1: int) -> tuple[I64, I64]:
         """Insert the batch's scans into rows ``r0 .. r1 - 1`` of both maps (GIL released);
         returns the scans' boxes and the ``(scans done, code)`` status of the kernel."""
-        g = self.grid
         n = len(self)
         boxes = np.zeros((n, 4), dtype=np.int64)
         status = np.zeros(2, dtype=np.int64)
         la, lb = self.maps.levels
         _kernel.insert_pair_batch(
-            self.maps.cells,
-            self._poses,
-            self._ranges,
-            self._r_off,
-            self._angles,
-            self._a_off,
-            self._limits,
-            n,
-            float(g.spec.origin_pos[0]),
-            float(g.spec.origin_pos[1]),
-            g.spec.size_m / 2.0,
-            float(g.spec.cells_per_m),
-            int(g.cfg.scan_stride),
-            float(g.cfg.hit_offset_m),
-            la,
-            lb,
-            int(r0),
-            int(r1),
-            boxes,
-            status,
+            self.maps.cells, *self._scan_args(), la, lb, int(r0), int(r1), boxes, status
         )
         return boxes, status
 
