@@ -275,11 +275,14 @@ class PairFeed(_Feed):
         rows = self.maps.rows
         if self.bands == 1:
             return [0, rows]
-        done = [q for q, t in self._times.items() if not any(math.isnan(v) for v in t)]
+        # a snapshot: band threads may add the times of a batch they finish meanwhile
+        times = list(self._times.items())
+        done = [q for q, t in times if not any(math.isnan(v) for v in t)]
         if done:
             t0, t1 = self._times[max(done)]
-            for q in [q for q in self._times if q <= max(done)]:
-                del self._times[q]
+            for q, _t in times:
+                if q <= max(done):
+                    del self._times[q]
             if t0 + t1 > 0.0:
                 self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -1.0), 1.0)
         y0, y1 = batch.rows_spanned()
