@@ -632,10 +632,13 @@ def _r_tf(r: _Reader) -> TFMessage:
     return _TFMessage(tuple(_r_transform_stamped(r) for _ in range(n)))
 
 
-def _r_scan(r: _Reader) -> LaserScan:
-    # The busiest message (every scan): straight-line code, no per-field method calls.
-    h = _r_header(r)
-    data, o = r.data, r.o
+def _scan_fields(
+    data: bytes, o: int
+) -> tuple[float, float, float, float, float, float, float, NDArray[np.float32], int, int]:
+    """A ``LaserScan``'s fields after its header (which ends at ``o``): ``(angle_min,
+    angle_max, angle_increment, time_increment, scan_time, range_min, range_max, ranges,
+    len(intensities), offset of the intensities)``, ``ranges`` a read-only view of ``data``;
+    sequences running past the end are refused."""
     o += -(o - 4) % 4
     a0, a1, da, dt, st, r0, r1, n = _SCAN_N.unpack_from(data, o)
     o += 32
@@ -645,11 +648,17 @@ def _r_scan(r: _Reader) -> LaserScan:
     ranges = np.frombuffer(data, _DT_F32, n, o)
     (m,) = _U32.unpack_from(data, end)
     o = end + 4
-    end = o + 4 * m
-    if end > len(data):
+    if o + 4 * m > len(data):
         raise CdrError(f"sequence of {m} intensities runs past the end of the message")
-    intens = np.frombuffer(data, _DT_F32, m, o)
-    r.o = end
+    return a0, a1, da, dt, st, r0, r1, ranges, m, o
+
+
+def _r_scan(r: _Reader) -> LaserScan:
+    # The busiest message (every scan): straight-line code, no per-field method calls.
+    h = _r_header(r)
+    a0, a1, da, dt, st, r0, r1, ranges, m, o = _scan_fields(r.data, r.o)
+    intens = np.frombuffer(r.data, _DT_F32, m, o)
+    r.o = o + 4 * m
     return _LaserScan(h, a0, a1, da, dt, st, r0, r1, ranges, intens)
 
 
@@ -675,18 +684,8 @@ def scan_values(
     len(intensities)), ranges)``, the values :func:`decode` gives (``ranges`` a read-only view
     of ``data``). Raises :class:`CdrError`, ``struct.error`` or ``ValueError`` where
     :func:`decode` would raise (the caller then decodes for the error's wording)."""
-    o = _header_end(data)
-    o += -(o - 4) % 4
-    a0, a1, da, _dt, _st, r0, r1, n = _SCAN_N.unpack_from(data, o)
-    o += 32
-    end = o + 4 * n
-    if end + 4 > len(data):
-        raise CdrError(f"sequence of {n} ranges runs past the end of the message")
-    ranges = np.frombuffer(data, _DT_F32, n, o)
-    (m,) = _U32.unpack_from(data, end)
-    if end + 4 + 4 * m > len(data):
-        raise CdrError(f"sequence of {m} intensities runs past the end of the message")
-    return (a0, a1, da, r0, r1, n, m), ranges
+    a0, a1, da, _dt, _st, r0, r1, ranges, m, _o = _scan_fields(data, _header_end(data))
+    return (a0, a1, da, r0, r1, int(ranges.size), m), ranges
 
 
 def pose_stamped_values(data: bytes) -> tuple[float, float, float, float, float, float]:
