@@ -141,9 +141,22 @@ __all__ = [
     "ViewerUnavailable",
     "WebViewer",
     "event_level",
+    "open_recordings",
     "replay_blueprint",
     "view_blueprint",
 ]
+
+_OPEN: set[RerunSink] = set()
+"""Every :class:`RerunSink` not closed yet (strong references: a sink dropped unclosed keeps the
+process from ending early, see :func:`open_recordings`)."""
+
+
+def open_recordings() -> int:
+    """How many recordings of this process are not closed: while one is, its stream may still
+    have rows on their way, so the process must end through the interpreter's teardown (which
+    flushes them); with none, every row is written (:meth:`RerunSink.close` waits for that)."""
+    return len(_OPEN)
+
 
 BATCH_ROWS: Final = 1000
 """Scan and pose rows per ``send_columns`` call (100 s of sim time at the Hokuyo's 10 Hz: a
@@ -439,6 +452,7 @@ class RerunSink:
         self._rows: dict[str, list[tuple[int, str, Any]]] = {}
         self._live = live
         self._oldest: float | None = None
+        _OPEN.add(self)
         stream.set_log_time_enabled(False)
         stream.set_log_tick_enabled(False)
         stream.log(WORLD, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
@@ -551,6 +565,7 @@ class RerunSink:
             )
         self._rec.flush()
         self._rec.disconnect()
+        _OPEN.discard(self)
 
     def __enter__(self) -> Self:
         return self

@@ -94,6 +94,38 @@ def test_fast_exit_keeps_output_and_exit_codes() -> None:
     assert missing.stderr.startswith("youbot-logs: ") and "no-such-log.mcap" in missing.stderr
 
 
+def test_fast_exit_after_an_rrd_leaves_the_whole_recording(tmp_path: Path) -> None:
+    """``replay --rrd`` ends without the interpreter's teardown once its recording is closed:
+    the file written that way holds every row a normal exit writes (and ends in its footer)."""
+    from rrd_readback import rrd_summary
+
+    from youbot_logs.cli import main
+    from youbot_logs.replay import rerun_out as ro
+
+    fast, normal = tmp_path / "fast.rrd", tmp_path / "normal.rrd"
+    proc = _cli("replay", str(REFERENCE_LOG), "--rrd", str(fast), "--json")
+    assert proc.returncode == 0, proc.stderr
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["replay", str(REFERENCE_LOG), "--rrd", str(normal), "--json"]) == 0
+    assert ro.open_recordings() == 0
+    a, b = rrd_summary(fast), rrd_summary(normal)
+    assert a.rows == b.rows and a.rows[ro.SCAN] == json.loads(proc.stdout)["scans"]
+    assert a.static == b.static and a.blueprints == b.blueprints
+    assert fast.read_bytes()[-12:-4] == normal.read_bytes()[-12:-4] == b"RRF2FOOT"
+
+
+def test_open_recordings_counts_unclosed_sinks(tmp_path: Path) -> None:
+    from youbot_logs.cli.main import _recording_open
+    from youbot_logs.replay import rerun_out as ro
+
+    before = ro.open_recordings()
+    sink = ro.RerunSink.to_file(tmp_path / "a.rrd", ro.replay_blueprint())
+    assert ro.open_recordings() == before + 1 and _recording_open()
+    sink.close()
+    sink.close()
+    assert ro.open_recordings() == before
+
+
 _KERNELS = r"""
 import json, sys
 import numba, numpy as np

@@ -99,20 +99,30 @@ def _run_command(args: argparse.Namespace) -> int:
         return EXIT_OK
 
 
+def _recording_open() -> bool:
+    """Whether a Rerun recording may still have rows on their way (rerun loaded, and a sink of
+    :mod:`youbot_logs.replay.rerun_out` not closed, or rerun loaded by something else)."""
+    if "rerun" not in sys.modules:
+        return False
+    out = sys.modules.get("youbot_logs.replay.rerun_out")
+    return out is None or out.open_recordings() > 0
+
+
 def _exit_now(code: int) -> None:
     """End the process with ``code`` now, without the interpreter's teardown, when that is safe;
     else return (and the caller exits as usual).
 
     After a replay the teardown (deallocating every module, numba's compiler state and the JIT's
-    code, a last full collection) takes 0.2-0.3 s of a 1 s command, and frees nothing the
-    operating system would not. What a normal exit does that matters is done here first: every
-    ``atexit`` handler (logging's flush, ``weakref.finalize`` callbacks, numba's, llvmlite's),
-    then stdout and stderr are flushed. Only when no other Python thread is alive (nothing left
-    to join) and rerun is not loaded (its recording streams flush in their own threads); a
-    flush that fails (a closed pipe) leaves the exit to the interpreter, as before.
+    code, rerun's, pyarrow's and pandas' objects, a last full collection) takes 0.2-0.4 s, and
+    frees nothing the operating system would not. What a normal exit does that matters is done
+    here first: every ``atexit`` handler (logging's flush, ``weakref.finalize`` callbacks,
+    numba's, llvmlite's, rerun's), then stdout and stderr are flushed. Only when no other Python
+    thread is alive (nothing left to join) and every Rerun recording was closed (its rows are
+    written: :func:`youbot_logs.replay.rerun_out.open_recordings`); a flush that fails (a closed
+    pipe) leaves the exit to the interpreter, as before.
     """
     run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
-    if run_exitfuncs is None or threading.active_count() > 1 or "rerun" in sys.modules:
+    if run_exitfuncs is None or threading.active_count() > 1 or _recording_open():
         return
     run_exitfuncs()
     try:
