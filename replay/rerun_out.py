@@ -871,11 +871,17 @@ class RerunSink:
         if not math.isfinite(float(flat.sum())):  # a point is not finite (or the sum overflowed)
             rows = [r[np.isfinite(r).all(axis=1)] for r in rows]
             flat = np.concatenate(rows)
-        lengths = [len(r) for r in rows]
+        # The positions column partitioned by scan directly: ``Points2D.columns(...)`` would
+        # first split it into one-point rows (an offset per point), then ``partition`` again.
+        offsets = np.zeros(len(rows) + 1, dtype=np.int32)
+        np.cumsum([len(r) for r in rows], dtype=np.int32, out=offsets[1:])
         self._rec.send_columns(
             entity,
             indexes=[_time_column(times)],
-            columns=rr.Points2D.columns(positions=flat).partition(lengths),
+            columns=[
+                rr.ComponentColumn(b.component_descriptor(), b, offsets=offsets)
+                for b in rr.Points2D.from_fields(positions=flat).as_component_batches()
+            ],
         )
         times.clear()
         rows.clear()
