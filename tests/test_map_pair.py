@@ -97,6 +97,67 @@ def test_rays_in_bands_give_each_map_its_own_insert_rays(seed: int) -> None:
     assert (b.logodds == b.levels.lo).any() and (b.logodds == b.levels.hi).any()
 
 
+def _rays_from_outside(h: int, w: int, seed: int) -> list[tuple[float, float, np.ndarray, ...]]:
+    """Scans (grid units) on an ``h x w`` map whose rays start outside it on every side and at
+    its corners, on its edges and just inside: exact diagonals (every crossing a tie, the map's
+    edges included), rays through the map's corners (a tie where they enter or leave it), along
+    its edge lines, missing it, clipping a corner cell, and random ones; hits and no-returns."""
+    rng = np.random.default_rng(seed)
+    starts = [
+        (-30.0, h / 2), (w + 20.5, h / 2 + 0.5), (w / 2 + 0.25, -17.75), (w / 2, h + 9.0),
+        (-12.0, -12.0), (w + 10.0, h + 15.0), (-5.5, h + 3.5), (w + 7.25, -4.0),
+        (0.0, -10.0), (float(w), h / 2), (w - 0.5, h - 0.5), (0.0, 0.0),
+    ]  # fmt: skip
+    corners = [(0.0, 0.0), (float(w), 0.0), (0.0, float(h)), (float(w), float(h))]
+    out = []
+    for gx0, gy0 in starts:
+        ends = []
+        for d in (7.0, 31.0, 1.0, 0.0, 80.0):
+            for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (0, 1), (-1, 0), (0, -1)):
+                ends.append((gx0 + sx * d, gy0 + sy * d))
+            ends.append((gx0 + 2 * d, gy0 - d))
+            ends.append((gx0 - d, gy0 + 3 * d))
+        for cx, cy in corners:  # through a corner of the map: 2 (c - s) is exact
+            ends.append((gx0 + 2.0 * (cx - gx0), gy0 + 2.0 * (cy - gy0)))
+            ends.append((cx, cy))
+        for _ in range(80):
+            r = rng.uniform(0.0, 2.0 * (h + w))
+            th = rng.uniform(-math.pi, math.pi)
+            ends.append((gx0 + r * math.cos(th), gy0 + r * math.sin(th)))
+        for _ in range(20):  # into the map
+            ends.append((rng.uniform(-3.0, w + 3.0), rng.uniform(-3.0, h + 3.0)))
+        e = np.array(ends, dtype=np.float64)
+        hit = rng.random(len(ends)) < 0.6
+        order = rng.permutation(len(ends))
+        out.append((gx0, gy0, e[order, 0].copy(), e[order, 1].copy(), hit[order].copy()))
+    return out
+
+
+@pytest.mark.parametrize("shape", [(400, 400), (37, 53), (61, 24)])
+def test_rays_from_outside_the_map_in_bands_give_insert_rays(shape: tuple[int, int]) -> None:
+    """Rays starting outside the map, leaving and re-entering nowhere: only their stretch inside
+    the map and the band is walked; each map still gets exactly the single-map kernel's cells."""
+    h, w = shape
+    rng = np.random.default_rng(h * w)
+    maps = [np.zeros(shape, dtype=np.int16) for _ in range(2)]
+    pair = np.zeros((h, w, 2), dtype=np.int16)
+    la = np.array([-3, 5, 11, -40, 60], dtype=np.int64)
+    lb = np.array([-7, -2, 9, -25, 30], dtype=np.int64)
+    box = np.empty(4, dtype=np.int64)
+    for _ in range(3):
+        for gx0, gy0, g1x, g1y, hit in _rays_from_outside(h, w, h + w):
+            for g, lv in zip(maps, (la, lb), strict=True):
+                _kernel.insert_rays(
+                    g, gx0, gy0, g1x, g1y, hit, *(int(v) for v in lv), False, 0.0, box
+                )
+            for r0, r1 in _bands(rng, h):
+                _kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
+            assert np.array_equal(pair[:, :, 0], maps[0])
+            assert np.array_equal(pair[:, :, 1], maps[1])
+    for g, lv in zip(maps, (la, lb), strict=True):
+        assert (g == lv[3]).any() and (g > 0).any()
+
+
 def _room_scans(seed: int, n: int, rays: int = 360) -> list[tuple[tuple[float, ...], np.ndarray]]:
     """Scans of the test world (walls 0.15 m, a pillar) from poses inside it, 12 m range, with
     no-returns, some rays into the open and poses near the map's edge."""

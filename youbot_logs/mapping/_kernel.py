@@ -978,6 +978,36 @@ def _add2_impl(pair: NDArray[np.int16], u: int, da: int, la: Any, db: int, lb: A
 _add2: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_add2_impl)
 
 
+def _crossings_before_impl(
+    t: float, b: float, s: float, g0: float, d: float, n: int, tie: bool
+) -> int:
+    """How many of a ray's ``n`` crossing parameters ``((b + i s) - g0) / d`` (``i = 0 .. n -
+    1``, increasing) lie before ``t``, counting one equal to ``t`` when ``tie``: the steps an axis
+    has taken at parameter ``t``. The estimate ``t |d|`` is within a step or two; the count is
+    settled on the parameters themselves, the same divisions as the walk's."""
+    if n == 0 or t == -np.inf:
+        return 0
+    if t == np.inf:
+        return n
+    k = min(max(int(t * abs(d)), 0), n)
+    while k > 0:
+        x = ((b + float(k - 1) * s) - g0) / d
+        if x < t or (tie and x == t):
+            break
+        k -= 1
+    while k < n:
+        x = ((b + float(k) * s) - g0) / d
+        if not (x < t or (tie and x == t)):
+            break
+        k += 1
+    return k
+
+
+_crossings_before: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
+    _crossings_before_impl
+)
+
+
 def _pair_ray_impl(
     pair: NDArray[np.int16],
     h: int,
@@ -996,23 +1026,29 @@ def _pair_ray_impl(
     lb: NDArray[np.int64],
 ) -> None:
     """One ray of :func:`insert_rays` (``per_ray``, ``min_chord = 0``, ``lo <= hi``) into both
-    levels of ``pair`` (flat, ``h x w`` cells of two values), only its cells in rows ``b0 ..
-    b1 - 1``: the free walk and, for a hit, ``l_end`` at its end cell.
+    levels of ``pair`` (flat, ``h x w`` cells of two values), only its cells in the map's
+    columns and in rows ``b0 .. b1 - 1``: the free walk and, for a hit, ``l_end`` at its end cell.
 
-    A ray's rows are monotone along its walk, so its cells in the band are one stretch of the
-    walk: from the state after the y step that enters the band (the x steps before it counted by
-    a binary search over the crossing parameters, with the walk's tie rule) to the state before
-    the y step that leaves it (one x step fewer when that y step is half of a diagonal tie, whose
-    middle cell the walk does not visit). Only the crossing parameters around the stretch are
-    computed (the x crossing ``i`` lies between ``i / |dx|`` and ``(i + 1) / |dx|``, checked),
-    the same divisions as the whole walk's; the stretch is walked by :func:`_walk_free_impl`'s
-    steps, so every cell gets the updates the whole walk gives it. A ray leaving the map takes
-    the general walk, with the band test, up to where it leaves the band."""
+    The walk's cell after ``i`` x steps and ``j`` y steps is ``(c0x + sx i, c0y + sy j)``; both
+    are monotone along the walk, so its cells in the map's columns are ``i`` in ``[iL, iH]``, in
+    the band's rows ``j`` in ``[jL, jH]``, and the cells in both are one stretch of the walk
+    (whether the ray starts or ends inside the map or not). It starts after the later of the
+    steps entering the two ranges (parameter ``t_in``) and ends before the earlier of the steps
+    leaving them (``t_out``); the steps each axis has taken there are counted on the crossing
+    parameters with the walk's tie rule (:func:`_crossings_before`: at a tie ``t_in`` the x step
+    is taken before or with the y step when ``tie_x``; at ``t_out`` the state before the leaving
+    step has the other axis's equal step only when that axis goes first, not in a diagonal).
+    Only the stretch's crossing parameters are computed (into ``txs[0 ..]`` / ``tys[0 ..]``,
+    +inf after an axis's last), the same divisions as the whole walk's, and the stretch is walked
+    by :func:`_walk_free_impl`'s steps: every cell gets the updates the whole walk gives it, and
+    no step is taken outside the map (a ray far from it costs a few tests, not a walk)."""
     c0x = math.floor(gx0)
     c0y = math.floor(gy0)
     c1x = math.floor(ex)
     c1y = math.floor(ey)
-    if max(c0y, c1y) < b0 or min(c0y, c1y) >= b1:
+    r0 = max(b0, 0)
+    r1 = min(b1, h)
+    if max(c0y, c1y) < r0 or min(c0y, c1y) >= r1 or max(c0x, c1x) < 0 or min(c0x, c1x) >= w:
         return
     nx = abs(c1x - c0x)
     ny = abs(c1y - c0y)
@@ -1020,117 +1056,62 @@ def _pair_ray_impl(
     sy = 1 if c1y > c0y else -1
     dx = ex - gx0
     dy = ey - gy0
-    bx = c0x + 1 if sx > 0 else c0x
-    by = c0y + 1 if sy > 0 else c0y
-    if 0 <= c0x < w and 0 <= c1x < w and 0 <= c0y < h and 0 <= c1y < h:
-        if sy > 0:  # the y step counts j of the cells in the band: rows c0y + sy * j
-            jl = max(0, b0 - c0y)
-            jh = min(ny, b1 - 1 - c0y)
-        else:
-            jl = max(0, c0y - b1 + 1)
-            jh = min(ny, c0y - b0)
-        tie_x = sx == sy or sx > 0
-        tie_y = sx == sy or sx < 0
-        byf = float(by)
-        syf = float(sy)
-        for j in range(max(jl - 1, 0), min(jh + 1, ny)):
-            tys[j] = ((byf + ramp[j] * syf) - gy0) / dy
-        tys[ny] = np.inf
-        t_in = -np.inf if jl == 0 else tys[jl - 1]
-        t_out = np.inf if jh == ny else tys[jh]
-        # the x crossings from the last one before the entry to the first one after the exit
-        bxf = float(bx)
-        sxf = float(sx)
-        adx = abs(dx)
-        lo_i = 0
-        hi_i = nx
-        if jl > 0:
-            lo_i = min(max(int(t_in * adx) - 2, 0), nx)
-            while lo_i > 0 and not (((bxf + ramp[lo_i - 1] * sxf) - gx0) / dx < t_in):
-                lo_i -= 1
-        if jh < ny:
-            hi_i = min(max(int(t_out * adx) + 2, lo_i), nx)
-            while hi_i < nx and not (((bxf + ramp[hi_i] * sxf) - gx0) / dx > t_out):
-                hi_i += 1
-        for i in range(lo_i, hi_i):
-            txs[i] = ((bxf + ramp[i] * sxf) - gx0) / dx
-        txs[hi_i] = np.inf  # past the exit: the walk never takes it
-        # the x steps before the entry / the exit: a few past the estimates (counted on the
-        # sorted crossings; txs[hi_i] = +inf stops both)
-        i0 = lo_i
-        if jl > 0:
-            while txs[i0] < t_in or (tie_x and txs[i0] == t_in):
-                i0 += 1
-        if jh == ny:
-            i1 = nx
-        else:
-            i1 = max(i0, min(int(t_out * adx) - 2, hi_i))
-            while i1 > i0 and not (txs[i1 - 1] < t_out or (tie_x and txs[i1 - 1] == t_out)):
-                i1 -= 1
-            while txs[i1] < t_out or (tie_x and txs[i1] == t_out):
-                i1 += 1
-            if tie_x and tie_y and i1 > i0 and txs[i1 - 1] == t_out:
-                i1 -= 1  # the exit is a diagonal step: its x half is not in the band
-        _walk_free2(
-            pair,
-            (c0y + sy * jl) * w + (c0x + sx * i0),
-            sx,
-            sy * w,
-            txs[i0:],
-            tys[jl:],
-            (i1 - i0) + (jh - jl),
-            tie_x,
-            tie_y,
-            hk and jh == ny,
-            la[0],
-            la[3],
-            la[4],
-            lb[0],
-            lb[3],
-            lb[4],
-        )
-    else:
-        cx = c0x
-        cy = c0y
-        tx = (bx - gx0) / dx if nx > 0 else 0.0
-        ty = (by - gy0) / dy if ny > 0 else 0.0
-        while True:
-            if (cy >= b1) if sy > 0 else (cy < b0):
-                break  # past the band (rows are monotone)
-            last = nx == 0 and ny == 0
-            if last and hk:
-                break
-            step_x = False
-            step_y = False
-            if not last:
-                if nx > 0 and (ny == 0 or tx < ty):
-                    step_x = True
-                elif ny > 0 and (nx == 0 or ty < tx):
-                    step_y = True
-                elif sx == sy:
-                    step_x = True
-                    step_y = True
-                elif sx > 0:
-                    step_x = True
-                else:
-                    step_y = True
-            if 0 <= cx < w and b0 <= cy < b1:
-                _add2(pair, cy * w + cx, la[0], la, lb[0], lb)
-            if last:
-                break
-            if step_x:
-                cx += sx
-                nx -= 1
-                bx += sx
-                if nx > 0:
-                    tx = (bx - gx0) / dx
-            if step_y:
-                cy += sy
-                ny -= 1
-                by += sy
-                if ny > 0:
-                    ty = (by - gy0) / dy
-    if hk and 0 <= c1x < w and b0 <= c1y < b1:
+    bxf = float(c0x + 1 if sx > 0 else c0x)
+    byf = float(c0y + 1 if sy > 0 else c0y)
+    sxf = float(sx)
+    syf = float(sy)
+    # the steps whose cells lie in the map's columns / the band's rows
+    il = max(-c0x if sx > 0 else c0x - (w - 1), 0)
+    ih = min(w - 1 - c0x if sx > 0 else c0x, nx)
+    jl = max(r0 - c0y if sy > 0 else c0y - (r1 - 1), 0)
+    jh = min(r1 - 1 - c0y if sy > 0 else c0y - r0, ny)
+    tie_x = sx == sy or sx > 0
+    tie_y = sx == sy or sx < 0
+    if il <= ih and jl <= jh:
+        tx_in = ((bxf + float(il - 1) * sxf) - gx0) / dx if il > 0 else -np.inf
+        ty_in = ((byf + float(jl - 1) * syf) - gy0) / dy if jl > 0 else -np.inf
+        tx_out = ((bxf + float(ih) * sxf) - gx0) / dx if ih < nx else np.inf
+        ty_out = ((byf + float(jh) * syf) - gy0) / dy if jh < ny else np.inf
+        t_in = max(tx_in, ty_in)
+        t_out = min(tx_out, ty_out)
+        i0 = max(il, _crossings_before(t_in, bxf, sxf, gx0, dx, nx, tie_x))
+        j0 = max(jl, _crossings_before(t_in, byf, syf, gy0, dy, ny, tie_y))
+        i1 = min(ih, _crossings_before(t_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y))
+        j1 = min(jh, _crossings_before(t_out, byf, syf, gy0, dy, ny, tie_y and not tie_x))
+        if i0 <= i1 and j0 <= j1:
+            # the crossings i0 .. i1 / j0 .. j1 (from 0: the loops vectorize); the boundary of
+            # crossing i0 is an integer, so bx + q sx is exact and the divisions the walk's
+            bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
+            m = min(i1, nx - 1) - i0 + 1
+            for q in range(m):
+                txs[q] = ((bx + ramp[q] * sxf) - gx0) / dx
+            if i1 == nx:
+                txs[nx - i0] = np.inf
+            by = float(c0y + 1 + j0 if sy > 0 else c0y - j0)
+            m = min(j1, ny - 1) - j0 + 1
+            for q in range(m):
+                tys[q] = ((by + ramp[q] * syf) - gy0) / dy
+            if j1 == ny:
+                tys[ny - j0] = np.inf
+            _walk_free2(
+                pair,
+                (c0y + sy * j0) * w + (c0x + sx * i0),
+                sx,
+                sy * w,
+                txs,
+                tys,
+                (i1 - i0) + (j1 - j0),
+                tie_x,
+                tie_y,
+                hk and i1 == nx and j1 == ny,
+                la[0],
+                la[3],
+                la[4],
+                lb[0],
+                lb[3],
+                lb[4],
+            )
+    if hk and 0 <= c1x < w and r0 <= c1y < r1:
         _add2(pair, c1y * w + c1x, la[1], la, lb[1], lb)
 
 
