@@ -108,15 +108,17 @@ def _rays_from_outside(h: int, w: int, seed: int) -> list[tuple[float, float, np
         (-12.0, -12.0), (w + 10.0, h + 15.0), (-5.5, h + 3.5), (w + 7.25, -4.0),
         (0.0, -10.0), (float(w), h / 2), (w - 0.5, h - 0.5), (0.0, 0.0),
     ]  # fmt: skip
-    corners = [(0.0, 0.0), (float(w), 0.0), (0.0, float(h)), (float(w), float(h))]
     out = []
     for gx0, gy0 in starts:
+        corners = [(0.0, 0.0), (float(w), 0.0), (0.0, float(h)), (float(w), float(h))]
         ends = []
         for d in (7.0, 31.0, 1.0, 0.0, 80.0):
             for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (0, 1), (-1, 0), (0, -1)):
                 ends.append((gx0 + sx * d, gy0 + sy * d))
             ends.append((gx0 + 2 * d, gy0 - d))
             ends.append((gx0 - d, gy0 + 3 * d))
+        for r in (h // 3, h // 2):  # through where a band's edge meets the map's edges
+            corners += [(0.0, float(r)), (float(w), float(r))]
         for cx, cy in corners:  # through a corner of the map: 2 (c - s) is exact
             ends.append((gx0 + 2.0 * (cx - gx0), gy0 + 2.0 * (cy - gy0)))
             ends.append((cx, cy))
@@ -140,7 +142,8 @@ def test_rays_from_outside_the_map_in_bands_give_insert_rays(shape: tuple[int, i
     h, w = shape
     rng = np.random.default_rng(h * w)
     maps = [np.zeros(shape, dtype=np.int16) for _ in range(2)]
-    pair = np.zeros((h, w, 2), dtype=np.int16)
+    guarded = np.zeros((h + 2, w, 2), dtype=np.int16)  # a row each side: no write outside
+    pair = guarded[1 : h + 1]
     la = np.array([-3, 5, 11, -40, 60], dtype=np.int64)
     lb = np.array([-7, -2, 9, -25, 30], dtype=np.int64)
     box = np.empty(4, dtype=np.int64)
@@ -150,10 +153,12 @@ def test_rays_from_outside_the_map_in_bands_give_insert_rays(shape: tuple[int, i
                 _kernel.insert_rays(
                     g, gx0, gy0, g1x, g1y, hit, *(int(v) for v in lv), False, 0.0, box
                 )
-            for r0, r1 in _bands(rng, h):
+            cuts = [(0, h // 3), (h // 3, h // 2), (h // 2, h)]
+            for r0, r1 in _bands(rng, h) if rng.random() < 0.5 else cuts:
                 _kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
             assert np.array_equal(pair[:, :, 0], maps[0])
             assert np.array_equal(pair[:, :, 1], maps[1])
+            assert not guarded[0].any() and not guarded[h + 1].any()
     for g, lv in zip(maps, (la, lb), strict=True):
         assert (g == lv[3]).any() and (g > 0).any()
 

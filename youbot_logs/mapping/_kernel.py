@@ -989,7 +989,7 @@ def _crossings_before_impl(
         return 0
     if t == np.inf:
         return n
-    k = min(max(int(t * abs(d)), 0), n)
+    k = min(max(int(t * abs(d) - abs(b - g0)) + 1, 0), n)  # X_k ~ (|b - g0| + k) / |d|
     while k > 0:
         x = ((b + float(k - 1) * s) - g0) / d
         if x < t or (tie and x == t):
@@ -1033,11 +1033,13 @@ def _pair_ray_impl(
     are monotone along the walk, so its cells in the map's columns are ``i`` in ``[iL, iH]``, in
     the band's rows ``j`` in ``[jL, jH]``, and the cells in both are one stretch of the walk
     (whether the ray starts or ends inside the map or not). It starts after the later of the
-    steps entering the two ranges (parameter ``t_in``) and ends before the earlier of the steps
-    leaving them (``t_out``); the steps each axis has taken there are counted on the crossing
-    parameters with the walk's tie rule (:func:`_crossings_before`: at a tie ``t_in`` the x step
-    is taken before or with the y step when ``tie_x``; at ``t_out`` the state before the leaving
-    step has the other axis's equal step only when that axis goes first, not in a diagonal).
+    steps entering the two ranges and ends before the earlier of the steps leaving them; the
+    other axis's steps taken there are counted on its crossing parameters with the walk's tie
+    rule (:func:`_crossings_before`: after an entering step, an equal crossing of the other axis
+    is taken when that axis goes first or with it; before a leaving step, only when it goes
+    first, not in a diagonal). Both axes entering (leaving) at once, in a tie, start (end) it
+    at ``(iL, jL)`` (``(iH, jH)``); when the ray passes by the map or the band, the stretch
+    comes out empty (``i0 > i1`` or ``j0 > j1``).
     Only the stretch's crossing parameters are computed (into ``txs[0 ..]`` / ``tys[0 ..]``,
     +inf after an axis's last), the same divisions as the whole walk's, and the stretch is walked
     by :func:`_walk_free_impl`'s steps: every cell gets the updates the whole walk gives it, and
@@ -1072,12 +1074,20 @@ def _pair_ray_impl(
         ty_in = ((byf + float(jl - 1) * syf) - gy0) / dy if jl > 0 else -np.inf
         tx_out = ((bxf + float(ih) * sxf) - gx0) / dx if ih < nx else np.inf
         ty_out = ((byf + float(jh) * syf) - gy0) / dy if jh < ny else np.inf
-        t_in = max(tx_in, ty_in)
-        t_out = min(tx_out, ty_out)
-        i0 = max(il, _crossings_before(t_in, bxf, sxf, gx0, dx, nx, tie_x))
-        j0 = max(jl, _crossings_before(t_in, byf, syf, gy0, dy, ny, tie_y))
-        i1 = min(ih, _crossings_before(t_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y))
-        j1 = min(jh, _crossings_before(t_out, byf, syf, gy0, dy, ny, tie_y and not tie_x))
+        # entered / left by one axis: the other's steps counted there; by both at once (a
+        # tie, or the ray's start / end): the stretch starts at (il, jl) / ends at (ih, jh)
+        i0 = il
+        j0 = jl
+        if tx_in < ty_in:
+            i0 = _crossings_before(ty_in, bxf, sxf, gx0, dx, nx, tie_x)
+        elif ty_in < tx_in:
+            j0 = _crossings_before(tx_in, byf, syf, gy0, dy, ny, tie_y)
+        i1 = ih
+        j1 = jh
+        if ty_out < tx_out:
+            i1 = _crossings_before(ty_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y)
+        elif tx_out < ty_out:
+            j1 = _crossings_before(tx_out, byf, syf, gy0, dy, ny, tie_y and not tie_x)
         if i0 <= i1 and j0 <= j1:
             # the crossings i0 .. i1 / j0 .. j1 (from 0: the loops vectorize); the boundary of
             # crossing i0 is an integer, so bx + q sx is exact and the divisions the walk's
