@@ -267,3 +267,72 @@ def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
         if hk and 0 <= cx < w and 0 <= cy < h:
             grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + occ, lo, hi)
     np.testing.assert_array_equal(kernel, grid)
+
+
+def _rays_from_outside(h: int, w: int, seed: int) -> list[tuple[float, float, F64, F64]]:
+    """Starts (grid units) outside an ``h x w`` map on every side and at its corners, on its
+    edge lines and just inside, each with ends: exact diagonals and axis rays (every crossing a
+    tie, the map's edges included), rays through the map's corners and where its edge lines meet
+    (a tie where they enter or leave it), rays ending on them, along the edges, missing the map,
+    clipping a corner cell, random ones and ones ending inside."""
+    rng = np.random.default_rng(seed)
+    starts = [
+        (-30.0, h / 2), (w + 20.5, h / 2 + 0.5), (w / 2 + 0.25, -17.75), (w / 2, h + 9.0),
+        (-12.0, -12.0), (w + 10.0, h + 15.0), (-5.5, h + 3.5), (w + 7.25, -4.0),
+        (0.0, -10.0), (float(w), h / 2), (-3.0, float(h)), (w - 0.5, h - 0.5), (0.0, 0.0),
+        (-1e-9, h / 3), (w + 1e-9, -1e-9), (w / 2, float(np.nextafter(0.0, -1.0))),
+    ]  # fmt: skip
+    corners = [(0.0, 0.0), (float(w), 0.0), (0.0, float(h)), (float(w), float(h))]
+    corners += [(float(w) / 2, 0.0), (0.0, float(h // 2)), (float(w), float(h // 3))]
+    out = []
+    for gx0, gy0 in starts:
+        ends = []
+        for d in (7.0, 31.0, 1.0, 0.0, 80.0, 0.5):
+            for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (0, 1), (-1, 0), (0, -1)):
+                ends.append((gx0 + sx * d, gy0 + sy * d))
+            ends.append((gx0 + 2 * d, gy0 - d))
+            ends.append((gx0 - d, gy0 + 3 * d))
+        for cx, cy in corners:  # through a corner (2 (c - s) is exact), to it, and past it
+            ends.append((gx0 + 2.0 * (cx - gx0), gy0 + 2.0 * (cy - gy0)))
+            ends.append((cx, cy))
+            ends.append((gx0 + 0.5 * (cx - gx0), gy0 + 0.5 * (cy - gy0)))
+        for y in (0.0, float(h), 1e-9, h - 1e-9):  # along the edge lines
+            ends += [(-5.0, y), (w + 5.0, y), (w / 2, y)]
+        for x in (0.0, float(w), 1e-9, w - 1e-9):
+            ends += [(x, -5.0), (x, h + 5.0), (x, h / 2)]
+        for _ in range(60):
+            r = rng.uniform(0.0, 2.0 * (h + w))
+            th = rng.uniform(-math.pi, math.pi)
+            ends.append((gx0 + r * math.cos(th), gy0 + r * math.sin(th)))
+        for _ in range(30):  # into the map, often on a grid line
+            ends.append((_coord(rng, -3.0, w + 3.0), _coord(rng, -3.0, h + 3.0)))
+        e = np.array(ends, dtype=np.float64)[rng.permutation(len(ends))]
+        out.append((gx0, gy0, e[:, 0].copy(), e[:, 1].copy()))
+    return out
+
+
+@pytest.mark.parametrize("shape", [(40, 40), (37, 53), (61, 24), (1, 9), (6, 1)])
+def test_rays_from_outside_the_map_equal_the_reference(shape: tuple[int, int]) -> None:
+    """``per_ray`` without a minimum chord: rays that start and / or end outside the map walk
+    only their stretch inside it (the clipped fast path), and each cell still gets exactly the
+    reference's updates, in order (tight limits and a random state, so the clamps tell orders
+    apart); no write lands outside the map (a guard row each side must stay zero); the box is
+    the scan's."""
+    h, w = shape
+    rng = np.random.default_rng(h * 100 + w)
+    lv = Levels(-3, 1, 5, -9, 11)
+    guarded = np.zeros((h + 2, w), dtype=np.int16)
+    kernel = guarded[1 : h + 1]  # C-contiguous rows: the kernel's flat view of them
+    kernel[:] = rng.integers(-12, 14, size=(h, w)).astype(np.int16)
+    start = kernel.copy()
+    ref = kernel.copy()
+    box = np.empty(4, np.int64)
+    for gx0, gy0, ex, ey in _rays_from_outside(h, w, h + w):
+        hit = rng.random(ex.size) < 0.6
+        _kernel.insert_rays(kernel, gx0, gy0, ex, ey, hit, *lv, False, 0.0, box)
+        rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
+        ref = insert_segments_reference(ref, lv, "per_ray", (gx0, gy0), rays, 0.0)
+        np.testing.assert_array_equal(kernel, ref, err_msg=f"start {(gx0, gy0)}")
+        assert not guarded[0].any() and not guarded[h + 1].any()
+        assert tuple(int(v) for v in box) == _expected_box(gx0, gy0, ex, ey, h, w)
+    assert (kernel == lv.lo).any() and (kernel > start).any()  # freed and hit cells

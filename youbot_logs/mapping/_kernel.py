@@ -378,6 +378,152 @@ def _scan_box_impl(
 _scan_box: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_scan_box_impl)
 
 
+def _crossings_before_impl(
+    t: float, b: float, s: float, g0: float, d: float, n: int, tie: bool
+) -> int:
+    """How many of a ray's ``n`` crossing parameters ``((b + i s) - g0) / d`` (``i = 0 .. n -
+    1``, increasing) lie before ``t``, counting one equal to ``t`` when ``tie``: the steps an axis
+    has taken at parameter ``t``. The estimate ``t |d|`` is within a step or two; the count is
+    settled on the parameters themselves, the same divisions as the walk's."""
+    if n == 0 or t == -np.inf:
+        return 0
+    if t == np.inf:
+        return n
+    k = min(max(int(t * abs(d) - abs(b - g0)) + 1, 0), n)  # X_k ~ (|b - g0| + k) / |d|
+    while k > 0:
+        x = ((b + float(k - 1) * s) - g0) / d
+        if x < t or (tie and x == t):
+            break
+        k -= 1
+    while k < n:
+        x = ((b + float(k) * s) - g0) / d
+        if not (x < t or (tie and x == t)):
+            break
+        k += 1
+    return k
+
+
+_crossings_before: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
+    _crossings_before_impl
+)
+
+
+def _stretch_impl(
+    c0x: int,
+    c0y: int,
+    nx: int,
+    ny: int,
+    sx: int,
+    sy: int,
+    gx0: float,
+    gy0: float,
+    dx: float,
+    dy: float,
+    w: int,
+    r0: int,
+    r1: int,
+    tie_x: bool,
+    tie_y: bool,
+) -> tuple[int, int, int, int]:
+    """``(i0, j0, i1, j1)``: the stretch of a ray's walk (``nx`` x steps of sign ``sx`` and
+    ``ny`` y steps of sign ``sy`` from the cell ``(c0x, c0y)``) whose cells lie in columns ``0 ..
+    w - 1`` and rows ``r0 .. r1 - 1`` (``0 <= r0``, ``r1 <=`` the map's rows): from the state
+    after ``i0`` x and ``j0`` y steps to the one after ``i1`` and ``j1``; empty when ``i0 > i1``
+    or ``j0 > j1`` (the ray passes by).
+
+    The walk's cell after ``i`` x steps and ``j`` y steps is ``(c0x + sx i, c0y + sy j)``; both
+    are monotone along the walk, so its cells in the columns are ``i`` in ``[iL, iH]``, in the
+    rows ``j`` in ``[jL, jH]``, and the cells in both are one stretch of the walk (whether the
+    ray starts or ends inside them or not). It starts after the later of the steps entering the
+    two ranges and ends before the earlier of the steps leaving them; the other axis's steps
+    taken there are counted on its crossing parameters with the walk's tie rule
+    (:func:`_crossings_before`: after an entering step, an equal crossing of the other axis is
+    taken when that axis goes first or with it; before a leaving step, only when it goes first,
+    not in a diagonal). Both axes entering (leaving) at once, in a tie, start (end) it at ``(iL,
+    jL)`` (``(iH, jH)``). The crossing parameters are the walk's own divisions."""
+    bxf = float(c0x + 1 if sx > 0 else c0x)
+    byf = float(c0y + 1 if sy > 0 else c0y)
+    sxf = float(sx)
+    syf = float(sy)
+    # the steps whose cells lie in the columns / the rows
+    il = max(-c0x if sx > 0 else c0x - (w - 1), 0)
+    ih = min(w - 1 - c0x if sx > 0 else c0x, nx)
+    jl = max(r0 - c0y if sy > 0 else c0y - (r1 - 1), 0)
+    jh = min(r1 - 1 - c0y if sy > 0 else c0y - r0, ny)
+    if il > ih or jl > jh:
+        return 0, 0, -1, -1
+    tx_in = ((bxf + float(il - 1) * sxf) - gx0) / dx if il > 0 else -np.inf
+    ty_in = ((byf + float(jl - 1) * syf) - gy0) / dy if jl > 0 else -np.inf
+    tx_out = ((bxf + float(ih) * sxf) - gx0) / dx if ih < nx else np.inf
+    ty_out = ((byf + float(jh) * syf) - gy0) / dy if jh < ny else np.inf
+    # entered / left by one axis: the other's steps counted there; by both at once (a tie, or
+    # the ray's start / end): the stretch starts at (il, jl) / ends at (ih, jh)
+    i0 = il
+    j0 = jl
+    if tx_in < ty_in:
+        i0 = _crossings_before(ty_in, bxf, sxf, gx0, dx, nx, tie_x)
+    elif ty_in < tx_in:
+        j0 = _crossings_before(tx_in, byf, syf, gy0, dy, ny, tie_y)
+    i1 = ih
+    j1 = jh
+    if ty_out < tx_out:
+        i1 = _crossings_before(ty_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y)
+    elif tx_out < ty_out:
+        j1 = _crossings_before(tx_out, byf, syf, gy0, dy, ny, tie_y and not tie_x)
+    return i0, j0, i1, j1
+
+
+_stretch: Callable[..., tuple[int, int, int, int]] = numba.njit(
+    cache=True, nogil=True, inline="always"
+)(_stretch_impl)
+
+
+def _stretch_crossings_impl(
+    txs: F64,
+    tys: F64,
+    ramp: F64,
+    c0x: int,
+    c0y: int,
+    nx: int,
+    ny: int,
+    sx: int,
+    sy: int,
+    gx0: float,
+    gy0: float,
+    dx: float,
+    dy: float,
+    i0: int,
+    j0: int,
+    i1: int,
+    j1: int,
+) -> None:
+    """The crossing parameters a non-empty stretch ``(i0, j0, i1, j1)`` of :func:`_stretch`
+    reads: x crossings ``i0 .. i1`` into ``txs[0 ..]`` (+inf after the ray's last), likewise y
+    into ``tys``, so the stretch is walked from ``txs[0]`` / ``tys[0]``. From index 0 so the
+    loops vectorize (from a non-zero start numba kept its negative-index test and did not); the
+    boundary of crossing ``i0`` is an integer, so ``bx + q sx`` is exact and the divisions are
+    the whole walk's."""
+    sxf = float(sx)
+    syf = float(sy)
+    bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
+    m = min(i1, nx - 1) - i0 + 1
+    for q in range(m):
+        txs[q] = ((bx + ramp[q] * sxf) - gx0) / dx
+    if i1 == nx:
+        txs[nx - i0] = np.inf
+    by = float(c0y + 1 + j0 if sy > 0 else c0y - j0)
+    m = min(j1, ny - 1) - j0 + 1
+    for q in range(m):
+        tys[q] = ((by + ramp[q] * syf) - gy0) / dy
+    if j1 == ny:
+        tys[ny - j0] = np.inf
+
+
+_stretch_crossings: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(
+    _stretch_crossings_impl
+)
+
+
 def _insert_rays_py(
     logodds: NDArray[np.int16],
     gx0: float,
@@ -413,6 +559,13 @@ def _insert_rays_py(
     endpoint cell. A tie (the segment passes through a cell corner) goes to the cell that owns the
     corner point under the floor convention: equal step signs -> one diagonal step; ``+x/-y`` ->
     x first; ``-x/+y`` -> y first.
+
+    Three ways to walk it, the same cells with the same values in the same order: a ray inside
+    the map walks its crossing parameters computed first, without bounds tests; with
+    ``lo <= hi``, ``per_ray`` and no minimum chord (the default, and what a foreign bag's remap
+    runs, where many rays start outside the map) any other ray walks only its stretch inside the
+    map (:func:`_stretch`); the rest take the general walk, a division and a bounds test per
+    step, over the cells outside the map too.
     """
     h, w = logodds.shape
     n = g1x.shape[0]
@@ -438,6 +591,7 @@ def _insert_rays_py(
     flat = logodds.reshape(h * w)
     mflat = mark.reshape(mark.size)
     fast = lo <= hi  # the fast walks clamp with min(max(...)) (_walk_free_impl)
+    clip = fast and not per_cell and min_chord == 0.0  # rays not inside the map: _stretch
     for k in range(n):
         ex = g1x[k]
         ey = g1y[k]
@@ -530,6 +684,43 @@ def _insert_rays_py(
                     lo,
                     hi,
                 )
+            cx = c1x
+            cy = c1y
+        elif clip:
+            # The ray starts and/or ends outside the map: its cells in the map are one stretch
+            # of its walk (:func:`_stretch`, the pair kernel's), walked as above from its first
+            # cell with only its crossing parameters computed; the cells outside are the ones
+            # the general walk skips, and none is stepped over (a far ray costs a few tests).
+            if (
+                max(c0x, c1x) >= 0
+                and min(c0x, c1x) < w
+                and max(c0y, c1y) >= 0
+                and min(c0y, c1y) < h
+            ):
+                tie_x = sx == sy or sx > 0
+                tie_y = sx == sy or sx < 0
+                i0, j0, i1, j1 = _stretch(
+                    c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, 0, h, tie_x, tie_y
+                )
+                if i0 <= i1 and j0 <= j1:
+                    _stretch_crossings(
+                        txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1
+                    )
+                    _walk_free(
+                        flat,
+                        (c0y + sy * j0) * w + (c0x + sx * i0),
+                        sx,
+                        sy * w,
+                        txs,
+                        tys,
+                        (i1 - i0) + (j1 - j0),
+                        tie_x,
+                        tie_y,
+                        hk and i1 == nx and j1 == ny,
+                        l_free,
+                        lo,
+                        hi,
+                    )
             cx = c1x
             cy = c1y
         else:
@@ -978,36 +1169,6 @@ def _add2_impl(pair: NDArray[np.int16], u: int, da: int, la: Any, db: int, lb: A
 _add2: Callable[..., None] = numba.njit(cache=True, nogil=True, inline="always")(_add2_impl)
 
 
-def _crossings_before_impl(
-    t: float, b: float, s: float, g0: float, d: float, n: int, tie: bool
-) -> int:
-    """How many of a ray's ``n`` crossing parameters ``((b + i s) - g0) / d`` (``i = 0 .. n -
-    1``, increasing) lie before ``t``, counting one equal to ``t`` when ``tie``: the steps an axis
-    has taken at parameter ``t``. The estimate ``t |d|`` is within a step or two; the count is
-    settled on the parameters themselves, the same divisions as the walk's."""
-    if n == 0 or t == -np.inf:
-        return 0
-    if t == np.inf:
-        return n
-    k = min(max(int(t * abs(d) - abs(b - g0)) + 1, 0), n)  # X_k ~ (|b - g0| + k) / |d|
-    while k > 0:
-        x = ((b + float(k - 1) * s) - g0) / d
-        if x < t or (tie and x == t):
-            break
-        k -= 1
-    while k < n:
-        x = ((b + float(k) * s) - g0) / d
-        if not (x < t or (tie and x == t)):
-            break
-        k += 1
-    return k
-
-
-_crossings_before: Callable[..., int] = numba.njit(cache=True, nogil=True, inline="always")(
-    _crossings_before_impl
-)
-
-
 def _pair_ray_impl(
     pair: NDArray[np.int16],
     h: int,
@@ -1029,21 +1190,12 @@ def _pair_ray_impl(
     levels of ``pair`` (flat, ``h x w`` cells of two values), only its cells in the map's
     columns and in rows ``b0 .. b1 - 1``: the free walk and, for a hit, ``l_end`` at its end cell.
 
-    The walk's cell after ``i`` x steps and ``j`` y steps is ``(c0x + sx i, c0y + sy j)``; both
-    are monotone along the walk, so its cells in the map's columns are ``i`` in ``[iL, iH]``, in
-    the band's rows ``j`` in ``[jL, jH]``, and the cells in both are one stretch of the walk
-    (whether the ray starts or ends inside the map or not). It starts after the later of the
-    steps entering the two ranges and ends before the earlier of the steps leaving them; the
-    other axis's steps taken there are counted on its crossing parameters with the walk's tie
-    rule (:func:`_crossings_before`: after an entering step, an equal crossing of the other axis
-    is taken when that axis goes first or with it; before a leaving step, only when it goes
-    first, not in a diagonal). Both axes entering (leaving) at once, in a tie, start (end) it
-    at ``(iL, jL)`` (``(iH, jH)``); when the ray passes by the map or the band, the stretch
-    comes out empty (``i0 > i1`` or ``j0 > j1``).
-    Only the stretch's crossing parameters are computed (into ``txs[0 ..]`` / ``tys[0 ..]``,
-    +inf after an axis's last), the same divisions as the whole walk's, and the stretch is walked
-    by :func:`_walk_free_impl`'s steps: every cell gets the updates the whole walk gives it, and
-    no step is taken outside the map (a ray far from it costs a few tests, not a walk)."""
+    Its cells in the map's columns and the band's rows are one stretch of its walk
+    (:func:`_stretch`, whether the ray starts or ends inside the map or not); only the stretch's
+    crossing parameters are computed (:func:`_stretch_crossings`), the same divisions as the
+    whole walk's, and the stretch is walked by :func:`_walk_free_impl`'s steps: every cell gets
+    the updates the whole walk gives it, and no step is taken outside the map (a ray far from it
+    costs a few tests, not a walk)."""
     c0x = math.floor(gx0)
     c0y = math.floor(gy0)
     c1x = math.floor(ex)
@@ -1058,69 +1210,31 @@ def _pair_ray_impl(
     sy = 1 if c1y > c0y else -1
     dx = ex - gx0
     dy = ey - gy0
-    bxf = float(c0x + 1 if sx > 0 else c0x)
-    byf = float(c0y + 1 if sy > 0 else c0y)
-    sxf = float(sx)
-    syf = float(sy)
-    # the steps whose cells lie in the map's columns / the band's rows
-    il = max(-c0x if sx > 0 else c0x - (w - 1), 0)
-    ih = min(w - 1 - c0x if sx > 0 else c0x, nx)
-    jl = max(r0 - c0y if sy > 0 else c0y - (r1 - 1), 0)
-    jh = min(r1 - 1 - c0y if sy > 0 else c0y - r0, ny)
     tie_x = sx == sy or sx > 0
     tie_y = sx == sy or sx < 0
-    if il <= ih and jl <= jh:
-        tx_in = ((bxf + float(il - 1) * sxf) - gx0) / dx if il > 0 else -np.inf
-        ty_in = ((byf + float(jl - 1) * syf) - gy0) / dy if jl > 0 else -np.inf
-        tx_out = ((bxf + float(ih) * sxf) - gx0) / dx if ih < nx else np.inf
-        ty_out = ((byf + float(jh) * syf) - gy0) / dy if jh < ny else np.inf
-        # entered / left by one axis: the other's steps counted there; by both at once (a
-        # tie, or the ray's start / end): the stretch starts at (il, jl) / ends at (ih, jh)
-        i0 = il
-        j0 = jl
-        if tx_in < ty_in:
-            i0 = _crossings_before(ty_in, bxf, sxf, gx0, dx, nx, tie_x)
-        elif ty_in < tx_in:
-            j0 = _crossings_before(tx_in, byf, syf, gy0, dy, ny, tie_y)
-        i1 = ih
-        j1 = jh
-        if ty_out < tx_out:
-            i1 = _crossings_before(ty_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y)
-        elif tx_out < ty_out:
-            j1 = _crossings_before(tx_out, byf, syf, gy0, dy, ny, tie_y and not tie_x)
-        if i0 <= i1 and j0 <= j1:
-            # the crossings i0 .. i1 / j0 .. j1 (from 0: the loops vectorize); the boundary of
-            # crossing i0 is an integer, so bx + q sx is exact and the divisions the walk's
-            bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
-            m = min(i1, nx - 1) - i0 + 1
-            for q in range(m):
-                txs[q] = ((bx + ramp[q] * sxf) - gx0) / dx
-            if i1 == nx:
-                txs[nx - i0] = np.inf
-            by = float(c0y + 1 + j0 if sy > 0 else c0y - j0)
-            m = min(j1, ny - 1) - j0 + 1
-            for q in range(m):
-                tys[q] = ((by + ramp[q] * syf) - gy0) / dy
-            if j1 == ny:
-                tys[ny - j0] = np.inf
-            _walk_free2(
-                pair,
-                (c0y + sy * j0) * w + (c0x + sx * i0),
-                sx,
-                sy * w,
-                txs,
-                tys,
-                (i1 - i0) + (j1 - j0),
-                tie_x,
-                tie_y,
-                hk and i1 == nx and j1 == ny,
-                la[0],
-                la[3],
-                la[4],
-                lb[0],
-                lb[3],
-                lb[4],
-            )
+    i0, j0, i1, j1 = _stretch(c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, r0, r1, tie_x, tie_y)
+    if i0 <= i1 and j0 <= j1:
+        _stretch_crossings(
+            txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1
+        )
+        _walk_free2(
+            pair,
+            (c0y + sy * j0) * w + (c0x + sx * i0),
+            sx,
+            sy * w,
+            txs,
+            tys,
+            (i1 - i0) + (j1 - j0),
+            tie_x,
+            tie_y,
+            hk and i1 == nx and j1 == ny,
+            la[0],
+            la[3],
+            la[4],
+            lb[0],
+            lb[3],
+            lb[4],
+        )
     if hk and 0 <= c1x < w and r0 <= c1y < r1:
         _add2(pair, c1y * w + c1x, la[1], la, lb[1], lb)
 
