@@ -11,7 +11,7 @@ that share a timestamp.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -55,7 +55,10 @@ class Sink(Protocol):
 
     def event(self, t: float, kind: str, text: str) -> None: ...
 
-    def metrics(self, table: pd.DataFrame) -> None: ...
+    def metrics(self, t: F64, columns: Mapping[str, F64]) -> None:
+        """The per-instant map comparison at the end: its times ``t`` (s) and every other
+        column of :attr:`ReplayResult.maps` but ``scans``, as float64 (no pandas needed)."""
+        ...
 
 
 @dataclass
@@ -405,8 +408,25 @@ class ReplayEngine:
             sim_time_s=self._last_t,
         )
         if self.sink is not None and self._map_rows:
-            self.sink.metrics(res.maps)
+            cols = float_columns(self._map_rows)
+            t = cols.pop("t")
+            cols.pop("scans", None)
+            self.sink.metrics(t, cols)
         return res
+
+
+def float_columns(rows: list[dict[str, Any]]) -> dict[str, F64]:
+    """``rows`` as float64 columns: ``pandas.DataFrame(rows)[c].to_numpy(dtype=np.float64)``
+    for every column ``c``, in its order (first appearance), without pandas. A value a row
+    lacks, or None, is NaN."""
+    keys: dict[str, None] = {}
+    for row in rows:
+        keys.update(dict.fromkeys(row))
+    nan = math.nan
+    return {
+        k: np.array([nan if (v := row.get(k)) is None else v for row in rows], dtype=np.float64)
+        for k in keys
+    }
 
 
 def _last(rows: list[dict[str, Any]], col: str) -> float:

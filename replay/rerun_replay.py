@@ -5,7 +5,7 @@ viewer, a native viewer) is the CLI's choice; library code passes
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,9 +13,6 @@ from numpy.typing import NDArray
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.levels import ros_table
 from youbot_logs.replay import rerun_out as ro
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 
 def _ros_by_u16() -> NDArray[np.int8]:
@@ -96,11 +93,8 @@ class RerunReplaySink:
     def event(self, t: float, kind: str, text: str) -> None:
         self.out.log_event(t, kind, text)
 
-    def metrics(self, table: pd.DataFrame) -> None:
-        cols = {
-            c: table[c].to_numpy(dtype=np.float64) for c in table.columns if c not in ("t", "scans")
-        }
-        self.out.log_scalars(ro.METRICS, table["t"].to_numpy(dtype=np.float64), cols)
+    def metrics(self, t: NDArray[np.float64], columns: Mapping[str, NDArray[np.float64]]) -> None:
+        self.out.log_scalars(ro.METRICS, t, columns)
 
 
 __all__ = ["RerunReplaySink"]

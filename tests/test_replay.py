@@ -108,6 +108,23 @@ def test_csv_metrics(house_log: Path, tmp_path: Path) -> None:
     assert pd.read_csv(tmp_path / "m_plans.csv")["identical"].all()
 
 
+def test_float_columns_are_the_tables_columns(house_log: Path) -> None:
+    """What the Rerun sink gets as metric series (without pandas) is the maps table's columns."""
+    from youbot_logs.replay.engine import float_columns
+
+    rows = [{"t": 0.5, "a": 1, "b": True}, {"t": 1.0, "a": 2, "c": None}, {"t": 1.5, "c": 0.25}]
+    cols = float_columns(rows)
+    table = pd.DataFrame(rows)
+    assert list(cols) == list(table.columns)
+    for c in table.columns:
+        np.testing.assert_array_equal(cols[c], table[c].to_numpy(dtype=np.float64))
+    res = replay_file(house_log)
+    real = float_columns(res.map_rows)
+    assert list(real) == list(res.maps.columns) and len(real["t"]) == len(res.maps) > 10
+    for c in res.maps.columns:
+        assert real[c].tobytes() == res.maps[c].to_numpy(dtype=np.float64).tobytes(), c
+
+
 def test_truncated_log_replays_what_it_can(
     house_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -160,3 +160,87 @@ def test_cached_kernels_load_without_numba_registries_and_compiling_still_works(
     assert r["fresh"] == [6.0, 2, "4"]
     assert r["registries_after_compile"] > 0
     assert r["scipy_linalg"] is False
+
+
+_NO_PANDAS_PROBE = r"""
+import os, sys
+from youbot_logs.cli.main import run
+exit_now = os._exit
+
+
+def report(code):  # the fast exit: say what was loaded, then end as the command does
+    sys.stderr.write("LOADED " + " ".join(m for m in ("pandas", "pyarrow") if m in sys.modules))
+    sys.stderr.write("\n")
+    exit_now(code)
+
+
+os._exit = report
+sys.argv = ["youbot-logs", *sys.argv[1:]]
+run()
+"""
+
+
+def _without_pandas_probe(*argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", _NO_PANDAS_PROBE, *argv], capture_output=True, text=True, cwd=ROOT
+    )
+
+
+def test_replay_rrd_runs_without_pandas_and_writes_the_same_rows(tmp_path: Path) -> None:
+    """``replay --rrd`` never loads pandas (youbot_logs.cli._no_pandas); its recording holds
+    the same rows, row for row, as one written in a process that has pandas loaded."""
+    import pandas  # noqa: F401  (this process: pandas loaded before the recording starts)
+    from rrd_readback import rrd_rows
+
+    from youbot_logs.cli import main
+
+    lean, usual = tmp_path / "lean.rrd", tmp_path / "usual.rrd"
+    proc = _without_pandas_probe("replay", str(REFERENCE_LOG), "--json", "--rrd", str(lean))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines()[-1] == "LOADED pyarrow"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["replay", str(REFERENCE_LOG), "--rrd", str(usual), "--json"]) == 0
+    a, b = rrd_rows(lean), rrd_rows(usual)
+    assert a.keys() == b.keys() and "metrics/cells_changed" in a
+    for entity in a:
+        assert a[entity] == b[entity], entity
+
+
+def test_replay_metrics_keep_pandas(tmp_path: Path) -> None:
+    """``--metrics`` writes tables: that command keeps pandas (and writes them)."""
+    out = tmp_path / "m.csv"
+    rrd = str(tmp_path / "a.rrd")
+    proc = _without_pandas_probe(
+        "replay", str(REFERENCE_LOG), "--json", "--rrd", rrd, "--metrics", str(out)
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines()[-1] == "LOADED pandas pyarrow"
+    assert json.loads(proc.stdout)["metrics"]
+
+
+_BLOCK_PROBE = r"""
+import sys
+from youbot_logs.cli._no_pandas import without_pandas
+before = list(sys.meta_path)
+with without_pandas() as blocked:
+    try:
+        import pandas
+        raise SystemExit("pandas imported inside the block")
+    except ModuleNotFoundError as exc:
+        assert "runs without pandas" in str(exc), exc
+with without_pandas(enabled=False) as off:
+    pass
+assert sys.meta_path == before
+import pandas  # after the block: as usual
+with without_pandas() as again:  # loaded already: nothing to do
+    import pandas.api.types
+print(blocked, off, again)
+"""
+
+
+def test_without_pandas_blocks_only_inside_and_only_when_not_loaded() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", _BLOCK_PROBE], capture_output=True, text=True, cwd=ROOT
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "False", "False"]

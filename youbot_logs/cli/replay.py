@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.table import Table
 
 from youbot_logs import stack
+from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.codes import EXIT_DIFF
 from youbot_logs.cli.common import damage_note, open_log, print_json
 from youbot_logs.cli.replay_many import replay_progress
@@ -72,7 +73,12 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     if inputs.damaged:
         warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
     show = not (args.quiet or args.json)
-    with staged([rrd] if rrd is not None else [], keep_on_interrupt=True) as tmps:
+    # The replay's Rerun output needs no pandas, and without it the command starts 0.3-0.45 s
+    # sooner (youbot_logs.cli._no_pandas); --metrics writes tables, so it keeps pandas.
+    with (
+        without_pandas(enabled=not args.metrics),
+        staged([rrd] if rrd is not None else [], keep_on_interrupt=True) as tmps,
+    ):
         # rerun is imported only when there is something to show: --json alone never loads it.
         sink: ro.RerunSink | None = None
         engine_sink: RerunReplaySink | None = None
