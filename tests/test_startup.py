@@ -163,17 +163,23 @@ def test_cached_kernels_load_without_numba_registries_and_compiling_still_works(
 
 
 _NO_PANDAS_PROBE = r"""
-import os, sys
+import atexit, os, sys
 from youbot_logs.cli.main import run
 exit_now = os._exit
 
 
-def report(code):  # the fast exit: say what was loaded, then end as the command does
+def loaded():
     sys.stderr.write("LOADED " + " ".join(m for m in ("pandas", "pyarrow") if m in sys.modules))
     sys.stderr.write("\n")
+
+
+def report(code):  # the fast exit: say what was loaded, then end as the command does
+    atexit.unregister(loaded)
+    loaded()
     exit_now(code)
 
 
+atexit.register(loaded)  # a command that exits as usual
 os._exit = report
 sys.argv = ["youbot-logs", *sys.argv[1:]]
 run()
@@ -204,6 +210,14 @@ def test_replay_rrd_runs_without_pandas_and_writes_the_same_rows(tmp_path: Path)
     assert a.keys() == b.keys() and "metrics/cells_changed" in a
     for entity in a:
         assert a[entity] == b[entity], entity
+
+
+def test_view_runs_without_pandas(tmp_path: Path) -> None:
+    rrd = tmp_path / "view.rrd"
+    proc = _without_pandas_probe("view", str(REFERENCE_LOG), "--rrd", str(rrd))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines()[-1] == "LOADED pyarrow"
+    assert rrd.stat().st_size > 0
 
 
 def test_replay_metrics_keep_pandas(tmp_path: Path) -> None:

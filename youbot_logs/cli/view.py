@@ -9,6 +9,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
+from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.common import damage_note, open_log
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say, warn
@@ -30,7 +31,8 @@ def run_view(args: argparse.Namespace) -> int:
     if rrd is not None:
         check_outputs([Output(rrd, "--rrd")], force=args.force, inputs=[Path(args.log)])
     console = Console(stderr=True)
-    with serving(args, console) as viewer:
+    # Rerun output and no table: the command runs without pandas (youbot_logs.cli._no_pandas).
+    with without_pandas(), serving(args, console) as viewer:
         code = _view(args, console, viewer)
         keep_serving(viewer, console)
     return code
