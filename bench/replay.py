@@ -11,10 +11,14 @@ comparison and re-planning add. Each child first runs its mode once, unmeasured,
 reference log (tests/data): imports (rerun for ``.rrd``), numba kernels loaded from their cache
 and Rerun's first stream are start-up, timed by bench/startup.py and by the last two rows,
 ``youbot-logs replay LOG --json`` and ``... --rrd OUT --json`` as whole processes (start-up
-included). Peak memory is the child process's maximum resident set size. The long log is 4x the
-short one: time should grow 4x (linear in scans), memory stay flat.
+included), run as the console script runs (``python -m youbot_logs.cli``). Peak memory is the
+child process's maximum resident set size. The long log is 4x the short one: time should grow
+4x (linear in scans), memory stay flat. Every mode runs once per round, ``--repeats`` rounds
+(default 3) one after the other; a row is the median of its mode's rounds (each round's time is
+in the JSON), its memory the largest.
 
-Run: ``python bench/replay.py`` (``--short S --long S``, ``--out PATH``). Prints a table and
+Run: ``python bench/replay.py`` (``--short S --long S``, ``--repeats N``, ``--out PATH``).
+Prints a table and
 writes JSON (default ``bench/results/replay.json``). Targets: >= 2,000 scans/s without ``.rrd``;
 peak memory of the long log <= 1.5x the short one; issue 15: replay >= 0.4 of the read-only
 rate (per_cell >= 0.3, with ``.rrd`` >= 0.25), ``replay --json`` on the long log >= 5,000 scans/s
@@ -25,6 +29,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -41,6 +47,7 @@ TARGET_RATE_RATIO = {"replay": 0.4, "cell": 0.3, "rrd": 0.25}
 """Replay rate over the read-only rate in the same run (issue 15)."""
 TARGET_CLI_SCANS_PER_S = 5000.0
 TARGET_CLI_RRD_SCANS_PER_S = 3000.0
+MODES = ("read", "replay", "cell", "rrd", "fine", "cli", "cli_rrd")
 OVERRIDES = {"cell": ["mapping.update=per_cell"], "fine": ["mapping.cells_per_m=20"]}
 
 _CHILD = r"""
@@ -106,31 +113,25 @@ def child(mode: str, log: Path, rrd: Path) -> dict[str, float]:
     return result
 
 
-_CLI = r"""
-import contextlib, io, json, resource, sys, time
-from youbot_logs.cli import main
-out = io.StringIO()
-with contextlib.redirect_stdout(out):
-    rc = main(["replay", *sys.argv[1:], "--json"])
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-sys.stderr.write("BENCH " + json.dumps({"rc": rc, "peak": peak, "summary": out.getvalue()}) + "\n")
-"""
-
-
 def whole_process(log: Path, rrd: Path | None = None) -> dict[str, float]:
     """``youbot-logs replay LOG --json`` (with ``rrd``: ``--rrd RRD`` too) from exec to exit
-    (wall), and its peak memory."""
+    (wall), as the console script runs it (``python -m youbot_logs.cli``: the collector paused
+    for the start-up, the fast exit), and that process's own peak memory (``os.wait4``)."""
     extra = [] if rrd is None else ["--rrd", str(rrd), "--force"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(
-        [sys.executable, "-c", _CLI, str(log), *extra], capture_output=True, text=True, check=True
-    )
-    wall = time.perf_counter() - t0
-    line = [x for x in proc.stderr.splitlines() if x.startswith("BENCH ")][-1]
-    got = json.loads(line[len("BENCH ") :])
-    summary = json.loads(got["summary"])
-    assert got["rc"] == 0 and summary["cells_changed_max"] == 0, summary
-    return {"wall_s": wall, "scans": float(summary["scans"]), "peak_bytes": float(got["peak"])}
+    argv = [sys.executable, "-m", "youbot_logs.cli", "replay", str(log), "--json", *extra]
+    with tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True)
+        assert proc.stdout is not None
+        stdout = proc.stdout.read()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        assert proc.returncode == 0, err.read()
+    summary = json.loads(stdout)
+    assert summary["cells_changed_max"] == 0, summary
+    return {"wall_s": wall, "scans": float(summary["scans"]), "peak_bytes": usage.ru_maxrss * 1024}
 
 
 def record(path: Path, duration: float) -> None:
@@ -157,20 +158,31 @@ def main() -> None:
     ap.add_argument("--short", type=float, default=300.0)
     ap.add_argument("--long", type=float, default=1200.0)
     ap.add_argument("--out", default="bench/results/replay.json")
+    ap.add_argument("--repeats", type=int, default=3, help="rounds of every mode (median)")
     args = ap.parse_args()
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as d:
         for duration in (args.short, args.long):
             log = Path(d) / f"s{duration:.0f}.mcap"
             record(log, duration)
-            for mode in ("read", "replay", "cell", "rrd", "fine", "cli", "cli_rrd"):
-                r = child(mode, log, Path(d) / f"s{duration:.0f}.rrd")
+            # Every mode once per round, the rounds one after the other: a drift of the host's
+            # speed reaches every mode alike, and each row is a mode's median round.
+            runs: dict[str, list[dict[str, float]]] = {mode: [] for mode in MODES}
+            for _ in range(args.repeats):
+                for mode in MODES:
+                    runs[mode].append(child(mode, log, Path(d) / f"s{duration:.0f}.rrd"))
+            for mode in MODES:
+                walls = [r["wall_s"] for r in runs[mode]]
+                r = dict(runs[mode][0])
+                r["wall_s"] = statistics.median(walls)
+                r["peak_bytes"] = max(x["peak_bytes"] for x in runs[mode])
                 rows.append(
                     {
                         "log_s": duration,
                         "mode": mode,
                         "log_bytes": log.stat().st_size,
                         **r,
+                        "wall_s_runs": walls,
                         "scans_per_s": r["scans"] / r["wall_s"],
                     }
                 )
