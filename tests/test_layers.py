@@ -49,6 +49,7 @@ LAYERS: dict[str, int] = {
     "pmath": 0,
     "_pmath_nb": 0,
     "_numba_init": 0,
+    "_unimportable": 0,
     "rng": 0,
     "presets": 0,
     "": 0,

@@ -27,41 +27,18 @@ to *compile* a kernel. :func:`start_target` therefore
 from __future__ import annotations
 
 import contextlib
-import importlib.abc
-import sys
-from collections.abc import Callable, Iterator, Sequence
-from importlib.machinery import ModuleSpec
-from types import ModuleType
+from collections.abc import Callable
 from typing import Any
+
+from youbot_logs._unimportable import unimportable
 
 _started = False
 _LOADER_PARTS = ("load_overload", "_load_overload", "_guard_against_spurious_io_errors")
 
 
-class _NoScipyLinalg(importlib.abc.MetaPathFinder):
-    def find_spec(
-        self,
-        fullname: str,
-        path: Sequence[str] | None,
-        target: ModuleType | None = None,
-    ) -> ModuleSpec | None:
-        if fullname == "scipy.linalg" or fullname.startswith("scipy.linalg."):
-            raise ImportError(f"{fullname} is not imported while numba starts (youbot_logs)")
-        return None
-
-
-@contextlib.contextmanager
-def _no_scipy_linalg() -> Iterator[None]:
+def _no_scipy_linalg() -> contextlib.AbstractContextManager[bool]:
     """``scipy.linalg`` unimportable inside (unless it is loaded already: then nothing)."""
-    if "scipy.linalg" in sys.modules:
-        yield
-        return
-    blocker = _NoScipyLinalg()
-    sys.meta_path.insert(0, blocker)
-    try:
-        yield
-    finally:
-        sys.meta_path.remove(blocker)
+    return unimportable("scipy.linalg", "not imported while numba starts (youbot_logs)")
 
 
 def start_target() -> None:

@@ -24,45 +24,14 @@ pandas is loaded already (a test session, a notebook).
 from __future__ import annotations
 
 import contextlib
-import importlib.abc
-import importlib.machinery
-import sys
-from collections.abc import Iterator, Sequence
-from types import ModuleType
 
-_PANDAS = "pandas"
+from youbot_logs._unimportable import unimportable
 
 
-class _NoPandas(importlib.abc.MetaPathFinder):
-    """``import pandas`` fails while this finder is on ``sys.meta_path``."""
-
-    def find_spec(
-        self,
-        fullname: str,
-        path: Sequence[str] | None,
-        target: ModuleType | None = None,
-    ) -> importlib.machinery.ModuleSpec | None:
-        if fullname == _PANDAS or fullname.startswith(_PANDAS + "."):
-            raise ModuleNotFoundError(
-                f"No module named {fullname!r} (this command runs without pandas)", name=fullname
-            )
-        return None
-
-
-@contextlib.contextmanager
-def without_pandas(enabled: bool = True) -> Iterator[bool]:
+def without_pandas(enabled: bool = True) -> contextlib.AbstractContextManager[bool]:
     """Make pandas unimportable inside the block (module docstring). Yields whether it did:
     not when ``enabled`` is false or pandas is loaded already."""
-    if not enabled or _PANDAS in sys.modules:
-        yield False
-        return
-    block = _NoPandas()
-    sys.meta_path.insert(0, block)
-    try:
-        yield True
-    finally:
-        with contextlib.suppress(ValueError):
-            sys.meta_path.remove(block)
+    return unimportable("pandas", "this command runs without pandas", enabled)
 
 
 __all__ = ["without_pandas"]
