@@ -303,3 +303,21 @@ def test_chunk_with_a_corrupt_opcode_is_read_as_the_chunk_it_is(
     assert "no chunk record of" in damage and "opcode (0x7f) is corrupt" in damage
     assert not r.summary.lost
     assert _rows(r.iter_raw()) == _rows(LogReader(logs["none"]).iter_raw())
+
+
+def test_chunk_crc_is_zlibs_crc32() -> None:
+    """The chunk check's CRC-32 (ISA-L's where installed) is zlib's, for any data, view, and
+    start value (the summary's CRC chains two calls)."""
+    import zlib
+
+    from youbot_logs.log import _mcap
+
+    rng = random.Random(7)
+    sizes = [0, 1, 7, 8, 15, 16, 63, 64, 65, 4095, 4096, 160_001, 1_000_003]
+    for n in sizes:
+        data = rng.randbytes(n)
+        start = rng.getrandbits(32)
+        assert _mcap.crc32(data) == zlib.crc32(data)
+        assert _mcap.crc32(data, start) == zlib.crc32(data, start)
+        view = memoryview(data)[n // 3 :]
+        assert _mcap.crc32(view) == zlib.crc32(view)

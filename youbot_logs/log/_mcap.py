@@ -12,7 +12,6 @@ rest of the package keeps mcap's types.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Final
@@ -35,6 +34,11 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
+
+try:  # ISA-L's CRC-32 (SIMD): the same checksum as zlib's, 4-6x faster on 160 KB chunks
+    from isal.isal_zlib import crc32
+except ImportError:  # pragma: no cover - isal is a dependency; zlib gives the same value
+    from zlib import crc32
 
 MAGIC: Final = b"\x89MCAP0\r\n"
 HEAD: Final = struct.Struct("<BQ")
@@ -76,6 +80,7 @@ SUMMARY_OPCODES: Final = frozenset(
         Opcode.SUMMARY_OFFSET,
     )
 )
+
 """Records that belong in the summary section."""
 MIN_BODY: Final = {
     int(Opcode.HEADER): 8,
@@ -257,7 +262,7 @@ def decompress(head: ChunkRecord, body: bytes | memoryview) -> bytes:
     if len(out) != size:
         raise Corrupt(f"chunk decompresses to {len(out)} bytes, its header says {size}")
     if head.uncompressed_crc != 0:
-        actual = zlib.crc32(out)
+        actual = crc32(out)
         if actual != head.uncompressed_crc:
             raise Corrupt(
                 f"CRC mismatch: expected {head.uncompressed_crc:#010x}, computed {actual:#010x}"
@@ -446,7 +451,7 @@ def parse_attachment(body: bytes | memoryview) -> Attachment:
     stop = c.pos
     crc = c.u32("attachment CRC")
     if crc != 0:
-        actual = zlib.crc32(memoryview(body)[:stop])
+        actual = crc32(memoryview(body)[:stop])
         if actual != crc:
             raise Corrupt(f"attachment {name!r} fails its CRC")
     return Attachment(
@@ -523,6 +528,7 @@ __all__ = [
     "Corrupt",
     "Cursor",
     "chunk_items",
+    "crc32",
     "decompress",
     "header_slack",
     "implied_length",

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 import os
 import struct
-import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from operator import itemgetter
@@ -288,7 +287,7 @@ class LogReader:
             f.seek(start)
             section = f.read(footer_at - start)
             if footer.summary_crc != 0:
-                crc = zlib.crc32(tail[:25], zlib.crc32(section))
+                crc = m.crc32(tail[:25], m.crc32(section))
                 crc_ok = crc == footer.summary_crc
             else:
                 crc_ok = True
