@@ -220,6 +220,20 @@ def test_view_runs_without_pandas(tmp_path: Path) -> None:
     assert rrd.stat().st_size > 0
 
 
+def test_foreign_replay_rrd_runs_without_pandas(tmp_path: Path) -> None:
+    """A bag written by rosbags, replayed A vs B into an ``.rrd``: no pandas either."""
+    from bag_world import bag
+
+    room = bag("cli_room", duration_s=8.0, map_every_s=4.0, splits=2)
+    rrd = tmp_path / "bag.rrd"
+    proc = _without_pandas_probe(
+        "replay", str(room), "--json", "--rrd", str(rrd), "--set", "mapping.p_free=0.4"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines()[-1] == "LOADED pyarrow"
+    assert json.loads(proc.stdout)["cells_changed"] > 0 and rrd.stat().st_size > 0
+
+
 def test_replay_metrics_keep_pandas(tmp_path: Path) -> None:
     """``--metrics`` writes tables: that command keeps pandas (and writes them)."""
     out = tmp_path / "m.csv"

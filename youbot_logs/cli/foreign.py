@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.bag_args import PLACE_OPTIONS, REPLAY_OPTIONS
 from youbot_logs.cli.codes import EXIT_DIFF
 from youbot_logs.cli.common import print_json
@@ -266,7 +267,8 @@ def run_replay(args: argparse.Namespace) -> int:
                 style="yellow",
             )
     targets = [o.path for o in outs]
-    with serving(args, console) as viewer:
+    # Rerun output needs no pandas (youbot_logs.cli._no_pandas); --metrics writes a table.
+    with without_pandas(enabled=metrics_path is None), serving(args, console) as viewer:
         with staged(targets, keep_on_interrupt=rrd is not None) as tmps:
             tmp_of = dict(zip(targets, tmps, strict=True))
             sink: Any = None
