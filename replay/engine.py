@@ -197,12 +197,16 @@ class ReplayEngine:
         self.pose = pose
         self._last_t = t_ns / 1e9
 
-    def on_scan(self, t_ns: int, ranges: F64, angles: F64, max_range: float) -> None:
-        """A logged ``/scan``: inserted at the latest logged pose."""
+    def on_scan(
+        self, t_ns: int, ranges: NDArray[np.floating[Any]], angles: F64, max_range: float
+    ) -> None:
+        """A logged ``/scan`` (float32 or float64 ranges): inserted at the latest logged pose."""
         if self._feed is None or self.pose is None:
             return  # no pose yet: nothing to anchor the map to (never happens in our logs)
         tag: Any = t_ns if self.sink is None else (t_ns, self.pose)
-        self._handle(self._feed.add(self.pose, ranges, angles, max_range, tag))
+        items = self._feed.add(self.pose, ranges, angles, max_range, tag)
+        if items:
+            self._handle(items)
         self.scans += 1
         self._resolve()
 

@@ -136,7 +136,6 @@ def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None
     held: RawRow | None = None
     first_pose = True
     on_scan = engine.on_scan
-    f64 = np.float64
     # A replay stops at the first damaged chunk: past a gap in the scans the replayed map could
     # never be compared with the logged one again.
     for row in reader.iter_rows(REPLAY_TOPICS, on_damage="stop"):
@@ -152,8 +151,8 @@ def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None
                     engine.on_pose(t_ns, reader.pose_values(held))
                     held = None
                     topic, t_ns = "/scan", row[1]
-                amin, inc, rmax, r32 = reader.scan_values(row)
-                ranges = r32.astype(f64)
+                # float32 ranges: the batch widens them (exactly) as it copies them in
+                amin, inc, rmax, ranges = reader.scan_values(row)
                 key = (amin, inc, ranges.size)
                 angles = angles_of.get(key)
                 if angles is None:

@@ -135,6 +135,41 @@ def test_a_batch_checks_what_it_can_at_once_and_holds_capacity_scans() -> None:
         b.add((0.0, 0.0, 0.0), r, a, 5.0, 2)
 
 
+@pytest.mark.parametrize("background", [True, False])
+def test_float32_ranges_map_as_their_float64_values(background: bool) -> None:
+    """A replay hands the logged float32 ranges over as they are: the batch widens them as it
+    copies them in (exactly), whether the scan shares the angles of the one before or not."""
+    a = _angles()
+    scans = [(pose, r.astype(np.float32)) for pose, r in _scans(4, 150)]
+    one, grid = _grid(), _grid()
+    feed = stack.MapFeed(grid, background=background, capacity=32)
+    items = []
+    for i, (pose, r32) in enumerate(scans):
+        one.insert_scan(pose, r32.astype(np.float64), a, 5.0)
+        items += feed.add(pose, r32, a if i % 7 else a.copy(), 5.0, i)
+    items += feed.drain()
+    feed.close()
+    assert np.array_equal(grid.logodds, one.logodds)
+    assert [it.tag for it in items] == list(range(len(scans)))
+
+
+def test_a_scan_sharing_the_angles_before_is_checked_as_any_other() -> None:
+    grid = _grid()
+    b = ScanBatch(grid, capacity=8)
+    a = _angles()
+    b.add((0.0, 0.0, 0.0), np.full(90, 2.0), a, 5.0, 0)
+    with pytest.raises(InputError, match="finite"):
+        b.add((0.0, 0.0, np.inf), np.full(90, 2.0, np.float32), a, 5.0, 1)
+    with pytest.raises(InputError, match="map centre"):
+        b.add((1e9, 0.0, 0.0), np.full(90, 2.0), a, 5.0, 1)
+    with pytest.raises(InputError, match="max_range"):
+        b.add((0.0, 0.0, 0.0), np.full(90, 2.0), a, float("nan"), 1)
+    with pytest.raises(InputError, match="1-D of equal length"):
+        b.add((0.0, 0.0, 0.0), np.full((90, 1), 2.0), a, 5.0, 1)
+    b.add((0.0, 0.0, 0.0), np.full(90, 2, dtype=np.int64), a, 5.0, 1)  # integers: converted
+    assert len(b) == 2
+
+
 def test_a_batch_takes_scans_of_any_geometry() -> None:
     """Foreign scans keep only their usable rays: every scan its own length and angles."""
     wide = _angles(90)

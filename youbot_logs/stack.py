@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config
@@ -88,12 +88,15 @@ class _Feed:
         raise NotImplementedError
 
     def add(
-        self, pose: Sequence[float], ranges: F64, angles: F64, max_range: float, tag: Any
+        self, pose: Sequence[float], ranges: ArrayLike, angles: F64, max_range: float, tag: Any
     ) -> list[FeedItem]:
-        """Feed a scan (checked at once but for its range and angle values)."""
+        """Feed a scan (checked at once but for its range and angle values). The items of the
+        batches mapped since come back when this scan completes a batch (and from
+        :meth:`mark`, :meth:`snapshot` and :meth:`drain`); otherwise none."""
         self._batch.add(pose, ranges, angles, max_range, tag)
-        if self._batch.full:
-            self._submit()
+        if not self._batch.full:
+            return []
+        self._submit()
         return self._collect(False)
 
     def mark(self, tag: Any) -> list[FeedItem]:

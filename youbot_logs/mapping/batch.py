@@ -119,18 +119,34 @@ class ScanBatch:
         """Add a scan, checked now as :meth:`OccupancyGrid.insert_scan` checks it but for the
         range and angle values, which the kernel checks (:attr:`error` after :meth:`apply`).
         The batch must not be :attr:`full`. Successive scans with the same ``angles`` object
-        share one copy of it: do not change an angles array in place while it is in a batch."""
-        x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
+        share one copy of it: do not change an angles array in place while it is in a batch.
+        ``ranges`` may be float32 (widened exactly as it is copied in)."""
+        last = self._last_angles
+        shared = last is not None and last[0] is angles
+        r: ArrayLike
+        if (
+            shared
+            and last is not None
+            and type(ranges) is np.ndarray
+            and ranges.ndim == 1
+            and ranges.shape[0] == last[2]
+            and ranges.dtype.kind == "f"
+        ):
+            # The angles of the scan before (checked as it was added) and 1-D float ranges of
+            # their length: only the pose and the range limit are left to check.
+            x, y, yaw, mr = self.grid.checked_pose(pose, max_range)
+            r, m = ranges, last[2]
+        else:
+            x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
+            m = r.shape[0]
         if self.full:
             raise ValueError("ScanBatch.add: the batch is full")
         i = len(self._tags)
-        m = r.shape[0]
         r0 = int(self._r_off[i])
         self._ranges = _room(self._ranges, r0 + m, m * (self.capacity - i))
         self._ranges[r0 : r0 + m] = r
         self._r_off[i + 1] = r0 + m
-        last = self._last_angles
-        if last is not None and last[0] is angles and last[2] == m:
+        if shared and last is not None and last[2] == m:
             self._a_off[i] = last[1]
         else:
             a0 = self._a_used
@@ -232,24 +248,28 @@ class ScanBatch:
         done, code = int(self._status[0]), int(self._status[1])
         index = {p: k for k, p in enumerate(self._points())}
         out: list[ScanDone | MapCopy | Mark] = []
+        snaps, tags = self._snaps, self._tags
+        boxes = [tuple(b) for b in self._boxes[:done].tolist()]
+        base, last = g.scans_inserted, g.last_box
         s = 0
         for i in range(done + 1):  # i scans inserted so far
-            while s < len(self._snaps) and self._snaps[s][0] == i:
-                _, tag, want = self._snaps[s]
-                if want:
-                    c = copy.copy(g)
-                    c.logodds = self._copies[index[i]]
-                    out.append(MapCopy(tag, c))
-                else:
-                    out.append(Mark(tag))
-                s += 1
+            if s < len(snaps) and snaps[s][0] == i:
+                g.scans_inserted, g.last_box = base + i, last  # what a copy holds
+                while s < len(snaps) and snaps[s][0] == i:
+                    _, tag, want = snaps[s]
+                    if want:
+                        c = copy.copy(g)
+                        c.logodds = self._copies[index[i]]
+                        out.append(MapCopy(tag, c))
+                    else:
+                        out.append(Mark(tag))
+                    s += 1
             if i == done:
                 break
-            box = self._boxes[i]
-            g.scans_inserted += 1
-            g.last_box = (int(box[0]), int(box[1]), int(box[2]), int(box[3]))
+            last = boxes[i]
             pts = self._hits[self._p_off[i] : self._p_off[i + 1]] if self.points else None
-            out.append(ScanDone(self._tags[i], g.last_box, pts))
+            out.append(ScanDone(tags[i], last, pts))
+        g.scans_inserted, g.last_box = base + done, last
         if code != 0:
             try:
                 _raise_scan_problem(code, self._ranges[self._r_off[done] : self._r_off[done + 1]])

@@ -188,6 +188,15 @@ class OccupancyGrid:
         _check_offset(x - ox, y - oy)
         return x, y, yaw, r, a, mr
 
+    def checked_pose(self, pose: ArrayLike, max_range: float) -> tuple[float, float, float, float]:
+        """:meth:`checked_scan`'s checks but those of the ranges and angles arrays: ``(x, y,
+        yaw, max_range)`` (for a caller whose arrays were checked already)."""
+        x, y, yaw = _check_pose(pose)
+        mr = _check_max_range(max_range)
+        ox, oy = self.spec.origin_pos
+        _check_offset(x - ox, y - oy)
+        return x, y, yaw, mr
+
     def insert_segments(
         self, start: ArrayLike, endpoints: ArrayLike, hits: ArrayLike | None = None
     ) -> None:
@@ -330,9 +339,16 @@ def _check_offset(dx: float, dy: float) -> None:
 
 
 def _check_pose(pose: ArrayLike) -> tuple[float, float, float]:
-    if isinstance(pose, tuple) and len(pose) == 3 and all(type(v) is float for v in pose):
+    if isinstance(pose, tuple) and len(pose) == 3:
         x, y, yaw = pose  # the replay's and the recorder's poses: no array needed
-        if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
+        if (
+            type(x) is float
+            and type(y) is float
+            and type(yaw) is float
+            and math.isfinite(x)
+            and math.isfinite(y)
+            and math.isfinite(yaw)
+        ):
             return x, y, yaw
     try:
         p = np.asarray(pose, dtype=np.float64)
