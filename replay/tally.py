@@ -48,8 +48,9 @@ def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
     rows = np.flatnonzero(ne.any(axis=1))
     if rows.size == 0:
         return None
-    cols = np.flatnonzero(ne.any(axis=0))
-    return (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+    y0, y1 = int(rows[0]), int(rows[-1]) + 1
+    cols = np.flatnonzero(ne[y0:y1].any(axis=0))  # only the rows that differ can
+    return (y0, y1, int(cols[0]), int(cols[-1]) + 1)
 
 
 class _Resampler:

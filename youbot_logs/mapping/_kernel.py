@@ -1479,12 +1479,13 @@ def _tile_counts_py(
     :func:`youbot_logs.metrics.diff_classes`, then for the logged (8-12) and the replayed map
     (13-17): reachable and free, (unused), known, known and matching the truth, free on a
     truth-occupied cell. A class is the sign of the level (-1 free, 0 unknown, 1 occupied)."""
+    # The counts of a tile are kept in locals (registers), stored once per tile.
     h, w = logged.shape
     for ty in range(ty0, ty1):
         for tx in range(tx0, tx1):
-            c = counts[ty, tx]
-            for k in range(c.shape[0]):
-                c[k] = 0
+            n0 = n1 = n2 = n3 = n4 = n5 = n6 = n7 = 0
+            rf_a = kn_a = ok_a = fo_a = 0
+            rf_b = kn_b = ok_b = fo_b = 0
             best = 0.0
             for y in range(ty * tile, min((ty + 1) * tile, h)):
                 for x in range(tx * tile, min((tx + 1) * tile, w)):
@@ -1493,17 +1494,17 @@ def _tile_counts_py(
                     a = 1 if la > 0 else (-1 if la < 0 else 0)
                     b = 1 if lb > 0 else (-1 if lb < 0 else 0)
                     if a != b:
-                        c[0] += 1
+                        n0 += 1
                         if a == -1 and b == 1:
-                            c[3] += 1
+                            n3 += 1
                         elif a == 1 and b == -1:
-                            c[4] += 1
+                            n4 += 1
                         elif a == 0 and b == 1:
-                            c[5] += 1
+                            n5 += 1
                         elif a == 0 and b == -1:
-                            c[6] += 1
+                            n6 += 1
                         elif b == 0:
-                            c[7] += 1
+                            n7 += 1
                         d = abs(table[la + 32768] - table[lb + 32768])
                         if d > best:
                             best = d
@@ -1512,24 +1513,49 @@ def _tile_counts_py(
                         if d > best:
                             best = d
                     if a == 1 and b == 1:
-                        c[1] += 1
+                        n1 += 1
                     if a == 1 or b == 1:
-                        c[2] += 1
+                        n2 += 1
                     if has_truth:
                         o = occ[y, x]
                         r = reach[y, x]
-                        for j in range(2):
-                            v = a if j == 0 else b
-                            base = 8 + 5 * j
-                            if v != 0:
-                                c[base + 2] += 1
-                                if (v == 1 and o) or (v == -1 and not o):
-                                    c[base + 3] += 1
-                                if v == -1:
-                                    if r:
-                                        c[base] += 1
-                                    if o:
-                                        c[base + 4] += 1
+                        if a != 0:
+                            kn_a += 1
+                            if (a == 1) == o:
+                                ok_a += 1
+                            if a == -1:
+                                if r:
+                                    rf_a += 1
+                                if o:
+                                    fo_a += 1
+                        if b != 0:
+                            kn_b += 1
+                            if (b == 1) == o:
+                                ok_b += 1
+                            if b == -1:
+                                if r:
+                                    rf_b += 1
+                                if o:
+                                    fo_b += 1
+            c = counts[ty, tx]
+            for k in range(c.shape[0]):
+                c[k] = 0
+            c[0] = n0
+            c[1] = n1
+            c[2] = n2
+            c[3] = n3
+            c[4] = n4
+            c[5] = n5
+            c[6] = n6
+            c[7] = n7
+            c[8] = rf_a
+            c[10] = kn_a
+            c[11] = ok_a
+            c[12] = fo_a
+            c[13] = rf_b
+            c[15] = kn_b
+            c[16] = ok_b
+            c[17] = fo_b
             maxdp[ty, tx] = best
 
 
