@@ -15,7 +15,8 @@ included), run as the console script runs (``python -m youbot_logs.cli``). Peak 
 child process's maximum resident set size. The long log is 4x the short one: time should grow
 4x (linear in scans), memory stay flat. Every mode runs once per round, ``--repeats`` rounds
 (default 3) one after the other; a row is the median of its mode's rounds (each round's time is
-in the JSON), its memory the largest.
+in the JSON), its memory the largest, and its rate over the read-only rate the median of each
+round's ratio to that round's read-only run (``rate_over_read_runs`` in the JSON).
 
 Run: ``python bench/replay.py`` (``--short S --long S``, ``--repeats N``, ``--out PATH``).
 Prints a table and
@@ -200,8 +201,13 @@ def main() -> None:
         "cli_rrd": "replay --rrd (process)",
     }
     for row in rows:
+        # Each round's rate over the same round's read-only rate (measured a few seconds
+        # apart, so a slow spell of the host meets both), the row's figure their median.
         base = by[(row["log_s"], "read")]
-        row["rate_over_read"] = float(row["scans_per_s"]) / float(base["scans_per_s"])
+        rates = [row["scans"] / w for w in row["wall_s_runs"]]
+        base_rates = [base["scans"] / w for w in base["wall_s_runs"]]
+        row["rate_over_read_runs"] = [a / b for a, b in zip(rates, base_rates, strict=True)]
+        row["rate_over_read"] = statistics.median(row["rate_over_read_runs"])
         t.add_row(
             f"{row['log_s']:.0f} s",
             names[str(row["mode"])],
