@@ -303,3 +303,53 @@ def test_grid_astar_baseline() -> None:
     assert not plan_grid_astar(two_rooms(None), SPEC, (-8.0, 3.0), (8.0, 3.0)).ok
     straight = plan_grid_astar(room(), SPEC, (-3.0, 0.1), (3.0, 0.1))
     assert straight.length == pytest.approx(6.0)
+
+
+def test_the_prm_attempt_kernel_pieces() -> None:
+    """The compiled attempt's parts: the edge merge is the sorted union, the nearest visible
+    node breaks distance ties to the lower index and skips hidden nodes, and the route is a
+    shortest one (against Dijkstra in Python)."""
+    import heapq
+
+    from youbot_logs.planning import _kernels as k
+
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        pairs = sorted({(int(i), int(j)) for i, j in rng.integers(0, 40, (60, 2)) if i < j})
+        side = rng.random(len(pairs)) < 0.5
+        a = np.array([p for p, s in zip(pairs, side, strict=True) if s], np.int64).reshape(-1, 2)
+        b = np.array([p for p, s in zip(pairs, side, strict=True) if not s], np.int64)
+        merged = k._merge_edges(a, b.reshape(-1, 2))
+        assert merged.tolist() == [list(p) for p in pairs]
+
+    free = np.ones((20, 20), dtype=np.bool_)
+    pts = np.array([[8.5, 5.5], [2.5, 5.5], [5.5, 8.5], [5.5, 1.5]])
+    assert k._nearest_visible(free, pts, 5.5, 5.5) == 0  # 0, 1 and 2 tie at 3 cells
+    free[5, 7] = False  # hides node 0
+    assert k._nearest_visible(free, pts, 5.5, 5.5) == 1
+    assert k._nearest_visible(free, pts[:0], 5.5, 5.5) == -1
+
+    pos = rng.uniform(0, 10, (30, 2))
+    edges = np.array(sorted({(int(i), int(j)) for i, j in rng.integers(0, 30, (90, 2)) if i < j}))
+    route = k._graph_route(pos, edges, 0, 29)
+    adj: dict[int, list[int]] = {v: [] for v in range(30)}
+    for i, j in edges.tolist():
+        adj[i].append(j)
+        adj[j].append(i)
+    best = {0: 0.0}
+    heap = [(0.0, 0)]
+    while heap:
+        d, v = heapq.heappop(heap)
+        if d > best.get(v, math.inf):
+            continue
+        for n in adj[v]:
+            nd = d + math.hypot(*(pos[n] - pos[v]))
+            if nd < best.get(n, math.inf):
+                best[n] = nd
+                heapq.heappush(heap, (nd, n))
+    if 29 in best:
+        assert route[0] == 0 and route[-1] == 29
+        cost = sum(math.hypot(*(pos[q] - pos[p])) for p, q in pairwise(route.tolist()))
+        assert cost == pytest.approx(best[29], rel=1e-12)
+    else:
+        assert route.size == 0

@@ -227,6 +227,148 @@ def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) 
 _graph_astar: Callable[[F64, I64, I64, int, int], I64] = numba.njit(cache=True)(_graph_astar_py)
 
 
+def _merge_edges_py(a: I64, b: I64) -> I64:
+    """The rows of two edge lists, each sorted lexicographically by ``(i, j)`` and none in
+    both, merged in that order (what a stable sort of their stack gives)."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    out = np.empty((na + nb, 2), dtype=np.int64)
+    p = 0
+    q = 0
+    for k in range(na + nb):
+        if q >= nb or (
+            p < na and (a[p, 0] < b[q, 0] or (a[p, 0] == b[q, 0] and a[p, 1] < b[q, 1]))
+        ):
+            out[k, 0] = a[p, 0]
+            out[k, 1] = a[p, 1]
+            p += 1
+        else:
+            out[k, 0] = b[q, 0]
+            out[k, 1] = b[q, 1]
+            q += 1
+    return out
+
+
+_merge_edges: Callable[[I64, I64], I64] = numba.njit(cache=True)(_merge_edges_py)
+
+
+def _nearest_visible_py(free: BoolGrid, pts: F64, px: float, py: float) -> int:
+    """The node nearest ``(px, py)`` (grid units) whose segment from it is free, ties to the
+    lower index; -1 if none."""
+    m = pts.shape[0]
+    if m == 0:
+        return -1
+    d = np.empty(m, dtype=np.float64)
+    for k in range(m):
+        d[k] = pmath.hypot(pts[k, 0] - px, pts[k, 1] - py)
+    order = np.argsort(d, kind="mergesort")  # stable: ties keep the lower index first
+    return _first_visible(free, px, py, pts, order)
+
+
+_nearest_visible: Callable[[BoolGrid, F64, float, float], int] = numba.njit(cache=True)(
+    _nearest_visible_py
+)
+
+
+def _graph_route_py(pos: F64, edges: I64, start: int, goal: int) -> I64:
+    """:func:`graph_astar` compiled: the CSR of the undirected ``edges`` (each node's
+    neighbours in increasing order), then :func:`_graph_astar_py`."""
+    n = pos.shape[0]
+    e = edges.shape[0]
+    src = np.empty(2 * e, dtype=np.int64)
+    dst = np.empty(2 * e, dtype=np.int64)
+    for k in range(e):
+        src[k] = edges[k, 0]
+        dst[k] = edges[k, 1]
+        src[e + k] = edges[k, 1]
+        dst[e + k] = edges[k, 0]
+    order = np.argsort(src * n + dst, kind="mergesort")
+    indices = np.empty(2 * e, dtype=np.int64)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for k in range(2 * e):
+        indices[k] = dst[order[k]]
+        indptr[src[k] + 1] += 1
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    return _graph_astar(pos, indptr, indices, start, goal)
+
+
+_graph_route: Callable[[F64, I64, int, int], I64] = numba.njit(cache=True)(_graph_route_py)
+
+
+def _prm_attempt_py(
+    free: BoolGrid,
+    pts_old: F64,
+    pick: I64,
+    u: F64,
+    width: int,
+    edges_old: I64,
+    r2: float,
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    direct: bool,
+) -> tuple[F64, I64, int, int, I64, bool]:
+    """One attempt of the PRM in one call (grid units): the nodes ``pts_old`` grown by the
+    sampled cells ``pick`` (flat, row-major over ``width`` columns) at the offsets ``u``, the
+    edges from each new node (:func:`_roadmap_edges_py`) merged into the sorted ``edges_old``,
+    then the query: the start and goal each linked to its nearest visible node, the direct
+    start-goal edge when ``direct``, and A* on the roadmap (start index ``m``, goal ``m + 1``).
+
+    Returns ``(pts, edges, ns, ng, route, queried)``: the roadmap after the attempt, the nodes
+    linked to the start and the goal (-1: none), the route (empty: none) and whether the search
+    ran (not without two links)."""
+    m_old = pts_old.shape[0]
+    n_new = pick.shape[0]
+    m = m_old + n_new
+    pts = np.empty((m, 2), dtype=np.float64)
+    for k in range(m_old):
+        pts[k, 0] = pts_old[k, 0]
+        pts[k, 1] = pts_old[k, 1]
+    for k in range(n_new):
+        c = pick[k]
+        pts[m_old + k, 0] = float(c % width) + u[k, 0]
+        pts[m_old + k, 1] = float(c // width) + u[k, 1]
+    edges = edges_old
+    if n_new > 0:
+        edges = _merge_edges(edges_old, _roadmap_edges(free, pts, m_old, r2))
+    ns = _nearest_visible(free, pts, sx, sy)
+    ng = _nearest_visible(free, pts, gx, gy)
+    links = np.empty((3, 2), dtype=np.int64)
+    nl = 0
+    if ns >= 0:
+        links[nl, 0] = ns
+        links[nl, 1] = m
+        nl += 1
+    if ng >= 0:
+        links[nl, 0] = ng
+        links[nl, 1] = m + 1
+        nl += 1
+    if direct:
+        links[nl, 0] = m
+        links[nl, 1] = m + 1
+        nl += 1
+    if nl < 2 and not direct:
+        return pts, edges, ns, ng, np.zeros(0, dtype=np.int64), False
+    pos = np.empty((m + 2, 2), dtype=np.float64)
+    pos[:m] = pts
+    pos[m, 0] = sx
+    pos[m, 1] = sy
+    pos[m + 1, 0] = gx
+    pos[m + 1, 1] = gy
+    e = edges.shape[0]
+    both = np.empty((e + nl, 2), dtype=np.int64)
+    both[:e] = edges
+    both[e:] = links[:nl]
+    return pts, edges, ns, ng, _graph_route(pos, both, m, m + 1), True
+
+
+_prm_attempt: Callable[..., tuple[F64, I64, int, int, I64, bool]] = numba.njit(cache=True)(
+    _prm_attempt_py
+)
+
+
 def _grid_astar_py(free: BoolGrid, sx: int, sy: int, gx: int, gy: int) -> I64:
     """8-connected A* over free cells, octile heuristic, no corner cutting.
 
@@ -301,31 +443,36 @@ def grid_astar(free: BoolGrid, start: tuple[int, int], goal: tuple[int, int]) ->
     return np.asarray(out, dtype=np.int64)
 
 
-def roadmap_edges(free: BoolGrid, pts: F64, first_new: int, radius: float) -> I64:
-    """Typed entry point of the edge builder (points in grid units, radius in grid units)."""
-    out: Any = _roadmap_edges(free, np.ascontiguousarray(pts), int(first_new), radius * radius)
-    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
-
-
-def first_visible(free: BoolGrid, p: F64, pts: F64, order: I64) -> int:
-    """Typed entry point: first node of ``order`` visible from ``p`` (grid units), -1 if none."""
-    out: Any = _first_visible(
-        free, float(p[0]), float(p[1]), np.ascontiguousarray(pts), np.ascontiguousarray(order)
+def prm_attempt(
+    free: BoolGrid,
+    pts: F64,
+    pick: I64,
+    u: F64,
+    width: int,
+    edges: I64,
+    radius: float,
+    start: F64,
+    goal: F64,
+    direct: bool,
+) -> tuple[F64, I64, int, int, I64, bool]:
+    """Typed entry point of one PRM attempt (:func:`_prm_attempt_py`; grid units, the radius
+    in grid units)."""
+    out: Any = _prm_attempt(
+        free,
+        np.ascontiguousarray(pts, dtype=np.float64),
+        np.ascontiguousarray(pick, dtype=np.int64),
+        np.ascontiguousarray(u, dtype=np.float64).reshape(-1, 2),
+        int(width),
+        np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2),
+        radius * radius,
+        float(start[0]),
+        float(start[1]),
+        float(goal[0]),
+        float(goal[1]),
+        bool(direct),
     )
-    return int(out)
-
-
-def graph_astar(pos: F64, edges: I64, start: int, goal: int) -> I64:
-    """Typed entry point: A* on undirected ``edges`` ``(E, 2)`` over ``pos`` ``(V, 2)``."""
-    n = pos.shape[0]
-    src = np.concatenate([edges[:, 0], edges[:, 1]])
-    dst = np.concatenate([edges[:, 1], edges[:, 0]])
-    order = np.argsort(src * n + dst, kind="stable")
-    indices = np.ascontiguousarray(dst[order], dtype=np.int64)
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    out: Any = _graph_astar(np.ascontiguousarray(pos), indptr, indices, int(start), int(goal))
-    return np.asarray(out, dtype=np.int64)
+    p, e, ns, ng, route, queried = out
+    return p, e, int(ns), int(ng), route, bool(queried)
 
 
 # -- clearance-aware grid A* and path smoothing (planner.kind = "astar") ------------------------

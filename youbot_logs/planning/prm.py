@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from youbot_logs import pmath
 from youbot_logs.config import PlannerConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.planning._common import (
@@ -29,12 +28,7 @@ from youbot_logs.planning._common import (
     snap_to_free,
     to_grid_units,
 )
-from youbot_logs.planning._kernels import (
-    first_visible,
-    graph_astar,
-    roadmap_edges,
-    segments_free_grid,
-)
+from youbot_logs.planning._kernels import prm_attempt, segments_free_grid
 
 _U_EPS = 1e-9
 
@@ -88,7 +82,7 @@ def plan_prm(
 
     free_cells = np.flatnonzero(grid)
     rm = _Roadmap(grid, spec, cfg.connection_distance)
-    rm.add(_sample(rng, free_cells, spec, cfg.nodes))
+    pick, u = _draw(rng, free_cells, cfg.nodes)
     s_g = to_grid_units(spec, s_plan)
     g_g = to_grid_units(spec, g_plan)
     direct = bool(segments_free_grid(grid, s_g[None, :], g_g[None, :])[0])
@@ -100,9 +94,10 @@ def plan_prm(
         if retry > 0:
             if cfg.extra_nodes <= 0:
                 break
-            rm.add(_sample(rng, free_cells, spec, cfg.extra_nodes))
+            pick, u = _draw(rng, free_cells, cfg.extra_nodes)
         attempts += 1
-        route, links = rm.query(s_g, g_g, direct)
+        # the nodes drawn added (with their edges), then the query: one compiled call
+        route, links = rm.attempt(pick, u, s_g, g_g, direct)
         if route is not None:
             break
 
@@ -133,15 +128,14 @@ def plan_prm(
     )
 
 
-def _sample(rng: np.random.Generator, free_cells: I64, spec: GridSpec, n: int) -> F64:
-    """``n`` points uniform over the free cells, in grid units."""
+def _draw(rng: np.random.Generator, free_cells: I64, n: int) -> tuple[I64, F64]:
+    """``n`` points uniform over the free cells: a free cell each (flat, row-major) and its
+    offset inside it (``[eps, 1 - eps)`` in both axes); no draw without nodes or free cells."""
     if n <= 0 or free_cells.size == 0:
-        return np.zeros((0, 2), dtype=np.float64)
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 2), dtype=np.float64)
     pick = free_cells[rng.integers(0, free_cells.size, size=n)]
     u = _U_EPS + rng.random((n, 2)) * (1.0 - 2.0 * _U_EPS)
-    w = spec.cells
-    cells = np.stack([pick % w, pick // w], axis=1)
-    return cells.astype(np.float64) + u
+    return pick, u
 
 
 class _Roadmap:
@@ -158,41 +152,27 @@ class _Roadmap:
     def count(self) -> int:
         return int(self.pts.shape[0])
 
-    def add(self, new: F64) -> None:
-        """Append nodes and the edges from each new node to every earlier or new node."""
-        if new.shape[0] == 0:
-            return
-        old = self.count
-        self.pts = np.vstack([self.pts, new])
-        block = roadmap_edges(self.free, self.pts, old, self.radius)  # sorted
-        self.edges = block if old == 0 else _sorted_edges(np.vstack([self.edges, block]))
-
-    def nearest_visible(self, p: F64) -> int | None:
-        """The nearest node whose segment from ``p`` is free (ties to the lower index)."""
-        if self.count == 0:
-            return None
-        d = pmath.hypot_array(self.pts[:, 0] - p[0], self.pts[:, 1] - p[1])
-        k = first_visible(self.free, p, self.pts, np.argsort(d, kind="stable"))
-        return None if k < 0 else k
-
-    def query(self, s: F64, g: F64, direct: bool) -> tuple[list[int] | None, list[tuple[int, int]]]:
-        """A* from the start (index ``count``) to the goal (``count + 1``); also the links."""
+    def attempt(
+        self, pick: I64, u: F64, s: F64, g: F64, direct: bool
+    ) -> tuple[list[int] | None, list[tuple[int, int]]]:
+        """Add the nodes at ``pick`` + ``u`` (cells drawn by :func:`_draw`) and the edges from
+        each new node to every earlier or new one within the connection distance whose segment
+        is free; then A* from the start (index ``count``) to the goal (``count + 1``), each
+        linked to its nearest visible node (ties to the lower index), with the direct edge when
+        ``direct``. Returns the route (None: none) and the links."""
+        self.pts, self.edges, ns, ng, route, queried = prm_attempt(
+            self.free, self.pts, pick, u, self.spec.cells, self.edges, self.radius, s, g, direct
+        )
         m = self.count
-        si, gi = m, m + 1
         links: list[tuple[int, int]] = []
-        ns = self.nearest_visible(s)
-        ng = self.nearest_visible(g)
-        if ns is not None:
-            links.append((ns, si))
-        if ng is not None:
-            links.append((ng, gi))
+        if ns >= 0:
+            links.append((ns, m))
+        if ng >= 0:
+            links.append((ng, m + 1))
         if direct:
-            links.append((si, gi))
-        if len(links) < 2 and not direct:
+            links.append((m, m + 1))
+        if not queried:
             return None, links
-        pos = np.vstack([self.pts, s[None, :], g[None, :]])
-        edges = np.vstack([self.edges, np.array(links, dtype=np.int64).reshape(-1, 2)])
-        route = graph_astar(pos, edges, si, gi)
         return (route.tolist() if route.size else None), links
 
     def points_gps(self) -> F64:
