@@ -26,6 +26,7 @@ Box = tuple[int, int, int, int]
 """``(y0, y1, x0, x1)``: half-open cell ranges."""
 
 _DIFFS = tuple(cid for cid in metrics.DIFF_LABELS if cid != metrics.DIFF_SAME)
+_DIFF_COLUMNS = tuple(metrics.diff_column(cid) for cid in _DIFFS)
 # columns of the per-tile counts
 _CHANGED, _INTER, _UNION = 0, 1, 2
 _DIFF0 = 3
@@ -44,12 +45,16 @@ def union_box(a: Box | None, b: Box) -> Box | None:
 
 def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
     """The bounding box of the cells where ``a`` and ``b`` differ (None where none does)."""
-    ne = a != b
-    rows = np.flatnonzero(ne.any(axis=1))
+    h, w = a.shape
+    if w % 2 == 0 and a.flags.c_contiguous and b.flags.c_contiguous:
+        # the rows that differ found two cells at a time (int16 pairs compared as int32)
+        rows = np.flatnonzero((a.view(np.int32) != b.view(np.int32)).any(axis=1))
+    else:
+        rows = np.flatnonzero((a != b).any(axis=1))
     if rows.size == 0:
         return None
     y0, y1 = int(rows[0]), int(rows[-1]) + 1
-    cols = np.flatnonzero(ne[y0:y1].any(axis=0))  # only the rows that differ can
+    cols = np.flatnonzero((a[y0:y1] != b[y0:y1]).any(axis=0))  # only those rows can differ
     return (y0, y1, int(cols[0]), int(cols[-1]) + 1)
 
 
@@ -153,19 +158,19 @@ class MapTally:
         if self._dirty is not None:
             self._refresh(self._dirty, replayed)
             self._dirty = None
-        c = self.counts.sum(axis=(0, 1))
-        union = int(c[_UNION])
+        c = self.counts.reshape(-1, _N).sum(axis=0).tolist()  # Python ints
+        union = c[_UNION]
         row: dict[str, float] = {
-            "cells_changed": int(c[_CHANGED]),
-            "occupied_iou": int(c[_INTER]) / union if union else 1.0,
+            "cells_changed": c[_CHANGED],
+            "occupied_iou": c[_INTER] / union if union else 1.0,
             "max_abs_dp": float(self.maxdp.max()) if self.maxdp.size else 0.0,
         }
-        for k, cid in enumerate(_DIFFS):
-            row[metrics.diff_column(cid)] = int(c[_DIFF0 + k])
+        for k, name in enumerate(_DIFF_COLUMNS):
+            row[name] = c[_DIFF0 + k]
         if self.truth is not None:
             for j, who in enumerate(("logged", "replayed")):
                 base = _TRUTH0 + 5 * j
-                reach_free, known, correct, free_occ = (int(c[base + i]) for i in (0, 2, 3, 4))
+                reach_free, known, correct, free_occ = (c[base + i] for i in (0, 2, 3, 4))
                 row[f"coverage_{who}"] = (
                     reach_free / self._reach_total if self._reach_total else 0.0
                 )
