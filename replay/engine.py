@@ -47,9 +47,11 @@ class Sink(Protocol):
         diff: NDArray[np.uint8],
     ) -> None: ...
 
-    def scan(self, t: float, points_xy: F64) -> None: ...
-
-    def pose(self, t: float, pose: tuple[float, float, float]) -> None: ...
+    def scans(
+        self, t: list[float], poses: list[tuple[float, float, float]], points: list[F64]
+    ) -> None:
+        """A run of scans in order: at ``t[k]`` (s) the robot's pose ``poses[k]`` and the GPS
+        points of its scan's returns ``points[k]``."""
 
     def plans(self, t: float, logged: F64, replayed: F64, goal: tuple[float, float]) -> None: ...
 
@@ -246,6 +248,10 @@ class ReplayEngine:
         sink, progress = self.sink, self.progress
         y0 = x0 = 1 << 62
         y1 = x1 = -1
+        # the sink's poses and scans of a run of scans, sent before whatever comes next
+        ts: list[float] = []
+        poses: list[tuple[float, float, float]] = []
+        points: list[F64] = []
         for it in items:
             if type(it) is ScanDone:
                 self.inserted += 1
@@ -256,11 +262,16 @@ class ReplayEngine:
                 if sink is not None:
                     t_ns, pose = it.tag
                     assert it.points is not None
-                    sink.pose(t_ns * 1e-9, pose)
-                    sink.scan(t_ns * 1e-9, it.points)
+                    ts.append(t_ns * 1e-9)
+                    poses.append(pose)
+                    points.append(it.points)
                 if progress is not None:
                     progress(self.inserted)
                 continue
+            if ts:
+                assert sink is not None
+                sink.scans(ts, poses, points)
+                ts, poses, points = [], [], []
             if y1 >= 0:
                 self._touch((y0, y1, x0, x1))
                 y0 = x0 = 1 << 62
@@ -279,6 +290,9 @@ class ReplayEngine:
             else:
                 t_ns = it.tag if self.sink is None else it.tag[0]
                 raise ScanRefused(str(it), t_ns)
+        if ts:
+            assert sink is not None
+            sink.scans(ts, poses, points)
         if y1 >= 0:
             self._touch((y0, y1, x0, x1))
 

@@ -61,7 +61,7 @@ import math
 import os
 import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Final, Self
@@ -754,7 +754,17 @@ class RerunSink:
 
         The points are buffered until their batch is sent: ``copy=False`` keeps the caller's
         array itself (which must then stay unchanged)."""
-        p = _xy(points_xy, "points_xy")
+        self.log_scans(entity, (t,), (points_xy,), copy=copy)
+
+    def log_scans(
+        self,
+        entity: str,
+        times: Sequence[float],
+        points: Sequence[ArrayLike],
+        *,
+        copy: bool = True,
+    ) -> None:
+        """:meth:`log_scan` for a run of scans at once: ``points[k]`` at ``times[k]``."""
         if self._closed:
             raise RuntimeError("RerunSink is closed")
         if entity not in self._scan_rows:
@@ -764,14 +774,15 @@ class RerunSink:
                 rr.Points2D.from_fields(radii=0.035, colors=[SCAN_COLOR], draw_order=_Z_SCAN),
                 static=True,
             )
-        times, rows = self._scan_rows[entity]
-        times.append(_ns_int(t))
-        # Non-finite rows are dropped when the batch goes out (one check for all its rows).
-        rows.append(p.copy() if copy and p is points_xy else p)
-        if len(times) >= BATCH_ROWS:
-            self._flush_scans(entity)
-        else:
-            self._buffered()
+        buf_t, buf_p = self._scan_rows[entity]
+        for t, points_xy in zip(times, points, strict=True):
+            p = _xy(points_xy, "points_xy")
+            buf_t.append(_ns_int(t))
+            # Non-finite rows are dropped when the batch goes out (one check for all its rows).
+            buf_p.append(p.copy() if copy and p is points_xy else p)
+            if len(buf_t) >= BATCH_ROWS:
+                self._flush_scans(entity)  # empties the buffers in place
+        self._buffered()
 
     def log_pose(
         self,
@@ -784,11 +795,19 @@ class RerunSink:
         footprint: tuple[float, float] = YOUBOT_FOOTPRINT,
     ) -> None:
         """The robot: a heading arrow from its centre plus its rectangular footprint outline."""
+        self.log_poses(entity, (t,), ((x, y, yaw),), footprint=footprint)
+
+    def log_poses(
+        self,
+        entity: str,
+        times: Sequence[float],
+        poses: Sequence[tuple[float, float, float]],
+        *,
+        footprint: tuple[float, float] = YOUBOT_FOOTPRINT,
+    ) -> None:
+        """:meth:`log_pose` for a run of poses at once: ``poses[k]`` (x, y, yaw) at ``times[k]``."""
         if self._closed:
             raise RuntimeError("RerunSink is closed")
-        x, y, yaw = float(x), float(y), float(yaw)
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
-            raise ValueError(f"pose must be finite, got {(x, y, yaw)}")
         if self._footprints.get(entity, footprint) != footprint:
             self._flush_poses(entity)
         if entity not in self._pose_rows:
@@ -800,13 +819,17 @@ class RerunSink:
                 static=True,
             )
         self._footprints[entity] = footprint
-        times, rows = self._pose_rows[entity]
-        times.append(_ns_int(t))
-        rows.append((x, y, yaw))
-        if len(times) >= BATCH_ROWS:
-            self._flush_poses(entity)
-        else:
-            self._buffered()
+        buf_t, buf_p = self._pose_rows[entity]
+        isfinite = math.isfinite
+        for t, (x, y, yaw) in zip(times, poses, strict=True):
+            x, y, yaw = float(x), float(y), float(yaw)
+            if not (isfinite(x) and isfinite(y) and isfinite(yaw)):
+                raise ValueError(f"pose must be finite, got {(x, y, yaw)}")
+            buf_t.append(_ns_int(t))
+            buf_p.append((x, y, yaw))
+            if len(buf_t) >= BATCH_ROWS:
+                self._flush_poses(entity)  # empties the buffers in place
+        self._buffered()
 
     def flush_rows(self) -> None:
         """Send every buffered row (scans, poses, images) now (:meth:`close` does it too)."""

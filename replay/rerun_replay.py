@@ -73,11 +73,14 @@ class RerunReplaySink:
             self._write_ros(replayed, replayed_ros)
         self.out.log_diff(ro.DIFF, t, diff, rs.corner, rs.resolution)
 
-    def scan(self, t: float, points_xy: NDArray[np.float64]) -> None:
-        self.out.log_scan(ro.SCAN, t, points_xy, copy=False)  # the engine's own array
-
-    def pose(self, t: float, pose: tuple[float, float, float]) -> None:
-        self.out.log_pose(ro.ROBOT, t, *pose)
+    def scans(
+        self,
+        t: list[float],
+        poses: list[tuple[float, float, float]],
+        points: list[NDArray[np.float64]],
+    ) -> None:
+        self.out.log_poses(ro.ROBOT, t, poses)
+        self.out.log_scans(ro.SCAN, t, points, copy=False)  # the engine's own arrays
 
     def plans(
         self,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -301,6 +302,37 @@ def test_batched_scans_and_poses_keep_every_row(tmp_path: Path) -> None:
         np.testing.assert_allclose(
             outline[0], [x + hl * c - hw * sn, y + hl * sn + hw * c], atol=1e-5
         )
+
+
+def test_runs_of_scans_and_poses_write_the_rows_one_call_each_writes(tmp_path: Path) -> None:
+    """log_scans / log_poses (what a replay sends per run of scans) write exactly the rows of
+    a log_scan / log_pose call per scan, across batch boundaries; a bad pose is refused."""
+    n = ro.BATCH_ROWS + 45
+    rng = np.random.default_rng(8)
+    times = [float(t) for t in np.arange(n) * 0.1]
+    scans = [rng.normal(size=(int(k % 4) * 5, 2)) for k in range(n)]
+    poses = [(float(x), float(y), float(a)) for x, y, a in rng.uniform(-5, 5, size=(n, 3))]
+    one, runs = tmp_path / "one.rrd", tmp_path / "runs.rrd"
+    with ro.RerunSink.to_file(one, ro.replay_blueprint()) as sink:
+        for t, p, q in zip(times, scans, poses, strict=True):
+            sink.log_pose(ro.ROBOT, t, *q)
+            sink.log_scan(ro.SCAN, t, p)
+    with ro.RerunSink.to_file(runs, ro.replay_blueprint()) as sink:
+        k = 0
+        while k < n:
+            m = int(rng.integers(1, 90))
+            sink.log_poses(ro.ROBOT, times[k : k + m], poses[k : k + m])
+            sink.log_scans(ro.SCAN, times[k : k + m], scans[k : k + m])
+            k += m
+        with pytest.raises(ValueError, match="finite"):
+            sink.log_poses(ro.ROBOT, [99.0], [(0.0, math.nan, 0.0)])
+    for entity, component in (
+        (ro.SCAN, "Points2D:positions"),
+        (ro.ROBOT, "Arrows2D:origins"),
+        (ro.ROBOT, "Arrows2D:vectors"),
+        (ro.ROBOT, "LineStrips2D:strips"),
+    ):
+        assert _rows(runs, entity, component) == _rows(one, entity, component)
 
 
 def _log_row_by_row(path: Path, rows: list[tuple[str, float, Any]]) -> None:
