@@ -45,7 +45,7 @@ def union_box(a: Box | None, b: Box) -> Box | None:
 
 def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
     """The bounding box of the cells where ``a`` and ``b`` differ (None where none does)."""
-    h, w = a.shape
+    w = a.shape[1]
     if w % 2 == 0 and a.flags.c_contiguous and b.flags.c_contiguous:
         # the rows that differ found two cells at a time (int16 pairs compared as int32)
         rows = np.flatnonzero((a.view(np.int32) != b.view(np.int32)).any(axis=1))
