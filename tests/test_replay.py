@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -351,3 +352,32 @@ def test_rrd_holds_one_frame_per_instant(house_log: Path, tmp_path: Path) -> Non
     assert counts[ro.SCAN] == counts[ro.ROBOT] == res.scans == len(scan_times)
     scans = rb.rrd_entity_counts(rrd)[ro.SCAN]
     assert scans == len(set(scan_times))
+
+
+def test_rrd_maps_of_a_changed_replay_are_each_grids_ros_values(
+    house_log: Path, tmp_path: Path
+) -> None:
+    """With a changed parameter the replayed map differs from the logged one at every instant:
+    its frames (looked up only where its levels changed since the frame before) are each the
+    replayed grid's to_ros, as the logged frames are the logged grid's."""
+
+    class Keeping(RerunReplaySink):
+        def __init__(self, out: ro.RerunSink) -> None:
+            super().__init__(out)
+            self.grids: list[tuple[np.ndarray, np.ndarray]] = []
+
+        def maps(self, t: float, logged: Any, replayed: Any, diff: Any) -> None:
+            self.grids.append((logged.to_ros(), replayed.to_ros()))
+            super().maps(t, logged, replayed, diff)
+
+    rrd = tmp_path / "changed.rrd"
+    with ro.RerunSink.to_file(rrd, ro.replay_blueprint()) as out:
+        sink = Keeping(out)
+        res = replay_file(house_log, ["mapping.update=per_cell"], sink=sink)
+    assert res.summary.cells_changed_max > 0 and len(sink.grids) > 5
+    logged = rb.rrd_images(rrd, ro.LOGGED_MAP)
+    replayed = rb.rrd_images(rrd, ro.REPLAYED_MAP)
+    assert len(logged) == len(replayed) == len(sink.grids)
+    for (_, lp), (_, rp), (lros, rros) in zip(logged, replayed, sink.grids, strict=True):
+        np.testing.assert_array_equal(lp, lros.view(np.uint8))
+        np.testing.assert_array_equal(rp, rros.view(np.uint8))
