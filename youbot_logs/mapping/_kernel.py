@@ -1517,6 +1517,7 @@ def _tile_counts_py(
                     if a == 1 or b == 1:
                         n2 += 1
                     if has_truth:
+                        # the logged map's cell, then the replayed one's, against the truth
                         o = occ[y, x]
                         r = reach[y, x]
                         if a != 0:
@@ -1537,25 +1538,30 @@ def _tile_counts_py(
                                     rf_b += 1
                                 if o:
                                     fo_b += 1
+            # the columns in order (9 and 14 unused)
+            vals = (
+                n0,
+                n1,
+                n2,
+                n3,
+                n4,
+                n5,
+                n6,
+                n7,
+                rf_a,
+                0,
+                kn_a,
+                ok_a,
+                fo_a,
+                rf_b,
+                0,
+                kn_b,
+                ok_b,
+                fo_b,
+            )
             c = counts[ty, tx]
             for k in range(c.shape[0]):
-                c[k] = 0
-            c[0] = n0
-            c[1] = n1
-            c[2] = n2
-            c[3] = n3
-            c[4] = n4
-            c[5] = n5
-            c[6] = n6
-            c[7] = n7
-            c[8] = rf_a
-            c[10] = kn_a
-            c[11] = ok_a
-            c[12] = fo_a
-            c[13] = rf_b
-            c[15] = kn_b
-            c[16] = ok_b
-            c[17] = fo_b
+                c[k] = vals[k]
             maxdp[ty, tx] = best
 
 
