@@ -45,17 +45,12 @@ def union_box(a: Box | None, b: Box) -> Box | None:
 
 def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
     """The bounding box of the cells where ``a`` and ``b`` differ (None where none does)."""
-    w = a.shape[1]
-    if w % 2 == 0 and a.flags.c_contiguous and b.flags.c_contiguous:
-        # the rows that differ found two cells at a time (int16 pairs compared as int32)
-        rows = np.flatnonzero((a.view(np.int32) != b.view(np.int32)).any(axis=1))
-    else:
-        rows = np.flatnonzero((a != b).any(axis=1))
-    if rows.size == 0:
-        return None
-    y0, y1 = int(rows[0]), int(rows[-1]) + 1
-    cols = np.flatnonzero((a[y0:y1] != b[y0:y1]).any(axis=0))  # only those rows can differ
-    return (y0, y1, int(cols[0]), int(cols[-1]) + 1)
+    from youbot_logs.mapping._kernel import changed_box as box_of
+
+    if a.shape != b.shape or a.ndim != 2:
+        raise ValueError(f"changed_box: shapes {a.shape} and {b.shape} (two 2-D grids of one)")
+    found, y0, y1, x0, x1 = box_of(a, b)
+    return (y0, y1, x0, x1) if found else None
 
 
 class _Resampler:

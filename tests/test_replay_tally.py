@@ -116,3 +116,37 @@ def test_changed_box() -> None:
     b[1, 2] = 3
     b[3, 5] = -1
     assert changed_box(a, b) == (1, 4, 2, 6)
+
+
+def _box_by_numpy(a: np.ndarray, b: np.ndarray) -> tuple[int, int, int, int] | None:
+    ne = a != b
+    rows, cols = np.flatnonzero(ne.any(axis=1)), np.flatnonzero(ne.any(axis=0))
+    if rows.size == 0:
+        return None
+    return (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+
+
+def test_changed_box_is_the_bounding_box_of_the_differences() -> None:
+    """The compiled box against numpy's on random grids: odd and even sizes, one row or
+    column, a difference in a corner or an edge, one cell or many, none; read-only and
+    strided views too."""
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 40, 2))
+        a = rng.integers(-5, 5, (h, w)).astype(np.int16)
+        b = a.copy()
+        for _ in range(int(rng.integers(0, 4))):
+            y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+            b[y, x] += int(rng.choice([-1, 1]))
+        assert changed_box(a, b) == _box_by_numpy(a, b)
+        a.setflags(write=False)
+        assert changed_box(a, b) == _box_by_numpy(a, b)
+    big = rng.integers(-9, 9, (60, 80)).astype(np.int16)
+    other = big.copy()
+    other[59, 0] = 100
+    assert changed_box(big[::2, ::3], other[::2, ::3]) == _box_by_numpy(
+        big[::2, ::3], other[::2, ::3]
+    )
+    assert changed_box(big, other) == (59, 60, 0, 1)
+    with pytest.raises(ValueError):
+        changed_box(big, other[:, :79])

@@ -1568,6 +1568,46 @@ def _tile_counts_py(
 tile_counts: Callable[..., None] = _jit(_tile_counts_py)
 
 
+def _changed_box_py(a: NDArray[np.int16], b: NDArray[np.int16]) -> tuple[bool, int, int, int, int]:
+    """``(found, y0, y1, x0, x1)``: the bounding box (half-open) of the cells where ``a`` and
+    ``b`` (the same shape) differ; ``found`` False and zeros where none does. The rows are
+    tested from the top and from the bottom until one differs, then the columns over the rows
+    between them; each test is a loop without an exit, which vectorizes."""
+    h, w = a.shape
+    y0 = 0
+    while y0 < h:
+        d = False
+        for j in range(w):
+            d |= a[y0, j] != b[y0, j]
+        if d:
+            break
+        y0 += 1
+    if y0 == h:
+        return False, 0, 0, 0, 0
+    y1 = h
+    while True:  # row y0 differs: this stops there at the latest
+        d = False
+        for j in range(w):
+            d |= a[y1 - 1, j] != b[y1 - 1, j]
+        if d:
+            break
+        y1 -= 1
+    cols = np.zeros(w, dtype=np.bool_)
+    for i in range(y0, y1):
+        for j in range(w):
+            cols[j] |= a[i, j] != b[i, j]
+    x0 = 0
+    while not cols[x0]:
+        x0 += 1
+    x1 = w
+    while not cols[x1 - 1]:
+        x1 -= 1
+    return True, y0, y1, x0, x1
+
+
+changed_box: Callable[..., tuple[bool, int, int, int, int]] = _jit(_changed_box_py)
+
+
 def _disk_max_py(p: F64, out: F64, r: int, y0: int, y1: int, x0: int, x1: int) -> None:
     """``out[y, x]`` for the window ``[y0, y1) x [x0, x1)``: the maximum of ``p`` over the
     cells of the map within the disk ``dx^2 + dy^2 <= r^2`` round ``(y, x)`` (a grey-scale
@@ -1597,6 +1637,7 @@ def _disk_max_py(p: F64, out: F64, r: int, y0: int, y1: int, x0: int, x1: int) -
 disk_max: Callable[..., None] = _jit(_disk_max_py)
 
 __all__ = [
+    "changed_box",
     "disk_max",
     "fill_region",
     "insert_batch",
@@ -1624,8 +1665,14 @@ def _hits_to_gps_py(
     ``out[p_off[i]:p_off[i + 1]]``, one per finite range in ray order,
     ``((qx c - qy s) + x, (qx s + qy c) + y)`` with ``(qx, qy) = (r cos a, r sin a)`` and
     ``(s, c)`` the pose yaw's :func:`youbot_logs.pmath.sincos`; the ray's sine and cosine are
-    :func:`_sincos_bf`'s, the branch-free form of the same function."""
+    :func:`_sincos_bf`'s, the branch-free form of the same function, taken once for a run of
+    scans that share their angles (the same offset and count: every scan of a replay's batch
+    but after a change of geometry)."""
     k = 0
+    sins = np.empty(0, dtype=np.float64)
+    coss = np.empty(0, dtype=np.float64)
+    t0 = -1  # the angles the table holds: offset t0, tm of them
+    tm = -1
     for i in range(n):
         x = poses[i, 0]
         y = poses[i, 1]
@@ -1634,13 +1681,21 @@ def _hits_to_gps_py(
         m = r_off[i + 1] - r0
         a0 = a_off[i]
         p_off[i] = k
+        if a0 != t0 or m != tm:
+            sins = np.empty(m, dtype=np.float64)
+            coss = np.empty(m, dtype=np.float64)
+            for j in range(m):
+                sn, cs = _sincos_bf(angles[a0 + j])
+                sins[j] = sn
+                coss[j] = cs
+            t0 = a0
+            tm = m
         for j in range(m):
             r = ranges[r0 + j]
             if not math.isfinite(r):
                 continue
-            sn, cs = _sincos_bf(angles[a0 + j])
-            qx = r * cs
-            qy = r * sn
+            qx = r * coss[j]
+            qy = r * sins[j]
             out[k, 0] = (qx * cy - qy * sy) + x
             out[k, 1] = (qx * sy + qy * cy) + y
             k += 1
