@@ -211,8 +211,10 @@ def event_level(kind: str) -> str:
     return _EVENT_LEVELS.get(kind, "INFO")
 
 
+@functools.cache
 def _map_palette() -> rr.AnnotationContext:
-    """Class per ROS value: 0..100 a white → black ramp, 255 (= int8 -1) unknown."""
+    """Class per ROS value: 0..100 a white → black ramp, 255 (= int8 -1) unknown (built once
+    a process: 102 classes, a few milliseconds; every map entity of every file logs it)."""
     infos = [
         rr.AnnotationInfo(id=v, label=f"occupancy {v}", color=(g, g, g, 255))
         for v, g in ((v, round(255 * (1 - v / 100))) for v in range(101))
