@@ -75,10 +75,12 @@ class ScanBatch:
         self.points = points
         self._hits = np.zeros((0, 2), dtype=np.float64)
         self._p_off = np.zeros(self.capacity + 1, dtype=np.int64)
-        self._poses = np.empty((self.capacity, 3), dtype=np.float64)
-        self._limits = np.empty(self.capacity, dtype=np.float64)
-        self._r_off = np.zeros(self.capacity + 1, dtype=np.int64)
-        self._a_off = np.zeros(self.capacity, dtype=np.int64)
+        # per scan, as Python values (cheaper to append than numpy items to set), the arrays
+        # built from them when the kernels run (_scan_args)
+        self._poses: list[float] = []  # x, y, yaw of each scan in turn
+        self._limits: list[float] = []
+        self._r_off: list[int] = [0]  # scan i's ranges: _ranges[_r_off[i] : _r_off[i + 1]]
+        self._a_off: list[int] = []  # scan i's angles: _angles[_a_off[i] :] (as many)
         self._ranges = np.empty(0, dtype=np.float64)
         self._angles = np.empty(0, dtype=np.float64)
         self._a_used = 0
@@ -139,24 +141,25 @@ class ScanBatch:
         else:
             x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
             m = r.shape[0]
-        if self.full:
-            raise ValueError("ScanBatch.add: the batch is full")
         i = len(self._tags)
-        r0 = int(self._r_off[i])
-        self._ranges = _room(self._ranges, r0 + m, m * (self.capacity - i))
+        if self._ran or i >= self.capacity:
+            raise ValueError("ScanBatch.add: the batch is full")
+        r0 = self._r_off[i]
+        if r0 + m > self._ranges.shape[0]:
+            self._ranges = _room(self._ranges, r0 + m, m * (self.capacity - i))
         self._ranges[r0 : r0 + m] = r
-        self._r_off[i + 1] = r0 + m
+        self._r_off.append(r0 + m)
         if shared and last is not None and last[2] == m:
-            self._a_off[i] = last[1]
+            self._a_off.append(last[1])
         else:
             a0 = self._a_used
             self._angles = _room(self._angles, a0 + m, m)
             self._angles[a0 : a0 + m] = a
-            self._a_off[i] = a0
+            self._a_off.append(a0)
             self._a_used = a0 + m
             self._last_angles = (angles, a0, m)
-        self._poses[i] = (x, y, yaw)
-        self._limits[i] = mr
+        self._poses += (x, y, yaw)
+        self._limits.append(mr)
         self._tags.append(tag)
 
     def snapshot(self, tag: Any) -> None:
@@ -186,9 +189,10 @@ class ScanBatch:
         points = self._points()
         self._copies = np.empty((len(points), *g.spec.shape), dtype=np.int16)
         self._boxes = np.zeros((n, 4), dtype=np.int64)
+        args = self._scan_args()
         _kernel.insert_batch(
             lo,
-            *self._scan_args(),
+            *args,
             lv.free,
             lv.end,
             lv.occ,
@@ -203,31 +207,32 @@ class ScanBatch:
         )
         if self.points:
             done = int(self._status[0])
-            self._hits = np.empty((int(self._r_off[done]), 2), dtype=np.float64)
-            _kernel.hits_to_gps(
-                self._poses,
-                self._ranges,
-                self._r_off,
-                self._angles,
-                self._a_off,
-                done,
-                self._hits,
-                self._p_off,
-            )
+            self._hits = np.empty((self._r_off[done], 2), dtype=np.float64)
+            poses, ranges, r_off, angles, a_off = args[:5]
+            _kernel.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
+
+    def pose_array(self) -> F64:
+        """The laser poses of the scans added so far, ``(n, 3)``."""
+        return np.array(self._poses, dtype=np.float64).reshape(len(self._tags), 3)
+
+    def limit_array(self) -> F64:
+        """The range limits of the scans added so far, ``(n,)``."""
+        return np.array(self._limits, dtype=np.float64)
 
     def _scan_args(self) -> tuple[Any, ...]:
         """The scans and the grid geometry as the batch kernels take them: poses, ranges and
         their offsets, angles and their offsets, range limits, count, origin, half size,
         cells per metre, stride, hit offset."""
         g = self.grid
+        n = len(self._tags)
         return (
-            self._poses,
+            self.pose_array(),
             self._ranges,
-            self._r_off,
+            np.array(self._r_off, dtype=np.int64),
             self._angles,
-            self._a_off,
-            self._limits,
-            len(self._tags),
+            np.array(self._a_off, dtype=np.int64),
+            np.array(self._limits, dtype=np.float64),
+            n,
             float(g.spec.origin_pos[0]),
             float(g.spec.origin_pos[1]),
             g.spec.size_m / 2.0,

@@ -89,7 +89,7 @@ class PairBatch(ScanBatch):
         spec = self.grid.spec
         if n == 0:
             return self.maps.rows // 2
-        y = float(self._poses[:n, 1].mean())
+        y = float(self.pose_array()[:, 1].mean())
         row = int(((y - float(spec.origin_pos[1])) + spec.size_m / 2.0) * float(spec.cells_per_m))
         return min(max(row, 0), self.maps.rows)
 
@@ -101,8 +101,8 @@ class PairBatch(ScanBatch):
         if n == 0:
             return 0, self.maps.rows
         cpm = float(spec.cells_per_m)
-        y = self._poses[:n, 1]
-        reach = float(np.minimum(self._limits[:n], spec.size_m).max())
+        y = self.pose_array()[:, 1]
+        reach = float(np.minimum(self.limit_array(), spec.size_m).max())
         oy = float(spec.origin_pos[1]) - spec.size_m / 2.0
         lo = int((float(y.min()) - reach - oy) * cpm)
         hi = int((float(y.max()) + reach - oy) * cpm) + 1
