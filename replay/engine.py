@@ -48,10 +48,13 @@ class Sink(Protocol):
     ) -> None: ...
 
     def scans(
-        self, t: list[float], poses: list[tuple[float, float, float]], points: list[F64]
+        self,
+        t: list[float],
+        poses: list[tuple[float, float, float]],
+        points: list[NDArray[np.float32]],
     ) -> None:
         """A run of scans in order: at ``t[k]`` (s) the robot's pose ``poses[k]`` and the GPS
-        points of its scan's returns ``points[k]``."""
+        points of its scan's returns ``points[k]`` (float32: what Rerun stores)."""
 
     def plans(self, t: float, logged: F64, replayed: F64, goal: tuple[float, float]) -> None: ...
 
@@ -251,7 +254,7 @@ class ReplayEngine:
         # the sink's poses and scans of a run of scans, sent before whatever comes next
         ts: list[float] = []
         poses: list[tuple[float, float, float]] = []
-        points: list[F64] = []
+        points: list[NDArray[np.float32]] = []
         for it in items:
             if type(it) is ScanDone:
                 self.inserted += 1

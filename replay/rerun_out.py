@@ -246,6 +246,18 @@ def _xy(points: ArrayLike, what: str) -> NDArray[np.float64]:
     return p
 
 
+def _points_xy(points: ArrayLike, what: str) -> NDArray[np.floating[Any]]:
+    """:func:`_xy`, but float32 points stay float32 (what Rerun stores: no cast, no copy)."""
+    p = np.asarray(points)
+    if p.dtype != np.float32:
+        return _xy(p, what)
+    if p.size == 0:
+        return np.zeros((0, 2), dtype=np.float32)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"{what} must have shape (N, 2), got {p.shape}")
+    return p
+
+
 def _grid(arr: ArrayLike, dtype: type[np.generic], what: str) -> NDArray[Any]:
     g = np.asarray(arr)
     if g.ndim != 2 or g.size == 0:
@@ -446,7 +458,7 @@ class RerunSink:
         # Per-scan rows (scans, poses) and per-instant images (maps, diffs) are buffered and
         # sent as columns, BATCH_ROWS (or IMAGE_BATCH_BYTES) at a time: one row per instant as
         # with ``log``, at a fraction of the cost of one ``log`` call each.
-        self._scan_rows: dict[str, tuple[list[int], list[NDArray[np.float64]]]] = {}
+        self._scan_rows: dict[str, tuple[list[int], list[NDArray[np.floating[Any]]]]] = {}
         self._pose_rows: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
         self._footprints: dict[str, tuple[float, float]] = {}
         self._image_rows: dict[str, _ImageRows] = {}
@@ -766,7 +778,8 @@ class RerunSink:
         *,
         copy: bool = True,
     ) -> None:
-        """:meth:`log_scan` for a run of scans at once: ``points[k]`` at ``times[k]``."""
+        """:meth:`log_scan` for a run of scans at once: ``points[k]`` at ``times[k]`` (float64,
+        or float32 as Rerun stores them)."""
         if self._closed:
             raise RuntimeError("RerunSink is closed")
         if entity not in self._scan_rows:
@@ -778,7 +791,7 @@ class RerunSink:
             )
         buf_t, buf_p = self._scan_rows[entity]
         for t, points_xy in zip(times, points, strict=True):
-            p = _xy(points_xy, "points_xy")
+            p = _points_xy(points_xy, "points_xy")
             buf_t.append(_ns_int(t))
             # Non-finite rows are dropped when the batch goes out (one check for all its rows).
             buf_p.append(p.copy() if copy and p is points_xy else p)

@@ -93,7 +93,7 @@ class RerunReplaySink:
         self,
         t: list[float],
         poses: list[tuple[float, float, float]],
-        points: list[NDArray[np.float64]],
+        points: list[NDArray[np.float32]],
     ) -> None:
         self.out.log_poses(ro.ROBOT, t, poses)
         self.out.log_scans(ro.SCAN, t, points, copy=False)  # the engine's own arrays

@@ -195,7 +195,8 @@ def test_a_batch_takes_scans_of_any_geometry() -> None:
 @pytest.mark.parametrize("background", [True, False])
 def test_a_feed_with_points_gives_each_scan_its_gps_points_bit_for_bit(background: bool) -> None:
     """The points a replay's sink draws, computed on the mapping thread: exactly
-    frames.scan_hits_to_gps of each scan at its pose (returns only, in ray order), also for
+    frames.scan_hits_to_gps of each scan at its pose rounded to float32 as numpy rounds it
+    (returns only, in ray order), also for
     yaws and ray angles past +-pi, all-returns and no-return scans, and two geometries."""
     from youbot_logs.frames import scan_hits_to_gps
 
@@ -221,8 +222,8 @@ def test_a_feed_with_points_gives_each_scan_its_gps_points_bit_for_bit(backgroun
         got[it.tag] = it.points
     assert sorted(got) == list(range(len(scans)))
     for k, (pose, r, a) in enumerate(scans):
-        want = scan_hits_to_gps(r, a, pose)
-        assert got[k].shape == want.shape
+        want = scan_hits_to_gps(r, a, pose).astype(np.float32)  # what Rerun stores
+        assert got[k].dtype == np.float32 and got[k].shape == want.shape
         assert got[k].tobytes() == want.tobytes(), k
     plain = stack.MapFeed(_grid(), background=False)
     try:

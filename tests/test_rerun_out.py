@@ -306,7 +306,8 @@ def test_batched_scans_and_poses_keep_every_row(tmp_path: Path) -> None:
 
 def test_runs_of_scans_and_poses_write_the_rows_one_call_each_writes(tmp_path: Path) -> None:
     """log_scans / log_poses (what a replay sends per run of scans) write exactly the rows of
-    a log_scan / log_pose call per scan, across batch boundaries; a bad pose is refused."""
+    a log_scan / log_pose call per scan, across batch boundaries (float32 points too); a bad
+    pose is refused."""
     n = ro.BATCH_ROWS + 45
     rng = np.random.default_rng(8)
     times = [float(t) for t in np.arange(n) * 0.1]
@@ -326,6 +327,19 @@ def test_runs_of_scans_and_poses_write_the_rows_one_call_each_writes(tmp_path: P
             k += m
         with pytest.raises(ValueError, match="finite"):
             sink.log_poses(ro.ROBOT, [99.0], [(0.0, math.nan, 0.0)])
+    # float32 points (what a replay's mapping thread makes) are the rows Rerun's own cast of
+    # the float64 ones gives, also with float64 runs in the same batch
+    f32 = tmp_path / "f32.rrd"
+    with ro.RerunSink.to_file(f32, ro.replay_blueprint()) as sink:
+        k = 0
+        while k < n:
+            m = int(rng.integers(1, 90))
+            run = scans[k : k + m]
+            if (k // 90) % 3:
+                run = [p.astype(np.float32) for p in run]
+            sink.log_scans(ro.SCAN, times[k : k + m], run, copy=False)
+            k += m
+    assert _rows(f32, ro.SCAN, "Points2D:positions") == _rows(one, ro.SCAN, "Points2D:positions")
     for entity, component in (
         (ro.SCAN, "Points2D:positions"),
         (ro.ROBOT, "Arrows2D:origins"),

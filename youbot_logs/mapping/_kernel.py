@@ -1657,11 +1657,12 @@ def _hits_to_gps_py(
     angles: F64,
     a_off: NDArray[np.int64],
     n: int,
-    out: F64,
+    out: NDArray[np.float32],
     p_off: NDArray[np.int64],
 ) -> None:
     """:func:`youbot_logs.frames.scan_hits_to_gps` of scans ``0 .. n-1`` of a batch (the
-    layout of :func:`insert_batch`), bit for bit: scan ``i``'s points are
+    layout of :func:`insert_batch`), bit for bit, then rounded to ``out``'s float32 (to
+    nearest, as numpy casts): scan ``i``'s points are
     ``out[p_off[i]:p_off[i + 1]]``, one per finite range in ray order,
     ``((qx c - qy s) + x, (qx s + qy c) + y)`` with ``(qx, qy) = (r cos a, r sin a)`` and
     ``(s, c)`` the pose yaw's :func:`youbot_logs.pmath.sincos`; the ray's sine and cosine are

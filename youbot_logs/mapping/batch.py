@@ -44,11 +44,12 @@ class BatchScanError(InputError):
 class ScanDone:
     """Scan ``tag`` was inserted; ``box`` is its :attr:`OccupancyGrid.last_box`; ``points``
     (for a batch made with ``points=True``, else None) the GPS points of its returns,
-    :func:`youbot_logs.frames.scan_hits_to_gps` at the pose it was added with."""
+    :func:`youbot_logs.frames.scan_hits_to_gps` at the pose it was added with, rounded to
+    float32 (what a Rerun ``Points2D`` stores: the same rounding as its own cast)."""
 
     tag: Any
     box: Box
-    points: F64 | None = None
+    points: NDArray[np.float32] | None = None
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class ScanBatch:
         self.grid = grid
         self.capacity = max(int(capacity), 1)
         self.points = points
-        self._hits = np.zeros((0, 2), dtype=np.float64)
+        self._hits = np.zeros((0, 2), dtype=np.float32)
         self._p_off = np.zeros(self.capacity + 1, dtype=np.int64)
         # per scan, as Python values (cheaper to append than numpy items to set), the arrays
         # built from them when the kernels run (_scan_args)
@@ -207,7 +208,7 @@ class ScanBatch:
         )
         if self.points:
             done = int(self._status[0])
-            self._hits = np.empty((self._r_off[done], 2), dtype=np.float64)
+            self._hits = np.empty((self._r_off[done], 2), dtype=np.float32)
             poses, ranges, r_off, angles, a_off = args[:5]
             _kernel.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
 
