@@ -69,6 +69,11 @@ def _check(log: Path, overrides: list[str]) -> int:
     sink = _Capture()
     result = replay_file(log, overrides, sink=sink)
     assert len(sink.instants) == len(result.map_rows) > 0
+    # Without a sink (no diffs made), and in the caller's thread alone: the same table.
+    assert replay_file(log, overrides).map_rows == result.map_rows
+    assert replay_file(log, overrides, sink=_Capture(), background=False).map_rows == (
+        result.map_rows
+    )
     scene_json = None
     from youbot_logs.log.reader import LogReader
 
