@@ -232,7 +232,7 @@ class ScanBatch:
             np.array(self._r_off, dtype=np.int64),
             self._angles,
             np.array(self._a_off, dtype=np.int64),
-            np.array(self._limits, dtype=np.float64),
+            self.limit_array(),
             n,
             float(g.spec.origin_pos[0]),
             float(g.spec.origin_pos[1]),
