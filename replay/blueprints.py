@@ -16,7 +16,8 @@ What every default blueprint does:
   the cursor goes to the last instant as the data arrives and stays there once it is loaded);
 - **plots** show the whole session on their time axes (not Rerun's ±30 s window around the
   cursor for data over 60 s), one idea each, coloured from
-  :mod:`youbot_logs.replay.palette`, a legend
+  :mod:`youbot_logs.replay.palette` (a series carries its style in the recording, logged with
+  it: no blueprint override per series), a legend
   only where a plot has two or more series and in a corner the axis range leaves empty;
 - the **diff key**: a small view of the diff classes' colours with their names.
 """
@@ -33,7 +34,6 @@ import rerun.blueprint as rrb
 from rerun.encodings import TimeRange, TimeRangeBoundary
 
 from youbot_logs import metrics
-from youbot_logs.replay import palette
 from youbot_logs.replay.entities import (
     DIFF,
     DIFF_KEY,
@@ -207,28 +207,6 @@ def _axis(plot: Plot, seen: Seen, prefix: str) -> rrb.ScalarAxis | None:
     return rrb.ScalarAxis(range=(lo - below, hi + above), zoom_lock=False)
 
 
-def series_overrides(names: Iterable[str], prefix: str) -> dict[str, list[rr.AsComponents]]:
-    """Blueprint overrides drawing each series in its palette style: a line, plus markers for
-    the series that have them (both visualizers on one entity)."""
-    out: dict[str, list[rr.AsComponents]] = {}
-    for name in names:
-        style = palette.series_style(name)
-        vis: list[rr.AsComponents] = [
-            rr.SeriesLines(colors=[style.colour], widths=[style.width], names=[name])
-        ]
-        if style.marker is not None:
-            vis.append(
-                rr.SeriesPoints(
-                    colors=[style.colour],
-                    markers=[rr.components.MarkerShape[style.marker]],
-                    marker_sizes=[style.marker_size],
-                    names=[name],
-                )
-            )
-        out[f"{prefix}/{name}"] = vis
-    return out
-
-
 def time_series_view(
     plot: Plot,
     seen: Seen,
@@ -236,8 +214,10 @@ def time_series_view(
     prefix: str = METRICS,
     styles: Mapping[str, list[rr.AsComponents]] | None = None,
 ) -> rrb.TimeSeriesView:
-    """A plot of ``plot.series`` over the whole session, styled from the palette."""
-    overrides = dict(styles) if styles is not None else series_overrides(plot.series, prefix)
+    """A plot of ``plot.series`` over the whole session. The series draw in the style their
+    recording gives them (:meth:`~youbot_logs.replay.rerun_out.RerunSink.log_scalars` logs each
+    one's palette style with it); ``styles`` overrides that per entity path."""
+    overrides = dict(styles) if styles is not None else {}
     legend = (
         rrb.PlotLegend(corner=rrb.components.Corner2D[plot.legend], visible=True)
         if plot.legend is not None and len(plot.series) > 1
@@ -407,7 +387,6 @@ __all__ = [
     "map_view",
     "panels",
     "replay_blueprint",
-    "series_overrides",
     "time_series_view",
     "view_blueprint",
     "visual_bounds",

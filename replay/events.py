@@ -13,7 +13,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-__all__ = ["event_line", "parse_details"]
+__all__ = ["event_line", "event_line_of", "parse_details"]
 
 
 def parse_details(text: str) -> dict[str, Any] | None:
@@ -122,7 +122,11 @@ def event_line(kind: str, text: str) -> str:
     ``text`` is the event's logged text: a JSON object of details (summarized per kind), or any
     other text (shown as it is).
     """
-    details = parse_details(text)
+    return event_line_of(kind, text, parse_details(text))
+
+
+def event_line_of(kind: str, text: str, details: Mapping[str, Any] | None) -> str:
+    """:func:`event_line` for a caller that has ``details = parse_details(text)`` already."""
     if details is None:
         return f"{kind}: {text}" if text else kind
     fmt = _FORMATS.get(kind, _generic)

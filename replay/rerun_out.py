@@ -102,7 +102,7 @@ from youbot_logs.replay.entities import (
     TIMELINE,
     WORLD,
 )
-from youbot_logs.replay.events import event_line, parse_details
+from youbot_logs.replay.events import event_line_of, parse_details
 from youbot_logs.replay.palette import Rgba
 from youbot_logs.replay.viewer import (
     DEFAULT_WEB_PORT,
@@ -209,6 +209,26 @@ def event_level(kind: str) -> str:
     if "error" in kind:
         return "ERROR"
     return _EVENT_LEVELS.get(kind, "INFO")
+
+
+@functools.cache
+def _series_style(name: str) -> tuple[Any, ...]:
+    """The palette style of the series ``name`` as the static components of its entity: a line
+    (colour, width, name), plus markers for a series that has them (both visualizers then draw
+    it). A plot draws its series in the style their recording gives them."""
+    style = palette.series_style(name)
+    line = rr.SeriesLines(colors=[style.colour], widths=[style.width], names=[name])
+    if style.marker is None:
+        return (line,)
+    return (
+        line,
+        rr.SeriesPoints(
+            colors=[style.colour],
+            markers=[rr.components.MarkerShape[style.marker]],
+            marker_sizes=[style.marker_size],
+            names=[name],
+        ),
+    )
 
 
 @functools.cache
@@ -391,6 +411,95 @@ def _u8_format(height: int, width: int) -> Any:
     return rr.components.ImageFormat(
         width=width, height=height, channel_datatype=rr.ChannelDatatype.U8
     )
+
+
+class _Prebuilt:
+    """An arrow array of a component's own type as the batch a ``ComponentColumn`` takes: the
+    column Rerun's ``Archetype.columns(...)`` builds, without its conversion of the values."""
+
+    __slots__ = ("_array", "_descriptor")
+
+    def __init__(self, descriptor: Any, array: pa.Array) -> None:
+        self._descriptor = descriptor
+        self._array = array
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
+
+    def component_descriptor(self) -> Any:
+        return self._descriptor
+
+
+@functools.cache
+def _image_templates() -> dict[str, tuple[Any, pa.Array]]:
+    """Per component of an image row (``SegmentationImage`` buffer, format, opacity, draw
+    order; ``Transform3D`` translation, scale): its descriptor and one value as Rerun converts
+    it, by component name."""
+    cols = [
+        *rr.SegmentationImage.columns(
+            buffer=[np.zeros(1, dtype=np.uint8)],
+            format=[_u8_format(1, 1)],
+            opacity=[1.0],
+            draw_order=[0.0],
+        ),
+        *rr.Transform3D.columns(translation=[[0.0, 0.0, 0.0]], scale=[[1.0, 1.0, 1.0]]),
+    ]
+    out: dict[str, tuple[Any, pa.Array]] = {}
+    for c in cols:
+        d = c.component_descriptor()
+        out[d.component.split(":", 1)[1]] = (d, c.component_batch.as_arrow_array())
+    return out
+
+
+def _image_columns(
+    blobs: pa.Array,
+    shapes: list[tuple[int, int]],
+    cells: list[tuple[float, float, float]],
+    draw_order: float,
+) -> list[rr.ComponentColumn]:
+    """The columns of image rows as :meth:`RerunSink._flush_images` sends them: what
+    ``SegmentationImage.columns(buffer=blobs, format=<u8 formats of shapes>, opacity=1,
+    draw_order)`` and ``Transform3D.columns(translation=(x, y, 0), scale=(r, r, 1))`` of each
+    row's ``cells`` give (a test checks it), built as arrow arrays at once."""
+    tpl = _image_templates()
+    n = len(shapes)
+    hw = np.asarray(shapes, dtype=np.uint32).reshape(n, 2)
+    fmt_type = tpl["format"][1].type
+    u8 = tpl["format"][1].field("channel_datatype")[0].as_py()
+    fmt = pa.StructArray.from_arrays(
+        [
+            pa.array(hw[:, 1], pa.uint32()),
+            pa.array(hw[:, 0], pa.uint32()),
+            pa.nulls(n, pa.uint8()),
+            pa.nulls(n, pa.uint8()),
+            pa.array(np.full(n, u8, dtype=np.uint8)),
+        ],
+        fields=list(fmt_type),
+    )
+    c = np.asarray(cells, dtype=np.float64).reshape(n, 3)
+    xyz = np.zeros((n, 3), dtype=np.float32)
+    xyz[:, :2] = c[:, :2]
+    scale = np.ones((n, 3), dtype=np.float32)
+    scale[:, 0] = scale[:, 1] = c[:, 2]
+    values: dict[str, pa.Array] = {
+        "buffer": blobs,
+        "format": fmt,
+        "opacity": pa.array(np.ones(n, dtype=np.float32)),
+        "draw_order": pa.array(np.full(n, draw_order, dtype=np.float32)),
+        "translation": pa.FixedSizeListArray.from_arrays(
+            pa.array(xyz.reshape(-1)), type=tpl["translation"][1].type
+        ),
+        "scale": pa.FixedSizeListArray.from_arrays(
+            pa.array(scale.reshape(-1)), type=tpl["scale"][1].type
+        ),
+    }
+    out = []
+    for name, (descriptor, one) in tpl.items():
+        arr = values[name]
+        if arr.type != one.type:  # what Rerun converts it to
+            arr = arr.cast(one.type)
+        out.append(rr.ComponentColumn(descriptor, _Prebuilt(descriptor, arr)))
+    return out
 
 
 def _cells_of(
@@ -693,9 +802,6 @@ class RerunSink:
         rows = self._image_rows.get(entity)
         if rows is None or not rows.times:
             return
-        n = len(rows.times)
-        cells = np.asarray(rows.cells, dtype=np.float64)
-        zeros, ones = np.zeros((n, 1)), np.ones((n, 1))
         # The rows' pixels as one arrow list array over the flat buffer (no copy in Python).
         blobs: Any = pa.ListArray.from_arrays(
             pa.array(np.asarray(rows.offsets, dtype=np.int32)),
@@ -705,18 +811,7 @@ class RerunSink:
         self._rec.send_columns(
             entity,
             indexes=[_time_column(rows.times)],
-            columns=[
-                *rr.SegmentationImage.columns(
-                    buffer=blobs,
-                    format=[_u8_format(h, w) for h, w in rows.shapes],
-                    opacity=np.ones(n, dtype=np.float32),
-                    draw_order=np.full(n, rows.draw_order, dtype=np.float32),
-                ),
-                *rr.Transform3D.columns(
-                    translation=np.hstack([cells[:, :2], zeros]),
-                    scale=np.hstack([cells[:, 2:], cells[:, 2:], ones]),
-                ),
-            ],
+            columns=_image_columns(blobs, rows.shapes, rows.cells, rows.draw_order),
         )
         if rows.known_box:
             self._frame_known(entity, rows)
@@ -1015,8 +1110,9 @@ class RerunSink:
         (:func:`youbot_logs.replay.events.event_line`); when ``text`` is a JSON object (the logged
         details) it is kept beside the line as the ``details`` component. The level defaults to
         :func:`event_level` of ``kind``. Buffered, sent with the next events as columns."""
-        line = (event_line(kind, text), level or event_level(kind))
-        if parse_details(text) is None:
+        details = parse_details(text)
+        line = (event_line_of(kind, text, details), level or event_level(kind))
+        if details is None:
             self._add_row(entity, t, "text", line)
         else:
             self._add_row(entity, t, "text+details", (*line, text))
@@ -1034,7 +1130,8 @@ class RerunSink:
     def log_scalars(
         self, entity_prefix: str, times: ArrayLike, columns: Mapping[str, ArrayLike]
     ) -> None:
-        """Metric time series: one ``send_columns`` call per series ``entity_prefix/name``.
+        """Metric time series: one ``send_columns`` call per series ``entity_prefix/name``,
+        whose first call also logs its palette style (line, and markers for some) as static.
 
         ``times`` (T,) in seconds; each column (T,) of floats (NaN leaves a gap).
         """
@@ -1053,12 +1150,7 @@ class RerunSink:
             path = f"{entity_prefix}/{name}"
             if path not in self._series:
                 self._series.add(path)
-                style = palette.series_style(name)
-                self._rec.log(
-                    path,
-                    rr.SeriesLines(colors=[style.colour], widths=[style.width], names=[name]),
-                    static=True,
-                )
+                self._rec.log(path, *_series_style(name), static=True)
             finite = v[np.isfinite(v)]
             if finite.size:
                 self.seen.add_values(path, float(finite.min()), float(finite.max()))

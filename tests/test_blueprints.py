@@ -75,13 +75,15 @@ def _bounds(view: dict[str, Any]) -> tuple[list[float], list[float]]:
     return rng["x_range"], rng["y_range"]
 
 
-def _series_colours(view: dict[str, Any]) -> dict[str, int]:
-    """Series entity → the colour its line visualizer override draws it in."""
-    out: dict[str, int] = {}
-    for sub, comps in view.items():
-        if "/overrides/" in f"/{sub}" and "SeriesLines:colors" in comps:
-            entity = sub.split("overrides/", 1)[1].split("/visualizers", 1)[0]
-            out[entity] = comps["SeriesLines:colors"][0]
+def _series_styles(rrd: Path) -> dict[str, dict[str, Any]]:
+    """Series entity (``metrics/...``) → the static components its recording gives it (the
+    style its plot draws it in)."""
+    out: dict[str, dict[str, Any]] = {}
+    for entity, rows in rb.rrd_rows(rrd).items():
+        if entity.startswith("metrics/"):
+            for t, comps in rows:
+                if t is None:
+                    out.setdefault(entity, {}).update(comps)
     return out
 
 
@@ -130,11 +132,26 @@ def test_time_cursor_at_the_end_and_whole_session_on_time_axes(
 def test_series_colours_distinct_and_from_the_palette(replay_rrd: Path) -> None:
     _, views = _views(replay_rrd)
     recorded = set(rb.rrd_entity_counts(replay_rrd))
+    styles = _series_styles(replay_rrd)
     seen: dict[str, int] = {}
     for plot in bp.REPLAY_PLOTS:
-        colours = _series_colours(views[plot.title])
-        assert set(colours) == {f"metrics/{s}" for s in plot.series}
+        view = views[plot.title]
+        # the series draw in their recording's style: no override per series in the blueprint
+        assert not [sub for sub in view if "overrides/" in f"{sub}/"], plot.title
+        colours = {
+            f"metrics/{s}": styles[f"metrics/{s}"]["SeriesLines:colors"][0] for s in plot.series
+        }
         assert set(colours) <= recorded  # every plotted series is in the recording
+        for s in plot.series:
+            style = palette.series_style(s)
+            got = styles[f"metrics/{s}"]
+            assert got["SeriesLines:widths"] == [style.width]
+            assert got["SeriesLines:names"] == [s]
+            # a series with markers has both visualizers' components, in the same colour
+            assert ("SeriesPoints:markers" in got) == (style.marker is not None), s
+            if style.marker is not None:
+                assert got["SeriesPoints:colors"] == got["SeriesLines:colors"]
+                assert got["SeriesPoints:marker_sizes"] == [style.marker_size]
         assert len(set(colours.values())) == len(colours), plot.title  # distinct in one plot
         for entity, c in colours.items():
             assert c == _packed(palette.series_style(entity.split("/")[-1]).colour)
@@ -146,13 +163,7 @@ def test_series_colours_distinct_and_from_the_palette(replay_rrd: Path) -> None:
         if cid != metrics.DIFF_SAME:
             assert seen[f"metrics/{metrics.diff_column(cid)}"] == _packed(palette.DIFF[cid])
     # a series that can coincide with another has markers
-    cov = views["Coverage"]
-    markers = [
-        c
-        for s, c in cov.items()
-        if "coverage_replayed/visualizers/" in s and "SeriesPoints:markers" in c
-    ]
-    assert markers
+    assert "SeriesPoints:markers" in styles["metrics/coverage_replayed"]
 
 
 def test_legends_only_where_needed_and_with_room(replay_rrd: Path, house_log: Path) -> None:

@@ -454,3 +454,50 @@ def test_batched_rows_are_the_rows_logged_one_by_one(
     assert got[ro.REPLAYED_PLAN] == want[ro.REPLAYED_PLAN]
     chunks = [c for c in rr.chunk.RrdReader(batched).stream() if c.entity_path == "/world/diff"]
     assert 1 < len([c for c in chunks if not c.is_static]) < 23  # batched, not one per row
+
+
+def test_image_columns_are_the_columns_rerun_builds() -> None:
+    """An image batch's columns, built as arrow arrays at once, are exactly (descriptors, types,
+    values) what ``SegmentationImage.columns`` and ``Transform3D.columns`` make of the same
+    rows: mixed and uniform shapes, any origin, resolution and draw order."""
+    import pyarrow as pa
+
+    rng = np.random.default_rng(21)
+    for trial in range(12):
+        n = int(rng.integers(1, 70))
+        shapes = [(int(rng.integers(1, 300)), int(rng.integers(1, 300))) for _ in range(n)]
+        if trial % 2:
+            shapes = [shapes[0]] * n
+        cells = [
+            (float(rng.normal() * 20), float(rng.normal() * 20), float(rng.uniform(0.01, 1.0)))
+            for _ in range(n)
+        ]
+        offsets = np.concatenate([[0], np.cumsum([h * w for h, w in shapes])]).astype(np.int32)
+        pixels = rng.integers(0, 256, int(offsets[-1]), dtype=np.uint8)
+        blobs = pa.ListArray.from_arrays(pa.array(offsets), pa.array(pixels), type=ro._BLOB_TYPE)
+        z = float(rng.normal())
+        c = np.asarray(cells)
+        zeros, ones = np.zeros((n, 1)), np.ones((n, 1))
+        want = [
+            *rr.SegmentationImage.columns(
+                buffer=blobs,
+                format=[ro._u8_format(h, w) for h, w in shapes],
+                opacity=np.ones(n, dtype=np.float32),
+                draw_order=np.full(n, z, dtype=np.float32),
+            ),
+            *rr.Transform3D.columns(
+                translation=np.hstack([c[:, :2], zeros]),
+                scale=np.hstack([c[:, 2:], c[:, 2:], ones]),
+            ),
+        ]
+        got = ro._image_columns(blobs, shapes, cells, z)
+        assert len(got) == len(want)
+        for a, b in zip(got, want, strict=True):
+            da, db = a.component_descriptor(), b.component_descriptor()
+            assert (da.archetype, da.component, da.component_type) == (
+                db.archetype,
+                db.component,
+                db.component_type,
+            )
+            assert a.as_arrow_array().type == b.as_arrow_array().type, db.component
+            assert a.as_arrow_array().equals(b.as_arrow_array()), db.component
