@@ -493,13 +493,10 @@ def _image_columns(
             pa.array(scale.reshape(-1)), type=tpl["scale"][1].type
         ),
     }
-    out = []
-    for name, (descriptor, one) in tpl.items():
-        arr = values[name]
-        if arr.type != one.type:  # what Rerun converts it to
-            arr = arr.cast(one.type)
-        out.append(rr.ComponentColumn(descriptor, _Prebuilt(descriptor, arr)))
-    return out
+    return [
+        rr.ComponentColumn(descriptor, _Prebuilt(descriptor, values[name]))
+        for name, (descriptor, _) in tpl.items()
+    ]
 
 
 def _cells_of(
