@@ -547,9 +547,21 @@ def _run_ray(
                 with contextlib.suppress(ray.exceptions.RayError, ValueError):
                     ray.cancel(ref, force=False)
     finally:
-        if started_here:
-            ray.shutdown()
+        if started_here and _shutdown_ray(ray):
+            out.interrupted = True
     return out
+
+
+def _shutdown_ray(ray: Any) -> bool:
+    """``ray.shutdown()``, finished even when a Ctrl-C lands in it (Ray 2.x can raise the one
+    that ended ``ray.wait`` a second time there; escaping, it lost every finished result):
+    whether one did."""
+    try:
+        ray.shutdown()
+    except KeyboardInterrupt:
+        ray.shutdown()
+        return True
+    return False
 
 
 # -- the tables -------------------------------------------------------------------------------

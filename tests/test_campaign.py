@@ -141,7 +141,10 @@ def test_interrupt_then_resume_gives_the_full_set_once(record_dir: Path, tmp_pat
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode in (-signal.SIGINT, 130), stderr.decode()[:3000]
     first = json.loads(stdout.decode().strip().splitlines()[-1])
-    assert first["interrupted"] and 2 <= first["finished"] < 9
+    # Two runs had written their rows; the driver may have collected only the first of them.
+    # Ray can hold the interrupt while it waits and raise it later, at the latest in its
+    # shutdown after the last run: then every run finished, and the result says interrupted.
+    assert first["interrupted"] and 1 <= first["finished"] <= 9
     kept = pd.read_parquet(out / cmp.REPLAYS_TABLE)  # finished results are kept
     assert len(kept) == first["finished"]
     # The same command again: only what is missing runs.
