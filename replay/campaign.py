@@ -553,8 +553,8 @@ def _run_ray(
 
 
 def _shutdown_ray(ray: Any) -> bool:
-    """``ray.shutdown()``, finished even when a Ctrl-C lands in it (Ray 2.x can raise the one
-    that ended ``ray.wait`` a second time there; escaping, it lost every finished result):
+    """``ray.shutdown()``, finished even when a Ctrl-C lands in it (Ray 2.x can hold a SIGINT
+    while ``ray.wait`` blocks and raise it only here; escaping, it lost every finished result):
     whether one did."""
     try:
         ray.shutdown()
