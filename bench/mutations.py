@@ -44,7 +44,7 @@ from youbot_logs.cli import mutants as cm
 from youbot_logs.log import mutations as mu
 
 RESULTS = Path(__file__).resolve().parent / "results" / "mutations.json"
-FLIPS = ("bit_flip", "chunk_bit")
+FLIPS = ("bit_flip", "chunk_bit", "bag_chunk_bit")
 """The single-bit-flip kinds: recover must keep everything but the chunk that holds the flip."""
 
 
@@ -76,7 +76,7 @@ def worker(timeout: int, memory_gib: float, recycle: int) -> None:
             "description": m.description,
             "damaged_chunks": len(m.damaged_chunks),
             "lost_messages": m.lost_messages,
-            "messages": fm.messages,
+            "messages": fm.messages if m.messages is None else m.messages,
         }
         for command in cm.COMMANDS:  # each result as it comes: a hang loses only the rest
             out.write(json.dumps({"event": "start", "command": command}) + "\n")

@@ -90,7 +90,7 @@ def test_every_mutant_ends_in_one_line_or_a_salvage(
             )
             if command == "recover" and m.lost_messages is not None and outcome.rc in (0, 3):
                 kept = json.loads(outcome.out)["messages_kept"]
-                kept_after_one_flip.append(kept / fm.messages)
+                kept_after_one_flip.append(kept / (m.messages or fm.messages))
         path.unlink()
     assert not findings, "\n".join(findings[:20])
     # recover on single flipped bits inside a chunk's data: all but that chunk

@@ -130,6 +130,9 @@ class SessionFigures:
     """Event counts; None where the log has no events (a foreign bag)."""
     unavailable: tuple[str, ...]
     curves: SessionCurves = field(repr=False)
+    damage: str | None = None
+    """What is wrong with the file when it is damaged (the figures are from what could be
+    read), as the other commands say it; None for an intact file."""
 
     def row(self, name: str, changes: str) -> dict[str, Any]:
         """The table row, named ``name``, with ``changes`` (config keys against the first log)."""
@@ -252,6 +255,7 @@ def session_figures(
         curves,
         dict(counts),
         unavailable,
+        reader.problem if reader.damaged else None,
     )
 
 
@@ -267,6 +271,7 @@ def _figures(
     curves: SessionCurves,
     counts: dict[str, int | None],
     unavailable: list[str],
+    damage: str | None = None,
 ) -> SessionFigures:
     """The figures that follow from a session's curves (coverage at and time to)."""
     cov = curves.coverage
@@ -303,6 +308,7 @@ def _figures(
         counts=counts,
         unavailable=tuple(unavailable),
         curves=curves,
+        damage=damage,
     )
 
 
@@ -376,6 +382,7 @@ def bag_figures(path: Path, truth: str | None, config: Config) -> SessionFigures
         curves,
         dict.fromkeys(_COUNTED_EVENTS.values()),
         unavailable,
+        bag.damage,
     )
 
 

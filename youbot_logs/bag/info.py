@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from youbot_logs.bag.remap import LASER_SCAN, load_transforms
 from youbot_logs.bag.source import Bag
+from youbot_logs.log.damage import Verdict
 
 
 @dataclass(frozen=True)
@@ -33,9 +34,17 @@ class BagInfo:
     """``(parent, child)`` of every ``/tf_static`` transform."""
     dynamic_links: tuple[tuple[str, str, int], ...]
     """``(parent, child, samples)`` of every ``/tf`` edge."""
+    verdict: Verdict | None = None
+    """The damage verdict (None: not asked)."""
+
+    @property
+    def damaged(self) -> bool:
+        return self.verdict is not None and self.verdict.damaged
 
     def to_dict(self) -> dict[str, object]:
+        """JSON-ready; the damage keys are those of an own log's ``info --json``."""
         return {
+            **(self.verdict.as_dict() if self.verdict is not None else {}),
             "path": self.path,
             "files": list(self.files),
             "distro": self.distro,
@@ -66,6 +75,7 @@ def describe(bag: Bag, *, transforms: bool = True) -> BagInfo:
         tf = load_transforms(bag)
         static = tuple(sorted(tf.static_links()))
         dynamic = tuple(tf.dynamic_edges())
+    v = bag.verdict  # after reading the TF topics: damage found there included
     return BagInfo(
         str(bag.path),
         tuple(str(f) for f in bag.files),
@@ -77,6 +87,7 @@ def describe(bag: Bag, *, transforms: bool = True) -> BagInfo:
         tuple(bag.of_type(LASER_SCAN)),
         static,
         dynamic,
+        v,
     )
 
 

@@ -448,6 +448,8 @@ def summary(r: ForeignReplay) -> dict[str, object]:
         "plans": "skipped (a foreign bag has no plans)",
         "map_topic": r.map_topic,
         "truth": str(r.truth.path) if r.truth is not None else None,
+        "damaged": r.bag.damaged,
+        "damage": r.bag.damage,
     }
     out.update({k: v for k, v in f.row().items() if k != "t"})
     # the bag's map is compared at its own instants: the last one that had a map, not the end

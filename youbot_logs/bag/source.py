@@ -17,7 +17,7 @@ from __future__ import annotations
 import heapq
 import os
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -25,7 +25,8 @@ from typing import Any
 from youbot_logs.bag import msgdef
 from youbot_logs.errors import BagError, CdrError, LogError
 from youbot_logs.log import cdr
-from youbot_logs.log.reader import LogReader, RawMessage
+from youbot_logs.log.damage import Verdict
+from youbot_logs.log.reader import LogReader, LogSummary, RawMessage
 
 METADATA = "metadata.yaml"
 _KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {"youbot_logs/msg/MapState"}
@@ -79,6 +80,42 @@ class Bag:
     end_ns: int | None
     distro: str | None = None
     """``ros_distro`` of ``metadata.yaml`` when it says (None for a bare file)."""
+    readers: tuple[LogReader, ...] = field(default=(), compare=False, repr=False)
+    """One reader per split (in :attr:`files` order): every read goes through them, so what
+    they find damaged on the way is what :attr:`damage` says."""
+
+    def _readers(self) -> tuple[LogReader, ...]:
+        if len(self.readers) != len(self.files):  # a Bag built by hand: readers of its files
+            object.__setattr__(self, "readers", tuple(LogReader(f) for f in self.files))
+        return self.readers
+
+    def verify(self) -> Bag:
+        """Check every chunk of every split (CRC, records, the summary, the record framing: as
+        ``info`` does for an own log, see :meth:`LogReader.verify`); returns the bag."""
+        for r in self._readers():
+            r.verify()
+        return self
+
+    @property
+    def summaries(self) -> tuple[LogSummary, ...]:
+        """Each split's summary, as far as read so far (damage found while reading included)."""
+        return tuple(r.summary for r in self._readers())
+
+    @property
+    def verdict(self) -> Verdict:
+        """The one damage verdict over every split, as far as read so far."""
+        return Verdict.of(self.summaries)
+
+    @property
+    def damaged(self) -> bool:
+        """A split is cut or corrupt somewhere (what was read so far says so)."""
+        return self.verdict.damaged
+
+    @property
+    def damage(self) -> str | None:
+        """What is wrong, as the own-log reader says it (a split named when there are
+        several); None for an intact bag."""
+        return self.verdict.damage
 
     @property
     def duration_s(self) -> float:
@@ -113,11 +150,15 @@ class Bag:
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
         """Messages of ``topics`` (all when None) in log-time order over the splits, decoded.
 
-        Streams chunk by chunk; a damaged chunk is stepped over (as ``LogReader`` does).
+        Streams chunk by chunk; a damaged chunk is stepped over (as ``LogReader`` does) and
+        :attr:`damage` says so from then on.
         """
         wanted = None if topics is None else sorted(set(topics))
         cache: dict[tuple[int, str], Callable[[bytes], Any]] = {}
-        streams = [_decoded(i, f, LogReader(f), wanted, cache) for i, f in enumerate(self.files)]
+        streams = [
+            _decoded(i, f, r, wanted, cache)
+            for i, (f, r) in enumerate(zip(self.files, self._readers(), strict=True))
+        ]
         for _t, _i, _seq, msg in heapq.merge(*streams):
             yield msg
 
@@ -171,8 +212,11 @@ def _decoder(path: Path, raw: RawMessage, definitions: Mapping[str, Any]) -> Cal
     return msgdef.Decoder(name, bytes(schema.data).decode("utf-8", errors="replace"))
 
 
-def open_bag(path: str | os.PathLike[str]) -> Bag:
+def open_bag(path: str | os.PathLike[str], *, verify: bool = False) -> Bag:
     """Open an ``.mcap`` file or a rosbag2 folder (``metadata.yaml`` + ``.mcap`` splits).
+
+    ``verify``: check every chunk of every split first (:meth:`Bag.verify`), so the topics and
+    counts are what the files really hold, as ``info`` does for an own log.
 
     One-line :class:`BagError` / :class:`LogError` naming the path when it does not exist, is
     not MCAP, is a folder without ``metadata.yaml``, lists a split that is missing, or stores
@@ -189,6 +233,15 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
     else:
         raise LogError(f"{p}: no such file or folder")
     readers = [LogReader(f) for f in files]
+    if verify:
+        for r in readers:
+            r.verify()
+    return bag_of_readers(p, tuple(readers), distro)
+
+
+def bag_of_readers(path: Path, readers: tuple[LogReader, ...], distro: str | None = None) -> Bag:
+    """The bag of splits already open (``readers``, in recording order); ``path``: what the
+    user named."""
     merged: dict[str, BagTopic] = {}
     start: int | None = None
     end: int | None = None
@@ -206,7 +259,7 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
             else:
                 if _full(old.type_name) != _full(info.type_name):
                     raise BagError(
-                        f"{p}: {name} is {old.type_name} in one split, {info.type_name} in "
+                        f"{path}: {name} is {old.type_name} in one split, {info.type_name} in "
                         f"{reader.path.name}"
                     )
                 merged[name] = BagTopic(
@@ -219,7 +272,9 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
                 )
         start = _opt(min, start, s.start_ns)
         end = _opt(max, end, s.end_ns)
-    return Bag(p, files, MappingProxyType(dict(sorted(merged.items()))), start, end, distro)
+    topics = MappingProxyType(dict(sorted(merged.items())))
+    files = tuple(r.path for r in readers)
+    return Bag(path, files, topics, start, end, distro, readers)
 
 
 def _opt(fn: Callable[[int, int], int], a: int | None, b: int | None) -> int | None:
@@ -264,4 +319,4 @@ def _splits(folder: Path) -> tuple[tuple[Path, ...], str | None]:
     return files, distro if isinstance(distro, str) else None
 
 
-__all__ = ["METADATA", "Bag", "BagMessage", "BagTopic", "open_bag"]
+__all__ = ["METADATA", "Bag", "BagMessage", "BagTopic", "bag_of_readers", "open_bag"]

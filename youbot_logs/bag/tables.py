@@ -232,7 +232,7 @@ def _grid(t: float, v: Any) -> list[Row]:
 
 
 def _path(t: float, v: Any) -> list[Row]:
-    xy = v.xy
+    xy = v.xy()
     return [
         {
             "t": t,

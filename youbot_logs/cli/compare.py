@@ -13,7 +13,8 @@ from rich.console import Console
 from rich.table import Table
 
 from youbot_logs import config as configmod
-from youbot_logs.cli.terminal import say
+from youbot_logs.cli.common import damage_note
+from youbot_logs.cli.terminal import say, warn
 from youbot_logs.compare import COVERAGE_AT_S, COVERAGE_TO, figures_of, json_rows, table
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
@@ -131,6 +132,10 @@ def run_compare(args: argparse.Namespace) -> int:
             config = configmod.load(args.config, base=config)
         config = config.with_overrides(args.overrides)
     figures = figures_of(logs, truth=args.truth, jobs=args.jobs, config=config)
+    err = Console(stderr=True)
+    for f in figures:
+        if f.damage is not None:
+            warn(err, damage_note(Path(f.path), f.damage, "its figures are from what can be read"))
     df = table(figures)
     paths = [o.path for o in outs]
     with staged(paths) as tmps:

@@ -23,7 +23,7 @@ from rich.table import Table
 from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.bag_args import PLACE_OPTIONS, REPLAY_OPTIONS
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import print_json
+from youbot_logs.cli.common import damage_note, print_json
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import ConfigError, LogError
 from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged
@@ -82,16 +82,28 @@ def _with_messages(bag: Bag) -> Bag:
     return bag
 
 
+def _warn_damage(console: Console, bag: Bag, doing: str, *, already: bool = False) -> bool:
+    """The own-log way's one-line damage warning, when the bag is damaged and it was not said
+    yet (``already``); returns whether it has been said."""
+    if bag.damaged and not already:
+        warn(console, damage_note(bag.path, bag.damage, doing))
+        return True
+    return already
+
+
 # -- info -------------------------------------------------------------------------------------
 
 
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.bag import open_bag
     from youbot_logs.bag.info import describe
+    from youbot_logs.cli.info import damage_lines
 
-    info = describe(_with_messages(open_bag(Path(args.log))))
+    bag = _with_messages(open_bag(Path(args.log), verify=not getattr(args, "quick", False)))
+    info = describe(bag)
+    d = info.to_dict()
     if args.json:
-        print_json(info.to_dict())
+        print_json(d)
         return 0
     console = Console()
     what = f"{len(info.files)} file{'s' if len(info.files) > 1 else ''}"
@@ -131,6 +143,8 @@ def run_info(args: argparse.Namespace) -> int:
         f"LaserScan: {', '.join(info.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
     )
     console.print(table)
+    for line in damage_lines(d):
+        say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
     return 0
 
 
@@ -150,11 +164,13 @@ def run_export(args: argparse.Namespace) -> int:
     check_output_folder(
         out, [out / f"{table_name(t)}.{args.format}" for t in keep], force=args.force
     )
+    err = Console(stderr=True)
+    warned = _warn_damage(err, bag, "exporting what can be read")
     written, skipped = export_bag(bag, out, args.format, force=args.force)
+    _warn_damage(err, bag, "the tables hold what could be read", already=warned)
     console = Console()
     for p in written:
         say(console, f"wrote {p}")
-    err = Console(stderr=True)
     for topic, why in skipped:
         warn(err, f"skipped {topic}: {why}")
     return 0
@@ -173,6 +189,7 @@ def run_view(args: argparse.Namespace, viewer: Any) -> int:
     bag = _with_messages(open_bag(path))
     opts = options(args)
     console = Console(stderr=True)
+    warned = _warn_damage(console, bag, "showing what can be read")
     if rrd is not None:
         with (
             staged([rrd]) as (tmp,),
@@ -192,6 +209,7 @@ def run_view(args: argparse.Namespace, viewer: Any) -> int:
             ) from None
         with sink as out:
             n, shown, left = fr.bag_to_rerun(bag, out, opts)
+    _warn_damage(console, bag, "what could be read is shown", already=warned)
     not_shown = f"; not shown: {', '.join(left)}" if left else ""
     if rrd is not None:
         say(
@@ -253,6 +271,7 @@ def run_replay(args: argparse.Namespace) -> int:
     truth = load_map(args.truth) if args.truth else None
     opts = options(args)
     console = Console(stderr=True)
+    warned = _warn_damage(console, bag, "replaying what can be read")
     if not args.json:
         changes = a_cfg.diff(b_cfg)
         if not changes:
@@ -325,6 +344,7 @@ def run_replay(args: argparse.Namespace) -> int:
                 pgm = save.with_suffix(".pgm")
                 write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
                 written += [save, pgm]
+        _warn_damage(console, bag, "replayed what could be read", already=warned)
         s = summary(result)
         if rrd is not None:
             s["rrd"] = str(rrd)

@@ -103,6 +103,8 @@ def judge(mutation: Mutation, fm: FileMap, path: Path, o: Outcome, work: Path) -
         noted = any(ln.startswith(f"{path}: damaged (") for ln in lines)
     if mutation.damaged_chunks and not mutation.rewritten and not noted:
         problems.append("a chunk was damaged, and the command did not say so")
+    if mutation.stream_broken and o.command in ("info", "recover") and not noted:
+        problems.append("a stream reader stops in this file, and the command did not say so")
     if o.command == "recover":
         problems.extend(_judge_recover(mutation, fm, report, o, work))
     return problems
@@ -113,17 +115,18 @@ def _judge_recover(
 ) -> list[str]:
     problems: list[str] = []
     kept = int(report["messages_kept"])
+    total = fm.messages if mutation.messages is None else mutation.messages
     if not mutation.rewritten:
-        if kept > fm.messages:
-            problems.append(f"recover kept {kept} messages of {fm.messages}: duplicates")
-        if o.rc == 0 and kept != fm.messages:
-            problems.append(f"recover kept {kept} of {fm.messages} and said nothing was lost")
+        if kept > total:
+            problems.append(f"recover kept {kept} messages of {total}: duplicates")
+        if o.rc == 0 and kept != total:
+            problems.append(f"recover kept {kept} of {total} and said nothing was lost")
         if mutation.lost_messages is not None and kept not in (
-            fm.messages,
-            fm.messages - mutation.lost_messages,
+            total,
+            total - mutation.lost_messages,
         ):
             problems.append(
-                f"one flipped bit: kept {kept}, expected {fm.messages - mutation.lost_messages}"
+                f"one flipped bit: kept {kept}, expected {total - mutation.lost_messages}"
             )
     recovered = LogReader(work / "recovered.mcap")
     if not recovered.indexed or recovered.damaged or recovered.summary.message_count != kept:

@@ -1,11 +1,15 @@
-"""What a damaged log lost: frozen records shared by the reader, ``info`` and ``recover``."""
+"""What a damaged log lost: frozen records shared by the reader, ``info`` and ``recover``, and
+the one damage verdict of a log of any origin (:class:`Verdict`)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from youbot_logs.log.reader import LogSummary
 
 
 @dataclass(frozen=True)
@@ -108,4 +112,73 @@ def span_text(span: tuple[int | None, int | None]) -> str:
     return f"{a / 1e9:.3f}-{b / 1e9:.3f} s"
 
 
-__all__ = ["UNKNOWN_TOPIC", "Loss", "TopicLoss", "TopicLosses", "by_topic", "span_text"]
+@dataclass(frozen=True)
+class Verdict:
+    """One damage verdict for a source, however many files it has: the keys of ``info
+    --json`` for a damaged file (:meth:`as_dict`)."""
+
+    damaged: bool
+    damage: str | None
+    """What is wrong (a split named when there are several); None when intact."""
+    file_bytes: int
+    readable_bytes: int
+    chunk_count: int
+    message_count: int
+    losses: tuple[Loss, ...] = ()
+    lost_records: tuple[str, ...] = ()
+    verified: bool = False
+    """Every chunk of every file was checked (``info`` without ``--quick``)."""
+
+    @property
+    def lost_bytes(self) -> int:
+        return self.file_bytes - self.readable_bytes
+
+    @classmethod
+    def of(cls, summaries: Sequence[LogSummary]) -> Verdict:
+        """The verdict over the summaries of a source's files (in order)."""
+        several = len(summaries) > 1
+        parts = [
+            f"{s.path.name}: {s.damage or 'incomplete file'}"
+            if several
+            else (s.damage or "incomplete file")
+            for s in summaries
+            if s.damaged
+        ]
+        return cls(
+            damaged=bool(parts),
+            damage="; ".join(parts) if parts else None,
+            file_bytes=sum(s.file_bytes for s in summaries),
+            readable_bytes=sum(s.readable_bytes for s in summaries),
+            chunk_count=sum(s.chunk_count for s in summaries),
+            message_count=sum(s.message_count for s in summaries),
+            losses=tuple(x for s in summaries for x in s.losses),
+            lost_records=tuple(r for s in summaries for r in s.lost_records),
+            verified=all(s.verified for s in summaries),
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "damaged": self.damaged,
+            "damage": self.damage,
+            "verified": self.verified,
+            "file_bytes": self.file_bytes,
+            "readable": {
+                "bytes": self.readable_bytes,
+                "lost_bytes": self.lost_bytes,
+                "chunks": self.chunk_count,
+                "messages": self.message_count,
+            },
+            "losses": [x.as_dict() for x in self.losses],
+            "lost_records": list(self.lost_records),
+        }
+
+
+__all__ = [
+    "UNKNOWN_TOPIC",
+    "Loss",
+    "TopicLoss",
+    "TopicLosses",
+    "Verdict",
+    "by_topic",
+    "span_text",
+]

@@ -22,6 +22,12 @@ must report (a damaged chunk, what ``recover`` must keep). Kinds:
 ``chunk_index``      12 bytes of a ChunkIndex record zeroed
 ``statistics``       a byte of the Statistics record
 ``metadata_length``  the length field of a Metadata or Attachment record (one bit)
+``index_length``     a MessageIndex record of the data section one byte longer: nothing is lost
+                     to a reader with the index, but a stream reader stops there
+``bag_cut``          the log made to look foreign (no ``/pose``, ``/events``, ``/map/state``,
+                     metadata or attachments: every command takes the foreign-bag path), cut
+``bag_chunk_bit``    that foreign-looking log with one bit flipped in a chunk's data
+``bag_record_length``  that foreign-looking log with a record's length field changed
 ``unrelated_mcap``   a valid MCAP file with other topics, no metadata
 ``bad_scan``         a valid log with one LaserScan broken (ranges vs angles, zero increment,
                      NaN or negative ranges, non-finite range limits)
@@ -126,6 +132,11 @@ class Mutation:
     """For a flip inside one chunk's data: the messages of that chunk (what recover loses)."""
     rewritten: bool = False
     """The file was rewritten (``unrelated_mcap``, ``bad_scan``): a valid MCAP file."""
+    messages: int | None = None
+    """Messages of the intact file the damage was done to, when it is not the source (the
+    ``bag_*`` kinds damage a foreign-looking rewrite of it)."""
+    stream_broken: bool = False
+    """A stream reader (mcap's NonSeekingReader) stops in this file: ``info`` must say so."""
 
 
 Mutator = Callable[[bytes, FileMap, np.random.Generator], tuple[bytes, str, list[tuple[int, int]]]]
@@ -304,6 +315,62 @@ def _metadata_length(
     )
 
 
+def _index_length(
+    data: bytes, fm: FileMap, rng: np.random.Generator
+) -> tuple[bytes, str, list[tuple[int, int]]]:
+    recs = [r for r in fm.of(int(Opcode.MESSAGE_INDEX)) if r.end <= fm.summary_start]
+    rec = recs[int(rng.integers(0, len(recs)))]
+    at = rec.offset + 1
+    value = rec.length - 9 + 1
+    out = data[:at] + value.to_bytes(8, "little") + data[at + 8 :]
+    return out, f"length of the MESSAGE_INDEX at {rec.offset} set to {value}", [(at, at + 8)]
+
+
+FOREIGN_DROPS = ("/pose", "/events", "/map/state")
+"""What :func:`foreign_looking` leaves out (with every metadata record and attachment): what
+marks a file as this tool's own log for every command."""
+
+
+def foreign_looking(src: Path, dst: Path) -> None:
+    """Rewrite the own log ``src`` into ``dst`` without what marks it as one
+    (:data:`FOREIGN_DROPS`, metadata, attachments): every command reads it as a foreign bag.
+    Every other message unchanged, in a valid indexed file."""
+    reader = LogReader(src)
+    defs = reader.channel_definitions()
+    keep = [t for t in defs if t not in FOREIGN_DROPS]
+    with LogWriter(dst) as w:
+        for raw in reader.iter_raw(keep):
+            channel, schema = defs[raw.topic]
+            w.write_encoded(
+                raw.topic,
+                raw.schema_name,
+                schema.encoding if schema is not None else "",
+                schema.data if schema is not None else b"",
+                raw.message_encoding,
+                raw.data,
+                raw.log_time_ns,
+                raw.publish_time_ns,
+                raw.sequence,
+                dict(channel.metadata),
+            )
+
+
+def _foreign_copy(src: Path, dst: Path) -> tuple[bytes, FileMap]:
+    key = (str(src.resolve()), src.stat().st_size, src.stat().st_mtime_ns)
+    if key not in _FOREIGN_COPIES:
+        tmp = dst.with_name(dst.name + ".foreign")
+        foreign_looking(src, tmp)
+        _FOREIGN_COPIES.clear()
+        _FOREIGN_COPIES[key] = (tmp.read_bytes(), file_map(tmp))
+        tmp.unlink()
+    return _FOREIGN_COPIES[key]
+
+
+_FOREIGN_COPIES: dict[tuple[str, int, int], tuple[bytes, FileMap]] = {}
+"""The last source's foreign-looking copy (a campaign damages it many times)."""
+_BAG_KINDS = {"bag_cut": "cut", "bag_chunk_bit": "chunk_bit", "bag_record_length": "record_length"}
+
+
 def unrelated_mcap() -> bytes:
     """A small, valid MCAP file of another application (JSON messages, no metadata)."""
     buf = io.BytesIO()
@@ -390,8 +457,9 @@ MUTATORS: dict[str, Mutator] = {
     "chunk_index": _chunk_index,
     "statistics": _statistics,
     "metadata_length": _metadata_length,
+    "index_length": _index_length,
 }
-KINDS = (*MUTATORS, "unrelated_mcap", "bad_scan")
+KINDS = (*MUTATORS, *_BAG_KINDS, "unrelated_mcap", "bad_scan")
 """Every kind of mutation."""
 
 
@@ -406,20 +474,36 @@ def mutate(src: Path, fm: FileMap, kind: str, seed: int, dst: Path) -> Mutation:
         scans = LogReader(src).summary.topics["/scan"].count
         text = bad_scan(src, dst, how, int(rng.integers(0, scans)))
         return Mutation(kind, seed, text, (), rewritten=True)
-    data = src.read_bytes()
-    out, text, touched = MUTATORS[kind](data, fm, rng)
+    intact: int | None = None
+    if kind in _BAG_KINDS:  # damage done to a foreign-looking copy of the log
+        data, fm = _foreign_copy(src, dst)
+        out, text, touched = MUTATORS[_BAG_KINDS[kind]](data, fm, rng)
+        text = f"{text} of a copy without {', '.join(FOREIGN_DROPS)}, metadata, attachments"
+        intact = fm.messages
+    else:
+        data = src.read_bytes()
+        out, text, touched = MUTATORS[kind](data, fm, rng)
     dst.write_bytes(out)
     hit = [c for c in fm.chunks if any(a < c.end and c.offset < b for a, b in touched)]
     if len(out) == len(data):  # in place: a chunk whose bytes still decode the same is intact
         hit = [c for c in hit if not same_contents(data, out, c)]
     lost = None
-    if kind in ("bit_flip", "chunk_bit") and len(hit) == 1:
+    if kind in ("bit_flip", "chunk_bit", "bag_chunk_bit") and len(hit) == 1:
         c = hit[0]
         # A flip in the opcode, the length field or the time fields is repaired (or harmless);
         # from the uncompressed size on (size, CRC, compression, data) the chunk is lost.
         if touched[0][0] - c.offset - 9 >= 16:
             lost = c.messages
-    return Mutation(kind, seed, text, tuple(touched), tuple(c.offset for c in hit), lost)
+    return Mutation(
+        kind,
+        seed,
+        text,
+        tuple(touched),
+        tuple(c.offset for c in hit),
+        lost,
+        messages=intact,
+        stream_broken=kind == "index_length",
+    )
 
 
 def same_contents(before: bytes, after: bytes, c: Record) -> bool:
@@ -440,6 +524,7 @@ def same_contents(before: bytes, after: bytes, c: Record) -> bool:
 
 __all__ = [
     "BAD_SCANS",
+    "FOREIGN_DROPS",
     "KINDS",
     "MUTATORS",
     "FileMap",
@@ -447,6 +532,7 @@ __all__ = [
     "Record",
     "bad_scan",
     "file_map",
+    "foreign_looking",
     "mutate",
     "same_contents",
     "unrelated_mcap",

@@ -216,7 +216,9 @@ class LogReader:
         self._exact: dict[int, tuple[int, int, int]] | None = None
         """Per channel (count, first, last) from :meth:`verify` of an indexed file."""
         self._summary: LogSummary | None = None
-        self._summary_key: tuple[int, int, bool] = (-1, -1, False)
+        self._summary_key: tuple[int, int, bool, int, bool] = (-1, -1, False, -1, False)
+        self._framed = False
+        """The record framing was walked (:meth:`verify`)."""
 
     def __repr__(self) -> str:
         return f"LogReader({str(self.path)!r})"
@@ -326,7 +328,13 @@ class LogReader:
     def summary(self) -> LogSummary:
         """Topics, types, counts, start/end; for a damaged file, what is readable and what was
         lost (updated when reading messages finds a damaged chunk)."""
-        key = (len(self._gaps), len(self._bad_records), self._index is None)
+        key = (
+            len(self._gaps),
+            len(self._bad_records),
+            self._index is None,
+            len(self._notes),
+            self._exact is not None,
+        )
         if self._summary is None or key != self._summary_key:
             if self._index is not None:
                 self._summary = self._indexed_summary(self._index)
@@ -341,6 +349,8 @@ class LogReader:
         s = self._index
         if s is None:
             self._survey()
+            if not self.summary.damaged:  # a damaged survey already says where it broke
+                self._check_framing()
             return self.summary
         exact: dict[int, tuple[int, int, int]] = {}
         mismatch: str | None = None
@@ -386,7 +396,23 @@ class LogReader:
             self._gaps.clear()
         else:
             self._exact = exact
+            self._check_framing()
         return self.summary
+
+    def _check_framing(self) -> None:
+        """A note when a stream reader cannot read the file to its end (see
+        :mod:`youbot_logs.log.framing`); once per reader."""
+        if self._framed:
+            return
+        self._framed = True
+        from youbot_logs.log.framing import check_framing
+
+        fault = check_framing(self.path)
+        if fault is not None:
+            self._notes.append(
+                f"{fault.describe()} (nothing is lost to a reader that uses the index; "
+                "`recover` rewrites the file)"
+            )
 
     def _indexed_summary(self, s: Summary) -> LogSummary:
         stats = s.statistics
