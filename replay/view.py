@@ -4,6 +4,7 @@ events, and coverage / command series)."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,7 +14,40 @@ from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
 from youbot_logs.replay import rerun_out as ro
 
+if TYPE_CHECKING:
+    from youbot_logs.bag.remap import RemapOptions
+    from youbot_logs.replay.blueprints import Framed
+    from youbot_logs.sources import LogSource
+
 VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
+
+
+def source_view_blueprint(src: LogSource) -> Framed:
+    """The view's blueprint for a log of any origin."""
+    if src.own:
+        return ro.view_blueprint()
+    from youbot_logs.replay import foreign as fr
+
+    return fr.view_blueprint()
+
+
+def source_to_rerun(
+    src: LogSource,
+    out: ro.RerunSink,
+    opts: RemapOptions | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[int, list[str], list[str]]:
+    """Draw what a log of any origin holds into ``out``: the messages drawn, the topics shown
+    and those left out. An own log as :func:`log_to_rerun`, a foreign bag as
+    :func:`youbot_logs.replay.foreign.bag_to_rerun` (``opts``: its frames and topics)."""
+    if src.own:
+        n = log_to_rerun(src.reader, out, progress)
+        have = [t for t, i in src.reader.summary.topics.items() if i.count]
+        return n, [t for t in have if t in VIEW_TOPICS], [t for t in have if t not in VIEW_TOPICS]
+    from youbot_logs.bag.remap import RemapOptions
+    from youbot_logs.replay import foreign as fr
+
+    return fr.bag_to_rerun(src.bag, out, opts or RemapOptions(), progress)
 
 
 def log_to_rerun(

@@ -10,7 +10,7 @@ Layers, top to bottom; a module may import its own layer and the ones below:
     cli          youbot_logs.cli                      argparse, rich, exit codes
     replay       youbot_logs.replay                   log -> recomputed -> diffs -> Rerun
     recorder     youbot_logs.recorder                 sim + stack -> log
-    io           log, bag, sim, stack, compare, outputs   files, bags, the simulator, the stack
+    io           log, bag, sources, sim, stack, compare, outputs   files, bags, the simulator...
     algorithms   mapping, planning, explore, control, metrics
     base         cells, errors, config, frames, pmath, _pmath_nb, rng, presets, the package itself
 """
@@ -37,6 +37,7 @@ LAYERS: dict[str, int] = {
     "stack": 2,
     "compare": 2,
     "outputs": 2,
+    "sources": 2,
     "mapping": 1,
     "planning": 1,
     "explore": 1,

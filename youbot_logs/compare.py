@@ -315,17 +315,15 @@ def _figures(
 def is_foreign(path: Path) -> bool:
     """Whether ``path`` is a bag this tool did not write: a rosbag2 folder or its
     ``metadata.yaml``, or an MCAP file without ``/pose`` messages (every youbot-logs recording
-    has them), as for the other commands (:mod:`youbot_logs.cli.foreign`)."""
-    if path.is_dir() or path.name == "metadata.yaml":
-        return True
-    if not path.is_file():
+    has them), as the source of every command says (:func:`youbot_logs.sources.open_source`)."""
+    from youbot_logs.sources import open_source
+
+    if not (path.is_dir() or path.is_file()):
         return False
     try:
-        with LogReader(path) as reader:
-            pose = reader.summary.topics.get("/pose")
+        return not open_source(path, own_topics=("/pose",)).own
     except LogError:
         return False  # not readable as MCAP: the own-log path says what is wrong
-    return pose is None or not pose.count
 
 
 def bag_figures(path: Path, truth: str | None, config: Config) -> SessionFigures:

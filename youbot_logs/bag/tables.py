@@ -20,7 +20,6 @@ Other topics are skipped, and :func:`export_bag` says which and why.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 from collections.abc import Callable
@@ -32,10 +31,10 @@ import pandas as pd
 
 from youbot_logs.bag.source import Bag, BagMessage
 from youbot_logs.bag.tf import Transform
-from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import polyline_length
 from youbot_logs.log import messages as m
-from youbot_logs.outputs import check_output_folder, staged
+from youbot_logs.log.tables import check_format, write_tables
+from youbot_logs.outputs import check_output_folder
 
 Row = dict[str, Any]
 
@@ -297,40 +296,26 @@ def export_bag(
     bag: Bag, out_dir: str | os.PathLike[str], fmt: str = "parquet", *, force: bool = False
 ) -> tuple[list[Path], list[tuple[str, str]]]:
     """Write a table per known topic to ``out_dir/<topic>.<fmt>``; returns the files and the
-    skipped topics with the reason. The output rules of :mod:`youbot_logs.outputs` (checked
-    first, staged, nothing left on failure, not even a new ``out_dir``)."""
-    if fmt not in ("parquet", "csv"):
-        raise InputError(f"export format {fmt!r} is not one of parquet, csv")
+    skipped topics with the reason. The rules of the one table writer
+    (:func:`youbot_logs.log.tables.write_tables`); the tables are made in one pass."""
+    check_format(fmt)
     keep, skipped = plan(bag)
     out = Path(out_dir)
-    names = {t: table_name(t) for t in keep}
-    targets = [out / f"{names[t]}.{fmt}" for t in keep]
-    check_output_folder(out, targets, force=force)
+    check_output_folder(out, [out / f"{table_name(t)}.{fmt}" for t in keep], force=force)
     if not keep:
         return [], skipped
-    created = not out.exists()
-    try:
-        out.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise LogError(f"{out}: cannot create output folder ({exc.strerror or exc})") from None
-    try:
-        frames = tables(bag, keep)
-        with staged(targets) as tmps:
-            for topic, tmp in zip(keep, tmps, strict=True):
-                df = frames[topic]
-                try:
-                    if fmt == "parquet":
-                        df.to_parquet(tmp, index=False)
-                    else:
-                        df.to_csv(tmp, index=False)
-                except OSError as exc:
-                    raise LogError(f"{tmp}: cannot write ({exc.strerror or exc})") from None
-    except BaseException:
-        if created:
-            with contextlib.suppress(OSError):
-                out.rmdir()
-        raise
-    return targets, skipped
+    made: dict[str, pd.DataFrame] = {}
+
+    def maker(topic: str) -> Callable[[], pd.DataFrame]:
+        def make() -> pd.DataFrame:
+            if not made:
+                made.update(tables(bag, keep))
+            return made[topic]
+
+        return make
+
+    written = write_tables({table_name(t): maker(t) for t in keep}, out, fmt, force)
+    return written, skipped
 
 
 __all__ = ["COLUMNS", "export_bag", "plan", "table_name", "tables"]

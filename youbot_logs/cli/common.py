@@ -9,7 +9,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from youbot_logs.log.reader import LogReader
+    import argparse
+
+    from rich.console import Console
+
+    from youbot_logs.sources import LogSource
 
 
 def json_safe(value: Any) -> Any:
@@ -43,35 +47,36 @@ def require(path: Path, topics: tuple[str, ...]) -> None:
         reader.require_topics(topics)
 
 
-_looked_at: dict[tuple[str, int, int], LogReader] = {}
+def source_for(
+    path: Path,
+    args: argparse.Namespace | None,
+    own_topics: tuple[str, ...] = SESSION_TOPICS,
+    *,
+    verify: bool = False,
+) -> LogSource:
+    """The log a command reads, of any origin, through the one source interface
+    (:func:`youbot_logs.sources.open_source`). It reads as a foreign bag when it is a rosbag2
+    folder or its ``metadata.yaml``, when a foreign-bag option is given (``--scan-topic``,
+    ``--fixed-frame``, ...: :mod:`youbot_logs.cli.bag_args`), or when an MCAP file lacks
+    messages on ``own_topics`` (what the command needs of a youbot-logs recording)."""
+    from youbot_logs.cli.bag_args import PLACE_OPTIONS, REPLAY_OPTIONS
+    from youbot_logs.sources import open_source
+
+    foreign = args is not None and any(
+        getattr(args, n, None) for n in PLACE_OPTIONS + REPLAY_OPTIONS
+    )
+    return open_source(path, own_topics=own_topics, foreign=foreign, verify=verify)
 
 
-def _key(path: Path) -> tuple[str, int, int] | None:
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+def warn_damage(console: Console, src: LogSource, doing: str, *, already: bool = False) -> bool:
+    """The one-line damage warning (:func:`damage_note`) when ``src`` is damaged, as far as read,
+    and it was not said yet (``already``); returns whether it has been said."""
+    if already or not src.damaged:
+        return already
+    from youbot_logs.cli.terminal import warn
 
-
-def keep_open(path: Path, reader: LogReader) -> None:
-    """Hand ``reader`` (just opened to look at ``path``) on to the command's :func:`open_log`,
-    so that a command opens its log's index once."""
-    key = _key(path)
-    if key is not None:
-        _looked_at.clear()
-        _looked_at[key] = reader
-
-
-def open_log(path: Path) -> LogReader:
-    """The :class:`LogReader` of ``path``: the one :func:`keep_open` handed on, if the file is
-    unchanged since, else a new one."""
-    from youbot_logs.log.reader import LogReader
-
-    key = _key(path)
-    kept = _looked_at.pop(key, None) if key is not None else None
-    _looked_at.clear()
-    return kept if kept is not None else LogReader(path)
+    warn(console, damage_note(src.path, src.verdict.damage, doing))
+    return True
 
 
 def damage_note(path: Path, damage: str | None, doing: str) -> str:
@@ -84,8 +89,8 @@ __all__ = [
     "SESSION_TOPICS",
     "damage_note",
     "json_safe",
-    "keep_open",
-    "open_log",
     "print_json",
     "require",
+    "source_for",
+    "warn_damage",
 ]

@@ -1,11 +1,12 @@
-"""``info``, ``view``, ``export`` and ``replay`` on bags this tool did not write (issue 10).
+"""What only a foreign bag has in the commands: its ``info`` table (files, TF tree), the
+re-mapping options, and ``replay`` as A vs B re-mapping (a bag has no logged map to replay).
 
-A path is a *foreign bag* when it is a folder (rosbag2: ``metadata.yaml`` + ``.mcap`` splits), a
-``metadata.yaml``, when a foreign-bag option is given (``--scan-topic``, ``--fixed-frame``,
-``--base-frame``, ``--pose-topic``, ``--map-topic``, ``--truth``, ``--base-set``,
-``--base-config``, ``--save-map``), or when an MCAP file lacks the topics the command needs in
-a youbot-logs recording (``/pose`` and ``/scan``; ``replay`` also ``/map/state``). Everything
-else goes the own-log way, unchanged.
+Which logs are foreign is the source's to say (:func:`youbot_logs.cli.common.source_for`,
+:mod:`youbot_logs.sources`): a rosbag2 folder or its ``metadata.yaml``, a file read with a
+foreign-bag option (``--scan-topic``, ``--fixed-frame``, ``--base-frame``, ``--pose-topic``,
+``--map-topic``, ``--truth``, ``--base-set``, ``--base-config``, ``--save-map``), or an MCAP file
+without the topics the command needs of a youbot-logs recording (``/pose`` and ``/scan``;
+``replay`` also ``/map/state``). ``info``, ``export`` and ``view`` read every source the same way.
 """
 
 from __future__ import annotations
@@ -21,43 +22,16 @@ from rich.markup import escape
 from rich.table import Table
 
 from youbot_logs.cli._no_pandas import without_pandas
-from youbot_logs.cli.bag_args import PLACE_OPTIONS, REPLAY_OPTIONS
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import damage_note, print_json
+from youbot_logs.cli.common import print_json, warn_damage
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import ConfigError, LogError
-from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged
+from youbot_logs.outputs import Output, check_outputs, staged
 
 if TYPE_CHECKING:
     from youbot_logs.bag.remap import RemapOptions
-    from youbot_logs.bag.source import Bag
     from youbot_logs.config import Config
-
-
-def _given(args: argparse.Namespace, names: tuple[str, ...]) -> bool:
-    return any(getattr(args, n, None) for n in names)
-
-
-def is_foreign(path: Path, args: argparse.Namespace, own_topics: tuple[str, ...]) -> bool:
-    """Whether ``path`` goes the foreign-bag way (module docstring)."""
-    if path.is_dir() or path.name == "metadata.yaml":
-        return True
-    if _given(args, PLACE_OPTIONS + REPLAY_OPTIONS):
-        return True
-    if not path.is_file():
-        return False
-    from youbot_logs.cli.common import keep_open
-    from youbot_logs.log.reader import LogReader
-
-    try:
-        reader = LogReader(path)
-        topics = reader.summary.topics
-    except LogError:
-        return False  # the own-log way says what is wrong with it
-    own = all(t in topics and topics[t].count for t in own_topics)
-    if own:
-        keep_open(path, reader)  # the command reads it on: its index is not read twice
-    return not own
+    from youbot_logs.sources import LogSource
 
 
 def options(args: argparse.Namespace) -> RemapOptions:
@@ -76,40 +50,17 @@ def options(args: argparse.Namespace) -> RemapOptions:
     )
 
 
-def _with_messages(bag: Bag) -> Bag:
-    if bag.message_count == 0:
-        raise LogError(f"{bag.path}: holds no messages")
-    return bag
-
-
-def _warn_damage(console: Console, bag: Bag, doing: str, *, already: bool = False) -> bool:
-    """The own-log way's one-line damage warning, when the bag is damaged and it was not said
-    yet (``already``); returns whether it has been said."""
-    if bag.damaged and not already:
-        warn(console, damage_note(bag.path, bag.damage, doing))
-        return True
-    return already
-
-
 # -- info -------------------------------------------------------------------------------------
 
 
-def run_info(args: argparse.Namespace) -> int:
-    from youbot_logs.bag import open_bag
-    from youbot_logs.bag.info import describe
-    from youbot_logs.cli.info import damage_lines
-
-    bag = _with_messages(open_bag(Path(args.log), verify=not getattr(args, "quick", False)))
-    info = describe(bag)
-    d = info.to_dict()
-    if args.json:
-        print_json(d)
-        return 0
-    console = Console()
-    what = f"{len(info.files)} file{'s' if len(info.files) > 1 else ''}"
-    distro = f", {info.distro}" if info.distro else ""
+def bag_table(d: dict[str, Any]) -> Table:
+    """The ``info`` table of a foreign bag (:func:`youbot_logs.sources.info_of`'s dict): one row
+    per topic, the files in the title, duration, scan topics and TF tree in the caption."""
+    n = len(d["files"])
+    what = f"{n} file{'s' if n > 1 else ''}"
+    distro = f", {d['distro']}" if d["distro"] else ""
     table = Table(
-        title=escape(f"{info.path} (a bag this tool did not write: {what}{distro})"),
+        title=escape(f"{d['path']} (a bag this tool did not write: {what}{distro})"),
         title_justify="left",
         caption_justify="left",
         box=box.SIMPLE_HEAD,
@@ -127,99 +78,22 @@ def run_info(args: argparse.Namespace) -> int:
     def f(v: float | None, spec: str) -> str:
         return "-" if v is None else format(v, spec)
 
-    for r in info.topics:
+    for r in d["topics"]:
         table.add_row(
-            escape(r.topic),
-            escape(r.type_name.replace("/msg/", "/")),
-            str(r.count),
-            f(r.rate_hz, ".2f"),
-            f(r.first_s, ".3f"),
-            f(r.last_s, ".3f"),
+            escape(r["topic"]),
+            escape(r["type_name"].replace("/msg/", "/")),
+            str(r["count"]),
+            f(r["rate_hz"], ".2f"),
+            f(r["first_s"], ".3f"),
+            f(r["last_s"], ".3f"),
         )
-    tf = [f"{p} → {c} (static)" for p, c in info.static_links]
-    tf += [f"{p} → {c} ({n} samples)" for p, c, n in info.dynamic_links]
+    tf = [f"{p} → {c} (static)" for p, c in d["tf_static"]]
+    tf += [f"{p} → {c} ({k} samples)" for p, c, k in d["tf"]]
     table.caption = escape(
-        f"duration {info.duration_s:.3f} s, {info.message_count:,} messages; "
-        f"LaserScan: {', '.join(info.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
+        f"duration {d['duration_s']:.3f} s, {d['message_count']:,} messages; "
+        f"LaserScan: {', '.join(d['scan_topics']) or 'none'}; TF: {'; '.join(tf) or 'none'}"
     )
-    console.print(table)
-    for line in damage_lines(d):
-        say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
-    return 0
-
-
-# -- export -----------------------------------------------------------------------------------
-
-
-def run_export(args: argparse.Namespace) -> int:
-    from youbot_logs.bag import open_bag
-    from youbot_logs.bag.tables import export_bag, plan, table_name
-
-    bag = open_bag(Path(args.log))
-    out = Path(args.output)
-    keep, skipped_before = plan(bag)
-    if not keep:
-        have = ", ".join(f"{t} ({why})" for t, why in skipped_before) or "no topics"
-        raise LogError(f"{bag.path}: no topic of a type export has a table for; it has: {have}")
-    check_output_folder(
-        out, [out / f"{table_name(t)}.{args.format}" for t in keep], force=args.force
-    )
-    err = Console(stderr=True)
-    warned = _warn_damage(err, bag, "exporting what can be read")
-    written, skipped = export_bag(bag, out, args.format, force=args.force)
-    _warn_damage(err, bag, "the tables hold what could be read", already=warned)
-    console = Console()
-    for p in written:
-        say(console, f"wrote {p}")
-    for topic, why in skipped:
-        warn(err, f"skipped {topic}: {why}")
-    return 0
-
-
-# -- view -------------------------------------------------------------------------------------
-
-
-def run_view(args: argparse.Namespace, viewer: Any) -> int:
-    from youbot_logs.bag import open_bag
-    from youbot_logs.replay import foreign as fr
-    from youbot_logs.replay import rerun_out as ro
-
-    path = Path(args.log)
-    rrd = Path(args.rrd) if args.rrd else None
-    bag = _with_messages(open_bag(path))
-    opts = options(args)
-    console = Console(stderr=True)
-    warned = _warn_damage(console, bag, "showing what can be read")
-    if rrd is not None:
-        with (
-            staged([rrd]) as (tmp,),
-            ro.RerunSink.to_file(tmp, fr.view_blueprint(), name=path.stem, serve=viewer) as out,
-        ):
-            n, shown, left = fr.bag_to_rerun(bag, out, opts)
-    elif viewer is not None:
-        with ro.RerunSink.serve(fr.view_blueprint(), viewer, name=path.stem) as out:
-            n, shown, left = fr.bag_to_rerun(bag, out, opts)
-    else:
-        try:
-            sink = ro.RerunSink.spawn(fr.view_blueprint(), name=path.stem)
-        except ro.ViewerUnavailable as exc:
-            raise LogError(
-                f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
-                "there is a display"
-            ) from None
-        with sink as out:
-            n, shown, left = fr.bag_to_rerun(bag, out, opts)
-    _warn_damage(console, bag, "what could be read is shown", already=warned)
-    not_shown = f"; not shown: {', '.join(left)}" if left else ""
-    if rrd is not None:
-        say(
-            Console(),
-            f"wrote {rrd} ({human_size(rrd.stat().st_size)}, {n:,} messages of "
-            f"{', '.join(shown)}{not_shown}); open it with `rerun {rrd}`",
-        )
-    else:
-        say(console, f"sent {n:,} messages of {', '.join(shown)}{not_shown}")
-    return 0
+    return table
 
 
 # -- replay -----------------------------------------------------------------------------------
@@ -240,8 +114,8 @@ def configs(args: argparse.Namespace) -> tuple[Config, Config]:
     return a, b
 
 
-def run_replay(args: argparse.Namespace) -> int:
-    from youbot_logs.bag import open_bag
+def run_replay(args: argparse.Namespace, src: LogSource) -> int:
+    """``replay`` of a foreign bag (``src``): A vs B re-mapping, compared at instants."""
     from youbot_logs.bag.mapfile import load_map, write_map_files
     from youbot_logs.bag.session import INSTANT_COLUMNS, replay_bag, summary
     from youbot_logs.cli.serve import keep_serving, serving
@@ -267,11 +141,11 @@ def run_replay(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.every) and args.every > 0):
         raise ConfigError(f"--every {args.every}: must be > 0 seconds")
     a_cfg, b_cfg = configs(args)
-    bag = open_bag(path)
+    bag = src.bag
     truth = load_map(args.truth) if args.truth else None
     opts = options(args)
     console = Console(stderr=True)
-    warned = _warn_damage(console, bag, "replaying what can be read")
+    warned = warn_damage(console, src, "replaying what can be read")
     if not args.json:
         changes = a_cfg.diff(b_cfg)
         if not changes:
@@ -344,7 +218,7 @@ def run_replay(args: argparse.Namespace) -> int:
                 pgm = save.with_suffix(".pgm")
                 write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
                 written += [save, pgm]
-        _warn_damage(console, bag, "replayed what could be read", already=warned)
+        warn_damage(console, src, "replayed what could be read", already=warned)
         s = summary(result)
         if rrd is not None:
             s["rrd"] = str(rrd)
@@ -407,12 +281,4 @@ def _render(s: dict[str, Any], console: Console) -> None:
     console.print(t)
 
 
-__all__ = [
-    "configs",
-    "is_foreign",
-    "options",
-    "run_export",
-    "run_info",
-    "run_replay",
-    "run_view",
-]
+__all__ = ["bag_table", "configs", "options", "run_replay"]

@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json
+from youbot_logs.cli.common import SESSION_TOPICS, print_json, source_for
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
@@ -19,16 +19,10 @@ from youbot_logs.log.schemas import short_name
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from youbot_logs.cli import foreign
-    from youbot_logs.log.info import info
+    from youbot_logs.sources import info_of
 
-    if foreign.is_foreign(Path(args.log), args, SESSION_TOPICS):
-        return foreign.run_info(args)
-    reader = open_log(Path(args.log))
-    if not args.quick:
-        reader.verify()
-    reader.require_topics(SESSION_TOPICS)
-    d = info(reader, quick=True)  # verified above (or trusted with --quick)
+    src = source_for(Path(args.log), args, SESSION_TOPICS, verify=not args.quick)
+    d = info_of(src)
     if args.json:
         print_json(d)
     else:
@@ -49,8 +43,17 @@ def _short(type_name: str) -> str:
 
 
 def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
-    """A rich table of :func:`info`'s dict: one row per topic, the session in title and
-    caption. Printed to ``console`` when one is given; returned either way."""
+    """A rich table of :func:`youbot_logs.sources.info_of`'s dict: one row per topic, the
+    session (an own log) or the files and TF tree (a foreign bag) in title and caption, the
+    damage lines below. Printed to ``console`` when one is given; returned either way."""
+    if d.get("kind", "own") != "own":
+        from youbot_logs.cli.foreign import bag_table
+
+        table = bag_table(d)
+        if console is not None:
+            console.print(table)
+            _print_damage(d, console)
+        return table
     who = ", ".join(
         f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
     )
@@ -93,9 +96,13 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     table.caption = escape("\n".join(caption))
     if console is not None:
         console.print(table)
-        for line in damage_lines(d):
-            say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
+        _print_damage(d, console)
     return table
+
+
+def _print_damage(d: dict[str, Any], console: Console) -> None:
+    for line in damage_lines(d):
+        say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
 
 
 def damage_lines(d: dict[str, Any]) -> list[str]:

@@ -14,7 +14,7 @@ from rich.table import Table
 from youbot_logs import stack
 from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import damage_note, open_log, print_json
+from youbot_logs.cli.common import damage_note, print_json, source_for
 from youbot_logs.cli.replay_many import replay_progress
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.tables import metrics_paths, write_metrics
@@ -30,8 +30,13 @@ from youbot_logs.replay.run import (
 )
 
 if TYPE_CHECKING:
+    from youbot_logs.log.reader import LogReader
     from youbot_logs.replay import rerun_out as ro
     from youbot_logs.replay.rerun_replay import RerunReplaySink
+
+
+REPLAY_TOPICS = ("/pose", "/scan", "/map/state")
+"""What a replay needs of an own log (a file without them is replayed as a foreign bag)."""
 
 
 def check_replay_outputs(args: argparse.Namespace) -> None:
@@ -45,10 +50,15 @@ def check_replay_outputs(args: argparse.Namespace) -> None:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from youbot_logs.cli import foreign
+    try:
+        src = source_for(Path(args.logs[0]), args, REPLAY_TOPICS)
+    except LogError:
+        check_replay_outputs(args)  # as for an own log: the outputs first, then the input
+        raise
+    if not src.own:  # a foreign bag: A vs B re-mapping (there is no logged map to replay)
+        from youbot_logs.cli import foreign
 
-    if foreign.is_foreign(Path(args.logs[0]), args, ("/pose", "/scan", "/map/state")):
-        return foreign.run_replay(args)
+        return foreign.run_replay(args, src)
     check_replay_outputs(args)
     if getattr(args, "serve", False) and len(args.logs) > 1:
         raise LogError("--serve shows one replay: give one log")
@@ -58,16 +68,15 @@ def run_replay(args: argparse.Namespace) -> int:
         return run_replay_many(args)
     console = Console(stderr=True)
     with serving(args, console) as viewer:
-        code = _replay_one(args, viewer)
+        code = _replay_one(args, src.reader, viewer)
         keep_serving(viewer, console)
     return code
 
 
-def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
+def _replay_one(args: argparse.Namespace, reader: LogReader, viewer: ro.WebViewer | None) -> int:
     path = Path(args.logs[0])
     rrd = Path(args.rrd) if args.rrd else None
     console = Console(stderr=True)
-    reader = open_log(path)
     inputs = open_inputs(reader, path, args.config, args.overrides)
     _print_changes(inputs, console, quiet=args.json)
     if inputs.damaged:

@@ -1,5 +1,5 @@
-"""``youbot-logs view``: options -> :func:`youbot_logs.replay.view.log_to_rerun` -> a viewer or
-an ``.rrd``."""
+"""``youbot-logs view``: a log of any origin (:mod:`youbot_logs.sources`) ->
+:func:`youbot_logs.replay.view.source_to_rerun` -> a viewer or an ``.rrd``."""
 
 from __future__ import annotations
 
@@ -10,20 +10,13 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from youbot_logs.cli._no_pandas import without_pandas
-from youbot_logs.cli.common import damage_note, open_log
+from youbot_logs.cli.common import SESSION_TOPICS, source_for, warn_damage
 from youbot_logs.cli.serve import keep_serving, serving
-from youbot_logs.cli.terminal import human_size, say, warn
+from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
-from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
 from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.view import VIEW_TOPICS, log_to_rerun
-
-
-def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
-    """The log's topics with messages that ``view`` shows, and those it leaves out."""
-    have = [t for t, i in reader.summary.topics.items() if i.count]
-    return [t for t in have if t in VIEW_TOPICS], [t for t in have if t not in VIEW_TOPICS]
+from youbot_logs.replay.view import source_to_rerun, source_view_blueprint
 
 
 def run_view(args: argparse.Namespace) -> int:
@@ -39,17 +32,15 @@ def run_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | None) -> int:
-    from youbot_logs.cli import foreign
+    from youbot_logs.cli.foreign import options
+    from youbot_logs.sources import require_messages
 
     path = Path(args.log)
-    if foreign.is_foreign(path, args, ("/pose", "/scan")):
-        return foreign.run_view(args, viewer)
     rrd = Path(args.rrd) if args.rrd else None
-    reader = open_log(path)
-    reader.require_topics(("/pose", "/scan"))
-    warned = reader.damaged
-    if warned:
-        warn(console, damage_note(path, reader.problem, "showing what can be read"))
+    src = source_for(path, args, SESSION_TOPICS)
+    require_messages(src)
+    opts = options(args)
+    warned = warn_damage(console, src, "showing what can be read")
     bar = Progress(
         TextColumn("[bold]converting[/]"),
         BarColumn(),
@@ -62,29 +53,28 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     def progress(done: int, total: int) -> None:
         bar.update(task, completed=done, total=total)
 
+    blueprint = source_view_blueprint(src)
     if rrd is not None:
         with (
             staged([rrd], keep_on_interrupt=True) as (tmp,),
-            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
+            ro.RerunSink.to_file(tmp, blueprint, name=path.stem, serve=viewer) as out,
             bar,
         ):
-            n = log_to_rerun(reader, out, progress)
+            n, shown, left_out = source_to_rerun(src, out, opts, progress)
     elif viewer is not None:
-        with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out, bar:
-            n = log_to_rerun(reader, out, progress)
+        with ro.RerunSink.serve(blueprint, viewer, name=path.stem) as out, bar:
+            n, shown, left_out = source_to_rerun(src, out, opts, progress)
     else:
         try:
-            sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
+            sink = ro.RerunSink.spawn(blueprint, name=path.stem)
         except ro.ViewerUnavailable as exc:
             raise LogError(
                 f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
                 "there is a display"
             ) from None
         with sink as out, bar:
-            n = log_to_rerun(reader, out, progress)
-    if reader.damaged and not warned:
-        warn(console, damage_note(path, reader.problem, "what could be read is shown"))
-    shown, left_out = shown_topics(reader)
+            n, shown, left_out = source_to_rerun(src, out, opts, progress)
+    warn_damage(console, src, "what could be read is shown", already=warned)
     skipped = f"; not shown: {', '.join(left_out)}" if left_out else ""
     if rrd is not None:
         size = human_size(rrd.stat().st_size)
@@ -98,4 +88,4 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     return 0
 
 
-__all__ = ["run_view", "shown_topics"]
+__all__ = ["run_view"]

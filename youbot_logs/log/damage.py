@@ -5,11 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from youbot_logs.log.reader import LogSummary
+from typing import Any, Protocol
 
 
 @dataclass(frozen=True)
@@ -112,6 +110,32 @@ def span_text(span: tuple[int | None, int | None]) -> str:
     return f"{a / 1e9:.3f}-{b / 1e9:.3f} s"
 
 
+class Summary(Protocol):
+    """What :class:`Verdict` reads of a file's summary (a
+    :class:`youbot_logs.log.reader.LogSummary`)."""
+
+    @property
+    def path(self) -> Path: ...
+    @property
+    def damaged(self) -> bool: ...
+    @property
+    def damage(self) -> str | None: ...
+    @property
+    def file_bytes(self) -> int: ...
+    @property
+    def readable_bytes(self) -> int: ...
+    @property
+    def chunk_count(self) -> int: ...
+    @property
+    def message_count(self) -> int: ...
+    @property
+    def losses(self) -> tuple[Loss, ...]: ...
+    @property
+    def lost_records(self) -> tuple[str, ...]: ...
+    @property
+    def verified(self) -> bool: ...
+
+
 @dataclass(frozen=True)
 class Verdict:
     """One damage verdict for a source, however many files it has: the keys of ``info
@@ -134,7 +158,7 @@ class Verdict:
         return self.file_bytes - self.readable_bytes
 
     @classmethod
-    def of(cls, summaries: Sequence[LogSummary]) -> Verdict:
+    def of(cls, summaries: Sequence[Summary]) -> Verdict:
         """The verdict over the summaries of a source's files (in order)."""
         several = len(summaries) > 1
         parts = [

@@ -8,11 +8,12 @@ returns an empty frame with the same columns when the topics are absent.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -289,22 +290,42 @@ def export(
     *,
     force: bool = False,
 ) -> list[Path]:
-    """Write the tables of a log to ``out_dir/<table>.<fmt>``; returns the written files.
-
-    The output rules of :mod:`youbot_logs.outputs`: ``out_dir`` is created if missing (its parent
-    must exist), an existing table file is replaced only with ``force``, every table is written
-    beside its name and renamed into place once all are written, and on any failure nothing new
-    is left behind (not even ``out_dir``)."""
-    if fmt not in ("parquet", "csv"):
-        raise InputError(f"export format {fmt!r} is not one of parquet, csv")
+    """Write the tables of a log to ``out_dir/<table>.<fmt>``; returns the written files
+    (the rules of :func:`write_tables`)."""
+    check_format(fmt)
     names = list(TABLES) if tables is None else list(tables)
     unknown = [n for n in names if n not in TABLES]
     if unknown:
         raise InputError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(TABLES)}")
     out = Path(out_dir)
-    targets = [out / f"{name}.{fmt}" for name in names]
-    check_output_folder(out, targets, force=force)
+    check_output_folder(out, [out / f"{name}.{fmt}" for name in names], force=force)
     reader = _reader(path)
+    return write_tables({n: functools.partial(TABLES[n], reader) for n in names}, out, fmt, force)
+
+
+def check_format(fmt: str) -> None:
+    """An :class:`InputError` unless ``fmt`` is a table format (``parquet``, ``csv``)."""
+    if fmt not in ("parquet", "csv"):
+        raise InputError(f"export format {fmt!r} is not one of parquet, csv")
+
+
+def write_tables(
+    makers: Mapping[str, Callable[[], pd.DataFrame]],
+    out_dir: str | os.PathLike[str],
+    fmt: str = "parquet",
+    force: bool = False,
+) -> list[Path]:
+    """The one table writer of every export: ``out_dir/<name>.<fmt>`` for each ``name`` of
+    ``makers``, each table made (by calling its maker) when its turn comes; returns the files.
+
+    The output rules of :mod:`youbot_logs.outputs`: ``out_dir`` is created if missing (its parent
+    must exist), an existing table file is replaced only with ``force``, every table is written
+    beside its name and renamed into place once all are written, and on any failure nothing new
+    is left behind (not even ``out_dir``)."""
+    check_format(fmt)
+    out = Path(out_dir)
+    targets = [out / f"{name}.{fmt}" for name in makers]
+    check_output_folder(out, targets, force=force)
     created = not out.exists()
     try:
         out.mkdir(exist_ok=True)
@@ -312,8 +333,8 @@ def export(
         raise LogError(f"{out}: cannot create output folder ({exc.strerror or exc})") from None
     try:
         with staged(targets) as tmps:
-            for name, tmp in zip(names, tmps, strict=True):
-                df = TABLES[name](reader)
+            for make, tmp in zip(makers.values(), tmps, strict=True):
+                df = make()
                 try:
                     if fmt == "parquet":
                         df.to_parquet(tmp, index=False)
@@ -337,6 +358,7 @@ __all__ = [
     "POSE_COLUMNS",
     "SCAN_COLUMNS",
     "TABLES",
+    "check_format",
     "commands",
     "events",
     "export",
@@ -344,4 +366,5 @@ __all__ = [
     "plans",
     "poses",
     "scans",
+    "write_tables",
 ]
