@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 from conftest import record
-from mcap.exceptions import McapError
 from mcap.stream_reader import StreamReader
 
 from youbot_logs.cli import mutants as cm
@@ -38,7 +37,7 @@ def _stream_reads_to_end(path: Path) -> bool:
         with open(path, "rb") as f:
             for _ in StreamReader(f).records:
                 pass
-    except (McapError, ValueError, struct.error, EOFError):
+    except Exception:  # whatever it raises, a stream reader stops there
         return False
     return True
 
@@ -142,7 +141,7 @@ def _verdict(o: cm.Outcome) -> str:
     return "damaged" if json.loads(o.out)["damaged"] else "intact"
 
 
-def test_info_and_recover_agree_on_every_kind_of_mutant(
+def test_info_and_recover_agree_and_see_what_stops_a_stream_reader(
     source: tuple[Path, mu.FileMap], tmp_path: Path
 ) -> None:
     src, fm = source
@@ -155,6 +154,8 @@ def test_info_and_recover_agree_on_every_kind_of_mutant(
             info = _verdict(cm.run("info", path, tmp_path))
             rec = _verdict(cm.run("recover", path, tmp_path))
             verdicts[info] = verdicts.get(info, 0) + 1
+            if info == "intact" and not _stream_reads_to_end(path):
+                disagree.append(f"{kind} {seed}: mcap's stream reader stops, info says intact")
             if info != rec and "refused" not in (info, rec):
                 disagree.append(
                     f"{kind} {seed} ({mutation.description}): info {info}, recover {rec}"
