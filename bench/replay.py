@@ -71,8 +71,8 @@ def run(path, rrd_path):
         else:
             sink = None
             if mode == "rrd":
-                from youbot_logs.replay import rerun_out as ro
-                from youbot_logs.replay.rerun_replay import RerunReplaySink
+                from youbot_logs.replay.display import rerun_out as ro
+                from youbot_logs.replay.display.rerun_replay import RerunReplaySink
                 out = ro.RerunSink.to_file(rrd_path, ro.replay_blueprint())
                 sink = RerunReplaySink(out)
             res = replay_log(reader, inputs, sink=sink)

@@ -2,7 +2,7 @@
 
 From Python: :func:`replay_file` (:mod:`youbot_logs.replay.run`) returns a
 :class:`ReplayResult` with a frozen :class:`ReplaySummary`; the Rerun output is
-:mod:`youbot_logs.replay.rerun_out` (the only place rerun is imported, loaded on demand).
+:mod:`youbot_logs.replay.display.rerun_out` (the only place rerun is imported, loaded on demand).
 
 The names are loaded when first used, so importing a light module of this package (the
 campaign's, for the CLI's parser) does not load the engine and its compiled kernels.

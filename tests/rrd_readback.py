@@ -13,7 +13,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from youbot_logs.replay.entities import TIMELINE
+from youbot_logs.replay.display.entities import TIMELINE
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,9 @@ from youbot_logs import metrics
 from youbot_logs.cli import main
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
-from youbot_logs.replay import blueprints as bp
-from youbot_logs.replay import palette
-from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.display import blueprints as bp
+from youbot_logs.replay.display import palette
+from youbot_logs.replay.display import rerun_out as ro
 
 Views = dict[str, dict[str, Any]]
 
@@ -227,7 +227,7 @@ def test_events_are_readable_text_with_json_kept(replay_rrd: Path, house_log: Pa
 
 
 def test_event_lines() -> None:
-    from youbot_logs.replay.events import event_line
+    from youbot_logs.replay.display.events import event_line
 
     failed = '{"counter":3,"attempts":11,"goal":[-2.43,1.31],"reason":"no path","nodes":110}'
     assert (

@@ -19,7 +19,7 @@ from PIL import Image
 from youbot_logs.cli import main
 from youbot_logs.errors import InputError
 from youbot_logs.replay import campaign as cmp
-from youbot_logs.replay.compare_plot import log_colour
+from youbot_logs.replay.display.compare_plot import log_colour
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 6.0

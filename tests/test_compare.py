@@ -26,7 +26,7 @@ from youbot_logs.compare import (
     short_names,
 )
 from youbot_logs.log import tables
-from youbot_logs.replay.compare_plot import log_colour
+from youbot_logs.replay.display.compare_plot import log_colour
 
 DURATION = 40.0
 

@@ -1,170 +1,129 @@
-"""The layers contract (issue 9): imports only point down, and no module imports itself back.
+"""The import contracts: the layers, who may import pybullet, rerun, matplotlib, rich and
+argparse, and no cycles. They are written for import-linter in ``pyproject.toml``
+(``[tool.importlinter]``, read there first) and checked here by ``lint-imports`` on the installed
+layout; a scratch copy with deliberately wrong imports shows that each contract can fail.
 
-The import graph is read from the sources (every ``import``, also inside functions and under
-``TYPE_CHECKING``: a lazy import is a dependency too). An import names the module it loads: ``from
-youbot_logs.log import messages`` depends on ``youbot_logs.log.messages``, not on the package's
-``__init__`` (which Python runs anyway, and which may re-export its own modules).
-
-Layers, top to bottom; a module may import its own layer and the ones below:
-
-    cli          youbot_logs.cli                      argparse, rich, exit codes
-    replay       youbot_logs.replay                   log -> recomputed -> diffs -> Rerun
-    recorder     youbot_logs.recorder                 sim + stack -> log
-    io           log, bag, sim, stack, compare, outputs   files, bags, the simulator, the stack
-    algorithms   mapping, planning, explore, control, metrics
-    base         cells, errors, config, frames, pmath, _pmath_nb, rng, presets, the package itself
+Also here: importing the core, the replay engine or the compare engine loads no CLI, viewer,
+simulator or table library, and the package list in ``pyproject.toml`` is the tree's.
 """
 
 from __future__ import annotations
 
 import ast
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from installed import INSTALLED, ROOT, build_installed, package_dirs
 
-ROOT = Path(__file__).resolve().parents[1]
-PKG = ROOT / "youbot_logs"
-
-LAYERS: dict[str, int] = {
-    "cli": 5,
-    "replay": 4,
-    "recorder": 3,
-    "log": 2,
-    "bag": 2,
-    "sim": 2,
-    "stack": 2,
-    "compare": 2,
-    "outputs": 2,
-    "mapping": 1,
-    "planning": 1,
-    "explore": 1,
-    "control": 1,
-    "metrics": 1,
-    "cells": 0,
-    "errors": 0,
-    "config": 0,
-    "frames": 0,
-    "pmath": 0,
-    "_pmath_nb": 0,
-    "_numba_init": 0,
-    "_unimportable": 0,
-    "rng": 0,
-    "presets": 0,
-    "": 0,
-}
-NAMES = {5: "cli", 4: "replay", 3: "recorder", 2: "io", 1: "algorithms", 0: "base"}
+CONTRACTS = (
+    "Layers: imports only point down",
+    "Replay: the display draws the engine's results; the engine never imports the display",
+    "pybullet only in youbot_logs.sim",
+    "rerun and matplotlib only in the display package",
+    "rich and argparse only in youbot_logs.cli",
+    "No import cycles, at any depth",
+)
 
 
-def _modules() -> dict[str, Path]:
-    """Every module of the installed layout: youbot_logs.recorder / .replay are the top-level
-    recorder/ and replay/ folders (linked into youbot_logs/)."""
-    mods: dict[str, Path] = {}
-
-    def walk(folder: Path, prefix: list[str]) -> None:
-        for p in sorted(folder.iterdir()):
-            if p.is_dir() and (p / "__init__.py").exists():
-                walk(p, [*prefix, p.name])
-            elif p.suffix == ".py":
-                parts = prefix if p.name == "__init__.py" else [*prefix, p.stem]
-                mods[".".join(parts)] = p
-
-    walk(PKG, ["youbot_logs"])
-    return mods
+def _lint_imports(tree: Path) -> subprocess.CompletedProcess[str]:
+    exe = Path(sys.executable).with_name("lint-imports")
+    cmd = [str(exe)] if exe.exists() else [shutil.which("lint-imports") or "lint-imports"]
+    env = {**os.environ, "PYTHONPATH": str(tree), "COLUMNS": "200"}
+    return subprocess.run(
+        [*cmd, "--config", str(ROOT / "pyproject.toml"), "--no-cache"],
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
-MODULES = _modules()
-
-
-def _deps(name: str, path: Path) -> set[str]:
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        targets: list[str] = []
-        if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                module = ".".join([*base, *([node.module] if node.module else [])])
-            else:
-                module = node.module or ""
-            subs = [f"{module}.{a.name}" for a in node.names if f"{module}.{a.name}" in MODULES]
-            targets = subs if len(subs) == len(node.names) else [module, *subs]
-        for t in targets:
-            while t and t not in MODULES:
-                t = t.rpartition(".")[0]
-            if t and t != name:
-                found.add(t)
+def _verdicts(out: str) -> dict[str, str]:
+    """Each contract's KEPT or BROKEN, from lint-imports' report."""
+    flat = " ".join(out.split())
+    found = {}
+    for name in CONTRACTS:
+        for verdict in ("KEPT", "BROKEN"):
+            if f"{name} {verdict}" in flat:
+                found[name] = verdict
     return found
 
 
-GRAPH = {name: _deps(name, path) for name, path in MODULES.items()}
+def test_the_contracts_hold() -> None:
+    done = _lint_imports(build_installed())
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert _verdicts(done.stdout) == dict.fromkeys(CONTRACTS, "KEPT"), done.stdout
 
 
-def _layer(module: str) -> tuple[str, int]:
-    parts = module.split(".")
-    group = parts[1] if len(parts) > 1 else ""
-    assert group in LAYERS, f"{module}: no layer for youbot_logs.{group} (add it to LAYERS)"
-    return group, LAYERS[group]
+def test_a_wrong_import_breaks_its_contract(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    shutil.copytree(build_installed() / "youbot_logs", tree / "youbot_logs")
+    wrong = {
+        "youbot_logs/mapping/regions.py": "import youbot_logs.cli.common",  # points up
+        "youbot_logs/replay/engine.py": "from youbot_logs.replay.display import palette",
+        "youbot_logs/planning/grid.py": "import pybullet",
+        "youbot_logs/log/topics.py": "import matplotlib",
+        "youbot_logs/metrics.py": "import rich",
+        "youbot_logs/log/cdr.py": "import youbot_logs.log.writer",  # writer imports cdr
+    }
+    for rel, line in wrong.items():
+        with (tree / rel).open("a", encoding="utf-8") as f:
+            f.write(f"\n{line}  # deliberately wrong\n")
+    done = _lint_imports(tree)
+    assert done.returncode != 0
+    assert _verdicts(done.stdout) == dict.fromkeys(CONTRACTS, "BROKEN"), done.stdout
 
 
-def test_the_layout_is_the_installed_one() -> None:
-    assert "youbot_logs.recorder.session" in MODULES
-    assert "youbot_logs.replay.engine" in MODULES
-    assert "youbot_logs.cli.main" in MODULES
-    for path in [*ROOT.glob("recorder/*.py"), *ROOT.glob("replay/*.py")]:
-        assert f"youbot_logs.{path.parent.name}.{path.stem}".removesuffix(".__init__") in MODULES
+def test_the_package_list_is_the_tree() -> None:
+    """Every folder with an ``__init__.py`` under the three source folders is a listed package
+    (a package left out would be missing from the wheel), and no symbolic link stands in for one."""
+    listed = {path.resolve() for path in package_dirs().values()}
+    found = {
+        init.parent.resolve()
+        for top in ("youbot_logs", "recorder", "replay")
+        for init in (ROOT / top).rglob("__init__.py")
+    }
+    assert listed == found
+    links = [p for top in ("youbot_logs", "recorder", "replay") for p in (ROOT / top).rglob("*")]
+    assert not [p for p in links if p.is_symlink()]
 
 
-def test_imports_only_point_down() -> None:
-    wrong = []
-    for module, deps in sorted(GRAPH.items()):
-        rank = _layer(module)[1]
-        for dep in sorted(deps):
-            dep_rank = _layer(dep)[1]
-            if dep_rank > rank:
-                wrong.append(
-                    f"{module} ({NAMES[rank]}) imports {dep} ({NAMES[dep_rank]}, a layer above)"
-                )
-    assert not wrong, "\n".join(wrong)
+def test_the_installed_copy_is_the_layout_python_sees() -> None:
+    import youbot_logs.recorder.session as session
+    import youbot_logs.replay.display.rerun_out as rerun_out
+
+    assert Path(session.__file__).resolve() == ROOT / "recorder" / "session.py"
+    assert Path(rerun_out.__file__).resolve() == ROOT / "replay" / "display" / "rerun_out.py"
+    build_installed()
+    assert (INSTALLED / "youbot_logs" / "replay" / "display" / "rerun_out.py").exists()
 
 
-def test_no_import_cycles() -> None:
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    cycles: list[list[str]] = []
-    counter = [0]
+ENGINES = (
+    "youbot_logs",
+    "youbot_logs.replay",
+    "youbot_logs.replay.run",
+    "youbot_logs.replay.campaign",
+    "youbot_logs.compare",
+    "youbot_logs.bag.remap",
+    "youbot_logs.recorder",
+)
 
-    def visit(v: str) -> None:  # Tarjan's strongly connected components
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(GRAPH[v]):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                cycles.append(sorted(comp))
 
-    for v in sorted(GRAPH):
-        if v not in index:
-            visit(v)
-    assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+@pytest.mark.parametrize("module", ENGINES)
+def test_an_engine_loads_no_display_cli_or_table_library(module: str) -> None:
+    heavy = ("rerun", "matplotlib", "pandas", "argparse", "rich")
+    if module in ("youbot_logs.recorder",):
+        heavy = (*heavy, "pybullet")
+    code = f"import sys, {module}; bad = [m for m in {heavy!r} if m in sys.modules]; print(bad)"
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, cwd=ROOT / "tests", capture_output=True, text=True
+    )
+    assert out.stdout.strip() == "[]", f"import {module} loads {out.stdout.strip()}"
 
 
 def _top_level_imports(path: Path) -> set[str]:
@@ -179,7 +138,8 @@ def _top_level_imports(path: Path) -> set[str]:
 
 
 def test_no_top_level_recorder_or_replay_imports() -> None:
-    """Only youbot_logs.recorder / youbot_logs.replay exist once installed."""
+    """Only youbot_logs.recorder / youbot_logs.replay exist once installed (from the root of a
+    checkout a bare ``import replay`` would still find the folder)."""
     offenders = [
         path.relative_to(ROOT).as_posix()
         for folder in ("youbot_logs", "recorder", "replay", "tests", "bench", "tools")
@@ -189,35 +149,20 @@ def test_no_top_level_recorder_or_replay_imports() -> None:
     assert not offenders, offenders
 
 
-@pytest.mark.parametrize("module", ["argparse", "rich", "rerun", "pybullet"])
-def test_importing_the_package_loads_no_cli_viewer_or_simulator(module: str) -> None:
-    code = f"import sys, youbot_logs; assert {module!r} not in sys.modules"
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT / "tests")
-
-
-def test_argparse_and_rich_only_in_the_cli() -> None:
-    offenders = [
-        module
-        for module, path in sorted(MODULES.items())
-        if not module.startswith("youbot_logs.cli")
-        and _top_level_imports(path) & {"argparse", "rich"}
-    ]
-    assert not offenders, offenders
-
-
 def test_message_records_are_used_through_their_module() -> None:
     """Outside the log package, ``msg.OccupancyGrid`` and ``msg.Path`` (or an alias such as
     ``RosGrid``), never the bare names: the ROS records must not meet
     ``youbot_logs.mapping.OccupancyGrid`` or ``pathlib.Path`` in one namespace."""
     offenders = []
-    for module, path in sorted(MODULES.items()):
-        if module.startswith("youbot_logs.log"):
+    for package, folder in sorted(package_dirs().items()):
+        if package.startswith("youbot_logs.log"):
             continue
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.ImportFrom) and node.module == "youbot_logs.log.messages":
-                offenders.extend(
-                    f"{module} imports {a.name}"
-                    for a in node.names
-                    if a.name in ("OccupancyGrid", "Path") and a.asname is None
-                )
+        for path in sorted(folder.glob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.ImportFrom) and node.module == "youbot_logs.log.messages":
+                    offenders.extend(
+                        f"{path.relative_to(ROOT)} imports {a.name}"
+                        for a in node.names
+                        if a.name in ("OccupancyGrid", "Path") and a.asname is None
+                    )
     assert not offenders, offenders

@@ -1,41 +1,14 @@
-"""Shape of the code (DESIGN.md §7): lint, types, and who may import pybullet and rerun."""
+"""Shape of the code: lint and types (who may import what: tests/test_layers.py)."""
 
 from __future__ import annotations
 
-import ast
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("youbot_logs", "recorder", "replay")  # recorder, replay: youbot_logs.recorder, .replay
-
-
-def _sources() -> list[Path]:
-    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
-
-
-def _imports(path: Path) -> set[str]:
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0])
-    return names
-
-
-def test_pybullet_only_in_sim_and_rerun_only_in_replay() -> None:
-    for path in _sources():
-        rel = path.relative_to(ROOT).as_posix()
-        mods = _imports(path)
-        if "pybullet" in mods or "pybullet_data" in mods:
-            assert rel.startswith("youbot_logs/sim/"), f"{rel} imports pybullet"
-        if "rerun" in mods:
-            assert rel.startswith("replay/"), f"{rel} imports rerun"
+from installed import ROOT, build_installed
 
 
 def test_core_import_pulls_no_simulator_or_viewer() -> None:
@@ -68,4 +41,20 @@ def test_ruff_format() -> None:
 
 
 def test_mypy() -> None:
-    subprocess.run([sys.executable, "-m", "mypy"], check=True, cwd=ROOT)
+    """mypy strict over the installed layout (it reads packages from folders, as a wheel lays
+    them out; see tests/installed.py)."""
+    tree = build_installed()
+    cmd = [
+        sys.executable,
+        "-m",
+        "mypy",
+        "--config-file",
+        str(ROOT / "pyproject.toml"),
+        "youbot_logs",
+    ]
+    done = subprocess.run(cmd, cwd=tree, capture_output=True, text=True, check=False)
+    # Name the source files, not their copies.
+    report = done.stdout.replace("youbot_logs/recorder/", "recorder/").replace(
+        "youbot_logs/replay/", "replay/"
+    )
+    assert done.returncode == 0, report + done.stderr

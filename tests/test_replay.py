@@ -14,8 +14,8 @@ from conftest import cut_log, run_json
 
 from youbot_logs.cli import EXIT_DIFF, main
 from youbot_logs.log.reader import LogReader
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.rerun_replay import RerunReplaySink
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.rerun_replay import RerunReplaySink
 from youbot_logs.replay.run import logged_grid, open_inputs, replay_file
 
 KEYS = {

@@ -15,8 +15,8 @@ import rrd_readback as rb
 
 from youbot_logs import metrics as m
 from youbot_logs.errors import YoubotLogsError
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.events import event_line, parse_details
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.events import event_line, parse_details
 
 H, W, RES = 40, 30, 0.05
 ORIGIN = (-1.25, 2.5)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay import viewer
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display import viewer
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 60.0

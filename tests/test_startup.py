@@ -100,7 +100,7 @@ def test_fast_exit_after_an_rrd_leaves_the_whole_recording(tmp_path: Path) -> No
     from rrd_readback import rrd_summary
 
     from youbot_logs.cli import main
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
     fast, normal = tmp_path / "fast.rrd", tmp_path / "normal.rrd"
     proc = _cli("replay", str(REFERENCE_LOG), "--rrd", str(fast), "--json")
@@ -116,7 +116,7 @@ def test_fast_exit_after_an_rrd_leaves_the_whole_recording(tmp_path: Path) -> No
 
 def test_open_recordings_counts_unclosed_sinks(tmp_path: Path) -> None:
     from youbot_logs.cli.main import _recording_open
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
     before = ro.open_recordings()
     sink = ro.RerunSink.to_file(tmp_path / "a.rrd", ro.replay_blueprint())

@@ -27,7 +27,7 @@ TOOLS = Path(__file__).resolve().parent
 ROOT = TOOLS.parent
 sys.path.insert(0, str(ROOT))
 
-from youbot_logs.replay.rerun_out import ViewerUnavailable, WebViewer  # noqa: E402
+from youbot_logs.replay.display.rerun_out import ViewerUnavailable, WebViewer  # noqa: E402
 
 DEFAULT_PORT = 19090
 

@@ -14,7 +14,7 @@ heading turns shapes), and becomes
 * ``TEXT_VIEW_FACING``: its text at its pose.
 
 Colours: the per-point ``colors`` when there is one per point, else ``color`` (RGBA 0..1 to
-0..255). Pure numpy; the Rerun calls are in :mod:`youbot_logs.replay.foreign`.
+0..255). Pure numpy; the Rerun calls are in :mod:`youbot_logs.replay.display.foreign`.
 """
 
 from __future__ import annotations

@@ -155,7 +155,7 @@ def run_campaign_record(args: argparse.Namespace) -> int:
         cmp.write_table(table, out / cmp.SESSIONS_TABLE)
         files.append(out / cmp.SESSIONS_TABLE)
         if plot is not None:
-            from youbot_logs.replay.campaign_plot import plot_record_campaign
+            from youbot_logs.replay.display.campaign_plot import plot_record_campaign
 
             plot_record_campaign(table, plot)
             files.append(plot)
@@ -184,7 +184,7 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
         cmp.write_table(table, out / cmp.REPLAYS_TABLE)
         files += [out / cmp.REPLAYS_TABLE, out / cmp.INSTANTS_DIR]
         if plot is not None:
-            from youbot_logs.replay.campaign_plot import plot_replay_campaign
+            from youbot_logs.replay.display.campaign_plot import plot_replay_campaign
 
             plot_replay_campaign(table, camp.grid, plot)
             files.append(plot)
@@ -194,7 +194,7 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
 def _plot_path(args: argparse.Namespace) -> Path | None:
     if not args.plot:
         return None
-    from youbot_logs.replay.compare_plot import check_plot_path
+    from youbot_logs.replay.display.compare_plot import check_plot_path
 
     p = Path(args.plot)
     check_plot_path(p)

@@ -117,7 +117,7 @@ def _outputs(args: argparse.Namespace) -> list[Output]:
 def run_compare(args: argparse.Namespace) -> int:
     logs = [Path(p) for p in args.logs]
     if args.plot:
-        from youbot_logs.replay.compare_plot import check_plot_path
+        from youbot_logs.replay.display.compare_plot import check_plot_path
 
         check_plot_path(Path(args.plot))
     if args.rrd and Path(args.rrd).suffix != ".rrd":
@@ -140,11 +140,11 @@ def run_compare(args: argparse.Namespace) -> int:
         if "--parquet" in written:
             df.to_parquet(written["--parquet"], index=False)
         if "--plot" in written:
-            from youbot_logs.replay.compare_plot import write_plot
+            from youbot_logs.replay.display.compare_plot import write_plot
 
             _write_via(written["--plot"], Path(args.plot).suffix, write_plot, figures)
         if "--rrd" in written:
-            from youbot_logs.replay.compare_rrd import write_rrd
+            from youbot_logs.replay.display.compare_rrd import write_rrd
 
             write_rrd(figures, written["--rrd"])
     if args.json:
@@ -162,7 +162,7 @@ def run_compare(args: argparse.Namespace) -> int:
 def _serve(figures: Sequence[Any], args: argparse.Namespace) -> None:
     """``--serve``: the side-by-side recording streamed to Rerun's web viewer on 127.0.0.1."""
     from youbot_logs.cli.serve import keep_serving, serving
-    from youbot_logs.replay.compare_rrd import write_rrd
+    from youbot_logs.replay.display.compare_rrd import write_rrd
 
     console = Console(stderr=True)
     with serving(args, console) as viewer:

@@ -165,8 +165,8 @@ def run_export(args: argparse.Namespace) -> int:
 
 def run_view(args: argparse.Namespace, viewer: Any) -> int:
     from youbot_logs.bag import open_bag
-    from youbot_logs.replay import foreign as fr
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import foreign as fr
+    from youbot_logs.replay.display import rerun_out as ro
 
     path = Path(args.log)
     rrd = Path(args.rrd) if args.rrd else None
@@ -274,8 +274,8 @@ def run_replay(args: argparse.Namespace) -> int:
             sink: Any = None
             observer: Any = None
             if rrd is not None or viewer is not None or not args.json:
-                from youbot_logs.replay import foreign as fr
-                from youbot_logs.replay import rerun_out as ro
+                from youbot_logs.replay.display import foreign as fr
+                from youbot_logs.replay.display import rerun_out as ro
 
                 bp = fr.replay_blueprint()
                 if rrd is not None:

@@ -101,10 +101,10 @@ def _run_command(args: argparse.Namespace) -> int:
 
 def _recording_open() -> bool:
     """Whether a Rerun recording may still have rows on their way (rerun loaded, and a sink of
-    :mod:`youbot_logs.replay.rerun_out` not closed, or rerun loaded by something else)."""
+    :mod:`youbot_logs.replay.display.rerun_out` not closed, or rerun loaded by something else)."""
     if "rerun" not in sys.modules:
         return False
-    out = sys.modules.get("youbot_logs.replay.rerun_out")
+    out = sys.modules.get("youbot_logs.replay.display.rerun_out")
     return out is None or out.open_recordings() > 0
 
 
@@ -118,7 +118,8 @@ def _exit_now(code: int) -> None:
     here first: every ``atexit`` handler (logging's flush, ``weakref.finalize`` callbacks,
     numba's, llvmlite's, rerun's), then stdout and stderr are flushed. Only when no other Python
     thread is alive (nothing left to join) and every Rerun recording was closed (its rows are
-    written: :func:`youbot_logs.replay.rerun_out.open_recordings`); a flush that fails (a closed
+    written: :func:`youbot_logs.replay.display.rerun_out.open_recordings`); a flush that fails (a
+    closed
     pipe) leaves the exit to the interpreter, as before.
     """
     run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)

@@ -30,8 +30,8 @@ from youbot_logs.replay.run import (
 )
 
 if TYPE_CHECKING:
-    from youbot_logs.replay import rerun_out as ro
-    from youbot_logs.replay.rerun_replay import RerunReplaySink
+    from youbot_logs.replay.display import rerun_out as ro
+    from youbot_logs.replay.display.rerun_replay import RerunReplaySink
 
 
 def check_replay_outputs(args: argparse.Namespace) -> None:
@@ -83,7 +83,7 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
         sink: ro.RerunSink | None = None
         engine_sink: RerunReplaySink | None = None
         if rrd is not None or viewer is not None or not args.json:
-            from youbot_logs.replay.rerun_replay import RerunReplaySink
+            from youbot_logs.replay.display.rerun_replay import RerunReplaySink
 
             sink = open_sink(path.stem, args.json, console, tmps[0] if tmps else None, viewer)
             engine_sink = RerunReplaySink(sink) if sink is not None else None
@@ -145,7 +145,7 @@ def open_sink(
     """Where the replay's Rerun output goes: ``rrd`` (and the served viewer with ``--serve``),
     the served viewer alone, nothing when ``quiet`` (``--json``), else a native viewer (a
     warning and no viewer where none can start). ``name``: the recording's name."""
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
     if rrd is not None:
         return ro.RerunSink.to_file(rrd, ro.replay_blueprint(), name=name, serve=viewer)

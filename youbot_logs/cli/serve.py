@@ -1,6 +1,7 @@
 """``--serve`` for ``replay``, ``view`` and ``compare``: Rerun's web viewer on 127.0.0.1.
 
-:func:`serving` starts a :class:`~youbot_logs.replay.rerun_out.WebViewer` (when ``args.serve``),
+:func:`serving` starts a :class:`~youbot_logs.replay.display.rerun_out.WebViewer` (when
+``args.serve``),
 prints the URL to open and how to reach it over SSH, and stops it when the command fails or is
 interrupted; :func:`keep_serving` holds it up after the command's work is done, until Ctrl-C.
 """
@@ -20,7 +21,7 @@ from rich.console import Console
 from youbot_logs.cli.terminal import say
 
 if TYPE_CHECKING:
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
 
 def ssh_hint(viewer: ro.WebViewer) -> str:
@@ -40,7 +41,7 @@ def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer
     if not getattr(args, "serve", False):
         yield None
         return
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main else None

@@ -1,4 +1,5 @@
-"""``youbot-logs view``: options -> :func:`youbot_logs.replay.view.log_to_rerun` -> a viewer or
+"""``youbot-logs view``: options -> :func:`youbot_logs.replay.display.view.log_to_rerun` -> a
+viewer or
 an ``.rrd``."""
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError
 from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.view import VIEW_TOPICS, log_to_rerun
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.view import VIEW_TOPICS, log_to_rerun
 
 
 def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:

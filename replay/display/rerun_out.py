@@ -73,8 +73,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import metrics, pmath
 from youbot_logs.errors import RerunOutputError, ViewerUnavailable
-from youbot_logs.replay import palette
-from youbot_logs.replay.blueprints import (
+from youbot_logs.replay.display import palette
+from youbot_logs.replay.display.blueprints import (
     COUNT_SERIES,
     KEY_LABEL_OFFSET,
     BlueprintSpec,
@@ -84,7 +84,7 @@ from youbot_logs.replay.blueprints import (
     replay_blueprint,
     view_blueprint,
 )
-from youbot_logs.replay.entities import (
+from youbot_logs.replay.display.entities import (
     APPLICATION_ID,
     DIFF,
     DIFF_KEY,
@@ -102,9 +102,9 @@ from youbot_logs.replay.entities import (
     TIMELINE,
     WORLD,
 )
-from youbot_logs.replay.events import event_line_of, parse_details
-from youbot_logs.replay.palette import Rgba
-from youbot_logs.replay.viewer import (
+from youbot_logs.replay.display.events import event_line_of, parse_details
+from youbot_logs.replay.display.palette import Rgba
+from youbot_logs.replay.display.viewer import (
     DEFAULT_WEB_PORT,
     WebViewer,
     check_display,
@@ -536,7 +536,8 @@ class RerunSink:
     """One Rerun recording with its own stream; build it with :meth:`to_file`, :meth:`spawn` or
     :meth:`serve`.
 
-    A :class:`~youbot_logs.replay.blueprints.Framed` blueprint is sent framed to what was logged
+    A :class:`~youbot_logs.replay.display.blueprints.Framed` blueprint is sent framed to what was
+    logged
     (:attr:`seen`) when the recording closes; a live viewer also gets the bare layout when it
     starts (the framed one, sent last, is the active one).
     """
@@ -1104,7 +1105,8 @@ class RerunSink:
         self, t: float, kind: str, text: str, *, level: str | None = None, entity: str = EVENTS
     ) -> None:
         """An event at ``entity`` (``events``) as one readable line, ``kind: summary``
-        (:func:`youbot_logs.replay.events.event_line`); when ``text`` is a JSON object (the logged
+        (:func:`youbot_logs.replay.display.events.event_line`); when ``text`` is a JSON object (the
+        logged
         details) it is kept beside the line as the ``details`` component. The level defaults to
         :func:`event_level` of ``kind``. Buffered, sent with the next events as columns."""
         details = parse_details(text)

@@ -11,7 +11,7 @@ from youbot_logs import stack
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
-from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.display import rerun_out as ro
 
 VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
 

@@ -15,18 +15,18 @@ from typing import Any
 
 from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.errors import OutputError
-from youbot_logs.replay import palette
+from youbot_logs.replay.display import palette
 
 PLOT_SUFFIXES = (".png", ".svg")
 
 LOG_COLOURS: tuple[str, ...] = tuple(palette.hex_rgb(c) for c in palette.LOG_COLOURS)
-"""One colour per log (:data:`~youbot_logs.replay.palette.LOG_COLOURS`: Okabe–Ito), as
+"""One colour per log (:data:`~youbot_logs.replay.display.palette.LOG_COLOURS`: Okabe–Ito), as
 ``#rrggbb``."""
 
 
 def log_colour(k: int) -> str:
     """The colour of the ``k``-th log in every compare output (see
-    :mod:`youbot_logs.replay.palette`)."""
+    :mod:`youbot_logs.replay.display.palette`)."""
     return palette.hex_rgb(palette.log_colour(k))
 
 

@@ -4,7 +4,8 @@ A blueprint here is built twice: once when a recording starts (the layout, so a 
 watches it live has its views at once) and once when it closes, from what the recording turned
 out to hold (:class:`Seen`): map views framed to the explored area with a margin, plot axes with
 room for their legends. :class:`Framed` carries the builder;
-:class:`youbot_logs.replay.rerun_out.RerunSink` calls it with what it logged and sends the result
+:class:`youbot_logs.replay.display.rerun_out.RerunSink` calls it with what it logged and sends the
+result
 last, so it is the active blueprint.
 
 What every default blueprint does:
@@ -16,7 +17,8 @@ What every default blueprint does:
   the cursor goes to the last instant as the data arrives and stays there once it is loaded);
 - **plots** show the whole session on their time axes (not Rerun's ±30 s window around the
   cursor for data over 60 s), one idea each, coloured from
-  :mod:`youbot_logs.replay.palette` (a series carries its style in the recording, logged with
+  :mod:`youbot_logs.replay.display.palette` (a series carries its style in the recording, logged
+  with
   it: no blueprint override per series), a legend
   only where a plot has two or more series and in a corner the axis range leaves empty;
 - the **diff key**: a small view of the diff classes' colours with their names.
@@ -34,7 +36,7 @@ import rerun.blueprint as rrb
 from rerun.encodings import TimeRange, TimeRangeBoundary
 
 from youbot_logs import metrics
-from youbot_logs.replay.entities import (
+from youbot_logs.replay.display.entities import (
     DIFF,
     DIFF_KEY,
     EVENTS,
@@ -116,7 +118,7 @@ def visual_bounds(box: Box | None) -> rrb.VisualBounds2D | None:
     """Bounds of a 2-D view with origin ``/`` that show the world ``box`` plus the margin.
 
     The views draw +y downwards and ``world`` is flipped (y → −y, see
-    :mod:`youbot_logs.replay.rerun_out`), so world y ∈ [a, b] is view y ∈ [−b, −a].
+    :mod:`youbot_logs.replay.display.rerun_out`), so world y ∈ [a, b] is view y ∈ [−b, −a].
     """
     if box is None:
         return None
@@ -215,7 +217,8 @@ def time_series_view(
     styles: Mapping[str, list[rr.AsComponents]] | None = None,
 ) -> rrb.TimeSeriesView:
     """A plot of ``plot.series`` over the whole session. The series draw in the style their
-    recording gives them (:meth:`~youbot_logs.replay.rerun_out.RerunSink.log_scalars` logs each
+    recording gives them (:meth:`~youbot_logs.replay.display.rerun_out.RerunSink.log_scalars` logs
+    each
     one's palette style with it); ``styles`` overrides that per entity path."""
     overrides = dict(styles) if styles is not None else {}
     legend = (

@@ -22,9 +22,9 @@ from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
-from youbot_logs.replay import blueprints as bp
-from youbot_logs.replay import palette
-from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.display import blueprints as bp
+from youbot_logs.replay.display import palette
+from youbot_logs.replay.display import rerun_out as ro
 
 RRD_TOPICS = ("/pose", "/scan", "/map", "/goal", "/events")
 TRAJECTORY_EVERY_S = 2.0

@@ -1,5 +1,5 @@
 """The replay engine's output to Rerun: a :class:`~youbot_logs.replay.engine.Sink` over a
-:class:`~youbot_logs.replay.rerun_out.RerunSink`. Where it goes (an ``.rrd``, a served web
+:class:`~youbot_logs.replay.display.rerun_out.RerunSink`. Where it goes (an ``.rrd``, a served web
 viewer, a native viewer) is the CLI's choice; library code passes
 ``replay_file(..., sink=RerunReplaySink(...))`` and needs no CLI module."""
 
@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.levels import ros_table
-from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.display import rerun_out as ro
 from youbot_logs.replay.tally import changed_box
 
 
@@ -28,7 +28,7 @@ def _ros_by_u16() -> NDArray[np.int8]:
 
 class RerunReplaySink:
     """The engine's :class:`~youbot_logs.replay.engine.Sink` over a
-    :class:`~youbot_logs.replay.rerun_out.RerunSink`."""
+    :class:`~youbot_logs.replay.display.rerun_out.RerunSink`."""
 
     def __init__(self, out: ro.RerunSink) -> None:
         self.out = out

@@ -48,8 +48,8 @@ from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import scan_problem
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.blueprints import (
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.blueprints import (
     Framed,
     Plot,
     Seen,

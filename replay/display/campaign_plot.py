@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from youbot_logs.compare import figures_of
-from youbot_logs.replay.compare_plot import check_plot_path, log_colour, pyplot, save_figure
+from youbot_logs.replay.display.compare_plot import check_plot_path, log_colour, pyplot, save_figure
 
 
 def plot_record_campaign(sessions: Any, path: str | os.PathLike[str]) -> Path:

@@ -1,5 +1,6 @@
 """Entity paths and the timeline of every youbot-logs Rerun recording (the README copies the
-table in :mod:`youbot_logs.replay.rerun_out`). No Rerun import: plain names shared by the sink
+table in :mod:`youbot_logs.replay.display.rerun_out`). No Rerun import: plain names shared by the
+sink
 and the blueprints."""
 
 from __future__ import annotations
