@@ -46,7 +46,7 @@ LASER_HEIGHT_ABOVE_BASE = 0.174 - 0.096
 """The scan plane (0.174 m above the floor) relative to the base centre (0.096 m)."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class SessionSummary:
     """What a recording did; printed at the end and logged with the ``session_end`` event."""
 
@@ -69,6 +69,28 @@ class SessionSummary:
 
 
 @dataclass
+class _Tally:
+    """:class:`SessionSummary`'s figures while the loop runs (the loop adds to them)."""
+
+    reason: str = "duration"
+    sim_time: float = 0.0
+    steps: int = 0
+    scans: int = 0
+    coverage: float = 0.0
+    distance: float = 0.0
+    collisions: int = 0
+    plans_ok: int = 0
+    plans_failed: int = 0
+    targets: int = 0
+    messages: int = 0
+    file_size: int = 0
+    path: str = ""
+
+    def summary(self) -> SessionSummary:
+        return SessionSummary(**asdict(self))
+
+
+@dataclass(frozen=True)
 class Progress:
     """A snapshot handed to the progress callback."""
 
@@ -136,7 +158,7 @@ class Session:
 
         cfg = self.cfg
         self._last_map_ns = -1
-        summary = SessionSummary(path=str(self.out_path))
+        summary = _Tally(path=str(self.out_path))
         clock = _Clock(dt_ns=round(cfg.sim.dt * 1e9))
         n_steps = math.floor(self.duration / cfg.sim.dt + 1e-9)
         map_every = max(1, round(cfg.log.map_period_s / cfg.sim.dt))
@@ -238,13 +260,13 @@ class Session:
             summary.targets = behaviour.target_counter
             self.final_map = grid
             self._write_map(writer, clock.ns, grid)
-            end = summary.as_dict()
+            end = asdict(summary)
             for key in ("path", "file_size", "messages"):
                 end.pop(key)
             writer.write("/events", clock.ns, msg.Log.event(clock.ns, "session_end", end))
             summary.messages = writer.messages_written
         summary.file_size = self.out_path.stat().st_size
-        return summary
+        return summary.summary()
 
     # -- writing -----------------------------------------------------------------------------
 
@@ -281,7 +303,7 @@ class Session:
         self,
         k: int,
         cfg: Config,
-        summary: SessionSummary,
+        summary: _Tally,
         behaviour: SeedBehaviour | FrontierBehaviour,
         writer: LogWriter,
     ) -> Progress:

@@ -74,7 +74,7 @@ class _Pending:
     payload: Any
 
 
-@dataclass
+@dataclass(frozen=True)
 class ReplayResult:
     """Everything a replay found: the two tables and the summary.
 
