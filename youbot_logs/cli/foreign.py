@@ -167,8 +167,8 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
             sink: Any = None
             observer: Any = None
             if rrd is not None or viewer is not None or not args.json:
-                from youbot_logs.replay import foreign as fr
-                from youbot_logs.replay import rerun_out as ro
+                from youbot_logs.replay.display import foreign as fr
+                from youbot_logs.replay.display import rerun_out as ro
 
                 bp = fr.replay_blueprint()
                 if rrd is not None:

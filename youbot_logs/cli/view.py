@@ -1,5 +1,5 @@
 """``youbot-logs view``: a log of any origin (:mod:`youbot_logs.sources`) ->
-:func:`youbot_logs.replay.view.source_to_rerun` -> a viewer or an ``.rrd``."""
+:func:`youbot_logs.replay.display.view.source_to_rerun` -> a viewer or an ``.rrd``."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
 from youbot_logs.outputs import Output, check_outputs, staged
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.view import source_to_rerun, source_view_blueprint
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.view import source_to_rerun, source_view_blueprint
 
 
 def run_view(args: argparse.Namespace) -> int:
