@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 from youbot_logs.cli.terminal import say, warn
-from youbot_logs.errors import InputError, OutputError
+from youbot_logs.errors import InputError, OutputError, YoubotLogsError
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -65,10 +69,37 @@ def _progress(console: Console, what: str) -> Progress:
         TimeElapsedColumn(),
         console=console,
         disable=not console.is_terminal,
+        # Not rich's capture of sys.stdout / sys.stderr: what Ray prints there goes to its log
+        # (or, with --debug, to the terminal as it is).
+        redirect_stdout=False,
+        redirect_stderr=False,
         # The bar moves once a run (seconds apart): 2 redraws a second instead of rich's 10
         # keep the driver off the cores the workers use.
         refresh_per_second=2,
     )
+
+
+@contextlib.contextmanager
+def _terminal() -> Iterator[TextIO]:
+    """This command's own stderr, kept for its lines (the progress bar, a failed run, a lost
+    node) while a campaign on Ray sends the process's file descriptors 1 and 2 to
+    ``DIR/ray.log``: a duplicate of descriptor 2 taken now (``sys.stderr`` itself when it is
+    not descriptor 2, as under a test's capture)."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = -1
+    if fd != 2:
+        yield sys.stderr
+        return
+    sys.stderr.flush()
+    stream = os.fdopen(
+        os.dup(2), "w", buffering=1, encoding=sys.stderr.encoding or "utf-8", errors="replace"
+    )
+    try:
+        yield stream
+    finally:
+        stream.close()
 
 
 def _run(
@@ -78,28 +109,64 @@ def _run(
     what: str,
     costs: list[float] | None = None,
 ) -> cmp.Outcome:
+    """The runs, with a progress bar and one line per failed run, lost node or run started
+    again; Ray's own output to ``DIR/ray.log`` (to the terminal with ``--debug``)."""
     from rich.console import Console
 
     from youbot_logs.replay import campaign as cmp
 
-    console = Console(stderr=True)
-    with _progress(console, what) as bar:
-        task = bar.add_task(what, total=len(tasks))
+    out = Path(args.output)
+    ray_log = None if args.debug else out / cmp.RAY_LOG
+    try:
+        with _terminal() as terminal:
+            console = Console(file=terminal)
+            with _progress(console, what) as bar:
+                task = bar.add_task(what, total=len(tasks))
 
-        def done(res: cmp.TaskResult) -> None:
-            bar.advance(task)
-            if res.error is not None:
-                warn(console, f"{res.name}: {res.error}")
+                def done(res: cmp.TaskResult) -> None:
+                    bar.advance(task)
+                    if res.error is not None:
+                        warn(console, f"{res.name}: {res.error}")
 
-        return cmp.run_tasks(
-            fn,
-            tasks,
-            jobs=args.jobs,
-            backend=args.backend,
-            address=args.address,
-            on_result=done,
-            costs=costs,
-        )
+                outcome = cmp.run_tasks(
+                    fn,
+                    tasks,
+                    jobs=args.jobs,
+                    backend=args.backend,
+                    address=args.address,
+                    on_result=done,
+                    costs=costs,
+                    retries=args.retries,
+                    on_event=lambda text: warn(console, text),
+                    ray_log=ray_log,
+                )
+    finally:
+        if ray_log is not None:
+            with contextlib.suppress(OSError):
+                if ray_log.stat().st_size == 0:
+                    ray_log.unlink()  # Ray had nothing to say
+    if not outcome.interrupted:
+        cmp.sweep_partials(out)
+    return outcome
+
+
+@contextlib.contextmanager
+def _campaign_dir(out: Path) -> Iterator[None]:
+    """``out`` created for the campaign when missing, and removed again when the campaign
+    fails before any run (no Ray cluster at ``--address``, say): nothing left behind but
+    what the runs wrote."""
+    from youbot_logs.replay import campaign as cmp
+
+    created = not out.exists()
+    out.mkdir(exist_ok=True)
+    try:
+        yield
+    except YoubotLogsError:
+        with contextlib.suppress(OSError):
+            if created and {p.name for p in out.iterdir()} <= {cmp.RAY_LOG}:
+                (out / cmp.RAY_LOG).unlink(missing_ok=True)
+                out.rmdir()
+        raise
 
 
 def _report(args: argparse.Namespace, outcome: cmp.Outcome, files: list[Path], kind: str) -> int:
@@ -111,6 +178,8 @@ def _report(args: argparse.Namespace, outcome: cmp.Outcome, files: list[Path], k
         "finished": len(finished),
         "skipped": skipped,
         "failed": [{"run": r.name, "error": r.error} for r in outcome.errors],
+        "retried": outcome.retried,
+        "lost_nodes": outcome.lost_nodes,
         "interrupted": outcome.interrupted,
         "backend": outcome.backend,
         "files": [str(f) for f in files],
@@ -144,11 +213,11 @@ def run_campaign_record(args: argparse.Namespace) -> int:
         load_scene(scene)  # a bad scene is one line now, not one per session later
     out = _out_dir(args.output)
     plot = _plot_path(args)
-    out.mkdir(exist_ok=True)
     sessions = camp.sessions()
-    outcome = _run(
-        args, cmp.record_task, [(k, s, str(out)) for k, s in enumerate(sessions)], "sessions"
-    )
+    with _campaign_dir(out):
+        outcome = _run(
+            args, cmp.record_task, [(k, s, str(out)) for k, s in enumerate(sessions)], "sessions"
+        )
     files: list[Path] = []
     if outcome.finished:
         table = cmp.sessions_table(outcome.results)
@@ -172,12 +241,12 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     cmp.check_grid_keys(camp.grid)
     out = _out_dir(args.output)
     plot = _plot_path(args)
-    out.mkdir(exist_ok=True)
     runs = camp.runs()
     tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
     # A run's length goes with its log's: the largest logs' runs go to the workers first.
     sizes = {log: float(Path(log).stat().st_size) for log in camp.logs}
-    outcome = _run(args, cmp.replay_task, tasks, "replays", [sizes[r.log] for r in runs])
+    with _campaign_dir(out):
+        outcome = _run(args, cmp.replay_task, tasks, "replays", [sizes[r.log] for r in runs])
     files: list[Path] = []
     if outcome.finished:
         table = cmp.replays_table(outcome.results)
@@ -210,8 +279,10 @@ def add_parser(sub: Any, positive_int: Any) -> None:
             "Record the product of scenes, strategies, seeds and a configuration grid, or replay "
             "logs over a grid, as one job: each run exactly as record / replay would do it "
             "alone. Runs go to Ray when it is installed (a local runtime, or a cluster with "
-            "--address), else to local worker processes. Running the same command again skips "
-            "the runs already in DIR."
+            "--address), else to local worker processes. A run lost with its worker or node "
+            "starts again on the others (--retries); Ray's own output goes to DIR/ray.log "
+            "(to the terminal with --debug). Running the same command again skips the runs "
+            "already in DIR."
         ),
     )
     acts = camp.add_subparsers(dest="campaign_action", metavar="ACTION", required=True)
@@ -230,7 +301,18 @@ def add_parser(sub: Any, positive_int: Any) -> None:
         p.add_argument(
             "--address",
             metavar="ADDR",
-            help="an existing Ray cluster: auto, or ray://HOST:PORT (paths must be shared)",
+            help="an existing Ray cluster: HOST:PORT of its head (as `ray start --head` "
+            "prints it), or auto; paths must be shared. A cluster that does not answer is one "
+            "line and exit 1, within about 20 s",
+        )
+        p.add_argument(
+            "--retries",
+            type=int,
+            default=2,
+            metavar="N",
+            help="start a run again up to N times when its worker process or Ray node is lost "
+            "(default 2); after that it is reported failed, and the same command again "
+            "finishes it",
         )
         p.add_argument("--plot", metavar="OUT.png", help="a figure of the campaign (.png or .svg)")
         p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
