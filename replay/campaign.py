@@ -693,6 +693,17 @@ class _NodeWatch:
             self.no_cpu_since = now
         return lost
 
+    def died(self, exc: BaseException) -> str | None:
+        """The node a :class:`ray.exceptions.NodeDiedError` names, as ``<id> (<address>)``,
+        when it was not reported lost before (then it will not be again)."""
+        m = re.search(r"node ID: ([0-9a-f]+)", str(exc))
+        if m is None or m.group(1) in self.reported:
+            return None
+        self.reported.add(m.group(1))
+        ip = re.search(r"Node IP: ([0-9A-Fa-f.:]+[0-9A-Fa-f])", str(exc))
+        where = self.alive.get(m.group(1), ip.group(1) if ip else "?")
+        return f"{m.group(1)[:8]} ({where})"
+
     def starved_for(self) -> float:
         """Seconds since the cluster last had a CPU to run on (0 while it has)."""
         return 0.0 if self.no_cpu_since is None else time.monotonic() - self.no_cpu_since
@@ -737,6 +748,9 @@ def _run_ray(
                     res = ray.get(ref)
                 except Exception as exc:  # a bug in the run, or a lost worker or node
                     why = _lost_reason(exc)
+                    dead = watch.died(exc)
+                    if dead is not None:  # said by the run's own line
+                        out.lost_nodes.append(dead)
                     if why is None:
                         res = _crashed(k, args, exc)
                     elif attempts[k] <= retries:

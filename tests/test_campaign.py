@@ -4,6 +4,7 @@ single runs, resumable after Ctrl-C, one broken log reported while the rest fini
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -231,3 +232,129 @@ def test_runs_start_longest_first_and_come_back_in_campaign_order() -> None:
     assert [r.row["run"] for r in out.finished if r.row] == [0, 1, 2, 3]
     with pytest.raises(InputError, match="2 costs for 4 runs"):
         cmp.run_tasks(fn, [(k,) for k in range(4)], jobs=1, backend="local", costs=[1.0, 2.0])
+
+
+# -- faults: a lost worker, a cluster that is not there, Ray's output ---------------------------
+
+
+def _run_or_die(index: int, marker_dir: str, always: bool = False) -> cmp.TaskResult:
+    """A run that kills its own worker process (SIGKILL) the first time (``always``: every
+    time) it runs as index 1."""
+    marker = Path(marker_dir) / f"started-{index}"
+    if index == 1 and (always or not marker.exists()):
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return cmp.TaskResult(index, f"run{index}", {"run": index})
+
+
+def test_a_killed_local_worker_process_is_started_again(tmp_path: Path) -> None:
+    events: list[str] = []
+    out = cmp.run_tasks(
+        _run_or_die,
+        [(k, str(tmp_path)) for k in range(5)],
+        jobs=2,
+        backend="local",
+        on_event=events.append,
+    )
+    assert [r.row["run"] for r in out.finished if r.row] == [0, 1, 2, 3, 4]
+    assert not out.errors and out.retried == ["run 1"]  # the name a task without one goes by
+    assert len(events) == 1 and "worker process died" in events[0] and "run 1" in events[0]
+    # A run that kills its worker every time: given up after the retries, the rest finish.
+    events.clear()
+    out = cmp.run_tasks(
+        _run_or_die,
+        [(k, str(tmp_path), True) for k in range(4)],
+        jobs=2,
+        backend="local",
+        on_event=events.append,
+        retries=1,
+    )
+    assert [r.row["run"] for r in out.finished if r.row] == [0, 2, 3]
+    assert [r.name for r in out.errors] == ["run 1"]
+    assert out.errors[0].error is not None and "lost 2 times" in out.errors[0].error
+    assert len(events) == 2  # one line each time the pool lost a worker
+
+
+def test_a_killed_ray_worker_is_started_again_and_ray_stays_off_the_terminal(
+    record_dir: Path, tmp_path: Path
+) -> None:
+    from ray_cluster import ray_processes
+
+    logs = [str(record_dir / "house_seed_s0.mcap"), str(record_dir / "random-1_seed_s0.mcap")]
+    out = tmp_path / "faulted"
+    argv = [
+        sys.executable, "-m", "youbot_logs.cli", "campaign", "replay", *logs,
+        "--grid", "mapping.p_free=0.3,0.4", "-o", str(out), "--jobs", "2", "--backend", "ray",
+        "--json",
+    ]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    killed: list[int] = []
+    deadline = time.monotonic() + 120
+    while not killed and proc.poll() is None and time.monotonic() < deadline:
+        killed = ray_processes(proc.pid, "ray::replay_task")[:1]
+        time.sleep(0.02)
+    assert killed, "no Ray worker was seen running a run"
+    os.kill(killed[0], signal.SIGKILL)  # a worker mid-run (Ray names it after its task)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr.decode()[-3000:]
+    summary = json.loads(stdout.decode())  # stdout is the JSON alone: no Ray line in it
+    assert summary["finished"] == 4 and not summary["failed"] and len(summary["retried"]) == 1
+    err = stderr.decode().splitlines()
+    assert len(err) == 1, err  # the terminal gets one line: the run started again
+    assert summary["retried"][0] in err[0] and "worker process died" in err[0]
+    assert "attempt 2 of 3" in err[0]
+    # Every row as a single replay's (the same task, in this process), in campaign order.
+    rows = pd.read_parquet(out / cmp.REPLAYS_TABLE)
+    runs = cmp.ReplayCampaign(tuple(logs), cmp.parse_grid(["mapping.p_free=0.3,0.4"])).runs()
+    single = [cmp.replay_task(k, r, str(tmp_path / "single")).row for k, r in enumerate(runs)]
+    cmp.write_table(pd.DataFrame(single), tmp_path / "single.parquet")
+    pd.testing.assert_frame_equal(rows, pd.read_parquet(tmp_path / "single.parquet"))
+    assert not list(out.rglob(f"*.{cmp.PARTIAL}*"))  # what the killed run was writing is gone
+
+
+def test_address_with_no_cluster_is_one_line_and_leaves_nothing(
+    record_dir: Path, tmp_path: Path
+) -> None:
+    from ray_cluster import free_port
+
+    out = tmp_path / "nowhere"
+    argv = [
+        sys.executable, "-m", "youbot_logs.cli", "campaign", "replay",
+        str(record_dir / "house_seed_s0.mcap"), "-o", str(out),
+        "--address", f"127.0.0.1:{free_port()}",
+    ]  # fmt: skip
+    t0 = time.monotonic()
+    res = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert time.monotonic() - t0 < 30
+    assert res.returncode == 1 and res.stdout == ""
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and "no Ray cluster at 127.0.0.1:" in lines[0], lines
+    assert not out.exists()
+    with pytest.raises(InputError, match="expected HOST:PORT"):
+        cmp.probe_address("127.0.0.1")
+
+
+def test_output_to_takes_both_descriptors_and_gives_them_back(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "ray.log"
+    with cmp._output_to(log):
+        os.write(1, b"from C to stdout\n")
+        os.write(2, b"from C to stderr\n")
+        # Ray's threads print to sys.stdout, descriptor 1 in a command (here pytest's own
+        # capture stands in sys.stdout: the interpreter's stream is the one on the descriptor).
+        print("from Python", file=sys.__stdout__, flush=True)
+    os.write(2, b"after\n")
+    captured = capfd.readouterr()
+    assert captured.out == "" and captured.err == "after\n"
+    assert log.read_text().splitlines() == ["from C to stdout", "from C to stderr", "from Python"]
+
+
+def test_a_resumed_campaign_writes_the_same_table(record_dir: Path, tmp_path: Path) -> None:
+    logs = [str(record_dir / "house_seed_s1.mcap")]
+    argv = ["campaign", "replay", *logs, "--grid", "mapping.p_free=0.3,0.4", "--json"]
+    argv += ["--backend", "local", "--jobs", "1", "-o"]
+    assert main([*argv, str(tmp_path / "a")]) == 0
+    first = pd.read_parquet(tmp_path / "a" / cmp.REPLAYS_TABLE)
+    assert main([*argv, str(tmp_path / "a")]) == 0  # every run read back from its row file
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "a" / cmp.REPLAYS_TABLE), first)
