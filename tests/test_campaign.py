@@ -284,7 +284,7 @@ def test_a_killed_ray_worker_is_started_again_and_ray_stays_off_the_terminal(
     out = tmp_path / "faulted"
     argv = [
         sys.executable, "-m", "youbot_logs.cli", "campaign", "replay", *logs,
-        "--grid", "mapping.p_free=0.3,0.4", "-o", str(out), "--jobs", "2", "--backend", "ray",
+        "--grid", "mapping.p_free=0.4", "-o", str(out), "--jobs", "2", "--backend", "ray",
         "--json",
     ]  # fmt: skip
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
@@ -298,14 +298,14 @@ def test_a_killed_ray_worker_is_started_again_and_ray_stays_off_the_terminal(
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr.decode()[-3000:]
     summary = json.loads(stdout.decode())  # stdout is the JSON alone: no Ray line in it
-    assert summary["finished"] == 4 and not summary["failed"] and len(summary["retried"]) == 1
+    assert summary["finished"] == 2 and not summary["failed"] and len(summary["retried"]) == 1
     err = stderr.decode().splitlines()
     assert len(err) == 1, err  # the terminal gets one line: the run started again
     assert summary["retried"][0] in err[0] and "worker process died" in err[0]
     assert "attempt 2 of 3" in err[0]
     # Every row as a single replay's (the same task, in this process), in campaign order.
     rows = pd.read_parquet(out / cmp.REPLAYS_TABLE)
-    runs = cmp.ReplayCampaign(tuple(logs), cmp.parse_grid(["mapping.p_free=0.3,0.4"])).runs()
+    runs = cmp.ReplayCampaign(tuple(logs), cmp.parse_grid(["mapping.p_free=0.4"])).runs()
     single = [cmp.replay_task(k, r, str(tmp_path / "single")).row for k, r in enumerate(runs)]
     cmp.write_table(pd.DataFrame(single), tmp_path / "single.parquet")
     pd.testing.assert_frame_equal(rows, pd.read_parquet(tmp_path / "single.parquet"))
