@@ -2,28 +2,31 @@
 
 The cluster: ``ray start --head`` plus a second ``ray start --address``, one CPU each, both on
 this machine, on free ports of their own (see ``tests/ray_cluster.py``; ended by their process
-groups, never by ``ray stop``). The campaign: ``--logs`` house recordings (``--duration`` sim
-seconds each, recorded once into ``bench/results/campaign_faults_logs/``) x a 6-point grid of
-``mapping.p_free``, as ``youbot-logs campaign replay --address ...`` in a fresh process.
-
-Three runs of the same command, each timed from start to exit:
+groups, never by ``ray stop``, which would end every Ray process of the machine). The campaign:
+``--logs`` house recordings (``--duration`` sim seconds each, recorded once into
+``bench/results/campaign_faults_logs/``) x a 6-point grid of ``mapping.p_free``, as
+``youbot-logs campaign replay --address ... --json`` in a fresh process, timed start to exit:
 
 1. **baseline**: the campaign on the intact cluster, into its own folder.
-2. **faulted**: the campaign again, into a new folder; once its first run finished and a worker
-   of the second node is running a run, ``--kill-after`` seconds later, the second node's
-   raylet gets SIGKILL (its workers die with it). Its runs are started again on the head node.
-3. **resume**: the same command as 2 once more; it finishes whatever 2 did not (nothing, when 2
-   finished everything) and must skip every run 2 finished.
+2. **raylet killed**: the campaign into a new folder; once its first run finished and a worker
+   of the second node is seen running a run (Ray titles it ``ray::replay_task``),
+   ``--kill-after`` s later, SIGKILL to the second node's raylet. Then the same command again
+   (it must finish whatever the first did not, and skip every run it finished).
+3. **node killed**: a fresh second node joins; the same, but SIGKILL to the raylet and then to
+   every other process of that node, its workers too (a machine that is gone). Again twice.
 
-Then the faulted campaign's ``replays.parquet`` must equal the baseline's, and (unless
-``--no-single``) every row must equal a single replay's (:func:`replay_file` of that log with
-that grid point, as ``youbot-logs replay --json`` does). Also counted: the lines the faulted
-command printed (stdout and stderr, no terminal so no progress bar), the lines of Ray's own
-output among them (``(raylet)``, ``[state-dump]``, ``Raylet is terminated``; target 0), the
-runs started again, the nodes reported lost, and the size of ``DIR/ray.log`` where Ray's output
-went instead. Prints a table, writes JSON (default ``bench/results/campaign_faults.json``).
-Run: ``python bench/campaign_faults.py`` (``--logs N`` default 3, ``--duration S`` default 60,
-``--kill-after S`` default 0.5, ``--out PATH``).
+Every faulted campaign's ``replays.parquet`` must equal the baseline's and (unless
+``--no-single``) the rows of single replays (:func:`replay_task` of each log and grid point in
+this process, one after the other). Counted for each command: exit code, runs finished /
+skipped / started again, nodes reported lost, the lines it printed (stdout and stderr; no
+terminal, so no progress bar), and among them the lines of Ray's own output (``(raylet)``,
+``[state-dump]``, ``Raylet is terminated``, ...; target 0: they go to ``DIR/ray.log``).
+Prints a table and each faulted command's lines, writes JSON (default
+``bench/results/campaign_faults.json``). Run: ``python bench/campaign_faults.py``
+(``--logs N`` default 3, ``--duration S`` default 60, ``--kill-after S`` default 0.5,
+``--out PATH``). A SIGKILLed raylet alone loses no run when its workers were mid-run: they
+finish and hand their results to the driver directly, and die after; the node's loss is
+noticed by the head only after its health checks fail (tens of seconds).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import math
 import os
 import platform
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -177,6 +181,27 @@ def _run(argv: list[str], kill: tuple[Node, float, str] | None = None) -> Run:
     return Run(wall, proc.returncode, lines, summary, killed_at, out)
 
 
+def _nowhere(log: Path, listening: bool) -> dict[str, Any]:
+    """``--address`` to a port where nothing listens (``listening`` False), or where something
+    accepts connections but is not Ray: seconds to the exit, exit code, lines printed."""
+    with socket.socket() as s:
+        s.bind(("0.0.0.0", 0))
+        port = s.getsockname()[1]
+        if listening:
+            s.listen(64)
+        else:
+            s.close()
+        with tempfile.TemporaryDirectory() as d:
+            argv = [sys.executable, "-m", "youbot_logs.cli", "campaign", "replay", str(log)]
+            argv += ["-o", str(Path(d) / "c"), "--address", f"127.0.0.1:{port}"]
+            t0 = time.perf_counter()
+            res = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=300)
+            wall = time.perf_counter() - t0
+            left = (Path(d) / "c").exists()
+    lines = (res.stdout + res.stderr).splitlines()
+    return {"wall_s": wall, "exit": res.returncode, "lines": lines, "dir_left": left}
+
+
 def _single_rows(logs: list[Path]) -> pd.DataFrame:
     """Every run of the campaign as a single replay would do it, one after the other."""
     runs = cmp.ReplayCampaign(tuple(str(p) for p in logs), (GRID,)).runs()
@@ -217,6 +242,7 @@ def main() -> None:
             runs[f"{what} killed, again"] = _run(argv)
     finally:
         cluster.stop()
+    nowhere = {"refused": _nowhere(logs[0], False), "not Ray": _nowhere(logs[0], True)}
     base_rows = pd.read_parquet(work / "baseline" / cmp.REPLAYS_TABLE)
     single = None if args.no_single else _single_rows(logs)
     for what in ("raylet", "node"):
@@ -245,7 +271,15 @@ def main() -> None:
         )
         for ln in r.lines:
             console.print(f"  {ln}", markup=False, highlight=False, soft_wrap=True)
+    for name, nw in nowhere.items():
+        where = "where nothing listens" if name == "refused" else "that is not Ray"
+        console.print(
+            f"--address to a port {where}: exit {nw['exit']} after {nw['wall_s']:.1f} s, "
+            f"{len(nw['lines'])} line(s), folder {'left' if nw['dir_left'] else 'not left'}: "
+            f"{' | '.join(nw['lines'])}"
+        )
     result = {
+        "address_to_nowhere": nowhere,
         "runs": n_runs,
         "logs": args.logs,
         "duration_s": args.duration,
