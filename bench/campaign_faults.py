@@ -23,7 +23,7 @@ terminal, so no progress bar), and among them the lines of Ray's own output (``(
 ``[state-dump]``, ``Raylet is terminated``, ...; target 0: they go to ``DIR/ray.log``).
 Prints a table and each faulted command's lines, writes JSON (default
 ``bench/results/campaign_faults.json``). Run: ``python bench/campaign_faults.py``
-(``--logs N`` default 3, ``--duration S`` default 60, ``--kill-after S`` default 0.5,
+(``--logs N`` default 3, ``--duration S`` default 60, ``--kill-after S`` default 0,
 ``--out PATH``). A SIGKILLed raylet alone loses no run when its workers were mid-run: they
 finish and hand their results to the driver directly, and die after; the node's loss is
 noticed by the head only after its health checks fail (tens of seconds).
@@ -219,7 +219,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=3)
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--kill-after", type=float, default=0.5)
+    ap.add_argument("--kill-after", type=float, default=0.0)
     ap.add_argument("--no-single", action="store_true", help="skip the single-replay check")
     ap.add_argument("--out", default="bench/results/campaign_faults.json")
     args = ap.parse_args()
