@@ -304,7 +304,7 @@ def record_task(index: int, spec: SessionSpec, out_dir: str) -> TaskResult:
         except YoubotLogsError as exc:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
-            return TaskResult(index, spec.name, None, str(exc))
+            return TaskResult(index, spec.name, None, str(exc).replace(str(tmp), str(out)))
         os.replace(tmp, out)
     figures = session_figures(out)
     changes = "; ".join(f"{k}={v}" for k, v in spec.point)
@@ -331,26 +331,40 @@ def replay_task(index: int, run: ReplayRun, out_dir: str, background: bool = Fal
         result = replay_file(run.log, run.overrides, background=background)
     except YoubotLogsError as exc:
         return TaskResult(index, name, None, str(exc))
+    from youbot_logs.outputs import write_fault
+
     part = Path(out_dir) / INSTANTS_DIR / f"log={run.log_name}" / f"config={run.config_name}"
-    part.mkdir(parents=True, exist_ok=True)
     maps = result.maps.copy()
     for k, v in run.point:
         maps[k] = v
-    tmp = part / ".part-0.parquet.partial"
-    maps.to_parquet(tmp, index=False)
-    os.replace(tmp, part / "part-0.parquet")
+    try:
+        part.mkdir(parents=True, exist_ok=True)
+        _write_beside(
+            part / "part-0.parquet",
+            lambda tmp: maps.to_parquet(tmp, index=False),
+            part / ".part-0.parquet.partial",
+        )
+        row = _row_of(run, result)
+        row_file.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(row, allow_nan=True, sort_keys=True)
+        _write_beside(row_file, lambda tmp: tmp.write_text(text))
+    except OSError as exc:  # mkdir on a full or read-only disk
+        return TaskResult(index, name, None, str(write_fault(row_file, exc)))
+    except YoubotLogsError as exc:  # a write fault: the run is not done, a resume redoes it
+        return TaskResult(index, name, None, str(exc))
+    _Worker.settle()
+    return TaskResult(index, name, row)
+
+
+def _row_of(run: ReplayRun, result: Any) -> dict[str, Any]:
+    """The summary row of a replay run (``runs/<log>/<config>.json``)."""
     summary = result.summary.as_dict()
     summary.setdefault("log", run.log)
     row: dict[str, Any] = {"log": run.log_name, "config": run.config_name, **dict(run.point)}
     row["path"] = str(summary.get("log", run.log))
     row.update({k: v for k, v in summary.items() if k not in row and _flat(v)})
     row["changes"] = json.dumps(summary.get("changes", {}), sort_keys=True)
-    row_file.parent.mkdir(parents=True, exist_ok=True)
-    tmp_row = row_file.with_name(row_file.name + ".partial")
-    tmp_row.write_text(json.dumps(row, allow_nan=True, sort_keys=True))
-    os.replace(tmp_row, row_file)
-    _Worker.settle()
-    return TaskResult(index, name, row)
+    return row
 
 
 def _flat(v: object) -> bool:
@@ -584,10 +598,25 @@ def replays_table(results: Sequence[TaskResult | None]) -> Any:
 
 
 def write_table(df: Any, path: Path) -> None:
-    """Write a table beside its name, then move it into place."""
-    tmp = path.with_name(path.name + ".partial")
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    """Write a table beside its name, then move it into place (a write fault: one line naming
+    ``path``, and nothing left of it)."""
+    _write_beside(path, lambda tmp: df.to_parquet(tmp, index=False))
+
+
+def _write_beside(path: Path, write: Callable[[Path], object], partial: Path | None = None) -> None:
+    """``write(partial)``, then move it to ``path``; on an OS error (disk full, ...) the partial
+    file is removed and the error is an :class:`~youbot_logs.errors.OutputError` naming
+    ``path``."""
+    from youbot_logs.outputs import write_fault
+
+    tmp = partial if partial is not None else path.with_name(path.name + ".partial")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise write_fault(path, exc) from None
 
 
 __all__ = [

@@ -8,6 +8,7 @@ the data; log names shortened to what tells them apart.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Any
 
 from youbot_logs.compare import SessionFigures, short_names
 from youbot_logs.errors import OutputError
+from youbot_logs.outputs import write_fault
 from youbot_logs.replay import palette
 
 PLOT_SUFFIXES = (".png", ".svg")
@@ -49,11 +51,14 @@ def pyplot() -> Any:
 
 
 def save_figure(fig: Any, path: Path) -> None:
-    """Write ``fig`` (150 dpi for PNG) and close it; an OS error is one line naming the file."""
+    """Write ``fig`` (150 dpi for PNG) and close it; an OS error is one line naming the file,
+    and what was written of it is removed."""
     try:
         fig.savefig(path, dpi=150)
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        with contextlib.suppress(OSError):
+            Path(path).unlink()
+        raise write_fault(path, exc) from None
     finally:
         pyplot().close(fig)
 

@@ -10,19 +10,47 @@
   complete (:func:`staged`); on failure the partial file is removed, so nothing half-written is
   left behind. ``record`` is the one exception: it writes its log in place, because a killed
   recording is meant to be salvaged with ``recover``.
+- A write that fails (disk full, quota, I/O error, read-only file system) is one line naming the
+  file the user asked for (never its partial name) and the cause (:func:`write_fault`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from youbot_logs.errors import OutputError
+from youbot_logs.errors import OutputError, YoubotLogsError
 
 PARTIAL_SUFFIX = ".partial"
+
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+"""OS errors that only a write raises: inside :func:`staged` they are the output's, whichever
+library met them (pyarrow, matplotlib and Rerun do not always name the file)."""
+
+_ERRNO_IN_TEXT = re.compile(r"\[?errno (\d+)\]?|os error (\d+)", re.IGNORECASE)
+
+
+def fault_cause(exc: BaseException) -> str:
+    """What went wrong, in the operating system's words (``No space left on device``), also
+    when a library wrapped the OS error in its own text (pyarrow: ``Error writing bytes to
+    file. Detail: [errno 28] ...``)."""
+    code = getattr(exc, "errno", None)
+    if not isinstance(code, int):
+        found = _ERRNO_IN_TEXT.search(str(exc))
+        code = int(found.group(1) or found.group(2)) if found else None
+    if isinstance(code, int) and code > 0:
+        return os.strerror(code)
+    return str(getattr(exc, "strerror", None) or exc)
+
+
+def write_fault(path: Path, exc: BaseException) -> OutputError:
+    """The one line for a write of ``path`` that failed with ``exc``."""
+    return OutputError(f"{path}: cannot write ({fault_cause(exc)})")
 
 
 @dataclass(frozen=True)
@@ -105,10 +133,69 @@ def staged(paths: Sequence[Path], *, keep_on_interrupt: bool = False) -> Iterato
         else:
             _discard(tmps)
         raise
+    except OSError as exc:
+        _discard(tmps)
+        target = _written_by(exc, paths, tmps)
+        if target is None:
+            raise
+        raise write_fault(target, exc) from None
+    except YoubotLogsError as exc:
+        _discard(tmps)
+        named = _final_names(exc, paths, tmps)
+        if named is None:
+            raise
+        raise named from None
     except BaseException:
         _discard(tmps)
         raise
     _commit(paths, tmps)
+
+
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """An OS error inside the block (a write of ``path``, under whatever name) is
+    :func:`write_fault`'s one line naming ``path``; so is a
+    :class:`~youbot_logs.errors.YoubotLogsError` that names a partial name of it."""
+    try:
+        yield
+    except OSError as exc:
+        raise write_fault(path, exc) from None
+    except YoubotLogsError as exc:
+        named = _final_names(exc, [path], [partial(path)])
+        if named is None:
+            raise
+        raise named from None
+
+
+def _written_by(exc: OSError, paths: Sequence[Path], tmps: Sequence[Path]) -> Path | None:
+    """The output an OS error inside :func:`staged` belongs to: the one it names, else (an
+    error only a write raises, unnamed) the only output, or the first; None when it is not an
+    output's (a read of an input, say)."""
+    for p, t in zip(paths, tmps, strict=True):
+        if exc.filename is not None and str(exc.filename).startswith(str(t)):
+            return p
+    if exc.errno in WRITE_ERRNOS and paths:
+        return paths[0]
+    return None
+
+
+def _final_names(
+    exc: YoubotLogsError, paths: Sequence[Path], tmps: Sequence[Path]
+) -> YoubotLogsError | None:
+    """``exc`` with its message naming the outputs by their final names rather than their
+    partial ones (a writer handed the partial name reports that one); None if it names none."""
+    if len(exc.args) != 1 or not isinstance(exc.args[0], str):
+        return None
+    text = exc.args[0]
+    for p, t in zip(paths, tmps, strict=True):
+        # the partial name, with a suffix a writer added to pick its format (NAME.partial.png)
+        text = re.sub(re.escape(str(t)) + r"(\.[A-Za-z0-9]+)?(?![A-Za-z0-9])", str(p), text)
+    if text == exc.args[0]:
+        return None
+    try:
+        return type(exc)(text)
+    except TypeError:
+        return None
 
 
 def _commit(paths: Sequence[Path], tmps: Sequence[Path]) -> None:
@@ -118,7 +205,7 @@ def _commit(paths: Sequence[Path], tmps: Sequence[Path]) -> None:
                 os.replace(t, p)
     except OSError as exc:
         _discard(tmps)
-        raise OutputError(f"{p}: cannot write ({exc.strerror or exc})") from None
+        raise write_fault(p, exc) from None
 
 
 def _discard(tmps: Sequence[Path]) -> None:
@@ -134,6 +221,9 @@ __all__ = [
     "check_folder",
     "check_output_folder",
     "check_outputs",
+    "fault_cause",
     "partial",
     "staged",
+    "write_fault",
+    "writing",
 ]

@@ -8,5 +8,21 @@ EXIT_DIFF = 3
 EXIT_LOST = 3
 """``recover``: something was (or may have been) lost."""
 EXIT_INTERRUPTED = 130
+"""Ctrl-C (SIGINT); SIGTERM and SIGHUP end a command with 128 + their number
+(:func:`signal_exit`)."""
 
-__all__ = ["EXIT_DIFF", "EXIT_ERROR", "EXIT_INTERRUPTED", "EXIT_LOST", "EXIT_OK", "EXIT_USAGE"]
+
+def signal_exit(signum: int) -> int:
+    """The exit code of a command that signal ``signum`` stopped: 128 + its number."""
+    return 128 + int(signum)
+
+
+__all__ = [
+    "EXIT_DIFF",
+    "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
+    "EXIT_LOST",
+    "EXIT_OK",
+    "EXIT_USAGE",
+    "signal_exit",
+]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 from collections.abc import Sequence
@@ -17,7 +18,7 @@ from youbot_logs.cli.terminal import say
 from youbot_logs.compare import COVERAGE_AT_S, COVERAGE_TO, figures_of, json_rows, table
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
-from youbot_logs.outputs import Output, check_outputs, staged
+from youbot_logs.outputs import Output, check_outputs, staged, writing
 
 _TRANSPOSED_MAX = 4
 """Up to this many logs the terminal table has one column per log (it fits 80 columns)."""
@@ -135,18 +136,23 @@ def run_compare(args: argparse.Namespace) -> int:
     paths = [o.path for o in outs]
     with staged(paths) as tmps:
         written = dict(zip([o.option for o in outs], tmps, strict=True))
+        final = {o.option: o.path for o in outs}
         if "--csv" in written:
-            df.to_csv(written["--csv"], index=False)
+            with writing(final["--csv"]):
+                df.to_csv(written["--csv"], index=False)
         if "--parquet" in written:
-            df.to_parquet(written["--parquet"], index=False)
+            with writing(final["--parquet"]):
+                df.to_parquet(written["--parquet"], index=False)
         if "--plot" in written:
             from youbot_logs.replay.compare_plot import write_plot
 
-            _write_via(written["--plot"], Path(args.plot).suffix, write_plot, figures)
+            with writing(final["--plot"]):
+                _write_via(written["--plot"], Path(args.plot).suffix, write_plot, figures)
         if "--rrd" in written:
             from youbot_logs.replay.compare_rrd import write_rrd
 
-            write_rrd(figures, written["--rrd"])
+            with writing(final["--rrd"]):
+                write_rrd(figures, written["--rrd"])
     if args.json:
         print(json.dumps(json_rows(df), allow_nan=False))
     else:
@@ -173,8 +179,12 @@ def _serve(figures: Sequence[Any], args: argparse.Namespace) -> None:
 def _write_via(tmp: Path, suffix: str, writer: Any, figures: Sequence[Any]) -> None:
     """matplotlib picks the format from the suffix: write NAME.partial.png, then move it."""
     real = tmp.with_name(tmp.name + suffix)
-    writer(figures, real)
-    real.replace(tmp)
+    try:
+        writer(figures, real)
+        real.replace(tmp)
+    finally:
+        with contextlib.suppress(OSError):
+            real.unlink()
 
 
 __all__ = ["render", "run_compare"]

@@ -1,7 +1,12 @@
 """``youbot-logs``: parse, run one command module, turn a known failure into one line.
 
 Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one line on stderr and
-exit code 1; ``--debug`` shows the traceback instead. Each command lives in its own module of
+exit code 1; ``--debug`` shows the traceback instead. So does an OS error no command turned into
+one (a write fault that came by another way than :func:`youbot_logs.outputs.staged`), and Rerun's
+own log lines are off unless ``--debug`` (or ``RUST_LOG`` set by the user) asks for them.
+SIGTERM and SIGHUP are taken as Ctrl-C (:func:`signals`): the command finishes its file as
+after a Ctrl-C, says so in one line, and the process ends by that signal (exit status 128 + its
+number: 143, 129; 130 for Ctrl-C). Each command lives in its own module of
 this package and is imported only when it runs, so its heavy dependencies (pybullet, rerun,
 pandas, numba) load only for the commands that need them.
 
@@ -21,9 +26,11 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
+from types import FrameType
 
-from youbot_logs.cli.codes import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from youbot_logs.cli.codes import EXIT_ERROR, EXIT_OK, EXIT_USAGE, signal_exit
 from youbot_logs.cli.parser import build_parser
 from youbot_logs.errors import YoubotLogsError
 
@@ -80,23 +87,98 @@ def _main(argv: Sequence[str] | None) -> tuple[int, str | None]:
     return _run_command(args), args.command
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where Ctrl-C's KeyboardInterrupt would be: every command
+    finishes its file on it as on a Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+"""Taken as Ctrl-C: what ``timeout``, systemd, docker and Ray send (SIGTERM), and a closed
+terminal (SIGHUP)."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated(signum)
+
+
+@contextmanager
+def signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (the handlers it
+    had before come back after). Only in the main thread, and not where a signal came in
+    ignored (``nohup`` ignores SIGHUP: it stays ignored)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous: dict[signal.Signals, object] = {}
+    for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            previous[sig] = signal.signal(sig, _raise_terminated)
+    try:
+        yield
+    finally:
+        for stopper, handler in previous.items():
+            signal.signal(stopper, handler)  # type: ignore[arg-type]
+
+
+def interruption_line(signum: int) -> str:
+    """The one line of a command that a signal stopped."""
+    if signum == signal.SIGINT:
+        return "youbot-logs: interrupted"
+    return f"youbot-logs: stopped by {signal.Signals(signum).name}"
+
+
+@contextmanager
+def _rerun_quiet(debug: bool) -> Iterator[None]:
+    """Rerun's own log lines (``re_log_encoding`` ... on a full disk) off, unless ``--debug``
+    or the user's ``RUST_LOG`` asks for them: the command says what failed in its one line.
+    Rerun reads ``RUST_LOG`` once, when it is loaded (by the command, after this)."""
+    if debug or "RUST_LOG" in os.environ:
+        yield
+        return
+    os.environ["RUST_LOG"] = "off"
+    try:
+        yield
+    finally:
+        os.environ.pop("RUST_LOG", None)
+
+
+def _os_error_line(exc: OSError) -> str:
+    from youbot_logs.outputs import fault_cause
+
+    where = exc.filename if exc.filename is not None else None
+    return (
+        f"youbot-logs: {where}: {fault_cause(exc)}" if where else f"youbot-logs: {fault_cause(exc)}"
+    )
+
+
 def _run_command(args: argparse.Namespace) -> int:
     try:
-        command = _command(args.command)
-        _start_up_over()
-        return int(command(args))
+        with signals(), _rerun_quiet(args.debug):
+            command = _command(args.command)
+            _start_up_over()
+            return int(command(args))
     except YoubotLogsError as exc:
         if args.debug:
             raise
         print(f"youbot-logs: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if args.debug:
             raise
-        print("youbot-logs: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+        print(interruption_line(signum), file=sys.stderr)
+        return signal_exit(signum)
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as exc:  # a fault of the machine no command put in its own words
+        if args.debug:
+            raise
+        print(_os_error_line(exc), file=sys.stderr)
+        return EXIT_ERROR
 
 
 def _recording_open() -> bool:
@@ -106,6 +188,15 @@ def _recording_open() -> bool:
         return False
     out = sys.modules.get("youbot_logs.replay.rerun_out")
     return out is None or out.open_recordings() > 0
+
+
+def _rerun_stuck() -> bool:
+    """Whether a Rerun file writer failed with its stream stuck (see
+    :func:`youbot_logs.replay.rerun_out.stuck_recordings`): the interpreter's teardown (and
+    rerun's exit handler) would wait on it forever."""
+    out = sys.modules.get("youbot_logs.replay.rerun_out")
+    stuck: Callable[[], int] | None = getattr(out, "stuck_recordings", None)
+    return stuck is not None and stuck() > 0
 
 
 def _exit_now(code: int) -> None:
@@ -134,8 +225,9 @@ def _exit_now(code: int) -> None:
 
 
 def run() -> None:
-    """The console script: :func:`main`, and after an interruption the process ends by SIGINT
-    (status 130 in the shell) so that a shell loop around it stops as well."""
+    """The console script: :func:`main`, and after an interruption the process ends by the
+    signal that stopped it (SIGINT: status 130 in the shell, so that a shell loop around it
+    stops as well; SIGTERM 143, SIGHUP 129)."""
     global _gc_paused
     if gc.isenabled():
         gc.disable()
@@ -144,14 +236,20 @@ def run() -> None:
         code, command = _main(None)
     finally:
         _start_up_over()
-    if code == EXIT_INTERRUPTED:
+    by = code - 128
+    if by in (signal.SIGINT, *STOP_SIGNALS):
         sys.stdout.flush()
         sys.stderr.flush()
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGINT)
+        signal.signal(by, signal.SIG_DFL)
+        os.kill(os.getpid(), by)
+    if _rerun_stuck():
+        for stream in (sys.stdout, sys.stderr):
+            with suppress(OSError, ValueError):
+                stream.flush()
+        os._exit(code)
     if command in FAST_EXIT:
         _exit_now(code)
     sys.exit(code)
 
 
-__all__ = ["COMMANDS", "main", "run"]
+__all__ = ["COMMANDS", "STOP_SIGNALS", "Terminated", "interruption_line", "main", "run", "signals"]

@@ -8,6 +8,7 @@ import contextlib
 import gc
 import signal
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
 
@@ -16,9 +17,10 @@ from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
 from youbot_logs import stack
-from youbot_logs.cli.codes import EXIT_INTERRUPTED
+from youbot_logs.cli.codes import signal_exit
 from youbot_logs.cli.common import print_json
 from youbot_logs.cli.terminal import human_size, say
+from youbot_logs.errors import LogError
 from youbot_logs.outputs import Output, check_outputs
 from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
 from youbot_logs.recorder.session import Progress as SessionProgress
@@ -32,11 +34,12 @@ def run_record(args: argparse.Namespace) -> int:
     check_outputs([Output(out)], force=args.force)
     cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
 
-    interrupted = False
+    # Ctrl-C, SIGTERM or SIGHUP: the session stops at the next step and finishes the file.
+    stopped_by: int | None = None
 
-    def on_sigint(signum: int, frame: FrameType | None) -> None:
-        nonlocal interrupted
-        interrupted = True
+    def on_stop(signum: int, frame: FrameType | None) -> None:
+        nonlocal stopped_by
+        stopped_by = signum
 
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
@@ -74,17 +77,17 @@ def run_record(args: argparse.Namespace) -> int:
         start=args.start,
         preset=args.preset,
         progress=progress,
-        stop_requested=lambda: interrupted,
+        stop_requested=lambda: stopped_by is not None,
     )
     with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
         warm_up(cfg)
     # Everything loaded so far (numba's compiler state above all) lives until the process ends:
     # out of the collector's sight, no collection walks it again, nor the one at exit (0.3 s).
     gc.freeze()
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    previous = {sig: signal.signal(sig, on_stop) for sig in _stop_signals()}
     wall = time.perf_counter()
     try:
-        with bar:
+        with bar, _salvage_hint(out):
             summary = session.run()
             bar.update(
                 task,
@@ -94,7 +97,8 @@ def run_record(args: argparse.Namespace) -> int:
                 msgs=summary.messages,
             )
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     wall = time.perf_counter() - wall
     if args.json:
         d = summary.as_dict()
@@ -103,9 +107,46 @@ def run_record(args: argparse.Namespace) -> int:
     else:
         render_summary(summary, wall, Console())
     if summary.reason == "interrupted":
-        say(console, f"interrupted: {out} is finished and readable up to {summary.sim_time:.1f} s")
-        return EXIT_INTERRUPTED  # so that a shell loop of recordings stops too
+        signum = stopped_by if stopped_by is not None else signal.SIGINT
+        how = (
+            "interrupted"
+            if signum == signal.SIGINT
+            else f"stopped by {signal.Signals(signum).name}"
+        )
+        say(console, f"{how}: {out} is finished and readable up to {summary.sim_time:.1f} s")
+        return signal_exit(signum)  # 130 after Ctrl-C: a shell loop of recordings stops too
     return 0
+
+
+@contextlib.contextmanager
+def _salvage_hint(out: Path) -> Iterator[None]:
+    """A write fault of the log (disk full) says, in its one line, that what was recorded
+    before it stays in ``out`` for ``recover``."""
+    try:
+        yield
+    except LogError as exc:
+        text = str(exc)
+        if not text.startswith(f"{out}: cannot write") or not _has_bytes(out):
+            raise
+        raise LogError(
+            f"{text}; the recording up to it stays there: salvage it with "
+            f"`youbot-logs recover {out} -o OUT.mcap`"
+        ) from None
+
+
+def _has_bytes(path: Path) -> bool:
+    try:
+        return path.stat().st_size > 0
+    except OSError:
+        return False
+
+
+def _stop_signals() -> list[signal.Signals]:
+    """What stops a recording as Ctrl-C does: SIGINT, SIGTERM and SIGHUP, unless SIGTERM or
+    SIGHUP came in ignored (SIGHUP under ``nohup`` stays ignored)."""
+    return [signal.SIGINT] + [
+        s for s in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is not signal.SIG_IGN
+    ]
 
 
 def render_summary(s: SessionSummary, wall: float, console: Console) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from youbot_logs.errors import LogError
-from youbot_logs.outputs import staged
+from youbot_logs.outputs import staged, write_fault
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -35,14 +35,14 @@ def write_tables(maps: pd.DataFrame, plans: pd.DataFrame, target: Path) -> list[
     paths = metrics_paths(target)
     csv = target.suffix.lower() == ".csv"
     with staged(paths) as tmps:
-        for df, tmp in zip((maps, plans), tmps, strict=True):
+        for df, tmp, path in zip((maps, plans), tmps, paths, strict=True):
             try:
                 if csv:
                     df.to_csv(tmp, index=False)
                 else:
                     df.to_parquet(tmp, index=False)
             except OSError as exc:
-                raise LogError(f"{tmp}: cannot write metrics ({exc.strerror or exc})") from None
+                raise write_fault(path, exc) from None
     return paths
 
 

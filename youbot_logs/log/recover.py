@@ -148,7 +148,10 @@ def recover(
     tmp = dst.with_name(dst.name + ".partial")
     from youbot_logs.log.writer import LogWriter  # not needed to read (youbot_logs.log)
 
-    writer = LogWriter(tmp, chunk_size=chunk_size, chunk_max_s=chunk_max_s)
+    try:
+        writer = LogWriter(tmp, chunk_size=chunk_size, chunk_max_s=chunk_max_s)
+    except LogError as exc:  # the message names the output, not its partial name
+        raise LogError(str(exc).replace(str(tmp), str(dst))) from None
     try:
         metadata, attachments = reader.records()
         for name, values in metadata:
@@ -178,6 +181,12 @@ def recover(
         if require_messages and not per_topic:
             raise LogError(f"{src}: no complete chunk with messages to salvage")
         os.replace(tmp, dst)
+    except LogError as exc:
+        with contextlib.suppress(LogError):
+            writer.close()
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise LogError(str(exc).replace(str(tmp), str(dst))) from None
     except BaseException:
         with contextlib.suppress(LogError):
             writer.close()

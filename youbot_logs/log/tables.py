@@ -33,7 +33,7 @@ from youbot_logs.log.messages import (
 )
 from youbot_logs.log.messages import Path as PathRecord
 from youbot_logs.log.reader import LogReader
-from youbot_logs.outputs import check_output_folder, staged
+from youbot_logs.outputs import check_output_folder, staged, write_fault
 
 Source = LogReader | str | os.PathLike[str]
 
@@ -312,7 +312,7 @@ def export(
         raise LogError(f"{out}: cannot create output folder ({exc.strerror or exc})") from None
     try:
         with staged(targets) as tmps:
-            for name, tmp in zip(names, tmps, strict=True):
+            for name, tmp, target in zip(names, tmps, targets, strict=True):
                 df = TABLES[name](reader)
                 try:
                     if fmt == "parquet":
@@ -320,7 +320,7 @@ def export(
                     else:
                         df.to_csv(tmp, index=False)
                 except OSError as exc:
-                    raise LogError(f"{tmp}: cannot write ({exc.strerror or exc})") from None
+                    raise write_fault(target, exc) from None
     except BaseException:
         if created:
             with contextlib.suppress(OSError):

@@ -58,6 +58,7 @@ from youbot_logs.errors import ConfigError, LogError, YoubotLogsError
 from youbot_logs.log import cdr
 from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import QOS_VOLATILE, TopicSpec, topic_spec
+from youbot_logs.outputs import fault_cause
 
 PROFILE = "ros2"
 LIBRARY = f"youbot-logs/{youbot_logs.__version__} {MCAP_LIBRARY}"
@@ -136,8 +137,11 @@ class LogWriter:
                 self._mcap.start(profile=PROFILE, library=LIBRARY)
                 self._file.flush()
         except LogError:
+            # Not even the header fits (a full disk): the file holds nothing worth salvaging.
             with contextlib.suppress(OSError):
                 self._file.close()
+            with contextlib.suppress(OSError):
+                self.path.unlink()
             raise
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._channels: dict[str, int] = {}
@@ -364,7 +368,7 @@ class LogWriter:
         try:
             yield
         except OSError as exc:
-            raise LogError(f"{self.path}: cannot write ({exc.strerror or exc})") from None
+            raise LogError(f"{self.path}: cannot write ({fault_cause(exc)})") from None
 
     def _close_chunk(self) -> None:
         with self._io():
@@ -771,6 +775,8 @@ def _portable(writer: LogWriter, exc: BaseException) -> BaseException:
         except Exception:
             return LogError(str(exc))
         return exc
+    if isinstance(exc, OSError):
+        return LogError(f"{writer.path}: cannot write ({fault_cause(exc)})")
     return LogError(f"{writer.path}: cannot write ({type(exc).__name__}: {exc})")
 
 
