@@ -75,6 +75,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import metrics, pmath
 from youbot_logs.errors import RerunOutputError, ViewerUnavailable
+from youbot_logs.outputs import fault_cause
 from youbot_logs.replay import palette
 from youbot_logs.replay.blueprints import (
     COUNT_SERIES,
@@ -697,7 +698,7 @@ class RerunSink:
             else:
                 rec.set_sinks(rr.FileSink(Path(path)), rr.GrpcSink(serve.grpc_url))
         except (OSError, RuntimeError) as exc:  # the bindings raise RuntimeError
-            raise RerunOutputError(f"cannot write the Rerun recording {path}: {exc}") from exc
+            raise RerunOutputError(f"{path}: cannot write ({fault_cause(exc)})") from None
         cls._send_blueprint(rec, blueprint, live=serve is not None)
         if name is not None:
             rec.send_recording_name(name)

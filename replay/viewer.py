@@ -156,13 +156,12 @@ class WebViewer:
         return self._proc is not None and self._proc.poll() is None
 
     def wait(self) -> None:
-        """Block until the server ends (Ctrl-C: stop it and return)."""
+        """Block until the server ends (Ctrl-C: stop it, and the KeyboardInterrupt goes on, so
+        that the command ends as every interrupted command does)."""
         if self._proc is None:
             return
         try:
             self._proc.wait()
-        except KeyboardInterrupt:
-            pass
         finally:
             self.stop()
 

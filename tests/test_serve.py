@@ -70,7 +70,8 @@ def test_replay_serve_answers_on_loopback_and_stops_on_ctrl_c(house_log: Path) -
             listening = [ln for ln in out.stdout.splitlines() if f":{port} " in ln]
             assert listening and all("127.0.0.1" in ln for ln in listening)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=TIMEOUT_S) == 0
+        # an interruption like every command's: the process ends by SIGINT (130 in a shell)
+        assert proc.wait(timeout=TIMEOUT_S) == -signal.SIGINT
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -78,7 +79,7 @@ def test_replay_serve_answers_on_loopback_and_stops_on_ctrl_c(house_log: Path) -
     assert not viewer.port_answers(port) and not viewer.port_answers(port + 1)  # it went with it
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_serve_stops_its_server_on_sigterm(house_log: Path, sig: int) -> None:
     port = _free_pair()
     argv = [sys.executable, "-m", "youbot_logs.cli", "view", str(house_log)]
@@ -90,7 +91,9 @@ def test_serve_stops_its_server_on_sigterm(house_log: Path, sig: int) -> None:
         _wait_for_line(proc, "Ctrl-C to stop")
         assert viewer.port_answers(port)
         proc.send_signal(sig)
-        proc.wait(timeout=TIMEOUT_S)
+        assert proc.wait(timeout=TIMEOUT_S) == -sig  # 128 + sig in a shell (143, 129)
+        assert proc.stderr is not None
+        assert f"stopped by {signal.Signals(sig).name}" in proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()

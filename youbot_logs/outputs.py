@@ -80,7 +80,16 @@ def check_folder(folder: Path, what: str) -> None:
     if not folder.is_dir():
         raise OutputError(f"{what}: {folder} is not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"{what}: cannot write in folder {folder} (permission denied)")
+        raise OutputError(f"{what}: cannot write in folder {folder} ({_why_not_writable(folder)})")
+
+
+def _why_not_writable(folder: Path) -> str:
+    try:
+        if os.statvfs(folder).f_flag & os.ST_RDONLY:
+            return "read-only file system"
+    except OSError:
+        pass
+    return "permission denied"
 
 
 def check_outputs(outputs: Sequence[Output], *, force: bool, inputs: Sequence[Path] = ()) -> None:

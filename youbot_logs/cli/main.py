@@ -4,9 +4,9 @@ Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one
 exit code 1; ``--debug`` shows the traceback instead. So does an OS error no command turned into
 one (a write fault that came by another way than :func:`youbot_logs.outputs.staged`), and Rerun's
 own log lines are off unless ``--debug`` (or ``RUST_LOG`` set by the user) asks for them.
-SIGTERM and SIGHUP are taken as Ctrl-C (:func:`signals`): the command finishes its file as
-after a Ctrl-C, says so in one line, and the process ends by that signal (exit status 128 + its
-number: 143, 129; 130 for Ctrl-C). Each command lives in its own module of
+SIGTERM and SIGHUP are taken as Ctrl-C (:mod:`youbot_logs.cli.stopping`): the command finishes
+its file as after a Ctrl-C, says so in one line, and the process ends by that signal (exit
+status 128 + its number: 143, 129; 130 for Ctrl-C). Each command lives in its own module of
 this package and is imported only when it runs, so its heavy dependencies (pybullet, rerun,
 pandas, numba) load only for the commands that need them.
 
@@ -28,10 +28,10 @@ import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
-from types import FrameType
 
 from youbot_logs.cli.codes import EXIT_ERROR, EXIT_OK, EXIT_USAGE, signal_exit
 from youbot_logs.cli.parser import build_parser
+from youbot_logs.cli.stopping import STOP_SIGNALS, Terminated, interruption_line, signals
 from youbot_logs.errors import YoubotLogsError
 
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -50,6 +50,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 FAST_EXIT = frozenset({"info", "replay"})
 """Commands whose process ends without the interpreter's teardown (:func:`_exit_now`)."""
+
+DEFER_STOP = frozenset({"record"})
+"""Commands that finish their file even when stopped while they start up
+(:mod:`youbot_logs.cli.stopping`)."""
 
 _gc_paused = False
 """True while :func:`run` keeps the collector off for the start-up."""
@@ -87,50 +91,6 @@ def _main(argv: Sequence[str] | None) -> tuple[int, str | None]:
     return _run_command(args), args.command
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where Ctrl-C's KeyboardInterrupt would be: every command
-    finishes its file on it as on a Ctrl-C."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-"""Taken as Ctrl-C: what ``timeout``, systemd, docker and Ray send (SIGTERM), and a closed
-terminal (SIGHUP)."""
-
-
-def _raise_terminated(signum: int, frame: FrameType | None) -> None:
-    raise Terminated(signum)
-
-
-@contextmanager
-def signals() -> Iterator[None]:
-    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (the handlers it
-    had before come back after). Only in the main thread, and not where a signal came in
-    ignored (``nohup`` ignores SIGHUP: it stays ignored)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous: dict[signal.Signals, object] = {}
-    for sig in STOP_SIGNALS:
-        if signal.getsignal(sig) is not signal.SIG_IGN:
-            previous[sig] = signal.signal(sig, _raise_terminated)
-    try:
-        yield
-    finally:
-        for stopper, handler in previous.items():
-            signal.signal(stopper, handler)  # type: ignore[arg-type]
-
-
-def interruption_line(signum: int) -> str:
-    """The one line of a command that a signal stopped."""
-    if signum == signal.SIGINT:
-        return "youbot-logs: interrupted"
-    return f"youbot-logs: stopped by {signal.Signals(signum).name}"
-
-
 @contextmanager
 def _rerun_quiet(debug: bool) -> Iterator[None]:
     """Rerun's own log lines (``re_log_encoding`` ... on a full disk) off, unless ``--debug``
@@ -157,7 +117,7 @@ def _os_error_line(exc: OSError) -> str:
 
 def _run_command(args: argparse.Namespace) -> int:
     try:
-        with signals(), _rerun_quiet(args.debug):
+        with signals(defer=args.command in DEFER_STOP), _rerun_quiet(args.debug):
             command = _command(args.command)
             _start_up_over()
             return int(command(args))
@@ -252,4 +212,4 @@ def run() -> None:
     sys.exit(code)
 
 
-__all__ = ["COMMANDS", "STOP_SIGNALS", "Terminated", "interruption_line", "main", "run", "signals"]
+__all__ = ["COMMANDS", "main", "run"]

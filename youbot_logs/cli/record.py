@@ -17,6 +17,7 @@ from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
 from youbot_logs import stack
+from youbot_logs.cli import stopping
 from youbot_logs.cli.codes import signal_exit
 from youbot_logs.cli.common import print_json
 from youbot_logs.cli.terminal import human_size, say
@@ -35,10 +36,15 @@ def run_record(args: argparse.Namespace) -> int:
     cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
 
     # Ctrl-C, SIGTERM or SIGHUP: the session stops at the next step and finishes the file.
+    # One that came while the command started up (youbot_logs.cli.stopping defers it) stops
+    # the session at its first step, so that `timeout -s TERM 3 youbot-logs record` leaves a
+    # finished log however slow the start; a second one stops at once.
     stopped_by: int | None = None
 
     def on_stop(signum: int, frame: FrameType | None) -> None:
         nonlocal stopped_by
+        if stopped_by is not None:
+            stopping.stop_now(signum)
         stopped_by = signum
 
     console = Console(stderr=True)
@@ -84,6 +90,7 @@ def run_record(args: argparse.Namespace) -> int:
     # Everything loaded so far (numba's compiler state above all) lives until the process ends:
     # out of the collector's sight, no collection walks it again, nor the one at exit (0.3 s).
     gc.freeze()
+    stopped_by = stopping.pending()
     previous = {sig: signal.signal(sig, on_stop) for sig in _stop_signals()}
     wall = time.perf_counter()
     try:

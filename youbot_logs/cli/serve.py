@@ -12,7 +12,6 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
-from types import FrameType
 from typing import TYPE_CHECKING
 
 from rich.console import Console
@@ -29,21 +28,16 @@ def ssh_hint(viewer: ro.WebViewer) -> str:
     return f"ssh -L {p}:127.0.0.1:{p} -L {g}:127.0.0.1:{g} THIS_HOST"
 
 
-def _interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
 @contextlib.contextmanager
 def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer | None]:
     """The started viewer with ``--serve`` (else None); stopped on the way out, also on
-    SIGTERM (taken as Ctrl-C while serving), so no server outlives the command."""
+    Ctrl-C, SIGTERM and SIGHUP (:func:`youbot_logs.cli.main.signals` raises those as Ctrl-C),
+    so no server outlives the command."""
     if not getattr(args, "serve", False):
         yield None
         return
     from youbot_logs.replay import rerun_out as ro
 
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
     viewer = ro.WebViewer(args.port)
     try:
         viewer.start()
@@ -52,12 +46,11 @@ def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer
         yield viewer
     finally:
         viewer.stop()
-        if main:
-            signal.signal(signal.SIGTERM, previous)
 
 
 def keep_serving(viewer: ro.WebViewer | None, console: Console) -> None:
-    """Keep the viewer up until Ctrl-C (returns at once without ``--serve``)."""
+    """Keep the viewer up until Ctrl-C, which ends the command as an interruption (exit
+    status 130, like every command); returns at once without ``--serve``."""
     if viewer is None:
         return
     say(console, f"serving {viewer.url} — Ctrl-C to stop")
