@@ -201,7 +201,9 @@ def test_a_full_disk_is_one_line(tmp_path: Path) -> None:
         timeout=120,
     )
     assert run.returncode == 1, run.stderr
-    assert run.stderr.splitlines() == [f"youbot-logs: {out}: cannot write (File too large)"]
+    (line,) = run.stderr.splitlines()
+    assert line.startswith(f"youbot-logs: {out}: cannot write (File too large); "), line
+    assert f"`youbot-logs recover {out} -o OUT.mcap`" in line  # what was recorded is salvageable
 
 
 def test_recover_never_replaces_what_is_not_a_regular_file(
