@@ -35,7 +35,7 @@ from youbot_logs.bag.tf import Transform
 from youbot_logs.errors import InputError, LogError
 from youbot_logs.frames import polyline_length
 from youbot_logs.log import messages as m
-from youbot_logs.outputs import check_output_folder, staged
+from youbot_logs.outputs import check_output_folder, staged, write_fault
 
 Row = dict[str, Any]
 
@@ -316,7 +316,7 @@ def export_bag(
     try:
         frames = tables(bag, keep)
         with staged(targets) as tmps:
-            for topic, tmp in zip(keep, tmps, strict=True):
+            for topic, tmp, target in zip(keep, tmps, targets, strict=True):
                 df = frames[topic]
                 try:
                     if fmt == "parquet":
@@ -324,7 +324,7 @@ def export_bag(
                     else:
                         df.to_csv(tmp, index=False)
                 except OSError as exc:
-                    raise LogError(f"{tmp}: cannot write ({exc.strerror or exc})") from None
+                    raise write_fault(target, exc) from None
     except BaseException:
         if created:
             with contextlib.suppress(OSError):

@@ -26,7 +26,7 @@ from youbot_logs.cli.codes import EXIT_DIFF
 from youbot_logs.cli.common import print_json
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import ConfigError, LogError
-from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged
+from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged, writing
 
 if TYPE_CHECKING:
     from youbot_logs.bag.remap import RemapOptions
@@ -316,13 +316,15 @@ def run_replay(args: argparse.Namespace) -> int:
                 rows = [i.row() for i in result.instants]
                 df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
                 tmp = tmp_of[metrics_path]
-                if metrics_path.suffix.lower() == ".csv":
-                    df.to_csv(tmp, index=False)
-                else:
-                    df.to_parquet(tmp, index=False)
+                with writing(metrics_path):
+                    if metrics_path.suffix.lower() == ".csv":
+                        df.to_csv(tmp, index=False)
+                    else:
+                        df.to_parquet(tmp, index=False)
                 written.append(metrics_path)
             if save is not None:
                 pgm = save.with_suffix(".pgm")
+                # an OS error names its partial file: staged() names the final one
                 write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
                 written += [save, pgm]
         s = summary(result)
