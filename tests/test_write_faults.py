@@ -277,6 +277,58 @@ def test_a_read_only_folder_is_refused_before_any_work(tmpfs: Callable[[str], Di
     ]
 
 
+_STUCK_SCRIPT = """
+import os, sys, time
+os.environ["RUST_LOG"] = "off"
+import numpy as np
+import rerun as rr
+from youbot_logs.errors import RerunOutputError
+from youbot_logs.replay.display import rerun_out as ro
+
+disk = sys.argv[1]
+for attempt in range(3):
+    path = os.path.join(disk, f"x{attempt}.rrd")
+    sink = ro.RerunSink.to_file(path, ro.view_blueprint())
+    rng = np.random.default_rng(attempt)
+    for i in range(40):  # 1.6 MB of incompressible pixels: far more than the disk holds
+        sink.stream.log("img", rr.Image(rng.integers(0, 255, (200, 200), dtype=np.uint8)))
+    t = time.monotonic()
+    try:
+        sink.close()
+        print("closed", flush=True)
+    except RerunOutputError as exc:
+        print(f"{exc} after {time.monotonic() - t:.1f} s", flush=True)
+    os.unlink(path)
+print("stuck", ro.stuck_recordings(), flush=True)
+os._exit(0)  # as the CLI ends when a stream is stuck (youbot_logs.cli.main.run)
+"""
+
+
+def test_a_dead_rerun_file_writer_is_one_error_never_a_hang(
+    tmpfs: Callable[[str], Disk],
+) -> None:
+    """rerun-sdk 0.41: a flush queued before its file writer died on a full disk waits
+    forever. RerunSink.close tells a dead writer from a slow one and raises the write fault,
+    every time, within seconds."""
+    disk = tmpfs("100k")
+    run = subprocess.run(
+        [sys.executable, "-c", _STUCK_SCRIPT, str(disk.path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert len(lines) == 4, run.stdout + run.stderr
+    for k, line in enumerate(lines[:3]):
+        assert line.startswith(f"{disk.path / f'x{k}.rrd'}: cannot write ({ENOSPC}) after "), line
+        assert float(line.split(" after ")[1].split()[0]) < 30
+    assert lines[3].startswith("stuck ")
+    assert disk.left() == []
+
+
 # -- faults a tmpfs does not give: raised at the write call ------------------------------------
 
 

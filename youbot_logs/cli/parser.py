@@ -20,7 +20,8 @@ typical loop:
 
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
             3 replay --fail-on-diff found a difference / recover lost something,
-            130 interrupted (Ctrl-C: a shell loop stops too)
+            130 interrupted (Ctrl-C: a shell loop stops too),
+            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is finished)
 """
 
 _FORCE_HELP = "replace an existing output file"
@@ -100,7 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Run mapping, target choice, PRM planning and pure pursuit closed-loop in a headless "
             "pybullet simulation and write scans, poses, maps, plans, commands and events to one "
-            "MCAP file (ROS 2 messages: opens in Foxglove and Rerun). Ctrl-C finishes the file."
+            "MCAP file (ROS 2 messages: opens in Foxglove and Rerun). Ctrl-C, SIGTERM or SIGHUP "
+            "finishes the file (also during the start-up: the session then stops at its first "
+            "step); on a full disk what was recorded stays, for `recover`."
         ),
     )
     rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="log to write")
