@@ -599,9 +599,15 @@ def test_recover_library_refuses_nothing_readable(tmp_path: Path) -> None:
     empty = tmp_path / "empty.mcap"
     with LogWriter(empty):
         pass
+    cut = tmp_path / "cut.mcap"  # damaged, and nothing in it was readable
+    cut.write_bytes(empty.read_bytes()[: empty.stat().st_size // 2])
     out = tmp_path / "out.mcap"
     out.write_bytes(b"keep me")
-    with pytest.raises(LogError, match="no complete chunk"):
-        recover(empty, out, require_messages=True)
+    with pytest.raises(LogError, match="nothing to salvage"):
+        recover(cut, out, require_messages=True)
     assert out.read_bytes() == b"keep me"
     assert not list(tmp_path.glob("*.partial"))
+    # an intact file with nothing in it is valid: recovered as an empty file, no damage
+    report = recover(empty, out, require_messages=True)
+    assert not report.damaged and not report.lost and report.messages_kept == 0
+    assert LogReader(out).summary.message_count == 0

@@ -48,8 +48,9 @@ class BagTopic:
         """Mean rate ``(count - 1) / (last - first)``; None with fewer than 2 messages."""
         if self.count < 2 or self.first_ns is None or self.last_ns is None:
             return None
-        span = (self.last_ns - self.first_ns) * 1e-9
-        return (self.count - 1) / span if span > 0 else None
+        span_ns = self.last_ns - self.first_ns
+        # in integers, then one correctly rounded division: 9 messages in 9 ns is 1e9 Hz exactly
+        return (self.count - 1) * 1_000_000_000 / span_ns if span_ns > 0 else None
 
     @property
     def decodable(self) -> bool:
@@ -84,7 +85,7 @@ class Bag:
     def duration_s(self) -> float:
         if self.start_ns is None or self.end_ns is None:
             return 0.0
-        return (self.end_ns - self.start_ns) * 1e-9
+        return (self.end_ns - self.start_ns) / 1e9  # correctly rounded: 9 ns is 9e-09
 
     @property
     def message_count(self) -> int:

@@ -88,10 +88,12 @@ def _with_messages(bag: Bag) -> Bag:
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.bag import open_bag
     from youbot_logs.bag.info import describe
+    from youbot_logs.log.info import files_contents
 
-    info = describe(_with_messages(open_bag(Path(args.log))))
+    info = describe(open_bag(Path(args.log)))  # a bag without messages is described too
+    extra = files_contents(info.files, quick=bool(getattr(args, "quick", False)))
     if args.json:
-        print_json(info.to_dict())
+        print_json({**info.to_dict(), **extra})
         return 0
     console = Console()
     what = f"{len(info.files)} file{'s' if len(info.files) > 1 else ''}"
@@ -126,12 +128,33 @@ def run_info(args: argparse.Namespace) -> int:
         )
     tf = [f"{p} → {c} (static)" for p, c in info.static_links]
     tf += [f"{p} → {c} ({n} samples)" for p, c, n in info.dynamic_links]
-    table.caption = escape(
-        f"duration {info.duration_s:.3f} s, {info.message_count:,} messages; "
+    n = info.message_count
+    caption = [
+        f"duration {info.duration_s:.3f} s, {n:,} message{'' if n == 1 else 's'}; "
         f"LaserScan: {', '.join(info.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
-    )
+    ]
+    caption.extend(_record_lines(extra))
+    table.caption = escape("\n".join(caption))
     console.print(table)
+    for line in extra["notes"]:
+        say(console, f"note: {line}")
+    if extra["damaged"]:
+        say(console, f"DAMAGED: {extra['damage']}", style="bold red")
+        say(console, "salvage it with `youbot-logs recover`")
     return 0
+
+
+def _record_lines(extra: dict[str, Any]) -> list[str]:
+    """The attachments and metadata of :func:`~youbot_logs.log.info.files_contents`, a line
+    each (channels without messages are rows of the table already)."""
+    lines = [
+        f"attachment {a['name']} ({a['media_type'] or 'no media type'}, {human_size(a['bytes'])})"
+        for a in extra["attachment_records"]
+    ]
+    for md in extra["metadata_records"]:
+        values = ", ".join(f"{k}={v}" for k, v in md["values"].items())
+        lines.append(f"metadata {md['name']}" + (f": {values}" if values else ""))
+    return lines
 
 
 # -- export -----------------------------------------------------------------------------------

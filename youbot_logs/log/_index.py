@@ -267,6 +267,31 @@ def _parse_summary(section: bytes, start: int) -> tuple[Summary, str | None]:
     return s, None
 
 
+def _summary_gaps(s: Summary) -> list[str]:
+    """What a summary section shows by itself that it leaves out (each part is optional in
+    MCAP): no statistics, or fewer channels, schemas, chunk, attachment or metadata indexes than
+    its statistics count or its channels name. Empty: complete as far as it can tell."""
+    stats = s.statistics
+    if stats is None:
+        return ["statistics"]
+    out = []
+    if stats.schema_count > len(s.schemas) or any(
+        ch.schema_id and ch.schema_id not in s.schemas for ch in s.channels.values()
+    ):
+        out.append("schemas")
+    if stats.channel_count > len(s.channels) or any(
+        cid not in s.channels for cid in stats.channel_message_counts
+    ):
+        out.append("channels")
+    if stats.chunk_count > len(s.chunk_indexes):
+        out.append("chunk indexes")
+    if stats.attachment_count > len(s.attachment_indexes):
+        out.append("attachment indexes")
+    if stats.metadata_count > len(s.metadata_indexes):
+        out.append("metadata indexes")
+    return out
+
+
 def _check_index(s: Summary, f: IO[bytes], summary_start: int, size: int) -> str | None:
     """Why the summary ``s`` cannot be what the file holds (None when it checks out)."""
     stats = s.statistics
@@ -380,13 +405,26 @@ def _index_times(f: IO[bytes], offset: int, cid: int, size: int) -> list[int] | 
     opcode, length = m.HEAD.unpack(head)
     if opcode != _MESSAGE_INDEX or length > size - offset - 9:
         return None
+    body = f.read(length)
     try:
-        mi = m.parse_message_index(f.read(length))
+        mi = m.parse_message_index(body)
     except Corrupt:
         return None
     if mi.channel_id != cid:
         return None
+    if m.message_index_extra(body) and not _record_follows(f, offset + 9 + length, size):
+        return None  # bytes after the entries, then no record: a corrupt length, not a new field
     return [int(t) for t, _ in mi.records]
+
+
+def _record_follows(f: IO[bytes], pos: int, size: int) -> bool:
+    """Whether a data or summary record (or the footer) plausibly starts at ``pos``."""
+    head = _pread(f, 9, pos)
+    if len(head) < 9:
+        return False
+    op, length = m.HEAD.unpack(head)
+    known = op in m.DATA_OPCODES or op in m.SUMMARY_OPCODES or op == _FOOTER
+    return known and m.MIN_BODY.get(op, 0) <= length <= size - pos - 9
 
 
 def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | None]]:
@@ -395,13 +433,26 @@ def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | 
     Chunks are visited by start time (for the first) and by end time (for the last), stopping as
     soon as no later chunk can hold an earlier (later) message: a couple of small reads per
     channel for a log written in time order. A message index that does not check out is skipped.
+    A chunk without message indexes (they are optional) is read itself, once.
     """
     size = os.fstat(f.fileno()).st_size
     by_start = sorted(s.chunk_indexes, key=lambda c: c.message_start_time)
     by_end = sorted(s.chunk_indexes, key=lambda c: c.message_end_time, reverse=True)
     out: dict[int, tuple[int | None, int | None]] = {}
+    bare: dict[int, dict[int, tuple[int, int, int]]] = {}
 
     def times(ci: ChunkIndex, cid: int) -> list[int]:
+        if not ci.message_index_offsets:
+            per = bare.get(ci.chunk_start_offset)
+            if per is None:
+                try:
+                    data = _load_chunk(f, ci.chunk_start_offset, ci.chunk_length)
+                    per = _channel_times(data, s.channels)
+                except Corrupt:
+                    per = {}  # damage: reported when the chunk is read for its messages
+                bare[ci.chunk_start_offset] = per
+            got = per.get(cid)
+            return [] if got is None else [got[1], got[2]]
         off = ci.message_index_offsets.get(cid)
         if off is None:
             return []

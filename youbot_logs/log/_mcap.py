@@ -364,15 +364,6 @@ def parse_header(body: bytes | memoryview) -> Header:
     return Header(profile=c.string("profile"), library=c.string("library"))
 
 
-def header_slack(body: bytes | memoryview) -> int:
-    """Bytes of a Header body after its two strings (a writer of this MCAP version leaves none:
-    more means a corrupt string length)."""
-    c = Cursor(body)
-    c.string("profile")
-    c.string("library")
-    return c.left
-
-
 def parse_footer(body: bytes | memoryview) -> Footer:
     c = Cursor(body)
     return Footer(summary_start=c.u64(), summary_offset_start=c.u64(), summary_crc=c.u32())
@@ -414,9 +405,18 @@ def parse_message_index(body: bytes | memoryview) -> MessageIndex:
         raise Corrupt(f"message index entries are {n} bytes, not a whole number of pairs")
     c._need(n, "message index entries")
     entries = list(struct.iter_unpack("<QQ", c.take(n)))
-    if c.left:
-        raise Corrupt(f"{c.left} bytes after its entries (a corrupt length)")
+    # Bytes after the entries are fields of a later MCAP version: ignored, as the spec says.
     return MessageIndex(channel_id=cid, records=entries)
+
+
+def message_index_extra(body: bytes | memoryview) -> int:
+    """Bytes of a MessageIndex body after its entries (0 from this MCAP version's writers;
+    more is either a later version's fields or a corrupt length: the survey tells them apart by
+    whether a record follows)."""
+    if len(body) < 6:
+        return 0
+    (n,) = _U32.unpack_from(body, 2)
+    return max(0, len(body) - 6 - n)
 
 
 def parse_chunk_index(body: bytes | memoryview) -> ChunkIndex:
@@ -530,9 +530,9 @@ __all__ = [
     "chunk_items",
     "crc32",
     "decompress",
-    "header_slack",
     "implied_length",
     "message_head",
+    "message_index_extra",
     "opname",
     "parse_attachment",
     "parse_attachment_index",

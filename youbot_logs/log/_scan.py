@@ -450,6 +450,10 @@ class _Surveyor:
             return _Parsed(opcode, pos, end, ref, key=b"A" + hashlib.blake2b(body).digest())
         if opcode == _MESSAGE_INDEX:
             mi = m.parse_message_index(body)
+            extra = m.message_index_extra(body)
+            if extra and not self.plausible_next(end, opcode):
+                # trailing bytes are a later version's fields only when a record follows
+                raise Corrupt(f"{extra} bytes after its entries, then no record (a corrupt length)")
             return _Parsed(opcode, pos, end, (int(mi.channel_id), mi.records))
         if opcode == _DATA_END:
             return _Parsed(opcode, pos, end, m.parse_data_end(body))

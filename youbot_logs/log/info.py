@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 from youbot_logs.log.messages import Log, Record
@@ -41,8 +43,9 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
     messages, topics), ``lost_records``, ``start_s, end_s, duration_s, message_count,
     chunk_count``, ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene,
     strategy, seed, format_version`` (from the ``youbot_logs`` metadata record), ``metadata`` and
-    ``attachments`` (names), ``session`` (details of the last ``session_end`` event, or None)
-    and ``session_end_s``.
+    ``attachments`` (names), ``session`` (details of the last ``session_end`` event, or None),
+    ``session_end_s``, and what :func:`contents` gives (schemas, channels, attachment and
+    metadata records, notes).
     """
     reader = path if isinstance(path, LogReader) else LogReader(path)
     if not quick:
@@ -105,11 +108,85 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "attachments": list(s.attachment_names),
         "session": session,
         "session_end_s": session_end_s,
+        **contents(reader),
     }
+
+
+def contents(reader: LogReader) -> dict[str, Any]:
+    """What any MCAP file holds besides its messages, JSON-ready: ``schemas`` (id, name,
+    encoding), ``channels`` (id, topic, message_encoding, schema_id, metadata),
+    ``attachment_records`` (name, media_type, log_time_ns, create_time_ns, bytes),
+    ``metadata_records`` (name, values) and ``notes`` (what the file leaves out that MCAP makes
+    optional: not damage)."""
+    metadata, attachments = reader.records()
+    channels, schemas = reader.definitions()
+    return {
+        "schemas": [
+            {"id": sc.id, "name": sc.name, "encoding": sc.encoding}
+            for _, sc in sorted(schemas.items())
+        ],
+        "channels": [
+            {
+                "id": ch.id,
+                "topic": ch.topic,
+                "message_encoding": ch.message_encoding,
+                "schema_id": ch.schema_id,
+                "metadata": dict(ch.metadata),
+            }
+            for _, ch in sorted(channels.items())
+        ],
+        "attachment_records": [
+            {
+                "name": a.name,
+                "media_type": a.media_type,
+                "log_time_ns": int(a.log_time),
+                "create_time_ns": int(a.create_time),
+                "bytes": len(a.data),
+            }
+            for a in attachments
+        ],
+        "metadata_records": [{"name": name, "values": values} for name, values in metadata],
+        "notes": list(reader.summary.notes),
+    }
+
+
+def files_contents(
+    paths: Iterable[str | os.PathLike[str]], *, quick: bool = False
+) -> dict[str, Any]:
+    """:func:`contents` of the files of a bag (one, or a rosbag2 folder's splits) merged, with
+    the ``attachments`` and ``metadata`` names and the damage verdict (``damaged``,
+    ``damage``); each file verified first unless ``quick`` (as :func:`info` does). With several
+    files, a note or damage names its file."""
+    files = [Path(p) for p in paths]
+    out: dict[str, Any] = {
+        "schemas": [],
+        "channels": [],
+        "attachment_records": [],
+        "metadata_records": [],
+        "notes": [],
+    }
+    damage: list[str] = []
+    for path in files:
+        reader = LogReader(path)
+        if not quick:
+            reader.verify()
+        c = contents(reader)
+        for key in ("schemas", "channels", "attachment_records", "metadata_records"):
+            out[key].extend(c[key])
+        who = f"{path.name}: " if len(files) > 1 else ""
+        out["notes"].extend(who + n for n in c["notes"])
+        s = reader.summary
+        if s.damaged:
+            damage.append(who + (s.damage or "damaged"))
+    out["attachments"] = [a["name"] for a in out["attachment_records"]]
+    out["metadata"] = [md["name"] for md in out["metadata_records"]]
+    out["damaged"] = bool(damage)
+    out["damage"] = "; ".join(damage) if damage else None
+    return out
 
 
 def _is_end(rec: Record) -> bool:
     return isinstance(rec, Log) and rec.name == SESSION_END
 
 
-__all__ = ["SESSION_END", "SESSION_METADATA", "info"]
+__all__ = ["SESSION_END", "SESSION_METADATA", "contents", "files_contents", "info"]

@@ -65,6 +65,7 @@ from youbot_logs.log._index import (
     _parse_summary,
     _record_body,
     _Source,
+    _summary_gaps,
     _survey_sources,
     _topic_times,
 )
@@ -95,8 +96,9 @@ class TopicInfo:
         """Mean message rate ``(count - 1) / (last - first)``; None with fewer than 2 messages."""
         if self.count < 2 or self.first_ns is None or self.last_ns is None:
             return None
-        span = (self.last_ns - self.first_ns) * 1e-9
-        return (self.count - 1) / span if span > 0 else None
+        span_ns = self.last_ns - self.first_ns
+        # in integers, then one correctly rounded division: 9 messages in 9 ns is 1e9 Hz exactly
+        return (self.count - 1) * 1_000_000_000 / span_ns if span_ns > 0 else None
 
 
 @dataclass(frozen=True)
@@ -128,12 +130,16 @@ class LogSummary:
     """Metadata and attachments the summary lists but that could not be read."""
     verified: bool = False
     """Every chunk was decompressed and checked (a survey, or :meth:`LogReader.verify`)."""
+    notes: tuple[str, ...] = ()
+    """What the file leaves out that the MCAP specification makes optional (the summary
+    section, parts of it, message indexes): said, but not damage; the figures come from the
+    data section then."""
 
     @property
     def duration_s(self) -> float:
         if self.start_ns is None or self.end_ns is None:
             return 0.0
-        return (self.end_ns - self.start_ns) * 1e-9
+        return (self.end_ns - self.start_ns) / 1e9  # correctly rounded: 9 ns is 9e-09
 
     @property
     def lost_bytes(self) -> int:
@@ -201,6 +207,8 @@ class LogReader:
             if not (tail == MAGIC and size > 16) and not near and not header_next:
                 raise LogError(f"{p}: not an MCAP file (bad magic {head!r})")
             self._notes.append(f"the leading MCAP magic is corrupt ({head!r})")
+        self._summary_absent = False
+        """The footer says the file has no summary section (valid: it is optional)."""
         self._decoders: dict[str, Callable[[bytes], Record]] = {}
         self._scan_ok: tuple[float | int, ...] | None = None  # the last LaserScan geometry checked
         self._header = self._read_header()
@@ -254,14 +262,11 @@ class LogReader:
                 return None
             body = f.read(length)
         try:
-            header = m.parse_header(body)
-            slack = m.header_slack(body)
+            # bytes after its strings are a later MCAP version's fields: ignored (the spec)
+            return m.parse_header(body)
         except Corrupt as exc:
             self._notes.append(f"the Header record is corrupt ({exc})")
             return None
-        if slack:
-            self._notes.append(f"the Header record has {slack} bytes after its strings (corrupt?)")
-        return header
 
     def _open_index(self) -> tuple[Summary | None, str | None, Summary | None]:
         """(the trusted summary, why it is not trusted, what the summary section says at all)."""
@@ -280,6 +285,7 @@ class LogReader:
             footer_at = size - 8 - m.FOOTER_SIZE
             start = footer.summary_start
             if start == 0:
+                self._summary_absent = True
                 return None, None, None  # a valid file without a summary section: survey it
             if not 8 < start <= footer_at:
                 problem = f"the Footer points at a summary at byte {start}, outside the file"
@@ -296,8 +302,11 @@ class LogReader:
                 parse_problem = "the summary section fails its CRC"
             if parse_problem is not None:
                 return None, parse_problem, claimed
-            if claimed.statistics is None:
-                return None, None, claimed  # no counts to summarize from: survey (not damaged)
+            if _summary_gaps(claimed):
+                # an incomplete summary (statistics, channels, schemas or indexes left out):
+                # the spec makes each optional, so not damage; the data section speaks
+                return None, None, claimed
+            assert claimed.statistics is not None
             if not claimed.chunk_indexes and claimed.statistics.message_count:
                 return None, None, claimed  # unchunked: mcap would load it all to sort it; survey
             mismatch = _check_index(claimed, f, start, size)
@@ -434,6 +443,7 @@ class LogReader:
             losses=losses,
             lost_records=lost_records,
             verified=self._exact is not None,
+            notes=_index_notes(s),
         )
 
     def _survey(self) -> Layout:
@@ -534,7 +544,36 @@ class LogReader:
             losses=losses,
             lost_records=tuple(lost_records),
             verified=True,
+            notes=self._survey_notes(lay, channels, schemas),
         )
+
+    def _survey_notes(
+        self, lay: Layout, channels: Mapping[int, Channel], schemas: Mapping[int, Schema]
+    ) -> tuple[str, ...]:
+        """What the summary section leaves out of what the data section holds (not damage)."""
+        c = self._claimed
+        if c is None:
+            if self._summary_absent:
+                return ("no summary section (optional): read from the data section",)
+            return ()
+        missing = []
+        if c.statistics is None:
+            missing.append("statistics")
+        if set(lay.schemas) - set(c.schemas) or any(
+            ch.schema_id and ch.schema_id not in c.schemas for ch in c.channels.values()
+        ):
+            missing.append("schemas")
+        if set(lay.channels) - set(c.channels):
+            missing.append("channels")
+        if len(lay.chunks) > len(c.chunk_indexes):
+            missing.append("chunk indexes")
+        if len(lay.attachments) > len(c.attachment_indexes):
+            missing.append("attachment indexes")
+        if len(lay.metadata) > len(c.metadata_indexes):
+            missing.append("metadata indexes")
+        if not missing:
+            return ()
+        return (f"the summary leaves out {_and(missing)} (optional): read from the data section",)
 
     def _survey_losses(
         self,
@@ -684,6 +723,13 @@ class LogReader:
                 except Corrupt as exc:
                     self._bad_records[f"attachment {name!r}"] = str(exc)
         return metadata, attachments
+
+    def definitions(self) -> tuple[Mapping[int, Channel], Mapping[int, Schema]]:
+        """Every channel and schema, by id (from the checked summary, else the data section)."""
+        if self._index is not None:
+            return MappingProxyType(self._index.channels), MappingProxyType(self._index.schemas)
+        channels, schemas = self._channels()
+        return MappingProxyType(channels), MappingProxyType(schemas)
 
     def channel_definitions(self) -> dict[str, tuple[Channel, Schema | None]]:
         """Topic -> (channel, schema) of every channel (the first one of a topic)."""
@@ -1014,6 +1060,19 @@ def scan_problem(scan: LaserScan) -> str | None:
 
 
 # -- helpers -------------------------------------------------------------------------------------
+
+
+def _and(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} and {items[-1]}"
+
+
+def _index_notes(s: Summary) -> tuple[str, ...]:
+    """What an indexed file leaves out (not damage): message indexes of chunks with messages."""
+    bare = [ci for ci in s.chunk_indexes if not ci.message_index_offsets]
+    if not bare:
+        return ()
+    what = "its chunk" if len(s.chunk_indexes) == 1 else f"{len(bare)} of its chunks"
+    return (f"no message indexes for {what} (optional): times read from the chunks",)
 
 
 __all__ = [

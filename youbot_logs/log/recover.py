@@ -52,6 +52,9 @@ class RecoverReport:
     """One entry per damaged stretch that held (or may have held) data."""
     lost_records: tuple[str, ...] = ()
     """Metadata and attachments the input's summary lists but that could not be read."""
+    notes: tuple[str, ...] = ()
+    """What the input left out that MCAP makes optional (its summary, parts of it, message
+    indexes): not damage; the output has them all."""
 
     @property
     def lost_bytes(self) -> int:
@@ -91,15 +94,16 @@ class RecoverReport:
                 for k, v in self.lost_by_topic.items()
             },
             "lost_records": list(self.lost_records),
+            "notes": list(self.notes),
         }
 
     def describe(self) -> str:
         """A few human-readable lines."""
         lines = [
             f"{self.in_path} -> {self.out_path}",
-            f"kept {self.messages_kept} messages from {self.chunks_kept} chunks "
-            f"({self.readable_bytes} of {self.input_bytes} bytes readable, "
-            f"{self.lost_bytes} lost)",
+            f"kept {_count(self.messages_kept, 'message')} from "
+            f"{_count(self.chunks_kept, 'chunk')} ({self.readable_bytes} of {self.input_bytes} "
+            f"bytes readable, {self.lost_bytes} lost)",
         ]
         kept = [*self.metadata_kept, *self.attachments_kept]
         if kept:
@@ -108,11 +112,18 @@ class RecoverReport:
             lines.append(f"damage: {self.damage}")
         for name in self.lost_records:
             lines.append(f"lost: {name}")
+        lines.extend(f"note: {n}" for n in self.notes)
         if self.lost:
             lines.append("something was lost: exit code 3")
         elif self.damaged:
             lines.append("nothing was lost")
+        else:
+            lines.append("no damage found")
         return "\n".join(lines)
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" if n == 1 else f"{n} {what}s"
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -134,8 +145,8 @@ def recover(
 ) -> RecoverReport:
     """Rewrite everything readable of ``in_path`` into a valid indexed MCAP at ``out_path``
     (written beside it as ``OUT.partial`` and renamed when complete). With
-    ``require_messages``, a file with no readable message is a LogError and ``out_path`` is left
-    as it was."""
+    ``require_messages``, a damaged file with no readable message, metadata or attachment is a
+    LogError and ``out_path`` is left as it was (an intact empty file gives an empty one)."""
     src, dst = Path(in_path), Path(out_path)
     reader = LogReader(src)  # missing / empty / not MCAP -> LogError
     if _same(src, dst):
@@ -175,8 +186,14 @@ def recover(
             per_topic[raw.topic] = per_topic.get(raw.topic, 0) + 1
             last_time = raw.log_time_ns if last_time is None else max(last_time, raw.log_time_ns)
         writer.close()
-        if require_messages and not per_topic:
-            raise LogError(f"{src}: no complete chunk with messages to salvage")
+        if (
+            require_messages
+            and reader.summary.damaged
+            and not (per_topic or metadata or attachments)
+        ):
+            raise LogError(
+                f"{src}: nothing to salvage (no readable message, metadata or attachment)"
+            )
         os.replace(tmp, dst)
     except BaseException:
         with contextlib.suppress(LogError):
@@ -200,6 +217,7 @@ def recover(
         last_log_time_ns=last_time,
         losses=s.losses,
         lost_records=s.lost_records,
+        notes=s.notes,
     )
 
 
