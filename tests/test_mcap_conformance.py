@@ -13,8 +13,11 @@ says it found no damage; the two agree on the verdict.
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import hashlib
 import importlib.util
+import io
 import json
 import sys
 from collections import Counter
@@ -26,7 +29,9 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from youbot_logs.cli import main
+from youbot_logs.cli import build_parser
+from youbot_logs.cli.info import run_info
+from youbot_logs.cli.recover import run_recover
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "conformance"
@@ -71,20 +76,23 @@ def test_the_generator_makes_them_byte_for_byte() -> None:
 
 
 @cache
-def _run(name: str, tmp: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``info --json`` and ``recover --json`` of one file (exit codes and stderr checked)."""
-    import contextlib
-    import io
+def _parser() -> argparse.ArgumentParser:
+    return build_parser()  # built once: most of a command's time on these tiny files
 
+
+@cache
+def _run(name: str, tmp: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``info --json`` and ``recover --json`` of one file (exit codes and stderr checked; any
+    exception, a one-line error included, fails the test)."""
     src = str(DATA / f"{name}.mcap")
     out: list[dict[str, Any]] = []
-    for argv in (
-        ["info", "--json", src],
-        ["recover", "--json", "--force", src, "-o", str(tmp / f"{name}.mcap")],
+    for argv, command in (
+        (["info", "--json", src], run_info),
+        (["recover", "--json", "--force", src, "-o", str(tmp / f"{name}.mcap")], run_recover),
     ):
         so, se = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):
-            rc = main(argv)
+            rc = command(_parser().parse_args(argv))
         assert (rc, se.getvalue()) == (0, ""), (argv, se.getvalue())
         out.append(json.loads(so.getvalue()))
     return out[0], out[1]

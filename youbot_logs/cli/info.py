@@ -80,7 +80,7 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     for r in rows:
         table.add_row(*r)
     caption = [
-        f"{d['message_count']} messages, {d['chunk_count']} chunks, "
+        f"{_count(d['message_count'], 'message')}, {_count(d['chunk_count'], 'chunk')}, "
         f"{d['duration_s']:.3f} s, {human_size(d['file_bytes'])}"
     ]
     if d.get("session") is not None:
@@ -95,7 +95,14 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
         console.print(table)
         for line in damage_lines(d):
             say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
+        for note in d.get("notes", []):
+            say(console, f"note: {note}")
     return table
+
+
+def _count(n: int, what: str) -> str:
+    """``1 message``, ``2 messages``."""
+    return f"{n} {what}" if n == 1 else f"{n} {what}s"
 
 
 def damage_lines(d: dict[str, Any]) -> list[str]:

@@ -364,6 +364,16 @@ def parse_header(body: bytes | memoryview) -> Header:
     return Header(profile=c.string("profile"), library=c.string("library"))
 
 
+def header_extra(body: bytes | memoryview) -> bytes:
+    """The bytes of a Header body after its two strings (none from this MCAP version's
+    writers; a later version's fields otherwise, or a library string cut short by a corrupt
+    length)."""
+    c = Cursor(body)
+    c.string("profile")
+    c.string("library")
+    return c.take(c.left)
+
+
 def parse_footer(body: bytes | memoryview) -> Footer:
     c = Cursor(body)
     return Footer(summary_start=c.u64(), summary_offset_start=c.u64(), summary_crc=c.u32())
@@ -530,6 +540,7 @@ __all__ = [
     "chunk_items",
     "crc32",
     "decompress",
+    "header_extra",
     "implied_length",
     "message_head",
     "message_index_extra",

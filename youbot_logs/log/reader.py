@@ -262,11 +262,19 @@ class LogReader:
                 return None
             body = f.read(length)
         try:
-            # bytes after its strings are a later MCAP version's fields: ignored (the spec)
-            return m.parse_header(body)
+            header = m.parse_header(body)
+            extra = m.header_extra(body)
         except Corrupt as exc:
             self._notes.append(f"the Header record is corrupt ({exc})")
             return None
+        # Bytes after its strings are a later MCAP version's fields, to be ignored (the spec),
+        # unless they read as the rest of the library string: then its length is corrupt.
+        if _reads_as_text(extra):
+            self._notes.append(
+                f"the Header record has {len(extra)} bytes of text after its library string "
+                "(a corrupt length)"
+            )
+        return header
 
     def _open_index(self) -> tuple[Summary | None, str | None, Summary | None]:
         """(the trusted summary, why it is not trusted, what the summary section says at all)."""
@@ -1060,6 +1068,16 @@ def scan_problem(scan: LaserScan) -> str | None:
 
 
 # -- helpers -------------------------------------------------------------------------------------
+
+
+def _reads_as_text(extra: bytes) -> bool:
+    """Whether bytes after a record's last string go on as printable UTF-8 text (a later
+    version's fields start with a binary length or number)."""
+    try:
+        text = extra.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return bool(text) and text.isprintable()
 
 
 def _and(items: list[str]) -> str:
