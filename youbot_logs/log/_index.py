@@ -424,7 +424,7 @@ def _record_follows(f: IO[bytes], pos: int, size: int) -> bool:
         return False
     op, length = m.HEAD.unpack(head)
     known = op in m.DATA_OPCODES or op in m.SUMMARY_OPCODES or op == _FOOTER
-    return known and m.MIN_BODY.get(op, 0) <= length <= size - pos - 9
+    return bool(known and m.MIN_BODY.get(op, 0) <= int(length) <= size - pos - 9)
 
 
 def _topic_times(f: IO[bytes], s: Summary) -> dict[int, tuple[int | None, int | None]]:
