@@ -10,9 +10,13 @@ description; each file it writes must be byte-identical to the sha256 its pointe
     python3 tools/mcap_conformance.py verify tests/data/conformance
     python3 tools/mcap_conformance.py manifest UPSTREAM_DATA_DIR tests/data/conformance
 
-``manifest`` reads the upstream tree (pointer files ``<name>.mcap`` and expected ``<name>.json``,
-e.g. from ``git archive`` of foxglove/mcap) and writes ``manifest.json``: the pointer's sha256 and
-size per file, and a compact form of the expected records (what the tests compare against).
+``manifest`` reads the upstream tree (pointer files ``<name>.mcap`` and expected ``<name>.json``)
+and writes ``manifest.json``: the pointer's sha256 and size per file, and a compact form of the
+expected records (what the tests compare against). From a clone of foxglove/mcap:
+
+    git -C mcap archive HEAD tests/conformance/data | tar -x -C /tmp/up
+    python3 tools/mcap_conformance.py manifest /tmp/up/tests/conformance/data \
+        tests/data/conformance --commit "$(git -C mcap rev-parse HEAD)"
 """
 
 from __future__ import annotations
@@ -405,7 +409,7 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def make_manifest(upstream: Path, dest: Path) -> None:
+def make_manifest(upstream: Path, dest: Path, commit: str | None = None) -> None:
     files: dict[str, dict[str, object]] = {}
     contents: dict[str, dict[str, object]] = {}
     for pointer in sorted(upstream.rglob("*.mcap")):
@@ -423,7 +427,8 @@ def make_manifest(upstream: Path, dest: Path) -> None:
             "expected": key,
         }
     doc = {
-        "source": "foxglove/mcap tests/conformance/data (Git LFS pointers and expected .json)",
+        "source": "foxglove/mcap tests/conformance/data (Git LFS pointers and expected .json)"
+        + (f" at {commit}" if commit else ""),
         "files": files,
         "expected": contents,
     }
@@ -448,6 +453,7 @@ def main(argv: list[str]) -> int:
     m = sub.add_parser("manifest", help="write DIR/manifest.json from an upstream data tree")
     m.add_argument("upstream", type=Path)
     m.add_argument("dir", type=Path)
+    m.add_argument("--commit", help="the upstream commit read (recorded in the manifest)")
     a = p.parse_args(argv)
     if a.cmd == "generate":
         a.dir.mkdir(parents=True, exist_ok=True)
@@ -458,7 +464,7 @@ def main(argv: list[str]) -> int:
         print(f"wrote {n} files into {a.dir}")
         return 0
     if a.cmd == "manifest":
-        make_manifest(a.upstream, a.dir)
+        make_manifest(a.upstream, a.dir, a.commit)
         return 0
     files = json.loads((a.dir / "manifest.json").read_text())["files"]
     bad = 0
