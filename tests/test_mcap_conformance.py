@@ -19,6 +19,7 @@ import hashlib
 import importlib.util
 import io
 import json
+import struct
 import sys
 from collections import Counter
 from functools import cache
@@ -184,3 +185,46 @@ def test_info_and_recover_agree(name: str, outdir: Path) -> None:
     d, r = _run(name, outdir)
     assert (d["damaged"], d["damage"]) == (r["damaged"], r["damage"])
     assert d["notes"] == r["notes"]
+
+
+def _records(data: bytes) -> list[tuple[int, int, int]]:
+    """(offset, opcode, body length) of every top-level record."""
+    out = []
+    o = 8
+    while o + 9 <= len(data) - 8:
+        op, n = struct.unpack_from("<BQ", data, o)
+        out.append((o, op, n))
+        o += 9 + n
+    return out
+
+
+@pytest.mark.parametrize(
+    "name", ["TenMessages-ch-mx-pad", "TenMessages-ch-chx-mx-pad-rch-rsh-st-sum"]
+)
+def test_a_longer_message_index_is_damage_not_padding(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Padding is ignored because a record follows it; a MessageIndex whose length field grew
+    by one byte runs into the next record, and that is damage (with a summary or without)."""
+    data = bytearray((DATA / f"{name}.mcap").read_bytes())
+    at = next(o for o, op, _ in _records(bytes(data)) if op == 0x07)
+    (n,) = struct.unpack_from("<Q", data, at + 1)
+    struct.pack_into("<Q", data, at + 1, n + 1)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    d, r = _run_files(bad, tmp_path / "out.mcap")
+    assert d["damaged"] and r["damaged"]
+    assert r["messages_kept"] == 10 and not r["lost"]  # only an index: nothing is lost
+
+
+def _run_files(src: Path, dst: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    out = []
+    for argv, command in (
+        (["info", "--json", str(src)], run_info),
+        (["recover", "--json", "--force", str(src), "-o", str(dst)], run_recover),
+    ):
+        so = io.StringIO()
+        with contextlib.redirect_stdout(so):
+            command(_parser().parse_args(argv))
+        out.append(json.loads(so.getvalue()))
+    return out[0], out[1]
