@@ -228,3 +228,36 @@ def _run_files(src: Path, dst: Path) -> tuple[dict[str, Any], dict[str, Any]]:
             command(_parser().parse_args(argv))
         out.append(json.loads(so.getvalue()))
     return out[0], out[1]
+
+
+def test_json_has_no_float_noise(outdir: Path) -> None:
+    """9 ns between the first and the last of 10 messages: 9e-09 s and 1e9 Hz, exactly."""
+    d, _ = _run("TenMessages-ch-chx-rch-rsh-st-sum", outdir)  # no message index: chunks read
+    assert d["duration_s"] == 9e-09
+    assert [(t["rate_hz"], t["first_s"], t["last_s"]) for t in d["topics"]] == [(1e9, 0.0, 9e-09)]
+
+
+def test_the_tables_say_what_is_there(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Without --json: attachments and metadata of a file without messages, notes, and
+    '1 message' (not '1 messages')."""
+
+    def text(argv: list[str]) -> str:
+        capsys.readouterr()
+        command = run_info if argv[0] == "info" else run_recover
+        assert command(_parser().parse_args(argv)) == 0
+        got = capsys.readouterr()
+        assert got.err == ""
+        return " ".join(got.out.split())  # the table folds lines at the terminal's width
+
+    out = text(["info", str(DATA / "OneAttachment-ax-pad-st-sum.mcap")])
+    assert "0 messages" in out and "attachment myFile (application/octet-stream, 3 B)" in out
+    assert "DAMAGED" not in out
+    out = text(["info", str(DATA / "OneMetadata.mcap")])
+    assert "metadata myMetadata: foo=bar" in out
+    assert "note: no summary section (optional)" in out
+    out = text(["info", str(DATA / "OneMessage-ch-mx-pad-rch-st.mcap")])
+    assert "1 message;" in out
+    assert "note: the summary leaves out schemas and chunk indexes (optional)" in out
+    src = str(DATA / "OneMessage-ch-chx-mx-pad-rch-rsh-st-sum.mcap")
+    out = text(["recover", src, "-o", str(tmp_path / "out.mcap")])
+    assert "kept 1 message from 1 chunk (" in out and "no damage found" in out

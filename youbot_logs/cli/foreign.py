@@ -152,8 +152,11 @@ def _record_lines(extra: dict[str, Any]) -> list[str]:
         for a in extra["attachment_records"]
     ]
     for md in extra["metadata_records"]:
+        n = len(md["values"])
         values = ", ".join(f"{k}={v}" for k, v in md["values"].items())
-        lines.append(f"metadata {md['name']}" + (f": {values}" if values else ""))
+        if n > 3 or len(values) > 60:  # a long record by its size (--json has it all)
+            values = f"{n} keys"
+        lines.append(f"metadata {md['name']}" + (f": {values}" if values else " (empty)"))
     return lines
 
 
