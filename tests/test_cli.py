@@ -80,12 +80,32 @@ BAD_KINDS = ["missing", "not_mcap", "empty", "no_topics", "no_messages"]
 # test_recover_salvages_a_log_without_the_stack_topics.
 # Nor for info, export and view, which read any MCAP (issue 10): a file with /pose alone is a
 # bag this tool did not write; its topics are listed, exported, drawn (tests/test_bag_cli.py).
+# A valid file with no messages is not bad input for info and recover either (issue 32): info
+# lists what it holds, recover rewrites it (see test_info_and_recover_take_a_file_without_messages).
 BAD_CASES = [
     (c, k)
     for c in sorted(COMMANDS)
     for k in BAD_KINDS
     if not (k == "no_topics" and c in ("recover", "info", "export", "view"))
+    and not (k == "no_messages" and c in ("recover", "info"))
 ]
+
+
+def test_info_and_recover_take_a_file_without_messages(
+    bad_files: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = bad_files["no_messages"]
+    capsys.readouterr()
+    assert main(["info", str(path), "--json"]) == 0
+    got = capsys.readouterr()
+    d = json.loads(got.out)
+    assert (d["message_count"], d["damaged"], got.err) == (0, False, "")
+    out = tmp_path / "rec.mcap"
+    assert main(["recover", str(path), "-o", str(out), "--json"]) == 0
+    got = capsys.readouterr()
+    r = json.loads(got.out)
+    assert (r["messages_kept"], r["damaged"], r["lost"], got.err) == (0, False, False, "")
+    assert out.is_file()
 
 
 @pytest.mark.parametrize(("command", "kind"), BAD_CASES)
