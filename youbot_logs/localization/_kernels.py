@@ -1,0 +1,116 @@
+"""Compiled kernels of the scan matcher (numba, cached, no fastmath): the look-up table and the
+exhaustive search. Coordinates are continuous grid units of the table (cell ``(ix, iy)`` covers
+``[ix, ix + 1) x [iy, iy + 1)``); arrays are indexed ``[iy, ix]``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+from numpy.typing import NDArray
+
+from youbot_logs import _pmath_nb as pmath
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+def _stamp_py(occupied: NDArray[np.bool_], kernel: F64, radius: int) -> F64:
+    """``table[c] = max over occupied o with |c - o| <= radius of kernel[c - o]`` (a grey
+    dilation of the occupied cells by ``kernel``, which is ``(2r+1) x (2r+1)``)."""
+    h, w = occupied.shape
+    out = np.zeros((h, w), dtype=np.float64)
+    for oy in range(h):
+        for ox in range(w):
+            if not occupied[oy, ox]:
+                continue
+            for ky in range(-radius, radius + 1):
+                y = oy + ky
+                if y < 0 or y >= h:
+                    continue
+                for kx in range(-radius, radius + 1):
+                    x = ox + kx
+                    if x < 0 or x >= w:
+                        continue
+                    v = kernel[ky + radius, kx + radius]
+                    if v > out[y, x]:
+                        out[y, x] = v
+    return out
+
+
+def _value(table: F64, gx: float, gy: float) -> float:
+    """Bilinear value of the table at ``(gx, gy)`` (cell centres at ``i + 0.5``); 0 outside."""
+    h, w = table.shape
+    fx = gx - 0.5
+    fy = gy - 0.5
+    ix = math.floor(fx)
+    iy = math.floor(fy)
+    ax = fx - ix
+    ay = fy - iy
+    v00 = table[iy, ix] if 0 <= ix < w and 0 <= iy < h else 0.0
+    v10 = table[iy, ix + 1] if 0 <= ix + 1 < w and 0 <= iy < h else 0.0
+    v01 = table[iy + 1, ix] if 0 <= ix < w and 0 <= iy + 1 < h else 0.0
+    v11 = table[iy + 1, ix + 1] if 0 <= ix + 1 < w and 0 <= iy + 1 < h else 0.0
+    return (v00 * (1.0 - ax) + v10 * ax) * (1.0 - ay) + (v01 * (1.0 - ax) + v11 * ax) * ay
+
+
+def _search_py(
+    table: F64,
+    px: F64,
+    py: F64,
+    gx: float,
+    gy: float,
+    yaw: float,
+    cells_per_m: float,
+    steps_xy: int,
+    step_m: float,
+    steps_yaw: int,
+    step_rad: float,
+) -> tuple[float, float, float, float]:
+    """The best ``(dx, dy, dyaw, score)`` over the window ``k * step`` for ``k`` in
+    ``[-steps, steps]`` around the pose (``gx, gy`` in table units, ``yaw``): the score is the
+    mean table value at the points ``(px, py)`` (base frame, metres) placed at the candidate. The
+    unmoved pose is scored first, and another candidate wins only with a strictly higher score
+    (so ties keep the prediction, then the first in a fixed order)."""
+    n = px.shape[0]
+    sx = np.empty(n, dtype=np.float64)
+    sy = np.empty(n, dtype=np.float64)
+    best = (0.0, 0.0, 0.0, -1.0)
+    for pass_ in range(2):
+        for ka in range(-steps_yaw, steps_yaw + 1):
+            if pass_ == 0 and ka != 0:
+                continue
+            da = ka * step_rad
+            s, c = pmath.sincos(yaw + da)
+            for i in range(n):
+                sx[i] = (c * px[i] - s * py[i]) * cells_per_m
+                sy[i] = (s * px[i] + c * py[i]) * cells_per_m
+            for ky in range(-steps_xy, steps_xy + 1):
+                for kx in range(-steps_xy, steps_xy + 1):
+                    if pass_ == 0 and (kx != 0 or ky != 0):
+                        continue
+                    if pass_ == 1 and ka == 0 and kx == 0 and ky == 0:
+                        continue
+                    dx = kx * step_m
+                    dy = ky * step_m
+                    ox = gx + dx * cells_per_m
+                    oy = gy + dy * cells_per_m
+                    total = 0.0
+                    for i in range(n):
+                        total += _value(table, ox + sx[i], oy + sy[i])
+                    score = total / n if n > 0 else 0.0
+                    if score > best[3]:
+                        best = (dx, dy, da, score)
+    return best
+
+
+register_jitable(_value)  # callable from the search, the same source
+_jit: Callable[..., Any] = numba.njit(cache=True)
+stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
+search: Callable[..., tuple[float, float, float, float]] = _jit(_search_py)
+
+__all__ = ["search", "stamp"]

@@ -1,0 +1,229 @@
+"""A planar extended Kalman filter: wheel odometry predicts, an absolute fix corrects.
+
+The state is the base pose ``(x, y, yaw)`` in the world frame and its 3 × 3 covariance. All
+arithmetic is scalar Python floats with the sines and cosines of :mod:`youbot_logs.pmath` and a
+fixed order of operations (no BLAS, no ``numpy.linalg``), so an estimate is the same to the bit on
+every CPU and a replay reproduces the logged one.
+
+**Predict** with an odometry increment ``(dx, dy, dyaw)`` measured in the base frame at the
+previous pose (what a wheel encoder integration gives between two control steps)::
+
+    x' = x + cos(yaw) dx - sin(yaw) dy
+    y' = y + sin(yaw) dx + cos(yaw) dy
+    yaw' = yaw + dyaw
+
+with the Jacobian ``F`` of that motion and a process noise that grows with the motion, in the
+base frame: ``σ_fwd = a_fwd |dx| + b``, ``σ_lat = a_lat |dy| + a_lat_fwd |dx| + b`` (mecanum
+rollers slip sideways, so lateral motion drifts faster) and ``σ_yaw = a_yaw |dyaw| + a_yaw_trans
+(|dx| + |dy|) + b_yaw``, rotated into the world frame.
+
+**Update** with a full-pose fix ``z = (x, y, yaw)`` of standard deviations ``(σ_xy, σ_xy, σ_yaw)``:
+``K = P (P + R)⁻¹``, ``x ← x + K wrap(z - x)``, ``P ← (I - K) P`` (then symmetrised); a fix that
+carries no yaw (``yaw=None``) updates ``x, y`` only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from youbot_logs import pmath
+from youbot_logs.errors import InputError
+from youbot_logs.frames import wrap_angle
+
+Mat3 = tuple[float, float, float, float, float, float, float, float, float]
+"""A 3 × 3 matrix, row by row."""
+
+
+@dataclass(frozen=True)
+class EkfNoise:
+    """Process and measurement noise (standard deviations; metres, radians)."""
+
+    fwd_per_m: float = 0.02
+    """Forward odometry error per metre driven forward."""
+    lat_per_m: float = 0.05
+    """Lateral odometry error per metre driven sideways (mecanum rollers slip)."""
+    lat_per_fwd_m: float = 0.01
+    """Lateral error per metre driven forward."""
+    yaw_per_rad: float = 0.02
+    """Yaw error per radian turned."""
+    yaw_per_m: float = 0.01
+    """Yaw error per metre driven (any direction)."""
+    floor_m: float = 1e-4
+    """Translation noise added to every step, so the covariance never collapses."""
+    floor_rad: float = 1e-4
+    """Yaw noise added to every step."""
+
+
+@dataclass(frozen=True)
+class EkfState:
+    """A pose estimate and its covariance (row-major 3 × 3)."""
+
+    x: float
+    y: float
+    yaw: float
+    cov: Mat3
+
+    @classmethod
+    def at(cls, x: float, y: float, yaw: float, sigma_xy: float, sigma_yaw: float) -> EkfState:
+        """A start at ``(x, y, yaw)`` with independent standard deviations."""
+        vxy, vyaw = sigma_xy * sigma_xy, sigma_yaw * sigma_yaw
+        return cls(x, y, yaw, (vxy, 0.0, 0.0, 0.0, vxy, 0.0, 0.0, 0.0, vyaw))
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return (self.x, self.y, self.yaw)
+
+
+def _mul(a: Mat3, b: Mat3) -> Mat3:
+    return (
+        a[0] * b[0] + a[1] * b[3] + a[2] * b[6],
+        a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+        a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+        a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
+        a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+        a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+        a[6] * b[0] + a[7] * b[3] + a[8] * b[6],
+        a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+        a[6] * b[2] + a[7] * b[5] + a[8] * b[8],
+    )
+
+
+def _transpose(a: Mat3) -> Mat3:
+    return (a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8])
+
+
+def _add(a: Mat3, b: Mat3) -> Mat3:
+    return (
+        a[0] + b[0],
+        a[1] + b[1],
+        a[2] + b[2],
+        a[3] + b[3],
+        a[4] + b[4],
+        a[5] + b[5],
+        a[6] + b[6],
+        a[7] + b[7],
+        a[8] + b[8],
+    )
+
+
+def _symmetric(a: Mat3) -> Mat3:
+    """``(A + Aᵀ) / 2``: keeps a covariance symmetric against rounding."""
+    m01 = 0.5 * (a[1] + a[3])
+    m02 = 0.5 * (a[2] + a[6])
+    m12 = 0.5 * (a[5] + a[7])
+    return (a[0], m01, m02, m01, a[4], m12, m02, m12, a[8])
+
+
+def _inverse(a: Mat3) -> Mat3:
+    """The inverse by the adjugate (``a`` is a covariance plus noise: positive definite)."""
+    c00 = a[4] * a[8] - a[5] * a[7]
+    c01 = a[5] * a[6] - a[3] * a[8]
+    c02 = a[3] * a[7] - a[4] * a[6]
+    det = a[0] * c00 + a[1] * c01 + a[2] * c02
+    if not det > 0.0:
+        raise InputError(f"EKF: the innovation covariance is not positive definite (det {det})")
+    inv = 1.0 / det
+    return (
+        c00 * inv,
+        (a[2] * a[7] - a[1] * a[8]) * inv,
+        (a[1] * a[5] - a[2] * a[4]) * inv,
+        c01 * inv,
+        (a[0] * a[8] - a[2] * a[6]) * inv,
+        (a[2] * a[3] - a[0] * a[5]) * inv,
+        c02 * inv,
+        (a[1] * a[6] - a[0] * a[7]) * inv,
+        (a[0] * a[4] - a[1] * a[3]) * inv,
+    )
+
+
+def predict(
+    state: EkfState, dx: float, dy: float, dyaw: float, noise: EkfNoise = EkfNoise()
+) -> EkfState:
+    """The state after an odometry increment ``(dx, dy, dyaw)`` in the base frame."""
+    s, c = pmath.sincos(state.yaw)
+    x = state.x + (c * dx - s * dy)
+    y = state.y + (s * dx + c * dy)
+    yaw = wrap_angle(state.yaw + dyaw)
+    # F = d(x', y', yaw') / d(x, y, yaw)
+    f: Mat3 = (1.0, 0.0, -s * dx - c * dy, 0.0, 1.0, c * dx - s * dy, 0.0, 0.0, 1.0)
+    adx, ady = abs(dx), abs(dy)
+    sf = noise.fwd_per_m * adx + noise.floor_m
+    sl = noise.lat_per_m * ady + noise.lat_per_fwd_m * adx + noise.floor_m
+    sy = noise.yaw_per_rad * abs(dyaw) + noise.yaw_per_m * (adx + ady) + noise.floor_rad
+    # Q = G diag(sf², sl², sy²) Gᵀ, G the base -> world rotation
+    vf, vl = sf * sf, sl * sl
+    q: Mat3 = (
+        c * c * vf + s * s * vl,
+        c * s * (vf - vl),
+        0.0,
+        c * s * (vf - vl),
+        s * s * vf + c * c * vl,
+        0.0,
+        0.0,
+        0.0,
+        sy * sy,
+    )
+    cov = _symmetric(_add(_mul(_mul(f, state.cov), _transpose(f)), q))
+    return EkfState(x, y, yaw, cov)
+
+
+def update_fix(
+    state: EkfState,
+    x: float,
+    y: float,
+    yaw: float | None,
+    sigma_xy: float,
+    sigma_yaw: float = 0.0,
+) -> EkfState:
+    """The state corrected by an absolute fix (``yaw=None``: a position-only fix)."""
+    if not sigma_xy > 0.0 or (yaw is not None and not sigma_yaw > 0.0):
+        raise InputError("EKF: a fix needs positive standard deviations")
+    p = state.cov
+    vxy = sigma_xy * sigma_xy
+    if yaw is None:
+        # H = [[1,0,0],[0,1,0]]: a 2 × 2 innovation
+        s00, s01, s11 = p[0] + vxy, p[1], p[4] + vxy
+        det = s00 * s11 - s01 * s01
+        i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+        # K = P Hᵀ S⁻¹ (3 × 2)
+        k = [
+            (p[3 * r] * i00 + p[3 * r + 1] * i01, p[3 * r] * i01 + p[3 * r + 1] * i11)
+            for r in range(3)
+        ]
+        ex, ey = x - state.x, y - state.y
+        nx = state.x + (k[0][0] * ex + k[0][1] * ey)
+        ny = state.y + (k[1][0] * ex + k[1][1] * ey)
+        nyaw = wrap_angle(state.yaw + (k[2][0] * ex + k[2][1] * ey))
+        ikh: Mat3 = (
+            1.0 - k[0][0],
+            -k[0][1],
+            0.0,
+            -k[1][0],
+            1.0 - k[1][1],
+            0.0,
+            -k[2][0],
+            -k[2][1],
+            1.0,
+        )
+    else:
+        r: Mat3 = (vxy, 0.0, 0.0, 0.0, vxy, 0.0, 0.0, 0.0, sigma_yaw * sigma_yaw)
+        kg = _mul(p, _inverse(_add(p, r)))
+        e = (x - state.x, y - state.y, wrap_angle(yaw - state.yaw))
+        nx = state.x + (kg[0] * e[0] + kg[1] * e[1] + kg[2] * e[2])
+        ny = state.y + (kg[3] * e[0] + kg[4] * e[1] + kg[5] * e[2])
+        nyaw = wrap_angle(state.yaw + (kg[6] * e[0] + kg[7] * e[1] + kg[8] * e[2]))
+        ikh = (
+            1.0 - kg[0],
+            -kg[1],
+            -kg[2],
+            -kg[3],
+            1.0 - kg[4],
+            -kg[5],
+            -kg[6],
+            -kg[7],
+            1.0 - kg[8],
+        )
+    return EkfState(nx, ny, nyaw, _symmetric(_mul(ikh, p)))
+
+
+__all__ = ["EkfNoise", "EkfState", "Mat3", "predict", "update_fix"]
