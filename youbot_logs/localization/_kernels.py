@@ -108,9 +108,59 @@ def _search_py(
     return best
 
 
+def _coarse_py(
+    table: F64,
+    px: F64,
+    py: F64,
+    gx: float,
+    gy: float,
+    yaw: float,
+    cells_per_m: float,
+    steps_xy: int,
+    step_cells: int,
+    steps_yaw: int,
+    step_rad: float,
+) -> tuple[int, int, int, float]:
+    """The coarse level: translations by whole cells (``k * step_cells``), each point scored by
+    the table value of the cell it falls in. Returns the best ``(kx, ky, ka, score)``; the unmoved
+    pose is scored first and wins ties, then the first candidate in a fixed order."""
+    h, w = table.shape
+    n = px.shape[0]
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    best_kx, best_ky, best_ka, best = 0, 0, 0, -1.0
+    for pass_ in range(2):
+        for ka in range(-steps_yaw, steps_yaw + 1):
+            if pass_ == 0 and ka != 0:
+                continue
+            s, c = pmath.sincos(yaw + ka * step_rad)
+            for i in range(n):
+                cx[i] = math.floor(gx + (c * px[i] - s * py[i]) * cells_per_m)
+                cy[i] = math.floor(gy + (s * px[i] + c * py[i]) * cells_per_m)
+            for ky in range(-steps_xy, steps_xy + 1):
+                oy = ky * step_cells
+                for kx in range(-steps_xy, steps_xy + 1):
+                    if pass_ == 0 and (kx != 0 or ky != 0):
+                        continue
+                    if pass_ == 1 and ka == 0 and kx == 0 and ky == 0:
+                        continue
+                    ox = kx * step_cells
+                    total = 0.0
+                    for i in range(n):
+                        x = cx[i] + ox
+                        y = cy[i] + oy
+                        if 0 <= x < w and 0 <= y < h:
+                            total += table[y, x]
+                    score = total / n if n > 0 else 0.0
+                    if score > best:
+                        best_kx, best_ky, best_ka, best = kx, ky, ka, score
+    return best_kx, best_ky, best_ka, best
+
+
 register_jitable(_value)  # callable from the search, the same source
 _jit: Callable[..., Any] = numba.njit(cache=True)
 stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
 search: Callable[..., tuple[float, float, float, float]] = _jit(_search_py)
+coarse: Callable[..., tuple[int, int, int, float]] = _jit(_coarse_py)
 
-__all__ = ["search", "stamp"]
+__all__ = ["coarse", "search", "stamp"]

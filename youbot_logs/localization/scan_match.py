@@ -153,20 +153,25 @@ def match(
     x, y, yaw = (float(v) for v in prior)
     xy_m, yaw_rad = window.xy_m, window.yaw_rad
     step_m, step_rad = window.step_m, window.step_rad
-    prior_score = -1.0
-    score = 0.0
-    for level in range(window.levels + 1):
-        steps_xy = round(xy_m / step_m) if step_m > 0.0 else 0
-        steps_yaw = round(yaw_rad / step_rad) if step_rad > 0.0 else 0
+    gx, gy = table.to_grid(x, y)
+    prior_score = _kernels.search(table.values, px, py, gx, gy, yaw, n, 0, 0.0, 0, 0.0)[3]
+    # the coarse level: whole-cell translations, each point in the cell it falls in
+    step_cells = max(1, round(step_m * n))
+    step_m = step_cells / n
+    steps_xy = round(xy_m / step_m)
+    steps_yaw = round(yaw_rad / step_rad) if step_rad > 0.0 else 0
+    kx, ky, ka, score = _kernels.coarse(
+        table.values, px, py, gx, gy, yaw, n, steps_xy, step_cells, steps_yaw, step_rad
+    )
+    x, y, yaw = x + kx * step_m, y + ky * step_m, wrap_angle(yaw + ka * step_rad)
+    # the refinements: bilinear, the steps halved over one step of the level before
+    for _ in range(window.levels):
+        step_m, step_rad = step_m / 2.0, step_rad / 2.0
         gx, gy = table.to_grid(x, y)
         dx, dy, dyaw, score = _kernels.search(
-            table.values, px, py, gx, gy, yaw, n, steps_xy, step_m, steps_yaw, step_rad
+            table.values, px, py, gx, gy, yaw, n, 2, step_m, 2 if step_rad > 0.0 else 0, step_rad
         )
-        if level == 0:
-            prior_score = _kernels.search(table.values, px, py, gx, gy, yaw, n, 0, 0.0, 0, 0.0)[3]
         x, y, yaw = x + dx, y + dy, wrap_angle(yaw + dyaw)
-        xy_m, yaw_rad = step_m, step_rad
-        step_m, step_rad = step_m / 2.0, step_rad / 2.0
     accepted = len(p) > 0 and score >= window.min_score
     if not accepted:
         x, y, yaw = (float(v) for v in prior)
