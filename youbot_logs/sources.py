@@ -338,16 +338,22 @@ def info_of(src: LogSource) -> dict[str, Any]:
     :class:`Verdict` (``damaged, damage, readable, losses, lost_records, file_bytes,
     verified``), ``kind``, ``path``, ``message_count``, ``topics``, ...; an own log adds its
     session (:func:`youbot_logs.log.info.info`), a bag its files, scan topics and TF tree
-    (:func:`youbot_logs.bag.info.describe`). A :class:`LogError` when it holds no messages."""
-    require_messages(src)
+    (:func:`youbot_logs.bag.info.describe`) and the files' schemas, channels, attachments and
+    metadata (:func:`youbot_logs.log.info.files_contents`). An own log without its session
+    topics' messages is a :class:`LogError`."""
     if src.own:
         from youbot_logs.log.info import info
 
+        require_messages(src)
         d = info(src.reader, quick=True)  # verified by the caller, or trusted (--quick)
-    else:
+    else:  # a bag without messages is described too (its schemas, channels, records)
         from youbot_logs.bag.info import describe
+        from youbot_logs.log.info import files_contents
 
-        d = describe(src.bag).to_dict()
+        d = {
+            **describe(src.bag).to_dict(),
+            **files_contents(src.readers, quick=True),  # verified by the caller, or --quick
+        }
     return {**d, **src.verdict.as_dict(), "kind": src.kind}
 
 

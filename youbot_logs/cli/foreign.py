@@ -26,7 +26,7 @@ from youbot_logs.cli.codes import EXIT_DIFF
 from youbot_logs.cli.common import print_json, warn_damage
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import ConfigError, LogError
-from youbot_logs.outputs import Output, check_outputs, staged
+from youbot_logs.outputs import Output, check_outputs, staged, writing
 
 if TYPE_CHECKING:
     from youbot_logs.bag.remap import RemapOptions
@@ -89,11 +89,30 @@ def bag_table(d: dict[str, Any]) -> Table:
         )
     tf = [f"{p} → {c} (static)" for p, c in d["tf_static"]]
     tf += [f"{p} → {c} ({k} samples)" for p, c, k in d["tf"]]
-    table.caption = escape(
-        f"duration {d['duration_s']:.3f} s, {d['message_count']:,} messages; "
+    n = d["message_count"]
+    caption = [
+        f"duration {d['duration_s']:.3f} s, {n:,} message{'' if n == 1 else 's'}; "
         f"LaserScan: {', '.join(d['scan_topics']) or 'none'}; TF: {'; '.join(tf) or 'none'}"
-    )
+    ]
+    caption.extend(_record_lines(d))
+    table.caption = escape("\n".join(caption))
     return table
+
+
+def _record_lines(extra: dict[str, Any]) -> list[str]:
+    """The attachments and metadata of :func:`~youbot_logs.log.info.files_contents`, a line
+    each (channels without messages are rows of the table already)."""
+    lines = [
+        f"attachment {a['name']} ({a['media_type'] or 'no media type'}, {human_size(a['bytes'])})"
+        for a in extra.get("attachment_records", [])
+    ]
+    for md in extra.get("metadata_records", []):
+        n = len(md["values"])
+        values = ", ".join(f"{k}={v}" for k, v in md["values"].items())
+        if n > 3 or len(values) > 60:  # a long record by its size (--json has it all)
+            values = f"{n} keys"
+        lines.append(f"metadata {md['name']}" + (f": {values}" if values else " (empty)"))
+    return lines
 
 
 # -- replay -----------------------------------------------------------------------------------
@@ -209,13 +228,15 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
                 rows = [i.row() for i in result.instants]
                 df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
                 tmp = tmp_of[metrics_path]
-                if metrics_path.suffix.lower() == ".csv":
-                    df.to_csv(tmp, index=False)
-                else:
-                    df.to_parquet(tmp, index=False)
+                with writing(metrics_path):
+                    if metrics_path.suffix.lower() == ".csv":
+                        df.to_csv(tmp, index=False)
+                    else:
+                        df.to_parquet(tmp, index=False)
                 written.append(metrics_path)
             if save is not None:
                 pgm = save.with_suffix(".pgm")
+                # an OS error names its partial file: staged() names the final one
                 write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
                 written += [save, pgm]
         warn_damage(console, src, "replayed what could be read", already=warned)

@@ -34,7 +34,7 @@ from youbot_logs.log.messages import (
 )
 from youbot_logs.log.messages import Path as PathRecord
 from youbot_logs.log.reader import LogReader
-from youbot_logs.outputs import check_output_folder, staged
+from youbot_logs.outputs import check_output_folder, staged, write_fault
 
 Source = LogReader | str | os.PathLike[str]
 
@@ -333,7 +333,7 @@ def write_tables(
         raise LogError(f"{out}: cannot create output folder ({exc.strerror or exc})") from None
     try:
         with staged(targets) as tmps:
-            for make, tmp in zip(makers.values(), tmps, strict=True):
+            for make, tmp, target in zip(makers.values(), tmps, targets, strict=True):
                 df = make()
                 try:
                     if fmt == "parquet":
@@ -341,7 +341,7 @@ def write_tables(
                     else:
                         df.to_csv(tmp, index=False)
                 except OSError as exc:
-                    raise LogError(f"{tmp}: cannot write ({exc.strerror or exc})") from None
+                    raise write_fault(target, exc) from None
     except BaseException:
         if created:
             with contextlib.suppress(OSError):
