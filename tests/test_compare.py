@@ -92,15 +92,17 @@ def test_cli_json_csv_parquet_and_jobs(
 ) -> None:
     csv, pq = tmp_path / "c.csv", tmp_path / "c.parquet"
     args = ["compare", *map(str, logs), "--csv", str(csv), "--parquet", str(pq)]
-    rc, rows = run_json([*args, "--json"], capsys)
+    rc, out = run_json([*args, "--json"], capsys)
+    assert isinstance(out, dict) and list(out) == ["logs"]  # one object, as every --json
+    rows = out["logs"]
     assert rc == 0 and [r["log"] for r in rows] == ["seed_0", "frontier_0", "seed_1"]
     assert rows[0]["coverage_600s"] is None  # NaN is null in JSON
     assert pd.read_csv(csv)["coverage_end"].tolist() == [r["coverage_end"] for r in rows]
     assert pd.read_parquet(pq)["log"].tolist() == ["seed_0", "frontier_0", "seed_1"]
-    rc, rows2 = run_json(
+    rc, out2 = run_json(
         ["compare", *map(str, logs), "--json", "--jobs", "2"], capsys
     )  # worker processes: the same rows in the same order
-    assert rc == 0 and rows2 == rows
+    assert rc == 0 and out2["logs"] == rows
     # The terminal table fits 80 columns and names the logs.
     capsys.readouterr()
     assert main(["compare", *map(str, logs[:2])]) == 0

@@ -59,7 +59,7 @@ def test_cli_json_and_a_bag_beside_an_own_log(
 ) -> None:
     rc = main(["compare", str(house_log), str(world), "--truth", str(truth), *SETS, "--json"])
     assert rc == 0, capsys.readouterr().err
-    rows = json.loads(capsys.readouterr().out)
+    rows = json.loads(capsys.readouterr().out)["logs"]
     assert len(rows) == 2
     own, foreign = rows
     # the own log keeps its logged maps (the foreign mapping keys do not apply to it) but the

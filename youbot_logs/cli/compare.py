@@ -148,7 +148,8 @@ def run_compare(args: argparse.Namespace) -> int:
 
             write_rrd(figures, written["--rrd"])
     if args.json:
-        print(json.dumps(json_rows(df), allow_nan=False))
+        # One object, as every --json prints: the rows under "logs" (as `replay A B --json`).
+        print(json.dumps({"logs": json_rows(df)}, allow_nan=False, sort_keys=True))
     else:
         console = Console()
         render(df, console)
