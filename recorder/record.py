@@ -19,7 +19,8 @@ import numpy as np
 from youbot_logs import config as configmod
 from youbot_logs import stack
 from youbot_logs.config import Config
-from youbot_logs.errors import ConfigError
+from youbot_logs.errors import ConfigError, OutputError
+from youbot_logs.outputs import Output, check_outputs
 from youbot_logs.presets import apply_preset
 from youbot_logs.recorder.session import Progress, Session, SessionSummary, make_behaviour
 from youbot_logs.sim.scenes import Scene, load_scene
@@ -114,11 +115,18 @@ def record_session(
     preset: str | None = None,
     progress: Callable[[Progress], None] | None = None,
     stop_requested: Callable[[], bool] | None = None,
+    force: bool = False,
 ) -> SessionSummary:
-    """Record one session into ``output`` (replaced if it exists) and return its summary.
+    """Record one session into ``output`` and return its summary.
 
     ``cfg`` defaults to ``resolve_config(preset)``; everything else as on the command line.
+    As ``record`` without ``--force``, an existing ``output`` is an :class:`OutputError`
+    unless ``force`` is true; its folder must exist.
     """
+    out = Path(output)
+    if not force and (out.exists() or out.is_symlink()):
+        raise OutputError(f"{out}: already exists (pass force=True to replace it)")
+    check_outputs([Output(out)], force=True)
     if cfg is None:
         cfg = resolve_config(preset)
     session = prepare_session(

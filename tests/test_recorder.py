@@ -80,6 +80,24 @@ def test_refuses_to_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert out.read_bytes() == b"keep me"
 
 
+def test_record_session_refuses_to_overwrite_unless_forced(tmp_path: Path) -> None:
+    """From Python as on the command line: an existing file stays unless ``force=True``."""
+    from youbot_logs.errors import OutputError
+    from youbot_logs.recorder import record_session
+
+    out = tmp_path / "x.mcap"
+    out.write_bytes(b"keep me")
+    with pytest.raises(OutputError, match="already exists"):
+        record_session(out, duration=0.5)
+    assert out.read_bytes() == b"keep me"
+    with pytest.raises(OutputError, match="does not exist"):
+        record_session(tmp_path / "no" / "x.mcap", duration=0.5)
+    summary = record_session(out, duration=0.5, force=True)
+    assert summary.sim_time == 0.5
+    with LogReader(out) as reader:
+        assert reader.summary.damaged is False
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [

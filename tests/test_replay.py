@@ -248,18 +248,14 @@ def test_a_key_the_replay_does_not_rerun_is_flagged(
     assert s["plans_changed"] > 0  # a smaller inflation changes the navigation map
 
 
-def test_readme_python_snippet_runs(
-    house_log: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_readme_python_snippet_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import re
-    import shutil
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     section = readme.split("## From Python", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S)
     assert code is not None
-    shutil.copy(house_log, tmp_path / "session.mcap")
-    monkeypatch.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)  # the snippet records session.mcap itself
     scope: dict[str, object] = {}
     exec(compile(code.group(1), "README.md", "exec"), scope)
     result = scope["result"]
