@@ -605,3 +605,20 @@ def test_recover_library_refuses_nothing_readable(tmp_path: Path) -> None:
         recover(empty, out, require_messages=True)
     assert out.read_bytes() == b"keep me"
     assert not list(tmp_path.glob("*.partial"))
+
+
+def test_info_names_what_the_damage_hid_in_words(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A cut file hides which topics followed its last record: ``info`` says so in words, not
+    ``lost ?: ? messages``."""
+    ref = Path(__file__).parent / "data" / "house_seed0_10s.mcap"
+    cut = tmp_path / "cut.mcap"
+    data = ref.read_bytes()
+    cut.write_bytes(data[: len(data) * 3 // 5])
+    capsys.readouterr()
+    assert main(["info", str(cut)]) == 0
+    out = capsys.readouterr().out
+    lost = [ln for ln in out.splitlines() if ln.startswith("lost")]
+    assert lost and any("messages of unknown topics" in ln for ln in lost), out
+    assert not any("?" in ln for ln in lost), lost

@@ -14,7 +14,7 @@ from rich.table import Table
 from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
-from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
+from youbot_logs.log.damage import Loss, TopicLoss, by_topic, loss_text
 from youbot_logs.log.schemas import short_name
 
 
@@ -109,10 +109,7 @@ def damage_lines(d: dict[str, Any]) -> list[str]:
         f"readable: {r['bytes']} of {d['file_bytes']} bytes ({r['chunks']} chunks, "
         f"{r['messages']} messages); {r['lost_bytes']} bytes lost",
     ]
-    for topic, tl in by_topic(_losses(d)).items():
-        n = "?" if tl.messages is None else str(tl.messages)
-        what = "message" if n == "1" else "messages"
-        lines.append(f"lost {topic}: {n} {what}, {', '.join(span_text(x) for x in tl.spans)}")
+    lines.extend(f"lost {loss_text(tl)}" for tl in by_topic(_losses(d)).values())
     lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
     lines.append("salvage it with `youbot-logs recover`")
     return lines

@@ -11,7 +11,7 @@ from rich.table import Table
 
 from youbot_logs.cli.codes import EXIT_LOST
 from youbot_logs.cli.common import print_json
-from youbot_logs.log.damage import TopicLosses, span_text
+from youbot_logs.log.damage import UNKNOWN_TOPIC, TopicLosses, span_text
 from youbot_logs.log.recover import RecoverReport
 from youbot_logs.outputs import Output, check_outputs
 
@@ -44,9 +44,9 @@ def report_table(report: RecoverReport) -> Table:
     for topic in [*report.messages, *(t for t in lost if t not in report.messages)]:
         tl = lost.get(topic)
         table.add_row(
-            topic,
+            "(unknown topics)" if topic == UNKNOWN_TOPIC else topic,
             str(report.messages.get(topic, 0)),
-            "" if tl is None else ("?" if tl.messages is None else str(tl.messages)),
+            "" if tl is None else ("unknown" if tl.messages is None else str(tl.messages)),
             "" if tl is None else _spans(tl),
         )
     return table

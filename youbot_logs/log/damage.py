@@ -108,4 +108,29 @@ def span_text(span: tuple[int | None, int | None]) -> str:
     return f"{a / 1e9:.3f}-{b / 1e9:.3f} s"
 
 
-__all__ = ["UNKNOWN_TOPIC", "Loss", "TopicLoss", "TopicLosses", "by_topic", "span_text"]
+def loss_text(tl: TopicLosses) -> str:
+    """One topic's losses for humans: ``/scan: 12 messages, 3.000-4.000 s``; a count the damage
+    hid is ``an unknown number of messages``, a stretch whose topics it hid is
+    ``messages of unknown topics``."""
+    spans = ", ".join(span_text(x) for x in tl.spans)
+    if tl.topic == UNKNOWN_TOPIC:
+        what = "messages of unknown topics"
+        if tl.messages is not None:
+            what = f"{tl.messages} {what}"
+        return f"{what}, {spans}"
+    if tl.messages is None:
+        n = "an unknown number of messages"
+    else:
+        n = f"{tl.messages} message" + ("" if tl.messages == 1 else "s")
+    return f"{tl.topic}: {n}, {spans}"
+
+
+__all__ = [
+    "UNKNOWN_TOPIC",
+    "Loss",
+    "TopicLoss",
+    "TopicLosses",
+    "by_topic",
+    "loss_text",
+    "span_text",
+]
