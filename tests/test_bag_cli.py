@@ -204,3 +204,88 @@ def test_view_draws_markers_by_type_in_the_fixed_frame(
     cleared = rows[f"{root}/goal/0"]
     clears = [t for t, r in cleared if any("Clear" in k for k in r)]
     assert clears == [round(MARKER_AT_S[1] * 1e9)]
+
+
+def _sick_bag(out: Path, *, scans: bool) -> Path:
+    """A rosbag2 folder as a stationary SICK scanner driver writes it: LaserScan in frame
+    ``cloud``, which is the root of its TF tree (``cloud -> imu``); no ``map``, no ``odom``.
+    Without ``scans`` it holds only an Imu topic."""
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+
+    def header(ns: int, frame: str) -> object:
+        return T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+            frame_id=frame,
+        )
+
+    quat = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+    static = T["tf2_msgs/msg/TFMessage"](
+        transforms=[
+            T["geometry_msgs/msg/TransformStamped"](
+                header=header(10**9, "cloud"),
+                child_frame_id="imu",
+                transform=T["geometry_msgs/msg/Transform"](
+                    translation=T["geometry_msgs/msg/Vector3"](x=0.1, y=0.0, z=0.0),
+                    rotation=quat,
+                ),
+            )
+        ]
+    )
+    rays = 181
+    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        if scans:
+            c_tf = w.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=ts)
+            w.write(c_tf, 10**9, ts.serialize_cdr(static, "tf2_msgs/msg/TFMessage"))
+            c = w.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=ts)
+            for k in range(20):
+                ns = 10**9 + k * 10**8
+                m = T["sensor_msgs/msg/LaserScan"](
+                    header=header(ns, "cloud"),
+                    angle_min=-math.pi / 2,
+                    angle_max=math.pi / 2,
+                    angle_increment=math.pi / (rays - 1),
+                    time_increment=0.0,
+                    scan_time=0.1,
+                    range_min=0.05,
+                    range_max=10.0,
+                    ranges=np.full(rays, 3.0, dtype=np.float32),
+                    intensities=np.zeros(0, dtype=np.float32),
+                )
+                w.write(c, ns, ts.serialize_cdr(m, "sensor_msgs/msg/LaserScan"))
+        else:
+            c = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=ts)
+            for k in range(5):
+                ns = 10**9 + k * 10**8
+                m = T["sensor_msgs/msg/Imu"](
+                    header=header(ns, "imu"),
+                    orientation=quat,
+                    orientation_covariance=np.zeros(9),
+                    angular_velocity=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                    angular_velocity_covariance=np.zeros(9),
+                    linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.8),
+                    linear_acceleration_covariance=np.zeros(9),
+                )
+                w.write(c, ns, ts.serialize_cdr(m, "sensor_msgs/msg/Imu"))
+    return out
+
+
+def test_replay_says_which_frames_it_guessed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """No map and no odom frame: the replay says in one line that the laser frame is used as
+    the fixed and the base frame (README: the default is map, else odom)."""
+    sick = _sick_bag(tmp_path / "sick", scans=True)
+    rc, out, err = _run(["replay", str(sick), "--json"], capsys)
+    assert rc == 0, err
+    s = json.loads(out)
+    assert s["fixed_frame"] == "cloud" and s["base_frame"] == "cloud"
+    notes = [ln for ln in err.splitlines() if "no 'map' or 'odom' frame" in ln]
+    assert len(notes) == 1 and "'cloud'" in notes[0] and "--fixed-frame" in notes[0], err
+    # named explicitly, nothing to say
+    rc, _out, err = _run(["replay", str(sick), "--fixed-frame", "cloud", "--json"], capsys)
+    assert rc == 0 and "no 'map'" not in err

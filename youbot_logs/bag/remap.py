@@ -90,6 +90,9 @@ class Placement:
     base_frame: str
     pose_topic: str | None
     timeout_ns: int
+    note: str = ""
+    """One line when a default frame had to be guessed (no ``map`` or ``odom`` frame), for the
+    command to print; empty otherwise."""
 
 
 @dataclass(frozen=True)
@@ -284,7 +287,20 @@ def place(bag: Bag, tf: TfBuffer, opts: RemapOptions) -> Placement:
     timeout = round(opts.transform_timeout_s * 1e9)
     tf.chain(fixed, laser)  # unknown frame / no path: one line now
     tf.chain(fixed, base)
-    return Placement(topic, laser, fixed, base, opts.pose_topic, timeout)
+    note = ""
+    if not opts.fixed_frame and fixed not in ("map", "odom"):
+        if fixed == laser and base == laser:
+            note = (
+                f"{bag.path}: no 'map' or 'odom' frame in TF and the laser frame {laser!r} has "
+                "no parent: it is the fixed and the base frame, every scan at its origin"
+            )
+        else:
+            note = (
+                f"{bag.path}: no 'map' or 'odom' frame in TF: the fixed frame is {fixed!r}, "
+                f"the root of the laser frame {laser!r}"
+            )
+        note += "; choose with --fixed-frame and --base-frame (or --pose-topic)"
+    return Placement(topic, laser, fixed, base, opts.pose_topic, timeout, note)
 
 
 # -- scans ----------------------------------------------------------------------------------------

@@ -309,6 +309,8 @@ def run_replay(args: argparse.Namespace) -> int:
             finally:
                 if sink is not None:
                     sink.close()
+            if result.placement.note:
+                warn(console, result.placement.note)
             written: list[Path] = []
             if metrics_path is not None:
                 import pandas as pd
