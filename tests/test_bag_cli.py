@@ -289,3 +289,16 @@ def test_replay_says_which_frames_it_guessed(
     # named explicitly, nothing to say
     rc, _out, err = _run(["replay", str(sick), "--fixed-frame", "cloud", "--json"], capsys)
     assert rc == 0 and "no 'map'" not in err
+
+
+def test_view_of_nothing_drawable_is_one_line_and_leaves_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    imu = _sick_bag(tmp_path / "imu", scans=False)
+    rrd = tmp_path / "imu.rrd"
+    rc, out, err = _run(["view", str(imu), "--rrd", str(rrd)], capsys)
+    assert rc == 1 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "nothing to draw" in lines[0] and "/imu" in lines[0], err
+    assert str(imu) in lines[0]
+    assert list(tmp_path.iterdir()) == [imu]

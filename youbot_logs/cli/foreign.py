@@ -179,6 +179,7 @@ def run_view(args: argparse.Namespace, viewer: Any) -> int:
             ro.RerunSink.to_file(tmp, fr.view_blueprint(), name=path.stem, serve=viewer) as out,
         ):
             n, shown, left = fr.bag_to_rerun(bag, out, opts)
+            _something_drawn(path, n, left)  # else nothing is left behind
     elif viewer is not None:
         with ro.RerunSink.serve(fr.view_blueprint(), viewer, name=path.stem) as out:
             n, shown, left = fr.bag_to_rerun(bag, out, opts)
@@ -192,6 +193,7 @@ def run_view(args: argparse.Namespace, viewer: Any) -> int:
             ) from None
         with sink as out:
             n, shown, left = fr.bag_to_rerun(bag, out, opts)
+    _something_drawn(path, n, left)
     not_shown = f"; not shown: {', '.join(left)}" if left else ""
     if rrd is not None:
         say(
@@ -202,6 +204,16 @@ def run_view(args: argparse.Namespace, viewer: Any) -> int:
     else:
         say(console, f"sent {n:,} messages of {', '.join(shown)}{not_shown}")
     return 0
+
+
+def _something_drawn(path: Path, n: int, left: list[str]) -> None:
+    """A bag with nothing ``view`` can draw is an error naming what it holds."""
+    if n == 0:
+        held = f": it has {', '.join(left)}" if left else ": it has no messages"
+        raise LogError(
+            f"{path}: nothing to draw (view draws LaserScan, TF, Odometry, PoseStamped, Path, "
+            f"OccupancyGrid and MarkerArray topics){held}"
+        )
 
 
 # -- replay -----------------------------------------------------------------------------------
