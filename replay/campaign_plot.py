@@ -69,6 +69,8 @@ REPLAY_FIGURES: tuple[tuple[str, str], ...] = (
     ("cells_changed_max", "cells changed (max over the session)"),
     ("plans_changed", "plans changed"),
 )
+_PERCENT = frozenset({"false_free_replayed"})
+"""Figures that are shares: drawn in %, as ``compare`` prints them."""
 
 
 def plot_replay_campaign(
@@ -78,6 +80,15 @@ def plot_replay_campaign(
     other keys at their first value), so a figure's response to one parameter reads at once."""
     out = Path(path)
     check_plot_path(out)
+    save_figure(replay_campaign_figure(replays, grid), out)
+    return out
+
+
+def replay_campaign_figure(replays: Any, grid: Sequence[tuple[str, Sequence[str]]]) -> Any:
+    """The figure :func:`plot_replay_campaign` writes: shares in %, counts on whole-number
+    ticks."""
+    from matplotlib.ticker import MaxNLocator, PercentFormatter
+
     plt = pyplot()
     keys = [k for k, _ in grid] or ["(logged)"]
     fig, axes = plt.subplots(
@@ -96,6 +107,7 @@ def plot_replay_campaign(
                 sel = sel[sel[other].astype(str) == str(vals[0])]
         for i, (col, title) in enumerate(REPLAY_FIGURES):
             ax = axes[i][j]
+            scale = 100.0 if col in _PERCENT else 1.0
             for k, log in enumerate(logs):
                 part = sel[sel["log"].astype(str) == log]
                 if key in part:
@@ -104,7 +116,7 @@ def plot_replay_campaign(
                 else:
                     xs = np.zeros(len(part))
                 ys = (
-                    part[col].astype(float).to_numpy()
+                    scale * part[col].astype(float).to_numpy()
                     if col in part
                     else np.full(len(part), np.nan)
                 )
@@ -117,6 +129,10 @@ def plot_replay_campaign(
                     label=log if i == 0 and j == 0 else None,
                 )
             ax.set_xticks(range(len(values)), values)
+            if col in _PERCENT:
+                ax.yaxis.set_major_formatter(PercentFormatter(xmax=100.0, symbol=" %"))
+            else:
+                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
             ax.set(
                 title=title if j == 0 else None,
                 xlabel=key if i == len(REPLAY_FIGURES) - 1 else None,
@@ -124,8 +140,12 @@ def plot_replay_campaign(
             ax.grid(True, alpha=0.3)
     if logs:
         fig.legend(loc="outside lower center", ncol=min(len(logs), 5), frameon=False)
-    save_figure(fig, out)
-    return out
+    return fig
 
 
-__all__ = ["REPLAY_FIGURES", "plot_record_campaign", "plot_replay_campaign"]
+__all__ = [
+    "REPLAY_FIGURES",
+    "plot_record_campaign",
+    "plot_replay_campaign",
+    "replay_campaign_figure",
+]

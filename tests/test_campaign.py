@@ -231,3 +231,33 @@ def test_runs_start_longest_first_and_come_back_in_campaign_order() -> None:
     assert [r.row["run"] for r in out.finished if r.row] == [0, 1, 2, 3]
     with pytest.raises(InputError, match="2 costs for 4 runs"):
         cmp.run_tasks(fn, [(k,) for k in range(4)], jobs=1, backend="local", costs=[1.0, 2.0])
+
+
+def test_replay_campaign_plot_counts_whole_and_shares_in_percent() -> None:
+    """The figure's axes: plan and cell counts on whole-number ticks (no "12.5 plans"), the
+    false-free rate in % as `compare` prints it."""
+    from youbot_logs.replay.campaign_plot import REPLAY_FIGURES, replay_campaign_figure
+
+    rows = [
+        {
+            "log": log,
+            "mapping.p_free": pf,
+            "false_free_replayed": 0.166 - 0.03 * i + 0.05 * j,
+            "cells_changed_max": 1000 * i + 7 * j,
+            "plans_changed": (0, 12, 25)[i] + j,
+        }
+        for j, log in enumerate(("a", "b"))
+        for i, pf in enumerate(("0.3", "0.35", "0.4"))
+    ]
+    fig = replay_campaign_figure(pd.DataFrame(rows), [("mapping.p_free", ["0.3", "0.35", "0.4"])])
+    fig.canvas.draw()
+    for (col, _title), ax in zip(REPLAY_FIGURES, fig.axes, strict=True):
+        labels = [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
+        assert labels, col
+        if col == "false_free_replayed":
+            assert all(t.endswith(" %") for t in labels), labels
+            lo, hi = ax.get_ylim()
+            assert 5.0 < lo < hi < 25.0  # the values are drawn in %, not as fractions
+        else:
+            ticks = [v for v in ax.get_yticks() if ax.get_ylim()[0] <= v <= ax.get_ylim()[1]]
+            assert all(float(v).is_integer() for v in ticks), (col, ticks)
