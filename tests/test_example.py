@@ -1,0 +1,37 @@
+"""The example log in ``examples/``: what a first ``info`` / ``replay`` runs on before anything
+is recorded. It must stay what a fresh recording with the same options gives, so it cannot rot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import message_digest, record, run_json
+
+from youbot_logs.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "house_20s.mcap"
+REMAKE = f"youbot-logs record -o {EXAMPLE.relative_to(EXAMPLE.parents[1])} --duration 20 --force"
+
+
+def test_example_is_small_and_intact(capsys: pytest.CaptureFixture[str]) -> None:
+    assert EXAMPLE.stat().st_size < 600 * 1024
+    rc, d = run_json(["info", str(EXAMPLE), "--json"], capsys)
+    assert rc == 0 and not d["damaged"]
+    assert (d["scene"], d["strategy"], d["seed"]) == ("house", "seed", 0)
+
+
+def test_example_replays_with_zero_difference(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, s = run_json(["replay", str(EXAMPLE), "--json"], capsys)
+    assert rc == 0 and s["maps_compared"] > 0 and s["plans_compared"] > 0
+    assert s["cells_changed_max"] == 0 and s["plans_changed"] == 0
+    assert s["max_abs_dp_max"] == 0 and s["occupied_iou_final"] == 1.0
+    rc = main(["replay", str(EXAMPLE), "--json", "--fail-on-diff"])
+    assert rc == 0
+
+
+def test_example_is_a_fresh_recording(tmp_path: Path) -> None:
+    fresh = record(tmp_path / "fresh.mcap", duration=20.0, seed=0)
+    assert message_digest(EXAMPLE) == message_digest(fresh), (
+        f"the example log is no longer what the recorder writes: re-make it with `{REMAKE}`"
+    )
