@@ -28,6 +28,17 @@ def test_example_replays_with_zero_difference(capsys: pytest.CaptureFixture[str]
     assert s["max_abs_dp_max"] == 0 and s["occupied_iou_final"] == 1.0
     rc = main(["replay", str(EXAMPLE), "--json", "--fail-on-diff"])
     assert rc == 0
+    # the terminal shows shares in %, as compare does (--json keeps the fractions)
+    from rich.console import Console
+
+    from youbot_logs.cli.replay import render_summary
+
+    console = Console(record=True, width=80)
+    render_summary(s, console)
+    text = console.export_text()
+    row = next(ln for ln in text.splitlines() if "false-free rate" in ln)
+    assert f"{100 * s['false_free_logged']:.2f} %" in row, text
+    assert max(len(ln) for ln in text.splitlines()) <= 80
 
 
 def test_example_is_a_fresh_recording(tmp_path: Path) -> None:

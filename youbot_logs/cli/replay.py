@@ -182,6 +182,13 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _pct(v: Any) -> str:
+    """A share as ``compare`` prints it: ``16.62 %`` (``--json`` keeps the fraction)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    return f"{100.0 * float(v):.2f} %"
+
+
 def render_summary(s: dict[str, Any], console: Console) -> None:
     """The replay's headline table: logged vs replayed."""
     t = Table(title=f"replay of {s['log']}", title_justify="left")
@@ -197,9 +204,9 @@ def render_summary(s: dict[str, Any], console: Console) -> None:
     t.add_row("max |Δp|", "", _fmt(s["max_abs_dp_max"]))
     t.add_row("plans compared / changed", "", f"{s['plans_compared']} / {s['plans_changed']}")
     t.add_row("plans ok", str(s["plans_ok_logged"]), str(s["plans_ok_replayed"]))
-    t.add_row("coverage (final)", _fmt(s["coverage_logged"]), _fmt(s["coverage_replayed"]))
-    t.add_row("accuracy (final)", _fmt(s["accuracy_logged"]), _fmt(s["accuracy_replayed"]))
+    t.add_row("coverage (final)", _pct(s["coverage_logged"]), _pct(s["coverage_replayed"]))
+    t.add_row("accuracy (final)", _pct(s["accuracy_logged"]), _pct(s["accuracy_replayed"]))
     t.add_row(
-        "false-free rate (final)", _fmt(s["false_free_logged"]), _fmt(s["false_free_replayed"])
+        "false-free rate (final)", _pct(s["false_free_logged"]), _pct(s["false_free_replayed"])
     )
     console.print(t)
