@@ -46,3 +46,34 @@ def test_example_is_a_fresh_recording(tmp_path: Path) -> None:
     assert message_digest(EXAMPLE) == message_digest(fresh), (
         f"the example log is no longer what the recorder writes: re-make it with `{REMAKE}`"
     )
+
+
+def test_record_takes_a_logged_scene_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`record --scene PATH.json`, as --help says: the scene a log holds records the same
+    session as the name it was given by."""
+    from youbot_logs.log.reader import LogReader
+
+    with pytest.raises(SystemExit):
+        main(["record", "--help"])
+    assert "PATH.json" in capsys.readouterr().out
+    with LogReader(EXAMPLE) as reader:
+        scene = reader.attachments()["scene.json"]
+    path = tmp_path / "house.json"
+    path.write_bytes(scene)
+    a = record(tmp_path / "a.mcap", "--scene", str(path), duration=2.0)
+    b = record(tmp_path / "b.mcap", duration=2.0)
+    assert _messages(a) == _messages(b)
+
+
+def _messages(path: Path) -> list[tuple[str, int, bytes]]:
+    """Every message but the latched configuration and scene (the scene spec differs)."""
+    from youbot_logs.log.reader import LogReader
+
+    with LogReader(path) as r:
+        return [
+            (m.topic, m.log_time_ns, bytes(m.data))
+            for m in r.iter_raw()
+            if m.topic not in ("/youbot_logs/scene", "/youbot_logs/config")
+        ]

@@ -246,7 +246,7 @@ def add_parser(sub: Any, positive_int: Any) -> None:
     )
     rec.add_argument("--scene", metavar="S1,S2", help="scenes, e.g. house,random:1,office:0")
     rec.add_argument("--strategy", metavar="S1,S2", help="strategies, e.g. seed,frontier")
-    rec.add_argument("--seed", metavar="N1,N2", help="session seeds, e.g. 0,1,2")
+    rec.add_argument("--seed", metavar="N1,N2", help="random seeds, e.g. 0,1,2")
     rec.add_argument("--duration", type=float, metavar="S", help="sim seconds per session (300)")
     rec.add_argument(
         "--grid",

@@ -107,8 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument(
         "--scene",
         default="house",
-        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), random:N, or a "
-        "family to measure on: office:N, maze:N, warehouse:N",
+        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), PATH.json (a scene "
+        "as a log's scene.json attachment holds it), random:N, or a family to measure on: "
+        "office:N, maze:N, warehouse:N",
     )
     rec.add_argument(
         "--strategy",
@@ -130,10 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset",
         default=None,
         choices=tuple(PRESETS),
-        help="a named stack under --config and --set: seed (the defaults) or best (frontier "
+        help="a named stack under --config and --set: seed (the TRS stack, the defaults) or best "
+        "(frontier "
         "targets, 0.1 m per-cell map, A*, holonomic driving, collision guard)",
     )
-    rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
+    rec.add_argument("--seed", type=int, default=0, help="random seed of the session (default 0)")
     rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")
     rec.add_argument("--force", action="store_true", help=_FORCE_HELP)
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
