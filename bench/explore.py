@@ -9,7 +9,7 @@ processes (``--jobs``, default: the machine's cores), longest first.
 Per session: coverage of the reachable free area at 300 / 600 / 900 s (a session that ended
 earlier keeps its final value), the sim time to 95 % and 99 %, distance driven, plans ok /
 failed, collisions, map accuracy and false-free rate of the final map (against the ground truth,
-DESIGN.md §5), the end reason, the real-time factor (sim time / wall time of the session,
+docs/design.md §6), the end reason, the real-time factor (sim time / wall time of the session,
 measured inside its worker; on a shared machine it depends on the other load), and for every
 stack but the seed a replay of its log with the logged configuration, which must differ in
 nothing (``replay``: cells changed at worst, plans changed).

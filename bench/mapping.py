@@ -1,6 +1,6 @@
 """Benchmark: scan insertion into the 250 x 250 seed map, compiled kernel vs pure-Python reference.
 
-The world is the TRS house of DESIGN.md §3 (walls 0.1 m thick, three round tables), ray cast
+The world is the TRS house (youbot_logs/sim/scene.py: walls 0.1 m thick, round tables), ray cast
 analytically in numpy against the wall rectangles' edges and the table circles — no pybullet.
 Scans: 684 rays uniform over 240 deg, 5 m range, ``+inf`` where nothing is hit, from a few poses in
 different rooms. The map is centred on the start pose, as in a session.
@@ -57,7 +57,7 @@ WALL = 0.1
 
 
 def house_rectangles() -> list[tuple[float, float, float, float]]:
-    """Wall footprints ``(xmin, ymin, xmax, ymax)`` of DESIGN.md §3 (centre lines +- 0.05 m)."""
+    """Wall footprints ``(xmin, ymin, xmax, ymax)`` of the TRS house (centre lines +- 0.05 m)."""
     h = WALL / 2
     rects = [
         (-7.5, -7.5, -7.4, 7.5),

@@ -1,6 +1,6 @@
 """Planning benchmark: the seed's PRM (50 and 200 nodes) against grid A* in a house-like map.
 
-The free mask is the TRS house of DESIGN.md section 3 (outer walls, inner walls with 2 m gaps,
+The free mask is the TRS house (youbot_logs/sim/scene.py) (outer walls, inner walls with 2 m gaps,
 three tables) rasterized on the seed's 50 m x 50 m, 5 cells/m grid centred at the start pose,
 inflated by the robot radius (disk of ceil(0.35 * 5) = 2 cells, as the mapping package does),
 restricted to the free space reachable from the start. ``prm50_1try`` is the seed's PRM without
@@ -35,7 +35,7 @@ from youbot_logs.planning import PlanResult, plan_grid_astar, plan_prm
 
 START = (-2.125, -4.975)
 T = 0.05  # half wall thickness
-WALLS = [  # (x0, x1, y0, y1) boxes, DESIGN.md section 3
+WALLS = [  # (x0, x1, y0, y1) boxes, the TRS house
     (-7.5, 7.5, -7.5, -7.4),
     (-7.5, 7.5, 7.4, 7.5),
     (-7.5, -7.4, -7.5, 7.5),

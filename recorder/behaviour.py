@@ -1,4 +1,6 @@
-"""The seed's explore behaviour: choose a target, plan, follow, re-plan (DESIGN.md §2).
+"""The TRS stack's explore behaviour: choose a target, plan, follow, re-plan.
+
+See docs/explore-stack.md, "The TRS stack".
 
 A small state machine over the map; no simulator and no files. Each control step it returns the
 command to drive and the things that happened (events, a new goal, a plan), which the session

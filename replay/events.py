@@ -2,8 +2,8 @@
 1.3)``); the JSON details stay beside the line in the Rerun recording for those who want them.
 
 An ``/events`` message has the event kind as its name and a JSON object of details as its text
-(see DESIGN.md §4). :func:`event_line` knows the kinds the recorder writes and falls back on
-``key=value`` pairs for any other, and on the text itself when it is not a JSON object.
+(docs/log-format.md, Topics). :func:`event_line` knows the kinds the recorder writes and falls
+back on ``key=value`` pairs for any other, and on the text itself when it is not a JSON object.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Bit for bit on every CPU: the golden session recorded and replayed under other CPU variants.
 
-This machine is made to behave like others (DESIGN.md §8): glibc picks another build of its
+This machine is made to behave like others (docs/exactness.md): glibc picks another build of its
 maths functions (``GLIBC_TUNABLES=glibc.cpu.hwcaps=-FMA`` and friends), numpy's SIMD dispatch
 is narrowed to its baseline (``NPY_DISABLE_CPU_FEATURES``), numba compiles for a generic CPU
 (``NUMBA_CPU_NAME=generic``). Each variant records the golden session in a fresh process and

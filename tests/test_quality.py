@@ -1,4 +1,4 @@
-"""Shape of the code (DESIGN.md §7): lint, types, and who may import pybullet and rerun."""
+"""Shape of the code (docs/design.md §10): lint, types, and who may import pybullet and rerun."""
 
 from __future__ import annotations
 

@@ -36,7 +36,7 @@ def test_house_matches_design() -> None:
     assert all(b[4] == 0.4 and min(b[2], b[3]) == pytest.approx(0.1) for b in s.boxes)
     assert {(c[0], c[1]) for c in s.cylinders} == {(-3.0, -6.0), (-1.0, -6.0), (-4.5, 2.0)}
     assert all(c[2] == 0.4 and c[3] == 0.185 for c in s.cylinders)
-    # Outer walls centred on +-7.45; inner walls on their centre lines with the DESIGN extents.
+    # Outer walls centred on +-7.45; inner walls on their centre lines with the TRS house's extents.
     rects = {_rect(b) for b in s.boxes}
     expected = {
         (-7.5, -7.5, 7.5, -7.4),

@@ -1,4 +1,4 @@
-"""Map and path metrics (DESIGN.md §5), pure numpy.
+"""Map and path metrics (docs/design.md §6, the replay contract), pure numpy.
 
 Class arrays use the mapping constants: ``FREE = 0``, ``OCCUPIED = 1``, ``UNKNOWN = -1``.
 

@@ -154,7 +154,7 @@ def agreement(replayed: Classes, other: Classes) -> MapAgreement:
 
 @dataclass(frozen=True)
 class TruthFigures:
-    """A re-made map against a ground truth (DESIGN.md §5 definitions)."""
+    """A re-made map against a ground truth (the definitions of docs/design.md §6)."""
 
     accuracy: float
     false_free: float

@@ -1,7 +1,7 @@
 """A synthetic session log with every topic, for tests, benchmarks and demos.
 
 Not a simulation: a robot drives a circle, scans are random, maps are random levels. The stream
-has the shape of a real session (DESIGN.md §4): static transform and ground truth once, pose /
+has the shape of a real session (docs/log-format.md): static transform and ground truth once, pose /
 tf / cmd_vel / scan every step, maps periodically and at plans, goals, plans (one failed), PRM
 markers, events, and a final ``session_end``.
 """

@@ -1,4 +1,4 @@
-"""The log's topics (DESIGN.md §4): topic -> record type, schema, QoS."""
+"""The log's topics (docs/log-format.md#topics): topic -> record type, schema, QoS."""
 
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ SCENE_TOPIC = "/youbot_logs/scene"
 """The session's scene as JSON (a copy of the ``scene.json`` attachment)."""
 
 TOPICS: Mapping[str, TopicSpec] = MappingProxyType({s.topic: s for s in _SPECS})
-"""Every topic of the log, in DESIGN.md order."""
+"""Every topic of the log, in the order of docs/log-format.md."""
 
 
 def topic_spec(topic: str) -> TopicSpec:

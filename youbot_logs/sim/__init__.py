@@ -1,4 +1,4 @@
-"""Simulation: scenes, ground truth and the pybullet world (DESIGN.md §3).
+"""Simulation: scenes, ground truth and the pybullet world (the TRS house: ``sim/scene.py``).
 
 ``youbot_logs.sim.scenes``, ``.groundtruth``, ``.floorplan``, ``.procedural``, ``.kinematics`` and
 ``.sensors`` are numpy-only; ``youbot_logs.sim.world`` is the project's only pybullet importer.

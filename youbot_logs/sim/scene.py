@@ -41,7 +41,7 @@ WALL_HEIGHT = 0.4
 TABLE_RADIUS = 0.4
 TABLE_HEIGHT = 0.185
 
-# The TRS house (DESIGN.md §3): centre lines of the inner walls.
+# The TRS house: centre lines of the inner walls.
 _HOUSE_HALF = 7.5
 _HOUSE_OUTER = 7.45
 _HOUSE_INNER_H: tuple[tuple[float, float, float], ...] = (
@@ -159,7 +159,7 @@ def obstacle_bounds(boxes: tuple[Box, ...], cylinders: tuple[Cylinder, ...], sta
 
 
 def house_scene() -> Scene:
-    """The TRS house of DESIGN.md §3 (outer walls, inner walls, three tables; no doors)."""
+    """The TRS house (outer walls, inner walls, three tables; no doors)."""
     t, h = WALL_THICKNESS, WALL_HEIGHT
     full = 2.0 * _HOUSE_HALF
     boxes: list[Box] = [

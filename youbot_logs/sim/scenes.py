@@ -9,7 +9,7 @@ replay never needs the original floor plan.
 
 :func:`load_scene` turns one string into a scene:
 
-* ``house`` — the TRS house (DESIGN.md §3);
+* ``house`` — the TRS house (:func:`youbot_logs.sim.scene.house_scene`);
 * ``PATH.yaml`` / ``PATH.yml`` — a ROS ``map_server`` floor plan (see
   :mod:`youbot_logs.sim.floorplan`);
 * ``random:N`` — a procedurally generated house seeded by ``N`` (see
