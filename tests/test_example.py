@@ -77,3 +77,15 @@ def _messages(path: Path) -> list[tuple[str, int, bytes]]:
             for m in r.iter_raw()
             if m.topic not in ("/youbot_logs/scene", "/youbot_logs/config")
         ]
+
+
+def test_seed_is_named_apart_from_the_seed_strategy(capsys: pytest.CaptureFixture[str]) -> None:
+    """'seed' is both the TRS stack's strategy value and the random seed: the terminal says
+    "random seed" for the number."""
+    capsys.readouterr()
+    assert main(["info", str(EXAMPLE)]) == 0
+    out = " ".join(capsys.readouterr().out.split())  # the title may fold
+    assert "strategy seed, random seed 0)" in out, out
+    assert main(["compare", str(EXAMPLE)]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert any(r.split("│")[1].strip() == "random seed" for r in rows if r.count("│") > 2), rows

@@ -25,7 +25,7 @@ _TRANSPOSED_MAX = 4
 _LABELS: dict[str, str] = {
     "scene": "scene",
     "strategy": "strategy",
-    "seed": "seed",
+    "seed": "random seed",
     "changes": "changed keys",
     "duration_s": "duration",
     "end_reason": "ended by",

@@ -52,7 +52,9 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     """A rich table of :func:`info`'s dict: one row per topic, the session in title and
     caption. Printed to ``console`` when one is given; returned either way."""
     who = ", ".join(
-        f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
+        f"{label} {d[k]}"
+        for k, label in (("scene", "scene"), ("strategy", "strategy"), ("seed", "random seed"))
+        if d.get(k) not in (None, "")
     )
     title = escape(f"{d['path']}" + (f" ({who})" if who else ""))
     table = Table(title=title, title_justify="left", caption_justify="left", box=box.SIMPLE_HEAD)
