@@ -190,19 +190,22 @@ def test_helpers() -> None:
     assert config_changes({"a": "1", "b": "2"}, {"a": "1", "b": "3", "c": "4"}) == "b=3; c=4"
 
 
-def test_readme_compare_snippet_runs(
+def test_docs_compare_snippet_runs(
     logs: list[Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Compare", 1)[1].split("\n## ", 1)[0]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "campaigns.md").read_text()
+    section = page.split("## Compare", 1)[1].split("\n## ", 1)[0]
     code = re.search(r"```python\n(.*?)```", section, re.S)
     assert code is not None
-    shutil.copy(logs[0], tmp_path / "seed.mcap")
-    shutil.copy(logs[1], tmp_path / "frontier.mcap")
+    # the logs the commands above the snippet record
+    recorded = re.findall(r"record -o (\S+\.mcap)", section)
+    assert recorded == ["trs.mcap", "best.mcap"]
+    for log, name in zip(logs[:2], recorded, strict=True):
+        shutil.copy(log, tmp_path / name)
     monkeypatch.chdir(tmp_path)
     scope: dict[str, object] = {}
-    exec(compile(code.group(1), "README.md", "exec"), scope)
-    assert list(scope["df"]["log"]) == ["seed", "frontier"]  # type: ignore[index]
+    exec(compile(code.group(1), "docs/campaigns.md", "exec"), scope)
+    assert list(scope["df"]["log"]) == ["trs", "best"]  # type: ignore[index]
     assert len(scope["c"]) > 10  # type: ignore[arg-type]
 
 
