@@ -97,16 +97,17 @@ def test_readme_is_a_users_page() -> None:
 
 
 def test_no_reference_to_a_design_file_outside_the_repository() -> None:
-    """Every reference to the design notes points to docs/design.md, which is in the tree."""
-    name = "DESIGN" + ".md"
-    out = subprocess.run(
-        ["git", "grep", "-n", "-I", name, "--", ".", ":!tests/test_docs.py"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=False,
-    ).stdout
-    assert out == "", out
+    """Every reference to the design notes and the contracts points to docs/design.md, which is
+    in the tree."""
+    for name in ("DESIGN" + ".md", "CONTRACTS" + ".md"):
+        out = subprocess.run(
+            ["git", "grep", "-n", "-I", name, "--", ".", ":!tests/test_docs.py"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout
+        assert out == "", out
 
 
 def test_topic_table_is_the_topics_of_the_code() -> None:

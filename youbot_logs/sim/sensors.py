@@ -1,9 +1,10 @@
 """The Hokuyo scan record and the sensor noise models (numpy only, no pybullet).
 
-Scan angles follow CONTRACTS.md: ray ``i`` at ``angle_min + i * angle_increment`` with
-``angle_min = -fov / 2`` and ``angle_increment = fov / (rays - 1)``, in the laser frame (= the robot
-frame in the plane). A ray with no return within ``range_m`` has range ``+inf``, contact False and
-the seed's endpoint at ``range_m``.
+Scan angles follow the log's conventions (docs/log-format.md): ray ``i`` at
+``angle_min + i * angle_increment`` with ``angle_min = -fov / 2`` and
+``angle_increment = fov / (rays - 1)``, in the laser frame (= the robot frame in the plane). A ray
+with no return within ``range_m`` has range ``+inf``, contact False and the TRS endpoint at
+``range_m``.
 """
 
 from __future__ import annotations
