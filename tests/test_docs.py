@@ -3,8 +3,10 @@ tables that document a contract agree with the code they describe."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -175,3 +177,27 @@ def test_replay_json_keys_are_documented() -> None:
     documented = re.findall(r"`([a-z_]+)`", part)
     fields = [f for f in ReplaySummary.__dataclass_fields__]
     assert sorted(documented) == sorted(fields)
+
+
+def test_every_help_fits_80_columns() -> None:
+    """`--help` of every command reads on an 80-column terminal (no line rich or argparse
+    cannot fold)."""
+    commands = [
+        [],
+        *([c] for c in ("record", "replay", "view", "info", "export", "recover", "compare")),
+        ["config"],
+        ["campaign", "record"],
+        ["campaign", "replay"],
+    ]
+    env = {**os.environ, "COLUMNS": "80"}
+    for argv in commands:
+        out = subprocess.run(
+            [sys.executable, "-m", "youbot_logs.cli", *argv, "--help"],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        wide = [line for line in out.splitlines() if len(line) > 80]
+        assert not wide, (argv, wide)

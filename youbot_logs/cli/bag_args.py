@@ -12,9 +12,7 @@ REPLAY_OPTIONS = ("map_topic", "truth", "base_set", "base_config", "save_map")
 def add_bag_args(p: argparse.ArgumentParser, *, replay: bool) -> None:
     """The foreign-bag options of ``view`` (placing scans) and ``replay`` (also what to
     compare); names as slam_toolbox's parameters."""
-    g = p.add_argument_group(
-        "bags this tool did not write (a rosbag2 folder or any .mcap with LaserScan + TF)"
-    )
+    g = p.add_argument_group("foreign bags (a rosbag2 folder, or any .mcap with LaserScan + TF)")
     g.add_argument("--scan-topic", metavar="TOPIC", help="LaserScan topic (default: the only one)")
     g.add_argument(
         "--fixed-frame",

@@ -13,10 +13,12 @@ from youbot_logs.presets import PRESETS
 
 _EPILOG = """\
 typical loop:
-  youbot-logs record -o session.mcap              # 300 s on the TRS house, seed 0
-  youbot-logs replay session.mcap --rrd same.rrd  # logged config: zero difference
-  youbot-logs replay session.mcap --set mapping.update=per_cell --rrd cell.rrd
-  rerun cell.rrd                                  # logged | replayed | diff side by side
+  youbot-logs record -o s.mcap              # 300 s, TRS house, random seed 0
+  youbot-logs replay s.mcap --rrd same.rrd  # logged config: zero difference
+  youbot-logs replay s.mcap --set mapping.update=per_cell --rrd cell.rrd
+  rerun cell.rrd                            # logged | replayed | difference
+
+try it first on the example log of the repository: examples/house_20s.mcap
 
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
             3 replay --fail-on-diff found a difference / recover lost something,
@@ -84,8 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="youbot-logs",
         description=(
-            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping and "
-            "planning offline with changed parameters, and look inside any log."
+            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping\n"
+            "and planning offline with changed parameters, and look inside any log."
         ),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
