@@ -236,7 +236,7 @@ def test_runs_start_longest_first_and_come_back_in_campaign_order() -> None:
 def test_replay_campaign_plot_counts_whole_and_shares_in_percent() -> None:
     """The figure's axes: plan and cell counts on whole-number ticks (no "12.5 plans"), the
     false-free rate in % as `compare` prints it."""
-    from youbot_logs.replay.campaign_plot import REPLAY_FIGURES, replay_campaign_figure
+    from youbot_logs.replay.display.campaign_plot import REPLAY_FIGURES, replay_campaign_figure
 
     rows = [
         {
