@@ -82,18 +82,23 @@ def test_every_link_resolves(page: Path) -> None:
 
 
 def test_readme_is_a_users_page() -> None:
-    text = README.read_text(encoding="utf-8")
-    lines = text.splitlines()
+    lines = README.read_text(encoding="utf-8").splitlines()
     assert len(lines) <= 450, f"README.md has {len(lines)} lines (at most 450)"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_lab_notebook(page: Path) -> None:
+    """Pages for users: nothing about how the project is developed (sessions, issue numbers),
+    and no file that is not in the repository."""
+    text = page.read_text(encoding="utf-8")
     ordinal = r"(first|second|third|fourth|fifth|sixth|seventh|eighth|ninth|tenth|\d+(st|nd|rd|th))"
     for pattern in (
         rf"\b{ordinal} session\b",
         r"\bthis session\b",
-        r"\bissues? \d+\b",
-        r"\bissue #?\d+\b",
+        r"\bissues? #?\d+\b",
     ):
         hit = re.search(pattern, text, re.IGNORECASE)
-        assert hit is None, f"README.md: {hit.group(0)!r}"
+        assert hit is None, f"{page.name}: {hit.group(0)!r}"
     for name in ("DESIGN.md", "CONTRACTS.md"):  # files that are not in the repository
         assert name not in text, name
 
