@@ -206,3 +206,23 @@ def test_every_help_fits_80_columns() -> None:
         ).stdout
         wide = [line for line in out.splitlines() if len(line) > 80]
         assert not wide, (argv, wide)
+
+
+def test_design_layers_are_the_import_contract() -> None:
+    """The layers table of docs/design.md is the layers contract import-linter checks."""
+    import tomllib
+
+    rows = _table(DOCS / "design.md", "## 3. Layers and what each may import")
+    documented: list[set[str]] = []
+    for r in rows:
+        if r[0] == "display":  # a layer inside youbot_logs.replay (its own contract)
+            continue
+        names = re.findall(r"`(?:youbot_logs\.)?([a-z_]+)`", r[1])
+        documented.append(set(names) - {"display"})
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    contracts = pyproject["tool"]["importlinter"]["contracts"]
+    top = next(
+        c for c in contracts if c["type"] == "layers" and c.get("containers") == ["youbot_logs"]
+    )
+    layers = [{n.strip() for n in re.split(r"[:|]", layer)} for layer in top["layers"]]
+    assert documented == layers
