@@ -4,7 +4,8 @@
 - An existing file is replaced only with ``--force``; anything else that exists under that name
   (a folder, a device, a pipe) is never replaced.
 - The folder an output goes in must exist: it is never created (a typo in a path is an error, not
-  a new folder). ``export -o DIR`` creates ``DIR`` itself, not its parent.
+  a new folder). A folder output (``export -o DIR``, ``campaign -o DIR``) creates ``DIR``
+  itself, not its parent.
 - An output is never one of the command's inputs, even with ``--force``.
 - A file is written beside its final name (``NAME.partial``) and renamed into place when
   complete (:func:`staged`); on failure the partial file is removed, so nothing half-written is
