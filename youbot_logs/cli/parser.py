@@ -23,7 +23,8 @@ try it first on the example log of the repository: examples/house_20s.mcap
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
             3 replay --fail-on-diff found a difference / recover lost something,
             130 interrupted (Ctrl-C: a shell loop stops too),
-            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is finished)
+            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is
+            finished)
 """
 
 _FORCE_HELP = "replace an existing output file"
