@@ -140,7 +140,8 @@ def test_info_and_render(log: Path, tmp_path: Path) -> None:
     render_info(d, console)
     out = console.export_text()
     assert "/map/state" in out and "youbot_logs/MapState" in out and "session end" in out
-    assert "(scene sample, strategy seed, seed 7)" in out  # not swallowed as rich markup
+    # not swallowed as rich markup (the title may fold on a long path)
+    assert "(scene sample, strategy seed, random seed 7)" in " ".join(out.split())
     narrow = Console(record=True, width=80)
     render_info(d, narrow)
     lines = narrow.export_text().splitlines()
