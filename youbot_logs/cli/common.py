@@ -79,6 +79,16 @@ def damage_note(path: Path, damage: str | None, doing: str) -> str:
     return f"{path}: damaged ({damage or 'incomplete file'}); {doing}"
 
 
+def writing_note(reader: LogReader, doing: str) -> str | None:
+    """The one line every command prints when it reads a log that a recorder is still writing
+    (None for any other file): never "damaged", and what is there is used."""
+    s = reader.summary
+    if not s.being_written:
+        return None
+    last = "no chunk yet" if s.end_ns is None else f"last chunk at {s.end_ns / 1e9:.1f} s"
+    return f"{reader.path}: being written ({last}); {doing}"
+
+
 __all__ = [
     "EXPORT_TOPICS",
     "SESSION_TOPICS",
@@ -88,4 +98,5 @@ __all__ = [
     "open_log",
     "print_json",
     "require",
+    "writing_note",
 ]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from youbot_logs.cli.common import EXPORT_TOPICS, damage_note, open_log
+from youbot_logs.cli.common import EXPORT_TOPICS, damage_note, open_log, writing_note
 from youbot_logs.cli.terminal import say, warn
 from youbot_logs.outputs import check_output_folder
 
@@ -23,6 +23,9 @@ def run_export(args: argparse.Namespace) -> int:
     err = Console(stderr=True)
     reader = open_log(src)
     reader.require_topics(EXPORT_TOPICS)
+    note = writing_note(reader, "exporting what is there")
+    if note is not None:
+        say(err, note)
     warned = reader.damaged
     if warned:
         warn(err, damage_note(src, reader.problem, "exporting what can be read"))

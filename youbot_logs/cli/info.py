@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json
+from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json, writing_note
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
@@ -33,6 +33,9 @@ def run_info(args: argparse.Namespace) -> int:
         print_json(d)
     else:
         render_info(d, Console())
+        note = writing_note(reader, "these figures are what it holds so far")
+        if note is not None:
+            say(Console(), note, style="bold")
     return 0
 
 
@@ -86,7 +89,7 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     if d.get("session") is not None:
         res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d["session"].items()))
         caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
-    elif not d["damaged"]:
+    elif not d["damaged"] and not d.get("being_written"):
         caption.append("no session_end event")
     if d["attachments"]:
         caption.append(f"attachments: {', '.join(d['attachments'])}")

@@ -203,6 +203,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     view.add_argument("log", metavar="FILE.mcap")
     view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
+    view.add_argument(
+        "--follow",
+        action="store_true",
+        help="follow a log that a recorder is still writing: draw what is there, then each "
+        "chunk as it lands (every log.chunk_max_s of sim time), until the recorder finishes "
+        "it; Ctrl-C stops",
+    )
     _add_serve_args(view)
     view.add_argument("--force", action="store_true", help=_FORCE_HELP)
     add_bag_args(view, replay=False)

@@ -14,7 +14,7 @@ from rich.table import Table
 from youbot_logs import stack
 from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import damage_note, open_log, print_json
+from youbot_logs.cli.common import damage_note, open_log, print_json, writing_note
 from youbot_logs.cli.replay_many import replay_progress
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.tables import metrics_paths, write_metrics
@@ -70,6 +70,9 @@ def _replay_one(args: argparse.Namespace, viewer: ro.WebViewer | None) -> int:
     reader = open_log(path)
     inputs = open_inputs(reader, path, args.config, args.overrides)
     _print_changes(inputs, console, quiet=args.json)
+    note = writing_note(reader, "replaying what is there")
+    if note is not None:
+        say(console, note)
     if inputs.damaged:
         warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
     show = not (args.quiet or args.json)

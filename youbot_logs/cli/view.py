@@ -4,26 +4,87 @@ an ``.rrd``."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from youbot_logs.cli._no_pandas import without_pandas
-from youbot_logs.cli.common import damage_note, open_log
+from youbot_logs.cli.common import damage_note, open_log, writing_note
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError
+from youbot_logs.log import live
 from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
 from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.view import VIEW_TOPICS, log_to_rerun
+from youbot_logs.replay.view import VIEW_TOPICS, ViewDrawer, log_to_rerun
 
 
 def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
     """The log's topics with messages that ``view`` shows, and those it leaves out."""
     have = [t for t, i in reader.summary.topics.items() if i.count]
     return [t for t in have if t in VIEW_TOPICS], [t for t in have if t not in VIEW_TOPICS]
+
+
+@contextlib.contextmanager
+def _sink(path: Path, rrd: Path | None, viewer: ro.WebViewer | None) -> Iterator[ro.RerunSink]:
+    """Where ``view`` draws: ``--rrd`` (staged; streamed to ``viewer`` too), ``--serve``'s
+    viewer, or a spawned native viewer."""
+    if rrd is not None:
+        with (
+            staged([rrd], keep_on_interrupt=True) as (tmp,),
+            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
+        ):
+            yield out
+    elif viewer is not None:
+        with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out:
+            yield out
+    else:
+        try:
+            sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
+        except ro.ViewerUnavailable as exc:
+            raise LogError(
+                f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
+                "there is a display"
+            ) from None
+        with sink as out:
+            yield out
+
+
+def _follow(path: Path, rrd: Path | None, console: Console, viewer: ro.WebViewer | None) -> int:
+    """``view --follow``: what the log holds, then each chunk as it lands, until the recorder
+    finishes it (or lets go of it unfinished); Ctrl-C stops following (exit 130)."""
+    from youbot_logs.log.follow import Follower
+
+    with _sink(path, rrd, viewer) as out:
+        drawer = ViewDrawer(out)
+
+        def idle() -> None:  # everything there is is drawn: send it
+            drawer.flush_series()
+            out.flush_rows()
+
+        follower = Follower(path, idle=idle)
+        if live.being_written(path):
+            say(console, f"{path}: being written; following it (Ctrl-C stops)")
+        n = 0
+        for topic, t_ns, rec in follower.messages(VIEW_TOPICS):
+            drawer.draw(topic, t_ns, rec)
+            n += 1
+        drawer.flush_series()
+    last = follower.last_chunk_ns
+    upto = "" if last is None else f" up to {last / 1e9:.1f} s"
+    if follower.unfinished:
+        warn(
+            console,
+            f"{path}: the recorder stopped before finishing it{upto}; salvage it with "
+            "`youbot-logs recover`",
+        )
+    where = f"wrote {rrd}" if rrd is not None else "sent"
+    say(console, f"{where} {n:,} messages of {path} ({follower.chunks} chunks{upto})")
+    return 0
 
 
 def run_view(args: argparse.Namespace) -> int:
@@ -42,11 +103,19 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     from youbot_logs.cli import foreign
 
     path = Path(args.log)
+    follow = bool(getattr(args, "follow", False))
+    if follow and live.being_written(path):  # its first chunks may not be there yet
+        return _follow(path, Path(args.rrd) if args.rrd else None, console, viewer)
     if foreign.is_foreign(path, args, ("/pose", "/scan")):
         return foreign.run_view(args, viewer)
     rrd = Path(args.rrd) if args.rrd else None
     reader = open_log(path)
     reader.require_topics(("/pose", "/scan"))
+    if follow:
+        return _follow(path, rrd, console, viewer)
+    note = writing_note(reader, "showing what is there (--follow draws the rest as it lands)")
+    if note is not None:
+        say(console, note)
     warned = reader.damaged
     if warned:
         warn(console, damage_note(path, reader.problem, "showing what can be read"))
@@ -62,26 +131,8 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     def progress(done: int, total: int) -> None:
         bar.update(task, completed=done, total=total)
 
-    if rrd is not None:
-        with (
-            staged([rrd], keep_on_interrupt=True) as (tmp,),
-            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
-            bar,
-        ):
-            n = log_to_rerun(reader, out, progress)
-    elif viewer is not None:
-        with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out, bar:
-            n = log_to_rerun(reader, out, progress)
-    else:
-        try:
-            sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
-        except ro.ViewerUnavailable as exc:
-            raise LogError(
-                f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
-                "there is a display"
-            ) from None
-        with sink as out, bar:
-            n = log_to_rerun(reader, out, progress)
+    with _sink(path, rrd, viewer) as out, bar:
+        n = log_to_rerun(reader, out, progress)
     if reader.damaged and not warned:
         warn(console, damage_note(path, reader.problem, "what could be read is shown"))
     shown, left_out = shown_topics(reader)

@@ -36,7 +36,9 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
     fails is reported as damage. ``quick`` trusts a summary section that checks out on its own
     (its CRC, statistics and chunk headers).
 
-    Keys: ``path, file_bytes, profile, library, indexed, verified, damaged, damage, readable``
+    Keys: ``path, file_bytes, profile, library, indexed, verified, damaged, damage,
+    being_written`` (a recorder is still writing it: the figures are what it holds so far),
+    ``readable``
     (bytes, lost_bytes, chunks, messages), ``losses`` (offset, length, reason, start_ns, end_ns,
     messages, topics), ``lost_records``, ``start_s, end_s, duration_s, message_count,
     chunk_count``, ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene,
@@ -83,6 +85,7 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "verified": s.verified,
         "damaged": s.damaged,
         "damage": s.damage,
+        "being_written": s.being_written,
         "readable": {
             "bytes": s.readable_bytes,
             "lost_bytes": s.lost_bytes,

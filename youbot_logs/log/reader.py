@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from youbot_logs.errors import LogError
 from youbot_logs.frames import quaternion_to_yaw
 from youbot_logs.log import _mcap as m
-from youbot_logs.log import cdr
+from youbot_logs.log import cdr, live
 from youbot_logs.log._index import (
     _ATTACHMENT,
     _FOOTER,
@@ -128,6 +128,9 @@ class LogSummary:
     """Metadata and attachments the summary lists but that could not be read."""
     verified: bool = False
     """Every chunk was decompressed and checked (a survey, or :meth:`LogReader.verify`)."""
+    being_written: bool = False
+    """A writer is still writing the file (:func:`youbot_logs.log.live.being_written`): its
+    missing end is not damage, the figures are what it holds so far."""
 
     @property
     def duration_s(self) -> float:
@@ -177,6 +180,9 @@ class LogReader:
             raise LogError(f"{p}: no such file")
         if p.is_dir():
             raise LogError(f"{p}: is a directory, not an MCAP log")
+        # Asked before the size is read: a writer that held the file then was writing it when
+        # the size was read (once finished, the file has its footer and reads as it is).
+        writing = live.being_written(p)
         try:
             size = p.stat().st_size
             with open(p, "rb") as f:
@@ -191,6 +197,8 @@ class LogReader:
             raise LogError(f"{p}: empty file (0 bytes), not an MCAP log")
         self.path = p
         self.size = size
+        self.being_written = writing and tail != MAGIC
+        """A writer was still writing the file when it was opened (see :attr:`summary`)."""
         self._notes: list[str] = []
         """Damage that by itself lost nothing (magic, header, summary)."""
         if head != MAGIC:
@@ -499,8 +507,18 @@ class LogReader:
             for ai in self._claimed.attachment_indexes:
                 if ai.name not in attachments:
                     lost_records.append(f"attachment {ai.name!r}")
+        writing = self.being_written
+        lost_bytes = lay.lost_bytes
+        if writing:
+            # Not written yet, not lost: the missing summary and end, and the record the writer
+            # is in the middle of (a stretch that runs to the end of the file).
+            if lay.regions and lay.regions[-1].end >= self.size:
+                tail = lay.regions[-1]
+                lost_bytes -= tail.end - tail.offset
+                losses = tuple(x for x in losses if x.offset != tail.offset)
+            losses = tuple(x for x in losses if not (x.offset == self.size and x.length == 0))
         parts = list(self._notes)
-        if self._summary_problem is not None:
+        if self._summary_problem is not None and not writing:
             parts.append(self._summary_problem)
         if lay.header_problem is not None and self._header is not None:
             parts.append(lay.header_problem)
@@ -508,7 +526,7 @@ class LogReader:
         parts.extend(harmless)
         parts.extend(x.reason for x in losses)
         parts.extend(f"{r} is lost" for r in lost_records)
-        damaged = bool(parts) or not lay.data_end
+        damaged = bool(parts) or not (lay.data_end or writing)
         if lay.data_end and self._summary_problem is not None and not lay.regions:
             lost_summary = self._claimed is None or "runs past" in self._summary_problem
             if lost_summary or "truncated" in self._summary_problem:
@@ -529,11 +547,12 @@ class LogReader:
             attachment_names=attachments,
             indexed=False,
             damaged=damaged,
-            readable_bytes=self.size - lay.lost_bytes,
+            readable_bytes=self.size - lost_bytes,
             damage=("; ".join(dict.fromkeys(parts)) or "incomplete file") if damaged else None,
             losses=losses,
             lost_records=tuple(lost_records),
             verified=True,
+            being_written=writing,
         )
 
     def _survey_losses(

@@ -55,7 +55,7 @@ from mcap.writer import Writer as McapWriter
 import youbot_logs
 from youbot_logs.config import LogConfig
 from youbot_logs.errors import ConfigError, LogError, YoubotLogsError
-from youbot_logs.log import cdr
+from youbot_logs.log import cdr, live
 from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import QOS_VOLATILE, TopicSpec, topic_spec
 
@@ -126,6 +126,9 @@ class LogWriter:
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
             raise LogError(f"{self.path}: cannot create log ({exc.strerror or exc})") from None
+        # Held until the file is finished and closed, by whichever process then has it (a
+        # writer process inherits it): readers see "being written" (youbot_logs.log.live).
+        self.locked = live.hold(self._file)
         self._mcap = McapWriter(
             self._file,
             chunk_size=_NEVER,
