@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 import platform
+import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +33,7 @@ from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
+from youbot_logs.recorder.observe import Maker, SessionObserver
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -79,6 +81,8 @@ class Progress:
     collisions: int
     plans_ok: int
     plans_failed: int
+    distance: float = 0.0
+    """Metres driven so far."""
 
 
 @dataclass
@@ -109,6 +113,16 @@ class Session:
     background_writer: bool = True
     """Encode and write the log in a writer process (:class:`LogWriter` ``background``), off
     the loop's critical path; the same bytes either way."""
+    observers: Sequence[SessionObserver] = ()
+    """Shown every message as it is logged, and the progress (:mod:`.observe`): they only
+    read, so the log is the same with or without them."""
+    realtime: float | None = None
+    """Pace sim time to wall time: ``1.0`` runs as on the robot, ``4.0`` four times faster
+    (None: as fast as it can). Wall time never reaches the log."""
+    observer_failures: list[str] = field(default_factory=list, init=False)
+    """One line per observer that failed and was dropped (the recording went on)."""
+    ran: bool = field(default=False, init=False)
+    """:meth:`run` was called (it closes the observers, however it ends)."""
     final_map: OccupancyGrid | None = field(default=None, init=False)
     """The map as it was at the end of :meth:`run` (for benchmarks and tests)."""
 
@@ -119,6 +133,8 @@ class Session:
             raise ConfigError(f"--duration {self.duration}: must be a positive number of seconds")
         if self.until_coverage is not None and not 0.0 < self.until_coverage <= 1.0:
             raise ConfigError(f"--until-coverage {self.until_coverage}: must lie in (0, 1]")
+        if self.realtime is not None and not (math.isfinite(self.realtime) and self.realtime > 0):
+            raise ConfigError(f"--realtime {self.realtime}: must be a positive factor, e.g. 1")
         ratio = self.cfg.sensor.period_s / self.cfg.sim.dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(
@@ -132,6 +148,17 @@ class Session:
 
     def run(self) -> SessionSummary:
         """Record until the duration, the coverage goal, no target, or a stop request."""
+        self.ran = True
+        tap = _Tap(self.observers, self.observer_failures)
+        try:
+            summary = self._run(tap)
+        except BaseException:
+            tap.close(None)
+            raise
+        tap.close(summary)
+        return summary
+
+    def _run(self, tap: _Tap) -> SessionSummary:
         from youbot_logs.sim.world import World  # the simulator only when recording
 
         cfg = self.cfg
@@ -146,12 +173,14 @@ class Session:
         angles = stack.scan_angles(amin, ainc, cfg.sensor.rays)
         scan_geo = (amin, amax, ainc, cfg.sensor.period_s, cfg.sensor.range_m)
 
+        pace = _Pacer(cfg.sim.dt, self.realtime) if self.realtime is not None else None
         with (
             World(self.scene, cfg, noise_rng=noise_rng) as world,
             LogWriter.from_config(
                 self.out_path, cfg.log, background=self.background_writer
-            ) as writer,
+            ) as log_writer,
         ):
+            writer = tap.wrap(log_writer)
             self._write_header(writer)
             first = world.gps(gps_rng)
             spec = stack.grid_spec(cfg, first)
@@ -179,6 +208,8 @@ class Session:
             for k in range(n_steps + 1):
                 clock.step = k
                 t_ns = clock.ns
+                if pace is not None:
+                    pace(k)
                 if k > 0:
                     gps = world.gps(gps_rng)
                 pose = (float(gps[0]), float(gps[1]), canonical_yaw(float(gps[2])))
@@ -225,8 +256,11 @@ class Session:
                     if col.done is not None:
                         summary.reason = col.done
                         break
-                if self.progress is not None and k % map_every == 0:
-                    self.progress(self._progress(k, cfg, summary, behaviour, writer))
+                if k % map_every == 0 and (self.progress is not None or tap.observers):
+                    now = self._progress(k, cfg, summary, behaviour, writer)
+                    if self.progress is not None:
+                        self.progress(now)
+                    tap.progress(now)
                 if self.stop_requested():
                     summary.reason = "interrupted"
                     break
@@ -243,12 +277,13 @@ class Session:
                 end.pop(key)
             writer.write("/events", clock.ns, msg.Log.event(clock.ns, "session_end", end))
             summary.messages = writer.messages_written
+            tap.progress(self._progress(clock.step, cfg, summary, behaviour, writer))
         summary.file_size = self.out_path.stat().st_size
         return summary
 
     # -- writing -----------------------------------------------------------------------------
 
-    def _write_header(self, writer: LogWriter) -> None:
+    def _write_header(self, writer: _Writer) -> None:
         """Metadata and attachments: everything a replay needs, nothing wall-clock."""
         from youbot_logs.sim import pybullet_version
 
@@ -283,7 +318,7 @@ class Session:
         cfg: Config,
         summary: SessionSummary,
         behaviour: SeedBehaviour | FrontierBehaviour,
-        writer: LogWriter,
+        writer: _Writer,
     ) -> Progress:
         return Progress(
             sim_time=k * cfg.sim.dt,
@@ -293,9 +328,10 @@ class Session:
             collisions=summary.collisions,
             plans_ok=behaviour.plans_ok,
             plans_failed=behaviour.plans_failed,
+            distance=summary.distance,
         )
 
-    def _write_map(self, writer: LogWriter, t_ns: int, grid: OccupancyGrid) -> None:
+    def _write_map(self, writer: _Writer, t_ns: int, grid: OccupancyGrid) -> None:
         """``/map`` and ``/map/state``, at most once per instant (periodic and plan maps of one
         step are the same map)."""
         if self._last_map_ns == t_ns:
@@ -310,7 +346,7 @@ class Session:
 
     def _write_decisions(
         self,
-        writer: LogWriter,
+        writer: _Writer,
         t_ns: int,
         grid: OccupancyGrid,
         events: list[tuple[str, dict[str, Any]]],
@@ -338,7 +374,7 @@ class Session:
             writer.write("/events", t_ns, msg.Log.event(t_ns, kind, details, level))
 
     def _write_plan(
-        self, writer: LogWriter, t_ns: int, grid: OccupancyGrid, outcome: PlanOutcome
+        self, writer: _Writer, t_ns: int, grid: OccupancyGrid, outcome: PlanOutcome
     ) -> None:
         res = outcome.result
         logodds = grid.logodds.copy()
@@ -348,6 +384,84 @@ class Session:
         )
         writer.write_deferred("/plan", t_ns, msg.Path.from_xy, t_ns, "world", res.waypoints)
         writer.write_deferred("/prm", t_ns, msg.prm_markers, t_ns, res.nodes, res.edges)
+
+
+_Writer = LogWriter
+"""What the session writes through: the log writer, or :class:`_Tap`'s stand-in for it."""
+
+
+class _Tee:
+    """The log writer's stand-in while observers watch: every message goes to the writer, then
+    to each observer (which only reads, :mod:`.observe`)."""
+
+    def __init__(self, writer: LogWriter, tap: _Tap) -> None:
+        self._writer = writer
+        self._tap = tap
+
+    @property
+    def messages_written(self) -> int:
+        return self._writer.messages_written
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self._writer.add_metadata(name, data)
+
+    def add_attachment(self, name: str, media_type: str, data: bytes) -> None:
+        self._writer.add_attachment(name, media_type, data)
+
+    def write(self, topic: str, log_time_ns: int, record: msg.Record) -> None:
+        self._writer.write(topic, log_time_ns, record)
+        self._tap.message(topic, log_time_ns, None, (record,))
+
+    def write_deferred(self, topic: str, log_time_ns: int, make: Maker, *args: Any) -> None:
+        self._writer.write_deferred(topic, log_time_ns, make, *args)
+        self._tap.message(topic, log_time_ns, make, args)
+
+
+class _Tap:
+    """The session's observers; one that raises is dropped and named in ``failures``."""
+
+    def __init__(self, observers: Sequence[SessionObserver], failures: list[str]) -> None:
+        self.observers = list(observers)
+        self.failures = failures
+
+    def wrap(self, writer: LogWriter) -> LogWriter:
+        """``writer`` itself without observers (nothing in the way), else a :class:`_Tee`."""
+        return cast(LogWriter, _Tee(writer, self)) if self.observers else writer
+
+    def _call(self, what: str, *args: Any) -> None:
+        for obs in list(self.observers):
+            try:
+                getattr(obs, what)(*args)
+            except Exception as exc:  # an observer never stops the recording
+                self.observers.remove(obs)
+                name = getattr(obs, "name", type(obs).__name__)
+                self.failures.append(f"{name} stopped ({type(exc).__name__}: {exc})")
+
+    def message(self, topic: str, t_ns: int, make: Maker | None, args: tuple[Any, ...]) -> None:
+        self._call("message", topic, t_ns, make, args)
+
+    def progress(self, p: Progress) -> None:
+        self._call("progress", p)
+
+    def close(self, summary: SessionSummary | None) -> None:
+        self._call("close", summary)
+
+
+class _Pacer:
+    """``--realtime``: step ``k`` waits until ``k * dt / factor`` wall seconds after step 0."""
+
+    def __init__(self, dt: float, factor: float) -> None:
+        self.period = dt / factor
+        self.start: float | None = None
+
+    def __call__(self, k: int) -> None:
+        now = time.monotonic()
+        if self.start is None:
+            self.start = now
+            return
+        delay = self.start + k * self.period - now
+        if delay > 0:
+            time.sleep(delay)
 
 
 def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:

@@ -343,7 +343,14 @@ VIEW_PLOTS: Final = (
 )
 
 
-def _view(seen: Seen) -> rrb.Blueprint:
+LIVE_PLOTS: Final = (
+    Plot("Coverage of the reachable free area", ("coverage",), floor=(0.0, 1.0)),
+    Plot("Distance driven (m)", ("distance",), min_span=1.0),
+)
+"""What a live recording adds to the view's plots: the session's own figures as they grow."""
+
+
+def _view(seen: Seen, plots: Sequence[Plot] = VIEW_PLOTS) -> rrb.Blueprint:
     box = explored(seen, [LOGGED_MAP])
     return panels(
         rrb.Horizontal(
@@ -353,13 +360,17 @@ def _view(seen: Seen) -> rrb.Blueprint:
                 box,
             ),
             rrb.Vertical(
-                *(time_series_view(p, seen) for p in VIEW_PLOTS),
+                *(time_series_view(p, seen) for p in plots),
                 events_view(),
-                row_shares=[1.0, 1.0, 1.6],
+                row_shares=[*([1.0] * len(plots)), 1.6],
             ),
             column_shares=[2.2, 1.0],
         )
     )
+
+
+def _live(seen: Seen) -> rrb.Blueprint:
+    return _view(seen, (*LIVE_PLOTS, *VIEW_PLOTS))
 
 
 def view_blueprint() -> Framed:
@@ -368,8 +379,15 @@ def view_blueprint() -> Framed:
     return Framed(_view)
 
 
+def live_blueprint() -> Framed:
+    """A recording watched live (``record --connect/--serve/--spawn``): :func:`view_blueprint`
+    with the session's coverage and distance driven above the command plots."""
+    return Framed(_live)
+
+
 __all__ = [
     "COUNT_SERIES",
+    "LIVE_PLOTS",
     "MARGIN_M",
     "MARGIN_SHARE",
     "PLAY_STATE",
@@ -384,6 +402,7 @@ __all__ = [
     "events_view",
     "explored",
     "framed",
+    "live_blueprint",
     "map_view",
     "panels",
     "replay_blueprint",

@@ -143,8 +143,9 @@ SERIES: Final[Mapping[str, SeriesStyle]] = {
     "cmd_forward": SeriesStyle((0, 114, 178, 255), 1.5),
     "cmd_lateral": SeriesStyle((213, 94, 0, 255), 1.5),
     "cmd_yaw_rate": SeriesStyle((0, 158, 115, 255), 1.5),
-    # `view`: the coverage the recorder reported
+    # `view`: the coverage the recorder reported, and the distance it drove
     "coverage": SeriesStyle((0, 90, 160, 255), 2.0),
+    "distance": SeriesStyle((120, 60, 20, 255), 2.0),
 }
 """Metric name (the last part of its entity path) → style."""
 

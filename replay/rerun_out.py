@@ -81,6 +81,7 @@ from youbot_logs.replay.blueprints import (
     Framed,
     Seen,
     key_positions,
+    live_blueprint,
     replay_blueprint,
     view_blueprint,
 )
@@ -141,6 +142,7 @@ __all__ = [
     "ViewerUnavailable",
     "WebViewer",
     "event_level",
+    "live_blueprint",
     "open_recordings",
     "replay_blueprint",
     "view_blueprint",
@@ -639,6 +641,21 @@ class RerunSink:
         return cls(rec, viewer.url, blueprint)
 
     @classmethod
+    def connect(cls, blueprint: BlueprintSpec, url: str, *, name: str | None = None) -> RerunSink:
+        """Stream the recording to a viewer or proxy already listening at ``url`` (``rerun+http
+        ://HOST:PORT/proxy``): the caller checks that something answers there first, the SDK
+        would wait for it."""
+        rec = cls._new_stream()
+        try:
+            rec.connect_grpc(url)
+        except (RuntimeError, OSError, ValueError) as exc:  # what the bindings raise
+            raise ViewerUnavailable(f"cannot stream to {url}: {exc}") from exc
+        cls._send_blueprint(rec, blueprint)
+        if name is not None:
+            rec.send_recording_name(name)
+        return cls(rec, url, blueprint)
+
+    @classmethod
     def spawn(
         cls, blueprint: BlueprintSpec, *, port: int = 9876, name: str | None = None
     ) -> RerunSink:
@@ -672,10 +689,13 @@ class RerunSink:
             raise RuntimeError("RerunSink is closed")
         self._rec.set_time(TIMELINE, duration=_ns(t))
 
-    def close(self) -> None:
-        """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent."""
+    def close(self, timeout_s: float | None = None) -> bool:
+        """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent.
+
+        ``timeout_s``: wait at most this long for the rows to go out (a live viewer that is
+        slow or gone); whether everything went out."""
         if self._closed:
-            return
+            return True
         self.flush_rows()
         self._closed = True
         if self._framed is not None:
@@ -683,9 +703,17 @@ class RerunSink:
             self._rec.send_blueprint(
                 self._framed.blueprint(self.seen), make_active=True, make_default=True
             )
-        self._rec.flush()
+        sent = True
+        if timeout_s is None:
+            self._rec.flush()
+        else:
+            try:
+                self._rec.flush(timeout_sec=timeout_s)
+            except RuntimeError:  # "Flush timed out - not all log messages were sent"
+                sent = False
         self._rec.disconnect()
         _OPEN.discard(self)
+        return sent
 
     def __enter__(self) -> Self:
         return self

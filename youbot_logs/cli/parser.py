@@ -63,6 +63,20 @@ def _port(text: str) -> int:
     return value
 
 
+FOXGLOVE_PORT = 8765
+"""``record --foxglove``: the port Foxglove's app connects to by default."""
+
+
+def _factor(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{value} must be a positive factor, e.g. 1 or 4")
+    return value
+
+
 def _add_serve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--serve",
@@ -139,6 +153,55 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_config_args(rec)
+    watch = rec.add_argument_group(
+        "watching it live",
+        "The view of `youbot-logs view` (map, scan, robot, goal, plan, roadmap, events, plus "
+        "coverage and distance) streams to Rerun while the session runs, rate-limited; the log "
+        "is the same with or without it, and a viewer that goes away never stops the recording.",
+    )
+    live = watch.add_mutually_exclusive_group()
+    live.add_argument(
+        "--connect",
+        metavar="URL",
+        help="stream to a running viewer or proxy, e.g. rerun+http://127.0.0.1:9876/proxy "
+        "(`rerun` or `rerun --serve-grpc` there); nothing there: a warning, the recording goes on",
+    )
+    live.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve Rerun's web viewer on 127.0.0.1 and print its URL (for a machine without "
+        "a display: forward the two ports over SSH, see the README); it stays up after the "
+        "recording until Ctrl-C",
+    )
+    live.add_argument("--spawn", action="store_true", help="open Rerun's native viewer")
+    watch.add_argument(
+        "--port",
+        type=_port,
+        default=SERVE_PORT,
+        metavar="N",
+        help=f"--serve: the web viewer on port N, its data on N + 1 (default {SERVE_PORT})",
+    )
+    watch.add_argument(
+        "--realtime",
+        type=_factor,
+        nargs="?",
+        const=1.0,
+        default=None,
+        metavar="FACTOR",
+        help="pace sim time to wall time: 1 (the default FACTOR) as on the robot, 4 four times "
+        "faster; without it the sim runs as fast as it can",
+    )
+    watch.add_argument(
+        "--foxglove",
+        type=_port,
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        default=None,
+        metavar="PORT",
+        help="serve the session's messages live over the Foxglove WebSocket protocol on "
+        f"ws://127.0.0.1:PORT (default {FOXGLOVE_PORT}), same topics and schemas as the log "
+        "(needs the extra: pip install 'youbot-logs[foxglove]')",
+    )
 
     rep = sub.add_parser(
         "replay",

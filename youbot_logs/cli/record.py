@@ -8,21 +8,30 @@ import contextlib
 import gc
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn
+from rich.progress import BarColumn, Progress, TaskID, TextColumn
 from rich.table import Table
 
 from youbot_logs import stack
 from youbot_logs.cli.codes import EXIT_INTERRUPTED
 from youbot_logs.cli.common import print_json
-from youbot_logs.cli.terminal import human_size, say
+from youbot_logs.cli.serve import keep_serving, serving
+from youbot_logs.cli.terminal import human_size, say, warn
+from youbot_logs.config import Config
+from youbot_logs.errors import ViewerUnavailable
 from youbot_logs.outputs import Output, check_outputs
+from youbot_logs.recorder.observe import SessionObserver
 from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
 from youbot_logs.recorder.session import Progress as SessionProgress
-from youbot_logs.recorder.session import SessionSummary
+from youbot_logs.recorder.session import Session, SessionSummary
+
+if TYPE_CHECKING:
+    from youbot_logs.replay.viewer import WebViewer
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -76,6 +85,77 @@ def run_record(args: argparse.Namespace) -> int:
         progress=progress,
         stop_requested=lambda: interrupted,
     )
+    session.realtime = getattr(args, "realtime", None)
+    with serving(args, console) as viewer:
+        observers = _observers(args, console, viewer, out.stem)
+        session.observers = observers
+        try:
+            code = _record(args, session, cfg, console, bar, task, show, on_sigint)
+        except BaseException:
+            if not session.ran:
+                for obs in observers:  # the session never started: nobody else closes them
+                    obs.close(None)
+            raise
+        if code == 0:
+            keep_serving(viewer, console)
+    return code
+
+
+def _observers(
+    args: argparse.Namespace, console: Console, viewer: WebViewer | None, name: str
+) -> list[SessionObserver]:
+    """The live outputs the options ask for, started (a port in use: one line, exit 1;
+    ``--connect`` to nothing: a warning, and the recording goes on without it)."""
+    observers: list[SessionObserver] = []
+    port = getattr(args, "foxglove", None)
+    if port is not None:
+        from youbot_logs.recorder.foxglove_live import FoxgloveLive
+
+        fox = FoxgloveLive(port)
+        say(console, f"Foxglove: connect to {fox.url} (Open connection > Foxglove WebSocket)")
+        observers.append(fox)
+    url = getattr(args, "connect", None)
+    if not (url or viewer is not None or getattr(args, "spawn", False)):
+        return observers
+    from youbot_logs.replay.live import LiveRerun
+
+    def tell(text: str) -> None:
+        warn(console, text)
+
+    try:
+        if viewer is not None:
+            observers.append(LiveRerun.serve(viewer, tell, name=name))
+        elif url:
+            try:
+                observers.append(LiveRerun.connect(url, tell, name=name))
+                say(console, f"streaming live to {url}")
+            except ViewerUnavailable as exc:
+                warn(console, f"--connect: {exc}; recording without a live view")
+        else:
+            try:
+                observers.append(LiveRerun.spawn(tell, name=name))
+            except ViewerUnavailable as exc:
+                raise ViewerUnavailable(
+                    f"--spawn: {exc}; use --serve (and an SSH port forward) or --connect URL"
+                ) from None
+    except BaseException:
+        for obs in observers:
+            obs.close(None)
+        raise
+    return observers
+
+
+def _record(
+    args: argparse.Namespace,
+    session: Session,
+    cfg: Config,
+    console: Console,
+    bar: Progress,
+    task: TaskID,
+    show: bool,
+    on_sigint: Callable[[int, FrameType | None], None],
+) -> int:
+    out = session.out_path
     with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
         warm_up(cfg)
     # Everything loaded so far (numba's compiler state above all) lives until the process ends:
@@ -96,6 +176,8 @@ def run_record(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGINT, previous)
     wall = time.perf_counter() - wall
+    for line in session.observer_failures:
+        warn(console, f"{line}; the recording went on without it")
     if args.json:
         d = summary.as_dict()
         d["wall_time"] = wall
