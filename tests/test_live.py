@@ -59,6 +59,16 @@ def _stop(proc: subprocess.Popen[bytes] | subprocess.Popen[str]) -> None:
             proc.wait()
 
 
+def _kill_group(proc: subprocess.Popen[bytes], sig: int = signal.SIGKILL) -> None:
+    """``sig`` to the sink's process group: the ``rerun`` on PATH may be a launcher whose child
+    is the server."""
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
 def _rerun() -> str:
     local = Path(sys.executable).parent / "rerun"
     return str(local) if local.exists() else "rerun"
@@ -70,11 +80,12 @@ def _sink(port: int, rrd: Path) -> subprocess.Popen[bytes]:
         [_rerun(), "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(rrd)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     deadline = time.monotonic() + 30
     while not _answers(port):
         if proc.poll() is not None or time.monotonic() > deadline:
-            _stop(proc)
+            _kill_group(proc)
             pytest.skip("the headless Rerun sink did not start")
         time.sleep(0.1)
     return proc
@@ -128,7 +139,7 @@ def test_connect_streams_the_view_and_leaves_the_log_byte_identical(
         assert "warn" not in done.stderr.lower() and "went away" not in done.stderr
     finally:
         time.sleep(0.5)  # the last rows on their way to the file
-        _stop(sink)
+        _kill_group(sink, signal.SIGTERM)
     assert out.read_bytes() == plain_log.read_bytes()
     rows = _entities(rrd)
     for entity in ("world/logged/map", "world/scan", "world/robot", "world/logged/plan"):
@@ -167,10 +178,10 @@ def test_a_viewer_killed_mid_session_never_stops_the_recording(tmp_path: Path) -
         while not out.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(1.5)  # streaming
-        sink.kill()  # the viewer dies
+        _kill_group(sink)  # the viewer dies
         _, stderr = proc.communicate(timeout=TIMEOUT_S)
     finally:
-        _stop(sink)
+        _kill_group(sink)
         _stop(proc)
     assert proc.returncode == 0, stderr
     gone = [ln for ln in stderr.splitlines() if "went away" in ln]
@@ -493,6 +504,7 @@ def test_sigint_still_exits_130_with_a_live_stream(tmp_path: Path) -> None:
         proc.communicate(timeout=TIMEOUT_S)
     finally:
         _stop(proc)
-        _stop(sink)
-    assert proc.returncode == 130
+        _kill_group(sink)
+    # 130 in a shell: the console script ends itself by SIGINT (youbot_logs.cli.main.run)
+    assert proc.returncode in (130, -signal.SIGINT)
     assert not LogReader(out).damaged

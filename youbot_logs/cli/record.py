@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import gc
+import os
 import signal
 import time
 from collections.abc import Callable
@@ -117,6 +118,10 @@ def _observers(
     url = getattr(args, "connect", None)
     if not (url or viewer is not None or getattr(args, "spawn", False)):
         return observers
+    if not getattr(args, "debug", False):
+        # Rerun's SDK logs to stderr from its own threads (a viewer that went away: ERROR
+        # lines); the user gets this command's one line instead, Rerun's with --debug.
+        os.environ.setdefault("RUST_LOG", "off")
     from youbot_logs.replay.live import LiveRerun
 
     def tell(text: str) -> None:
