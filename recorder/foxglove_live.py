@@ -24,7 +24,7 @@ from youbot_logs.log.topics import TOPICS
 from youbot_logs.recorder.observe import Maker, Throttle, encoded
 
 if TYPE_CHECKING:
-    from youbot_logs.recorder.session import Progress, SessionSummary
+    from youbot_logs.recorder.observe import Progress, SessionSummary
 
 WALL_HZ: Final = {
     "/scan": 30.0,

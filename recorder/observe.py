@@ -18,14 +18,50 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, Protocol
+from dataclasses import asdict, dataclass
+from typing import Any, Protocol
 
 from youbot_logs.log import cdr
 from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import topic_spec
 
-if TYPE_CHECKING:
-    from youbot_logs.recorder.session import Progress, SessionSummary
+
+@dataclass
+class SessionSummary:
+    """What a recording did; printed at the end and logged with the ``session_end`` event."""
+
+    reason: str = "duration"
+    sim_time: float = 0.0
+    steps: int = 0
+    scans: int = 0
+    coverage: float = 0.0
+    distance: float = 0.0
+    collisions: int = 0
+    plans_ok: int = 0
+    plans_failed: int = 0
+    targets: int = 0
+    messages: int = 0
+    file_size: int = 0
+    path: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class Progress:
+    """A snapshot handed to the progress callback."""
+
+    sim_time: float
+    duration: float
+    coverage: float
+    messages: int
+    collisions: int
+    plans_ok: int
+    plans_failed: int
+    distance: float = 0.0
+    """Metres driven so far."""
+
 
 Maker = Callable[..., Record | bytes]
 """Builds a message from ``args``: its record, or its CDR bytes (the log writer's deferred
@@ -100,4 +136,12 @@ def encoded(make: Maker | None, args: tuple[Any, ...]) -> bytes:
     return made if isinstance(made, bytes) else cdr.encode(made)
 
 
-__all__ = ["Maker", "SessionObserver", "Throttle", "build", "encoded"]
+__all__ = [
+    "Maker",
+    "Progress",
+    "SessionObserver",
+    "SessionSummary",
+    "Throttle",
+    "build",
+    "encoded",
+]

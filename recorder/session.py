@@ -14,7 +14,7 @@ import platform
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -33,7 +33,7 @@ from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
-from youbot_logs.recorder.observe import Maker, SessionObserver
+from youbot_logs.recorder.observe import Maker, Progress, SessionObserver, SessionSummary
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -46,43 +46,6 @@ SAFETY_SCANS = 20
 while the base turns)."""
 LASER_HEIGHT_ABOVE_BASE = 0.174 - 0.096
 """The scan plane (0.174 m above the floor) relative to the base centre (0.096 m)."""
-
-
-@dataclass
-class SessionSummary:
-    """What a recording did; printed at the end and logged with the ``session_end`` event."""
-
-    reason: str = "duration"
-    sim_time: float = 0.0
-    steps: int = 0
-    scans: int = 0
-    coverage: float = 0.0
-    distance: float = 0.0
-    collisions: int = 0
-    plans_ok: int = 0
-    plans_failed: int = 0
-    targets: int = 0
-    messages: int = 0
-    file_size: int = 0
-    path: str = ""
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass
-class Progress:
-    """A snapshot handed to the progress callback."""
-
-    sim_time: float
-    duration: float
-    coverage: float
-    messages: int
-    collisions: int
-    plans_ok: int
-    plans_failed: int
-    distance: float = 0.0
-    """Metres driven so far."""
 
 
 @dataclass

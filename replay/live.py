@@ -37,7 +37,7 @@ from youbot_logs.replay.view import VIEW_TOPICS, ViewDrawer
 from youbot_logs.replay.viewer import WebViewer, port_answers
 
 if TYPE_CHECKING:
-    from youbot_logs.recorder.session import Progress, SessionSummary
+    from youbot_logs.recorder.observe import Progress, SessionSummary
 
 WALL_HZ: Final = {"/pose": 20.0, "/scan": 15.0, "/map": 3.0, "/cmd_vel": 20.0}
 """At most this many messages a wall second per topic (the rest: every message)."""

@@ -11,6 +11,7 @@ process a test starts is ended in a ``finally``.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import signal
@@ -62,10 +63,8 @@ def _stop(proc: subprocess.Popen[bytes] | subprocess.Popen[str]) -> None:
 def _kill_group(proc: subprocess.Popen[bytes], sig: int = signal.SIGKILL) -> None:
     """``sig`` to the sink's process group: the ``rerun`` on PATH may be a launcher whose child
     is the server."""
-    try:
+    with contextlib.suppress(ProcessLookupError):
         os.killpg(proc.pid, sig)
-    except ProcessLookupError:
-        pass
     proc.wait()
 
 

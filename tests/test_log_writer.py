@@ -133,8 +133,8 @@ def test_closed_chunks_are_on_disk_before_close(tmp_path: Path) -> None:
         w.write("/pose", t, PoseStamped.planar(t, "world", 0.0, 0.0, 0.0))
     before = path.stat().st_size
     assert w.chunks_written >= 3
-    r = LogReader(path)  # the writer is still open: a damaged (unfinished) file
-    assert r.damaged
+    r = LogReader(path)  # the writer is still open: being written, not damaged (issue 30)
+    assert r.summary.being_written and not r.damaged
     assert r.summary.message_count == sum(1 for _ in r.iter_messages())
     assert r.summary.message_count >= 30
     w.close()
