@@ -15,7 +15,10 @@ an installed package whose ``.pyc`` files pip wrote (bench/startup.py does the s
 the fastest of each (the figures of a busy machine scatter).
 
 Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
-``--repeats N``, ``--no-bytecode``, ``--out PATH``). Prints a table and writes JSON (default
+``--repeats N``, ``--no-bytecode``, ``--out PATH``). ``--live`` measures only issue 30's figure:
+the session with a live Rerun stream (``record --connect`` to a headless sink this script
+starts) against the same session without, alternately, the fastest of each (target >= 0.8x the
+speed); it also checks that the two logs are byte-identical. Prints a table and writes JSON (default
 ``bench/results/record.json``; with a scene or preset, ``record_PRESET_SCENE.json``). Targets:
 real-time factor >= 20 on the house, >= 10 on a 40 m floor (issue 11: ``--preset best --scene
 office:7``, 39 m). A session that ends before ``--duration`` (the best stack's ``explored``) is
@@ -25,9 +28,12 @@ timed over the sim time it ran, and so is its baseline.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
+import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -89,6 +95,79 @@ def whole_process(
     return time.perf_counter() - t0
 
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def live_comparison(
+    scene: Scene, cfg: Config, duration: float, repeats: int, folder: Path
+) -> dict[str, object]:
+    """Issue 30: the same session recorded with and without a live Rerun stream (``record
+    --connect``'s observer, to a headless ``rerun --serve-grpc --save`` sink started here),
+    alternately, ``repeats`` times each; the fastest of each. Also checks that the two logs
+    are byte-identical."""
+    from youbot_logs.replay.live import LiveRerun, answers
+
+    os.environ.setdefault("RUST_LOG", "off")
+    port = _free_port()
+    exe = Path(sys.executable).parent / "rerun"
+    sink = subprocess.Popen(
+        [
+            str(exe) if exe.exists() else "rerun",
+            "--serve-grpc",
+            "--port",
+            str(port),
+            "--bind",
+            "127.0.0.1",
+            "--save",
+            str(folder / "live.rrd"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    warnings: list[str] = []
+    try:
+        deadline = time.monotonic() + 30
+        while not answers("127.0.0.1", port, 0.3):
+            if time.monotonic() > deadline:
+                raise SystemExit("the headless Rerun sink did not start")
+            time.sleep(0.1)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        plain_walls: list[float] = []
+        live_walls: list[float] = []
+        sent = 0
+        for k in range(max(1, repeats)):
+            t0 = time.perf_counter()
+            plain = Session(scene, cfg, folder / "plain.mcap", duration=duration).run()
+            plain_walls.append(time.perf_counter() - t0)
+            obs = LiveRerun.connect(url, warnings.append, name=f"bench{k}")
+            t0 = time.perf_counter()
+            Session(scene, cfg, folder / "live.mcap", duration=duration, observers=[obs]).run()
+            live_walls.append(time.perf_counter() - t0)
+            sent = obs.sent
+        identical = (folder / "plain.mcap").read_bytes() == (folder / "live.mcap").read_bytes()
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sink.pid, signal.SIGTERM)
+        sink.wait()
+    plain_wall, live_wall = min(plain_walls), min(live_walls)
+    return {
+        "sim_time_s": plain.sim_time,
+        "plain_wall_s": plain_wall,
+        "live_wall_s": live_wall,
+        "plain_walls_s": plain_walls,
+        "live_walls_s": live_walls,
+        "speed_ratio_live_over_plain": plain_wall / live_wall,
+        "target_ratio": 0.8,
+        "logs_byte_identical": identical,
+        "messages_drawn_live": sent,
+        "warnings": warnings,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=300.0)
@@ -99,9 +178,38 @@ def main() -> None:
     ap.add_argument(
         "--no-bytecode", action="store_true", help="no .pyc cache (PYTHONDONTWRITEBYTECODE=1)"
     )
+    ap.add_argument(
+        "--live",
+        action="store_true",
+        help="only issue 30's comparison: the session with and without a live Rerun stream",
+    )
     args = ap.parse_args()
     cfg = preset_config(args.preset)
     scene = load_scene(args.scene)
+    if args.live:
+        with tempfile.TemporaryDirectory() as d:
+            Session(scene, cfg, Path(d) / "warm.mcap", duration=2.0).run()
+            got = live_comparison(scene, cfg, args.duration, args.repeats, Path(d))
+        got.update(scene=args.scene, preset=args.preset, load_average=list(os.getloadavg()))
+        t = Table(title=f"record with a live Rerun stream: {args.scene}, {args.preset} stack")
+        for col in ("run", "wall s", "real-time factor"):
+            t.add_column(col, justify="right")
+        sim = float(got["sim_time_s"])  # type: ignore[arg-type]
+        for name, key in (("without (baseline)", "plain_wall_s"), ("--connect", "live_wall_s")):
+            wall = float(got[key])  # type: ignore[arg-type]
+            t.add_row(name, f"{wall:.2f}", f"{sim / wall:.1f}x")
+        Console().print(t)
+        ratio = float(got["speed_ratio_live_over_plain"])  # type: ignore[arg-type]
+        Console().print(
+            f"speed with the live stream / without: {ratio:.2f} (target >= 0.8: "
+            f"{'met' if ratio >= 0.8 else 'NOT met'}); logs byte-identical: "
+            f"{got['logs_byte_identical']}"
+        )
+        tag = f"{args.preset}_{args.scene.replace(':', '_')}"
+        out = Path(args.out or f"bench/results/record_live_{tag}.json")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(got, indent=2) + "\n")
+        return
     with tempfile.TemporaryDirectory() as d:
         # Warm-up: numba kernels are compiled (or loaded from cache) outside the timing.
         Session(scene, cfg, Path(d) / "warm.mcap", duration=2.0).run()

@@ -39,9 +39,9 @@ from youbot_logs.replay.viewer import WebViewer, port_answers
 if TYPE_CHECKING:
     from youbot_logs.recorder.observe import Progress, SessionSummary
 
-WALL_HZ: Final = {"/pose": 20.0, "/scan": 15.0, "/map": 3.0, "/cmd_vel": 20.0}
+WALL_HZ: Final = {"/pose": 10.0, "/scan": 10.0, "/map": 2.0, "/cmd_vel": 10.0}
 """At most this many messages a wall second per topic (the rest: every message)."""
-SERIES_S: Final = 0.5
+SERIES_S: Final = 1.0
 """The plots' new samples go out this often (wall seconds)."""
 PROBE_S: Final = 1.0
 """How often the observer checks that the viewer still answers (wall seconds)."""

@@ -1116,10 +1116,12 @@ class RerunSink:
             f"{entity}/nodes",
             rr.Points2D(n, radii=0.07, colors=[palette.PRM_NODE], draw_order=_Z_PRM_NODES),
         )
+        # The edges as one arrow array of two-point strips (the very column a list of (2, 2)
+        # arrays gives, without converting each strip in Python: 1,000 edges took ~0.1 s).
         self._rec.log(
             f"{entity}/edges",
             rr.LineStrips2D(
-                list(n[e]) if e.size else [],
+                _strips(n[e].reshape(-1, 2), np.arange(0, 2 * len(e) + 1, 2)) if e.size else [],
                 radii=0.012,
                 colors=[palette.PRM_EDGE],
                 draw_order=_Z_PRM_EDGES,
