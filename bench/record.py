@@ -138,15 +138,19 @@ def live_comparison(
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         plain_walls: list[float] = []
         live_walls: list[float] = []
+        plain_cpu: list[float] = []
+        live_cpu: list[float] = []
         sent = 0
         for k in range(max(1, repeats)):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             plain = Session(scene, cfg, folder / "plain.mcap", duration=duration).run()
             plain_walls.append(time.perf_counter() - t0)
+            plain_cpu.append(time.process_time() - c0)
             obs = LiveRerun.connect(url, warnings.append, name=f"bench{k}")
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             Session(scene, cfg, folder / "live.mcap", duration=duration, observers=[obs]).run()
             live_walls.append(time.perf_counter() - t0)
+            live_cpu.append(time.process_time() - c0)
             sent = obs.sent
         identical = (folder / "plain.mcap").read_bytes() == (folder / "live.mcap").read_bytes()
     finally:
@@ -161,6 +165,9 @@ def live_comparison(
         "plain_walls_s": plain_walls,
         "live_walls_s": live_walls,
         "speed_ratio_live_over_plain": plain_wall / live_wall,
+        "loop_cpu_s_plain": min(plain_cpu),
+        "loop_cpu_s_live": min(live_cpu),
+        "loop_cpu_ratio_plain_over_live": min(plain_cpu) / min(live_cpu),
         "target_ratio": 0.8,
         "logs_byte_identical": identical,
         "messages_drawn_live": sent,
@@ -200,6 +207,10 @@ def main() -> None:
             t.add_row(name, f"{wall:.2f}", f"{sim / wall:.1f}x")
         Console().print(t)
         ratio = float(got["speed_ratio_live_over_plain"])  # type: ignore[arg-type]
+        Console().print(
+            f"CPU of the recording process (loop, and Rerun's threads): "
+            f"{got['loop_cpu_s_plain']:.2f} s without, {got['loop_cpu_s_live']:.2f} s with"
+        )
         Console().print(
             f"speed with the live stream / without: {ratio:.2f} (target >= 0.8: "
             f"{'met' if ratio >= 0.8 else 'NOT met'}); logs byte-identical: "

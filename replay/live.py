@@ -41,7 +41,9 @@ if TYPE_CHECKING:
 
 WALL_HZ: Final = {"/pose": 10.0, "/scan": 10.0, "/map": 2.0, "/cmd_vel": 10.0}
 """At most this many messages a wall second per topic (the rest: every message)."""
-SERIES_S: Final = 1.0
+LATENCY_S: Final = 1.0
+"""The rows drawn go out this often (wall seconds): what the viewer shows is at most this late."""
+SERIES_S: Final = 2.0
 """The plots' new samples go out this often (wall seconds)."""
 PROBE_S: Final = 1.0
 """How often the observer checks that the viewer still answers (wall seconds)."""
@@ -92,6 +94,7 @@ class LiveRerun:
         self.name = f"the live stream to {where}"
         self.where = where
         self.sink = sink
+        sink.latency_s = LATENCY_S
         self.drawer = ViewDrawer(sink)
         self._probe = probe
         self._warn = warn
@@ -209,6 +212,7 @@ class LiveRerun:
 __all__ = [
     "CLOSE_TIMEOUT_S",
     "DEFAULT_CONNECT",
+    "LATENCY_S",
     "PROBE_S",
     "SERIES_S",
     "WALL_HZ",

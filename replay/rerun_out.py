@@ -573,6 +573,9 @@ class RerunSink:
         # Other rows (paths, goals, events), per entity: (time ns, kind, payload).
         self._rows: dict[str, list[tuple[int, str, Any]]] = {}
         self._live = live
+        self.latency_s = LIVE_LATENCY_S
+        """On a live stream, the longest a buffered row waits (wall seconds): fewer, larger
+        sends when longer (a recording watched live sends every second)."""
         self._oldest: float | None = None
         _OPEN.add(self)
         stream.set_log_time_enabled(False)
@@ -997,7 +1000,7 @@ class RerunSink:
         now = time.monotonic()
         if self._oldest is None:
             self._oldest = now
-        elif now - self._oldest > LIVE_LATENCY_S:
+        elif now - self._oldest > self.latency_s:
             self.flush_rows()
 
     def _flush_row_buffer(self, entity: str) -> None:
