@@ -108,7 +108,7 @@ def live_comparison(
     --connect``'s observer, to a headless ``rerun --serve-grpc --save`` sink started here),
     alternately, ``repeats`` times each; the fastest of each. Also checks that the two logs
     are byte-identical."""
-    from youbot_logs.replay.live import LiveRerun, answers
+    from youbot_logs.replay.display.live import LiveRerun, answers
 
     os.environ.setdefault("RUST_LOG", "off")
     port = _free_port()

@@ -11,7 +11,7 @@ the log writer gets, must not change them (they are written later, from another 
 nothing it does reaches the loop: no random numbers, no sim state. A failing observer is
 dropped and named in :attr:`~youbot_logs.recorder.session.Session.observer_failures`; the
 recording goes on. The recorder imports nothing to show anything: the display package
-implements observers (:mod:`youbot_logs.replay.live`), the command line plugs them in.
+implements observers (:mod:`youbot_logs.replay.display.live`), the command line plugs them in.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import topic_spec
 
 
-@dataclass
+@dataclass(frozen=True)
 class SessionSummary:
     """What a recording did; printed at the end and logged with the ``session_end`` event."""
 
@@ -48,7 +48,7 @@ class SessionSummary:
         return asdict(self)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Progress:
     """A snapshot handed to the progress callback."""
 

@@ -32,7 +32,7 @@ from youbot_logs.recorder.session import Progress as SessionProgress
 from youbot_logs.recorder.session import Session, SessionSummary
 
 if TYPE_CHECKING:
-    from youbot_logs.replay.viewer import WebViewer
+    from youbot_logs.replay.display.viewer import WebViewer
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -122,7 +122,7 @@ def _observers(
         # Rerun's SDK logs to stderr from its own threads (a viewer that went away: ERROR
         # lines); the user gets this command's one line instead, Rerun's with --debug.
         os.environ.setdefault("RUST_LOG", "off")
-    from youbot_logs.replay.live import LiveRerun
+    from youbot_logs.replay.display.live import LiveRerun
 
     def tell(text: str) -> None:
         warn(console, text)

@@ -2,7 +2,7 @@
 events, and coverage / command series).
 
 :class:`ViewDrawer` draws one message at a time; :func:`log_to_rerun` feeds it a whole log, and
-the live stream of a recording (:mod:`youbot_logs.replay.live`) feeds it the messages the
+the live stream of a recording (:mod:`youbot_logs.replay.display.live`) feeds it the messages the
 recorder writes, as it writes them: the same entities, drawn by the same code.
 """
 
@@ -17,7 +17,7 @@ from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.messages import Record
 from youbot_logs.log.reader import LogReader
-from youbot_logs.replay import rerun_out as ro
+from youbot_logs.replay.display import rerun_out as ro
 
 VIEW_TOPICS = ("/pose", "/scan", "/map", "/goal", "/plan", "/prm", "/events", "/cmd_vel")
 
@@ -28,7 +28,7 @@ PROGRESS_SERIES = ("coverage", "distance")
 
 
 class ViewDrawer:
-    """Draws the messages of a log into a :class:`~youbot_logs.replay.rerun_out.RerunSink`,
+    """Draws the messages of a log into a :class:`~youbot_logs.replay.display.rerun_out.RerunSink`,
     one at a time (:meth:`draw`), as ``view`` shows them. Scalar series are collected and sent
     by :meth:`flush_series` (a whole log: once at the end; a live stream: as they grow)."""
 

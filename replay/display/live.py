@@ -2,8 +2,8 @@
 
 :class:`LiveRerun` is a :class:`~youbot_logs.recorder.observe.SessionObserver`: the recorder
 shows it every message it logs, and it draws them with ``view``'s own code
-(:class:`~youbot_logs.replay.view.ViewDrawer`: the same entities, on the ``sim_time``
-timeline) under :func:`~youbot_logs.replay.blueprints.live_blueprint`, with the session's
+(:class:`~youbot_logs.replay.display.view.ViewDrawer`: the same entities, on the ``sim_time``
+timeline) under :func:`~youbot_logs.replay.display.blueprints.live_blueprint`, with the session's
 coverage and distance driven as they grow.
 
 What it sends is rate-limited by wall clock (:data:`WALL_HZ`), so a recording that runs at
@@ -32,9 +32,9 @@ import numpy as np
 
 from youbot_logs.errors import ViewerUnavailable
 from youbot_logs.recorder.observe import Maker, Throttle, build
-from youbot_logs.replay import rerun_out as ro
-from youbot_logs.replay.view import VIEW_TOPICS, ViewDrawer
-from youbot_logs.replay.viewer import WebViewer, port_answers
+from youbot_logs.replay.display import rerun_out as ro
+from youbot_logs.replay.display.view import VIEW_TOPICS, ViewDrawer
+from youbot_logs.replay.display.viewer import WebViewer, port_answers
 
 if TYPE_CHECKING:
     from youbot_logs.recorder.observe import Progress, SessionSummary
