@@ -30,11 +30,14 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
-from youbot_logs.errors import ViewerUnavailable
+from youbot_logs.errors import SceneError, ViewerUnavailable
+from youbot_logs.log.messages import Record
+from youbot_logs.log.topics import SCENE_TOPIC
 from youbot_logs.recorder.observe import Maker, Throttle, build
 from youbot_logs.replay.display import rerun_out as ro
 from youbot_logs.replay.display.view import VIEW_TOPICS, ViewDrawer
 from youbot_logs.replay.display.viewer import WebViewer, port_answers
+from youbot_logs.sim.scene import Scene
 
 if TYPE_CHECKING:
     from youbot_logs.recorder.observe import Progress, SessionSummary
@@ -138,6 +141,9 @@ class LiveRerun:
     # -- the observer ----------------------------------------------------------------------
 
     def message(self, topic: str, t_ns: int, make: Maker | None, args: tuple[Any, ...]) -> None:
+        if topic == SCENE_TOPIC and not self.gone:
+            self._frame_scene(build(topic, make, args))
+            return
         if self.gone or topic not in VIEW_TOPICS:
             return
         self._t_ns = t_ns
@@ -169,6 +175,20 @@ class LiveRerun:
             )
 
     # -- inside ----------------------------------------------------------------------------
+
+    def _frame_scene(self, rec: Record) -> None:
+        """The map view framed to the scene from the start (the session logs it first): the
+        viewer watches the robot explore a house it sees whole, not a view that keeps zooming
+        out; the blueprint sent at the end frames the scene and everything drawn."""
+        text = getattr(rec, "data", None)
+        if not isinstance(text, str):
+            return
+        try:
+            x0, y0, x1, y1 = Scene.from_json(text).bounds
+        except SceneError:
+            return
+        self.sink.seen.add_box(ro.ROBOT, (float(x0), float(y0), float(x1), float(y1)))
+        self.sink.reframe()
 
     def _emit(self, topic: str) -> None:
         t_ns, make, args = self._pending.pop(topic)

@@ -693,6 +693,14 @@ class RerunSink:
             raise RuntimeError("RerunSink is closed")
         self._rec.set_time(TIMELINE, duration=_ns(t))
 
+    def reframe(self) -> None:
+        """Send the :class:`Framed` blueprint framed to what :attr:`seen` holds now (a live
+        viewer: e.g. the scene's extent known at the start), and make it the active one."""
+        if self._framed is not None and not self._closed:
+            self._rec.send_blueprint(
+                self._framed.blueprint(self.seen), make_active=True, make_default=True
+            )
+
     def close(self, timeout_s: float | None = None) -> bool:
         """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent.
 
