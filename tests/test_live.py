@@ -334,6 +334,9 @@ def test_commands_on_a_recording_in_progress_say_being_written(
     assert len(lines) == 1, text
     for name in ("export", "view"):
         assert "being written (last chunk at" in done[name].stderr, name
+    # and another recorder may not replace it, even with --force
+    again = _record(out, duration=1.0)
+    assert again.returncode == 1 and "another recorder is writing it" in again.stderr
     proc.wait(timeout=TIMEOUT_S)
     assert proc.returncode == 0
 

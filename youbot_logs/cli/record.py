@@ -24,7 +24,8 @@ from youbot_logs.cli.common import print_json
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.config import Config
-from youbot_logs.errors import ViewerUnavailable
+from youbot_logs.errors import OutputError, ViewerUnavailable
+from youbot_logs.log import live
 from youbot_logs.outputs import Output, check_outputs
 from youbot_logs.recorder.observe import SessionObserver
 from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
@@ -40,6 +41,8 @@ def run_record(args: argparse.Namespace) -> int:
     # The log is written in place (not renamed into place): a killed recording stays on disk
     # under its name, for `recover`.
     check_outputs([Output(out)], force=args.force)
+    if live.being_written(out):  # --force must not cut another recorder's file under it
+        raise OutputError(f"{out}: another recorder is writing it; choose another output")
     cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
 
     interrupted = False
