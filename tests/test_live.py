@@ -209,12 +209,23 @@ def test_serve_on_a_port_in_use_is_one_line(tmp_path: Path) -> None:
 
 
 def test_realtime_paces_sim_time_to_wall_time(tmp_path: Path) -> None:
-    out = tmp_path / "paced.mcap"
-    done = _record(out, "--realtime", "2", "--json", duration=16.0)
-    assert done.returncode == 0, done.stderr
-    d = json.loads(done.stdout)
-    wall = d["wall_time"]
-    assert abs(wall - 8.0) <= 0.05 * 8.0, wall  # 16 s of sim time at 2x: 8 s, within 5 %
+    """Sim time against wall time at every progress instant of a session at 2x: the slope
+    within 5 % (what the start-up and the file's finish cost is not pacing)."""
+    from youbot_logs.recorder.record import prepare_session, resolve_config
+
+    seen: list[tuple[float, float]] = []
+    session = prepare_session(
+        tmp_path / "paced.mcap",
+        resolve_config(),
+        duration=20.0,
+        progress=lambda p: seen.append((p.sim_time, time.monotonic())),
+    )
+    session.realtime = 2.0
+    session.run()
+    (s0, w0), (s1, w1) = seen[0], seen[-1]
+    assert s1 - s0 >= 15.0
+    expected = (s1 - s0) / 2.0
+    assert abs((w1 - w0) - expected) <= 0.05 * expected, (w1 - w0, expected)
 
 
 def test_realtime_rejects_a_bad_factor(tmp_path: Path) -> None:

@@ -16,6 +16,7 @@ from conftest import assert_golden, foxglove_check_tool, message_digest, record,
 from PIL import Image
 
 from youbot_logs.cli import main
+from youbot_logs.log import live
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.topics import TOPICS
 
@@ -234,8 +235,13 @@ def test_sigkill_then_recover(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     _wait_for_chunks(out, 600_000)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
+    # Its writer process writes what it was sent, then lets go of the file (until then the
+    # file is being written, not damaged: youbot_logs.log.live)
+    deadline = time.monotonic() + 30
+    while live.being_written(out) and time.monotonic() < deadline:
+        time.sleep(0.05)
     with LogReader(out) as r:
-        assert r.damaged
+        assert r.damaged and not r.summary.being_written
     fixed = tmp_path / "fixed.mcap"
     rc, report = run_json(["recover", str(out), "-o", str(fixed), "--json"], capsys)
     assert rc == 3 and report["lost"]  # the open chunk of a killed writer is lost
