@@ -303,9 +303,9 @@ def _wait_for_chunks(path: Path, proc: subprocess.Popen[str]) -> None:
 
 @pytest.fixture
 def recorder(tmp_path: Path) -> Iterator[tuple[Path, subprocess.Popen[str]]]:
-    """A real recorder process writing a 40 s session at 2x real time (20 s)."""
+    """A real recorder process writing a 60 s session at 2x real time (30 s)."""
     out = tmp_path / "growing.mcap"
-    argv = [*CLI, "record", "-o", str(out), "--duration", "40", "--realtime", "2", "--quiet"]
+    argv = [*CLI, "record", "-o", str(out), "--duration", "60", "--realtime", "2", "--quiet"]
     proc = subprocess.Popen(
         argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -334,6 +334,7 @@ def test_commands_on_a_recording_in_progress_say_being_written(
     for k, p in started.items():
         stdout, stderr = p.communicate(timeout=TIMEOUT_S)
         done[k] = subprocess.CompletedProcess(p.args, p.returncode, stdout, stderr)
+    assert proc.poll() is None, "the recorder finished before the commands were done"
     for name, d in done.items():
         assert d.returncode == 0, (name, d.stderr)
         assert "DAMAGED" not in d.stdout + d.stderr and "damaged" not in d.stderr, (name, d)
