@@ -9,8 +9,8 @@ coverage and distance driven as they grow.
 What it sends is rate-limited by wall clock (:data:`WALL_HZ`), so a recording that runs at
 60x real time stays fast and a viewer is not flooded: the newest pose, scan, map and command
 go out at most that many times a wall second (a scan with the pose it was taken at), a map only
-when it changed; goals, plans, roadmaps and events all go out. What was held back when the
-session ends is sent then, so the viewer ends on the final state.
+when it changed (at most once a second); goals, plans, roadmaps and events all go out. What was
+held back when the session ends is sent then, so the viewer ends on the final state.
 
 A viewer that goes away never stops the recording: the stream goes to Rerun's SDK, which
 queues and sends from its own threads (a log call does not wait for the viewer); every
@@ -42,8 +42,9 @@ from youbot_logs.sim.scene import Scene
 if TYPE_CHECKING:
     from youbot_logs.recorder.observe import Progress, SessionSummary
 
-WALL_HZ: Final = {"/pose": 10.0, "/scan": 10.0, "/map": 2.0, "/cmd_vel": 10.0}
-"""At most this many messages a wall second per topic (the rest: every message)."""
+WALL_HZ: Final = {"/pose": 5.0, "/scan": 10.0, "/map": 1.0, "/cmd_vel": 10.0}
+"""At most this many messages a wall second per topic (the rest: every message); each scan
+drawn brings the pose it was taken at, so the robot moves about 10 times a wall second."""
 LATENCY_S: Final = 1.0
 """The rows drawn go out this often (wall seconds): what the viewer shows is at most this late."""
 SERIES_S: Final = 2.0
