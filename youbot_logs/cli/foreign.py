@@ -26,7 +26,7 @@ from youbot_logs.cli.codes import EXIT_DIFF
 from youbot_logs.cli.common import print_json
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import ConfigError, LogError
-from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged
+from youbot_logs.outputs import Output, check_output_folder, check_outputs, staged, writing
 
 if TYPE_CHECKING:
     from youbot_logs.bag.remap import RemapOptions
@@ -88,10 +88,12 @@ def _with_messages(bag: Bag) -> Bag:
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.bag import open_bag
     from youbot_logs.bag.info import describe
+    from youbot_logs.log.info import files_contents
 
-    info = describe(_with_messages(open_bag(Path(args.log))))
+    info = describe(open_bag(Path(args.log)))  # a bag without messages is described too
+    extra = files_contents(info.files, quick=bool(getattr(args, "quick", False)))
     if args.json:
-        print_json(info.to_dict())
+        print_json({**info.to_dict(), **extra})
         return 0
     console = Console()
     what = f"{len(info.files)} file{'s' if len(info.files) > 1 else ''}"
@@ -126,12 +128,36 @@ def run_info(args: argparse.Namespace) -> int:
         )
     tf = [f"{p} → {c} (static)" for p, c in info.static_links]
     tf += [f"{p} → {c} ({n} samples)" for p, c, n in info.dynamic_links]
-    table.caption = escape(
-        f"duration {info.duration_s:.3f} s, {info.message_count:,} messages; "
+    n = info.message_count
+    caption = [
+        f"duration {info.duration_s:.3f} s, {n:,} message{'' if n == 1 else 's'}; "
         f"LaserScan: {', '.join(info.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
-    )
+    ]
+    caption.extend(_record_lines(extra))
+    table.caption = escape("\n".join(caption))
     console.print(table)
+    for line in extra["notes"]:
+        say(console, f"note: {line}")
+    if extra["damaged"]:
+        say(console, f"DAMAGED: {extra['damage']}", style="bold red")
+        say(console, "salvage it with `youbot-logs recover`")
     return 0
+
+
+def _record_lines(extra: dict[str, Any]) -> list[str]:
+    """The attachments and metadata of :func:`~youbot_logs.log.info.files_contents`, a line
+    each (channels without messages are rows of the table already)."""
+    lines = [
+        f"attachment {a['name']} ({a['media_type'] or 'no media type'}, {human_size(a['bytes'])})"
+        for a in extra["attachment_records"]
+    ]
+    for md in extra["metadata_records"]:
+        n = len(md["values"])
+        values = ", ".join(f"{k}={v}" for k, v in md["values"].items())
+        if n > 3 or len(values) > 60:  # a long record by its size (--json has it all)
+            values = f"{n} keys"
+        lines.append(f"metadata {md['name']}" + (f": {values}" if values else " (empty)"))
+    return lines
 
 
 # -- export -----------------------------------------------------------------------------------
@@ -316,13 +342,15 @@ def run_replay(args: argparse.Namespace) -> int:
                 rows = [i.row() for i in result.instants]
                 df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
                 tmp = tmp_of[metrics_path]
-                if metrics_path.suffix.lower() == ".csv":
-                    df.to_csv(tmp, index=False)
-                else:
-                    df.to_parquet(tmp, index=False)
+                with writing(metrics_path):
+                    if metrics_path.suffix.lower() == ".csv":
+                        df.to_csv(tmp, index=False)
+                    else:
+                        df.to_parquet(tmp, index=False)
                 written.append(metrics_path)
             if save is not None:
                 pgm = save.with_suffix(".pgm")
+                # an OS error names its partial file: staged() names the final one
                 write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
                 written += [save, pgm]
         s = summary(result)

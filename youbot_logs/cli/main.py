@@ -1,7 +1,12 @@
 """``youbot-logs``: parse, run one command module, turn a known failure into one line.
 
 Every known failure (a :class:`~youbot_logs.errors.YoubotLogsError`) becomes one line on stderr and
-exit code 1; ``--debug`` shows the traceback instead. Each command lives in its own module of
+exit code 1; ``--debug`` shows the traceback instead. So does an OS error no command turned into
+one (a write fault that came by another way than :func:`youbot_logs.outputs.staged`), and Rerun's
+own log lines are off unless ``--debug`` (or ``RUST_LOG`` set by the user) asks for them.
+SIGTERM and SIGHUP are taken as Ctrl-C (:mod:`youbot_logs.cli.stopping`): the command finishes
+its file as after a Ctrl-C, says so in one line, and the process ends by that signal (exit
+status 128 + its number: 143, 129; 130 for Ctrl-C). Each command lives in its own module of
 this package and is imported only when it runs, so its heavy dependencies (pybullet, rerun,
 pandas, numba) load only for the commands that need them.
 
@@ -21,10 +26,12 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
 
-from youbot_logs.cli.codes import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from youbot_logs.cli.codes import EXIT_ERROR, EXIT_OK, EXIT_USAGE, signal_exit
 from youbot_logs.cli.parser import build_parser
+from youbot_logs.cli.stopping import STOP_SIGNALS, Terminated, interruption_line, signals
 from youbot_logs.errors import YoubotLogsError
 
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -43,6 +50,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 FAST_EXIT = frozenset({"info", "replay"})
 """Commands whose process ends without the interpreter's teardown (:func:`_exit_now`)."""
+
+DEFER_STOP = frozenset({"record"})
+"""Commands that finish their file even when stopped while they start up
+(:mod:`youbot_logs.cli.stopping`)."""
 
 _gc_paused = False
 """True while :func:`run` keeps the collector off for the start-up."""
@@ -80,23 +91,54 @@ def _main(argv: Sequence[str] | None) -> tuple[int, str | None]:
     return _run_command(args), args.command
 
 
+@contextmanager
+def _rerun_quiet(debug: bool) -> Iterator[None]:
+    """Rerun's own log lines (``re_log_encoding`` ... on a full disk) off, unless ``--debug``
+    or the user's ``RUST_LOG`` asks for them: the command says what failed in its one line.
+    Rerun reads ``RUST_LOG`` once, when it is loaded (by the command, after this)."""
+    if debug or "RUST_LOG" in os.environ:
+        yield
+        return
+    os.environ["RUST_LOG"] = "off"
+    try:
+        yield
+    finally:
+        os.environ.pop("RUST_LOG", None)
+
+
+def _os_error_line(exc: OSError) -> str:
+    from youbot_logs.outputs import fault_cause
+
+    where = exc.filename if exc.filename is not None else None
+    return (
+        f"youbot-logs: {where}: {fault_cause(exc)}" if where else f"youbot-logs: {fault_cause(exc)}"
+    )
+
+
 def _run_command(args: argparse.Namespace) -> int:
     try:
-        command = _command(args.command)
-        _start_up_over()
-        return int(command(args))
+        with signals(defer=args.command in DEFER_STOP), _rerun_quiet(args.debug):
+            command = _command(args.command)
+            _start_up_over()
+            return int(command(args))
     except YoubotLogsError as exc:
         if args.debug:
             raise
         print(f"youbot-logs: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if args.debug:
             raise
-        print("youbot-logs: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+        print(interruption_line(signum), file=sys.stderr)
+        return signal_exit(signum)
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as exc:  # a fault of the machine no command put in its own words
+        if args.debug:
+            raise
+        print(_os_error_line(exc), file=sys.stderr)
+        return EXIT_ERROR
 
 
 def _recording_open() -> bool:
@@ -106,6 +148,15 @@ def _recording_open() -> bool:
         return False
     out = sys.modules.get("youbot_logs.replay.display.rerun_out")
     return out is None or out.open_recordings() > 0
+
+
+def _rerun_stuck() -> bool:
+    """Whether a Rerun file writer failed with its stream stuck (see
+    :func:`youbot_logs.replay.display.rerun_out.stuck_recordings`): the interpreter's teardown (and
+    rerun's exit handler) would wait on it forever."""
+    out = sys.modules.get("youbot_logs.replay.display.rerun_out")
+    stuck: Callable[[], int] | None = getattr(out, "stuck_recordings", None)
+    return stuck is not None and stuck() > 0
 
 
 def _exit_now(code: int) -> None:
@@ -135,8 +186,9 @@ def _exit_now(code: int) -> None:
 
 
 def run() -> None:
-    """The console script: :func:`main`, and after an interruption the process ends by SIGINT
-    (status 130 in the shell) so that a shell loop around it stops as well."""
+    """The console script: :func:`main`, and after an interruption the process ends by the
+    signal that stopped it (SIGINT: status 130 in the shell, so that a shell loop around it
+    stops as well; SIGTERM 143, SIGHUP 129)."""
     global _gc_paused
     if gc.isenabled():
         gc.disable()
@@ -145,11 +197,17 @@ def run() -> None:
         code, command = _main(None)
     finally:
         _start_up_over()
-    if code == EXIT_INTERRUPTED:
+    by = code - 128
+    if by in (signal.SIGINT, *STOP_SIGNALS):
         sys.stdout.flush()
         sys.stderr.flush()
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGINT)
+        signal.signal(by, signal.SIG_DFL)
+        os.kill(os.getpid(), by)
+    if _rerun_stuck():
+        for stream in (sys.stdout, sys.stderr):
+            with suppress(OSError, ValueError):
+                stream.flush()
+        os._exit(code)
     if command in FAST_EXIT:
         _exit_now(code)
     sys.exit(code)
