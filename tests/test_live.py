@@ -211,19 +211,23 @@ def test_serve_on_a_port_in_use_is_one_line(tmp_path: Path) -> None:
 def test_realtime_paces_sim_time_to_wall_time(tmp_path: Path) -> None:
     """Sim time against wall time at every progress instant of a session at 2x: the slope
     within 5 % (what the start-up and the file's finish cost is not pacing)."""
-    from youbot_logs.recorder.record import prepare_session, resolve_config
+    from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
 
     seen: list[tuple[float, float]] = []
+    cfg = resolve_config()
     session = prepare_session(
         tmp_path / "paced.mcap",
-        resolve_config(),
+        cfg,
         duration=20.0,
         progress=lambda p: seen.append((p.sim_time, time.monotonic())),
     )
     session.realtime = 2.0
+    warm_up(cfg)  # as `record` does: no kernel compiles in the loop
     session.run()
-    (s0, w0), (s1, w1) = seen[0], seen[-1]
-    assert s1 - s0 >= 15.0
+    # from the second instant on: the pacer keeps to its schedule from step 0, and catches up
+    # after a slow first step (a busy machine) rather than falling behind for good
+    (s0, w0), (s1, w1) = seen[1], seen[-1]
+    assert s1 - s0 >= 14.0
     expected = (s1 - s0) / 2.0
     assert abs((w1 - w0) - expected) <= 0.05 * expected, (w1 - w0, expected)
 
