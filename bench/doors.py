@@ -1,4 +1,4 @@
-"""Benchmark: threading doors of 1.0-1.2 m, the planners side by side (issue 11: measure, choose).
+"""Benchmark: threading doors of 1.0-1.2 m, the planners side by side (measure, choose).
 
 Two 5 m x 4 m rooms joined by one door in a 0.1 m wall; the wall is shifted across a whole cell
 in 15 steps, so the door meets the grid at every alignment. The map is the ground truth

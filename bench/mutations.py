@@ -1,4 +1,4 @@
-"""The damage campaign of issue 12: many mutated copies of real recordings through every command.
+"""The damage campaign: many mutated copies of real recordings through every command.
 
 Records two sessions with the real recorder (``--short`` s and ``--long`` s on the TRS house),
 writes ``--files`` mutated copies (every kind of :mod:`youbot_logs.log.mutations`, seeded, a

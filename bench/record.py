@@ -4,7 +4,7 @@ The session is the real one (``recorder.session.Session``: pybullet, mapping, pl
 MCAP writing). The named baseline is the bare simulator over the same number of control steps
 (``World.drive`` + ``World.scan`` every ``sensor.period_s``, no stack, no log), so the ratio shows
 what the explore stack and the log cost on top of the physics. Also ``youbot-logs record`` of the
-same session as a whole process (start-up included; issue 15: >= 60x real time, >= 0.5 of the
+same session as a whole process (start-up included; target >= 60x real time, >= 0.5 of the
 bare simulator's rate).
 
 The whole process runs with Python's bytecode cache on (``PYTHONDONTWRITEBYTECODE`` unset,
@@ -15,12 +15,12 @@ an installed package whose ``.pyc`` files pip wrote (bench/startup.py does the s
 the fastest of each (the figures of a busy machine scatter).
 
 Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
-``--repeats N``, ``--no-bytecode``, ``--out PATH``). ``--live`` measures only issue 30's figure:
+``--repeats N``, ``--no-bytecode``, ``--out PATH``). ``--live`` measures only the live figure:
 the session with a live Rerun stream (``record --connect`` to a headless sink this script
 starts) against the same session without, alternately, the fastest of each (target >= 0.8x the
 speed); it also checks that the two logs are byte-identical. Prints a table and writes JSON (default
 ``bench/results/record.json``; with a scene or preset, ``record_PRESET_SCENE.json``). Targets:
-real-time factor >= 20 on the house, >= 10 on a 40 m floor (issue 11: ``--preset best --scene
+real-time factor >= 20 on the house, >= 10 on a 40 m floor (``--preset best --scene
 office:7``, 39 m). A session that ends before ``--duration`` (the best stack's ``explored``) is
 timed over the sim time it ran, and so is its baseline.
 """
@@ -188,7 +188,7 @@ def main() -> None:
     ap.add_argument(
         "--live",
         action="store_true",
-        help="only issue 30's comparison: the session with and without a live Rerun stream",
+        help="only the live comparison: the session with and without a live Rerun stream",
     )
     args = ap.parse_args()
     cfg = preset_config(args.preset)
@@ -293,7 +293,7 @@ def main() -> None:
     )
     prtf = summary.sim_time / process_wall
     Console().print(
-        f"whole process: {prtf:.1f}x real time (issue 15: >= 60x: "
+        f"whole process: {prtf:.1f}x real time (target >= 60x: "
         f"{'met' if prtf >= 60 else 'NOT met'}), {sim_wall / process_wall:.2f} of the bare "
         f"simulator's rate (>= 0.5: {'met' if sim_wall / process_wall >= 0.5 else 'NOT met'})"
     )

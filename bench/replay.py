@@ -21,7 +21,7 @@ round's ratio to that round's read-only run (``rate_over_read_runs`` in the JSON
 Run: ``python bench/replay.py`` (``--short S --long S``, ``--repeats N``, ``--out PATH``).
 Prints a table and
 writes JSON (default ``bench/results/replay.json``). Targets: >= 2,000 scans/s without ``.rrd``;
-peak memory of the long log <= 1.5x the short one; issue 15: replay >= 0.4 of the read-only
+peak memory of the long log <= 1.5x the short one; target: replay >= 0.4 of the read-only
 rate (per_cell >= 0.3, with ``.rrd`` >= 0.25), ``replay --json`` on the long log >= 5,000 scans/s
 end to end, with ``--rrd`` >= 3,000.
 """
@@ -45,7 +45,7 @@ from rich.table import Table
 TARGET_SCANS_PER_S = 2000.0
 TARGET_MEMORY_RATIO = 1.5
 TARGET_RATE_RATIO = {"replay": 0.4, "cell": 0.3, "rrd": 0.25}
-"""Replay rate over the read-only rate in the same run (issue 15)."""
+"""Replay rate over the read-only rate in the same run."""
 TARGET_CLI_SCANS_PER_S = 5000.0
 TARGET_CLI_RRD_SCANS_PER_S = 3000.0
 MODES = ("read", "replay", "cell", "rrd", "fine", "cli", "cli_rrd")

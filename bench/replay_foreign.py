@@ -1,4 +1,4 @@
-"""Benchmark: replaying foreign ROS 2 bags (issue 10): throughput on a large map, flat memory.
+"""Benchmark: replaying foreign ROS 2 bags: throughput on a large map, flat memory.
 
 Writes rosbag2 MCAP bags with ``rosbags`` (an independent writer) of a 96 m x 96 m hall with a
 pillar every 6 m: ``/scan`` 360 rays over 270 deg, 12 m, at ``--rate`` Hz (default 40), ``/tf``

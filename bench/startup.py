@@ -11,7 +11,7 @@ package whose ``.pyc`` files pip wrote: without it every start re-compiles some 
 the package (about 0.2 s). ``--no-bytecode`` measures that case instead.
 
 Run: ``python bench/startup.py`` (``--repeats N``, ``--out PATH``). Prints a table, writes JSON
-(default ``bench/results/startup.json``). Targets (issue 15): ``replay --json`` on a 10 s log
+(default ``bench/results/startup.json``). Targets: ``replay --json`` on a 10 s log
 <= 1.0 s and <= 15x ``import numpy``; ``info`` <= 0.5 s.
 """
 

@@ -1,6 +1,6 @@
 """A replay of a foreign bag: A vs B re-mapping on the same scans, at instants of the bag.
 
-A foreign bag has no logged map state and no plans, so what a replay compares is (issue 10):
+A foreign bag has no logged map state and no plans, so what a replay compares is:
 
 * **A vs B, always**: a baseline configuration (A, e.g. the defaults) against the changed one
   (B), both re-mapped in one pass over the same scans at the same poses — cells whose class

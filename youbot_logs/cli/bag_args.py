@@ -1,4 +1,4 @@
-"""The foreign-bag options of ``view`` and ``replay`` (issue 10): argparse only, so building the
+"""The foreign-bag options of ``view`` and ``replay``: argparse only, so building the
 parser stays light; what they do is in :mod:`youbot_logs.cli.foreign`."""
 
 from __future__ import annotations

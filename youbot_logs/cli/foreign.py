@@ -1,4 +1,4 @@
-"""``info``, ``view``, ``export`` and ``replay`` on bags this tool did not write (issue 10).
+"""``info``, ``view``, ``export`` and ``replay`` on bags this tool did not write.
 
 A path is a *foreign bag* when it is a folder (rosbag2: ``metadata.yaml`` + ``.mcap`` splits), a
 ``metadata.yaml``, when a foreign-bag option is given (``--scan-topic``, ``--fixed-frame``,

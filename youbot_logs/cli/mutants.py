@@ -74,7 +74,7 @@ def run(command: str, path: Path, work: Path) -> Outcome:
 
 
 def judge(mutation: Mutation, fm: FileMap, path: Path, o: Outcome, work: Path) -> list[str]:
-    """What ``o`` did wrong on the mutant ``path`` (empty: nothing). The rules of issue 12: no
+    """What ``o`` did wrong on the mutant ``path`` (empty: nothing). The rules: no
     traceback; a documented exit code; an error is one line naming the file (after, at most,
     one-line damage warnings); a file whose chunk bytes were touched is either refused or said
     to be damaged; ``recover`` never invents or duplicates messages, says something was lost
