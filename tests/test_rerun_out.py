@@ -15,6 +15,7 @@ import rrd_readback as rb
 
 from youbot_logs import metrics as m
 from youbot_logs.errors import YoubotLogsError
+from youbot_logs.replay.display import columns
 from youbot_logs.replay.display import rerun_out as ro
 from youbot_logs.replay.display.events import event_line, parse_details
 
@@ -474,14 +475,16 @@ def test_image_columns_are_the_columns_rerun_builds() -> None:
         ]
         offsets = np.concatenate([[0], np.cumsum([h * w for h, w in shapes])]).astype(np.int32)
         pixels = rng.integers(0, 256, int(offsets[-1]), dtype=np.uint8)
-        blobs = pa.ListArray.from_arrays(pa.array(offsets), pa.array(pixels), type=ro._BLOB_TYPE)
+        blobs = pa.ListArray.from_arrays(
+            pa.array(offsets), pa.array(pixels), type=columns.BLOB_TYPE
+        )
         z = float(rng.normal())
         c = np.asarray(cells)
         zeros, ones = np.zeros((n, 1)), np.ones((n, 1))
         want = [
             *rr.SegmentationImage.columns(
                 buffer=blobs,
-                format=[ro._u8_format(h, w) for h, w in shapes],
+                format=[columns.u8_format(h, w) for h, w in shapes],
                 opacity=np.ones(n, dtype=np.float32),
                 draw_order=np.full(n, z, dtype=np.float32),
             ),
@@ -490,7 +493,7 @@ def test_image_columns_are_the_columns_rerun_builds() -> None:
                 scale=np.hstack([c[:, 2:], c[:, 2:], ones]),
             ),
         ]
-        got = ro._image_columns(blobs, shapes, cells, z)
+        got = columns.image_columns(blobs, shapes, cells, z)
         assert len(got) == len(want)
         for a, b in zip(got, want, strict=True):
             da, db = a.component_descriptor(), b.component_descriptor()

@@ -56,8 +56,6 @@ draws nothing and reports "3D visualizers require a pinhole at the origin of the
 
 from __future__ import annotations
 
-import contextlib
-import errno
 import functools
 import math
 import os
@@ -76,7 +74,8 @@ from numpy.typing import ArrayLike, NDArray
 from youbot_logs import metrics, pmath
 from youbot_logs.errors import RerunOutputError, ViewerUnavailable
 from youbot_logs.outputs import fault_cause
-from youbot_logs.replay.display import palette
+from youbot_logs.replay.display import columns as cols
+from youbot_logs.replay.display import palette, rrd_file
 from youbot_logs.replay.display.blueprints import (
     COUNT_SERIES,
     KEY_LABEL_OFFSET,
@@ -108,6 +107,7 @@ from youbot_logs.replay.display.entities import (
 )
 from youbot_logs.replay.display.events import event_line_of, parse_details
 from youbot_logs.replay.display.palette import Rgba
+from youbot_logs.replay.display.rrd_file import stuck_recordings
 from youbot_logs.replay.display.viewer import (
     DEFAULT_WEB_PORT,
     WebViewer,
@@ -148,23 +148,13 @@ __all__ = [
     "live_blueprint",
     "open_recordings",
     "replay_blueprint",
+    "stuck_recordings",
     "view_blueprint",
 ]
 
 _OPEN: set[RerunSink] = set()
 """Every :class:`RerunSink` not closed yet (strong references: a sink dropped unclosed keeps the
 process from ending early, see :func:`open_recordings`)."""
-
-
-_STUCK: list[rr.RecordingStream] = []
-"""Streams whose file writer died with a flush on its way (see :func:`_flush_to_file`): kept
-referenced, because dropping one (or rerun's exit handler) would wait on it forever."""
-
-
-def stuck_recordings() -> int:
-    """How many recordings failed with their stream stuck: the process must then end without
-    the interpreter's teardown (``os._exit``), which would wait on them forever."""
-    return len(_STUCK)
 
 
 def open_recordings() -> int:
@@ -259,71 +249,8 @@ def _map_palette() -> rr.AnnotationContext:
     return rr.AnnotationContext(infos)
 
 
-def _ns(t: float) -> np.timedelta64:
-    """Seconds → ``timedelta64[ns]``, rounded (``rr.TimeColumn`` would truncate float seconds)."""
-    return np.timedelta64(_ns_int(t), "ns")
-
-
-def _ns_int(t: float) -> int:
-    """Seconds → integer nanoseconds, rounded (the one rounding rule of this module)."""
-    return round(float(t) * 1e9)
-
-
-def _time_column(times_ns: list[int]) -> rr.TimeColumn:
-    return rr.TimeColumn(TIMELINE, duration=np.asarray(times_ns, dtype="timedelta64[ns]"))
-
-
-def _xy(points: ArrayLike, what: str) -> NDArray[np.float64]:
-    p = np.asarray(points, dtype=np.float64)
-    if p.size == 0:
-        return np.zeros((0, 2), dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"{what} must have shape (N, 2), got {p.shape}")
-    return p
-
-
-def _points_xy(points: ArrayLike, what: str) -> NDArray[np.floating[Any]]:
-    """:func:`_xy`, but float32 points stay float32 (what Rerun stores: no cast, no copy)."""
-    p = np.asarray(points)
-    if p.dtype != np.float32:
-        return _xy(p, what)
-    if p.size == 0:
-        return np.zeros((0, 2), dtype=np.float32)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"{what} must have shape (N, 2), got {p.shape}")
-    return p
-
-
-def _grid(arr: ArrayLike, dtype: type[np.generic], what: str) -> NDArray[Any]:
-    g = np.asarray(arr)
-    if g.ndim != 2 or g.size == 0:
-        raise ValueError(f"{what} must be a non-empty 2-D array, got shape {g.shape}")
-    if g.dtype != np.dtype(dtype):
-        raise ValueError(f"{what} must be {np.dtype(dtype)}, got {g.dtype}")
-    return g
-
-
 LIVE_LATENCY_S: Final = 0.5
 """On a live stream (a viewer), the longest a buffered row waits before it is sent (wall clock)."""
-
-_STRIP_TYPE: Final = rr.components.LineStrip2DBatch._ARROW_DATATYPE
-
-
-def _rgba(color: Rgba | tuple[int, int, int]) -> tuple[int, int, int, int]:
-    """An RGB or RGBA colour as RGBA (opaque when no alpha is given, as Rerun reads RGB)."""
-    c = tuple(int(v) for v in color)
-    return (c[0], c[1], c[2], c[3] if len(c) > 3 else 255)
-
-
-def _strips(points: ArrayLike, offsets: ArrayLike) -> Any:
-    """A ``LineStrip2D`` batch of the strips ``points[offsets[i]:offsets[i + 1]]`` (one per
-    row), built as arrow arrays at once instead of strip by strip."""
-    flat = np.ascontiguousarray(points, dtype=np.float32).reshape(-1)
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_STRIP_TYPE.value_type)
-    arr = pa.ListArray.from_arrays(
-        pa.array(np.asarray(offsets, dtype=np.int32)), inner, type=_STRIP_TYPE
-    )
-    return arr  # an arrow array of the component's own type is taken as it is
 
 
 def _row_columns(kind: str, payloads: list[Any]) -> list[Any]:
@@ -347,7 +274,7 @@ def _row_columns(kind: str, payloads: list[Any]) -> list[Any]:
         flat = np.concatenate(points)
         return [
             *rr.LineStrips2D.columns(
-                strips=_strips(flat, np.concatenate([[0], np.cumsum(lengths)])),
+                strips=cols.strips(flat, np.concatenate([[0], np.cumsum(lengths)])),
                 radii=np.full(n, 0.03, dtype=np.float32),
                 colors=colors,
                 draw_order=z,
@@ -362,257 +289,18 @@ def _row_columns(kind: str, payloads: list[Any]) -> list[Any]:
             *rr.Points2D.columns(
                 positions=np.asarray([(x, y) for x, y, _ in payloads], dtype=np.float64),
                 radii=np.full(n, 0.14, dtype=np.float32),
-                colors=np.asarray([_rgba(GOAL_COLOR)] * n, dtype=np.uint8),
+                colors=np.asarray([cols.rgba(GOAL_COLOR)] * n, dtype=np.uint8),
                 labels=[label for _, _, label in payloads],
                 show_labels=[False] * n,
                 draw_order=np.full(n, _Z_GOAL, dtype=np.float32),
             )
         ]
     if kind in ("text", "text+details"):
-        cols = [*rr.TextLog.columns(text=[p[0] for p in payloads], level=[p[1] for p in payloads])]
+        out = [*rr.TextLog.columns(text=[p[0] for p in payloads], level=[p[1] for p in payloads])]
         if kind == "text+details":
-            cols.extend(rr.AnyValues.columns(details=[p[2] for p in payloads]))
-        return cols
+            out.extend(rr.AnyValues.columns(details=[p[2] for p in payloads]))
+        return out
     raise ValueError(f"unknown row kind {kind!r}")
-
-
-class _ImageRows:
-    """Buffered image rows of one entity: a palette image and its cell transform per row, the
-    pixels of all rows in one flat buffer (a new one per batch: what was sent stays intact)."""
-
-    def __init__(self, draw_order: float, known_box: bool) -> None:
-        self.draw_order = draw_order
-        self.known_box = known_box
-        """Whether the known cells (not 255) of the rows frame the blueprint (maps, not diffs)."""
-        self.times: list[int] = []
-        self.shapes: list[tuple[int, int]] = []
-        self.cells: list[tuple[float, float, float]] = []
-        """``(origin x, origin y, resolution)`` per row."""
-        self.offsets: list[int] = [0]
-        self.pixels = np.empty(0, dtype=np.uint8)
-
-    def fits(self, size: int) -> bool:
-        return self.offsets[-1] + size <= self.pixels.size
-
-    def reserve(
-        self, t_ns: int, shape: tuple[int, int], cells: tuple[float, float, float]
-    ) -> NDArray[np.uint8]:
-        """A new row: its pixels, ``shape``, to be written by the caller (which checked
-        :meth:`fits` or the buffer is empty)."""
-        h, w = int(shape[0]), int(shape[1])
-        start, size = self.offsets[-1], h * w
-        if not self.times:
-            self.pixels = np.empty(max(IMAGE_BATCH_BYTES, size), dtype=np.uint8)
-        self.offsets.append(start + size)
-        self.times.append(t_ns)
-        self.shapes.append((h, w))
-        self.cells.append(cells)
-        return self.pixels[start : start + size].reshape(h, w)
-
-    def clear(self) -> None:
-        self.times = []
-        self.shapes = []
-        self.cells = []
-        self.offsets = [0]
-        self.pixels = np.empty(0, dtype=np.uint8)
-
-
-_BLOB_TYPE: Final = rr.encodings.BlobBatch._ARROW_DATATYPE
-"""The arrow type of an image buffer column (``list<uint8>``)."""
-
-
-@functools.cache
-def _u8_format(height: int, width: int) -> Any:
-    """The ``ImageFormat`` of a one-channel uint8 image (what ``SegmentationImage(u8)`` logs)."""
-    return rr.components.ImageFormat(
-        width=width, height=height, channel_datatype=rr.ChannelDatatype.U8
-    )
-
-
-class _Prebuilt:
-    """An arrow array of a component's own type as the batch a ``ComponentColumn`` takes: the
-    column Rerun's ``Archetype.columns(...)`` builds, without its conversion of the values."""
-
-    __slots__ = ("_array", "_descriptor")
-
-    def __init__(self, descriptor: Any, array: pa.Array) -> None:
-        self._descriptor = descriptor
-        self._array = array
-
-    def as_arrow_array(self) -> pa.Array:
-        return self._array
-
-    def component_descriptor(self) -> Any:
-        return self._descriptor
-
-
-@functools.cache
-def _image_templates() -> dict[str, tuple[Any, pa.Array]]:
-    """Per component of an image row (``SegmentationImage`` buffer, format, opacity, draw
-    order; ``Transform3D`` translation, scale): its descriptor and one value as Rerun converts
-    it, by component name."""
-    cols = [
-        *rr.SegmentationImage.columns(
-            buffer=[np.zeros(1, dtype=np.uint8)],
-            format=[_u8_format(1, 1)],
-            opacity=[1.0],
-            draw_order=[0.0],
-        ),
-        *rr.Transform3D.columns(translation=[[0.0, 0.0, 0.0]], scale=[[1.0, 1.0, 1.0]]),
-    ]
-    out: dict[str, tuple[Any, pa.Array]] = {}
-    for c in cols:
-        d = c.component_descriptor()
-        out[d.component.split(":", 1)[1]] = (d, c.component_batch.as_arrow_array())
-    return out
-
-
-def _image_columns(
-    blobs: pa.Array,
-    shapes: list[tuple[int, int]],
-    cells: list[tuple[float, float, float]],
-    draw_order: float,
-) -> list[rr.ComponentColumn]:
-    """The columns of image rows as :meth:`RerunSink._flush_images` sends them: what
-    ``SegmentationImage.columns(buffer=blobs, format=<u8 formats of shapes>, opacity=1,
-    draw_order)`` and ``Transform3D.columns(translation=(x, y, 0), scale=(r, r, 1))`` of each
-    row's ``cells`` give (a test checks it), built as arrow arrays at once."""
-    tpl = _image_templates()
-    n = len(shapes)
-    hw = np.asarray(shapes, dtype=np.uint32).reshape(n, 2)
-    fmt_type = tpl["format"][1].type
-    u8 = tpl["format"][1].field("channel_datatype")[0].as_py()
-    fmt = pa.StructArray.from_arrays(
-        [
-            pa.array(hw[:, 1], pa.uint32()),
-            pa.array(hw[:, 0], pa.uint32()),
-            pa.nulls(n, pa.uint8()),
-            pa.nulls(n, pa.uint8()),
-            pa.array(np.full(n, u8, dtype=np.uint8)),
-        ],
-        fields=list(fmt_type),
-    )
-    c = np.asarray(cells, dtype=np.float64).reshape(n, 3)
-    xyz = np.zeros((n, 3), dtype=np.float32)
-    xyz[:, :2] = c[:, :2]
-    scale = np.ones((n, 3), dtype=np.float32)
-    scale[:, 0] = scale[:, 1] = c[:, 2]
-    values: dict[str, pa.Array] = {
-        "buffer": blobs,
-        "format": fmt,
-        "opacity": pa.array(np.ones(n, dtype=np.float32)),
-        "draw_order": pa.array(np.full(n, draw_order, dtype=np.float32)),
-        "translation": pa.FixedSizeListArray.from_arrays(
-            pa.array(xyz.reshape(-1)), type=tpl["translation"][1].type
-        ),
-        "scale": pa.FixedSizeListArray.from_arrays(
-            pa.array(scale.reshape(-1)), type=tpl["scale"][1].type
-        ),
-    }
-    return [
-        rr.ComponentColumn(descriptor, _Prebuilt(descriptor, values[name]))
-        for name, (descriptor, _) in tpl.items()
-    ]
-
-
-def _cells_of(
-    origin_xy: tuple[float, float] | ArrayLike, resolution: float
-) -> tuple[float, float, float]:
-    """``(origin x, origin y, resolution)`` of a grid image as floats (the resolution checked):
-    its cell transform, translation = the corner of cell (0, 0), scale = the resolution."""
-    if isinstance(origin_xy, tuple) and len(origin_xy) == 2:
-        ox, oy = float(origin_xy[0]), float(origin_xy[1])
-    else:
-        ox, oy = (float(v) for v in np.asarray(origin_xy, dtype=np.float64).reshape(2))
-    res = float(resolution)
-    if not res > 0.0:
-        raise ValueError(f"resolution must be positive, got {resolution}")
-    return ox, oy, res
-
-
-def _known_extent(
-    known: NDArray[np.bool_], cells: tuple[float, float, float]
-) -> tuple[float, float, float, float] | None:
-    """World extent of the ``True`` cells of ``known (rows, cols)`` (ROS row order) on the grid
-    ``cells``, or None when there are none."""
-    rows = np.flatnonzero(known.any(axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(known.any(axis=0))
-    ox, oy, r = cells
-    return (
-        ox + r * float(cols[0]),
-        oy + r * float(rows[0]),
-        ox + r * float(cols[-1] + 1),
-        oy + r * float(rows[-1] + 1),
-    )
-
-
-FLUSH_POLL_S: Final = 1.0
-FLUSH_STALL_S: Final = 120.0
-"""How long an ``.rrd`` may stop growing, while a flush waits on it and a test write in its
-folder succeeds, before the writer is taken for dead."""
-
-
-def _flush_to_file(rec: rr.RecordingStream, path: Path) -> None:
-    """Flush ``rec`` into ``path``, or raise :class:`RerunOutputError` naming it and the cause
-    when the file cannot be written (disk full, quota, I/O error, read-only file system).
-
-    Rerun's file writer logs a write error and ends; the flush then either fails ("File-writer
-    thread shut down prematurely", naming no cause) or, when it was already queued, waits
-    forever (rerun-sdk 0.41). So the flush waits in steps, and while the file stops growing a
-    test write beside it tells a dead writer (the write fails too, and says why) from a slow
-    one. A stuck stream is kept in :data:`_STUCK` (see :func:`stuck_recordings`)."""
-    size = _size(path)
-    still = 0.0
-    while True:
-        try:
-            rec.flush(timeout_sec=FLUSH_POLL_S)
-            return
-        except RuntimeError as exc:  # what the bindings raise
-            if "timed out" not in str(exc).lower():
-                rec.disconnect()  # the writer is gone: nothing waits on it
-                raise RerunOutputError(
-                    f"{path}: cannot write ({_write_probe(path) or 'the Rerun file writer failed'})"
-                ) from None
-        now = _size(path)
-        if now != size:
-            size, still = now, 0.0
-            continue
-        still += FLUSH_POLL_S
-        cause = _write_probe(path)
-        if cause is None and still < FLUSH_STALL_S:
-            continue
-        _STUCK.append(rec)
-        raise RerunOutputError(
-            f"{path}: cannot write ({cause or f'nothing written for {still:.0f} s'})"
-        )
-
-
-def _size(path: Path) -> int:
-    try:
-        return path.stat().st_size
-    except OSError:
-        return -1
-
-
-def _write_probe(path: Path) -> str | None:
-    """Why a write beside ``path`` fails (``No space left on device``), or None when it does
-    not: 64 KiB written to ``PATH.probe``, synced and removed."""
-    probe = path.with_name(path.name + ".probe")
-    try:
-        if os.statvfs(path.parent).f_flag & os.ST_RDONLY:
-            return os.strerror(errno.EROFS)
-        with open(probe, "wb") as f:
-            f.write(bytes(64 << 10))
-            f.flush()
-            os.fsync(f.fileno())
-    except OSError as exc:
-        return os.strerror(exc.errno) if exc.errno else str(exc)
-    finally:
-        with contextlib.suppress(OSError):
-            probe.unlink()
-    return None
 
 
 class RerunSink:
@@ -651,7 +339,7 @@ class RerunSink:
         self._scan_rows: dict[str, tuple[list[int], list[NDArray[np.floating[Any]]]]] = {}
         self._pose_rows: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
         self._footprints: dict[str, tuple[float, float]] = {}
-        self._image_rows: dict[str, _ImageRows] = {}
+        self._image_rows: dict[str, cols.ImageRows] = {}
         # Other rows (paths, goals, events), per entity: (time ns, kind, payload).
         self._rows: dict[str, list[tuple[int, str, Any]]] = {}
         self._live = live
@@ -776,7 +464,7 @@ class RerunSink:
     def _at(self, t: float) -> None:
         if self._closed:
             raise RuntimeError("RerunSink is closed")
-        self._rec.set_time(TIMELINE, duration=_ns(t))
+        self._rec.set_time(TIMELINE, duration=cols.ns(t))
 
     def reframe(self) -> None:
         """Send the :class:`Framed` blueprint framed to what :attr:`seen` holds now (a live
@@ -803,7 +491,7 @@ class RerunSink:
         sent = True
         try:
             if self._file is not None:
-                _flush_to_file(self._rec, self._file)
+                rrd_file.flush_to_file(self._rec, self._file)
             elif timeout_s is None:
                 self._rec.flush()
             else:
@@ -844,7 +532,7 @@ class RerunSink:
         docstring): white free … black occupied, unknown blue-grey, hover shows the value.
         The row is buffered (a copy) and sent with the next ones as columns.
         """
-        g = _grid(ros_grid, np.int8, "ros_grid")
+        g = cols.grid(ros_grid, np.int8, "ros_grid")
         if int(g.min()) < -1 or int(g.max()) > 100:
             raise ValueError("ros_grid values must be -1 (unknown) or 0..100")
         self.map_row(entity, t, g.shape, origin_xy, resolution)[...] = g
@@ -875,8 +563,8 @@ class RerunSink:
     ) -> None:
         """A per-cell diff of :data:`DIFF_CLASSES` ids (uint8, ROS row order), as one image
         (buffered, as :meth:`log_map`)."""
-        c = _grid(classes, np.uint8, "classes")
-        cells = _cells_of(origin_xy, resolution)
+        c = cols.grid(classes, np.uint8, "classes")
+        cells = cols.cells_of(origin_xy, resolution)
         if entity not in self._annotated:
             self._annotated.add(entity)
             self._rec.log(
@@ -910,19 +598,21 @@ class RerunSink:
             raise RuntimeError("RerunSink is closed")
         if len(shape) != 2:
             raise ValueError(f"an image row needs a 2-D shape, got {shape}")
-        cells = _cells_of(origin_xy, resolution)
+        cells = cols.cells_of(origin_xy, resolution)
         self._buffered()
         rows = self._image_rows.get(entity)
         if rows is not None and (rows.draw_order != draw_order or rows.known_box != known_box):
             self._flush_images(entity)
             rows = None
         if rows is None:
-            rows = self._image_rows[entity] = _ImageRows(draw_order, known_box)
+            rows = self._image_rows[entity] = cols.ImageRows(
+                draw_order, known_box, IMAGE_BATCH_BYTES
+            )
         elif rows.times and (
             len(rows.times) >= BATCH_ROWS or not rows.fits(int(shape[0]) * int(shape[1]))
         ):
             self._flush_images(entity)
-        return rows.reserve(_ns_int(t), (int(shape[0]), int(shape[1])), cells)
+        return rows.reserve(cols.ns_int(t), (int(shape[0]), int(shape[1])), cells)
 
     def _flush_images(self, entity: str) -> None:
         rows = self._image_rows.get(entity)
@@ -932,18 +622,18 @@ class RerunSink:
         blobs: Any = pa.ListArray.from_arrays(
             pa.array(np.asarray(rows.offsets, dtype=np.int32)),
             pa.array(rows.pixels[: rows.offsets[-1]]),
-            type=_BLOB_TYPE,
+            type=cols.BLOB_TYPE,
         )
         self._rec.send_columns(
             entity,
-            indexes=[_time_column(rows.times)],
-            columns=_image_columns(blobs, rows.shapes, rows.cells, rows.draw_order),
+            indexes=[cols.time_column(rows.times)],
+            columns=cols.image_columns(blobs, rows.shapes, rows.cells, rows.draw_order),
         )
         if rows.known_box:
             self._frame_known(entity, rows)
         rows.clear()
 
-    def _frame_known(self, entity: str, rows: _ImageRows) -> None:
+    def _frame_known(self, entity: str, rows: cols.ImageRows) -> None:
         """Add the extent of the known cells of the buffered rows to :attr:`seen`: the union
         of the rows' boxes, from one mask per run of rows on the same grid."""
         start, n = 0, len(rows.times)
@@ -956,7 +646,7 @@ class RerunSink:
             # least value over them is 255 (unknown) only where every row has 255.
             h, w = rows.shapes[start]
             block = rows.pixels[rows.offsets[start] : rows.offsets[end]].reshape(end - start, h, w)
-            box = _known_extent(block.min(axis=0) != 255, rows.cells[start])
+            box = cols.known_extent(block.min(axis=0) != 255, rows.cells[start])
             if box is not None:
                 self.seen.add_box(entity, box)
             start = end
@@ -1012,8 +702,8 @@ class RerunSink:
             )
         buf_t, buf_p = self._scan_rows[entity]
         for t, points_xy in zip(times, points, strict=True):
-            p = _points_xy(points_xy, "points_xy")
-            buf_t.append(_ns_int(t))
+            p = cols.points_xy(points_xy, "points_xy")
+            buf_t.append(cols.ns_int(t))
             # Non-finite rows are dropped when the batch goes out (one check for all its rows).
             buf_p.append(p.copy() if copy and p is points_xy else p)
             if len(buf_t) >= BATCH_ROWS:
@@ -1061,7 +751,7 @@ class RerunSink:
             x, y, yaw = float(x), float(y), float(yaw)
             if not (isfinite(x) and isfinite(y) and isfinite(yaw)):
                 raise ValueError(f"pose must be finite, got {(x, y, yaw)}")
-            buf_t.append(_ns_int(t))
+            buf_t.append(cols.ns_int(t))
             buf_p.append((x, y, yaw))
             if len(buf_t) >= BATCH_ROWS:
                 self._flush_poses(entity)  # empties the buffers in place
@@ -1084,7 +774,7 @@ class RerunSink:
         if self._closed:
             raise RuntimeError("RerunSink is closed")
         rows = self._rows.setdefault(entity, [])
-        rows.append((_ns_int(t), kind, payload))
+        rows.append((cols.ns_int(t), kind, payload))
         if len(rows) >= BATCH_ROWS:
             self._flush_row_buffer(entity)
         else:
@@ -1116,7 +806,7 @@ class RerunSink:
             run = rows[start:end]
             self._rec.send_columns(
                 entity,
-                indexes=[_time_column([r[0] for r in run])],
+                indexes=[cols.time_column([r[0] for r in run])],
                 columns=_row_columns(kind, [r[2] for r in run]),
             )
             start = end
@@ -1136,7 +826,7 @@ class RerunSink:
         np.cumsum([len(r) for r in rows], dtype=np.int32, out=offsets[1:])
         self._rec.send_columns(
             entity,
-            indexes=[_time_column(times)],
+            indexes=[cols.time_column(times)],
             columns=[
                 rr.ComponentColumn(b.component_descriptor(), b, offsets=offsets)
                 for b in rr.Points2D.from_fields(positions=flat).as_component_batches()
@@ -1172,11 +862,11 @@ class RerunSink:
         vectors = np.stack([arrow * c, arrow * sn], axis=1)
         self._rec.send_columns(
             entity,
-            indexes=[_time_column(times)],
+            indexes=[cols.time_column(times)],
             columns=[
                 *rr.Arrows2D.columns(origins=xy, vectors=vectors),
                 *rr.LineStrips2D.columns(
-                    strips=_strips(outlines.reshape(-1, 2), np.arange(len(outlines) + 1) * 5)
+                    strips=cols.strips(outlines.reshape(-1, 2), np.arange(len(outlines) + 1) * 5)
                 ),
             ],
         )
@@ -1188,12 +878,12 @@ class RerunSink:
     ) -> None:
         """A path as one line strip with dots at the waypoints; an empty path clears it
         (buffered, sent with the next rows of ``entity`` as columns)."""
-        p = _xy(waypoints, "waypoints")
+        p = cols.xy(waypoints, "waypoints")
         if len(p) == 0:
             self._add_row(entity, t, "clear", None)
             return
         z = _Z_REPLAYED_PLAN if entity == REPLAYED_PLAN else _Z_LOGGED_PLAN
-        self._add_row(entity, t, "path", (p.copy() if p is waypoints else p, _rgba(color), z))
+        self._add_row(entity, t, "path", (p.copy() if p is waypoints else p, cols.rgba(color), z))
 
     def log_goal(
         self, entity: str, t: float, goal_xy: ArrayLike | None, *, label: str = "goal"
@@ -1208,7 +898,7 @@ class RerunSink:
     def log_roadmap(self, entity: str, t: float, nodes: ArrayLike, edges: ArrayLike) -> None:
         """A PRM: ``nodes`` (M, 2) world points at ``entity/nodes``, ``edges`` (E, 2) indices at
         ``entity/edges`` (one segment each)."""
-        n = _xy(nodes, "nodes")
+        n = cols.xy(nodes, "nodes")
         e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         if e.size and (e.min() < 0 or e.max() >= len(n)):
             raise ValueError(f"edge index out of range for {len(n)} nodes")
@@ -1222,7 +912,7 @@ class RerunSink:
         self._rec.log(
             f"{entity}/edges",
             rr.LineStrips2D(
-                _strips(n[e].reshape(-1, 2), np.arange(0, 2 * len(e) + 1, 2)) if e.size else [],
+                cols.strips(n[e].reshape(-1, 2), np.arange(0, 2 * len(e) + 1, 2)) if e.size else [],
                 radii=0.012,
                 colors=[palette.PRM_EDGE],
                 draw_order=_Z_PRM_EDGES,
@@ -1248,7 +938,7 @@ class RerunSink:
 
     def log_trajectory(self, entity: str, t: float, xy: ArrayLike, color: Rgba) -> None:
         """The path driven so far, as one line strip (replaces the previous one)."""
-        p = _xy(xy, "xy")
+        p = cols.xy(xy, "xy")
         if len(p) < 2:
             return
         self._at(t)
