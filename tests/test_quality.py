@@ -1,4 +1,5 @@
-"""Shape of the code: lint and types (who may import what: tests/test_layers.py)."""
+"""Shape of the code (docs/design.md §10): lint and types (who may import what:
+tests/test_layers.py)."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from youbot_logs.cli.common import EXPORT_TOPICS, source_for, warn_damage
+from youbot_logs.cli.common import EXPORT_TOPICS, source_for, warn_damage, writing_note
 from youbot_logs.cli.terminal import say, warn
 from youbot_logs.errors import LogError
 from youbot_logs.outputs import check_output_folder
@@ -28,6 +28,9 @@ def run_export(args: argparse.Namespace) -> int:
         raise
     check_output_folder(out, export_targets(src, out, args.format), force=args.force)
     err = Console(stderr=True)
+    note = writing_note(src.reader, "exporting what is there")
+    if note is not None:
+        say(err, note)
     warned = warn_damage(err, src, "exporting what can be read")
     done = export_tables(src, out, fmt=args.format, force=args.force)
     warn_damage(err, src, "the tables hold what could be read", already=warned)

@@ -115,6 +115,16 @@ def _record_lines(extra: dict[str, Any]) -> list[str]:
     return lines
 
 
+def something_drawn(path: Path, n: int, left: list[str]) -> None:
+    """A bag with nothing ``view`` can draw is an error naming what it holds."""
+    if n == 0:
+        held = f": it has {', '.join(left)}" if left else ": it has no messages"
+        raise LogError(
+            f"{path}: nothing to draw (view draws LaserScan, TF, Odometry, PoseStamped, Path, "
+            f"OccupancyGrid and MarkerArray topics){held}"
+        )
+
+
 # -- replay -----------------------------------------------------------------------------------
 
 
@@ -221,6 +231,8 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
             finally:
                 if sink is not None:
                     sink.close()
+            if result.placement.note:
+                warn(console, result.placement.note)
             written: list[Path] = []
             if metrics_path is not None:
                 import pandas as pd

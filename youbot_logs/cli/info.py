@@ -11,10 +11,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from youbot_logs.cli.common import SESSION_TOPICS, print_json, source_for
+from youbot_logs.cli.common import SESSION_TOPICS, print_json, source_for, writing_note
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
-from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
+from youbot_logs.log.damage import Loss, TopicLoss, by_topic, loss_text
 from youbot_logs.log.schemas import short_name
 
 
@@ -27,6 +27,9 @@ def run_info(args: argparse.Namespace) -> int:
         print_json(d)
     else:
         render_info(d, Console())
+        note = writing_note(src.reader, "these figures are what it holds so far")
+        if note is not None:
+            say(Console(), note, style="bold")
     return 0
 
 
@@ -55,7 +58,9 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
             _print_damage(d, console)
         return table
     who = ", ".join(
-        f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
+        f"{label} {d[k]}"
+        for k, label in (("scene", "scene"), ("strategy", "strategy"), ("seed", "random seed"))
+        if d.get(k) not in (None, "")
     )
     title = escape(f"{d['path']}" + (f" ({who})" if who else ""))
     table = Table(title=title, title_justify="left", caption_justify="left", box=box.SIMPLE_HEAD)
@@ -89,7 +94,7 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     if d.get("session") is not None:
         res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d["session"].items()))
         caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
-    elif not d["damaged"]:
+    elif not d["damaged"] and not d.get("being_written"):
         caption.append("no session_end event")
     if d["attachments"]:
         caption.append(f"attachments: {', '.join(d['attachments'])}")
@@ -124,10 +129,7 @@ def damage_lines(d: dict[str, Any]) -> list[str]:
         f"readable: {r['bytes']} of {d['file_bytes']} bytes ({r['chunks']} chunks, "
         f"{r['messages']} messages); {r['lost_bytes']} bytes lost",
     ]
-    for topic, tl in by_topic(_losses(d)).items():
-        n = "?" if tl.messages is None else str(tl.messages)
-        what = "message" if n == "1" else "messages"
-        lines.append(f"lost {topic}: {n} {what}, {', '.join(span_text(x) for x in tl.spans)}")
+    lines.extend(f"lost {loss_text(tl)}" for tl in by_topic(_losses(d)).values())
     lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
     lines.append("salvage it with `youbot-logs recover`")
     return lines

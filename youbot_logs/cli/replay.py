@@ -14,7 +14,7 @@ from rich.table import Table
 from youbot_logs import stack
 from youbot_logs.cli._no_pandas import without_pandas
 from youbot_logs.cli.codes import EXIT_DIFF
-from youbot_logs.cli.common import damage_note, print_json, source_for
+from youbot_logs.cli.common import damage_note, print_json, source_for, writing_note
 from youbot_logs.cli.replay_many import replay_progress
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.tables import metrics_paths, write_metrics
@@ -79,6 +79,9 @@ def _replay_one(args: argparse.Namespace, reader: LogReader, viewer: ro.WebViewe
     console = Console(stderr=True)
     inputs = open_inputs(reader, path, args.config, args.overrides)
     _print_changes(inputs, console, quiet=args.json)
+    note = writing_note(reader, "replaying what is there")
+    if note is not None:
+        say(console, note)
     if inputs.damaged:
         warn(console, damage_note(path, inputs.damage, "replaying up to the damage"))
     show = not (args.quiet or args.json)
@@ -191,6 +194,13 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _pct(v: Any) -> str:
+    """A share as ``compare`` prints it: ``16.62 %`` (``--json`` keeps the fraction)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    return f"{100.0 * float(v):.2f} %"
+
+
 def render_summary(s: dict[str, Any], console: Console) -> None:
     """The replay's headline table: logged vs replayed."""
     t = Table(title=f"replay of {s['log']}", title_justify="left")
@@ -206,9 +216,9 @@ def render_summary(s: dict[str, Any], console: Console) -> None:
     t.add_row("max |Δp|", "", _fmt(s["max_abs_dp_max"]))
     t.add_row("plans compared / changed", "", f"{s['plans_compared']} / {s['plans_changed']}")
     t.add_row("plans ok", str(s["plans_ok_logged"]), str(s["plans_ok_replayed"]))
-    t.add_row("coverage (final)", _fmt(s["coverage_logged"]), _fmt(s["coverage_replayed"]))
-    t.add_row("accuracy (final)", _fmt(s["accuracy_logged"]), _fmt(s["accuracy_replayed"]))
+    t.add_row("coverage (final)", _pct(s["coverage_logged"]), _pct(s["coverage_replayed"]))
+    t.add_row("accuracy (final)", _pct(s["accuracy_logged"]), _pct(s["accuracy_replayed"]))
     t.add_row(
-        "false-free rate (final)", _fmt(s["false_free_logged"]), _fmt(s["false_free_replayed"])
+        "false-free rate (final)", _pct(s["false_free_logged"]), _pct(s["false_free_replayed"])
     )
     console.print(t)

@@ -197,6 +197,23 @@ class Verdict:
         }
 
 
+def loss_text(tl: TopicLosses) -> str:
+    """One topic's losses for humans: ``/scan: 12 messages, 3.000-4.000 s``; a count the damage
+    hid is ``an unknown number of messages``, a stretch whose topics it hid is
+    ``messages of unknown topics``."""
+    spans = ", ".join(span_text(x) for x in tl.spans)
+    if tl.topic == UNKNOWN_TOPIC:
+        what = "messages of unknown topics"
+        if tl.messages is not None:
+            what = f"{tl.messages} {what}"
+        return f"{what}, {spans}"
+    if tl.messages is None:
+        n = "an unknown number of messages"
+    else:
+        n = f"{tl.messages} message" + ("" if tl.messages == 1 else "s")
+    return f"{tl.topic}: {n}, {spans}"
+
+
 __all__ = [
     "UNKNOWN_TOPIC",
     "Loss",
@@ -204,5 +221,6 @@ __all__ = [
     "TopicLosses",
     "Verdict",
     "by_topic",
+    "loss_text",
     "span_text",
 ]
