@@ -430,6 +430,8 @@ class LogReader:
         if self._framed:
             return
         self._framed = True
+        if self.summary.being_written:  # a recorder is appending: its last record is not whole
+            return
         from youbot_logs.log.framing import check_framing
 
         fault = check_framing(self.path)
