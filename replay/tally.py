@@ -45,7 +45,7 @@ def union_box(a: Box | None, b: Box) -> Box | None:
 
 def changed_box(a: NDArray[np.int16], b: NDArray[np.int16]) -> Box | None:
     """The bounding box of the cells where ``a`` and ``b`` differ (None where none does)."""
-    from youbot_logs.mapping._kernel import changed_box as box_of
+    from youbot_logs.mapping.kernels.compare import changed_box as box_of
 
     if a.shape != b.shape or a.ndim != 2:
         raise ValueError(f"changed_box: shapes {a.shape} and {b.shape} (two 2-D grids of one)")
@@ -174,7 +174,7 @@ class MapTally:
         return row
 
     def _refresh(self, box: Box, replayed: NDArray[np.int16]) -> None:
-        from youbot_logs.mapping._kernel import tile_counts
+        from youbot_logs.mapping.kernels.compare import tile_counts
 
         ty0, ty1 = box[0] // TILE, -(-box[1] // TILE)
         tx0, tx1 = box[2] // TILE, -(-box[3] // TILE)

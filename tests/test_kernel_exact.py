@@ -18,7 +18,8 @@ import pytest
 from numpy.typing import NDArray
 
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.kernels import rays as scan_rays
+from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.levels import Levels
 from youbot_logs.mapping.reference import (
     insert_segments_reference,
@@ -110,7 +111,7 @@ def _scene(seed: int) -> None:
         n = int(rng.integers(0, 40))
         ex, ey = _ray_ends(rng, gx0, gy0, h, w, n)
         hit = rng.random(n) < 0.7
-        _kernel.insert_rays(
+        single.insert_rays(
             kernel,
             gx0,
             gy0,
@@ -153,7 +154,7 @@ def test_ties_in_every_direction_and_on_the_map_border(min_chord: float) -> None
                 hit = np.arange(ex.size) % 3 != 0
                 kernel = np.zeros((h, w), np.int16)
                 box = np.empty(4, np.int64)
-                _kernel.insert_rays(
+                single.insert_rays(
                     kernel, gx0, gy0, ex, ey, hit, *lv, mode == "per_cell", min_chord, box
                 )
                 rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
@@ -184,7 +185,7 @@ def test_scan_endpoints_equal_the_reference_bit_for_bit(seed: int) -> None:
         pose = (float(rng.uniform(-30, 30)), float(rng.uniform(-30, 30)), yaw)
         for stride in (1, 2, 3):
             for hit_offset in (0.0, 0.0123):
-                g1x, g1y, hit = _kernel.scan_endpoints(
+                g1x, g1y, hit = scan_rays.scan_endpoints(
                     pose[0], pose[1], yaw, ox, oy, half, cpm, ranges, angles, max_range,
                     stride, hit_offset,
                 )  # fmt: skip
@@ -225,7 +226,7 @@ def test_insert_scan_status_names_the_first_problem(seed: int) -> None:
             want = 0
         lo = np.zeros((20, 20), np.int16)
         box = np.zeros(4, np.int64)
-        status = _kernel.insert_scan(
+        status = single.insert_scan(
             lo, 1.0, 1.0, 0.3, 0.0, 0.0, 2.0, 5.0, ranges, angles, 2.5, 1, 0.0,
             -3, 0, 5, -50, 50, False, 0.0, box,
         )  # fmt: skip
@@ -252,7 +253,7 @@ def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
     hit = rng.random(n) < 0.6
     kernel = state.copy()
     box = np.empty(4, np.int64)
-    _kernel.insert_rays(kernel, gx0, gy0, ex, ey, hit, free, end, occ, lo, hi, False, 0.0, box)
+    single.insert_rays(kernel, gx0, gy0, ex, ey, hit, free, end, occ, lo, hi, False, 0.0, box)
     grid = state.astype(np.int64)
     for x1, y1, hk in zip(ex, ey, hit, strict=True):
         cells = segment_cells(gx0, gy0, float(x1), float(y1))
@@ -329,7 +330,7 @@ def test_rays_from_outside_the_map_equal_the_reference(shape: tuple[int, int]) -
     box = np.empty(4, np.int64)
     for gx0, gy0, ex, ey in _rays_from_outside(h, w, h + w):
         hit = rng.random(ex.size) < 0.6
-        _kernel.insert_rays(kernel, gx0, gy0, ex, ey, hit, *lv, False, 0.0, box)
+        single.insert_rays(kernel, gx0, gy0, ex, ey, hit, *lv, False, 0.0, box)
         rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
         ref = insert_segments_reference(ref, lv, "per_ray", (gx0, gy0), rays, 0.0)
         np.testing.assert_array_equal(kernel, ref, err_msg=f"start {(gx0, gy0)}")

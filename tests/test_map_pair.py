@@ -16,7 +16,9 @@ from youbot_logs import stack
 from youbot_logs.bag import open_bag
 from youbot_logs.bag import session as bag_session
 from youbot_logs.config import Config
-from youbot_logs.mapping import OccupancyGrid, _kernel
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.kernels import pair as pair_kernel
+from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.batch import BatchScanError, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.pair import MapPair, PairBatch, pairable
 
@@ -85,12 +87,12 @@ def test_rays_in_bands_give_each_map_its_own_insert_rays(seed: int) -> None:
         for gx0, gy0, g1x, g1y, hit in _rays_with_ties():
             for g in (a, b):
                 lv = g.levels
-                _kernel.insert_rays(
+                single.insert_rays(
                     g.logodds, gx0, gy0, g1x, g1y, hit, lv.free, lv.end, lv.occ, lv.lo, lv.hi,
                     False, 0.0, box,
                 )  # fmt: skip
             for r0, r1 in _bands(rng, 400):
-                _kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
+                pair_kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
             assert np.array_equal(pair[:, :, 0], a.logodds)
             assert np.array_equal(pair[:, :, 1], b.logodds)
     assert (a.logodds == a.levels.lo).any() and (a.logodds > 0).any()
@@ -150,12 +152,12 @@ def test_rays_from_outside_the_map_in_bands_give_insert_rays(shape: tuple[int, i
     for _ in range(3):
         for gx0, gy0, g1x, g1y, hit in _rays_from_outside(h, w, h + w):
             for g, lv in zip(maps, (la, lb), strict=True):
-                _kernel.insert_rays(
+                single.insert_rays(
                     g, gx0, gy0, g1x, g1y, hit, *(int(v) for v in lv), False, 0.0, box
                 )
             cuts = [(0, h // 3), (h // 3, h // 2), (h // 2, h)]
             for r0, r1 in _bands(rng, h) if rng.random() < 0.5 else cuts:
-                _kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
+                pair_kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
             assert np.array_equal(pair[:, :, 0], maps[0])
             assert np.array_equal(pair[:, :, 1], maps[1])
             assert not guarded[0].any() and not guarded[h + 1].any()

@@ -181,7 +181,7 @@ from youbot_logs.control import guard
 from youbot_logs.control import _kernels as control_kernels
 from youbot_logs.explore import _kernels as explore_kernels
 from youbot_logs.explore import frontier
-from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.kernels import compare, disk, fill, pair, rays, single
 from youbot_logs.planning import _kernels
 sys.path.insert(0, sys.argv[1])
 from conftest import record
@@ -200,7 +200,7 @@ def contracted(a, b, c):
     return a * b + c
 contracted(1.0, 2.0, 3.0)
 out = {"control": contracted.inspect_asm(contracted.signatures[0])}
-for mod in (_kernel, _kernels, frontier, explore_kernels, guard, control_kernels):
+for mod in (rays, single, pair, disk, fill, compare, _kernels, frontier, explore_kernels, guard, control_kernels):
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher):
             out[mod.__name__ + "." + name] = [obj.inspect_asm(s) for s in obj.signatures]

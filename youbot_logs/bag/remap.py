@@ -42,7 +42,8 @@ from youbot_logs.errors import BagError, ConfigError, TransformError
 from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
 from youbot_logs.log.reader import scan_problem
-from youbot_logs.mapping import OccupancyGrid, _kernel
+from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.kernels import rays
 from youbot_logs.mapping.batch import BatchScanError
 from youbot_logs.mapping.pair import MapPair, pairable
 from youbot_logs.stack import FeedItem, MapFeed, PairFeed, scan_angles
@@ -294,7 +295,7 @@ def usable_rays(
     scan: LaserScan, flipped: bool = False, angles: F64 | None = None
 ) -> tuple[F64, F64, RayCounts]:
     """REP 117: the ranges and angles to insert (``+inf`` for a no-return) and the counts
-    (one compiled pass, :func:`youbot_logs.mapping._kernel.usable_rays`). ``angles``: the
+    (one compiled pass, :func:`youbot_logs.mapping.kernels.rays.usable_rays`). ``angles``: the
     scan's ray angles when the caller has them (:func:`scan_angles` of its geometry)."""
     return _usable(scan, bool(flipped), angles, np.zeros(5, dtype=np.int64), {})
 
@@ -310,7 +311,7 @@ def _usable(
     the :class:`RayCounts` made so far (``known``, by their values: scans mostly repeat them)."""
     r = np.ascontiguousarray(scan.ranges, dtype=np.float64)
     a = scan_angles(scan.angle_min, scan.angle_increment, int(r.size)) if angles is None else angles
-    rk, ak = _kernel.usable_rays(
+    rk, ak = rays.usable_rays(
         r, a, float(scan.range_min), float(scan.range_max), flipped, counts
     )
     key = tuple(counts.tolist())

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs.errors import InputError
-from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.kernels import rays, single
 from youbot_logs.mapping.grid import (
     OccupancyGrid,
     _raise_scan_problem,
@@ -191,7 +191,7 @@ class ScanBatch:
         self._copies = np.empty((len(points), *g.spec.shape), dtype=np.int16)
         self._boxes = np.zeros((n, 4), dtype=np.int64)
         args = self._scan_args()
-        _kernel.insert_batch(
+        single.insert_batch(
             lo,
             *args,
             lv.free,
@@ -210,7 +210,7 @@ class ScanBatch:
             done = int(self._status[0])
             self._hits = np.empty((self._r_off[done], 2), dtype=np.float32)
             poses, ranges, r_off, angles, a_off = args[:5]
-            _kernel.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
+            rays.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
 
     def pose_array(self) -> F64:
         """The laser poses of the scans added so far, ``(n, 3)``."""

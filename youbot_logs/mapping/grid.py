@@ -54,7 +54,7 @@ from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import MappingConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
 from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
 
@@ -147,7 +147,7 @@ class OccupancyGrid:
         lo = self._checked_logodds()
         lv = self._levels
         box = np.empty(4, dtype=np.int64)
-        status = _kernel.insert_scan(
+        status = single.insert_scan(
             lo,
             x,
             y,
@@ -244,7 +244,7 @@ class OccupancyGrid:
         lo = self._checked_logodds()
         lv = self._levels
         box = np.empty(4, dtype=np.int64)
-        _kernel.insert_rays(
+        single.insert_rays(
             lo,
             float(gx0),
             float(gy0),
@@ -379,7 +379,7 @@ def _scan_arrays(
 
 
 def _raise_scan_problem(status: int, r: NDArray[np.float64]) -> None:
-    """The :class:`InputError` for a non-zero status of :func:`_kernel.insert_scan`."""
+    """The :class:`InputError` for a non-zero status of :func:`.kernels.single.insert_scan`."""
     n = r.shape[0]
     if status <= n:
         raise InputError(f"scan ranges contain NaN (first at ray {status - 1})")

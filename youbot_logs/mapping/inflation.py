@@ -63,7 +63,7 @@ def inflate(prob: ArrayLike, radius_cells: int) -> NDArray[np.float64]:
     h, w = p.shape
     y0, y1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
     x0, x1 = max(int(cols[0]) - r, 0), min(int(cols[-1]) + r + 1, w)
-    from youbot_logs.mapping._kernel import disk_max
+    from youbot_logs.mapping.kernels.disk import disk_max
 
     out = np.full(p.shape, 0.5, dtype=np.float64)
     disk_max(np.ascontiguousarray(p), out, r, y0, y1, x0, x1)  # compiled: no scipy
@@ -114,7 +114,7 @@ def traversable_window(
     it nor any cell of the disk round it blocks; cells off the map do not block), computed from
     the blocking cells within ``radius_cells`` of the window only (compiled, row prefix sums).
     """
-    from youbot_logs.mapping._kernel import traversable_window as kernel
+    from youbot_logs.mapping.kernels.disk import traversable_window as kernel
 
     y0, y1, x0, x1 = window
     if y0 >= y1 or x0 >= x1:

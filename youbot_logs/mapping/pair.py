@@ -5,7 +5,7 @@ saturation limits) walk the same cells for every ray, so one walk can update bot
 :class:`MapPair` keeps their log-odds interleaved cell by cell in one ``(h, w, 2)`` array (one
 cache line serves both; ``a.logodds`` and ``b.logodds`` are views of it while it lives) and
 :class:`PairBatch` inserts a batch of scans into both, split in row bands: each band is one call
-of :func:`youbot_logs.mapping._kernel.insert_pair_batch`, which releases the GIL, so the bands run
+of :func:`youbot_logs.mapping.kernels.pair.insert_pair_batch`, which releases the GIL, so the bands run
 on threads of their own. Every cell lies in one band and keeps the order of its updates, so the
 maps end exactly as each configuration alone would leave them
 (:meth:`~youbot_logs.mapping.batch.ScanBatch.run` scan by scan), whatever the split.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs.mapping import _kernel
+from youbot_logs.mapping.kernels import pair as kernel
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.grid import OccupancyGrid
 
@@ -115,7 +115,7 @@ class PairBatch(ScanBatch):
         boxes = np.zeros((n, 4), dtype=np.int64)
         status = np.zeros(2, dtype=np.int64)
         la, lb = self.maps.levels
-        _kernel.insert_pair_batch(
+        kernel.insert_pair_batch(
             self.maps.cells, *self._scan_args(), la, lb, int(r0), int(r1), boxes, status
         )
         return boxes, status

@@ -1,6 +1,6 @@
 """Slow, obviously-correct pure-Python scan insertion: the baseline the compiled kernel must match.
 
-Written independently of :mod:`youbot_logs.mapping._kernel`, from the definitions in
+Written independently of :mod:`youbot_logs.mapping.kernels`, from the definitions in
 :mod:`youbot_logs.mapping.grid`: plain loops over Python floats and ints, Python sets for the
 per-cell mode, no numpy in the algorithm.
 

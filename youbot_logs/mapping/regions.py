@@ -10,7 +10,7 @@ def connected_region(mask: NDArray[np.bool_], iy: int, ix: int) -> NDArray[np.bo
     """The cells of ``mask`` 4-connected to ``(iy, ix)`` through True cells; all False when that
     cell is False. The same cells as ``labels == labels[iy, ix]`` of ``scipy.ndimage.label`` (its
     default structure), for a True start cell."""
-    from youbot_logs.mapping._kernel import fill_region
+    from youbot_logs.mapping.kernels.fill import fill_region
 
     m = np.ascontiguousarray(mask, dtype=np.bool_)
     h, w = m.shape

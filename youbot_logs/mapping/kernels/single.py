@@ -1,0 +1,269 @@
+"""Rays, scans and batches of scans into one map, compiled (see
+:mod:`youbot_logs.mapping.kernels`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs.mapping.kernels._jit import jit
+from youbot_logs.mapping.kernels.rays import scan_code, scan_endpoints
+from youbot_logs.mapping.kernels.walk import (
+    FREE,
+    MARKS,
+    clamp,
+    ray_stretch,
+    scan_box,
+    walk,
+    walk_scratch,
+)
+
+F64 = NDArray[np.float64]
+
+
+@jit
+def insert_rays(
+    logodds: NDArray[np.int16],
+    gx0: float,
+    gy0: float,
+    g1x: F64,
+    g1y: F64,
+    hit: NDArray[np.bool_],
+    l_free: int,
+    l_end: int,
+    l_occ: int,
+    lo: int,
+    hi: int,
+    per_cell: bool,
+    min_chord: float,
+    box: NDArray[np.int64],
+) -> None:
+    """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
+
+    ``box`` (4 int64) receives ``(y0, y1, x0, x1)``: half-open cell ranges, clipped to the map,
+    holding every cell a ray can touch (the box of the start and end cells: a walk never
+    leaves it); all 0 without rays. ``per_cell`` marks cells in an array of that box only, so
+    its cost follows the scan's extent, not the map's size.
+
+    ``min_chord > 0`` (grid units): a cell the ray crosses over a shorter length than that (it
+    clips a corner of the cell) gets no free update from it. The length is ``(t_out - t_in) *
+    L``, the ray's parameters where it leaves and entered the cell (0 at the start, 1 at the
+    end, else the crossing parameters below) times its length ``L = sqrt(dx^2 + dy^2)``.
+
+    Each ray is walked (:func:`youbot_logs.mapping.kernels.walk.walk`) over its stretch in the
+    map only: every cell in the map gets the updates the whole walk gives it, in the same order.
+    """
+    h, w = logodds.shape
+    n = g1x.shape[0]
+    scan_box(gx0, gy0, g1x, g1y, h, w, box)
+    by0 = box[0]
+    bx0 = box[2]
+    bh = max(box[1] - by0, 0)
+    bw = max(box[3] - bx0, 0)
+    size = bh * bw if per_cell else 1
+    marks = np.zeros(size, np.uint8)  # per_cell: the box's cells, 2 for a hit's end
+    touched = np.empty(size, np.int32)  # the marked ones, in the order they were first marked
+    m = 0
+    txs, tys, ramp = walk_scratch(h, w)
+    flat = logodds.reshape(h * w)
+    mode = MARKS if per_cell else FREE
+    chord = min_chord > 0.0
+    lv = (l_free, lo, hi, 0, 0, 0)
+    for k in range(n):
+        ex = g1x[k]
+        ey = g1y[k]
+        hk = hit[k]
+        ray = ray_stretch(gx0, gy0, ex, ey, w, 0, h, txs, tys, ramp, chord)
+        if ray[0] >= 0:
+            dx = ex - gx0
+            dy = ey - gy0
+            length = math.sqrt(dx * dx + dy * dy) if chord else 0.0
+            skip = hk and ray[5]
+            m = walk(
+                mode,
+                chord,
+                flat,
+                marks,
+                touched,
+                m,
+                lv,
+                ray,
+                skip,
+                w,
+                box,
+                txs,
+                tys,
+                length,
+                min_chord,
+            )
+        cx = math.floor(ex)
+        cy = math.floor(ey)
+        if hk and 0 <= cx < w and 0 <= cy < h:
+            if per_cell:
+                u = np.uint64((cy - by0) * bw + (cx - bx0))
+                if marks[u] == 0:
+                    touched[np.uint64(m)] = (cy - by0) * bw + (cx - bx0)
+                    m += 1
+                marks[u] = 2
+            else:
+                u = np.uint64(cy * w + cx)
+                flat[u] = np.int16(clamp(int(flat[u]) + l_end, lo, hi))
+    if per_cell:
+        for j in range(m):
+            idx = touched[j]
+            my = idx // bw
+            u = np.uint64((by0 + my) * w + (bx0 + idx - my * bw))
+            if marks[np.uint64(idx)] == 2:
+                flat[u] = np.int16(clamp(int(flat[u]) + l_end, lo, hi))
+                flat[u] = np.int16(clamp(int(flat[u]) + l_occ, lo, hi))
+            else:
+                flat[u] = np.int16(clamp(int(flat[u]) + l_free, lo, hi))
+    else:
+        for k in range(n):
+            if hit[k]:
+                cx = math.floor(g1x[k])
+                cy = math.floor(g1y[k])
+                if 0 <= cx < w and 0 <= cy < h:
+                    u = np.uint64(cy * w + cx)
+                    flat[u] = np.int16(clamp(int(flat[u]) + l_occ, lo, hi))
+
+
+@jit
+def insert_scan(
+    logodds: NDArray[np.int16],
+    x: float,
+    y: float,
+    yaw: float,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    ranges: F64,
+    angles: F64,
+    max_range: float,
+    stride: int,
+    hit_offset: float,
+    l_free: int,
+    l_end: int,
+    l_occ: int,
+    lo: int,
+    hi: int,
+    per_cell: bool,
+    min_chord: float,
+    box: NDArray[np.int64],
+) -> int:
+    """One scan in one call: check the ranges and angles, :func:`scan_endpoints`, then
+    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y).
+
+    Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
+    ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
+    angle (``n`` rays)."""
+    code = scan_code(ranges, angles)
+    if code != 0:
+        return code
+    g1x, g1y, hit = scan_endpoints(
+        x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
+    )
+    insert_rays(
+        logodds,
+        ((x - ox) + half) * cpm,
+        ((y - oy) + half) * cpm,
+        g1x,
+        g1y,
+        hit,
+        l_free,
+        l_end,
+        l_occ,
+        lo,
+        hi,
+        per_cell,
+        min_chord,
+        box,
+    )
+    return 0
+
+
+@jit
+def insert_batch(
+    logodds: NDArray[np.int16],
+    poses: F64,
+    ranges: F64,
+    r_off: NDArray[np.int64],
+    angles: F64,
+    a_off: NDArray[np.int64],
+    max_ranges: F64,
+    n: int,
+    ox: float,
+    oy: float,
+    half: float,
+    cpm: float,
+    stride: int,
+    hit_offset: float,
+    l_free: int,
+    l_end: int,
+    l_occ: int,
+    lo: int,
+    hi: int,
+    per_cell: bool,
+    min_chord: float,
+    snap_at: NDArray[np.int64],
+    snaps: NDArray[np.int16],
+    boxes: NDArray[np.int64],
+    status: NDArray[np.int64],
+) -> None:
+    """Insert scans ``0 .. n-1`` into ``logodds`` in place: scan ``i`` at the laser pose
+    ``poses[i]`` = ``(x, y, yaw)``, its ``m = r_off[i + 1] - r_off[i]`` ranges
+    ``ranges[r_off[i]:r_off[i + 1]]`` along ``angles[a_off[i]:a_off[i] + m]``, its range limit
+    ``max_ranges[i]``; ``boxes[i]`` receives scan
+    ``i``'s box (see :func:`insert_rays`). ``snaps[s]`` receives a copy of the grid as it
+    is after the first ``snap_at[s]`` scans (``snap_at`` non-decreasing, in ``0 .. n``).
+
+    ``status`` (2 int64) receives ``(i, code)``: the first scan ``i`` whose values are refused,
+    with :func:`insert_scan`'s code (nothing of it is inserted, no later scan is
+    tried and no later copy taken), else ``(n, 0)``."""
+    k = snap_at.shape[0]
+    s = 0
+    for i in range(n):
+        while s < k and snap_at[s] == i:
+            snaps[s, :, :] = logodds
+            s += 1
+        r0 = r_off[i]
+        m = r_off[i + 1] - r0
+        a0 = a_off[i]
+        code = insert_scan(
+            logodds,
+            poses[i, 0],
+            poses[i, 1],
+            poses[i, 2],
+            ox,
+            oy,
+            half,
+            cpm,
+            ranges[r0 : r0 + m],
+            angles[a0 : a0 + m],
+            max_ranges[i],
+            stride,
+            hit_offset,
+            l_free,
+            l_end,
+            l_occ,
+            lo,
+            hi,
+            per_cell,
+            min_chord,
+            boxes[i],
+        )
+        if code != 0:
+            status[0] = i
+            status[1] = code
+            return
+    while s < k:
+        snaps[s, :, :] = logodds
+        s += 1
+    status[0] = n
+    status[1] = 0
+
+
+__all__ = ["insert_batch", "insert_rays", "insert_scan"]

@@ -1,0 +1,419 @@
+"""The ray walk (Amanatides–Woo, exact), compiled: the one stepping loop of every insertion, into
+one map (:mod:`.single`) or two at once (:mod:`.pair`).
+
+From the start cell, step to the neighbour whose boundary the segment crosses first; the
+crossing parameter of the vertical line ``X`` is ``(X - gx0) / (g1x - gx0)`` (likewise for y),
+the same division wherever it is computed. Exactly ``|c1x - c0x|`` x-steps and ``|c1y - c0y|``
+y-steps are taken, so the walk always ends in the endpoint cell. A tie (the segment passes
+through a cell corner) goes to the cell that owns the corner point under the floor convention:
+equal step signs -> one diagonal step; ``+x/-y`` -> x first; ``-x/+y`` -> y first.
+
+A ray's cells in the map (or in a band of its rows) are one stretch of its walk
+(:func:`stretch`, whether the ray starts or ends inside or not): only the stretch's crossing
+parameters are computed, first and independently of each other, so they vectorize
+(:func:`stretch_crossings`), then :func:`walk` merges the two sorted lists, the same comparisons
+in the same order, and updates each cell: no bounds test, no step outside the map.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs.mapping.kernels._jit import inline
+
+F64 = NDArray[np.float64]
+
+FREE = 0
+"""A walk's update: ``l_free`` into each cell, clamped."""
+MARKS = 1
+"""A walk's update: each cell marked in the box's marks, listed when newly marked (per_cell)."""
+PAIR = 2
+"""A walk's update: the two maps' ``l_free`` into each cell's two interleaved levels."""
+
+
+@inline
+def clamp(v: int, lo: int, hi: int) -> int:
+    """``v`` clamped to ``[lo, hi]``: ``lo`` below ``lo``, else ``hi`` above ``hi`` (``lo > hi``,
+    which no configuration gives, too)."""
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@inline
+def scan_box(
+    gx0: float, gy0: float, g1x: F64, g1y: F64, h: int, w: int, box: NDArray[np.int64]
+) -> None:
+    """``box`` = ``(y0, y1, x0, x1)`` of the rays from ``(gx0, gy0)`` to ``(g1x, g1y)``
+    (:func:`insert_rays`'s box); all 0 without rays."""
+    n = g1x.shape[0]
+    c0x = math.floor(gx0)
+    c0y = math.floor(gy0)
+    if n == 0:
+        box[0] = 0
+        box[1] = 0
+        box[2] = 0
+        box[3] = 0
+        return
+    mnx = g1x[0]
+    mxx = g1x[0]
+    mny = g1y[0]
+    mxy = g1y[0]
+    for k in range(1, n):
+        mnx = min(mnx, g1x[k])
+        mxx = max(mxx, g1x[k])
+        mny = min(mny, g1y[k])
+        mxy = max(mxy, g1y[k])
+    box[0] = max(min(c0y, math.floor(mny)), 0)
+    box[1] = min(max(c0y, math.floor(mxy)) + 1, h)
+    box[2] = max(min(c0x, math.floor(mnx)), 0)
+    box[3] = min(max(c0x, math.floor(mxx)) + 1, w)
+
+
+@inline
+def _crossings_before(t: float, b: float, s: float, g0: float, d: float, n: int, tie: bool) -> int:
+    """How many of a ray's ``n`` crossing parameters ``((b + i s) - g0) / d`` (``i = 0 .. n -
+    1``, increasing) lie before ``t``, counting one equal to ``t`` when ``tie``: the steps an axis
+    has taken at parameter ``t``. The estimate ``t |d|`` is within a step or two; the count is
+    settled on the parameters themselves, the same divisions as the walk's."""
+    if n == 0 or t == -np.inf:
+        return 0
+    if t == np.inf:
+        return n
+    k = min(max(int(t * abs(d) - abs(b - g0)) + 1, 0), n)  # X_k ~ (|b - g0| + k) / |d|
+    while k > 0:
+        x = ((b + float(k - 1) * s) - g0) / d
+        if x < t or (tie and x == t):
+            break
+        k -= 1
+    while k < n:
+        x = ((b + float(k) * s) - g0) / d
+        if not (x < t or (tie and x == t)):
+            break
+        k += 1
+    return k
+
+
+@inline
+def stretch(
+    c0x: int,
+    c0y: int,
+    nx: int,
+    ny: int,
+    sx: int,
+    sy: int,
+    gx0: float,
+    gy0: float,
+    dx: float,
+    dy: float,
+    w: int,
+    r0: int,
+    r1: int,
+    tie_x: bool,
+    tie_y: bool,
+) -> tuple[int, int, int, int]:
+    """``(i0, j0, i1, j1)``: the stretch of a ray's walk (``nx`` x steps of sign ``sx`` and
+    ``ny`` y steps of sign ``sy`` from the cell ``(c0x, c0y)``) whose cells lie in columns ``0 ..
+    w - 1`` and rows ``r0 .. r1 - 1`` (``0 <= r0``, ``r1 <=`` the map's rows): from the state
+    after ``i0`` x and ``j0`` y steps to the one after ``i1`` and ``j1``; empty when ``i0 > i1``
+    or ``j0 > j1`` (the ray passes by).
+
+    The walk's cell after ``i`` x steps and ``j`` y steps is ``(c0x + sx i, c0y + sy j)``; both
+    are monotone along the walk, so its cells in the columns are ``i`` in ``[iL, iH]``, in the
+    rows ``j`` in ``[jL, jH]``, and the cells in both are one stretch of the walk (whether the
+    ray starts or ends inside them or not). It starts after the later of the steps entering the
+    two ranges and ends before the earlier of the steps leaving them; the other axis's steps
+    taken there are counted on its crossing parameters with the walk's tie rule
+    (:func:`_crossings_before`: after an entering step, an equal crossing of the other axis is
+    taken when that axis goes first or with it; before a leaving step, only when it goes first,
+    not in a diagonal). Both axes entering (leaving) at once, in a tie, start (end) it at ``(iL,
+    jL)`` (``(iH, jH)``). The crossing parameters are the walk's own divisions."""
+    bxf = float(c0x + 1 if sx > 0 else c0x)
+    byf = float(c0y + 1 if sy > 0 else c0y)
+    sxf = float(sx)
+    syf = float(sy)
+    # the steps whose cells lie in the columns / the rows
+    il = max(-c0x if sx > 0 else c0x - (w - 1), 0)
+    ih = min(w - 1 - c0x if sx > 0 else c0x, nx)
+    jl = max(r0 - c0y if sy > 0 else c0y - (r1 - 1), 0)
+    jh = min(r1 - 1 - c0y if sy > 0 else c0y - r0, ny)
+    if il > ih or jl > jh:
+        return 0, 0, -1, -1
+    tx_in = ((bxf + float(il - 1) * sxf) - gx0) / dx if il > 0 else -np.inf
+    ty_in = ((byf + float(jl - 1) * syf) - gy0) / dy if jl > 0 else -np.inf
+    tx_out = ((bxf + float(ih) * sxf) - gx0) / dx if ih < nx else np.inf
+    ty_out = ((byf + float(jh) * syf) - gy0) / dy if jh < ny else np.inf
+    # entered / left by one axis: the other's steps counted there; by both at once (a tie, or
+    # the ray's start / end): the stretch starts at (il, jl) / ends at (ih, jh)
+    i0 = il
+    j0 = jl
+    if tx_in < ty_in:
+        i0 = _crossings_before(ty_in, bxf, sxf, gx0, dx, nx, tie_x)
+    elif ty_in < tx_in:
+        j0 = _crossings_before(tx_in, byf, syf, gy0, dy, ny, tie_y)
+    i1 = ih
+    j1 = jh
+    if ty_out < tx_out:
+        i1 = _crossings_before(ty_out, bxf, sxf, gx0, dx, nx, tie_x and not tie_y)
+    elif tx_out < ty_out:
+        j1 = _crossings_before(tx_out, byf, syf, gy0, dy, ny, tie_y and not tie_x)
+    return i0, j0, i1, j1
+
+
+@inline
+def stretch_crossings(
+    txs: F64,
+    tys: F64,
+    ramp: F64,
+    c0x: int,
+    c0y: int,
+    nx: int,
+    ny: int,
+    sx: int,
+    sy: int,
+    gx0: float,
+    gy0: float,
+    dx: float,
+    dy: float,
+    i0: int,
+    j0: int,
+    i1: int,
+    j1: int,
+) -> None:
+    """The crossing parameters a non-empty stretch ``(i0, j0, i1, j1)`` of :func:`stretch`
+    reads: x crossings ``i0 .. i1`` into ``txs[0 ..]`` (+inf after the ray's last), likewise y
+    into ``tys``, so the stretch is walked from ``txs[0]`` / ``tys[0]``. From index 0 so the
+    loops vectorize (from a non-zero start numba kept its negative-index test and did not); the
+    boundary of crossing ``i0`` is an integer, so ``bx + q sx`` is exact and the divisions are
+    the whole walk's."""
+    sxf = float(sx)
+    syf = float(sy)
+    bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
+    m = min(i1, nx - 1) - i0 + 1
+    for q in range(m):
+        txs[q] = ((bx + ramp[q] * sxf) - gx0) / dx
+    if i1 == nx:
+        txs[nx - i0] = np.inf
+    by = float(c0y + 1 + j0 if sy > 0 else c0y - j0)
+    m = min(j1, ny - 1) - j0 + 1
+    for q in range(m):
+        tys[q] = ((by + ramp[q] * syf) - gy0) / dy
+    if j1 == ny:
+        tys[ny - j0] = np.inf
+
+
+@inline
+def walk_scratch(h: int, w: int) -> tuple[F64, F64, F64]:
+    """Room for a ray's crossing parameters (x, y) and ``ramp[i] = i``."""
+    txs = np.empty(w + 1, np.float64)
+    tys = np.empty(h + 1, np.float64)
+    ramp = np.arange(max(w, h)).astype(np.float64)
+    return txs, tys, ramp
+
+
+@inline
+def ray_stretch(
+    gx0: float,
+    gy0: float,
+    ex: float,
+    ey: float,
+    w: int,
+    r0: int,
+    r1: int,
+    txs: F64,
+    tys: F64,
+    ramp: F64,
+    chord: bool,
+) -> tuple[int, int, int, int, int, bool, float]:
+    """One ray from ``(gx0, gy0)`` to ``(ex, ey)`` made ready for :func:`walk` over its cells in
+    columns ``0 .. w - 1`` and rows ``r0 .. r1 - 1`` (``0 <= r0``, ``r1 <=`` the map's rows):
+    ``(rem, cx, cy, sx, sy, at_end, t_in)``, the stretch's steps (-1: the ray passes by), its first
+    cell, the step signs, whether it ends at the ray's end, and (``chord``) the parameter where
+    the ray entered its first cell (0 at the start: the step taken last before it, the largest
+    of the crossings before). Its crossing parameters are in ``txs`` / ``tys``."""
+    c0x = math.floor(gx0)
+    c0y = math.floor(gy0)
+    c1x = math.floor(ex)
+    c1y = math.floor(ey)
+    if max(c0y, c1y) < r0 or min(c0y, c1y) >= r1 or max(c0x, c1x) < 0 or min(c0x, c1x) >= w:
+        return -1, 0, 0, 1, 1, False, 0.0
+    nx = abs(c1x - c0x)
+    ny = abs(c1y - c0y)
+    sx = 1 if c1x > c0x else -1
+    sy = 1 if c1y > c0y else -1
+    dx = ex - gx0
+    dy = ey - gy0
+    if 0 <= c0x < w and 0 <= c1x < w and r0 <= c0y < r1 and r0 <= c1y < r1:
+        i0, j0, i1, j1 = 0, 0, nx, ny  # the ray lies inside: all of it
+    else:
+        tie_x = sx == sy or sx > 0
+        tie_y = sx == sy or sx < 0
+        i0, j0, i1, j1 = stretch(
+            c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, r0, r1, tie_x, tie_y
+        )
+        if i0 > i1 or j0 > j1:
+            return -1, 0, 0, 1, 1, False, 0.0
+    stretch_crossings(txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1)
+    t_in = 0.0
+    if chord:
+        if i0 > 0:
+            bx = float(c0x + i0 if sx > 0 else c0x - i0 + 1)
+            t_in = (bx - gx0) / dx
+        if j0 > 0:
+            by = float(c0y + j0 if sy > 0 else c0y - j0 + 1)
+            ty = (by - gy0) / dy
+            if i0 == 0 or ty > t_in:
+                t_in = ty
+    at_end = i1 == nx and j1 == ny
+    return (i1 - i0) + (j1 - j0), c0x + sx * i0, c0y + sy * j0, sx, sy, at_end, t_in
+
+
+@inline
+def _visit(
+    mode: int,
+    cells: NDArray[np.int16],
+    marks: NDArray[np.uint8],
+    touched: NDArray[np.int32],
+    m: int,
+    idx: int,
+    midx: int,
+    lv: tuple[int, int, int, int, int, int],
+) -> int:
+    """One cell's update of a walk (``mode``: :data:`FREE`, :data:`MARKS`, :data:`PAIR`); returns
+    the new count of listed marks."""
+    if mode == MARKS:
+        u = np.uint64(midx)
+        if marks[u] == 0:
+            marks[u] = 1
+            touched[np.uint64(m)] = midx
+            m += 1
+    elif mode == PAIR:
+        u = np.uint64(2 * idx)
+        v = u + np.uint64(1)
+        cells[u] = np.int16(clamp(int(cells[u]) + lv[0], lv[1], lv[2]))
+        cells[v] = np.int16(clamp(int(cells[v]) + lv[3], lv[4], lv[5]))
+    else:
+        u = np.uint64(idx)
+        cells[u] = np.int16(clamp(int(cells[u]) + lv[0], lv[1], lv[2]))
+    return m
+
+
+@inline
+def _leaves_at(chord: bool, tx: float, ty: float, tie_x: bool) -> float:
+    """With ``chord``, the parameter where the ray leaves the walk's cell: the crossing of the
+    step the walk takes next (``tx`` / ``ty``: the next x / y crossings); else 0."""
+    if not chord:
+        return 0.0
+    return tx if (tx < ty or (not ty < tx and tie_x)) else ty
+
+
+@inline
+def _update(
+    mode: int,
+    chord: bool,
+    out: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32]],
+    m: int,
+    idx: int,
+    midx: int,
+    lv: tuple[int, int, int, int, int, int],
+    dt: float,
+    length: float,
+    min_chord: float,
+) -> int:
+    """:func:`_visit` of ``out`` = ``(cells, marks, touched)``; with ``chord`` only when the ray
+    crosses the cell over ``dt * length >= min_chord``."""
+    if not chord or dt * length >= min_chord:
+        m = _visit(mode, out[0], out[1], out[2], m, idx, midx, lv)
+    return m
+
+
+@inline
+def walk(
+    mode: int,
+    chord: bool,
+    cells: NDArray[np.int16],
+    marks: NDArray[np.uint8],
+    touched: NDArray[np.int32],
+    m: int,
+    lv: tuple[int, int, int, int, int, int],
+    ray: tuple[int, int, int, int, int, bool, float],
+    skip_last: bool,
+    w: int,
+    box: NDArray[np.int64],
+    txs: F64,
+    tys: F64,
+    length: float,
+    min_chord: float,
+) -> int:
+    """The walk of a stretch (``ray``: :func:`ray_stretch`'s) over ``cells`` (a map of width
+    ``w``, flat; two values a cell for :data:`PAIR`), every cell but the last when
+    ``skip_last`` (a hit's end cell), updated as ``mode`` says; ``lv`` the levels ``(free, lo,
+    hi)`` of the map, then of the second map (:data:`PAIR`); ``marks`` the flat marks of the box
+    ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the cells marked so far (returns the new
+    ``m``).
+
+    ``chord``: only the cells it crosses over at least ``min_chord`` (grid units): the length is
+    ``(t_out - t_in) * length``, the parameters where the ray leaves and entered the cell (1 at the
+    ray's end) times its length."""
+    rem, cx, cy, sx, sy, at_end, t_in = ray
+    out = (cells, marks, touched)
+    idx = cy * w + cx
+    bw = max(box[3] - box[2], 0)
+    midx = (cy - box[0]) * bw + (cx - box[2])
+    xstep = sx
+    ystep = sy * w
+    mystep = sy * bw
+    tie_x = sx == sy or sx > 0
+    tie_y = sx == sy or sx < 0
+    i = 0
+    j = 0
+    tx = txs[0]
+    ty = tys[0]
+    while rem > 0:
+        t_out = _leaves_at(chord, tx, ty, tie_x)
+        m = _update(mode, chord, out, m, idx, midx, lv, t_out - t_in, length, min_chord)
+        t_in = t_out
+        if tx < ty:
+            idx += xstep
+            midx += xstep
+            i += 1
+            tx = txs[np.uint64(i)]
+            rem -= 1
+        elif ty < tx:
+            idx += ystep
+            midx += mystep
+            j += 1
+            ty = tys[np.uint64(j)]
+            rem -= 1
+        else:  # a tie: both when the signs agree, else x going right, y going left
+            if tie_x:
+                idx += xstep
+                midx += xstep
+                i += 1
+                tx = txs[np.uint64(i)]
+                rem -= 1
+            if tie_y:
+                idx += ystep
+                midx += mystep
+                j += 1
+                ty = tys[np.uint64(j)]
+                rem -= 1
+    if not skip_last:
+        t_out = 1.0 if at_end else _leaves_at(chord, tx, ty, tie_x)
+        m = _update(mode, chord, out, m, idx, midx, lv, t_out - t_in, length, min_chord)
+    return m
+
+
+__all__ = [
+    "FREE",
+    "MARKS",
+    "PAIR",
+    "clamp",
+    "ray_stretch",
+    "scan_box",
+    "stretch",
+    "stretch_crossings",
+    "walk",
+    "walk_scratch",
+]
