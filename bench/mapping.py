@@ -9,7 +9,8 @@ Run: ``python bench/mapping.py`` (``--repeats N``, ``--out PATH``). Prints a tab
 (default ``bench/results/mapping.json``).
 
 ``--baseline REV`` also times the compiled kernel of git revision ``REV`` (its
-``youbot_logs/mapping/_kernel.py``, loaded beside the current one) against the current kernel in
+``youbot_logs/mapping/kernels/`` package, or the ``youbot_logs/mapping/_kernel.py`` it replaced,
+loaded beside the current one) against the current kernel in
 the same run, scan by scan in alternation, for both update modes at 5 and 20 cells/m, and checks
 that both give the same maps and boxes: ``python bench/mapping.py --baseline 1f2727d``.
 """
@@ -37,7 +38,7 @@ from numpy.typing import NDArray
 from youbot_logs.config import MappingConfig, SensorConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid, levels_for
-from youbot_logs.mapping import _kernel as current_kernel
+from youbot_logs.mapping.kernels import single as current_kernel
 from youbot_logs.mapping.reference import insert_scan_reference
 
 F64 = NDArray[np.float64]
@@ -214,18 +215,38 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _kernel_at(rev: str) -> ModuleType:
-    """``youbot_logs/mapping/_kernel.py`` of git revision ``rev`` as a module (not cached)."""
+    """The ``insert_scan`` kernel of git revision ``rev`` as a module (compiled afresh): its
+    ``youbot_logs/mapping/kernels/`` package as a package of its own, or the single
+    ``youbot_logs/mapping/_kernel.py`` of the revisions before it."""
     root = Path(__file__).resolve().parent.parent
-    src = subprocess.run(
-        ["git", "show", f"{rev}:youbot_logs/mapping/_kernel.py"],
-        cwd=root,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    path = Path(tempfile.mkdtemp(prefix="kernel_baseline_")) / "baseline_kernel.py"
-    path.write_text(src.replace("cache=True", "cache=False"), encoding="utf-8")
-    spec = importlib.util.spec_from_file_location("baseline_kernel", path)
+
+    def show(path: str) -> str | None:
+        proc = subprocess.run(
+            ["git", "show", f"{rev}:{path}"], cwd=root, capture_output=True, text=True
+        )
+        return proc.stdout if proc.returncode == 0 else None
+
+    tmp = Path(tempfile.mkdtemp(prefix="kernel_baseline_"))
+    old = show("youbot_logs/mapping/_kernel.py")
+    if old is not None:
+        path = tmp / "baseline_kernel.py"
+        path.write_text(old.replace("cache=True", "cache=False"), encoding="utf-8")
+        name = "baseline_kernel"
+    else:
+        listing = show("youbot_logs/mapping/kernels/")
+        if listing is None:
+            raise SystemExit(f"{rev} has neither youbot_logs/mapping/_kernel.py nor kernels/")
+        pkg = tmp / "baseline_kernels"
+        pkg.mkdir()
+        for line in listing.splitlines()[2:]:  # "tree REV:path", a blank line, then the names
+            if line.endswith(".py"):
+                text = show(f"youbot_logs/mapping/kernels/{line}") or ""
+                text = text.replace("youbot_logs.mapping.kernels", "baseline_kernels")
+                (pkg / line).write_text(text, encoding="utf-8")
+        sys.path.insert(0, str(tmp))
+        importlib.import_module("baseline_kernels")
+        return importlib.import_module("baseline_kernels.single")
+    spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

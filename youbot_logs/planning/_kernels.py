@@ -369,59 +369,6 @@ _prm_attempt: Callable[..., tuple[F64, I64, int, int, I64, bool]] = numba.njit(c
 )
 
 
-def _grid_astar_py(free: BoolGrid, sx: int, sy: int, gx: int, gy: int) -> I64:
-    """8-connected A* over free cells, octile heuristic, no corner cutting.
-
-    Returns the flat indices ``iy * w + ix`` from start to goal (empty when unreachable). The
-    open list is a heap of ``(f, index)``: ties break on the smaller flat index.
-    """
-    h, w = free.shape
-    n = h * w
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
-    start = sy * w + sx
-    goal = gy * w + gx
-    sq2 = math.sqrt(2.0)
-    ddx = np.array([1, -1, 0, 0, 1, 1, -1, -1])
-    ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
-    g[start] = 0.0
-    heap = [(_octile(abs(gx - sx), abs(gy - sy)), start)]
-    found = False
-    while len(heap) > 0:
-        _, cur = heapq.heappop(heap)
-        if closed[cur]:
-            continue
-        if cur == goal:
-            found = True
-            break
-        closed[cur] = True
-        cx = cur % w
-        cy = cur // w
-        for k in range(8):
-            nx = cx + ddx[k]
-            ny = cy + ddy[k]
-            if not _cell_ok(free, nx, ny):
-                continue
-            diag = ddx[k] != 0 and ddy[k] != 0
-            if diag and not (free[cy, nx] and free[ny, cx]):
-                continue
-            ni = ny * w + nx
-            if closed[ni]:
-                continue
-            ng = g[cur] + (sq2 if diag else 1.0)
-            if ng < g[ni]:
-                g[ni] = ng
-                parent[ni] = cur
-                heapq.heappush(heap, (ng + _octile(abs(gx - nx), abs(gy - ny)), ni))
-    if not found:
-        return np.zeros(0, dtype=np.int64)
-    return _walk_back(parent, start, goal)
-
-
-_grid_astar: Callable[[BoolGrid, int, int, int, int], I64] = numba.njit(cache=True)(_grid_astar_py)
-
-
 def segment_free_grid(free: BoolGrid, a: F64, b: F64, escape_t: float = -1.0) -> bool:
     """Typed entry point: one segment in grid units (``free`` C-contiguous bool)."""
     return bool(_segment_free(free, float(a[0]), float(a[1]), float(b[0]), float(b[1]), escape_t))
@@ -435,12 +382,6 @@ def segments_free_grid(free: BoolGrid, a: F64, b: F64) -> BoolGrid:
         free, np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
     )
     return np.asarray(out, dtype=np.bool_)
-
-
-def grid_astar(free: BoolGrid, start: tuple[int, int], goal: tuple[int, int]) -> I64:
-    """Typed entry point of the grid A* (cells ``(ix, iy)`` both free and inside)."""
-    out: Any = _grid_astar(free, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]))
-    return np.asarray(out, dtype=np.int64)
 
 
 def prm_attempt(
@@ -537,7 +478,7 @@ def _clearance_py(free: BoolGrid, cap: int, y0: int, y1: int, x0: int, x1: int) 
 _clearance: Callable[..., NDArray[Any]] = numba.njit(cache=True)(_clearance_py)
 
 
-def _astar_clear_py(
+def _astar_py(
     free: BoolGrid,
     clear: NDArray[Any],
     cap: int,
@@ -547,13 +488,16 @@ def _astar_clear_py(
     gx: int,
     gy: int,
 ) -> I64:
-    """8-connected A* (no corner cutting) whose step cost grows near obstacles.
+    """8-connected A* over free cells (no corner cutting), octile heuristic: the grid A* of both
+    planners.
 
-    Entering cell ``n`` costs ``step * (1 + weight * (cap - min(clear[n], cap)) / cap)`` with
-    ``step`` 1 or sqrt 2: a cell ``cap`` twelfths or more from any non-free cell costs its
-    length, one beside an obstacle up to ``1 + weight`` times it. Octile heuristic (admissible:
-    every factor is >= 1). Ties in the open list go to the smaller flat index. Returns the flat
-    indices start..goal, empty when unreachable.
+    Entering cell ``n`` costs its length ``step`` (1 or sqrt 2), times ``1 + weight * (cap -
+    min(clear[n], cap)) / cap`` unless ``weight`` is 0 (the plain search; ``clear`` is not read):
+    a cell ``cap`` twelfths or more from any non-free cell costs its length, one beside an
+    obstacle up to ``1 + weight`` times it. The heuristic is admissible (every factor is >= 1;
+    a factor of ``1 + 0 * x`` is 1, so the plain search is the weighted one at weight 0, bit for
+    bit). Ties in the open list (a heap of ``(f, index)``) go to the smaller flat index. Returns
+    the flat indices ``iy * w + ix`` from start to goal, empty when unreachable.
     """
     h, w = free.shape
     n = h * w
@@ -565,6 +509,7 @@ def _astar_clear_py(
     sq2 = math.sqrt(2.0)
     ddx = np.array([1, -1, 0, 0, 1, 1, -1, -1])
     ddy = np.array([0, 0, 1, -1, 1, -1, 1, -1])
+    weighted = weight != 0.0
     inv_cap = 1.0 / cap
     g[start] = 0.0
     heap = [(_octile(abs(gx - sx), abs(gy - sy)), start)]
@@ -590,11 +535,13 @@ def _astar_clear_py(
             ni = ny * w + nx
             if closed[ni]:
                 continue
-            c = clear[ny, nx]
-            if c > cap:
-                c = cap
-            factor = 1.0 + weight * ((cap - c) * inv_cap)
-            ng = g[cur] + (sq2 if diag else 1.0) * factor
+            step = sq2 if diag else 1.0
+            if weighted:
+                c = clear[ny, nx]
+                if c > cap:
+                    c = cap
+                step = step * (1.0 + weight * ((cap - c) * inv_cap))
+            ng = g[cur] + step
             if ng < g[ni]:
                 g[ni] = ng
                 parent[ni] = cur
@@ -604,7 +551,10 @@ def _astar_clear_py(
     return _walk_back(parent, start, goal)
 
 
-_astar_clear: Callable[..., I64] = numba.njit(cache=True)(_astar_clear_py)
+_astar: Callable[..., I64] = numba.njit(cache=True)(_astar_py)
+
+_NO_CLEARANCE = np.zeros((1, 1), dtype=np.int32)
+"""The clearance the plain search passes (never read at weight 0)."""
 
 
 def _clear_at_py(clear: NDArray[Any], ix: int, iy: int) -> int:
@@ -716,6 +666,14 @@ def clearance(free: BoolGrid, cap: int) -> NDArray[np.int32]:
     return np.asarray(out, dtype=np.int32)
 
 
+def grid_astar(free: BoolGrid, start: tuple[int, int], goal: tuple[int, int]) -> I64:
+    """Typed entry point of the grid A* (cells ``(ix, iy)`` both free and inside)."""
+    out: Any = _astar(
+        free, _NO_CLEARANCE, 1, 0.0, int(start[0]), int(start[1]), int(goal[0]), int(goal[1])
+    )
+    return np.asarray(out, dtype=np.int64)
+
+
 def astar_clear(
     free: BoolGrid,
     clear: NDArray[np.int32],
@@ -725,7 +683,7 @@ def astar_clear(
     goal: tuple[int, int],
 ) -> I64:
     """Typed entry point of the clearance-weighted grid A* (cells ``(ix, iy)``, both free)."""
-    out: Any = _astar_clear(
+    out: Any = _astar(
         free,
         clear,
         int(cap),

@@ -64,9 +64,8 @@ def _pair_ray(
     if ray[0] >= 0:
         lv = (la[0], la[3], la[4], lb[0], lb[3], lb[4])
         marks, touched, box = unused  # the walk's marks: a single map's, per_cell only
-        walk(
-            PAIR, False, pair, marks, touched, 0, lv, ray, hk and ray[5], w, box, txs, tys, 0.0, 0.0
-        )
+        out = (pair, marks, touched)
+        walk(PAIR, False, out, 0, lv, ray, hk and ray[5], w, box, (txs, tys), (0.0, 0.0))
     c1x = math.floor(ex)
     c1y = math.floor(ey)
     if hk and 0 <= c1x < w and r0 <= c1y < r1:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs.mapping.kernels._jit import jit
+from youbot_logs.mapping.kernels._jit import inline, jit
 from youbot_logs.mapping.kernels.rays import scan_code, scan_endpoints
 from youbot_logs.mapping.kernels.walk import (
     FREE,
@@ -21,6 +21,69 @@ from youbot_logs.mapping.kernels.walk import (
 )
 
 F64 = NDArray[np.float64]
+
+
+@inline
+def _rays(
+    mode: int,
+    chord: bool,
+    a: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32], F64, F64, F64],
+    e: tuple[float, float, F64, F64, NDArray[np.bool_]],
+    lv: tuple[int, int, int, int],
+    h: int,
+    w: int,
+    box: NDArray[np.int64],
+    min_chord: float,
+) -> int:
+    """The rays of :func:`insert_rays` walked (``mode``: :data:`.walk.FREE` or
+    :data:`.walk.MARKS`), and a hit's end cell's ``l_end`` (or its mark 2); ``a`` = ``(flat map,
+    marks, touched, txs, tys, ramp)``, ``e`` = ``(gx0, gy0, g1x, g1y, hit)``, ``lv`` = ``(l_free,
+    lo, hi, l_end)``. Returns the count of cells listed in ``touched``."""
+    flat, marks, touched, txs, tys, ramp = a
+    gx0, gy0, g1x, g1y, hit = e
+    l_free, lo, hi, l_end = lv
+    levels = (l_free, lo, hi, 0, 0, 0)
+    by0 = box[0]
+    bx0 = box[2]
+    bw = max(box[3] - bx0, 0)
+    m = 0
+    for k in range(g1x.shape[0]):
+        ex = g1x[k]
+        ey = g1y[k]
+        hk = hit[k]
+        ray = ray_stretch(gx0, gy0, ex, ey, w, 0, h, txs, tys, ramp, chord)
+        if ray[0] >= 0:
+            dx = ex - gx0
+            dy = ey - gy0
+            length = math.sqrt(dx * dx + dy * dy) if chord else 0.0
+            skip = hk and ray[5]
+            scratch = (txs, tys)
+            m = walk(
+                mode,
+                chord,
+                (flat, marks, touched),
+                m,
+                levels,
+                ray,
+                skip,
+                w,
+                box,
+                scratch,
+                (length, min_chord),
+            )
+        cx = math.floor(ex)
+        cy = math.floor(ey)
+        if hk and 0 <= cx < w and 0 <= cy < h:
+            if mode == MARKS:
+                u = np.uint64((cy - by0) * bw + (cx - bx0))
+                if marks[u] == 0:
+                    touched[np.uint64(m)] = (cy - by0) * bw + (cx - bx0)
+                    m += 1
+                marks[u] = 2
+            else:
+                u = np.uint64(cy * w + cx)
+                flat[u] = np.int16(clamp(int(flat[u]) + l_end, lo, hi))
+    return m
 
 
 @jit
@@ -64,52 +127,21 @@ def insert_rays(
     bw = max(box[3] - bx0, 0)
     size = bh * bw if per_cell else 1
     marks = np.zeros(size, np.uint8)  # per_cell: the box's cells, 2 for a hit's end
-    touched = np.empty(size, np.int32)  # the marked ones, in the order they were first marked
-    m = 0
+    touched = np.empty(size + 1, np.int32)  # the marked ones, in order (room for one more)
     txs, tys, ramp = walk_scratch(h, w)
     flat = logodds.reshape(h * w)
-    mode = MARKS if per_cell else FREE
-    chord = min_chord > 0.0
-    lv = (l_free, lo, hi, 0, 0, 0)
-    for k in range(n):
-        ex = g1x[k]
-        ey = g1y[k]
-        hk = hit[k]
-        ray = ray_stretch(gx0, gy0, ex, ey, w, 0, h, txs, tys, ramp, chord)
-        if ray[0] >= 0:
-            dx = ex - gx0
-            dy = ey - gy0
-            length = math.sqrt(dx * dx + dy * dy) if chord else 0.0
-            skip = hk and ray[5]
-            m = walk(
-                mode,
-                chord,
-                flat,
-                marks,
-                touched,
-                m,
-                lv,
-                ray,
-                skip,
-                w,
-                box,
-                txs,
-                tys,
-                length,
-                min_chord,
-            )
-        cx = math.floor(ex)
-        cy = math.floor(ey)
-        if hk and 0 <= cx < w and 0 <= cy < h:
-            if per_cell:
-                u = np.uint64((cy - by0) * bw + (cx - bx0))
-                if marks[u] == 0:
-                    touched[np.uint64(m)] = (cy - by0) * bw + (cx - bx0)
-                    m += 1
-                marks[u] = 2
-            else:
-                u = np.uint64(cy * w + cx)
-                flat[u] = np.int16(clamp(int(flat[u]) + l_end, lo, hi))
+    a = (flat, marks, touched, txs, tys, ramp)
+    e = (gx0, gy0, g1x, g1y, hit)
+    lv = (l_free, lo, hi, l_end)
+    # constant modes: each loop is the walk of its update alone
+    if per_cell and min_chord > 0.0:
+        m = _rays(MARKS, True, a, e, lv, h, w, box, min_chord)
+    elif min_chord > 0.0:
+        m = _rays(FREE, True, a, e, lv, h, w, box, min_chord)
+    elif per_cell:
+        m = _rays(MARKS, False, a, e, lv, h, w, box, 0.0)
+    else:
+        m = _rays(FREE, False, a, e, lv, h, w, box, 0.0)
     if per_cell:
         for j in range(m):
             idx = touched[j]

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs.mapping.kernels._jit import inline
+from youbot_logs.mapping.kernels._jit import inline, jit
 
 F64 = NDArray[np.float64]
 
@@ -38,7 +38,7 @@ PAIR = 2
 def clamp(v: int, lo: int, hi: int) -> int:
     """``v`` clamped to ``[lo, hi]``: ``lo`` below ``lo``, else ``hi`` above ``hi`` (``lo > hi``,
     which no configuration gives, too)."""
-    return lo if v < lo else (hi if v > hi else v)
+    return lo if v < lo else min(v, hi)
 
 
 @inline
@@ -95,7 +95,7 @@ def _crossings_before(t: float, b: float, s: float, g0: float, d: float, n: int,
     return k
 
 
-@inline
+@jit  # called, not inlined: only rays not all inside take it, and the ray loop stays small
 def stretch(
     c0x: int,
     c0y: int,
@@ -236,67 +236,57 @@ def ray_stretch(
     c0y = math.floor(gy0)
     c1x = math.floor(ex)
     c1y = math.floor(ey)
-    if max(c0y, c1y) < r0 or min(c0y, c1y) >= r1 or max(c0x, c1x) < 0 or min(c0x, c1x) >= w:
-        return -1, 0, 0, 1, 1, False, 0.0
     nx = abs(c1x - c0x)
     ny = abs(c1y - c0y)
     sx = 1 if c1x > c0x else -1
     sy = 1 if c1y > c0y else -1
     dx = ex - gx0
     dy = ey - gy0
+    # one return at the end: an inlined function that returns early costs a reference count of
+    # each array it is passed, at every call (a ray)
+    rem = -1
+    i0 = 0
+    j0 = 0
+    i1 = nx
+    j1 = ny
+    t_in = 0.0
     if 0 <= c0x < w and 0 <= c1x < w and r0 <= c0y < r1 and r0 <= c1y < r1:
-        i0, j0, i1, j1 = 0, 0, nx, ny  # the ray lies inside: all of it
-    else:
+        # inside: all of it, its crossing parameters from the start cell's boundaries
+        if nx > 0:
+            bxf = float(c0x + 1 if sx > 0 else c0x)
+            sxf = float(sx)
+            for q in range(nx):
+                txs[q] = ((bxf + ramp[q] * sxf) - gx0) / dx
+        txs[nx] = np.inf
+        if ny > 0:
+            byf = float(c0y + 1 if sy > 0 else c0y)
+            syf = float(sy)
+            for q in range(ny):
+                tys[q] = ((byf + ramp[q] * syf) - gy0) / dy
+        tys[ny] = np.inf
+        rem = nx + ny
+    elif max(c0y, c1y) >= r0 and min(c0y, c1y) < r1 and max(c0x, c1x) >= 0 and min(c0x, c1x) < w:
+        # not all of it inside: the stretch that is, if any
         tie_x = sx == sy or sx > 0
         tie_y = sx == sy or sx < 0
         i0, j0, i1, j1 = stretch(
             c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, r0, r1, tie_x, tie_y
         )
-        if i0 > i1 or j0 > j1:
-            return -1, 0, 0, 1, 1, False, 0.0
-    stretch_crossings(txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1)
-    t_in = 0.0
-    if chord:
-        if i0 > 0:
-            bx = float(c0x + i0 if sx > 0 else c0x - i0 + 1)
-            t_in = (bx - gx0) / dx
-        if j0 > 0:
-            by = float(c0y + j0 if sy > 0 else c0y - j0 + 1)
-            ty = (by - gy0) / dy
-            if i0 == 0 or ty > t_in:
-                t_in = ty
+        if i0 <= i1 and j0 <= j1:
+            stretch_crossings(
+                txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1
+            )
+            rem = (i1 - i0) + (j1 - j0)
+            if chord and i0 > 0:
+                bx = float(c0x + i0 if sx > 0 else c0x - i0 + 1)
+                t_in = (bx - gx0) / dx
+            if chord and j0 > 0:
+                by = float(c0y + j0 if sy > 0 else c0y - j0 + 1)
+                ty = (by - gy0) / dy
+                if i0 == 0 or ty > t_in:
+                    t_in = ty
     at_end = i1 == nx and j1 == ny
-    return (i1 - i0) + (j1 - j0), c0x + sx * i0, c0y + sy * j0, sx, sy, at_end, t_in
-
-
-@inline
-def _visit(
-    mode: int,
-    cells: NDArray[np.int16],
-    marks: NDArray[np.uint8],
-    touched: NDArray[np.int32],
-    m: int,
-    idx: int,
-    midx: int,
-    lv: tuple[int, int, int, int, int, int],
-) -> int:
-    """One cell's update of a walk (``mode``: :data:`FREE`, :data:`MARKS`, :data:`PAIR`); returns
-    the new count of listed marks."""
-    if mode == MARKS:
-        u = np.uint64(midx)
-        if marks[u] == 0:
-            marks[u] = 1
-            touched[np.uint64(m)] = midx
-            m += 1
-    elif mode == PAIR:
-        u = np.uint64(2 * idx)
-        v = u + np.uint64(1)
-        cells[u] = np.int16(clamp(int(cells[u]) + lv[0], lv[1], lv[2]))
-        cells[v] = np.int16(clamp(int(cells[v]) + lv[3], lv[4], lv[5]))
-    else:
-        u = np.uint64(idx)
-        cells[u] = np.int16(clamp(int(cells[u]) + lv[0], lv[1], lv[2]))
-    return m
+    return rem, c0x + sx * i0, c0y + sy * j0, sx, sy, at_end, t_in
 
 
 @inline
@@ -309,22 +299,39 @@ def _leaves_at(chord: bool, tx: float, ty: float, tie_x: bool) -> float:
 
 
 @inline
-def _update(
+def _visit(
     mode: int,
-    chord: bool,
-    out: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32]],
+    cells: NDArray[np.int16],
+    marks: NDArray[np.uint8],
+    touched: NDArray[np.int32],
     m: int,
     idx: int,
     midx: int,
     lv: tuple[int, int, int, int, int, int],
-    dt: float,
-    length: float,
-    min_chord: float,
+    ok: bool,
 ) -> int:
-    """:func:`_visit` of ``out`` = ``(cells, marks, touched)``; with ``chord`` only when the ray
-    crosses the cell over ``dt * length >= min_chord``."""
-    if not chord or dt * length >= min_chord:
-        m = _visit(mode, out[0], out[1], out[2], m, idx, midx, lv)
+    """One cell's update of a walk when ``ok`` (``mode``: :data:`FREE`, :data:`MARKS`,
+    :data:`PAIR`; ``PAIR`` is always ``ok``); returns the new count of listed marks.
+
+    Without a branch on the values: the loop it is inlined into keeps its arrays without a
+    reference count a cell (a branch here cost one, five times the walk). ``touched[m]`` is
+    written at every mark, kept only for a new one: ``touched`` has room for one more."""
+    if mode == MARKS:
+        u = np.uint64(midx)
+        new = ok and marks[u] == 0
+        marks[u] = 1 if new else marks[u]
+        touched[np.uint64(m)] = midx
+        m += 1 if new else 0
+    elif mode == PAIR:
+        u = np.uint64(2 * idx)
+        v = u + np.uint64(1)
+        cells[u] = np.int16(clamp(int(cells[u]) + lv[0], lv[1], lv[2]))
+        cells[v] = np.int16(clamp(int(cells[v]) + lv[3], lv[4], lv[5]))
+    else:
+        u = np.uint64(idx)
+        old = cells[u]
+        new_level = np.int16(clamp(int(old) + lv[0], lv[1], lv[2]))
+        cells[u] = new_level if ok else old
     return m
 
 
@@ -332,32 +339,34 @@ def _update(
 def walk(
     mode: int,
     chord: bool,
-    cells: NDArray[np.int16],
-    marks: NDArray[np.uint8],
-    touched: NDArray[np.int32],
+    out: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32]],
     m: int,
     lv: tuple[int, int, int, int, int, int],
     ray: tuple[int, int, int, int, int, bool, float],
     skip_last: bool,
     w: int,
     box: NDArray[np.int64],
-    txs: F64,
-    tys: F64,
-    length: float,
-    min_chord: float,
+    scratch: tuple[F64, F64],
+    chords: tuple[float, float],
 ) -> int:
     """The walk of a stretch (``ray``: :func:`ray_stretch`'s) over ``cells`` (a map of width
-    ``w``, flat; two values a cell for :data:`PAIR`), every cell but the last when
-    ``skip_last`` (a hit's end cell), updated as ``mode`` says; ``lv`` the levels ``(free, lo,
-    hi)`` of the map, then of the second map (:data:`PAIR`); ``marks`` the flat marks of the box
-    ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the cells marked so far (returns the new
-    ``m``).
+    ``w``, flat; two values a cell for :data:`PAIR`): every cell but the last when ``skip_last``
+    (a hit's end cell), updated as ``mode`` says. ``out`` = ``(cells, marks, touched)``:
+    ``marks`` the flat marks of the box ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the
+    cells marked so far (returns the new ``m``); ``lv`` the levels ``(free, lo, hi)`` of the
+    map, then of the second map (:data:`PAIR`); ``scratch`` = ``(txs, tys)``, the crossing
+    parameters; ``chords`` = ``(length, min_chord)``.
+
+    ``mode`` and ``chord`` are constants where it is called, so that each call compiles to the
+    loop of that update alone.
 
     ``chord``: only the cells it crosses over at least ``min_chord`` (grid units): the length is
     ``(t_out - t_in) * length``, the parameters where the ray leaves and entered the cell (1 at the
     ray's end) times its length."""
     rem, cx, cy, sx, sy, at_end, t_in = ray
-    out = (cells, marks, touched)
+    cells, marks, touched = out
+    txs, tys = scratch
+    length, min_chord = chords
     idx = cy * w + cx
     bw = max(box[3] - box[2], 0)
     midx = (cy - box[0]) * bw + (cx - box[2])
@@ -372,7 +381,8 @@ def walk(
     ty = tys[0]
     while rem > 0:
         t_out = _leaves_at(chord, tx, ty, tie_x)
-        m = _update(mode, chord, out, m, idx, midx, lv, t_out - t_in, length, min_chord)
+        ok = not chord or (t_out - t_in) * length >= min_chord
+        m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
         t_in = t_out
         if tx < ty:
             idx += xstep
@@ -401,7 +411,8 @@ def walk(
                 rem -= 1
     if not skip_last:
         t_out = 1.0 if at_end else _leaves_at(chord, tx, ty, tie_x)
-        m = _update(mode, chord, out, m, idx, midx, lv, t_out - t_in, length, min_chord)
+        ok = not chord or (t_out - t_in) * length >= min_chord
+        m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
     return m
 
 
