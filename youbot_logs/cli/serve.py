@@ -1,6 +1,7 @@
 """``--serve`` for ``replay``, ``view`` and ``compare``: Rerun's web viewer on 127.0.0.1.
 
-:func:`serving` starts a :class:`~youbot_logs.replay.rerun_out.WebViewer` (when ``args.serve``),
+:func:`serving` starts a :class:`~youbot_logs.replay.display.rerun_out.WebViewer` (when
+``args.serve``),
 prints the URL to open and how to reach it over SSH, and stops it when the command fails or is
 interrupted; :func:`keep_serving` holds it up after the command's work is done, until Ctrl-C.
 """
@@ -12,7 +13,6 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
-from types import FrameType
 from typing import TYPE_CHECKING
 
 from rich.console import Console
@@ -20,7 +20,7 @@ from rich.console import Console
 from youbot_logs.cli.terminal import say
 
 if TYPE_CHECKING:
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
 
 def ssh_hint(viewer: ro.WebViewer) -> str:
@@ -29,21 +29,16 @@ def ssh_hint(viewer: ro.WebViewer) -> str:
     return f"ssh -L {p}:127.0.0.1:{p} -L {g}:127.0.0.1:{g} THIS_HOST"
 
 
-def _interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
 @contextlib.contextmanager
 def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer | None]:
     """The started viewer with ``--serve`` (else None); stopped on the way out, also on
-    SIGTERM (taken as Ctrl-C while serving), so no server outlives the command."""
+    Ctrl-C, SIGTERM and SIGHUP (:func:`youbot_logs.cli.main.signals` raises those as Ctrl-C),
+    so no server outlives the command."""
     if not getattr(args, "serve", False):
         yield None
         return
-    from youbot_logs.replay import rerun_out as ro
+    from youbot_logs.replay.display import rerun_out as ro
 
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
     viewer = ro.WebViewer(args.port)
     try:
         viewer.start()
@@ -52,12 +47,11 @@ def serving(args: argparse.Namespace, console: Console) -> Iterator[ro.WebViewer
         yield viewer
     finally:
         viewer.stop()
-        if main:
-            signal.signal(signal.SIGTERM, previous)
 
 
 def keep_serving(viewer: ro.WebViewer | None, console: Console) -> None:
-    """Keep the viewer up until Ctrl-C (returns at once without ``--serve``)."""
+    """Keep the viewer up until Ctrl-C, which ends the command as an interruption (exit
+    status 130, like every command); returns at once without ``--serve``."""
     if viewer is None:
         return
     say(console, f"serving {viewer.url} — Ctrl-C to stop")
