@@ -17,9 +17,9 @@ from youbot_logs.bag import open_bag
 from youbot_logs.bag import session as bag_session
 from youbot_logs.config import Config
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.batch import BatchScanError, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.kernels import pair as pair_kernel
 from youbot_logs.mapping.kernels import single
-from youbot_logs.mapping.batch import BatchScanError, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.pair import MapPair, PairBatch, pairable
 
 A = Config().with_values({"mapping.cells_per_m": 20, "mapping.size_m": 20.0})

@@ -200,7 +200,8 @@ def contracted(a, b, c):
     return a * b + c
 contracted(1.0, 2.0, 3.0)
 out = {"control": contracted.inspect_asm(contracted.signatures[0])}
-for mod in (rays, single, pair, disk, fill, compare, _kernels, frontier, explore_kernels, guard, control_kernels):
+mods = (rays, single, pair, disk, fill, compare, _kernels, frontier, explore_kernels, guard)
+for mod in (*mods, control_kernels):
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher):
             out[mod.__name__ + "." + name] = [obj.inspect_asm(s) for s in obj.signatures]

@@ -43,8 +43,8 @@ from youbot_logs.frames import GridSpec
 from youbot_logs.log.messages import LaserScan, PoseStamped, TFMessage
 from youbot_logs.log.reader import scan_problem
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.mapping.kernels import rays
 from youbot_logs.mapping.batch import BatchScanError
+from youbot_logs.mapping.kernels import rays
 from youbot_logs.mapping.pair import MapPair, pairable
 from youbot_logs.stack import FeedItem, MapFeed, PairFeed, scan_angles
 
@@ -311,9 +311,7 @@ def _usable(
     the :class:`RayCounts` made so far (``known``, by their values: scans mostly repeat them)."""
     r = np.ascontiguousarray(scan.ranges, dtype=np.float64)
     a = scan_angles(scan.angle_min, scan.angle_increment, int(r.size)) if angles is None else angles
-    rk, ak = rays.usable_rays(
-        r, a, float(scan.range_min), float(scan.range_max), flipped, counts
-    )
+    rk, ak = rays.usable_rays(r, a, float(scan.range_min), float(scan.range_max), flipped, counts)
     key = tuple(counts.tolist())
     got = known.get(key)
     if got is None:

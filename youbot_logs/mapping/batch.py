@@ -21,11 +21,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs.errors import InputError
-from youbot_logs.mapping.kernels import rays, single
 from youbot_logs.mapping.grid import (
     OccupancyGrid,
     _raise_scan_problem,
 )
+from youbot_logs.mapping.kernels import rays, single
 
 F64 = NDArray[np.float64]
 Box = tuple[int, int, int, int]

@@ -54,8 +54,8 @@ from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import MappingConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.frames import GridSpec
-from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
+from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
 
 UPDATE_MODES: tuple[str, ...] = ("per_ray", "per_cell")

@@ -5,9 +5,9 @@ saturation limits) walk the same cells for every ray, so one walk can update bot
 :class:`MapPair` keeps their log-odds interleaved cell by cell in one ``(h, w, 2)`` array (one
 cache line serves both; ``a.logodds`` and ``b.logodds`` are views of it while it lives) and
 :class:`PairBatch` inserts a batch of scans into both, split in row bands: each band is one call
-of :func:`youbot_logs.mapping.kernels.pair.insert_pair_batch`, which releases the GIL, so the bands run
-on threads of their own. Every cell lies in one band and keeps the order of its updates, so the
-maps end exactly as each configuration alone would leave them
+of :func:`youbot_logs.mapping.kernels.pair.insert_pair_batch`, which releases the GIL, so the
+bands run on threads of their own. Every cell lies in one band and keeps the order of its
+updates, so the maps end exactly as each configuration alone would leave them
 (:meth:`~youbot_logs.mapping.batch.ScanBatch.run` scan by scan), whatever the split.
 """
 
@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs.mapping.kernels import pair as kernel
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanBatch, ScanDone
 from youbot_logs.mapping.grid import OccupancyGrid
+from youbot_logs.mapping.kernels import pair as kernel
 
 I64 = NDArray[np.int64]
 

@@ -14,14 +14,12 @@ import functools
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Any
 
 import numba
 from numba.core.caching import CompileResultCacheImpl, FunctionCache
 
 import youbot_logs
-
-F = TypeVar("F", bound=Callable[..., Any])
 
 _ROOT = Path(youbot_logs.__file__).resolve().parent
 _HERE = Path(__file__).resolve().parent
@@ -38,7 +36,7 @@ def _sources_stamp() -> tuple[tuple[str, float, int], ...]:
     return tuple(out)
 
 
-def _stamped(cls: type) -> type:
+def _stamped(cls: Any) -> type[object]:
     """Numba's locator ``cls`` (where the cache lives) with the package's stamp added to the
     function's own file's."""
 
@@ -49,7 +47,7 @@ def _stamped(cls: type) -> type:
 
 
 class _StampedImpl(CompileResultCacheImpl):  # type: ignore[misc]
-    _locator_classes: ClassVar[list[type]] = [
+    _locator_classes = [  # noqa: RUF012  (numba's own class attribute)
         _stamped(c) for c in CompileResultCacheImpl._locator_classes
     ]
 
@@ -58,13 +56,15 @@ class _StampedCache(FunctionCache):  # type: ignore[misc]
     _impl_class = _StampedImpl
 
 
-def jit(fn: F) -> F:
+def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
     """``fn`` compiled lazily (no GIL), cached on disk under the package's stamp."""
     disp: Any = numba.njit(cache=True, nogil=True)(fn)
-    disp._cache = _StampedCache(fn)  # numba's own cache, with the stamp of the whole package
+    # numba's own cache, with the stamp of the whole package
+    disp._cache = _StampedCache(fn)  # type: ignore[no-untyped-call]
     return disp  # type: ignore[no-any-return]
 
 
-def inline(fn: F) -> F:
+def inline(fn: Callable[..., Any]) -> Callable[..., Any]:
     """``fn`` inlined into every compiled caller (a call per ray would pass its arguments)."""
-    return numba.njit(cache=True, nogil=True, inline="always")(fn)  # type: ignore[no-any-return]
+    disp: Any = numba.njit(cache=True, nogil=True, inline="always")(fn)
+    return disp  # type: ignore[no-any-return]

@@ -192,7 +192,7 @@ def insert_scan(
     Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
     angle (``n`` rays)."""
-    code = scan_code(ranges, angles)
+    code: int = scan_code(ranges, angles)
     if code != 0:
         return code
     g1x, g1y, hit = scan_endpoints(
