@@ -20,6 +20,7 @@ from PIL import Image
 from youbot_logs.cli import main
 from youbot_logs.errors import InputError
 from youbot_logs.replay import campaign as cmp
+from youbot_logs.replay import workers
 from youbot_logs.replay.display.compare_plot import log_colour
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -368,7 +369,7 @@ def test_output_to_takes_both_descriptors_and_gives_them_back(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     log = tmp_path / "ray.log"
-    with cmp._output_to(log):
+    with workers.output_to(log):
         os.write(1, b"from C to stdout\n")
         os.write(2, b"from C to stderr\n")
         # Ray's threads print to sys.stdout, descriptor 1 in a command (here pytest's own
