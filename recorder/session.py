@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 import platform
+import zlib
 from collections import deque
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,15 +29,17 @@ from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.log import cdr
 from youbot_logs.log import messages as msg
-from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
+from youbot_logs.log.topics import CHECKPOINT_TOPIC, CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.recorder import checkpoint
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
 if TYPE_CHECKING:
     from youbot_logs.recorder.frontier import FrontierBehaviour
+    from youbot_logs.sim.world import World
 
 FORMAT_VERSION = "1"
 SAFETY_SCANS = 20
@@ -103,14 +106,110 @@ class Progress:
     plans_failed: int
 
 
-@dataclass
-class _Clock:
-    dt_ns: int
-    step: int = 0
+Pose = tuple[float, float, float]
 
-    @property
-    def ns(self) -> int:
-        return self.step * self.dt_ns
+
+class _Sink(Protocol):
+    """What the loop writes to: a :class:`LogWriter`, or :class:`NullSink` while a branch
+    steps through a logged stretch."""
+
+    messages_written: int
+
+    def write(self, topic: str, log_time_ns: int, record: Any) -> None: ...
+
+    def write_deferred(
+        self, topic: str, log_time_ns: int, make: Callable[..., Any], *args: Any
+    ) -> None: ...
+
+
+class NullSink:
+    """A sink that drops everything (the loop re-run over a stretch already logged)."""
+
+    messages_written = 0
+
+    def write(self, topic: str, log_time_ns: int, record: Any) -> None:
+        del topic, log_time_ns, record
+
+    def write_deferred(
+        self, topic: str, log_time_ns: int, make: Callable[..., Any], *args: Any
+    ) -> None:
+        del topic, log_time_ns, make, args
+
+
+@dataclass
+class Loop:
+    """The closed loop's whole state between two control steps (what a checkpoint holds,
+    :func:`capture`): the world, the map, the behaviour, the generators and the counters."""
+
+    cfg: Config
+    world: World
+    grid: OccupancyGrid
+    behaviour: SeedBehaviour | FrontierBehaviour
+    reachable: NDArray[np.bool_]
+    gps_rng: np.random.Generator
+    noise_rng: np.random.Generator
+    tally: _Tally
+    gps: Pose = (0.0, 0.0, 0.0)
+    """The first GPS reading (step 0 uses it; later steps read the GPS)."""
+    k: int = 0
+    """The next control step."""
+    prev_xy: tuple[float, float] | None = None
+    recent: deque[NDArray[np.float64]] = field(default_factory=lambda: deque(maxlen=SAFETY_SCANS))
+    """Hits (world frame) of the last scans, for the safety layer / the guard."""
+    sources: deque[tuple[Pose, Pose, dict[str, Any] | None]] = field(
+        default_factory=lambda: deque(maxlen=SAFETY_SCANS)
+    )
+    """Where those scans were taken (the world's pose, the stack's pose, the noise generator's
+    state before the scan): a checkpoint holds these, and the hits are cast again."""
+    obstacles: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+    last_map_ns: int = -1
+    planned: bool = False
+    """The step being run (or the last one) made a plan."""
+    angles: NDArray[np.float64] = field(init=False)
+    """The ray angles as a reader of the logged scans computes them."""
+    scan_geo: tuple[float, float, float, float, float] = field(init=False)
+
+    def __post_init__(self) -> None:
+        amin, amax, ainc = stack.scan_geometry(self.cfg)
+        self.angles = stack.scan_angles(amin, ainc, self.cfg.sensor.rays)
+        self.scan_geo = (amin, amax, ainc, self.cfg.sensor.period_s, self.cfg.sensor.range_m)
+
+
+_NOT_STATE = ("path", "file_size", "messages")
+"""Figures of the tally that are not the loop's (the output's)."""
+
+
+def capture(loop: Loop, k: int, t_ns: int) -> dict[str, Any]:
+    """The state of ``loop`` at the start of step ``k`` as plain values (for
+    :func:`youbot_logs.recorder.checkpoint.encode`); the map is named, not copied: it is the
+    ``/map/state`` of step ``k - 1``."""
+    grid, world = loop.grid, loop.world
+    spec = grid.spec
+    return {
+        "version": checkpoint.VERSION,
+        "step": k,
+        "t_ns": t_ns,
+        "world": {"pose": world.pose(), "twist": world.velocity(), "steps": world.steps},
+        "rng": {
+            "gps": loop.gps_rng.bit_generator.state,
+            "noise": loop.noise_rng.bit_generator.state,
+        },
+        "map": {
+            "t_ns": loop.last_map_ns,
+            "scans": grid.scans_inserted,
+            "crc32": zlib.crc32(np.ascontiguousarray(grid.logodds).tobytes()),
+            "last_box": grid.last_box,
+            "spec": [spec.origin_pos[0], spec.origin_pos[1], spec.size_m, spec.cells_per_m],
+        },
+        "recent": list(loop.sources),
+        "loop": {
+            "prev_xy": loop.prev_xy,
+            "last_map_ns": loop.last_map_ns,
+            "planned": loop.planned,
+            "tally": {k: v for k, v in asdict(loop.tally).items() if k not in _NOT_STATE},
+        },
+        "behaviour": loop.behaviour,
+    }
 
 
 @dataclass
@@ -148,7 +247,6 @@ class Session:
                 f"sim.dt = {self.cfg.sim.dt}"
             )
         self.scan_every = round(ratio)
-        self._last_map_ns = -1
 
     # -- the loop ----------------------------------------------------------------------------
 
@@ -157,17 +255,7 @@ class Session:
         from youbot_logs.sim.world import World  # the simulator only when recording
 
         cfg = self.cfg
-        self._last_map_ns = -1
-        summary = _Tally(path=str(self.out_path))
-        clock = _Clock(dt_ns=round(cfg.sim.dt * 1e9))
-        n_steps = math.floor(self.duration / cfg.sim.dt + 1e-9)
-        map_every = max(1, round(cfg.log.map_period_s / cfg.sim.dt))
         noise_rng = rngmod.generator(self.seed, "sensor_noise")
-        gps_rng = rngmod.generator(self.seed, "gps_noise")
-        amin, amax, ainc = stack.scan_geometry(cfg)
-        angles = stack.scan_angles(amin, ainc, cfg.sensor.rays)
-        scan_geo = (amin, amax, ainc, cfg.sensor.period_s, cfg.sensor.range_m)
-
         with (
             World(self.scene, cfg, noise_rng=noise_rng) as world,
             LogWriter.from_config(
@@ -175,102 +263,176 @@ class Session:
             ) as writer,
         ):
             self._write_header(writer)
-            first = world.gps(gps_rng)
-            spec = stack.grid_spec(cfg, first)
-            grid = OccupancyGrid(cfg.mapping, spec)
-            gt = ground_truth(self.scene, spec)
-            start_cell = spec.gps_to_cell(np.array(first[:2]))
-            reachable = reachable_free(gt, (int(start_cell[0]), int(start_cell[1])))
-            writer.write("/ground_truth/map", 0, _grid_msg(0, spec, np.where(gt, 100, 0)))
-            writer.write(
-                "/tf_static",
-                0,
-                msg.TFMessage(
-                    (
-                        msg.TransformStamped.planar(
-                            0, "base_link", "laser", 0.0, 0.0, 0.0, LASER_HEIGHT_ABOVE_BASE
-                        ),
-                    )
-                ),
+            loop = self.begin(world, writer, noise_rng)
+            self.steps(loop, writer)
+            summary = self.end(loop, writer)
+        return self.finished(summary)
+
+    def begin(self, world: World, writer: _Sink, noise_rng: np.random.Generator) -> Loop:
+        """The loop at step 0: the first GPS reading, the map, the behaviour (the ground truth
+        and ``/tf_static`` written)."""
+        cfg = self.cfg
+        gps_rng = rngmod.generator(self.seed, "gps_noise")
+        first = world.gps(gps_rng)
+        spec = stack.grid_spec(cfg, first)
+        grid = OccupancyGrid(cfg.mapping, spec)
+        gt = ground_truth(self.scene, spec)
+        writer.write("/ground_truth/map", 0, _grid_msg(0, spec, np.where(gt, 100, 0)))
+        writer.write(
+            "/tf_static",
+            0,
+            msg.TFMessage(
+                (
+                    msg.TransformStamped.planar(
+                        0, "base_link", "laser", 0.0, 0.0, 0.0, LASER_HEIGHT_ABOVE_BASE
+                    ),
+                )
+            ),
+        )
+        return Loop(
+            cfg=cfg,
+            world=world,
+            grid=grid,
+            behaviour=make_behaviour(cfg, self.seed),
+            reachable=self._reachable(spec),
+            gps_rng=gps_rng,
+            noise_rng=noise_rng,
+            tally=_Tally(path=str(self.out_path)),
+            gps=first,
+        )
+
+    def _reachable(self, spec: GridSpec) -> NDArray[np.bool_]:
+        gt = ground_truth(self.scene, spec)
+        start_cell = spec.gps_to_cell(np.array(spec.origin_pos[:2]))
+        return reachable_free(gt, (int(start_cell[0]), int(start_cell[1])))
+
+    @property
+    def n_steps(self) -> int:
+        """The last step of the session (sensed and logged, not acted on)."""
+        return math.floor(self.duration / self.cfg.sim.dt + 1e-9)
+
+    def steps(self, loop: Loop, writer: _Sink, until: int | None = None) -> bool:
+        """Run control steps from ``loop.k`` until the session ends (True) or, with ``until``,
+        up to the start of step ``until`` (False: ``loop.k == until``)."""
+        n_steps = self.n_steps
+        while until is None or loop.k < until:
+            if self._step(loop, writer, loop.k, n_steps):
+                return True
+            loop.k += 1
+        return False
+
+    def _step(self, loop: Loop, writer: _Sink, k: int, n_steps: int) -> bool:
+        """Control step ``k``; True when the session ends with it."""
+        cfg = loop.cfg
+        world, grid, behaviour, summary = loop.world, loop.grid, loop.behaviour, loop.tally
+        t_ns = k * round(cfg.sim.dt * 1e9)
+        map_every = max(1, round(cfg.log.map_period_s / cfg.sim.dt))
+        gps = loop.gps
+        if k > 0:
+            if self._checkpoint_due(loop, k, map_every):
+                self._write_checkpoint(loop, writer, k, t_ns)
+            gps = world.gps(loop.gps_rng)
+        loop.planned = False
+        pose = (float(gps[0]), float(gps[1]), canonical_yaw(float(gps[2])))
+        gx, gy, gyaw = float(gps[0]), float(gps[1]), float(gps[2])
+        writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, gx, gy, gyaw)
+        writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, gx, gy, gyaw)
+        if loop.prev_xy is not None:
+            summary.distance += pmath.hypot(pose[0] - loop.prev_xy[0], pose[1] - loop.prev_xy[1])
+        loop.prev_xy = (pose[0], pose[1])
+        scanned = k % self.scan_every == 0
+        if scanned:
+            before = loop.noise_rng.bit_generator.state if cfg.sensor.noise else None
+            loop.sources.append((world.pose(), pose, before))
+            scan = world.scan()
+            ranges32 = scan.ranges.astype(np.float32)
+            writer.write_deferred("/scan", t_ns, _scan_msg, t_ns, loop.scan_geo, ranges32)
+            stack.insert(grid, pose, ranges32.astype(np.float64), loop.angles, cfg.sensor.range_m)
+            summary.scans += 1
+            loop.recent.append(scan_hits_to_gps(scan.ranges, loop.angles, pose))
+            loop.obstacles = np.concatenate(loop.recent)  # changes with a scan only
+        if k == n_steps:
+            return True  # the last instant is sensed and logged, not acted on
+        if k % map_every == 0:
+            self._write_map(loop, writer, t_ns, grid)
+            summary.coverage = metrics.coverage(grid.classes(), loop.reachable)
+            if self.until_coverage is not None and summary.coverage >= self.until_coverage:
+                summary.reason = "coverage"
+                return True
+        out = behaviour.step(grid, pose, scanned, loop.obstacles)
+        self._write_decisions(loop, writer, t_ns, grid, out.events, out.goal, out.plans)
+        if out.done is not None:
+            summary.reason = out.done
+            return True
+        fwd, lat, yaw_rate = out.command
+        writer.write_deferred("/cmd_vel", t_ns, _cmd_msg, t_ns, fwd, lat, yaw_rate)
+        res = world.drive(fwd, lat, yaw_rate)
+        if res.collided:
+            summary.collisions += 1
+            col = behaviour.on_collision(grid, pose)
+            col.events.insert(
+                0, ("collision", {"pose": list(pose), "command": [fwd, lat, yaw_rate]})
             )
-            behaviour = make_behaviour(cfg, self.seed)
-            recent: deque[NDArray[np.float64]] = deque(maxlen=SAFETY_SCANS)
-            obstacles = np.zeros((0, 2), dtype=np.float64)
-            prev_xy: tuple[float, float] | None = None
-            gps = first
-            for k in range(n_steps + 1):
-                clock.step = k
-                t_ns = clock.ns
-                if k > 0:
-                    gps = world.gps(gps_rng)
-                pose = (float(gps[0]), float(gps[1]), canonical_yaw(float(gps[2])))
-                gx, gy, gyaw = float(gps[0]), float(gps[1]), float(gps[2])
-                writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, gx, gy, gyaw)
-                writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, gx, gy, gyaw)
-                if prev_xy is not None:
-                    summary.distance += pmath.hypot(pose[0] - prev_xy[0], pose[1] - prev_xy[1])
-                prev_xy = (pose[0], pose[1])
-                scanned = k % self.scan_every == 0
-                if scanned:
-                    scan = world.scan()
-                    ranges32 = scan.ranges.astype(np.float32)
-                    writer.write_deferred("/scan", t_ns, _scan_msg, t_ns, scan_geo, ranges32)
-                    stack.insert(
-                        grid, pose, ranges32.astype(np.float64), angles, cfg.sensor.range_m
-                    )
-                    summary.scans += 1
-                    recent.append(scan_hits_to_gps(scan.ranges, angles, pose))
-                    obstacles = np.concatenate(recent)  # changes with a scan only
-                if k == n_steps:
-                    break  # the last instant is sensed and logged, not acted on
-                if k % map_every == 0:
-                    self._write_map(writer, t_ns, grid)
-                    summary.coverage = metrics.coverage(grid.classes(), reachable)
-                    if self.until_coverage is not None and summary.coverage >= self.until_coverage:
-                        summary.reason = "coverage"
-                        break
-                out = behaviour.step(grid, pose, scanned, obstacles)
-                self._write_decisions(writer, t_ns, grid, out.events, out.goal, out.plans)
-                if out.done is not None:
-                    summary.reason = out.done
-                    break
-                fwd, lat, yaw_rate = out.command
-                writer.write_deferred("/cmd_vel", t_ns, _cmd_msg, t_ns, fwd, lat, yaw_rate)
-                res = world.drive(fwd, lat, yaw_rate)
-                if res.collided:
-                    summary.collisions += 1
-                    col = behaviour.on_collision(grid, pose)
-                    col.events.insert(
-                        0, ("collision", {"pose": list(pose), "command": [fwd, lat, yaw_rate]})
-                    )
-                    self._write_decisions(writer, t_ns, grid, col.events, col.goal, col.plans)
-                    if col.done is not None:
-                        summary.reason = col.done
-                        break
-                if self.progress is not None and k % map_every == 0:
-                    self.progress(self._progress(k, cfg, summary, behaviour, writer))
-                if self.stop_requested():
-                    summary.reason = "interrupted"
-                    break
-            summary.steps = clock.step
-            summary.sim_time = clock.step * cfg.sim.dt
-            summary.coverage = metrics.coverage(grid.classes(), reachable)
-            summary.plans_ok = behaviour.plans_ok
-            summary.plans_failed = behaviour.plans_failed
-            summary.targets = behaviour.target_counter
-            self.final_map = grid
-            self._write_map(writer, clock.ns, grid)
-            end = asdict(summary)
-            for key in ("path", "file_size", "messages"):
-                end.pop(key)
-            writer.write("/events", clock.ns, msg.Log.event(clock.ns, "session_end", end))
-            summary.messages = writer.messages_written
+            self._write_decisions(loop, writer, t_ns, grid, col.events, col.goal, col.plans)
+            if col.done is not None:
+                summary.reason = col.done
+                return True
+        if self.progress is not None and k % map_every == 0:
+            self.progress(self._progress(k, cfg, summary, behaviour, writer))
+        if self.stop_requested():
+            summary.reason = "interrupted"
+            return True
+        return False
+
+    def end(self, loop: Loop, writer: _Sink) -> _Tally:
+        """The final map and the ``session_end`` event, after the last step."""
+        cfg = loop.cfg
+        summary, grid, behaviour = loop.tally, loop.grid, loop.behaviour
+        t_ns = loop.k * round(cfg.sim.dt * 1e9)
+        summary.steps = loop.k
+        summary.sim_time = loop.k * cfg.sim.dt
+        summary.coverage = metrics.coverage(grid.classes(), loop.reachable)
+        summary.plans_ok = behaviour.plans_ok
+        summary.plans_failed = behaviour.plans_failed
+        summary.targets = behaviour.target_counter
+        self.final_map = grid
+        self._write_map(loop, writer, t_ns, grid)
+        end = asdict(summary)
+        for key in ("path", "file_size", "messages"):
+            end.pop(key)
+        writer.write("/events", t_ns, msg.Log.event(t_ns, "session_end", end))
+        summary.messages = writer.messages_written
+        return summary
+
+    def finished(self, summary: _Tally) -> SessionSummary:
+        """The summary of a closed log."""
+        summary.path = str(self.out_path)
         summary.file_size = self.out_path.stat().st_size
         return summary.summary()
 
+    # -- checkpoints -------------------------------------------------------------------------
+
+    def _checkpoint_due(self, loop: Loop, k: int, map_every: int) -> bool:
+        """A checkpoint at the start of step ``k``: the step before logged its map (which the
+        checkpoint names) and was a periodic one or planned."""
+        log = loop.cfg.log
+        if loop.last_map_ns != (k - 1) * round(loop.cfg.sim.dt * 1e9):
+            return False
+        if loop.planned and log.checkpoint_plans:
+            return True
+        if log.checkpoint_period_s <= 0:
+            return False
+        every = max(1, round(log.checkpoint_period_s / loop.cfg.sim.dt))
+        every = -(-every // map_every) * map_every
+        return (k - 1) % every == 0
+
+    def _write_checkpoint(self, loop: Loop, writer: _Sink, k: int, t_ns: int) -> None:
+        state, data = checkpoint.encode(capture(loop, k, t_ns), loop.cfg)
+        writer.write_deferred(CHECKPOINT_TOPIC, t_ns, _checkpoint_msg, t_ns, k, state, data)
+
     # -- writing -----------------------------------------------------------------------------
 
-    def _write_header(self, writer: LogWriter) -> None:
+    def _write_header(self, writer: LogWriter, extra: dict[str, str] | None = None) -> None:
         """Metadata and attachments: everything a replay needs, nothing wall-clock."""
         from youbot_logs.sim import pybullet_version
 
@@ -290,6 +452,7 @@ class Session:
                 "duration": repr(self.duration),
                 "until_coverage": "" if self.until_coverage is None else repr(self.until_coverage),
                 **({"preset": self.preset} if self.preset else {}),
+                **(extra or {}),
             },
         )
         writer.add_metadata("config", {k: str(v) for k, v in cfg.flat().items()})
@@ -305,7 +468,7 @@ class Session:
         cfg: Config,
         summary: _Tally,
         behaviour: SeedBehaviour | FrontierBehaviour,
-        writer: LogWriter,
+        writer: _Sink,
     ) -> Progress:
         return Progress(
             sim_time=k * cfg.sim.dt,
@@ -317,12 +480,12 @@ class Session:
             plans_failed=behaviour.plans_failed,
         )
 
-    def _write_map(self, writer: LogWriter, t_ns: int, grid: OccupancyGrid) -> None:
+    def _write_map(self, loop: Loop, writer: _Sink, t_ns: int, grid: OccupancyGrid) -> None:
         """``/map`` and ``/map/state``, at most once per instant (periodic and plan maps of one
         step are the same map)."""
-        if self._last_map_ns == t_ns:
+        if loop.last_map_ns == t_ns:
             return
-        self._last_map_ns = t_ns
+        loop.last_map_ns = t_ns
         # built (and encoded) where the log is written, from a copy of the map as it is now
         logodds = grid.logodds.copy()
         writer.write_deferred("/map", t_ns, _ros_map_msg, t_ns, grid.cfg, grid.spec, logodds)
@@ -332,7 +495,8 @@ class Session:
 
     def _write_decisions(
         self,
-        writer: LogWriter,
+        loop: Loop,
+        writer: _Sink,
         t_ns: int,
         grid: OccupancyGrid,
         events: list[tuple[str, dict[str, Any]]],
@@ -344,7 +508,8 @@ class Session:
             make = cdr.pose_stamped_planar
             writer.write_deferred("/goal", t_ns, make, t_ns, "world", gx, gy, 0.0)
         if plans:
-            self._write_map(writer, t_ns, grid)
+            loop.planned = True
+            self._write_map(loop, writer, t_ns, grid)
         plan_iter = iter(plans)
         for kind, details in events:
             if kind in ("plan_ok", "plan_failed"):
@@ -360,7 +525,7 @@ class Session:
             writer.write("/events", t_ns, msg.Log.event(t_ns, kind, details, level))
 
     def _write_plan(
-        self, writer: LogWriter, t_ns: int, grid: OccupancyGrid, outcome: PlanOutcome
+        self, writer: _Sink, t_ns: int, grid: OccupancyGrid, outcome: PlanOutcome
     ) -> None:
         res = outcome.result
         logodds = grid.logodds.copy()
@@ -379,6 +544,160 @@ def make_behaviour(cfg: Config, seed: int) -> SeedBehaviour | FrontierBehaviour:
 
         return FrontierBehaviour(cfg, seed)
     return SeedBehaviour(cfg, seed)
+
+
+def restore(
+    session: Session,
+    world: World,
+    tree: dict[str, Any],
+    data: bytes,
+    map_state: msg.MapState,
+    map_ns: int,
+) -> Loop:
+    """The loop a checkpoint describes (``tree``: its checked JSON, :func:`checkpoint.peek`;
+    ``map_state`` the ``/map/state`` it names, logged at ``map_ns``), under ``session.cfg``
+    (the configuration it was recorded with); ``world`` is built from the session's scene and
+    is put back where the checkpoint says. CheckpointError when anything does not fit."""
+    from youbot_logs.recorder.frontier import FrontierBehaviour
+
+    cfg = session.cfg
+    bad = checkpoint.CheckpointError
+    try:
+        head = {k: v for k, v in tree.items() if k != "behaviour"}
+        values = checkpoint.decode(head, data, cfg, None)
+        m = values["map"]
+        ox, oy, size, cpm = m["spec"]
+        spec = GridSpec((float(ox), float(oy)), float(size), int(cpm))
+        if spec != stack.grid_spec(cfg, (float(ox), float(oy))):
+            raise bad("its map geometry is not the configuration's")
+        levels = np.ascontiguousarray(map_state.logodds, dtype=np.int16)
+        if (
+            int(m["t_ns"]) != map_ns
+            or int(m["scans"]) != map_state.scans_inserted
+            or zlib.crc32(levels.tobytes()) != int(m["crc32"])
+            or (map_state.origin_x, map_state.origin_y) != spec.origin_pos
+        ):
+            raise bad(f"the /map/state it names (at {map_ns / 1e9:.3f} s) does not match it")
+        grid = OccupancyGrid.from_state(cfg.mapping, spec, levels, map_state.scans_inserted)
+        y0, y1, x0, x1 = (int(v) for v in m["last_box"])
+        grid.last_box = (y0, y1, x0, x1)
+        body = {"behaviour": tree.get("behaviour")}
+        behaviour = checkpoint.decode(body, data, cfg, grid)["behaviour"]
+        want = FrontierBehaviour if cfg.explore.strategy == "frontier" else SeedBehaviour
+        if type(behaviour) is not want:
+            raise bad(f"its behaviour is not a {want.__name__}")
+        w = values["world"]
+        world.restore(w["pose"], w["twist"], int(w["steps"]))
+        noise_rng = world.noise_rng if world.noise_rng is not None else np.random.default_rng(0)
+        gps_rng = np.random.default_rng(0)
+        for gen, st in ((noise_rng, values["rng"]["noise"]), (gps_rng, values["rng"]["gps"])):
+            if not isinstance(st, dict) or st.get("bit_generator") != "PCG64":
+                raise bad("a generator state is not a PCG64 one")
+            gen.bit_generator.state = st
+        lp = values["loop"]
+        tally = _Tally(path=str(session.out_path), **lp["tally"])
+        k = int(values["step"])
+        loop = Loop(
+            cfg=cfg,
+            world=world,
+            grid=grid,
+            behaviour=behaviour,
+            reachable=session._reachable(spec),
+            gps_rng=gps_rng,
+            noise_rng=noise_rng,
+            tally=tally,
+            k=k,
+            prev_xy=None if lp["prev_xy"] is None else tuple(lp["prev_xy"]),
+            last_map_ns=int(lp["last_map_ns"]),
+            planned=bool(lp["planned"]),
+        )
+        for wpose, spose, before in values["recent"]:
+            gen = None
+            if before is not None:
+                gen = np.random.default_rng(0)
+                gen.bit_generator.state = before
+            scan = world.scan(gen, pose=tuple(float(v) for v in wpose))
+            loop.sources.append((tuple(wpose), tuple(spose), before))
+            loop.recent.append(scan_hits_to_gps(scan.ranges, loop.angles, spose))
+        if loop.recent:
+            loop.obstacles = np.concatenate(loop.recent)
+        return loop
+    except checkpoint.CheckpointError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise bad(
+            f"the checkpoint does not hold a loop state ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+FIXED_KEYS = (
+    "sim.",
+    "sensor.",
+    "mapping.size_m",
+    "mapping.cells_per_m",
+    "robot.length",
+    "robot.width",
+    "explore.strategy",
+)
+"""Keys a branch cannot change at its branch point (the state's shape depends on them)."""
+_FREE_KEYS = ("sensor.noise",)
+
+
+def reconfigure(loop: Loop, cfg: Config, seed: int) -> None:
+    """From now on the loop runs with ``cfg``: the map's update levels, the world's limits, the
+    behaviour's settings. What ``cfg`` changes in a fresh behaviour it changes in this one (its
+    state kept); the current path keeps its follower until the next plan, which uses ``cfg``."""
+    old = loop.cfg
+    if cfg == old:
+        return
+    for key, _a, _b in old.diff(cfg):
+        if key.startswith(FIXED_KEYS) and key not in _FREE_KEYS:
+            raise ConfigError(f"{key} cannot change at a branch point (the state depends on it)")
+    loop.cfg = cfg
+    loop.world.cfg = cfg
+    g = loop.grid
+    grid = OccupancyGrid.from_state(cfg.mapping, g.spec, g.logodds, g.scans_inserted)
+    grid.last_box = g.last_box
+    loop.grid = grid
+    b = loop.behaviour
+    fresh_old, fresh_new = make_behaviour(old, seed), make_behaviour(cfg, seed)
+    for name, value in vars(fresh_new).items():
+        if name != "cfg" and not _same(getattr(fresh_old, name, None), value):
+            setattr(b, name, value)
+    _swap_sections(b, old, cfg, set())
+    if b.nav is not None:
+        b.nav = stack.NavigationGrid(grid, cfg)
+
+
+def _same(a: Any, b: Any) -> bool:
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return bool(a.shape == b.shape and np.array_equal(a, b))
+    try:
+        return bool(a == b)
+    except Exception:
+        return False
+
+
+def _swap_sections(obj: Any, old: Config, new: Config, seen: set[int]) -> None:
+    """Point every attribute of ``obj`` (and of the objects it holds) that is a section of
+    ``old`` at ``new``'s."""
+    if id(obj) in seen or not hasattr(obj, "__dict__"):
+        return
+    seen.add(id(obj))
+    sections = {id(getattr(old, f.name)): getattr(new, f.name) for f in fields(old)}
+    sections[id(old)] = new
+    for name, value in list(vars(obj).items()):
+        if id(value) in sections:
+            setattr(obj, name, sections[id(value)])
+        elif type(value).__name__ in checkpoint.CLASSES:
+            _swap_sections(value, old, new, seen)
+
+
+def _checkpoint_msg(t_ns: int, k: int, state: str, data: bytes) -> msg.SessionCheckpoint:
+    """``/youbot_logs/checkpoint``: the loop's state at the start of step ``k``."""
+    return checkpoint.message(t_ns, k, state, data)
 
 
 def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:
@@ -466,4 +785,14 @@ def _ros_values(prob: NDArray[np.float64]) -> NDArray[np.int8]:
     return out
 
 
-__all__ = ["Progress", "Session", "SessionSummary", "make_behaviour"]
+__all__ = [
+    "Loop",
+    "NullSink",
+    "Progress",
+    "Session",
+    "SessionSummary",
+    "capture",
+    "make_behaviour",
+    "reconfigure",
+    "restore",
+]

@@ -233,6 +233,11 @@ class LogConfig:
     """Target uncompressed chunk size in bytes."""
     chunk_max_s: float = 1.0
     """A chunk is closed after at most this much sim time: the loss bound of a killed recorder."""
+    checkpoint_period_s: float = 10.0
+    """Period of the closed loop's checkpoints on /youbot_logs/checkpoint (0: none), from which
+    ``branch`` resumes; a multiple of log.map_period_s is exact, others round up to one."""
+    checkpoint_plans: bool = True
+    """Also a checkpoint right after every control step that planned."""
 
 
 @dataclass(frozen=True)
@@ -482,7 +487,13 @@ def _check_mapping_order(m: MappingConfig) -> None:
 
 def _check_semantics(cfg: Config) -> None:
     """Values each section needs to mean anything (one line each)."""
-    for key in ("gps.noise_xy", "gps.noise_yaw", "control.safety_margin", "sensor.height_m"):
+    for key in (
+        "gps.noise_xy",
+        "gps.noise_yaw",
+        "control.safety_margin",
+        "sensor.height_m",
+        "log.checkpoint_period_s",
+    ):
         value = cfg.flat()[key]
         if isinstance(value, float) and value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")

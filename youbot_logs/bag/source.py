@@ -28,7 +28,10 @@ from youbot_logs.log import cdr
 from youbot_logs.log.reader import LogReader, RawMessage
 
 METADATA = "metadata.yaml"
-_KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {"youbot_logs/msg/MapState"}
+_KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {
+    "youbot_logs/msg/MapState",
+    "youbot_logs/msg/SessionCheckpoint",
+}
 
 
 @dataclass(frozen=True)

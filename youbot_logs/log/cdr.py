@@ -42,6 +42,7 @@ from youbot_logs.log.messages import (
     PoseStamped,
     Quaternion,
     Record,
+    SessionCheckpoint,
     String,
     TFMessage,
     Time,
@@ -273,6 +274,15 @@ def _w_map_state(w: _Writer, m: MapState) -> None:
     w.array(m.logodds, 2, m.logodds.shape[0])
 
 
+def _w_checkpoint(w: _Writer, m: SessionCheckpoint) -> None:
+    _w_header(w, m.header)
+    w.u32(m.version)
+    w.u32(m.step)
+    w.u32(m.crc32)
+    w.string(m.state)
+    w.array(m.data, 1, m.data.shape[0])
+
+
 def _w_point(w: _Writer, p: Point) -> None:
     _w_vec3(w, p)
 
@@ -307,6 +317,7 @@ _ENCODERS: dict[type[Record], Callable[[_Writer, Any], None]] = {
     Log: _w_log,
     String: _w_string_msg,
     MapState: _w_map_state,
+    SessionCheckpoint: _w_checkpoint,
 }
 
 
@@ -562,6 +573,7 @@ _Marker = unchecked(Marker)
 _MarkerArray = unchecked(MarkerArray)
 _Log = unchecked(Log)
 _MapState = unchecked(MapState)
+_SessionCheckpoint = unchecked(SessionCheckpoint)
 
 
 def _r_time(r: _Reader) -> Time:
@@ -809,6 +821,15 @@ def _r_map_state(r: _Reader) -> MapState:
     return _MapState(h, scans, ox, oy, size, cpm, scale, width, height, levels)
 
 
+def _r_checkpoint(r: _Reader) -> SessionCheckpoint:
+    h = _r_header(r)
+    version = r.u32()
+    step = r.u32()
+    crc = r.u32()
+    state = r.string()
+    return _SessionCheckpoint(h, version, step, crc, state, r.array(_DT_U8, 1))
+
+
 _DECODERS: dict[str, Callable[[_Reader], Record]] = {
     Time.TYPE: _r_time,
     Duration.TYPE: _r_duration,
@@ -835,6 +856,7 @@ _DECODERS: dict[str, Callable[[_Reader], Record]] = {
     Log.TYPE: _r_log,
     String.TYPE: _r_string_msg,
     MapState.TYPE: _r_map_state,
+    SessionCheckpoint.TYPE: _r_checkpoint,
 }
 
 SUPPORTED_TYPES: frozenset[str] = frozenset(_DECODERS)

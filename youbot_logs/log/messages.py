@@ -38,6 +38,7 @@ from youbot_logs.log.msgs.youbot_logs_msgs import (
     PRM_EDGES_NS,
     PRM_NODES_NS,
     MapState,
+    SessionCheckpoint,
     prm_markers,
     prm_node_count,
 )
@@ -53,6 +54,7 @@ TOP_LEVEL: tuple[type[Record], ...] = (
     MarkerArray,
     Log,
     String,
+    SessionCheckpoint,
 )
 """The record types written as whole messages on the log's topics."""
 
@@ -79,6 +81,7 @@ __all__ = [
     "PoseStamped",
     "Quaternion",
     "Record",
+    "SessionCheckpoint",
     "String",
     "TFMessage",
     "Time",

@@ -484,6 +484,29 @@ uint32 height
 int16[] logodds
 """
 
+_MSG["youbot_logs/SessionCheckpoint"] = """\
+# The youbot_logs closed loop's whole state at the start of one control step (a branch resumes
+# from it). Data only: state is JSON, data the raw array buffers it points into (the schema is
+# documented in youbot_logs/recorder/checkpoint.py and CONTRACTS.md).
+
+std_msgs/Header header
+
+# Version of the state schema.
+uint32 version
+
+# The control step the state is at (sim time = step * sim.dt).
+uint32 step
+
+# CRC-32 of the UTF-8 bytes of state followed by data.
+uint32 crc32
+
+# The state as JSON.
+string state
+
+# Array buffers, back to back (offsets and sizes in state).
+uint8[] data
+"""
+
 MSG_TEXTS: Mapping[str, str] = MappingProxyType(_MSG)
 """The .msg text of every type, keyed ``pkg/Type``."""
 

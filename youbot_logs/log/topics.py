@@ -17,6 +17,7 @@ from youbot_logs.log.messages import (
     Path,
     PoseStamped,
     Record,
+    SessionCheckpoint,
     String,
     TFMessage,
     TwistStamped,
@@ -84,12 +85,21 @@ _SPECS = (
     TopicSpec("/youbot_logs/config", String, True, "the configuration as TOML, once"),
     TopicSpec("/youbot_logs/scene", String, True, "the scene as JSON, once"),
     # (CONFIG_TOPIC and SCENE_TOPIC below name these two)
+    TopicSpec(
+        "/youbot_logs/checkpoint",
+        SessionCheckpoint,
+        False,
+        "the closed loop's state (every log.checkpoint_period_s, after plans): branch resumes",
+    ),
 )
 
 CONFIG_TOPIC = "/youbot_logs/config"
 """The session's configuration as TOML (a copy of the ``config.toml`` attachment)."""
 SCENE_TOPIC = "/youbot_logs/scene"
 """The session's scene as JSON (a copy of the ``scene.json`` attachment)."""
+
+CHECKPOINT_TOPIC = "/youbot_logs/checkpoint"
+"""The recorder's checkpoints of the closed loop (:mod:`youbot_logs.recorder.checkpoint`)."""
 
 TOPICS: Mapping[str, TopicSpec] = MappingProxyType({s.topic: s for s in _SPECS})
 """Every topic of the log, in DESIGN.md order."""
@@ -106,6 +116,7 @@ def topic_spec(topic: str) -> TopicSpec:
 
 
 __all__ = [
+    "CHECKPOINT_TOPIC",
     "CONFIG_TOPIC",
     "QOS_LATCHED",
     "QOS_VOLATILE",

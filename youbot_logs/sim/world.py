@@ -208,6 +208,19 @@ class World:
         self._twist = (0.0, 0.0, 0.0)
         return True
 
+    def restore(self, pose: Pose, twist: Twist, steps: int) -> None:
+        """Put the base back where a checkpoint says it was: pose, twist and the control periods
+        elapsed (no collision check: the pose was the simulator's own)."""
+        x, y, yaw = (float(v) for v in pose)
+        tw = (float(twist[0]), float(twist[1]), float(twist[2]))
+        _check_finite((x, y, yaw, *tw), "restore")
+        if int(steps) < 0:
+            raise InputError(f"restore: steps = {steps} must not be negative")
+        self._pose = (x, y, yaw)
+        self._twist = tw
+        self.steps = int(steps)
+        self._place(self._pose)
+
     def in_collision(self, pose: tuple[float, float, float] | None = None) -> bool:
         """Whether the base at ``pose`` (default: the current pose) penetrates an obstacle."""
         if pose is None:
@@ -255,12 +268,12 @@ class World:
 
     # -- sensing -------------------------------------------------------------------------------
 
-    def scan(self, rng: np.random.Generator | None = None) -> Scan:
-        """One Hokuyo scan from the current pose (one ``rayTestBatch``).
+    def scan(self, rng: np.random.Generator | None = None, pose: Pose | None = None) -> Scan:
+        """One Hokuyo scan from the current pose, or from ``pose`` (one ``rayTestBatch``).
 
         Range noise (``cfg.sensor.noise``) comes from ``rng`` if given, else ``noise_rng``.
         """
-        x, y, yaw = self._pose
+        x, y, yaw = self._pose if pose is None else pose
         r = self._range
         s, c = pmath.sincos(yaw)
         # Directions rotated by yaw from the precomputed cos / sin of the ray angles.

@@ -1,5 +1,6 @@
-"""The project's own message (``youbot_logs/msg/MapState``) and its PRM marker conventions
-(ROS 2 Jazzy style; see :mod:`youbot_logs.log.messages`)."""
+"""The project's own messages (``youbot_logs/msg/MapState``,
+``youbot_logs/msg/SessionCheckpoint``) and its PRM marker conventions (ROS 2 Jazzy style;
+see :mod:`youbot_logs.log.messages`)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs.errors import InputError
-from youbot_logs.log.msgs._record import Record, _arr, _empty, _f64, _rec, _set, _u32
+from youbot_logs.log.msgs._record import Record, _arr, _empty, _f64, _rec, _set, _str, _u32
 from youbot_logs.log.msgs.geometry_msgs import Vector3
 from youbot_logs.log.msgs.std_msgs import ColorRGBA, Header
 from youbot_logs.log.msgs.visualization_msgs import Marker, MarkerArray
@@ -53,6 +54,28 @@ class MapState(Record):
         """``logodds`` as a read-only ``(height, width)`` view indexed ``[iy, ix]``."""
         out: I16 = self.logodds.reshape(self.height, self.width)
         return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SessionCheckpoint(Record):
+    """``youbot_logs/msg/SessionCheckpoint``: the closed loop's whole state at the start of a
+    control step, as data (:mod:`youbot_logs.recorder.checkpoint` documents ``state`` and
+    ``data``): ``state`` is JSON, ``data`` the raw array buffers it points into, ``crc32`` the
+    CRC-32 of the UTF-8 ``state`` followed by ``data``."""
+
+    TYPE: ClassVar[str] = "youbot_logs/msg/SessionCheckpoint"
+    header: Header = field(default_factory=Header)
+    version: int = 0
+    step: int = 0
+    crc32: int = 0
+    state: str = ""
+    data: NDArray[np.uint8] = field(default_factory=lambda: _empty(np.uint8))
+
+    def __post_init__(self) -> None:
+        _rec(self, "header", Header)
+        _u32(self, "version", "step", "crc32")
+        _str(self, "state")
+        _arr(self, "data", np.uint8)
 
 
 PRM_NODES_NS = "prm/nodes"
