@@ -352,9 +352,7 @@ def _copy_prefix(reader: LogReader, writer: LogWriter, t_ns: int, since_ns: int)
 def _world(session: Session, parent: _Parent) -> Any:
     from youbot_logs.sim.world import World  # the simulator only when branching
 
-    return World(
-        parent.scene, parent.cfg, noise_rng=rngmod.generator(parent.seed, "sensor_noise")
-    )
+    return World(parent.scene, parent.cfg, noise_rng=rngmod.generator(parent.seed, "sensor_noise"))
 
 
 def _resume(

@@ -219,9 +219,7 @@ class _Reader:
         raise CheckpointError("an unknown value in the checkpoint")
 
 
-def decode(
-    state: str | dict[str, Any], data: bytes, cfg: Config, grid: Any
-) -> dict[str, Any]:
+def decode(state: str | dict[str, Any], data: bytes, cfg: Config, grid: Any) -> dict[str, Any]:
     """The values :func:`encode` stored (``state``: its JSON text, or that text parsed);
     configuration sections are ``cfg``'s, navigation grids rebuilt from ``grid``.
     CheckpointError for anything else."""

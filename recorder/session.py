@@ -633,13 +633,14 @@ def restore(
 FIXED_KEYS = (
     "sim.",
     "sensor.",
-    "mapping.size_m",
-    "mapping.cells_per_m",
+    "mapping.",
     "robot.length",
     "robot.width",
     "explore.strategy",
 )
-"""Keys a branch cannot change at its branch point (the state's shape depends on them)."""
+"""Keys a branch cannot change at its branch point: the state's shape depends on them (the
+simulator, the sensor but its noise, the base's size, the strategy), or a replay of the branch
+could not re-make its map with one mapping configuration (``mapping.*``)."""
 _FREE_KEYS = ("sensor.noise",)
 
 

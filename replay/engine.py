@@ -158,9 +158,14 @@ class ReplayEngine:
         sink: Sink | None = None,
         progress: Callable[[int], None] | None = None,
         background: bool = True,
+        before: tuple[int, Config] | None = None,
     ) -> None:
         self.cfg = cfg
         self.logged_cfg = logged_cfg
+        self.before = before
+        """A branch's log (``branch``): ``(t_ns, cfg)``, plans logged before ``t_ns`` (its
+        branch point) are re-made with ``cfg`` (its parent's configuration, changed as
+        ``cfg`` changes the logged one)."""
         self.scene = scene
         self.sink = sink
         self.progress = progress
@@ -181,6 +186,7 @@ class ReplayEngine:
         self._last_t = 0.0
         self._tally: MapTally | None = None
         self._nav: NDArray[np.bool_] | None = None
+        self._nav_key: tuple[float, bool] | None = None
         self._no_diff: dict[tuple[int, int], NDArray[np.uint8]] = {}
         """A read-only all-:data:`~youbot_logs.metrics.DIFF_SAME` diff per grid shape."""
         """The replayed map's navigation mask at the last plan (:meth:`_navigation_free`)."""
@@ -361,7 +367,10 @@ class ReplayEngine:
             counter=int(details["counter"]),
             scans=int(details["scans"]),
         )
-        result = stack.plan(grid, self.cfg, req, free=self._navigation_free(grid))
+        cfg = self.cfg
+        if self.before is not None and t_ns < self.before[0]:
+            cfg = self.before[1]
+        result = stack.plan(grid, cfg, req, free=self._navigation_free(grid, cfg))
         logged_wp = np.asarray(details.get("waypoints", []), dtype=np.float64).reshape(-1, 2)
         rep_wp = result.waypoints
         same_wp = np.array_equal(logged_wp, rep_wp)
@@ -386,14 +395,17 @@ class ReplayEngine:
         if self.sink is not None:
             self.sink.plans(t_ns * 1e-9, logged_wp, rep_wp, req.goal)
 
-    def _navigation_free(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+    def _navigation_free(self, grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
         """``stack.navigation_free(grid, cfg)`` of a copy of the replayed map, kept from the
         last plan's and refreshed only in the window the scans since then can change: the box
         they changed grown by the inflation radius (what the recorder's
         :class:`~youbot_logs.stack.NavigationGrid` does scan by scan; the same array)."""
-        r = inflation_radius_cells(self.cfg.robot.radius, grid.spec.cells_per_m)
+        r = inflation_radius_cells(cfg.robot.radius, grid.spec.cells_per_m)
+        key = (cfg.robot.radius, cfg.planner.unknown_is_free)
+        if self._nav_key != key:
+            self._nav, self._nav_key = None, key
         if self._nav is None or r <= 0:
-            nav = stack.navigation_free(grid, self.cfg)
+            nav = stack.navigation_free(grid, cfg)
             if r > 0:
                 self._nav = nav.copy()
                 self._nav_dirty = None
@@ -402,7 +414,7 @@ class ReplayEngine:
             h, w = grid.spec.shape
             y0, y1, x0, x1 = self._nav_dirty
             window = (max(y0 - r, 0), min(y1 + r, h), max(x0 - r, 0), min(x1 + r, w))
-            traversable_window(grid.logodds, self._nav, r, self.cfg.planner.unknown_is_free, window)
+            traversable_window(grid.logodds, self._nav, r, cfg.planner.unknown_is_free, window)
             self._nav_dirty = None
         return self._nav.copy()
 

@@ -42,6 +42,9 @@ class ReplayInputs:
     scans_in_log: int
     damaged: bool
     damage: str | None
+    before: tuple[int, configmod.Config] | None = None
+    """A branch's log: its branch point (ns) and the configuration its plans before it are
+    re-made with (the parent's, changed as ``cfg`` changes ``logged``)."""
 
 
 REPLAYED_PREFIXES = ("mapping.", "planner.", "robot.radius")
@@ -73,7 +76,13 @@ def open_inputs(
     summary = reader.summary
     scan_topic = summary.topics.get("/scan")
     scans = scan_topic.count if scan_topic is not None else 0
-    return ReplayInputs(logged, cfg, scene, scans, reader.damaged, reader.problem)
+    before = None
+    branch = reader.metadata().get("branch")
+    if branch is not None and "parent_config" in branch and "at_ns" in branch:
+        parent = configmod.loads(branch["parent_config"], source=f"{path}:branch.parent_config")
+        changed = {k: b for k, _a, b in logged.diff(cfg)}
+        before = (int(branch["at_ns"]), parent.with_values(changed, source="the replay's changes"))
+    return ReplayInputs(logged, cfg, scene, scans, reader.damaged, reader.problem, before)
 
 
 def logged_grid(logged_cfg: configmod.Config, state: msg.MapState) -> OccupancyGrid:
@@ -102,6 +111,7 @@ def replay_log(
         sink=sink,
         progress=progress,
         background=background,
+        before=inputs.before,
     )
     # Decoding and preparing the messages runs here while the engine maps the scans in batches
     # on a second thread (youbot_logs.stack.MapFeed: the kernel releases the GIL).

@@ -30,6 +30,7 @@ from youbot_logs.errors import YoubotLogsError
 COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("youbot_logs.cli.record", "run_record"),
     "replay": ("youbot_logs.cli.replay", "run_replay"),
+    "branch": ("youbot_logs.cli.branch", "run_branch"),
     "view": ("youbot_logs.cli.view", "run_view"),
     "info": ("youbot_logs.cli.info", "run_info"),
     "export": ("youbot_logs.cli.export", "run_export"),

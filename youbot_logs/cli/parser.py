@@ -140,6 +140,52 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_config_args(rec)
 
+    br = sub.add_parser(
+        "branch",
+        help="resume a logged session at an instant and run it on with a changed configuration",
+        description=textwrap.fill(
+            "Closed-loop what-if: restore the whole state of a recorded session at sim time T "
+            "(from the last checkpoint at or before T, stepping on to T exactly), then run the "
+            "closed loop with the logged configuration changed by --config and --set. OUT is a "
+            "complete session log: the parent's messages before T, then the branch. With no "
+            "change every message from T on is the parent's, byte for byte.",
+            78,
+        ),
+        epilog=(
+            "examples:\n"
+            "  youbot-logs branch s.mcap --at 143 --set planner.kind=astar -o astar.mcap\n"
+            "  youbot-logs branch s.mcap --at event:plan_failed --duration 60 -o b.mcap\n"
+            "  youbot-logs branch s.mcap --at event:plan_failed:3 --set planner.nodes=400 \\\n"
+            "      -o b.mcap\n"
+            "  youbot-logs compare s.mcap astar.mcap          # parent and branch side by side\n\n"
+            "--at: seconds of sim time, event:KIND (its first), event:KIND:N or "
+            "event:collision.\n"
+            "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*, "
+            "robot.length,\nrobot.width, explore.strategy."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    br.add_argument("log", metavar="LOG.mcap", help="a youbot-logs recording")
+    br.add_argument(
+        "--at",
+        required=True,
+        metavar="T",
+        help="branch point: sim seconds, or event:plan_failed, event:plan_failed:3, "
+        "event:collision, ...",
+    )
+    br.add_argument("-o", "--output", required=True, metavar="OUT.mcap", help="log to write")
+    br.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sim seconds to run after T (default: to the logged session's end)",
+    )
+    _add_config_args(br)
+    br.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    br.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    br.add_argument("--quiet", action="store_true", help="no progress bar")
+
     rep = sub.add_parser(
         "replay",
         help="re-map and re-plan offline against a log and report what changed",
