@@ -212,7 +212,7 @@ class _Reader:
             cls = CLASSES.get(str(v["O"]))
             if cls is None or not isinstance(v.get("d"), dict):
                 raise CheckpointError(f"the checkpoint names a class {v['O']!r} it may not")
-            obj = object.__new__(cls)
+            obj: Any = object.__new__(cls)
             for k, x in v["d"].items():
                 object.__setattr__(obj, str(k), self.value(x))
             return obj

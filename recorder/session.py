@@ -342,7 +342,7 @@ class Session:
         loop.prev_xy = (pose[0], pose[1])
         scanned = k % self.scan_every == 0
         if scanned:
-            before = loop.noise_rng.bit_generator.state if cfg.sensor.noise else None
+            before = dict(loop.noise_rng.bit_generator.state) if cfg.sensor.noise else None
             loop.sources.append((world.pose(), pose, before))
             scan = world.scan()
             ranges32 = scan.ranges.astype(np.float32)
@@ -590,10 +590,10 @@ def restore(
         world.restore(w["pose"], w["twist"], int(w["steps"]))
         noise_rng = world.noise_rng if world.noise_rng is not None else np.random.default_rng(0)
         gps_rng = np.random.default_rng(0)
-        for gen, st in ((noise_rng, values["rng"]["noise"]), (gps_rng, values["rng"]["gps"])):
+        for g, st in ((noise_rng, values["rng"]["noise"]), (gps_rng, values["rng"]["gps"])):
             if not isinstance(st, dict) or st.get("bit_generator") != "PCG64":
                 raise bad("a generator state is not a PCG64 one")
-            gen.bit_generator.state = st
+            g.bit_generator.state = st
         lp = values["loop"]
         tally = _Tally(path=str(session.out_path), **lp["tally"])
         k = int(values["step"])
@@ -612,11 +612,11 @@ def restore(
             planned=bool(lp["planned"]),
         )
         for wpose, spose, before in values["recent"]:
-            gen = None
+            gen: np.random.Generator | None = None
             if before is not None:
                 gen = np.random.default_rng(0)
                 gen.bit_generator.state = before
-            scan = world.scan(gen, pose=tuple(float(v) for v in wpose))
+            scan = world.scan(gen, pose=(float(wpose[0]), float(wpose[1]), float(wpose[2])))
             loop.sources.append((tuple(wpose), tuple(spose), before))
             loop.recent.append(scan_hits_to_gps(scan.ranges, loop.angles, spose))
         if loop.recent:
