@@ -37,6 +37,7 @@ from youbot_logs.log.messages import (
     PoseStamped,
     Quaternion,
     Record,
+    SessionCheckpoint,
     String,
     TFMessage,
     Time,
@@ -155,6 +156,9 @@ STRATEGIES: dict[type[Record], st.SearchStrategy[Any]] = {
     TwistStamped: twist_stamped,
     OccupancyGrid: grids(),
     MapState: map_states(),
+    SessionCheckpoint: st.builds(
+        SessionCheckpoint, headers, u32, u32, u32, text, arrays(np.uint8, max_n=9)
+    ),
     Path: paths,
     MarkerArray: marker_arrays,
     Log: logs,
