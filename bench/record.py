@@ -14,6 +14,11 @@ an installed package whose ``.pyc`` files pip wrote (bench/startup.py does the s
 ``--repeats N`` times the process and the bare simulator N times each, alternately, and keeps
 the fastest of each (the figures of a busy machine scatter).
 
+Checkpoints (``/youbot_logs/checkpoint``, issue 29): the same session is also recorded in
+process without them (``log.checkpoint_period_s = 0``, ``log.checkpoint_plans = false``),
+alternately with the session with them, ``--repeats`` times each (fastest kept); the table gives
+their cost on wall time and on file size (targets: <= 5 % each).
+
 Run: ``python bench/record.py`` (``--duration S``, ``--scene S``, ``--preset seed|best``,
 ``--repeats N``, ``--no-bytecode``, ``--out PATH``). Prints a table and writes JSON (default
 ``bench/results/record.json``; with a scene or preset, ``record_PRESET_SCENE.json``). Targets:
@@ -25,6 +30,7 @@ timed over the sim time it ran, and so is its baseline.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -115,6 +121,22 @@ def main() -> None:
             env.pop("PYTHONDONTWRITEBYTECODE", None)
             env["PYTHONPYCACHEPREFIX"] = str(Path(d) / "pyc")
             whole_process(Path(d) / "fill.mcap", 1.0, args.scene, args.preset, env)
+        plain_cfg = dataclasses.replace(
+            cfg,
+            log=dataclasses.replace(cfg.log, checkpoint_period_s=0.0, checkpoint_plans=False),
+        )
+        ck_walls, plain_walls = [wall], []
+        plain_size = 0
+        for r in range(max(1, args.repeats)):
+            t0 = time.perf_counter()
+            plain = Session(scene, plain_cfg, Path(d) / "plain.mcap", duration=args.duration).run()
+            plain_walls.append(time.perf_counter() - t0)
+            plain_size = plain.file_size
+            if r + 1 < max(1, args.repeats):
+                t0 = time.perf_counter()
+                Session(scene, cfg, Path(d) / "bench.mcap", duration=args.duration).run()
+                ck_walls.append(time.perf_counter() - t0)
+        wall = min(ck_walls)
         process_walls: list[float] = []
         sim_walls: list[float] = []
         for _ in range(max(1, args.repeats)):
@@ -142,6 +164,13 @@ def main() -> None:
         "process_rtf_over_baseline_rtf": sim_wall / process_wall,
         "process_walls_s": process_walls,
         "baseline_walls_s": sim_walls,
+        "checkpoints_wall_s": wall,
+        "no_checkpoints_wall_s": min(plain_walls),
+        "checkpoint_wall_cost": wall / min(plain_walls) - 1.0,
+        "checkpoint_walls_s": ck_walls,
+        "no_checkpoint_walls_s": plain_walls,
+        "no_checkpoints_file_bytes": plain_size,
+        "checkpoint_size_cost": summary.file_size / plain_size - 1.0,
         "bytecode_cache": not args.no_bytecode,
         "load_average": list(os.getloadavg()),
         "target_real_time_factor": target,
@@ -167,7 +196,19 @@ def main() -> None:
         f"{process_wall / sim_wall:.2f}x wall",
     )
     t.add_row("bare simulator (baseline)", f"{sim_wall:.2f}", f"{rtf_sim:.1f}x", "1.00x")
+    plain_wall = min(plain_walls)
+    t.add_row(
+        "session without checkpoints",
+        f"{plain_wall:.2f}",
+        f"{summary.sim_time / plain_wall:.1f}x",
+        f"{plain_wall / sim_wall:.2f}x wall",
+    )
     Console().print(t)
+    Console().print(
+        f"checkpoints cost {wall / plain_wall - 1.0:+.1%} wall time and "
+        f"{summary.file_size / plain_size - 1.0:+.1%} file size ({summary.file_size:,} vs "
+        f"{plain_size:,} bytes; targets <= 5 % each)"
+    )
     Console().print(
         f"target >= {target:.0f}x: {'met' if rtf >= target else 'NOT met'}; coverage "
         f"{summary.coverage:.1%}, collisions {summary.collisions}"
