@@ -24,6 +24,7 @@ stops, collisions; the map figures without ``truth``) is named in ``unavailable`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Iterable, Sequence
@@ -93,9 +94,17 @@ FIGURE_COLUMNS: tuple[str, ...] = (
     "replans",
     "safety_stops",
     "collisions",
+    *(f"{k}_after" for k in ("coverage_gain", "distance_m")),
+    "branch_at_s",
+    "coverage_at_branch",
+    *(f"{c}_after" for c in _COUNTED_EVENTS.values() if c != "safety_stops"),
     "unavailable",
 )
-"""The columns of :func:`compare`, in order."""
+"""The columns of :func:`compare`, in order. When one of the logs is a branch (``youbot-logs
+branch``), ``branch_at_s`` is its branch point T for every row and the ``*_after`` figures are
+counted from T on (coverage gained, distance driven, plans, replans, collisions); NaN without
+a branch among the logs."""
+AFTER_COUNTS: tuple[str, ...] = tuple(c for c in _COUNTED_EVENTS.values() if c != "safety_stops")
 
 
 @dataclass(frozen=True)
@@ -130,6 +139,32 @@ class SessionFigures:
     """Event counts; None where the log has no events (a foreign bag)."""
     unavailable: tuple[str, ...]
     curves: SessionCurves = field(repr=False)
+    branch_at: float | None = None
+    """The branch point of a log that ``youbot-logs branch`` wrote (None otherwise)."""
+    event_times: dict[str, F64] = field(default_factory=dict, repr=False)
+    """Sim times of the counted events, per count column."""
+    pose_t: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
+    pose_distance: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
+    """Distance driven up to each ``/pose`` (at ``pose_t``)."""
+
+    def after(self, t: float) -> dict[str, Any]:
+        """The ``*_after`` figures from sim time ``t`` on (and the coverage at ``t``)."""
+        out: dict[str, Any] = {"branch_at_s": t}
+        k = int(np.searchsorted(self.curves.t, t + 1e-9, side="right")) - 1
+        cov_t = float(self.curves.coverage[k]) if k >= 0 and self.curves.t.size else math.nan
+        out["coverage_at_branch"] = cov_t
+        out["coverage_gain_after"] = self.coverage_end - cov_t
+        j = int(np.searchsorted(self.pose_t, t + 1e-9, side="right")) - 1
+        d_t = float(self.pose_distance[j]) if j >= 0 else 0.0
+        out["distance_m_after"] = self.distance_m - d_t
+        for col in AFTER_COUNTS:
+            times = self.event_times.get(col)
+            out[f"{col}_after"] = (
+                None
+                if self.counts.get(col) is None or times is None
+                else int(np.count_nonzero(times >= t - 1e-12))
+            )
+        return out
 
     def row(self, name: str, changes: str) -> dict[str, Any]:
         """The table row, named ``name``, with ``changes`` (config keys against the first log)."""
@@ -149,6 +184,9 @@ class SessionFigures:
         out["accuracy_end"] = self.accuracy_end
         out["false_free_end"] = self.false_free_end
         out.update({col: self.counts[col] for col in _COUNTED_EVENTS.values()})
+        out.update(dict.fromkeys(("branch_at_s", "coverage_at_branch"), math.nan))
+        out["coverage_gain_after"] = out["distance_m_after"] = math.nan
+        out.update({f"{col}_after": None for col in AFTER_COUNTS})
         out["unavailable"] = ", ".join(self.unavailable)
         return out
 
@@ -197,8 +235,13 @@ def session_figures(
         distance = 0.0
         rows: list[tuple[float, float, float, float, float]] = []
         counts = dict.fromkeys(_COUNTED_EVENTS.values(), 0)
+        event_times: dict[str, list[float]] = {c: [] for c in _COUNTED_EVENTS.values()}
+        pose_t: list[float] = []
+        pose_d: list[float] = []
         end_reason: str | None = None
         end_t = 0.0
+        branch = meta.get("branch", {})
+        branch_at = float(branch["at"]) if "at" in branch else None
         for topic, t_ns, rec in reader.iter_messages(COMPARE_TOPICS):
             t = t_ns / 1e9
             end_t = max(end_t, t)
@@ -209,10 +252,13 @@ def session_figures(
                 if last_xy is not None:
                     distance += pmath.hypot(x - last_xy[0], y - last_xy[1])
                 last_xy = (x, y)
+                pose_t.append(t)
+                pose_d.append(distance)
             elif topic == "/events" and isinstance(rec, msg.Log):
                 column = _COUNTED_EVENTS.get(rec.name)
                 if column is not None:
                     counts[column] += 1
+                    event_times[column].append(t)
                 elif rec.name == "session_end":
                     end_reason = str(rec.details().get("reason", "")) or None
             elif topic == "/map/state" and isinstance(rec, msg.MapState):
@@ -240,7 +286,7 @@ def session_figures(
     arr = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
     curves = SessionCurves(*(arr[:, k].copy() for k in range(5)))
     seed_text = info.get("seed")
-    return _figures(
+    figures = _figures(
         str(p),
         info.get("scene"),
         info.get("strategy"),
@@ -252,6 +298,13 @@ def session_figures(
         curves,
         dict(counts),
         unavailable,
+    )
+    return dataclasses.replace(
+        figures,
+        branch_at=branch_at,
+        event_times={c: np.asarray(v, dtype=np.float64) for c, v in event_times.items()},
+        pose_t=np.asarray(pose_t, dtype=np.float64),
+        pose_distance=np.asarray(pose_d, dtype=np.float64),
     )
 
 
@@ -447,8 +500,17 @@ def table(figures: Sequence[SessionFigures]) -> Any:
     names = short_names([f.path for f in figures])
     base = figures[0].config
     rows = [f.row(n, config_changes(base, f.config)) for n, f in zip(names, figures, strict=True)]
+    at = branch_point(figures)
+    if at is not None:
+        for row, f in zip(rows, figures, strict=True):
+            row.update(f.after(at))
     df = pd.DataFrame(rows, columns=list(FIGURE_COLUMNS))
     return df.astype({"seed": "Int64"})
+
+
+def branch_point(figures: Sequence[SessionFigures]) -> float | None:
+    """The branch point of the first branch among ``figures`` (None when there is none)."""
+    return next((f.branch_at for f in figures if f.branch_at is not None), None)
 
 
 def curves_table(figures: Sequence[SessionFigures]) -> Any:
@@ -519,6 +581,7 @@ def pd_na() -> Any:
 
 
 __all__ = [
+    "AFTER_COUNTS",
     "COVERAGE_AT_S",
     "COVERAGE_TO",
     "CURVE_COLUMNS",
@@ -527,6 +590,7 @@ __all__ = [
     "SessionCurves",
     "SessionFigures",
     "bag_figures",
+    "branch_point",
     "compare",
     "config_changes",
     "curves",

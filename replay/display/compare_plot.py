@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from youbot_logs.compare import SessionFigures, short_names
+from youbot_logs.compare import SessionFigures, branch_point, short_names
 from youbot_logs.errors import OutputError
 from youbot_logs.replay.display import palette
 
@@ -105,6 +105,10 @@ def write_plot(figures: Sequence[SessionFigures], path: str | os.PathLike[str]) 
     )
     for ax in (ax_cov, ax_dist, ax_acc, ax_ff):
         ax.grid(True, alpha=0.3)
+    at = branch_point(figures)
+    if at is not None:  # a branch among the logs: its branch point on the time axes
+        for ax in (ax_cov, ax_acc, ax_ff):
+            ax.axvline(at, color="0.35", lw=1.0, ls="--", label=f"branch point {at:.1f} s")
     handles, labels = ax_cov.get_legend_handles_labels()
     fig.legend(
         handles,

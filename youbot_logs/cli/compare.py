@@ -40,7 +40,17 @@ _LABELS: dict[str, str] = {
     "replans": "replans",
     "safety_stops": "safety stops",
     "collisions": "collisions",
+    "branch_at_s": "branch point",
+    "coverage_at_branch": "coverage at the branch point",
+    "coverage_gain_after": "coverage gained after it",
+    "distance_m_after": "distance after it",
+    "plans_ok_after": "plans ok after it",
+    "plans_failed_after": "plans failed after it",
+    "replans_after": "replans after it",
+    "collisions_after": "collisions after it",
 }
+_BRANCH_KEYS = frozenset(k for k in _LABELS if k.endswith("_after") or k.endswith("_branch"))
+_BRANCH_KEYS = _BRANCH_KEYS | {"branch_at_s"}
 _WIDE_COLUMNS = (
     "log",
     "strategy",
@@ -56,11 +66,15 @@ _WIDE_COLUMNS = (
 def _fmt(key: str, v: Any) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "—"
+    if key == "coverage_gain_after":
+        return f"{100.0 * float(v):+.1f} pts"
     if key.startswith("coverage") or key in ("accuracy_end", "false_free_end"):
         return f"{100.0 * float(v):.1f} %"
+    if key == "branch_at_s":
+        return f"{float(v):.2f} s"
     if key.startswith("t_coverage") or key == "duration_s":
         return f"{float(v):.0f} s"
-    if key == "distance_m":
+    if key in ("distance_m", "distance_m_after"):
         return f"{float(v):.1f} m"
     return str(v)
 
@@ -76,6 +90,8 @@ def render(df: Any, console: Console) -> None:
             t.add_column(str(r["log"]), justify="right", overflow="fold")
         for key, label in _LABELS.items():
             if key == "changes" and not any(r["changes"] for r in rows):
+                continue
+            if key in _BRANCH_KEYS and rows and rows[0].get("branch_at_s") is None:
                 continue
             t.add_row(label, *(_fmt(key, r.get(key)) for r in rows))
         console.print(t)
