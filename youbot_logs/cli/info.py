@@ -90,6 +90,14 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
         caption.append("no session_end event")
     if d["attachments"]:
         caption.append(f"attachments: {', '.join(d['attachments'])}")
+    b = d.get("branch")
+    if b is not None:
+        what = ", ".join(b["changes"]) or "no change"
+        sha = str(b["parent_sha256"] or "")[:12]
+        caption.append(
+            f"branch of {b['parent']} (sha256 {sha}…) at {_fmt(b['at_s'], '.2f')} s "
+            f"(--at {b['at']}): {what}"
+        )
     table.caption = escape("\n".join(caption))
     if console is not None:
         console.print(table)

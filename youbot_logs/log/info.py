@@ -105,6 +105,21 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "attachments": list(s.attachment_names),
         "session": session,
         "session_end_s": session_end_s,
+        "branch": _branch(meta.get("branch")),
+    }
+
+
+def _branch(meta: dict[str, str] | None) -> dict[str, Any] | None:
+    """A branch's parent, branch point and changes (``youbot-logs branch``); None otherwise."""
+    if meta is None:
+        return None
+    changes = meta.get("changes", "")
+    return {
+        "parent": meta.get("parent"),
+        "parent_sha256": meta.get("parent_sha256"),
+        "at_s": float(meta["at"]) if "at" in meta else None,
+        "at": meta.get("at_spec"),
+        "changes": changes.split() if changes else [],
     }
 
 
