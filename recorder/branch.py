@@ -49,8 +49,10 @@ from youbot_logs.sim.scene import Scene
 BRANCH_METADATA = "branch"
 """The metadata record naming a branch's parent, branch point and changes."""
 KEPT_CHECKPOINTS = 4
-"""Checkpoints before T kept while the prefix is copied (the last first; the others are the
-fallbacks when it is damaged)."""
+"""Checkpoints at or before T tried (the last first; the others are the fallbacks when it is
+damaged)."""
+CHECKPOINT_WINDOW_NS = 60_000_000_000
+"""Checkpoints are looked for in this much log time before T first (then in all of it)."""
 
 
 @dataclass(frozen=True)
@@ -272,7 +274,8 @@ def branch_log(
         session.cfg = new_cfg
         session._write_header(
             writer,
-            {
+            latched=False,
+            extra={
                 "branch_parent_sha256": sha,
                 "branch_at": repr(k_t * dt),
                 "branch_changes": branch_meta["changes"],
@@ -280,7 +283,9 @@ def branch_log(
         )
         writer.add_metadata(BRANCH_METADATA, branch_meta)
         session.cfg = parent.cfg
-        kept = _copy_prefix(reader, writer, t_ns, parent.branch_at_ns)
+        kept, _whole = _copy_prefix(reader, writer, t_ns, parent.branch_at_ns, dt_ns)
+        if changes:  # the latched configuration from T on (the one before T is copied)
+            writer.write(CONFIG_TOPIC, t_ns, msg.String(new_cfg.to_toml()))
         loop, resumed = _resume(session, parent, kept, tell)
         try:
             if session.steps(loop, NullSink(), until=k_t):
@@ -316,23 +321,31 @@ def branch_log(
 _Kept = deque[tuple[RawMessage, RawMessage | None]]
 
 
-def _copy_prefix(reader: LogReader, writer: LogWriter, t_ns: int, since_ns: int) -> _Kept:
-    """Copy every message before ``t_ns`` (but the configuration and scene, which the header
-    wrote); the last checkpoints at or before ``t_ns`` (from ``since_ns``), each with the
-    ``/map/state`` logged before it."""
+def _copy_prefix(
+    reader: LogReader, writer: LogWriter, t_ns: int, since_ns: int, dt_ns: int
+) -> tuple[_Kept, bool]:
+    """Copy every message before ``t_ns``: the chunks that end before it as they are (when the
+    log has a summary index), the rest message by message. Returns the last checkpoints at or
+    before ``t_ns`` (from ``since_ns``), each with the ``/map/state`` logged before it, and
+    whether chunks were copied whole."""
     defs = reader.channel_definitions()
-    kept: _Kept = deque(maxlen=KEPT_CHECKPOINTS)
-    last_map: RawMessage | None = None
-    skip = (CONFIG_TOPIC, SCENE_TOPIC)
-    for raw in reader.iter_raw(on_damage="raise"):
-        if raw.log_time_ns > t_ns:
+    cut = 0
+    raw_copied = False
+    chunks = reader.chunk_indexes()
+    known = reader.indexed_definitions()
+    if chunks and known is not None:
+        whole = []
+        for ci in chunks:
+            if ci.message_end_time >= t_ns:
+                break
+            whole.append(ci)
+        nxt = chunks[len(whole)].chunk_start_offset if len(whole) < len(chunks) else 0
+        if whole and nxt and writer.copy_chunks(reader.path, whole, nxt, *known):
+            cut = nxt
+            raw_copied = True
+    for raw in reader.iter_raw(on_damage="raise", since_offset=cut):
+        if raw.log_time_ns >= t_ns:
             break
-        if raw.topic == "/map/state":
-            last_map = raw
-        elif raw.topic == CHECKPOINT_TOPIC and raw.log_time_ns >= since_ns:
-            kept.append((raw, last_map))
-        if raw.log_time_ns == t_ns or raw.topic in skip:
-            continue
         channel, schema = defs[raw.topic]
         writer.write_encoded(
             raw.topic,
@@ -346,7 +359,30 @@ def _copy_prefix(reader: LogReader, writer: LogWriter, t_ns: int, since_ns: int)
             raw.sequence,
             dict(channel.metadata),
         )
-    return kept
+    return _checkpoints(reader, t_ns, since_ns, dt_ns), raw_copied
+
+
+def _checkpoints(reader: LogReader, t_ns: int, since_ns: int, dt_ns: int) -> _Kept:
+    """The last checkpoints at or before ``t_ns`` (and from ``since_ns``), each with the
+    ``/map/state`` logged one step before it (the map it names)."""
+    info = reader.summary.topics.get(CHECKPOINT_TOPIC)
+    if info is None or not info.count:
+        return deque()
+    for window in (CHECKPOINT_WINDOW_NS, t_ns + 1):
+        kept: _Kept = deque(maxlen=KEPT_CHECKPOINTS)
+        maps: dict[int, RawMessage] = {}
+        lo = max(since_ns, t_ns - window)
+        topics = ["/map/state", CHECKPOINT_TOPIC]
+        for raw in reader.iter_raw(topics, on_damage="skip", since_ns=max(0, lo - dt_ns)):
+            if raw.log_time_ns > t_ns:
+                break
+            if raw.topic == "/map/state":
+                maps[raw.log_time_ns] = raw
+            elif raw.log_time_ns >= lo:
+                kept.append((raw, maps.get(raw.log_time_ns - dt_ns)))
+        if kept:
+            return kept
+    return deque()
 
 
 def _world(session: Session, parent: _Parent) -> Any:

@@ -432,8 +432,11 @@ class Session:
 
     # -- writing -----------------------------------------------------------------------------
 
-    def _write_header(self, writer: LogWriter, extra: dict[str, str] | None = None) -> None:
-        """Metadata and attachments: everything a replay needs, nothing wall-clock."""
+    def _write_header(
+        self, writer: LogWriter, extra: dict[str, str] | None = None, latched: bool = True
+    ) -> None:
+        """Metadata and attachments: everything a replay needs, nothing wall-clock (``extra``:
+        more metadata; ``latched``: also the configuration and scene topics)."""
         from youbot_logs.sim import pybullet_version
 
         cfg = self.cfg
@@ -459,8 +462,9 @@ class Session:
         writer.add_attachment("config.toml", "application/toml", cfg.to_toml().encode("utf-8"))
         writer.add_attachment("scene.json", "application/json", self.scene.to_json().encode())
         # the same on latched topics: rosbag2 tools keep messages, not metadata or attachments
-        writer.write(CONFIG_TOPIC, 0, msg.String(cfg.to_toml()))
-        writer.write(SCENE_TOPIC, 0, msg.String(self.scene.to_json()))
+        if latched:
+            writer.write(CONFIG_TOPIC, 0, msg.String(cfg.to_toml()))
+            writer.write(SCENE_TOPIC, 0, msg.String(self.scene.to_json()))
 
     def _progress(
         self,

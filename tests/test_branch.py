@@ -293,3 +293,27 @@ def test_foreign_and_other_version_logs(house_log: Path, tmp_path: Path) -> None
         assert not out.exists() and not (tmp_path / "b.mcap.partial").exists()
     with pytest.raises(ConfigError):
         branch_log(house_log, "5", tmp_path / "b.mcap", duration=-1.0)
+
+
+def test_branch_file_is_whole_and_valid(house_log: Path, tmp_path: Path) -> None:
+    """The prefix's chunks are copied as they are: the file verifies, its summary counts every
+    message, and Foxglove's reader takes it."""
+    import shutil
+
+    from conftest import foxglove_check_tool
+
+    out = tmp_path / "b.mcap"
+    branch_log(house_log, "30", out)
+    with LogReader(out) as r, LogReader(house_log) as p:
+        s = r.verify()
+        assert s.indexed and not s.damaged
+        assert {t: i.count for t, i in s.topics.items()} == {
+            t: i.count for t, i in p.summary.topics.items()
+        }
+    tool = foxglove_check_tool()
+    if shutil.which("node") is None or not tool.exists():
+        pytest.skip("node or foxglove-check not available")
+    check = subprocess.run([str(tool), str(out)], capture_output=True, text=True)
+    if check.returncode == 2:
+        pytest.skip(f"foxglove-check could not install its libraries: {check.stderr.strip()}")
+    assert check.returncode == 0 and not json.loads(check.stdout)["errors"]

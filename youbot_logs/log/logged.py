@@ -15,15 +15,17 @@ from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
 
 
 def _latched(reader: LogReader, topic: str) -> str | None:
-    """The text of the first message on one of the log's latched String topics (None when the
-    log has none: an older recording)."""
+    """The text of the last message on one of the log's latched String topics (None when the
+    log has none: an older recording). A recording has one; a branch (``youbot-logs branch``)
+    has its parent's at 0 and its own from its branch point on."""
     info = reader.summary.topics.get(topic)
     if info is None or not info.count:
         return None
+    text = None
     for _t, _ns, rec in reader.iter_messages([topic]):
         if isinstance(rec, String):
-            return rec.data
-    return None
+            text = rec.data
+    return text
 
 
 def logged_config(reader: LogReader, path: Path) -> configmod.Config:

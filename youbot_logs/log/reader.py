@@ -712,10 +712,33 @@ class LogReader:
     # -- messages -----------------------------------------------------------------------------
 
     def iter_raw(
-        self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
+        self,
+        topics: Iterable[str] | None = None,
+        *,
+        on_damage: OnDamage = "skip",
+        since_offset: int = 0,
+        since_ns: int = 0,
     ) -> Iterator[RawMessage]:
-        """Messages as stored, in log-time order (ties in file order)."""
-        return cast(Iterator[RawMessage], self._iter(topics, on_damage, False))
+        """Messages as stored, in log-time order (ties in file order). ``since_offset`` /
+        ``since_ns``: only the chunks that start at that file offset or later / that end at
+        that log time or later (the messages of the others are passed over unread; without a
+        summary index ``since_ns`` skips nothing: filter the times)."""
+        return cast(
+            Iterator[RawMessage],
+            self._iter(topics, on_damage, False, since_offset, since_ns),
+        )
+
+    def chunk_indexes(self) -> list[ChunkIndex] | None:
+        """The chunk indexes of an indexed log, in file order (None when it has no index)."""
+        if self._index is None:
+            return None
+        return sorted(self._index.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+    def indexed_definitions(self) -> tuple[dict[int, Channel], dict[int, Schema]] | None:
+        """The channels and schemas of an indexed log's summary, by id (None without one)."""
+        if self._index is None:
+            return None
+        return dict(self._index.channels), dict(self._index.schemas)
 
     def iter_rows(
         self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
@@ -726,14 +749,23 @@ class LogReader:
         return cast(Iterator[RawRow], self._iter(topics, on_damage, True))
 
     def _iter(
-        self, topics: Iterable[str] | None, on_damage: OnDamage, rows: bool
+        self,
+        topics: Iterable[str] | None,
+        on_damage: OnDamage,
+        rows: bool,
+        since_offset: int = 0,
+        since_ns: int = 0,
     ) -> Iterator[RawMessage | RawRow]:
         wanted = None if topics is None else set(topics)
         if self._index is not None:
             s = self._index
             want = {cid for cid, ch in s.channels.items() if wanted is None or ch.topic in wanted}
             info = _info(s.channels, s.schemas, want)
-            chunks = _chunks_in_order(s, want, wanted is None)
+            chunks = [
+                ci
+                for ci in _chunks_in_order(s, want, wanted is None)
+                if ci.chunk_start_offset >= since_offset and ci.message_end_time >= since_ns
+            ]
             sources = [
                 _Source(ci.message_start_time, ci.chunk_start_offset, ci.chunk_length)
                 for ci in chunks
@@ -760,7 +792,11 @@ class LogReader:
             def unexpected(src: _Source, exc: Corrupt) -> None:  # the file changed under us
                 raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
 
-            srcs = _survey_sources(lay, want, stop_at)
+            srcs = [
+                x
+                for x in _survey_sources(lay, want, stop_at)
+                if x.offset >= since_offset  # (since_ns: an index-only saving)
+            ]
             yield from self._merge(srcs, want, info, on_damage, unexpected, None, rows)
 
     def last_messages(self, topic: str) -> list[tuple[str, int, Record]]:

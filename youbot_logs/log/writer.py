@@ -38,8 +38,9 @@ import sys
 import threading
 import time
 import weakref
+import zlib
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, NamedTuple
@@ -47,6 +48,7 @@ from typing import IO, Any, NamedTuple
 import numpy as np
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel as McapChannel
+from mcap.records import ChunkIndex
 from mcap.records import Schema as McapSchema
 from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY
 from mcap.writer import CompressionType
@@ -70,6 +72,9 @@ _BATCH_NS = 250_000_000
 """... or the log time they may span (what a SIGKILLed caller loses on top of the open chunk)."""
 _PIPE_BYTES = 1 << 20
 _LEN = struct.Struct("<Q")
+_HEAD = struct.Struct("<BQ")
+_INDEX_HEAD = struct.Struct("<HI")
+"""A message index record's channel id and the byte length of its (time, offset) pairs."""
 _INBOX_BYTES = 256 << 20
 """Batches the writer process holds read but not yet written, at most (then the caller waits)."""
 _INBOX_POLL_S = 0.002
@@ -388,6 +393,110 @@ class LogWriter:
             record.write(rb)
         self._file.write(rb.end())  # type: ignore[no-untyped-call]
         self._definitions.clear()
+
+    def copy_chunks(
+        self,
+        src: str | os.PathLike[str],
+        chunks: Sequence[ChunkIndex],
+        end_offset: int,
+        channels: Mapping[int, McapChannel],
+        schemas: Mapping[int, McapSchema],
+    ) -> bool:
+        """Append the bytes of ``src`` from its first chunk of ``chunks`` (its indexes, in file
+        order) up to ``end_offset`` as they are: the chunks, their message indexes and the
+        records between them, neither decompressed nor re-encoded; the summary indexes them.
+        ``channels`` and ``schemas`` are ``src``'s (by id). Only before anything else was
+        written to a channel (the copied chunks' channels then get the same ids here), in
+        process. False (nothing done) when that cannot be: the caller copies message by
+        message instead."""
+        w = self._mcap
+        stats = getattr(w, "_Writer__statistics", None)
+        indices = getattr(w, "_Writer__chunk_indices", None)
+        if (
+            self._bg is not None
+            or self._channels
+            or self._chunk_messages
+            or not chunks
+            or stats is None
+            or not isinstance(indices, list)
+        ):
+            return False
+        used = sorted({cid for ci in chunks for cid in ci.message_index_offsets})
+        if used != list(range(1, len(used) + 1)) or any(c not in channels for c in used):
+            return False
+        sids = sorted({channels[c].schema_id for c in used} - {0})
+        if sids != list(range(1, len(sids) + 1)) or any(i not in schemas for i in sids):
+            return False
+        start = chunks[0].chunk_start_offset
+        with self._io():
+            for i in sids:  # the ids src gave them, in the same order
+                sc = schemas[i]
+                got = w.register_schema(name=sc.name, encoding=sc.encoding, data=sc.data)
+                self._schemas[(sc.name, sc.encoding, bytes(sc.data))] = got
+            for c in used:
+                ch = channels[c]
+                got = w.register_channel(
+                    topic=ch.topic,
+                    message_encoding=ch.message_encoding,
+                    schema_id=ch.schema_id,
+                    metadata=dict(ch.metadata),
+                )
+                self._channels[ch.topic] = got
+                self._channel_types[ch.topic] = schemas[ch.schema_id].name
+            self._file.flush()
+            delta = self._file.tell() - start
+            crcs = bool(getattr(w, "_Writer__enable_data_crcs", False))
+            crc = int(getattr(w, "_Writer__data_section_crc", 0))
+            with open(src, "rb") as f:
+                f.seek(start)
+                left = end_offset - start
+                raw = f.read(left)
+            if len(raw) != left:
+                raise LogError(f"{src}: ends inside the chunks being copied")
+            if crcs:
+                w._Writer__data_section_crc = zlib.crc32(raw, crc)  # type: ignore[attr-defined]
+            self._file.write(raw)
+        counts: dict[int, int] = {}
+        for ci in chunks:
+            o = ci.chunk_start_offset + ci.chunk_length - start
+            body = memoryview(raw)[o : o + ci.message_index_length]
+            p = 0
+            while p + 9 <= len(body):
+                opcode, length = _HEAD.unpack_from(body, p)
+                if opcode == 0x07 and length >= 6:
+                    cid, n = _INDEX_HEAD.unpack_from(body, p + 9)
+                    counts[cid] = counts.get(cid, 0) + n // 16
+                p += 9 + length
+            indices.append(
+                ChunkIndex(
+                    message_start_time=ci.message_start_time,
+                    message_end_time=ci.message_end_time,
+                    chunk_start_offset=ci.chunk_start_offset + delta,
+                    chunk_length=ci.chunk_length,
+                    message_index_offsets={
+                        k: v + delta for k, v in ci.message_index_offsets.items()
+                    },
+                    message_index_length=ci.message_index_length,
+                    compression=ci.compression,
+                    compressed_size=ci.compressed_size,
+                    uncompressed_size=ci.uncompressed_size,
+                )
+            )
+        total = sum(counts.values())
+        lo = min(ci.message_start_time for ci in chunks)
+        hi = max(ci.message_end_time for ci in chunks)
+        stats.message_start_time = (
+            lo if stats.message_count == 0 else min(lo, stats.message_start_time)
+        )
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.message_count += total
+        stats.chunk_count += len(chunks)
+        for cid, n in counts.items():
+            stats.channel_message_counts[cid] += n
+            self._sequence[cid] = n  # a recording numbers each channel's messages from 1
+        self.messages_written += total
+        self.chunks_written += len(chunks)
+        return True
 
     def flush(self) -> None:
         """Close the open chunk now and flush the file (a background writer: asks its writer
