@@ -8,8 +8,10 @@ markers, events, and a final ``session_end``.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import zlib
 from collections.abc import Iterator
 
 import numpy as np
@@ -27,6 +29,7 @@ from youbot_logs.log.messages import (
     Pose,
     PoseStamped,
     Record,
+    SessionCheckpoint,
     String,
     TFMessage,
     Time,
@@ -34,7 +37,7 @@ from youbot_logs.log.messages import (
     TwistStamped,
     prm_markers,
 )
-from youbot_logs.log.topics import CONFIG_TOPIC, SCENE_TOPIC
+from youbot_logs.log.topics import CHECKPOINT_TOPIC, CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
 from youbot_logs.mapping.levels import LOGODDS_SCALE
 
@@ -106,6 +109,15 @@ def sample_messages(
             ),
         )
         yield "/cmd_vel", t, TwistStamped.planar(t, "base_link", 0.2, 0.0, 0.1)
+        if k % round(map_period_s / dt) == 1:  # a checkpoint-shaped record (not a real state)
+            state = json.dumps({"version": 1, "step": k, "t_ns": t, "sample": True})
+            data = np.zeros(8, dtype=np.uint8)
+            crc = zlib.crc32(data.tobytes(), zlib.crc32(state.encode())) & 0xFFFFFFFF
+            yield (
+                CHECKPOINT_TOPIC,
+                t,
+                SessionCheckpoint(Header.at(t, "world"), 1, k, crc, state, data),
+            )
         levels = np.clip(levels + rng.integers(-300, 300, levels.shape), -32767, 32767).astype(
             np.int16
         )
