@@ -111,12 +111,12 @@ def sample_messages(
         yield "/cmd_vel", t, TwistStamped.planar(t, "base_link", 0.2, 0.0, 0.1)
         if k % round(map_period_s / dt) == 1:  # a checkpoint-shaped record (not a real state)
             state = json.dumps({"version": 1, "step": k, "t_ns": t, "sample": True})
-            data = np.zeros(8, dtype=np.uint8)
-            crc = zlib.crc32(data.tobytes(), zlib.crc32(state.encode())) & 0xFFFFFFFF
+            buf = np.zeros(8, dtype=np.uint8)
+            crc = zlib.crc32(buf.tobytes(), zlib.crc32(state.encode())) & 0xFFFFFFFF
             yield (
                 CHECKPOINT_TOPIC,
                 t,
-                SessionCheckpoint(Header.at(t, "world"), 1, k, crc, state, data),
+                SessionCheckpoint(Header.at(t, "world"), 1, k, crc, state, buf),
             )
         levels = np.clip(levels + rng.integers(-300, 300, levels.shape), -32767, 32767).astype(
             np.int16
