@@ -49,16 +49,16 @@ def cli(args: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
-def same_from(parent: Path, child: Path, t_ns: int) -> bool:
-    """Whether every message of ``child`` from ``t_ns`` on is ``parent``'s (but the
-    configuration and scene)."""
+def same_from(parent: Path, child: Path, t_ns: int, end_ns: int) -> bool:
+    """Whether the messages of ``child`` in ``[t_ns, end_ns)`` (the branch ends at ``end_ns``)
+    are ``parent``'s, byte for byte (but the configuration and scene)."""
 
     def tail(p: Path) -> list[tuple[str, int, bytes]]:
         with LogReader(p) as r:
             return [
                 (m.topic, m.log_time_ns, bytes(m.data))
-                for m in r.iter_raw()
-                if m.log_time_ns >= t_ns and m.topic not in (CONFIG_TOPIC, SCENE_TOPIC)
+                for m in r.iter_raw(since_ns=t_ns)
+                if t_ns <= m.log_time_ns < end_ns and m.topic not in (CONFIG_TOPIC, SCENE_TOPIC)
             ]
 
     return sorted(tail(parent)) == sorted(tail(child))
@@ -104,7 +104,8 @@ def main() -> None:
             b_walls.append(cli([*branch_args, "-o", str(out)], env))
             r_walls.append(cli(record_args, env))
         dt = Config().sim.dt
-        identical = same_from(log, out, round(at / dt) * round(dt * 1e9))
+        t_ns = round(at / dt) * round(dt * 1e9)
+        identical = same_from(log, out, t_ns, t_ns + round(args.after * 1e9))
         size = log.stat().st_size
     b, r = min(b_walls), min(r_walls)
     met = b <= TARGET_S or b <= TARGET_RATIO * r
