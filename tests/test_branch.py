@@ -243,6 +243,21 @@ def test_a_change_runs_and_replays_exactly(
     rep = json.loads(capsys.readouterr().out)
     assert rc == 0, rep
     assert rep["plans_changed"] == 0 and rep["cells_changed_max"] == 0
+    rc = main(["info", str(out), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert info["branch"]["at_s"] == res["at"] and info["branch"]["changes"] == [
+        "planner.kind=astar"
+    ]
+    from youbot_logs.compare import compare
+
+    rows = compare([house_log, out]).to_dict("records")
+    assert [r["branch_at_s"] for r in rows] == [res["at"], res["at"]]
+    with LogReader(house_log) as r:
+        ok_after = sum(
+            1 for _tp, t, rec in r.iter_messages(["/events"]) if rec.name == "plan_ok" and t >= t_ns
+        )
+    assert rows[0]["plans_ok_after"] == ok_after
+    assert rows[0]["coverage_at_branch"] == rows[1]["coverage_at_branch"]
 
 
 @pytest.mark.parametrize(
