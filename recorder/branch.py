@@ -289,6 +289,8 @@ def branch_log(
         loop, resumed = _resume(session, parent, kept, tell)
         try:
             if session.steps(loop, NullSink(), until=k_t):
+                if loop.tally.reason == "interrupted":  # Ctrl-C before T: nothing to keep
+                    raise KeyboardInterrupt
                 raise LogError(f"{src}: the session ended before {k_t * dt:g} s when re-run")
             reconfigure(loop, new_cfg, parent.seed)
             session.cfg = new_cfg
