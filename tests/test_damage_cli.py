@@ -592,6 +592,7 @@ def test_view_says_which_topics_it_leaves_out(
         "/ground_truth/map",
         "/youbot_logs/config",
         "/youbot_logs/scene",
+        "/youbot_logs/checkpoint",
     }
 
 
