@@ -18,7 +18,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from youbot_logs import stack
-from youbot_logs.compare import SessionFigures, short_names
+from youbot_logs.compare import SessionFigures, branch_point, short_names
 from youbot_logs.frames import scan_hits_to_gps
 from youbot_logs.log import messages as msg
 from youbot_logs.log.reader import LogReader
@@ -130,6 +130,9 @@ def write_rrd(
     else:
         raise ValueError("write_rrd needs a path or a viewer")
     with opened as sink:
+        at = branch_point(figures)
+        if at is not None:  # a branch among the logs: where it parts from its parent
+            sink.log_event(at, "branch_point", f"branch point {at:.2f} s", entity="events/branch")
         for k, (name, f) in enumerate(zip(names, figures, strict=True)):
             _stream_log(sink, f.path, name, palette.log_colour(k))
             if f.curves.t.size:
