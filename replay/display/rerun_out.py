@@ -84,6 +84,7 @@ from youbot_logs.replay.display.blueprints import (
     Framed,
     Seen,
     key_positions,
+    live_blueprint,
     replay_blueprint,
     view_blueprint,
 )
@@ -144,6 +145,7 @@ __all__ = [
     "ViewerUnavailable",
     "WebViewer",
     "event_level",
+    "live_blueprint",
     "open_recordings",
     "replay_blueprint",
     "view_blueprint",
@@ -653,6 +655,9 @@ class RerunSink:
         # Other rows (paths, goals, events), per entity: (time ns, kind, payload).
         self._rows: dict[str, list[tuple[int, str, Any]]] = {}
         self._live = live
+        self.latency_s = LIVE_LATENCY_S
+        """On a live stream, the longest a buffered row waits (wall seconds): fewer, larger
+        sends when longer (a recording watched live sends every second)."""
         self._oldest: float | None = None
         self._file: Path | None = None
         """The ``.rrd`` a :meth:`to_file` sink writes (its write faults are checked on close)."""
@@ -725,6 +730,21 @@ class RerunSink:
         return cls(rec, viewer.url, blueprint)
 
     @classmethod
+    def connect(cls, blueprint: BlueprintSpec, url: str, *, name: str | None = None) -> RerunSink:
+        """Stream the recording to a viewer or proxy already listening at ``url`` (``rerun+http
+        ://HOST:PORT/proxy``): the caller checks that something answers there first, the SDK
+        would wait for it."""
+        rec = cls._new_stream()
+        try:
+            rec.connect_grpc(url)
+        except (RuntimeError, OSError, ValueError) as exc:  # what the bindings raise
+            raise ViewerUnavailable(f"cannot stream to {url}: {exc}") from exc
+        cls._send_blueprint(rec, blueprint)
+        if name is not None:
+            rec.send_recording_name(name)
+        return cls(rec, url, blueprint)
+
+    @classmethod
     def spawn(
         cls, blueprint: BlueprintSpec, *, port: int = 9876, name: str | None = None
     ) -> RerunSink:
@@ -758,10 +778,21 @@ class RerunSink:
             raise RuntimeError("RerunSink is closed")
         self._rec.set_time(TIMELINE, duration=_ns(t))
 
-    def close(self) -> None:
-        """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent."""
+    def reframe(self) -> None:
+        """Send the :class:`Framed` blueprint framed to what :attr:`seen` holds now (a live
+        viewer: e.g. the scene's extent known at the start), and make it the active one."""
+        if self._framed is not None and not self._closed:
+            self._rec.send_blueprint(
+                self._framed.blueprint(self.seen), make_active=True, make_default=True
+            )
+
+    def close(self, timeout_s: float | None = None) -> bool:
+        """Flush everything and end the stream (an ``.rrd`` gets its footer); idempotent.
+
+        ``timeout_s``: wait at most this long for the rows to go out (a live viewer that is
+        slow or gone); whether everything went out."""
         if self._closed:
-            return
+            return True
         self.flush_rows()
         self._closed = True
         if self._framed is not None:
@@ -769,14 +800,21 @@ class RerunSink:
             self._rec.send_blueprint(
                 self._framed.blueprint(self.seen), make_active=True, make_default=True
             )
+        sent = True
         try:
-            if self._file is None:
+            if self._file is not None:
+                _flush_to_file(self._rec, self._file)
+            elif timeout_s is None:
                 self._rec.flush()
             else:
-                _flush_to_file(self._rec, self._file)
+                try:
+                    self._rec.flush(timeout_sec=timeout_s)
+                except RuntimeError:  # "Flush timed out - not all log messages were sent"
+                    sent = False
             self._rec.disconnect()
         finally:
             _OPEN.discard(self)
+        return sent
 
     def __enter__(self) -> Self:
         return self
@@ -1060,7 +1098,7 @@ class RerunSink:
         now = time.monotonic()
         if self._oldest is None:
             self._oldest = now
-        elif now - self._oldest > LIVE_LATENCY_S:
+        elif now - self._oldest > self.latency_s:
             self.flush_rows()
 
     def _flush_row_buffer(self, entity: str) -> None:
@@ -1179,10 +1217,12 @@ class RerunSink:
             f"{entity}/nodes",
             rr.Points2D(n, radii=0.07, colors=[palette.PRM_NODE], draw_order=_Z_PRM_NODES),
         )
+        # The edges as one arrow array of two-point strips (the very column a list of (2, 2)
+        # arrays gives, without converting each strip in Python: 1,000 edges took ~0.1 s).
         self._rec.log(
             f"{entity}/edges",
             rr.LineStrips2D(
-                list(n[e]) if e.size else [],
+                _strips(n[e].reshape(-1, 2), np.arange(0, 2 * len(e) + 1, 2)) if e.size else [],
                 radii=0.012,
                 colors=[palette.PRM_EDGE],
                 draw_order=_Z_PRM_EDGES,

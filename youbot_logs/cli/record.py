@@ -6,11 +6,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import gc
+import os
 import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn
@@ -20,12 +22,18 @@ from youbot_logs import stack
 from youbot_logs.cli import stopping
 from youbot_logs.cli.codes import signal_exit
 from youbot_logs.cli.common import print_json
-from youbot_logs.cli.terminal import human_size, say
-from youbot_logs.errors import LogError
+from youbot_logs.cli.serve import keep_serving, serving
+from youbot_logs.cli.terminal import human_size, say, warn
+from youbot_logs.errors import LogError, OutputError, ViewerUnavailable
+from youbot_logs.log import live
 from youbot_logs.outputs import Output, check_outputs
+from youbot_logs.recorder.observe import SessionObserver
 from youbot_logs.recorder.record import prepare_session, resolve_config, warm_up
 from youbot_logs.recorder.session import Progress as SessionProgress
 from youbot_logs.recorder.session import SessionSummary
+
+if TYPE_CHECKING:
+    from youbot_logs.replay.display.viewer import WebViewer
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -33,6 +41,8 @@ def run_record(args: argparse.Namespace) -> int:
     # The log is written in place (not renamed into place): a killed recording stays on disk
     # under its name, for `recover`.
     check_outputs([Output(out)], force=args.force)
+    if live.being_written(out):  # --force must not cut another recorder's file under it
+        raise OutputError(f"{out}: another recorder is writing it; choose another output")
     cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
 
     # Ctrl-C, SIGTERM or SIGHUP: the session stops at the next step and finishes the file.
@@ -85,44 +95,112 @@ def run_record(args: argparse.Namespace) -> int:
         progress=progress,
         stop_requested=lambda: stopped_by is not None,
     )
-    with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
-        warm_up(cfg)
-    # Everything loaded so far (numba's compiler state above all) lives until the process ends:
-    # out of the collector's sight, no collection walks it again, nor the one at exit (0.3 s).
-    gc.freeze()
-    stopped_by = stopping.pending()
-    previous = {sig: signal.signal(sig, on_stop) for sig in _stop_signals()}
-    wall = time.perf_counter()
-    try:
-        with bar, _salvage_hint(out):
-            summary = session.run()
-            bar.update(
-                task,
-                completed=summary.sim_time,
-                sim=summary.sim_time,
-                cov=summary.coverage,
-                msgs=summary.messages,
+    session.realtime = getattr(args, "realtime", None)
+
+    def record() -> int:
+        nonlocal stopped_by
+        with console.status(stack.WARM_UP_NOTE) if show else contextlib.nullcontext():
+            warm_up(cfg)
+        # Everything loaded so far (numba's compiler state above all) lives until the process ends:
+        # out of the collector's sight, no collection walks it again, nor the one at exit (0.3 s).
+        gc.freeze()
+        stopped_by = stopping.pending()
+        previous = {sig: signal.signal(sig, on_stop) for sig in _stop_signals()}
+        wall = time.perf_counter()
+        try:
+            with bar, _salvage_hint(out):
+                summary = session.run()
+                bar.update(
+                    task,
+                    completed=summary.sim_time,
+                    sim=summary.sim_time,
+                    cov=summary.coverage,
+                    msgs=summary.messages,
+                )
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        wall = time.perf_counter() - wall
+        for line in session.observer_failures:
+            warn(console, f"{line}; the recording went on without it")
+        if args.json:
+            d = summary.as_dict()
+            d["wall_time"] = wall
+            print_json(d)
+        else:
+            render_summary(summary, wall, Console())
+        if summary.reason == "interrupted":
+            signum = stopped_by if stopped_by is not None else signal.SIGINT
+            how = (
+                "interrupted"
+                if signum == signal.SIGINT
+                else f"stopped by {signal.Signals(signum).name}"
             )
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    wall = time.perf_counter() - wall
-    if args.json:
-        d = summary.as_dict()
-        d["wall_time"] = wall
-        print_json(d)
-    else:
-        render_summary(summary, wall, Console())
-    if summary.reason == "interrupted":
-        signum = stopped_by if stopped_by is not None else signal.SIGINT
-        how = (
-            "interrupted"
-            if signum == signal.SIGINT
-            else f"stopped by {signal.Signals(signum).name}"
-        )
-        say(console, f"{how}: {out} is finished and readable up to {summary.sim_time:.1f} s")
-        return signal_exit(signum)  # 130 after Ctrl-C: a shell loop of recordings stops too
-    return 0
+            say(console, f"{how}: {out} is finished and readable up to {summary.sim_time:.1f} s")
+            return signal_exit(signum)  # 130 after Ctrl-C: a shell loop of recordings stops too
+        return 0
+
+    with serving(args, console) as viewer:
+        observers = _observers(args, console, viewer, out.stem)
+        session.observers = observers
+        try:
+            code = record()
+        except BaseException:
+            if not session.ran:
+                for obs in observers:  # the session never started: nobody else closes them
+                    obs.close(None)
+            raise
+        if code == 0:
+            keep_serving(viewer, console)
+    return code
+
+
+def _observers(
+    args: argparse.Namespace, console: Console, viewer: WebViewer | None, name: str
+) -> list[SessionObserver]:
+    """The live outputs the options ask for, started (a port in use: one line, exit 1;
+    ``--connect`` to nothing: a warning, and the recording goes on without it)."""
+    observers: list[SessionObserver] = []
+    port = getattr(args, "foxglove", None)
+    if port is not None:
+        from youbot_logs.recorder.foxglove_live import FoxgloveLive
+
+        fox = FoxgloveLive(port)
+        say(console, f"Foxglove: connect to {fox.url} (Open connection > Foxglove WebSocket)")
+        observers.append(fox)
+    url = getattr(args, "connect", None)
+    if not (url or viewer is not None or getattr(args, "spawn", False)):
+        return observers
+    if not getattr(args, "debug", False):
+        # Rerun's SDK logs to stderr from its own threads (a viewer that went away: ERROR
+        # lines); the user gets this command's one line instead, Rerun's with --debug.
+        os.environ.setdefault("RUST_LOG", "off")
+    from youbot_logs.replay.display.live import LiveRerun
+
+    def tell(text: str) -> None:
+        warn(console, text)
+
+    try:
+        if viewer is not None:
+            observers.append(LiveRerun.serve(viewer, tell, name=name))
+        elif url:
+            try:
+                observers.append(LiveRerun.connect(url, tell, name=name))
+                say(console, f"streaming live to {url}")
+            except ViewerUnavailable as exc:
+                warn(console, f"--connect: {exc}; recording without a live view")
+        else:
+            try:
+                observers.append(LiveRerun.spawn(tell, name=name))
+            except ViewerUnavailable as exc:
+                raise ViewerUnavailable(
+                    f"--spawn: {exc}; use --serve (and an SSH port forward) or --connect URL"
+                ) from None
+    except BaseException:
+        for obs in observers:
+            obs.close(None)
+        raise
+    return observers
 
 
 @contextlib.contextmanager
