@@ -234,7 +234,9 @@ class Session:
     def run(self) -> SessionSummary:
         """Record until the duration, the coverage goal, no target, or a stop request."""
         self.ran = True
-        tap = self._tap
+        # the observers and the pace as they are now (a caller may set them after building)
+        tap = self._tap = _Tap(self.observers, self.observer_failures)
+        self._pace = _Pacer(self.cfg.sim.dt, self.realtime) if self.realtime is not None else None
         try:
             summary = self._run(tap)
         except BaseException:
