@@ -92,15 +92,17 @@ def test_cli_json_csv_parquet_and_jobs(
 ) -> None:
     csv, pq = tmp_path / "c.csv", tmp_path / "c.parquet"
     args = ["compare", *map(str, logs), "--csv", str(csv), "--parquet", str(pq)]
-    rc, rows = run_json([*args, "--json"], capsys)
+    rc, out = run_json([*args, "--json"], capsys)
+    assert isinstance(out, dict) and list(out) == ["logs"]  # one object, as every --json
+    rows = out["logs"]
     assert rc == 0 and [r["log"] for r in rows] == ["seed_0", "frontier_0", "seed_1"]
     assert rows[0]["coverage_600s"] is None  # NaN is null in JSON
     assert pd.read_csv(csv)["coverage_end"].tolist() == [r["coverage_end"] for r in rows]
     assert pd.read_parquet(pq)["log"].tolist() == ["seed_0", "frontier_0", "seed_1"]
-    rc, rows2 = run_json(
+    rc, out2 = run_json(
         ["compare", *map(str, logs), "--json", "--jobs", "2"], capsys
     )  # worker processes: the same rows in the same order
-    assert rc == 0 and rows2 == rows
+    assert rc == 0 and out2["logs"] == rows
     # The terminal table fits 80 columns and names the logs.
     capsys.readouterr()
     assert main(["compare", *map(str, logs[:2])]) == 0
@@ -188,19 +190,22 @@ def test_helpers() -> None:
     assert config_changes({"a": "1", "b": "2"}, {"a": "1", "b": "3", "c": "4"}) == "b=3; c=4"
 
 
-def test_readme_compare_snippet_runs(
+def test_docs_compare_snippet_runs(
     logs: list[Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Compare", 1)[1].split("\n## ", 1)[0]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "campaigns.md").read_text()
+    section = page.split("## Compare", 1)[1].split("\n## ", 1)[0]
     code = re.search(r"```python\n(.*?)```", section, re.S)
     assert code is not None
-    shutil.copy(logs[0], tmp_path / "seed.mcap")
-    shutil.copy(logs[1], tmp_path / "frontier.mcap")
+    # the logs the commands above the snippet record
+    recorded = re.findall(r"record -o (\S+\.mcap)", section)
+    assert recorded == ["trs.mcap", "best.mcap"]
+    for log, name in zip(logs[:2], recorded, strict=True):
+        shutil.copy(log, tmp_path / name)
     monkeypatch.chdir(tmp_path)
     scope: dict[str, object] = {}
-    exec(compile(code.group(1), "README.md", "exec"), scope)
-    assert list(scope["df"]["log"]) == ["seed", "frontier"]  # type: ignore[index]
+    exec(compile(code.group(1), "docs/campaigns.md", "exec"), scope)
+    assert list(scope["df"]["log"]) == ["trs", "best"]  # type: ignore[index]
     assert len(scope["c"]) > 10  # type: ignore[arg-type]
 
 

@@ -26,7 +26,7 @@ _TRANSPOSED_MAX = 4
 _LABELS: dict[str, str] = {
     "scene": "scene",
     "strategy": "strategy",
-    "seed": "seed",
+    "seed": "random seed",
     "changes": "changed keys",
     "duration_s": "duration",
     "end_reason": "ended by",
@@ -170,7 +170,8 @@ def run_compare(args: argparse.Namespace) -> int:
             with writing(final["--rrd"]):
                 write_rrd(figures, written["--rrd"])
     if args.json:
-        print(json.dumps(json_rows(df), allow_nan=False))
+        # One object, as every --json prints: the rows under "logs" (as `replay A B --json`).
+        print(json.dumps({"logs": json_rows(df)}, allow_nan=False, sort_keys=True))
     else:
         console = Console()
         render(df, console)

@@ -14,7 +14,7 @@ from rich.table import Table
 from youbot_logs.cli.common import SESSION_TOPICS, open_log, print_json, writing_note
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
-from youbot_logs.log.damage import Loss, TopicLoss, by_topic, span_text
+from youbot_logs.log.damage import Loss, TopicLoss, by_topic, loss_text
 from youbot_logs.log.schemas import short_name
 
 
@@ -55,7 +55,9 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     """A rich table of :func:`info`'s dict: one row per topic, the session in title and
     caption. Printed to ``console`` when one is given; returned either way."""
     who = ", ".join(
-        f"{k} {d[k]}" for k in ("scene", "strategy", "seed") if d.get(k) not in (None, "")
+        f"{label} {d[k]}"
+        for k, label in (("scene", "scene"), ("strategy", "strategy"), ("seed", "random seed"))
+        if d.get(k) not in (None, "")
     )
     title = escape(f"{d['path']}" + (f" ({who})" if who else ""))
     table = Table(title=title, title_justify="left", caption_justify="left", box=box.SIMPLE_HEAD)
@@ -127,10 +129,7 @@ def damage_lines(d: dict[str, Any]) -> list[str]:
         f"readable: {r['bytes']} of {d['file_bytes']} bytes ({r['chunks']} chunks, "
         f"{r['messages']} messages); {r['lost_bytes']} bytes lost",
     ]
-    for topic, tl in by_topic(_losses(d)).items():
-        n = "?" if tl.messages is None else str(tl.messages)
-        what = "message" if n == "1" else "messages"
-        lines.append(f"lost {topic}: {n} {what}, {', '.join(span_text(x) for x in tl.spans)}")
+    lines.extend(f"lost {loss_text(tl)}" for tl in by_topic(_losses(d)).values())
     lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
     lines.append("salvage it with `youbot-logs recover`")
     return lines

@@ -13,15 +13,18 @@ from youbot_logs.presets import PRESETS
 
 _EPILOG = """\
 typical loop:
-  youbot-logs record -o session.mcap              # 300 s on the TRS house, seed 0
-  youbot-logs replay session.mcap --rrd same.rrd  # logged config: zero difference
-  youbot-logs replay session.mcap --set mapping.update=per_cell --rrd cell.rrd
-  rerun cell.rrd                                  # logged | replayed | diff side by side
+  youbot-logs record -o s.mcap              # 300 s, TRS house, random seed 0
+  youbot-logs replay s.mcap --rrd same.rrd  # logged config: zero difference
+  youbot-logs replay s.mcap --set mapping.update=per_cell --rrd cell.rrd
+  rerun cell.rrd                            # logged | replayed | difference
+
+try it first on the example log of the repository: examples/house_20s.mcap
 
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
             3 replay --fail-on-diff found a difference / recover lost something,
             130 interrupted (Ctrl-C: a shell loop stops too),
-            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is finished)
+            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is
+            finished)
 """
 
 _FORCE_HELP = "replace an existing output file"
@@ -99,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="youbot-logs",
         description=(
-            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping and "
-            "planning offline with changed parameters, and look inside any log."
+            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping\n"
+            "and planning offline with changed parameters, and look inside any log."
         ),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -124,8 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument(
         "--scene",
         default="house",
-        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), random:N, or a "
-        "family to measure on: office:N, maze:N, warehouse:N",
+        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), PATH.json (a scene "
+        "as a log's scene.json attachment holds it), random:N, or a family to measure on: "
+        "office:N, maze:N, warehouse:N",
     )
     rec.add_argument(
         "--strategy",
@@ -147,10 +151,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset",
         default=None,
         choices=tuple(PRESETS),
-        help="a named stack under --config and --set: seed (the defaults) or best (frontier "
+        help="a named stack under --config and --set: seed (the TRS stack, the defaults) or best "
+        "(frontier "
         "targets, 0.1 m per-cell map, A*, holonomic driving, collision guard)",
     )
-    rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
+    rec.add_argument("--seed", type=int, default=0, help="random seed of the session (default 0)")
     rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")
     rec.add_argument("--force", action="store_true", help=_FORCE_HELP)
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
