@@ -487,7 +487,7 @@ int16[] logodds
 _MSG["youbot_logs/SessionCheckpoint"] = """\
 # The youbot_logs closed loop's whole state at the start of one control step (a branch resumes
 # from it). Data only: state is JSON, data the raw array buffers it points into (the schema is
-# documented in youbot_logs/recorder/checkpoint.py and CONTRACTS.md).
+# documented in youbot_logs/recorder/checkpoint.py and docs/log-format.md).
 
 std_msgs/Header header
 
