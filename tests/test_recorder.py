@@ -16,6 +16,7 @@ from conftest import assert_golden, foxglove_check_tool, message_digest, record,
 from PIL import Image
 
 from youbot_logs.cli import main
+from youbot_logs.log import live
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.topics import TOPICS
 
@@ -78,6 +79,24 @@ def test_refuses_to_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert rc == 1
     assert "already exists" in capsys.readouterr().err
     assert out.read_bytes() == b"keep me"
+
+
+def test_record_session_refuses_to_overwrite_unless_forced(tmp_path: Path) -> None:
+    """From Python as on the command line: an existing file stays unless ``force=True``."""
+    from youbot_logs.errors import OutputError
+    from youbot_logs.recorder import record_session
+
+    out = tmp_path / "x.mcap"
+    out.write_bytes(b"keep me")
+    with pytest.raises(OutputError, match="already exists"):
+        record_session(out, duration=0.5)
+    assert out.read_bytes() == b"keep me"
+    with pytest.raises(OutputError, match="does not exist"):
+        record_session(tmp_path / "no" / "x.mcap", duration=0.5)
+    summary = record_session(out, duration=0.5, force=True)
+    assert summary.sim_time == 0.5
+    with LogReader(out) as reader:
+        assert reader.summary.damaged is False
 
 
 @pytest.mark.parametrize(
@@ -234,8 +253,13 @@ def test_sigkill_then_recover(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     _wait_for_chunks(out, 600_000)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
+    # Its writer process writes what it was sent, then lets go of the file (until then the
+    # file is being written, not damaged: youbot_logs.log.live)
+    deadline = time.monotonic() + 30
+    while live.being_written(out) and time.monotonic() < deadline:
+        time.sleep(0.05)
     with LogReader(out) as r:
-        assert r.damaged
+        assert r.damaged and not r.summary.being_written
     fixed = tmp_path / "fixed.mcap"
     rc, report = run_json(["recover", str(out), "-o", str(fixed), "--json"], capsys)
     assert rc == 3 and report["lost"]  # the open chunk of a killed writer is lost

@@ -13,15 +13,18 @@ from youbot_logs.presets import PRESETS
 
 _EPILOG = """\
 typical loop:
-  youbot-logs record -o session.mcap              # 300 s on the TRS house, seed 0
-  youbot-logs replay session.mcap --rrd same.rrd  # logged config: zero difference
-  youbot-logs replay session.mcap --set mapping.update=per_cell --rrd cell.rrd
-  rerun cell.rrd                                  # logged | replayed | diff side by side
+  youbot-logs record -o s.mcap              # 300 s, TRS house, random seed 0
+  youbot-logs replay s.mcap --rrd same.rrd  # logged config: zero difference
+  youbot-logs replay s.mcap --set mapping.update=per_cell --rrd cell.rrd
+  rerun cell.rrd                            # logged | replayed | difference
+
+try it first on the example log of the repository: examples/house_20s.mcap
 
 exit codes: 0 ok, 1 error (one line; --debug shows the traceback),
             3 replay --fail-on-diff found a difference / recover lost something,
             130 interrupted (Ctrl-C: a shell loop stops too),
-            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is finished)
+            143 / 129 stopped by SIGTERM / SIGHUP (taken as Ctrl-C: the file is
+            finished)
 """
 
 _FORCE_HELP = "replace an existing output file"
@@ -64,6 +67,20 @@ def _port(text: str) -> int:
     return value
 
 
+FOXGLOVE_PORT = 8765
+"""``record --foxglove``: the port Foxglove's app connects to by default."""
+
+
+def _factor(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{value} must be a positive factor, e.g. 1 or 4")
+    return value
+
+
 def _add_serve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--serve",
@@ -85,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="youbot-logs",
         description=(
-            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping and "
-            "planning offline with changed parameters, and look inside any log."
+            "Record a youBot exploring a house in pybullet to MCAP, replay the mapping\n"
+            "and planning offline with changed parameters, and look inside any log."
         ),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -110,8 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument(
         "--scene",
         default="house",
-        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), random:N, or a "
-        "family to measure on: office:N, maze:N, warehouse:N",
+        help="house (the TRS house), PLAN.yaml (a ROS map_server floor plan), PATH.json (a scene "
+        "as a log's scene.json attachment holds it), random:N, or a family to measure on: "
+        "office:N, maze:N, warehouse:N",
     )
     rec.add_argument(
         "--strategy",
@@ -133,15 +151,111 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset",
         default=None,
         choices=tuple(PRESETS),
-        help="a named stack under --config and --set: seed (the defaults) or best (frontier "
+        help="a named stack under --config and --set: seed (the TRS stack, the defaults) or best "
+        "(frontier "
         "targets, 0.1 m per-cell map, A*, holonomic driving, collision guard)",
     )
-    rec.add_argument("--seed", type=int, default=0, help="session seed (default 0)")
+    rec.add_argument("--seed", type=int, default=0, help="random seed of the session (default 0)")
     rec.add_argument("--start", default=None, metavar="X,Y,YAW", help="override the start pose")
     rec.add_argument("--force", action="store_true", help=_FORCE_HELP)
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_config_args(rec)
+    watch = rec.add_argument_group(
+        "watching it live",
+        "The view of `youbot-logs view` (map, scan, robot, goal, plan, roadmap, events, plus "
+        "coverage and distance) streams to Rerun while the session runs, rate-limited; the log "
+        "is the same with or without it, and a viewer that goes away never stops the recording.",
+    )
+    live = watch.add_mutually_exclusive_group()
+    live.add_argument(
+        "--connect",
+        metavar="URL",
+        help="stream to a running viewer or proxy, e.g. rerun+http://127.0.0.1:9876/proxy "
+        "(`rerun` or `rerun --serve-grpc` there); nothing there: a warning, the recording goes on",
+    )
+    live.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve Rerun's web viewer on 127.0.0.1 and print its URL (for a machine without "
+        "a display: forward the two ports over SSH, see the README); it stays up after the "
+        "recording until Ctrl-C",
+    )
+    live.add_argument("--spawn", action="store_true", help="open Rerun's native viewer")
+    watch.add_argument(
+        "--port",
+        type=_port,
+        default=SERVE_PORT,
+        metavar="N",
+        help=f"--serve: the web viewer on port N, its data on N + 1 (default {SERVE_PORT})",
+    )
+    watch.add_argument(
+        "--realtime",
+        type=_factor,
+        nargs="?",
+        const=1.0,
+        default=None,
+        metavar="FACTOR",
+        help="pace sim time to wall time: 1 (the default FACTOR) as on the robot, 4 four times "
+        "faster; without it the sim runs as fast as it can",
+    )
+    watch.add_argument(
+        "--foxglove",
+        type=_port,
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        default=None,
+        metavar="PORT",
+        help="serve the session's messages live over the Foxglove WebSocket protocol on "
+        f"ws://127.0.0.1:PORT (default {FOXGLOVE_PORT}), same topics and schemas as the log "
+        "(needs the extra: pip install 'youbot-logs[foxglove]')",
+    )
+
+    br = sub.add_parser(
+        "branch",
+        help="resume a logged session at an instant and run it on with a changed configuration",
+        description=textwrap.fill(
+            "Closed-loop what-if: restore the whole state of a recorded session at sim time T "
+            "(from the last checkpoint at or before T, stepping on to T exactly), then run the "
+            "closed loop with the logged configuration changed by --config and --set. OUT is a "
+            "complete session log: the parent's messages before T, then the branch. With no "
+            "change every message from T on is the parent's, byte for byte.",
+            78,
+        ),
+        epilog=(
+            "examples:\n"
+            "  youbot-logs branch s.mcap --at 143 --set planner.kind=astar -o astar.mcap\n"
+            "  youbot-logs branch s.mcap --at event:plan_failed --duration 60 -o b.mcap\n"
+            "  youbot-logs branch s.mcap --at event:plan_failed:3 --set planner.nodes=400 \\\n"
+            "      -o b.mcap\n"
+            "  youbot-logs compare s.mcap astar.mcap          # parent and branch side by side\n\n"
+            "--at: seconds of sim time, event:KIND (its first), event:KIND:N or "
+            "event:collision.\n"
+            "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*, "
+            "robot.length,\nrobot.width, explore.strategy."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    br.add_argument("log", metavar="LOG.mcap", help="a youbot-logs recording")
+    br.add_argument(
+        "--at",
+        required=True,
+        metavar="T",
+        help="branch point: sim seconds, or event:plan_failed, event:plan_failed:3, "
+        "event:collision, ...",
+    )
+    br.add_argument("-o", "--output", required=True, metavar="OUT.mcap", help="log to write")
+    br.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sim seconds to run after T (default: to the logged session's end)",
+    )
+    _add_config_args(br)
+    br.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    br.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    br.add_argument("--quiet", action="store_true", help="no progress bar")
 
     rep = sub.add_parser(
         "replay",
@@ -206,6 +320,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     view.add_argument("log", metavar="FILE.mcap")
     view.add_argument("--rrd", metavar="OUT.rrd", help="write a .rrd instead of opening a viewer")
+    view.add_argument(
+        "--follow",
+        action="store_true",
+        help="follow a log that a recorder is still writing: draw what is there, then each "
+        "chunk as it lands (every log.chunk_max_s of sim time), until the recorder finishes "
+        "it; Ctrl-C stops",
+    )
     _add_serve_args(view)
     view.add_argument("--force", action="store_true", help=_FORCE_HELP)
     add_bag_args(view, replay=False)

@@ -38,7 +38,9 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
     fails is reported as damage. ``quick`` trusts a summary section that checks out on its own
     (its CRC, statistics and chunk headers).
 
-    Keys: ``path, file_bytes, profile, library, indexed, verified, damaged, damage, readable``
+    Keys: ``path, file_bytes, profile, library, indexed, verified, damaged, damage,
+    being_written`` (a recorder is still writing it: the figures are what it holds so far),
+    ``readable``
     (bytes, lost_bytes, chunks, messages), ``losses`` (offset, length, reason, start_ns, end_ns,
     messages, topics), ``lost_records``, ``start_s, end_s, duration_s, message_count,
     chunk_count``, ``topics`` (list of topic, type, count, rate_hz, first_s, last_s), ``scene,
@@ -86,6 +88,7 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "verified": s.verified,
         "damaged": s.damaged,
         "damage": s.damage,
+        "being_written": s.being_written,
         "readable": {
             "bytes": s.readable_bytes,
             "lost_bytes": s.lost_bytes,
@@ -108,7 +111,22 @@ def info(path: str | os.PathLike[str] | LogReader, *, quick: bool = False) -> di
         "attachments": list(s.attachment_names),
         "session": session,
         "session_end_s": session_end_s,
+        "branch": _branch(meta.get("branch")),
         **contents(reader),
+    }
+
+
+def _branch(meta: dict[str, str] | None) -> dict[str, Any] | None:
+    """A branch's parent, branch point and changes (``youbot-logs branch``); None otherwise."""
+    if meta is None:
+        return None
+    changes = meta.get("changes", "")
+    return {
+        "parent": meta.get("parent"),
+        "parent_sha256": meta.get("parent_sha256"),
+        "at_s": float(meta["at"]) if "at" in meta else None,
+        "at": meta.get("at_spec"),
+        "changes": changes.split() if changes else [],
     }
 
 

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from youbot_logs.errors import LogError
 from youbot_logs.frames import quaternion_to_yaw
 from youbot_logs.log import _mcap as m
-from youbot_logs.log import cdr
+from youbot_logs.log import cdr, live
 from youbot_logs.log._index import (
     _ATTACHMENT,
     _FOOTER,
@@ -134,6 +134,9 @@ class LogSummary:
     """What the file leaves out that the MCAP specification makes optional (the summary
     section, parts of it, message indexes): said, but not damage; the figures come from the
     data section then."""
+    being_written: bool = False
+    """A writer is still writing the file (:func:`youbot_logs.log.live.being_written`): its
+    missing end is not damage, the figures are what it holds so far."""
 
     @property
     def duration_s(self) -> float:
@@ -183,6 +186,9 @@ class LogReader:
             raise LogError(f"{p}: no such file")
         if p.is_dir():
             raise LogError(f"{p}: is a directory, not an MCAP log")
+        # Asked before the size is read: a writer that held the file then was writing it when
+        # the size was read (once finished, the file has its footer and reads as it is).
+        writing = live.being_written(p)
         try:
             size = p.stat().st_size
             with open(p, "rb") as f:
@@ -197,6 +203,8 @@ class LogReader:
             raise LogError(f"{p}: empty file (0 bytes), not an MCAP log")
         self.path = p
         self.size = size
+        self.being_written = writing and tail != MAGIC
+        """A writer was still writing the file when it was opened (see :attr:`summary`)."""
         self._notes: list[str] = []
         """Damage that by itself lost nothing (magic, header, summary)."""
         if head != MAGIC:
@@ -517,8 +525,18 @@ class LogReader:
             for ai in self._claimed.attachment_indexes:
                 if ai.name not in attachments:
                     lost_records.append(f"attachment {ai.name!r}")
+        writing = self.being_written
+        lost_bytes = lay.lost_bytes
+        if writing:
+            # Not written yet, not lost: the missing summary and end, and the record the writer
+            # is in the middle of (a stretch that runs to the end of the file).
+            if lay.regions and lay.regions[-1].end >= self.size:
+                tail = lay.regions[-1]
+                lost_bytes -= tail.end - tail.offset
+                losses = tuple(x for x in losses if x.offset != tail.offset)
+            losses = tuple(x for x in losses if not (x.offset == self.size and x.length == 0))
         parts = list(self._notes)
-        if self._summary_problem is not None:
+        if self._summary_problem is not None and not writing:
             parts.append(self._summary_problem)
         if lay.header_problem is not None and self._header is not None:
             parts.append(lay.header_problem)
@@ -526,7 +544,7 @@ class LogReader:
         parts.extend(harmless)
         parts.extend(x.reason for x in losses)
         parts.extend(f"{r} is lost" for r in lost_records)
-        damaged = bool(parts) or not lay.data_end
+        damaged = bool(parts) or not (lay.data_end or writing)
         if lay.data_end and self._summary_problem is not None and not lay.regions:
             lost_summary = self._claimed is None or "runs past" in self._summary_problem
             if lost_summary or "truncated" in self._summary_problem:
@@ -547,12 +565,13 @@ class LogReader:
             attachment_names=attachments,
             indexed=False,
             damaged=damaged,
-            readable_bytes=self.size - lay.lost_bytes,
+            readable_bytes=self.size - lost_bytes,
             damage=("; ".join(dict.fromkeys(parts)) or "incomplete file") if damaged else None,
             losses=losses,
             lost_records=tuple(lost_records),
             verified=True,
-            notes=self._survey_notes(lay, channels, schemas),
+            notes=() if writing else self._survey_notes(lay, channels, schemas),
+            being_written=writing,
         )
 
     def _survey_notes(
@@ -766,10 +785,33 @@ class LogReader:
     # -- messages -----------------------------------------------------------------------------
 
     def iter_raw(
-        self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
+        self,
+        topics: Iterable[str] | None = None,
+        *,
+        on_damage: OnDamage = "skip",
+        since_offset: int = 0,
+        since_ns: int = 0,
     ) -> Iterator[RawMessage]:
-        """Messages as stored, in log-time order (ties in file order)."""
-        return cast(Iterator[RawMessage], self._iter(topics, on_damage, False))
+        """Messages as stored, in log-time order (ties in file order). ``since_offset`` /
+        ``since_ns``: only the chunks that start at that file offset or later / that end at
+        that log time or later (the messages of the others are passed over unread; without a
+        summary index ``since_ns`` skips nothing: filter the times)."""
+        return cast(
+            Iterator[RawMessage],
+            self._iter(topics, on_damage, False, since_offset, since_ns),
+        )
+
+    def chunk_indexes(self) -> list[ChunkIndex] | None:
+        """The chunk indexes of an indexed log, in file order (None when it has no index)."""
+        if self._index is None:
+            return None
+        return sorted(self._index.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+    def indexed_definitions(self) -> tuple[dict[int, Channel], dict[int, Schema]] | None:
+        """The channels and schemas of an indexed log's summary, by id (None without one)."""
+        if self._index is None:
+            return None
+        return dict(self._index.channels), dict(self._index.schemas)
 
     def iter_rows(
         self, topics: Iterable[str] | None = None, *, on_damage: OnDamage = "skip"
@@ -780,14 +822,23 @@ class LogReader:
         return cast(Iterator[RawRow], self._iter(topics, on_damage, True))
 
     def _iter(
-        self, topics: Iterable[str] | None, on_damage: OnDamage, rows: bool
+        self,
+        topics: Iterable[str] | None,
+        on_damage: OnDamage,
+        rows: bool,
+        since_offset: int = 0,
+        since_ns: int = 0,
     ) -> Iterator[RawMessage | RawRow]:
         wanted = None if topics is None else set(topics)
         if self._index is not None:
             s = self._index
             want = {cid for cid, ch in s.channels.items() if wanted is None or ch.topic in wanted}
             info = _info(s.channels, s.schemas, want)
-            chunks = _chunks_in_order(s, want, wanted is None)
+            chunks = [
+                ci
+                for ci in _chunks_in_order(s, want, wanted is None)
+                if ci.chunk_start_offset >= since_offset and ci.message_end_time >= since_ns
+            ]
             sources = [
                 _Source(ci.message_start_time, ci.chunk_start_offset, ci.chunk_length)
                 for ci in chunks
@@ -814,7 +865,11 @@ class LogReader:
             def unexpected(src: _Source, exc: Corrupt) -> None:  # the file changed under us
                 raise LogError(f"{self.path}: chunk at byte {src.offset} changed ({exc})")
 
-            srcs = _survey_sources(lay, want, stop_at)
+            srcs = [
+                x
+                for x in _survey_sources(lay, want, stop_at)
+                if x.offset >= since_offset  # (since_ns: an index-only saving)
+            ]
             yield from self._merge(srcs, want, info, on_damage, unexpected, None, rows)
 
     def last_messages(self, topic: str) -> list[tuple[str, int, Record]]:
