@@ -29,7 +29,10 @@ from youbot_logs.log.damage import Verdict
 from youbot_logs.log.reader import LogReader, LogSummary, RawMessage
 
 METADATA = "metadata.yaml"
-_KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {"youbot_logs/msg/MapState"}
+_KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {
+    "youbot_logs/msg/MapState",
+    "youbot_logs/msg/SessionCheckpoint",
+}
 
 
 @dataclass(frozen=True)
