@@ -159,7 +159,12 @@ def test_export_of_every_kind_through_one_writer(own: Path, foreign: Path, tmp_p
     done = export_tables(fsrc, tmp_path / "foreign", "csv")
     assert {p.name for p in done.written} >= {f"{table_name(t)}.csv" for t in ("/scan", "/tf")}
     assert all(p.is_file() for p in done.written)
-    assert {t for t, _ in done.skipped} == {"/youbot_logs/config", "/youbot_logs/scene", "/prm"}
+    assert {t for t, _ in done.skipped} == {
+        "/youbot_logs/config",
+        "/youbot_logs/scene",
+        "/youbot_logs/checkpoint",
+        "/prm",
+    }
     with pytest.raises(OutputError, match="exists"):
         export_tables(fsrc, tmp_path / "foreign", "csv")
     assert len(list((tmp_path / "foreign").iterdir())) == len(done.written)
