@@ -71,7 +71,7 @@ def test_every_mutant_ends_in_one_line_or_a_salvage(
     src, fm = source
     assert len(fm.chunks) >= 5 and fm.messages > 300
     findings: list[str] = []
-    kept_after_one_flip: list[float] = []
+    kept_after_one_flip: list[tuple[int, int]] = []  # (kept, messages of the mutant)
     for i, (kind, seed) in enumerate(_mutants()):
         path = tmp_path / f"{kind}-{seed}.mcap"
         m = mu.mutate(src, fm, kind, seed, path)
@@ -90,10 +90,11 @@ def test_every_mutant_ends_in_one_line_or_a_salvage(
             )
             if command == "recover" and m.lost_messages is not None and outcome.rc in (0, 3):
                 kept = json.loads(outcome.out)["messages_kept"]
-                kept_after_one_flip.append(kept / (m.messages or fm.messages))
+                kept_after_one_flip.append((kept, m.messages or fm.messages))
         path.unlink()
     assert not findings, "\n".join(findings[:20])
-    # recover on single flipped bits inside a chunk's data: all but that chunk
+    # recover on single flipped bits inside a chunk's data: all but that chunk (counted in whole
+    # messages: a foreign-looking copy has fewer messages, in chunks no larger than the source's)
     assert len(kept_after_one_flip) >= 20
-    worst = 1.0 - max(c.messages for c in fm.chunks) / fm.messages
-    assert min(kept_after_one_flip) >= worst
+    largest = max(c.messages for c in fm.chunks)
+    assert all(total - largest <= kept < total for kept, total in kept_after_one_flip)
