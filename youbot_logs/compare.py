@@ -146,6 +146,9 @@ class SessionFigures:
     pose_t: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
     pose_distance: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
     """Distance driven up to each ``/pose`` (at ``pose_t``)."""
+    damage: str | None = None
+    """What is wrong with the file when it is damaged (the figures are from what could be
+    read), as the other commands say it; None for an intact file."""
 
     def after(self, t: float) -> dict[str, Any]:
         """The ``*_after`` figures from sim time ``t`` on (and the coverage at ``t``)."""
@@ -298,6 +301,7 @@ def session_figures(
         curves,
         dict(counts),
         unavailable,
+        reader.problem if reader.damaged else None,
     )
     return dataclasses.replace(
         figures,
@@ -320,6 +324,7 @@ def _figures(
     curves: SessionCurves,
     counts: dict[str, int | None],
     unavailable: list[str],
+    damage: str | None = None,
 ) -> SessionFigures:
     """The figures that follow from a session's curves (coverage at and time to)."""
     cov = curves.coverage
@@ -356,23 +361,22 @@ def _figures(
         counts=counts,
         unavailable=tuple(unavailable),
         curves=curves,
+        damage=damage,
     )
 
 
 def is_foreign(path: Path) -> bool:
     """Whether ``path`` is a bag this tool did not write: a rosbag2 folder or its
     ``metadata.yaml``, or an MCAP file without ``/pose`` messages (every youbot-logs recording
-    has them), as for the other commands (:mod:`youbot_logs.cli.foreign`)."""
-    if path.is_dir() or path.name == "metadata.yaml":
-        return True
-    if not path.is_file():
+    has them), as the source of every command says (:func:`youbot_logs.sources.open_source`)."""
+    from youbot_logs.sources import open_source
+
+    if not (path.is_dir() or path.is_file()):
         return False
     try:
-        with LogReader(path) as reader:
-            pose = reader.summary.topics.get("/pose")
+        return not open_source(path, own_topics=("/pose",)).own
     except LogError:
         return False  # not readable as MCAP: the own-log path says what is wrong
-    return pose is None or not pose.count
 
 
 def bag_figures(path: Path, truth: str | None, config: Config) -> SessionFigures:
@@ -429,6 +433,7 @@ def bag_figures(path: Path, truth: str | None, config: Config) -> SessionFigures
         curves,
         dict.fromkeys(_COUNTED_EVENTS.values()),
         unavailable,
+        bag.damage,
     )
 
 

@@ -1,6 +1,5 @@
-"""``youbot-logs view``: options -> :func:`youbot_logs.replay.display.view.log_to_rerun` -> a
-viewer or
-an ``.rrd``."""
+"""``youbot-logs view``: a log of any origin (:mod:`youbot_logs.sources`) ->
+:func:`youbot_logs.replay.display.view.source_to_rerun` -> a viewer or an ``.rrd``."""
 
 from __future__ import annotations
 
@@ -8,12 +7,13 @@ import argparse
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 from youbot_logs.cli._no_pandas import without_pandas
-from youbot_logs.cli.common import damage_note, open_log, writing_note
+from youbot_logs.cli.common import SESSION_TOPICS, source_for, warn_damage, writing_note
 from youbot_logs.cli.serve import keep_serving, serving
 from youbot_logs.cli.terminal import human_size, say, warn
 from youbot_logs.errors import LogError
@@ -21,7 +21,15 @@ from youbot_logs.log import live
 from youbot_logs.log.reader import LogReader
 from youbot_logs.outputs import Output, check_outputs, staged
 from youbot_logs.replay.display import rerun_out as ro
-from youbot_logs.replay.display.view import VIEW_TOPICS, ViewDrawer, log_to_rerun
+from youbot_logs.replay.display.view import (
+    VIEW_TOPICS,
+    ViewDrawer,
+    source_to_rerun,
+    source_view_blueprint,
+)
+
+if TYPE_CHECKING:
+    from youbot_logs.replay.display.blueprints import Framed
 
 
 def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
@@ -31,21 +39,24 @@ def shown_topics(reader: LogReader) -> tuple[list[str], list[str]]:
 
 
 @contextlib.contextmanager
-def _sink(path: Path, rrd: Path | None, viewer: ro.WebViewer | None) -> Iterator[ro.RerunSink]:
+def _sink(
+    path: Path, rrd: Path | None, viewer: ro.WebViewer | None, blueprint: Framed | None = None
+) -> Iterator[ro.RerunSink]:
     """Where ``view`` draws: ``--rrd`` (staged; streamed to ``viewer`` too), ``--serve``'s
-    viewer, or a spawned native viewer."""
+    viewer, or a spawned native viewer; with ``blueprint`` (default: an own log's view)."""
+    bp = blueprint if blueprint is not None else ro.view_blueprint()
     if rrd is not None:
         with (
             staged([rrd], keep_on_interrupt=True) as (tmp,),
-            ro.RerunSink.to_file(tmp, ro.view_blueprint(), name=path.stem, serve=viewer) as out,
+            ro.RerunSink.to_file(tmp, bp, name=path.stem, serve=viewer) as out,
         ):
             yield out
     elif viewer is not None:
-        with ro.RerunSink.serve(ro.view_blueprint(), viewer, name=path.stem) as out:
+        with ro.RerunSink.serve(bp, viewer, name=path.stem) as out:
             yield out
     else:
         try:
-            sink = ro.RerunSink.spawn(ro.view_blueprint(), name=path.stem)
+            sink = ro.RerunSink.spawn(bp, name=path.stem)
         except ro.ViewerUnavailable as exc:
             raise LogError(
                 f"{path}: {exc}; use --rrd OUT.rrd and open it with `rerun OUT.rrd` where "
@@ -101,25 +112,23 @@ def run_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | None) -> int:
-    from youbot_logs.cli import foreign
+    from youbot_logs.cli.foreign import options, something_drawn
+    from youbot_logs.sources import require_messages
 
     path = Path(args.log)
     follow = bool(getattr(args, "follow", False))
     if follow and live.being_written(path):  # its first chunks may not be there yet
         return _follow(path, Path(args.rrd) if args.rrd else None, console, viewer)
-    if foreign.is_foreign(path, args, ("/pose", "/scan")):
-        return foreign.run_view(args, viewer)
     rrd = Path(args.rrd) if args.rrd else None
-    reader = open_log(path)
-    reader.require_topics(("/pose", "/scan"))
-    if follow:
+    src = source_for(path, args, SESSION_TOPICS)
+    require_messages(src)
+    if follow and src.own:
         return _follow(path, rrd, console, viewer)
-    note = writing_note(reader, "showing what is there (--follow draws the rest as it lands)")
+    opts = options(args)
+    note = writing_note(src.reader, "showing what is there (--follow draws the rest as it lands)")
     if note is not None:
         say(console, note)
-    warned = reader.damaged
-    if warned:
-        warn(console, damage_note(path, reader.problem, "showing what can be read"))
+    warned = warn_damage(console, src, "showing what can be read")
     bar = Progress(
         TextColumn("[bold]converting[/]"),
         BarColumn(),
@@ -132,11 +141,11 @@ def _view(args: argparse.Namespace, console: Console, viewer: ro.WebViewer | Non
     def progress(done: int, total: int) -> None:
         bar.update(task, completed=done, total=total)
 
-    with _sink(path, rrd, viewer) as out, bar:
-        n = log_to_rerun(reader, out, progress)
-    if reader.damaged and not warned:
-        warn(console, damage_note(path, reader.problem, "what could be read is shown"))
-    shown, left_out = shown_topics(reader)
+    with _sink(path, rrd, viewer, source_view_blueprint(src)) as out, bar:
+        n, shown, left_out = source_to_rerun(src, out, opts, progress)
+        if not src.own:
+            something_drawn(path, n, left_out)  # inside: a staged .rrd is left behind no more
+    warn_damage(console, src, "what could be read is shown", already=warned)
     skipped = f"; not shown: {', '.join(left_out)}" if left_out else ""
     if rrd is not None:
         size = human_size(rrd.stat().st_size)

@@ -1,11 +1,13 @@
-"""What a damaged log lost: frozen records shared by the reader, ``info`` and ``recover``."""
+"""What a damaged log lost: frozen records shared by the reader, ``info`` and ``recover``, and
+the one damage verdict of a log of any origin (:class:`Verdict`)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
 
 
 @dataclass(frozen=True)
@@ -108,6 +110,93 @@ def span_text(span: tuple[int | None, int | None]) -> str:
     return f"{a / 1e9:.3f}-{b / 1e9:.3f} s"
 
 
+class Summary(Protocol):
+    """What :class:`Verdict` reads of a file's summary (a
+    :class:`youbot_logs.log.reader.LogSummary`)."""
+
+    @property
+    def path(self) -> Path: ...
+    @property
+    def damaged(self) -> bool: ...
+    @property
+    def damage(self) -> str | None: ...
+    @property
+    def file_bytes(self) -> int: ...
+    @property
+    def readable_bytes(self) -> int: ...
+    @property
+    def chunk_count(self) -> int: ...
+    @property
+    def message_count(self) -> int: ...
+    @property
+    def losses(self) -> tuple[Loss, ...]: ...
+    @property
+    def lost_records(self) -> tuple[str, ...]: ...
+    @property
+    def verified(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One damage verdict for a source, however many files it has: the keys of ``info
+    --json`` for a damaged file (:meth:`as_dict`)."""
+
+    damaged: bool
+    damage: str | None
+    """What is wrong (a split named when there are several); None when intact."""
+    file_bytes: int
+    readable_bytes: int
+    chunk_count: int
+    message_count: int
+    losses: tuple[Loss, ...] = ()
+    lost_records: tuple[str, ...] = ()
+    verified: bool = False
+    """Every chunk of every file was checked (``info`` without ``--quick``)."""
+
+    @property
+    def lost_bytes(self) -> int:
+        return self.file_bytes - self.readable_bytes
+
+    @classmethod
+    def of(cls, summaries: Sequence[Summary]) -> Verdict:
+        """The verdict over the summaries of a source's files (in order)."""
+        several = len(summaries) > 1
+        parts = [
+            f"{s.path.name}: {s.damage or 'incomplete file'}"
+            if several
+            else (s.damage or "incomplete file")
+            for s in summaries
+            if s.damaged
+        ]
+        return cls(
+            damaged=bool(parts),
+            damage="; ".join(parts) if parts else None,
+            file_bytes=sum(s.file_bytes for s in summaries),
+            readable_bytes=sum(s.readable_bytes for s in summaries),
+            chunk_count=sum(s.chunk_count for s in summaries),
+            message_count=sum(s.message_count for s in summaries),
+            losses=tuple(x for s in summaries for x in s.losses),
+            lost_records=tuple(r for s in summaries for r in s.lost_records),
+            verified=all(s.verified for s in summaries),
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "damaged": self.damaged,
+            "damage": self.damage,
+            "verified": self.verified,
+            "file_bytes": self.file_bytes,
+            "readable": {
+                "bytes": self.readable_bytes,
+                "lost_bytes": self.lost_bytes,
+                "chunks": self.chunk_count,
+                "messages": self.message_count,
+            },
+            "losses": [x.as_dict() for x in self.losses],
+            "lost_records": list(self.lost_records),
+        }
+
+
 def loss_text(tl: TopicLosses) -> str:
     """One topic's losses for humans: ``/scan: 12 messages, 3.000-4.000 s``; a count the damage
     hid is ``an unknown number of messages``, a stretch whose topics it hid is
@@ -130,6 +219,7 @@ __all__ = [
     "Loss",
     "TopicLoss",
     "TopicLosses",
+    "Verdict",
     "by_topic",
     "loss_text",
     "span_text",

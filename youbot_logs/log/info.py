@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
-from pathlib import Path
 from typing import Any
 
 from youbot_logs.log.messages import Log, Record
@@ -169,13 +168,13 @@ def contents(reader: LogReader) -> dict[str, Any]:
 
 
 def files_contents(
-    paths: Iterable[str | os.PathLike[str]], *, quick: bool = False
+    paths: Iterable[str | os.PathLike[str] | LogReader], *, quick: bool = False
 ) -> dict[str, Any]:
     """:func:`contents` of the files of a bag (one, or a rosbag2 folder's splits) merged, with
     the ``attachments`` and ``metadata`` names and the damage verdict (``damaged``,
     ``damage``); each file verified first unless ``quick`` (as :func:`info` does). With several
     files, a note or damage names its file."""
-    files = [Path(p) for p in paths]
+    readers = [p if isinstance(p, LogReader) else LogReader(p) for p in paths]
     out: dict[str, Any] = {
         "schemas": [],
         "channels": [],
@@ -184,14 +183,14 @@ def files_contents(
         "notes": [],
     }
     damage: list[str] = []
-    for path in files:
-        reader = LogReader(path)
+    for reader in readers:
+        path = reader.path
         if not quick:
             reader.verify()
         c = contents(reader)
         for key in ("schemas", "channels", "attachment_records", "metadata_records"):
             out[key].extend(c[key])
-        who = f"{path.name}: " if len(files) > 1 else ""
+        who = f"{path.name}: " if len(readers) > 1 else ""
         out["notes"].extend(who + n for n in c["notes"])
         s = reader.summary
         if s.damaged:
