@@ -78,6 +78,7 @@ def worker(timeout: int, memory_gib: float, recycle: int) -> None:
             "lost_messages": m.lost_messages,
             "messages": fm.messages if m.messages is None else m.messages,
         }
+        verdicts: dict[str, str] = {}
         for command in cm.COMMANDS:  # each result as it comes: a hang loses only the rest
             out.write(json.dumps({"event": "start", "command": command}) + "\n")
             out.flush()
@@ -85,6 +86,8 @@ def worker(timeout: int, memory_gib: float, recycle: int) -> None:
             o = cm.run(command, path, work)
             signal.alarm(0)
             problems = cm.judge(m, fm, path, o, work)
+            if command in ("info", "recover"):
+                verdicts[command] = cm.verdict(o)
             kept = None
             if command == "recover" and o.rc in (0, 3):
                 kept = json.loads(o.out)["messages_kept"]
@@ -98,7 +101,8 @@ def worker(timeout: int, memory_gib: float, recycle: int) -> None:
             }
             out.write(json.dumps({"event": "result", **head, "result": result}) + "\n")
             out.flush()
-        out.write(json.dumps({"event": "done"}) + "\n")
+        end = {"event": "done", **verdicts, "stream_reads": cm.stream_reads_to_end(path)}
+        out.write(json.dumps(end) + "\n")
         out.flush()
         if served >= recycle:
             out.write(json.dumps({"event": "bye"}) + "\n")
@@ -134,6 +138,12 @@ class Tally:
     silent_crc: Counter[str] = field(default_factory=Counter)
     seconds: dict[str, list[float]] = field(default_factory=dict)
     kept: dict[str, list[float]] = field(default_factory=dict)
+    verdicts: int = 0
+    """Files for which both ``info`` and ``recover`` gave a verdict."""
+    disagree: list[str] = field(default_factory=list)
+    """Files on which ``info`` and ``recover`` disagree."""
+    intact_but_unreadable: list[str] = field(default_factory=list)
+    """Files ``info`` calls intact that mcap's stream reader cannot read to the end."""
     details: list[dict[str, Any]] = field(default_factory=list)
 
     def add(self, log: str, answer: dict[str, Any]) -> None:
@@ -161,6 +171,19 @@ class Tally:
             )
         if c == "recover" and answer["kind"] in FLIPS and r["kept"] is not None:
             self.kept.setdefault(log, []).append(r["kept"] / answer["messages"])
+
+    def verdict(self, log: str, task: dict[str, Any], done: dict[str, Any]) -> None:
+        """The verdicts of one file's ``info`` and ``recover``, held against each other and
+        against mcap's stream reader."""
+        name = f"{log} {task['kind']} {task['seed']}"
+        info, rec = done.get("info"), done.get("recover")
+        if info is None or rec is None:
+            return
+        self.verdicts += 1
+        if not cm.agree(info, rec):
+            self.disagree.append(f"{name}: info {info}, recover {rec}")
+        if info == "intact" and not done.get("stream_reads", True):
+            self.intact_but_unreadable.append(name)
 
     def lost(self, log: str, task: dict[str, Any], command: str, what: str) -> None:
         (self.hangs if what == "hang" else self.crashes)[command] += 1
@@ -257,6 +280,7 @@ def campaign(args: argparse.Namespace, tmp: Path) -> tuple[Tally, dict[str, Any]
         if msg["event"] == "result":
             tally.add(w.task["log"], msg)
             return True
+        tally.verdict(w.task["log"], w.task, msg)
         done += 1
         if done % 50 == 0:
             rate = done / (time.perf_counter() - t0)
@@ -367,6 +391,14 @@ def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> 
             f"recover on single-bit flips, all: median {100 * statistics.median(every):.2f} %",
             soft_wrap=True,
         )
+    console.print(
+        f"info and recover agree on {tally.verdicts - len(tally.disagree)} of {tally.verdicts} "
+        f"files; info calls intact {len(tally.intact_but_unreadable)} file(s) that mcap's "
+        "stream reader cannot read to the end",
+        soft_wrap=True,
+    )
+    for d in (tally.disagree + tally.intact_but_unreadable)[:10]:
+        console.print(f"disagreement: {d}", soft_wrap=True, markup=False, highlight=False)
     for d in tally.details[:10]:
         console.print(f"finding: {d}", soft_wrap=True, markup=False, highlight=False)
     return {
@@ -383,6 +415,9 @@ def report(args: argparse.Namespace, tally: Tally, baseline: dict[str, Any]) -> 
         "commands": rows,
         "recover_kept_on_single_bit_flips": kept,
         "recover_kept_median_all": statistics.median(every) if every else None,
+        "verdicts": tally.verdicts,
+        "info_recover_disagree": tally.disagree,
+        "info_intact_stream_unreadable": tally.intact_but_unreadable,
         "findings": tally.details,
         "python": platform.python_version(),
         "machine": platform.machine(),

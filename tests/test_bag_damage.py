@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 from conftest import record
-from mcap.stream_reader import StreamReader
 
 from youbot_logs.cli import mutants as cm
 from youbot_logs.log import _mcap as m
@@ -32,14 +31,7 @@ def source(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, mu.FileMap]:
     return path, mu.file_map(path)
 
 
-def _stream_reads_to_end(path: Path) -> bool:
-    try:
-        with open(path, "rb") as f:
-            for _ in StreamReader(f).records:
-                pass
-    except Exception:  # whatever it raises, a stream reader stops there
-        return False
-    return True
+_stream_reads_to_end = cm.stream_reads_to_end
 
 
 def _compare(path: Path) -> cm.Outcome:
@@ -135,10 +127,7 @@ def test_export_of_a_damaged_bag_path_file_says_so_before_and_holds_what_is_read
     assert 0 < len(scans) < whole
 
 
-def _verdict(o: cm.Outcome) -> str:
-    if o.rc == 1:
-        return "refused"
-    return "damaged" if json.loads(o.out)["damaged"] else "intact"
+_verdict = cm.verdict
 
 
 def test_info_and_recover_agree_and_see_what_stops_a_stream_reader(
@@ -156,7 +145,7 @@ def test_info_and_recover_agree_and_see_what_stops_a_stream_reader(
             verdicts[info] = verdicts.get(info, 0) + 1
             if info == "intact" and not _stream_reads_to_end(path):
                 disagree.append(f"{kind} {seed}: mcap's stream reader stops, info says intact")
-            if info != rec and "refused" not in (info, rec):
+            if not cm.agree(info, rec):
                 disagree.append(
                     f"{kind} {seed} ({mutation.description}): info {info}, recover {rec}"
                 )

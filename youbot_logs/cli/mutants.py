@@ -53,6 +53,38 @@ class Outcome:
         return self.rc is None or "Traceback (most recent call last)" in self.err
 
 
+def verdict(o: Outcome) -> str:
+    """What ``info --json`` or ``recover --json`` said of a file: ``refused`` (exit 1),
+    ``damaged`` or ``intact``; ``broken`` when it gave no report (a traceback)."""
+    if o.rc == 1:
+        return "refused"
+    try:
+        return "damaged" if json.loads(o.out)["damaged"] else "intact"
+    except (ValueError, KeyError, TypeError):
+        return "broken"
+
+
+def agree(info: str, recover: str) -> bool:
+    """``info`` and ``recover`` give one verdict (a file one of them refuses is not counted
+    against them: ``recover`` refuses files with nothing to salvage that ``info`` can still
+    describe)."""
+    return info == recover or "refused" in (info, recover)
+
+
+def stream_reads_to_end(path: Path) -> bool:
+    """Whether mcap's stream reader (what Foxglove and every non-seeking reader uses) reads
+    ``path`` to its end."""
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(path, "rb") as f:
+            for _ in StreamReader(f).records:
+                pass
+    except Exception:  # whatever it raises, a stream reader stops there
+        return False
+    return True
+
+
 def run(command: str, path: Path, work: Path) -> Outcome:
     """Run ``command`` on ``path`` in this process (stdout and stderr captured)."""
     import contextlib
