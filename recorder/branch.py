@@ -190,6 +190,62 @@ def resolve_at(reader: LogReader, parent: _Parent, at: str) -> int:
     return k
 
 
+@dataclass(frozen=True)
+class BranchPoint:
+    """One instant a campaign branches a log at."""
+
+    step: int
+    """The control step."""
+    at: float
+    """Its sim time, s."""
+    event: str = ""
+    """``KIND:N`` when it is the N-th event of that kind (from 1); empty for a time."""
+    end: float = 0.0
+    """Sim time of the logged session's end, s."""
+    spec: str = ""
+    """The ``--at`` of :func:`branch_log` that names this instant alone (``event:KIND:N``,
+    or the seconds given)."""
+
+
+def branch_points(log: str | Path, at: str) -> tuple[BranchPoint, ...]:
+    """Every instant ``at`` names in ``log``, in time order, for a campaign of branches.
+
+    Seconds and ``event:KIND:N`` name one instant, as for :func:`branch_log`. ``event:KIND``
+    names every event of that kind before the session's end (not only the first): each is a
+    branch point, and events of one control step are one. A log where ``at`` names nothing
+    (T outside it, fewer events) gives none; a log that cannot be branched at all (not a
+    recording, another format version) is a :class:`LogError`."""
+    src = Path(log)
+    with LogReader(src) as reader:
+        parent = _parent(reader, src)
+        dt_ns = round(parent.cfg.sim.dt * 1e9)
+        dt, end = parent.cfg.sim.dt, parent.end_ns / 1e9
+        text = at.strip()
+        parts = text.split(":")
+        if text.startswith("event:") and len(parts) == 2 and parts[1]:
+            out: list[BranchPoint] = []
+            seen = 0
+            for _topic, t_ns, rec in reader.iter_messages(["/events"]):
+                if not (isinstance(rec, msg.Log) and rec.name == parts[1]):
+                    continue
+                seen += 1
+                k = t_ns // dt_ns
+                if t_ns >= parent.end_ns or k * dt_ns < parent.branch_at_ns:
+                    continue
+                if not out or out[-1].step != k:
+                    label = f"{parts[1]}:{seen}"
+                    out.append(BranchPoint(k, k * dt, label, end, f"event:{label}"))
+            return tuple(out)
+        try:
+            k = resolve_at(reader, parent, text)
+        except LogError:
+            return ()
+        if k * dt_ns < parent.branch_at_ns:
+            return ()
+        event = f"{parts[1]}:{parts[2]}" if text.startswith("event:") else ""
+        return (BranchPoint(k, k * dt, event, end, text),)
+
+
 def check_changes(old: Config, new: Config) -> tuple[tuple[str, str, str], ...]:
     """The keys ``new`` changes; ConfigError for one a branch cannot change."""
     out = []
@@ -198,6 +254,16 @@ def check_changes(old: Config, new: Config) -> tuple[tuple[str, str, str], ...]:
             raise ConfigError(f"{key} cannot change at a branch point (the state depends on it)")
         out.append((key, str(a), str(b)))
     return tuple(out)
+
+
+def branch_changes(log: str | Path, overrides: Sequence[str]) -> tuple[tuple[str, str, str], ...]:
+    """What ``overrides`` change in ``log``'s configuration (see :func:`check_changes`): a
+    :class:`ConfigError` for a key that cannot change at a branch point, a :class:`LogError`
+    for a log that cannot be branched."""
+    src = Path(log)
+    with LogReader(src) as reader:
+        cfg = _parent(reader, src).cfg
+    return check_changes(cfg, cfg.with_overrides(list(overrides)))
 
 
 def branch_log(
@@ -438,4 +504,13 @@ def reversed_time(kept: _Kept, n: int) -> str:
     return f"{raw.log_time_ns / 1e9:g}"
 
 
-__all__ = ["BRANCH_METADATA", "BranchResult", "branch_log", "check_changes", "resolve_at"]
+__all__ = [
+    "BRANCH_METADATA",
+    "BranchPoint",
+    "BranchResult",
+    "branch_changes",
+    "branch_log",
+    "branch_points",
+    "check_changes",
+    "resolve_at",
+]

@@ -51,6 +51,7 @@ SESSIONS_TABLE = "sessions.parquet"
 REPLAYS_TABLE = "replays.parquet"
 INSTANTS_DIR = "instants"
 RUNS_DIR = "runs"
+BRANCHES_DIR = "branches"
 PARTIAL = "partial"
 """The mark of a file still being written (``.<name>.<pid>.partial...``); :func:`sweep_partials`
 removes those a lost worker left behind."""
@@ -388,6 +389,7 @@ def sweep_partials(out_dir: Path) -> int:
         f".*.{PARTIAL}.mcap",
         f"{RUNS_DIR}/*/.*.{PARTIAL}",
         f"{INSTANTS_DIR}/*/*/.*.{PARTIAL}",
+        f"{BRANCHES_DIR}/*/*.mcap.{PARTIAL}",
     )
     n = 0
     for pattern in patterns:
@@ -440,6 +442,7 @@ def _write_beside(path: Path, write: Callable[[Path], object], partial: Path | N
 
 
 __all__ = [
+    "BRANCHES_DIR",
     "INSTANTS_DIR",
     "RAY_LOG",
     "REPLAYS_TABLE",

@@ -1,4 +1,5 @@
-"""``youbot-logs campaign record|replay``: options -> :mod:`youbot_logs.replay.campaign` -> DIR."""
+"""``youbot-logs campaign record|replay|branch``: options -> :mod:`youbot_logs.replay.campaign`
+(:mod:`youbot_logs.replay.branch_campaign`) -> DIR."""
 
 from __future__ import annotations
 
@@ -260,6 +261,74 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     return _report(args, outcome, files, "campaign replay")
 
 
+def run_campaign_branch(args: argparse.Namespace) -> int:
+    from youbot_logs.replay import branch_campaign as bcmp
+    from youbot_logs.replay import campaign as cmp
+
+    for log in args.logs:
+        if not Path(log).is_file():
+            raise InputError(f"{log}: no such file")
+    camp = bcmp.BranchCampaign(
+        tuple(args.logs),
+        tuple(args.at),
+        cmp.parse_grid(args.grid),
+        tuple(args.overrides),
+        args.duration,
+    )
+    cmp.check_grid_keys(camp.grid)
+    out = _out_dir(args.output)
+    instants = camp.instants()  # a log that cannot be branched: one line, before any work
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    at = " or ".join(camp.at)
+    for log in camp.logs:
+        if not instants[log]:
+            warn(console, f"{log}: no branch point for --at {at}; no runs for it")
+    runs = camp.runs(instants)
+    if not runs:
+        raise InputError(f"--at {at}: names no instant in any of the {len(camp.logs)} log(s)")
+    tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
+    with _campaign_dir(out):
+        outcome = _run(args, bcmp.branch_task, tasks, "branches", [r.cost for r in runs])
+    files: list[Path] = []
+    if outcome.finished:
+        table = bcmp.branches_table(outcome.results)
+        cmp.write_table(table, out / bcmp.BRANCHES_TABLE)
+        files += [out / bcmp.BRANCHES_TABLE, out / cmp.BRANCHES_DIR]
+        if not args.json:
+            _branch_table(table, Console())
+    return _report(args, outcome, files, "campaign branch")
+
+
+def _branch_table(df: Any, console: Console) -> None:
+    """The rows of a branch campaign, figures after T."""
+    from rich.table import Table
+
+    t = Table(title="branches: figures after the branch point T")
+    for col in ("log", "T s", "event", "changes"):
+        t.add_column(col, overflow="fold")
+    for col in ("cov. gain", "dist. m", "plans ok/fail", "replans", "coll."):
+        t.add_column(col, justify="right")
+
+    def num(v: Any, fmt: str) -> str:
+        return "—" if v is None or v != v else format(v, fmt)
+
+    for r in df.to_dict(orient="records"):
+        t.add_row(
+            str(r["log"]),
+            f"{r['branch_at_s']:.2f}",
+            str(r["event"]) or "—",
+            str(r["changes"]) or "none",
+            num(r["coverage_gain_after"], "+.1%"),
+            num(r["distance_m_after"], ".1f"),
+            f"{num(r['plans_ok_after'], 'd')}/{num(r['plans_failed_after'], 'd')}",
+            num(r["replans_after"], "d"),
+            num(r["collisions_after"], "d"),
+        )
+    console.print(t)
+
+
 def _plot_path(args: argparse.Namespace) -> Path | None:
     if not args.plot:
         return None
@@ -274,20 +343,20 @@ def add_parser(sub: Any, positive_int: Any) -> None:
     """The ``campaign`` subcommand and its ``record`` / ``replay`` actions."""
     camp = sub.add_parser(
         "campaign",
-        help="record or replay many sessions as one job (on Ray, or local processes)",
+        help="record, replay or branch many sessions as one job (on Ray, or local processes)",
         description=(
-            "Record the product of scenes, strategies, seeds and a configuration grid, or replay "
-            "logs over a grid, as one job: each run exactly as record / replay would do it "
-            "alone. Runs go to Ray when it is installed (a local runtime, or a cluster with "
-            "--address), else to local worker processes. A run lost with its worker or node "
-            "starts again on the others (--retries); Ray's own output goes to DIR/ray.log "
-            "(to the terminal with --debug). Running the same command again skips the runs "
-            "already in DIR."
+            "Record the product of scenes, strategies, seeds and a configuration grid, replay "
+            "logs over a grid, or branch logs at their instants over a grid, as one job: each "
+            "run exactly as record / replay / branch would do it alone. Runs go to Ray when it "
+            "is installed (a local runtime, or a cluster with --address), else to local worker "
+            "processes. A run lost with its worker or node starts again on the others "
+            "(--retries); Ray's own output goes to DIR/ray.log (to the terminal with --debug). "
+            "Running the same command again skips the runs already in DIR."
         ),
     )
     acts = camp.add_subparsers(dest="campaign_action", metavar="ACTION", required=True)
 
-    def common(p: argparse.ArgumentParser) -> None:
+    def common(p: argparse.ArgumentParser, plot: bool = True) -> None:
         p.add_argument("-o", "--output", required=True, metavar="DIR", help="campaign folder")
         p.add_argument(
             "--jobs", type=positive_int, default=2, metavar="N", help="workers (default 2)"
@@ -314,7 +383,10 @@ def add_parser(sub: Any, positive_int: Any) -> None:
             "(default 2); after that it is reported failed, and the same command again "
             "finishes it",
         )
-        p.add_argument("--plot", metavar="OUT.png", help="a figure of the campaign (.png or .svg)")
+        if plot:
+            p.add_argument(
+                "--plot", metavar="OUT.png", help="a figure of the campaign (.png or .svg)"
+            )
         p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
 
     rec = acts.add_parser(
@@ -356,12 +428,57 @@ def add_parser(sub: Any, positive_int: Any) -> None:
     )
     common(rep)
 
+    br = acts.add_parser(
+        "branch",
+        help="branch logs at their instants x grid points",
+        description="Branch every log at every instant --at names, once per grid point, each "
+        "run exactly as `branch LOG --at T --set ... -o OUT` would alone, into "
+        "DIR/branches/<log>/t<T>_<point>.mcap, and write DIR/branches.parquet: one row per "
+        "branch with its changes and the figures of `compare` after T (coverage gained, "
+        "distance, plans ok/failed, replans, collisions) and over the whole session. --at "
+        "event:KIND branches at every event of that kind (event:KIND:N at the N-th only; "
+        "seconds at that instant); several --at add up.",
+    )
+    br.add_argument("logs", nargs="+", metavar="FILE.mcap")
+    br.add_argument(
+        "--at",
+        action="append",
+        required=True,
+        metavar="T",
+        help="branch points (repeatable): sim seconds, event:KIND (every one), event:KIND:N",
+    )
+    br.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="a configuration grid axis (repeatable), e.g. planner.kind=prm,astar",
+    )
+    br.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a change for every run (repeatable), before the grid point's",
+    )
+    br.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sim seconds to run after T (default: to the logged session's end)",
+    )
+    common(br, plot=False)
+
 
 def run_campaign(args: argparse.Namespace) -> int:
     if args.campaign_action == "record":
         return run_campaign_record(args)
     if args.campaign_action == "replay":
         return run_campaign_replay(args)
+    if args.campaign_action == "branch":
+        return run_campaign_branch(args)
     raise AssertionError(args.campaign_action)  # pragma: no cover
 
 
