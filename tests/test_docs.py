@@ -193,6 +193,8 @@ def test_every_help_fits_80_columns() -> None:
         ["config"],
         ["campaign", "record"],
         ["campaign", "replay"],
+        ["campaign", "branch"],
+        ["branch"],
     ]
     env = {**os.environ, "COLUMNS": "80"}
     for argv in commands:

@@ -303,13 +303,21 @@ def run_campaign_branch(args: argparse.Namespace) -> int:
 
 def _branch_table(df: Any, console: Console) -> None:
     """The rows of a branch campaign, figures after T."""
+    from rich import box
     from rich.table import Table
 
-    t = Table(title="branches: figures after the branch point T")
-    for col in ("log", "T s", "event", "changes"):
-        t.add_column(col, overflow="fold")
-    for col in ("cov. gain", "dist. m", "plans ok/fail", "replans", "coll."):
-        t.add_column(col, justify="right")
+    t = Table(
+        title="branches: figures after the branch point T",
+        caption="cov. +: coverage gained; plans: ok/failed; repl.: replans; coll.: collisions",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+    )
+    t.add_column("log", overflow="fold", min_width=4)
+    t.add_column("T s", no_wrap=True)
+    t.add_column("event", overflow="fold", min_width=8)
+    t.add_column("grid point", overflow="fold", min_width=8)
+    for col in ("cov. +", "dist. m", "plans", "repl.", "coll."):
+        t.add_column(col, justify="right", no_wrap=True)
 
     def num(v: Any, fmt: str) -> str:
         return "—" if v is None or v != v else format(v, fmt)
@@ -319,7 +327,7 @@ def _branch_table(df: Any, console: Console) -> None:
             str(r["log"]),
             f"{r['branch_at_s']:.2f}",
             str(r["event"]) or "—",
-            str(r["changes"]) or "none",
+            str(r["config"]) + ("" if r["changes"] else " (parent)"),
             num(r["coverage_gain_after"], "+.1%"),
             num(r["distance_m_after"], ".1f"),
             f"{num(r['plans_ok_after'], 'd')}/{num(r['plans_failed_after'], 'd')}",

@@ -228,11 +228,11 @@ def build_parser() -> argparse.ArgumentParser:
             "  youbot-logs branch s.mcap --at event:plan_failed --duration 60 -o b.mcap\n"
             "  youbot-logs branch s.mcap --at event:plan_failed:3 --set planner.nodes=400 \\\n"
             "      -o b.mcap\n"
-            "  youbot-logs compare s.mcap astar.mcap          # parent and branch side by side\n\n"
-            "--at: seconds of sim time, event:KIND (its first), event:KIND:N or "
+            "  youbot-logs compare s.mcap astar.mcap     # parent and branch side by side\n\n"
+            "--at: seconds of sim time, event:KIND (its first), event:KIND:N or\n"
             "event:collision.\n"
-            "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*, "
-            "robot.length,\nrobot.width, explore.strategy."
+            "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*,\n"
+            "robot.length, robot.width, explore.strategy."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
