@@ -110,4 +110,8 @@ def test_bad_input_is_one_line_and_leaves_nothing(
     foreign.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
     assert main(["campaign", "branch", str(foreign), *base[2:], "--at", "3"]) == 1
     assert "foreign.mcap" in capsys.readouterr().err
+    afile = tmp_path / "a-file"
+    afile.write_text("")
+    assert main([*base[:3], "-o", str(afile), "--at", "3"]) == 1
+    assert "exists and is not a folder" in capsys.readouterr().err
     assert not out.exists()
