@@ -20,7 +20,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from youbot_logs.errors import InputError
 from youbot_logs.replay.campaign import (
@@ -32,6 +32,9 @@ from youbot_logs.replay.campaign import (
     grid_points,
     point_name,
 )
+
+if TYPE_CHECKING:
+    from youbot_logs.recorder.branch import BranchPoint
 
 BRANCHES_TABLE = "branches.parquet"
 
@@ -109,7 +112,7 @@ class BranchCampaign:
         """Every grid point with its overrides (``--set`` first)."""
         return [(p, (*self.overrides, *(f"{k}={v}" for k, v in p))) for p in grid_points(self.grid)]
 
-    def instants(self) -> dict[str, tuple[Any, ...]]:
+    def instants(self) -> dict[str, tuple[BranchPoint, ...]]:
         """Each log's branch points (:class:`~youbot_logs.recorder.branch.BranchPoint`, in time
         order; one per step, the first ``--at`` naming it labels it). A log that cannot be
         branched is a :class:`~youbot_logs.errors.LogError`; one where no ``--at`` names an
@@ -117,18 +120,18 @@ class BranchCampaign:
         :class:`~youbot_logs.errors.ConfigError`."""
         from youbot_logs.recorder.branch import branch_changes, branch_points
 
-        out: dict[str, tuple[Any, ...]] = {}
+        out: dict[str, tuple[BranchPoint, ...]] = {}
         for log in self.logs:
             for _point, ovr in self.points_overrides():
                 branch_changes(log, ovr)
-            found: dict[int, Any] = {}
+            found: dict[int, BranchPoint] = {}
             for spec in self.at:
                 for bp in branch_points(log, spec):
                     found.setdefault(bp.step, bp)
             out[log] = tuple(found[k] for k in sorted(found))
         return out
 
-    def runs(self, instants: dict[str, tuple[Any, ...]]) -> list[BranchRun]:
+    def runs(self, instants: dict[str, tuple[BranchPoint, ...]]) -> list[BranchRun]:
         """Every run, in the campaign's order."""
         out = []
         for log in self.logs:
