@@ -180,6 +180,23 @@ def test_one_broken_log_is_reported_and_the_rest_finish(
     assert list(rows["log"]) == ["house_seed_s0", "house_seed_s0"]
 
 
+def test_a_folder_of_another_campaign_is_refused(
+    record_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Runs are named without their duration: resuming into the folder with another duration
+    would mix two campaigns' sessions, so it is one line and nothing runs."""
+    manifest = json.loads((record_dir / "campaign.json").read_text())
+    assert manifest == {"campaign": "record", "duration_s": DURATION}
+    before = sorted(p.name for p in record_dir.iterdir())
+    capsys.readouterr()
+    argv = ["campaign", "record", "--scene", "house", "--duration", str(DURATION + 1)]
+    assert main([*argv, "-o", str(record_dir), "--backend", "local"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(record_dir) in err[0] and "another campaign" in err[0]
+    assert f"duration_s {DURATION!r} there, {DURATION + 1!r} here" in err[0]
+    assert sorted(p.name for p in record_dir.iterdir()) == before
+
+
 def test_spec_file_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = tmp_path / "c.toml"
     spec.write_text(

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from youbot_logs.cli.terminal import say, warn
 from youbot_logs.errors import InputError, OutputError, YoubotLogsError
+from youbot_logs.outputs import write_fault
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -151,21 +152,54 @@ def _run(
     return outcome
 
 
+MANIFEST = "campaign.json"
+"""What a campaign folder was made with, beyond what names its runs (the runs' sim duration):
+a second command into the same folder with other such options would mix runs of two
+campaigns, so it is refused."""
+
+
+def _check_manifest(out: Path, kind: str, options: dict[str, Any]) -> None:
+    """``out``'s manifest agrees with this campaign, or ``out`` has none (it is written)."""
+    path = out / MANIFEST
+    mine = {"campaign": kind, **options}
+    try:
+        theirs = json.loads(path.read_text())
+    except FileNotFoundError:
+        theirs = None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: not a campaign manifest ({exc})") from None
+    if theirs is None:
+        try:
+            path.write_text(json.dumps(mine, indent=1) + "\n")
+        except OSError as exc:
+            raise write_fault(path, exc) from None
+        return
+    if theirs != mine:
+        differ = [k for k in sorted(set(mine) | set(theirs)) if mine.get(k) != theirs.get(k)]
+        said = ", ".join(f"{k} {theirs.get(k)!r} there, {mine.get(k)!r} here" for k in differ)
+        raise InputError(
+            f"{out}: holds another campaign ({said}); resume it with the same options, or "
+            "choose another -o"
+        )
+
+
 @contextlib.contextmanager
-def _campaign_dir(out: Path) -> Iterator[None]:
+def _campaign_dir(out: Path, kind: str, options: dict[str, Any]) -> Iterator[None]:
     """``out`` created for the campaign when missing, and removed again when the campaign
     fails before any run (no Ray cluster at ``--address``, say): nothing left behind but
-    what the runs wrote."""
+    what the runs wrote. A folder made by another campaign (:data:`MANIFEST`) is refused."""
     from youbot_logs.replay import campaign as cmp
 
     created = not out.exists()
     out.mkdir(exist_ok=True)
     try:
+        _check_manifest(out, kind, options)
         yield
     except YoubotLogsError:
         with contextlib.suppress(OSError):
-            if created and {p.name for p in out.iterdir()} <= {cmp.RAY_LOG}:
-                (out / cmp.RAY_LOG).unlink(missing_ok=True)
+            if created and {p.name for p in out.iterdir()} <= {cmp.RAY_LOG, MANIFEST}:
+                for name in (cmp.RAY_LOG, MANIFEST):
+                    (out / name).unlink(missing_ok=True)
                 out.rmdir()
         raise
 
@@ -215,7 +249,7 @@ def run_campaign_record(args: argparse.Namespace) -> int:
     out = _out_dir(args.output)
     plot = _plot_path(args)
     sessions = camp.sessions()
-    with _campaign_dir(out):
+    with _campaign_dir(out, "record", {"duration_s": camp.duration}):
         outcome = _run(
             args, cmp.record_task, [(k, s, str(out)) for k, s in enumerate(sessions)], "sessions"
         )
@@ -246,7 +280,7 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
     # A run's length goes with its log's: the largest logs' runs go to the workers first.
     sizes = {log: float(Path(log).stat().st_size) for log in camp.logs}
-    with _campaign_dir(out):
+    with _campaign_dir(out, "replay", {}):
         outcome = _run(args, cmp.replay_task, tasks, "replays", [sizes[r.log] for r in runs])
     files: list[Path] = []
     if outcome.finished:
@@ -289,7 +323,7 @@ def run_campaign_branch(args: argparse.Namespace) -> int:
     if not runs:
         raise InputError(f"--at {at}: names no instant in any of the {len(camp.logs)} log(s)")
     tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
-    with _campaign_dir(out):
+    with _campaign_dir(out, "branch", {"duration_s": camp.duration}):
         outcome = _run(args, bcmp.branch_task, tasks, "branches", [r.cost for r in runs])
     files: list[Path] = []
     if outcome.finished:
