@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -16,6 +17,7 @@ from youbot_logs.cli.info import render_info
 from youbot_logs.errors import InputError
 from youbot_logs.log import LogReader, LogWriter, info
 from youbot_logs.log import tables as T
+from youbot_logs.log.info import LogInfo
 from youbot_logs.log.messages import Log, MapState
 from youbot_logs.log.sample import sample_messages, write_sample
 
@@ -128,13 +130,20 @@ def test_empty_tables_keep_their_columns(tmp_path: Path) -> None:
 
 def test_info_and_render(log: Path, tmp_path: Path) -> None:
     d = info(log)
-    json.dumps(d)  # JSON-ready
-    assert (d["scene"], d["strategy"], d["seed"]) == ("sample", "seed", 7)
-    assert d["session"] == {"plans": 3, "result": "duration", "sim_time": 10_000_000_000}
-    assert d["session_end_s"] == pytest.approx(DURATION)
-    assert not d["damaged"] and d["duration_s"] == pytest.approx(DURATION)
-    scan = next(t for t in d["topics"] if t["topic"] == "/scan")
-    assert scan["rate_hz"] == pytest.approx(20.0) and scan["count"] == 201
+    assert isinstance(d, LogInfo) and d.kind == "own"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.seed = 8  # type: ignore[misc]
+    js = d.to_json()
+    json.dumps(js)  # JSON-ready
+    assert (js["scene"], js["strategy"], js["seed"]) == ("sample", "seed", 7)
+    assert (d.scene, d.strategy, d.seed) == ("sample", "seed", 7)
+    assert d.session == {"plans": 3, "result": "duration", "sim_time": 10_000_000_000}
+    assert js["session"] == dict(d.session)
+    assert d.session_end_s == pytest.approx(DURATION)
+    assert not d.damaged and not js["damaged"] and d.duration_s == pytest.approx(DURATION)
+    scan = next(t for t in d.topics if t.topic == "/scan")
+    assert scan.rate_hz == pytest.approx(20.0) and scan.count == 201
+    assert next(t for t in js["topics"] if t["topic"] == "/scan")["type"] == scan.type_name
     assert isinstance(render_info(d), Table)
     console = Console(record=True, width=160)
     render_info(d, console)
@@ -152,6 +161,7 @@ def test_info_and_render(log: Path, tmp_path: Path) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(log.read_bytes()[: log.stat().st_size // 2])
     dd = info(cut)
-    assert dd["damaged"] and dd["readable"]["messages"] > 0 and dd["session"] is None
+    assert dd.damaged and dd.verdict.message_count > 0 and dd.session is None
+    assert dd.to_json()["readable"]["messages"] == dd.verdict.message_count
     render_info(dd, console)
     assert "DAMAGED" in console.export_text()

@@ -13,10 +13,12 @@ import pytest
 from bag_world import bag, scan_stamps
 from conftest import record
 
+from youbot_logs.bag.info import BagInfo
 from youbot_logs.bag.tables import table_name
 from youbot_logs.errors import LogError, OutputError
 from youbot_logs.log import _mcap as m
 from youbot_logs.log import mutations as mu
+from youbot_logs.log.info import LogInfo
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.tables import TABLES
 from youbot_logs.sources import (
@@ -139,15 +141,20 @@ def test_one_verdict_over_every_kind_and_split(own: Path, foreign: Path, tmp_pat
     v = open_source(copy, verify=True).verdict
     assert v.damaged and v.damage is not None and v.damage.startswith(f"{split.name}: ")
     assert v.file_bytes == sum(p.stat().st_size for p in copy.glob("*.mcap"))
-    d = info_of(open_source(copy, verify=True))
+    found = info_of(open_source(copy, verify=True))
+    assert found.kind == "rosbag2" and found.verdict == v
+    d = found.to_json()
     assert d["kind"] == "rosbag2" and d["damaged"] and d["damage"] == v.damage
 
 
 def test_info_of_has_the_same_damage_keys_for_every_kind(own: Path, foreign: Path) -> None:
     keys = {"damaged", "damage", "readable", "losses", "lost_records", "file_bytes", "verified"}
-    a, b = info_of(open_source(own, verify=True)), info_of(open_source(foreign, verify=True))
+    own_info = info_of(open_source(own, verify=True))
+    bag_info = info_of(open_source(foreign, verify=True))
+    assert isinstance(own_info, LogInfo) and isinstance(bag_info, BagInfo)
+    a, b = own_info.to_json(), bag_info.to_json()
     assert keys <= set(a) and keys <= set(b)
-    assert (a["kind"], b["kind"]) == ("own", "mcap")
+    assert (a["kind"], b["kind"]) == ("own", "mcap") == (own_info.kind, bag_info.kind)
     assert a["session"] is not None and "scan_topics" in b
 
 

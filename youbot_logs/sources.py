@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal
@@ -35,7 +35,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    from youbot_logs.bag.info import BagInfo
     from youbot_logs.bag.source import Bag, BagMessage
+    from youbot_logs.log.info import LogInfo
 
 from youbot_logs.errors import BagError, LogError
 from youbot_logs.log import messages as msg
@@ -333,28 +335,29 @@ def require_messages(src: LogSource) -> None:
         raise LogError(f"{src.path}: holds no messages")
 
 
-def info_of(src: LogSource) -> dict[str, Any]:
-    """What ``info`` shows, JSON-ready, for a source of any kind: the damage keys of the one
-    :class:`Verdict` (``damaged, damage, readable, losses, lost_records, file_bytes,
-    verified``), ``kind``, ``path``, ``message_count``, ``topics``, ...; an own log adds its
-    session (:func:`youbot_logs.log.info.info`), a bag its files, scan topics and TF tree
-    (:func:`youbot_logs.bag.info.describe`) and the files' schemas, channels, attachments and
-    metadata (:func:`youbot_logs.log.info.files_contents`). An own log without its session
-    topics' messages is a :class:`LogError`."""
+def info_of(src: LogSource) -> LogInfo | BagInfo:
+    """What ``info`` shows, typed and frozen, for a source of any kind; ``to_json()`` is
+    ``info --json`` (the same damage keys for every kind: those of the one :class:`Verdict`,
+    ``damaged, damage, readable, losses, lost_records, file_bytes, verified``; ``kind``,
+    ``path``, ``message_count``, ``topics``, ...). An own log is a
+    :class:`~youbot_logs.log.info.LogInfo` (with its session), a bag a
+    :class:`~youbot_logs.bag.info.BagInfo` (its files, scan topics and TF tree, and the files'
+    schemas, channels, attachments and metadata). An own log without its session topics'
+    messages is a :class:`LogError`."""
     if src.own:
         from youbot_logs.log.info import info
 
         require_messages(src)
-        d = info(src.reader, quick=True)  # verified by the caller, or trusted (--quick)
-    else:  # a bag without messages is described too (its schemas, channels, records)
-        from youbot_logs.bag.info import describe
-        from youbot_logs.log.info import files_contents
+        own = info(src.reader, quick=True)  # verified by the caller, or trusted (--quick)
+        return replace(own, verdict=src.verdict)
+    # a bag without messages is described too (its schemas, channels, records)
+    from youbot_logs.bag.info import describe
+    from youbot_logs.log.info import files_contents
 
-        d = {
-            **describe(src.bag).to_dict(),
-            **files_contents(src.readers, quick=True),  # verified by the caller, or --quick
-        }
-    return {**d, **src.verdict.as_dict(), "kind": src.kind}
+    described = describe(src.bag)
+    what = files_contents(src.readers, quick=True)  # verified by the caller, or --quick
+    kind: Literal["mcap", "rosbag2"] = "rosbag2" if src.kind == "rosbag2" else "mcap"
+    return replace(described, contents=what, verdict=src.verdict, kind=kind)
 
 
 @dataclass(frozen=True)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 from youbot_logs.bag.remap import LASER_SCAN, load_transforms
 from youbot_logs.bag.source import Bag
 from youbot_logs.log.damage import Verdict
+from youbot_logs.log.info import Contents
 
 
 @dataclass(frozen=True)
@@ -19,9 +21,22 @@ class TopicRow:
     """Seconds since the bag's first message."""
     last_s: float | None
 
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "topic": self.topic,
+            "type_name": self.type_name,
+            "count": self.count,
+            "rate_hz": self.rate_hz,
+            "first_s": self.first_s,
+            "last_s": self.last_s,
+        }
+
 
 @dataclass(frozen=True)
 class BagInfo:
+    """What ``info`` shows of a foreign bag (:func:`describe`; with its :attr:`contents`,
+    :attr:`verdict` and :attr:`kind`: :func:`youbot_logs.sources.info_of`)."""
+
     path: str
     files: tuple[str, ...]
     distro: str | None
@@ -36,13 +51,24 @@ class BagInfo:
     """``(parent, child, samples)`` of every ``/tf`` edge."""
     verdict: Verdict | None = None
     """The damage verdict (None: not asked)."""
+    contents: Contents | None = None
+    """The files' schemas, channels, attachment and metadata records and notes (None: not
+    asked)."""
+    kind: Literal["mcap", "rosbag2"] | None = None
+    """What the source is (:func:`youbot_logs.sources.open_source`; None: not said)."""
 
     @property
     def damaged(self) -> bool:
         return self.verdict is not None and self.verdict.damaged
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready; the damage keys are those of an own log's ``info --json``."""
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready: ``info --json`` of a foreign bag. The damage keys (when there is a
+        :attr:`verdict`) are those of an own log's; ``path, files, distro, duration_s,
+        start_ns, message_count``, ``topics`` (topic, type_name, count, rate_hz, first_s,
+        last_s), ``scan_topics``, ``tf_static`` (parent, child), ``tf`` (parent, child,
+        samples); with :attr:`contents` its keys and the ``attachments`` and ``metadata``
+        names; with :attr:`kind`, ``kind``."""
+        c = self.contents
         return {
             **(self.verdict.as_dict() if self.verdict is not None else {}),
             "path": self.path,
@@ -51,10 +77,20 @@ class BagInfo:
             "duration_s": self.duration_s,
             "start_ns": self.start_ns,
             "message_count": self.message_count,
-            "topics": [r.__dict__ for r in self.topics],
+            "topics": [r.as_dict() for r in self.topics],
             "scan_topics": list(self.scan_topics),
             "tf_static": [list(x) for x in self.static_links],
             "tf": [list(x) for x in self.dynamic_links],
+            **(
+                {
+                    **c.as_dict(),
+                    "attachments": list(c.attachment_names),
+                    "metadata": list(c.metadata_names),
+                }
+                if c is not None
+                else {}
+            ),
+            **({"kind": self.kind} if self.kind is not None else {}),
         }
 
 

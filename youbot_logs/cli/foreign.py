@@ -29,8 +29,10 @@ from youbot_logs.errors import ConfigError, LogError
 from youbot_logs.outputs import Output, check_outputs, staged, writing
 
 if TYPE_CHECKING:
+    from youbot_logs.bag.info import BagInfo
     from youbot_logs.bag.remap import RemapOptions
     from youbot_logs.config import Config
+    from youbot_logs.log.info import Contents
     from youbot_logs.sources import LogSource
 
 
@@ -53,14 +55,15 @@ def options(args: argparse.Namespace) -> RemapOptions:
 # -- info -------------------------------------------------------------------------------------
 
 
-def bag_table(d: dict[str, Any]) -> Table:
-    """The ``info`` table of a foreign bag (:func:`youbot_logs.sources.info_of`'s dict): one row
-    per topic, the files in the title, duration, scan topics and TF tree in the caption."""
-    n = len(d["files"])
+def bag_table(d: BagInfo) -> Table:
+    """The ``info`` table of a foreign bag (what :func:`youbot_logs.sources.info_of` found):
+    one row per topic, the files in the title, duration, scan topics and TF tree in the
+    caption."""
+    n = len(d.files)
     what = f"{n} file{'s' if n > 1 else ''}"
-    distro = f", {d['distro']}" if d["distro"] else ""
+    distro = f", {d.distro}" if d.distro else ""
     table = Table(
-        title=escape(f"{d['path']} (a bag this tool did not write: {what}{distro})"),
+        title=escape(f"{d.path} (a bag this tool did not write: {what}{distro})"),
         title_justify="left",
         caption_justify="left",
         box=box.SIMPLE_HEAD,
@@ -78,40 +81,41 @@ def bag_table(d: dict[str, Any]) -> Table:
     def f(v: float | None, spec: str) -> str:
         return "-" if v is None else format(v, spec)
 
-    for r in d["topics"]:
+    for r in d.topics:
         table.add_row(
-            escape(r["topic"]),
-            escape(r["type_name"].replace("/msg/", "/")),
-            str(r["count"]),
-            f(r["rate_hz"], ".2f"),
-            f(r["first_s"], ".3f"),
-            f(r["last_s"], ".3f"),
+            escape(r.topic),
+            escape(r.type_name.replace("/msg/", "/")),
+            str(r.count),
+            f(r.rate_hz, ".2f"),
+            f(r.first_s, ".3f"),
+            f(r.last_s, ".3f"),
         )
-    tf = [f"{p} → {c} (static)" for p, c in d["tf_static"]]
-    tf += [f"{p} → {c} ({k} samples)" for p, c, k in d["tf"]]
-    n = d["message_count"]
+    tf = [f"{p} → {c} (static)" for p, c in d.static_links]
+    tf += [f"{p} → {c} ({k} samples)" for p, c, k in d.dynamic_links]
+    n = d.message_count
     caption = [
-        f"duration {d['duration_s']:.3f} s, {n:,} message{'' if n == 1 else 's'}; "
-        f"LaserScan: {', '.join(d['scan_topics']) or 'none'}; TF: {'; '.join(tf) or 'none'}"
+        f"duration {d.duration_s:.3f} s, {n:,} message{'' if n == 1 else 's'}; "
+        f"LaserScan: {', '.join(d.scan_topics) or 'none'}; TF: {'; '.join(tf) or 'none'}"
     ]
-    caption.extend(_record_lines(d))
+    if d.contents is not None:
+        caption.extend(_record_lines(d.contents))
     table.caption = escape("\n".join(caption))
     return table
 
 
-def _record_lines(extra: dict[str, Any]) -> list[str]:
-    """The attachments and metadata of :func:`~youbot_logs.log.info.files_contents`, a line
-    each (channels without messages are rows of the table already)."""
+def _record_lines(c: Contents) -> list[str]:
+    """The attachments and metadata of the bag's files, a line each (channels without
+    messages are rows of the table already)."""
     lines = [
-        f"attachment {a['name']} ({a['media_type'] or 'no media type'}, {human_size(a['bytes'])})"
-        for a in extra.get("attachment_records", [])
+        f"attachment {a.name} ({a.media_type or 'no media type'}, {human_size(a.bytes)})"
+        for a in c.attachment_records
     ]
-    for md in extra.get("metadata_records", []):
-        n = len(md["values"])
-        values = ", ".join(f"{k}={v}" for k, v in md["values"].items())
+    for md in c.metadata_records:
+        n = len(md.values)
+        values = ", ".join(f"{k}={v}" for k, v in md.values.items())
         if n > 3 or len(values) > 60:  # a long record by its size (--json has it all)
             values = f"{n} keys"
-        lines.append(f"metadata {md['name']}" + (f": {values}" if values else " (empty)"))
+        lines.append(f"metadata {md.name}" + (f": {values}" if values else " (empty)"))
     return lines
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich import box
 from rich.console import Console
@@ -14,19 +14,23 @@ from rich.table import Table
 from youbot_logs.cli.common import SESSION_TOPICS, print_json, source_for, writing_note
 from youbot_logs.cli.terminal import human_size, say
 from youbot_logs.errors import LogError
-from youbot_logs.log.damage import Loss, TopicLoss, by_topic, loss_text
+from youbot_logs.log.damage import Verdict, by_topic, loss_text
+from youbot_logs.log.info import LogInfo
 from youbot_logs.log.schemas import short_name
+
+if TYPE_CHECKING:
+    from youbot_logs.bag.info import BagInfo
 
 
 def run_info(args: argparse.Namespace) -> int:
     from youbot_logs.sources import info_of
 
     src = source_for(Path(args.log), args, SESSION_TOPICS, verify=not args.quick)
-    d = info_of(src)
+    found = info_of(src)
     if args.json:
-        print_json(d)
+        print_json(found.to_json())
     else:
-        render_info(d, Console())
+        render_info(found, Console())
         note = writing_note(src.reader, "these figures are what it holds so far")
         if note is not None:
             say(Console(), note, style="bold")
@@ -45,42 +49,53 @@ def _short(type_name: str) -> str:
         return type_name
 
 
-def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
-    """A rich table of :func:`youbot_logs.sources.info_of`'s dict: one row per topic, the
+def render_info(info: LogInfo | BagInfo, console: Console | None = None) -> Table:
+    """A rich table of what :func:`youbot_logs.sources.info_of` found: one row per topic, the
     session (an own log) or the files and TF tree (a foreign bag) in title and caption, the
     damage lines below. Printed to ``console`` when one is given; returned either way."""
-    if d.get("kind", "own") != "own":
+    if isinstance(info, LogInfo):
+        table = _own_table(info, console.width if console is not None else 80)
+        notes = info.contents.notes
+    else:
         from youbot_logs.cli.foreign import bag_table
 
-        table = bag_table(d)
-        if console is not None:
-            console.print(table)
-            _print_damage(d, console)
-        return table
+        table = bag_table(info)
+        notes = info.contents.notes if info.contents is not None else ()
+    if console is not None:
+        console.print(table)
+        if info.verdict is not None:
+            for line in damage_lines(info.verdict):
+                say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
+        for note in notes:
+            say(console, f"note: {note}")
+    return table
+
+
+def _own_table(d: LogInfo, width: int) -> Table:
+    """The table of a session log, for a terminal ``width`` wide."""
     who = ", ".join(
-        f"{label} {d[k]}"
-        for k, label in (("scene", "scene"), ("strategy", "strategy"), ("seed", "random seed"))
-        if d.get(k) not in (None, "")
+        f"{label} {v}"
+        for v, label in ((d.scene, "scene"), (d.strategy, "strategy"), (d.seed, "random seed"))
+        if v not in (None, "")
     )
-    title = escape(f"{d['path']}" + (f" ({who})" if who else ""))
+    title = escape(f"{d.path}" + (f" ({who})" if who else ""))
     table = Table(title=title, title_justify="left", caption_justify="left", box=box.SIMPLE_HEAD)
     rows = [
         (
-            str(t["topic"]),
-            _short(str(t["type"])),
-            str(t["count"]),
-            _fmt(t["rate_hz"], ".2f"),
-            _fmt(t["first_s"], ".3f"),
-            _fmt(t["last_s"], ".3f"),
+            t.topic,
+            _short(t.type_name),
+            str(t.count),
+            _fmt(t.rate_hz, ".2f"),
+            _fmt(t.first_s, ".3f"),
+            _fmt(t.last_s, ".3f"),
         )
-        for t in d["topics"]
+        for t in d.topics
     ]
     headers = ("topic", "type", "count", "Hz", "first s", "last s")
     # Every column but the type keeps its full width; the type gives way (ellipsis) on a
     # narrow terminal.
     widths = [max([len(h), *(len(r[i]) for r in rows)]) for i, h in enumerate(headers)]
     table.add_column("topic", style="bold", no_wrap=True, min_width=widths[0])
-    width = console.width if console is not None else 80
     room = width - sum(w for i, w in enumerate(widths) if i != 1) - 3 * len(headers) - 2
     table.add_column("type", overflow="ellipsis", no_wrap=True, max_width=max(12, room))
     for i, col in enumerate(headers[2:], start=2):
@@ -88,37 +103,25 @@ def render_info(d: dict[str, Any], console: Console | None = None) -> Table:
     for r in rows:
         table.add_row(*r)
     caption = [
-        f"{_count(d['message_count'], 'message')}, {_count(d['chunk_count'], 'chunk')}, "
-        f"{d['duration_s']:.3f} s, {human_size(d['file_bytes'])}"
+        f"{_count(d.message_count, 'message')}, {_count(d.chunk_count, 'chunk')}, "
+        f"{d.duration_s:.3f} s, {human_size(d.file_bytes)}"
     ]
-    if d.get("session") is not None:
-        res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d["session"].items()))
-        caption.append(f"session end at {_fmt(d['session_end_s'], '.3f')} s: {res}")
-    elif not d["damaged"] and not d.get("being_written"):
+    if d.session is not None:
+        res = ", ".join(f"{k}={_brief(v)}" for k, v in sorted(d.session.items()))
+        caption.append(f"session end at {_fmt(d.session_end_s, '.3f')} s: {res}")
+    elif not d.damaged and not d.being_written:
         caption.append("no session_end event")
-    if d["attachments"]:
-        caption.append(f"attachments: {', '.join(d['attachments'])}")
-    b = d.get("branch")
+    if d.attachments:
+        caption.append(f"attachments: {', '.join(d.attachments)}")
+    b = d.branch
     if b is not None:
-        what = ", ".join(b["changes"]) or "no change"
-        sha = str(b["parent_sha256"] or "")[:12]
+        what = ", ".join(b.changes) or "no change"
+        sha = str(b.parent_sha256 or "")[:12]
         caption.append(
-            f"branch of {b['parent']} (sha256 {sha}…) at {_fmt(b['at_s'], '.2f')} s "
-            f"(--at {b['at']}): {what}"
+            f"branch of {b.parent} (sha256 {sha}…) at {_fmt(b.at_s, '.2f')} s (--at {b.at}): {what}"
         )
     table.caption = escape("\n".join(caption))
-    if console is not None:
-        console.print(table)
-        _print_damage(d, console)
     return table
-
-
-def _print_damage(d: dict[str, Any], console: Console) -> None:
-    """The damage lines and the notes below a table (an own log's or a bag's)."""
-    for line in damage_lines(d):
-        say(console, line, style="bold red" if line.startswith("DAMAGED") else None)
-    for note in d.get("notes", []):
-        say(console, f"note: {note}")
 
 
 def _count(n: int, what: str) -> str:
@@ -126,38 +129,20 @@ def _count(n: int, what: str) -> str:
     return f"{n} {what}" if n == 1 else f"{n} {what}s"
 
 
-def damage_lines(d: dict[str, Any]) -> list[str]:
+def damage_lines(v: Verdict) -> list[str]:
     """What :func:`render_info` prints below the table of a damaged file: one line each (never
     folded into the table's width)."""
-    if not d["damaged"]:
+    if not v.damaged:
         return []
-    r = d["readable"]
     lines = [
-        f"DAMAGED: {d['damage']}",
-        f"readable: {r['bytes']} of {d['file_bytes']} bytes ({r['chunks']} chunks, "
-        f"{r['messages']} messages); {r['lost_bytes']} bytes lost",
+        f"DAMAGED: {v.damage}",
+        f"readable: {v.readable_bytes} of {v.file_bytes} bytes ({v.chunk_count} chunks, "
+        f"{v.message_count} messages); {v.lost_bytes} bytes lost",
     ]
-    lines.extend(f"lost {loss_text(tl)}" for tl in by_topic(_losses(d)).values())
-    lines.extend(f"lost: {name}" for name in d.get("lost_records", []))
+    lines.extend(f"lost {loss_text(tl)}" for tl in by_topic(v.losses).values())
+    lines.extend(f"lost: {name}" for name in v.lost_records)
     lines.append("salvage it with `youbot-logs recover`")
     return lines
-
-
-def _losses(d: dict[str, Any]) -> list[Loss]:
-    return [
-        Loss(
-            x["offset"],
-            x["length"],
-            x["reason"],
-            x["start_ns"],
-            x["end_ns"],
-            tuple(
-                TopicLoss(t["topic"], t["messages"], t["start_ns"], t["end_ns"])
-                for t in x["topics"]
-            ),
-        )
-        for x in d.get("losses", [])
-    ]
 
 
 def _brief(v: Any) -> str:
