@@ -31,6 +31,7 @@ from youbot_logs.outputs import Output, check_outputs, staged, writing
 if TYPE_CHECKING:
     from youbot_logs.bag.info import BagInfo
     from youbot_logs.bag.remap import RemapOptions
+    from youbot_logs.bag.session import ForeignReplay
     from youbot_logs.config import Config
     from youbot_logs.log.info import Contents
     from youbot_logs.sources import LogSource
@@ -149,27 +150,14 @@ def configs(args: argparse.Namespace) -> tuple[Config, Config]:
 
 def run_replay(args: argparse.Namespace, src: LogSource) -> int:
     """``replay`` of a foreign bag (``src``): A vs B re-mapping, compared at instants."""
-    from youbot_logs.bag.mapfile import load_map, write_map_files
-    from youbot_logs.bag.session import INSTANT_COLUMNS, replay_bag, summary
+    from youbot_logs.bag.mapfile import load_map
+    from youbot_logs.bag.session import replay_bag, summary
     from youbot_logs.cli.serve import keep_serving, serving
 
     if len(args.logs) > 1:
         raise LogError("a bag this tool did not write is replayed alone: give one bag")
     path = Path(args.logs[0])
-    outs: list[Output] = []
-    rrd = Path(args.rrd) if args.rrd else None
-    metrics_path = Path(args.metrics) if args.metrics else None
-    save = Path(args.save_map) if args.save_map else None
-    if rrd is not None:
-        outs.append(Output(rrd, "--rrd"))
-    if metrics_path is not None:
-        if metrics_path.suffix.lower() not in (".parquet", ".csv"):
-            raise LogError(f"--metrics {metrics_path}: the file name must end in .parquet or .csv")
-        outs.append(Output(metrics_path, "--metrics"))
-    if save is not None:
-        if save.suffix.lower() not in (".yaml", ".yml"):
-            raise LogError(f"--save-map {save}: the file name must end in .yaml")
-        outs += [Output(save, "--save-map"), Output(save.with_suffix(".pgm"), "--save-map")]
+    outs = _outputs(args)
     check_outputs(outs, force=args.force, inputs=[path])
     if not (math.isfinite(args.every) and args.every > 0):
         raise ConfigError(f"--every {args.every}: must be > 0 seconds")
@@ -180,44 +168,20 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
     console = Console(stderr=True)
     warned = warn_damage(console, src, "replaying what can be read")
     if not args.json:
-        changes = a_cfg.diff(b_cfg)
-        if not changes:
-            say(console, "B = A (every difference must be zero); change B with --set / --config")
-        for key, old, new in changes:
-            say(console, f"{key}: {old!r} → {new!r}")
-        if a_cfg.mapping.cells_per_m <= 5:
-            say(
-                console,
-                f"note: A maps at {a_cfg.mapping.cells_per_m} cells/m, coarse for a real "
-                "robot's walls: try --base-set mapping.cells_per_m=20",
-                style="yellow",
-            )
+        _say_changes(console, a_cfg, b_cfg)
+    rrd = Path(args.rrd) if args.rrd else None
     targets = [o.path for o in outs]
     # Rerun output needs no pandas (youbot_logs.cli._no_pandas); --metrics writes a table.
-    with without_pandas(enabled=metrics_path is None), serving(args, console) as viewer:
+    with without_pandas(enabled=not args.metrics), serving(args, console) as viewer:
         with staged(targets, keep_on_interrupt=rrd is not None) as tmps:
             tmp_of = dict(zip(targets, tmps, strict=True))
             sink: Any = None
             observer: Any = None
             if rrd is not None or viewer is not None or not args.json:
-                from youbot_logs.replay.display import foreign as fr
-                from youbot_logs.replay.display import rerun_out as ro
-
-                bp = fr.replay_blueprint()
-                if rrd is not None:
-                    sink = ro.RerunSink.to_file(tmp_of[rrd], bp, name=path.stem, serve=viewer)
-                elif viewer is not None:
-                    sink = ro.RerunSink.serve(bp, viewer, name=path.stem)
-                else:  # as for own logs: a viewer when one can start, else say so
-                    try:
-                        sink = ro.RerunSink.spawn(bp, name=path.stem)
-                    except ro.ViewerUnavailable as exc:
-                        warn(
-                            console,
-                            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with "
-                            "`rerun OUT.rrd` where there is a display",
-                        )
+                sink = _sink(path, tmp_of[rrd] if rrd is not None else None, viewer, console)
                 if sink is not None:
+                    from youbot_logs.replay.display import foreign as fr
+
                     observer = fr.ForeignReplaySink(sink, bag.duration_s, args.every)
             try:
                 result = replay_bag(
@@ -237,24 +201,7 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
                     sink.close()
             if result.placement.note:
                 warn(console, result.placement.note)
-            written: list[Path] = []
-            if metrics_path is not None:
-                import pandas as pd
-
-                rows = [i.row() for i in result.instants]
-                df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
-                tmp = tmp_of[metrics_path]
-                with writing(metrics_path):
-                    if metrics_path.suffix.lower() == ".csv":
-                        df.to_csv(tmp, index=False)
-                    else:
-                        df.to_parquet(tmp, index=False)
-                written.append(metrics_path)
-            if save is not None:
-                pgm = save.with_suffix(".pgm")
-                # an OS error names its partial file: staged() names the final one
-                write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
-                written += [save, pgm]
+            written = _write_files(args, result, tmp_of)
         warn_damage(console, src, "replayed what could be read", already=warned)
         s = summary(result)
         if rrd is not None:
@@ -272,6 +219,94 @@ def run_replay(args: argparse.Namespace, src: LogSource) -> int:
     if args.fail_on_diff and result.differs:
         return EXIT_DIFF
     return 0
+
+
+def _outputs(args: argparse.Namespace) -> list[Output]:
+    """The files a bag's ``replay`` writes (``--rrd``, ``--metrics``, ``--save-map`` and its
+    PGM), their names checked."""
+    outs: list[Output] = []
+    if args.rrd:
+        outs.append(Output(Path(args.rrd), "--rrd"))
+    if args.metrics:
+        metrics_path = Path(args.metrics)
+        if metrics_path.suffix.lower() not in (".parquet", ".csv"):
+            raise LogError(f"--metrics {metrics_path}: the file name must end in .parquet or .csv")
+        outs.append(Output(metrics_path, "--metrics"))
+    if args.save_map:
+        save = Path(args.save_map)
+        if save.suffix.lower() not in (".yaml", ".yml"):
+            raise LogError(f"--save-map {save}: the file name must end in .yaml")
+        outs += [Output(save, "--save-map"), Output(save.with_suffix(".pgm"), "--save-map")]
+    return outs
+
+
+def _say_changes(console: Console, a_cfg: Config, b_cfg: Config) -> None:
+    """What B changes against A (and a note when A maps coarsely for a real robot)."""
+    changes = a_cfg.diff(b_cfg)
+    if not changes:
+        say(console, "B = A (every difference must be zero); change B with --set / --config")
+    for key, old, new in changes:
+        say(console, f"{key}: {old!r} → {new!r}")
+    if a_cfg.mapping.cells_per_m <= 5:
+        say(
+            console,
+            f"note: A maps at {a_cfg.mapping.cells_per_m} cells/m, coarse for a real "
+            "robot's walls: try --base-set mapping.cells_per_m=20",
+            style="yellow",
+        )
+
+
+def _sink(path: Path, rrd_tmp: Path | None, viewer: Any, console: Console) -> Any:
+    """The Rerun sink of a bag's replay: to the (staged) ``--rrd`` file, to the ``--serve``
+    viewer, else a native viewer when one can start (None, said, when none can)."""
+    from youbot_logs.replay.display import foreign as fr
+    from youbot_logs.replay.display import rerun_out as ro
+
+    bp = fr.replay_blueprint()
+    if rrd_tmp is not None:
+        return ro.RerunSink.to_file(rrd_tmp, bp, name=path.stem, serve=viewer)
+    if viewer is not None:
+        return ro.RerunSink.serve(bp, viewer, name=path.stem)
+    try:  # as for own logs: a viewer when one can start, else say so
+        return ro.RerunSink.spawn(bp, name=path.stem)
+    except ro.ViewerUnavailable as exc:
+        warn(
+            console,
+            f"{exc}; the summary follows: use --rrd OUT.rrd and open it with "
+            "`rerun OUT.rrd` where there is a display",
+        )
+        return None
+
+
+def _write_files(
+    args: argparse.Namespace, result: ForeignReplay, tmp_of: dict[Path, Path]
+) -> list[Path]:
+    """``--metrics`` (the instants' table) and ``--save-map`` (B's map as YAML + PGM), to their
+    staged files; the final paths written."""
+    from youbot_logs.bag.mapfile import write_map_files
+    from youbot_logs.bag.session import INSTANT_COLUMNS
+
+    written: list[Path] = []
+    if args.metrics:
+        import pandas as pd
+
+        metrics_path = Path(args.metrics)
+        rows = [i.row() for i in result.instants]
+        df = pd.DataFrame(rows, columns=list(INSTANT_COLUMNS))
+        tmp = tmp_of[metrics_path]
+        with writing(metrics_path):
+            if metrics_path.suffix.lower() == ".csv":
+                df.to_csv(tmp, index=False)
+            else:
+                df.to_parquet(tmp, index=False)
+        written.append(metrics_path)
+    if args.save_map:
+        save = Path(args.save_map)
+        pgm = save.with_suffix(".pgm")
+        # an OS error names its partial file: staged() names the final one
+        write_map_files(tmp_of[save], tmp_of[pgm], result.b, pgm.name)
+        written += [save, pgm]
+    return written
 
 
 def _fmt(v: Any) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import textwrap
+from typing import TypeAlias
 
 from youbot_logs import __version__
 from youbot_logs import config as configmod
@@ -97,6 +98,10 @@ def _add_serve_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+_Sub: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
+"""What ``add_subparsers`` returns: each command's function below adds its parser to it."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -111,7 +116,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"youbot-logs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _record(sub)
+    _branch(sub)
+    _replay(sub)
+    _view(sub)
+    _info(sub)
+    _export(sub)
+    _recover(sub)
+    _compare(sub)
+    from youbot_logs.cli.campaign import add_parser as add_campaign_parser
 
+    add_campaign_parser(sub, _positive_int)
+    _config(sub)
+    return parser
+
+
+def _record(sub: _Sub) -> None:
+    """``record``: the session, its scene, strategy and stopping, and watching it live."""
     rec = sub.add_parser(
         "record",
         help="run the explore stack closed-loop in pybullet and write an MCAP log",
@@ -161,6 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_config_args(rec)
+    _add_watch_args(rec)
+
+
+def _add_watch_args(rec: argparse.ArgumentParser) -> None:
+    """``record``'s options for watching the session live (Rerun, pacing, Foxglove)."""
     watch = rec.add_argument_group(
         "watching it live",
         "The view of `youbot-logs view` (map, scan, robot, goal, plan, roadmap, events, plus "
@@ -211,6 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(needs the extra: pip install 'youbot-logs[foxglove]')",
     )
 
+
+def _branch(sub: _Sub) -> None:
+    """``branch``: resume a logged session at an instant with a changed configuration."""
     br = sub.add_parser(
         "branch",
         help="resume a logged session at an instant and run it on with a changed configuration",
@@ -257,6 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--json", action="store_true", help="print the result as one JSON object")
     br.add_argument("--quiet", action="store_true", help="no progress bar")
 
+
+def _replay(sub: _Sub) -> None:
+    """``replay``: re-map and re-plan offline against one log or several."""
     rep = sub.add_parser(
         "replay",
         help="re-map and re-plan offline against a log and report what changed",
@@ -308,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_bag_args(rep, replay=True)
 
+
+def _view(sub: _Sub) -> None:
+    """``view``: a log (or a bag) in Rerun."""
     view = sub.add_parser(
         "view",
         help="show a log in Rerun (map over time, scans, pose, goal, plan, roadmap, events)",
@@ -331,6 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--force", action="store_true", help=_FORCE_HELP)
     add_bag_args(view, replay=False)
 
+
+def _info(sub: _Sub) -> None:
+    """``info``: what a log holds, verified."""
     info = sub.add_parser(
         "info",
         help="summarize a log: topics, rates, duration, session result",
@@ -350,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="trust a summary that checks out on its own (no chunk is decompressed)",
     )
 
+
+def _export(sub: _Sub) -> None:
+    """``export``: a log's tables as Parquet or CSV."""
     exp = sub.add_parser(
         "export",
         help="export a log's tables (poses, commands, events, ...)",
@@ -370,6 +411,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     exp.add_argument("--force", action="store_true", help="replace existing table files")
 
+
+def _recover(sub: _Sub) -> None:
+    """``recover``: salvage a damaged recording."""
     recov = sub.add_parser(
         "recover",
         help="salvage everything readable of a damaged, truncated or killed recording",
@@ -388,6 +432,9 @@ def build_parser() -> argparse.ArgumentParser:
     recov.add_argument("--force", action="store_true", help=_FORCE_HELP)
     recov.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
+
+def _compare(sub: _Sub) -> None:
+    """``compare``: whole sessions side by side."""
     cmp = sub.add_parser(
         "compare",
         help="compare whole sessions: coverage, accuracy, plans, collisions per log",
@@ -447,10 +494,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("--force", action="store_true", help="replace existing output files")
 
-    from youbot_logs.cli.campaign import add_parser as add_campaign_parser
 
-    add_campaign_parser(sub, _positive_int)
-
+def _config(sub: _Sub) -> None:
+    """``config``: the default (or a log's) configuration as TOML."""
     cfg = sub.add_parser(
         "config",
         help="print the default (or a log's) configuration as TOML",
@@ -463,4 +509,3 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cfg.add_argument("log", nargs="?", metavar="FILE.mcap", help="print this log's configuration")
     _add_config_args(cfg)
-    return parser

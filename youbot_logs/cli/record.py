@@ -59,17 +59,7 @@ def run_record(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     show = not (args.quiet or args.json)
-    bar = Progress(
-        TextColumn("[bold]recording[/]"),
-        BarColumn(bar_width=10),
-        TextColumn("{task.fields[sim]:>6.1f}/{task.total:.0f} s sim"),
-        TextColumn("coverage {task.fields[cov]:>6.1%}"),
-        TextColumn("{task.fields[msgs]:>7,} msgs"),
-        TextColumn("plans {task.fields[ok]}/{task.fields[failed]} ok/failed"),
-        console=console,
-        disable=not show or not console.is_terminal,
-        transient=False,
-    )
+    bar = _progress_bar(console, show)
     task = bar.add_task("record", total=args.duration, sim=0.0, cov=0.0, msgs=0, ok=0, failed=0)
 
     def progress(p: SessionProgress) -> None:
@@ -153,6 +143,21 @@ def run_record(args: argparse.Namespace) -> int:
         if code == 0:
             keep_serving(viewer, console)
     return code
+
+
+def _progress_bar(console: Console, show: bool) -> Progress:
+    """The recording's progress bar (sim time, coverage, messages, plans), on a terminal."""
+    return Progress(
+        TextColumn("[bold]recording[/]"),
+        BarColumn(bar_width=10),
+        TextColumn("{task.fields[sim]:>6.1f}/{task.total:.0f} s sim"),
+        TextColumn("coverage {task.fields[cov]:>6.1%}"),
+        TextColumn("{task.fields[msgs]:>7,} msgs"),
+        TextColumn("plans {task.fields[ok]}/{task.fields[failed]} ok/failed"),
+        console=console,
+        disable=not show or not console.is_terminal,
+        transient=False,
+    )
 
 
 def _observers(
