@@ -49,3 +49,7 @@ def build_installed() -> Path:
     for name in ("recorder", "replay"):
         shutil.copytree(ROOT / name, target / name, ignore=ignore)
     return INSTALLED
+
+
+if __name__ == "__main__":  # the folder to run lint-imports in (docs/design.md)
+    print(build_installed())

@@ -34,7 +34,7 @@ def _lint_imports(tree: Path) -> subprocess.CompletedProcess[str]:
     cmd = [str(exe)] if exe.exists() else [shutil.which("lint-imports") or "lint-imports"]
     env = {**os.environ, "PYTHONPATH": str(tree), "COLUMNS": "200"}
     return subprocess.run(
-        [*cmd, "--config", str(ROOT / "pyproject.toml"), "--no-cache"],
+        [*cmd, str(ROOT / "pyproject.toml"), "--no-cache"],
         cwd=tree,
         env=env,
         capture_output=True,
@@ -109,16 +109,19 @@ ENGINES = (
     "youbot_logs.replay.run",
     "youbot_logs.replay.campaign",
     "youbot_logs.compare",
+    "youbot_logs.sources",
     "youbot_logs.bag.remap",
+    "youbot_logs.bag.session",
     "youbot_logs.recorder",
+    "youbot_logs.recorder.branch",
 )
+"""The engines: the core, replay, campaign, compare, the sources, a bag's re-mapping, the
+recorder and branching."""
 
 
 @pytest.mark.parametrize("module", ENGINES)
 def test_an_engine_loads_no_display_cli_or_table_library(module: str) -> None:
-    heavy = ("rerun", "matplotlib", "pandas", "argparse", "rich")
-    if module in ("youbot_logs.recorder",):
-        heavy = (*heavy, "pybullet")
+    heavy = ("rerun", "matplotlib", "pandas", "argparse", "rich", "pybullet")
     code = f"import sys, {module}; bad = [m for m in {heavy!r} if m in sys.modules]; print(bad)"
     out = subprocess.run(
         [sys.executable, "-c", code], check=True, cwd=ROOT / "tests", capture_output=True, text=True
