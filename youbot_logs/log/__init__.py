@@ -4,7 +4,8 @@
   their ROS 2 Jazzy definitions; :mod:`~youbot_logs.log.cdr` the numpy CDR codec;
   :mod:`~youbot_logs.log.topics` the topic registry.
 - :class:`LogWriter` / :class:`LogReader` (damaged files included), :func:`recover`,
-  :func:`info`; pandas tables in :mod:`youbot_logs.log.tables` (imported on demand).
+  :func:`info` (a frozen :class:`LogInfo`); pandas tables in :mod:`youbot_logs.log.tables`
+  (imported on demand).
 
 :class:`LogWriter` is imported on first use (``from youbot_logs.log import LogWriter`` works as
 before): the writer and ``mcap.writer`` (which imports ``importlib.metadata``, some 30 ms) are
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from youbot_logs.log.info import info
+from youbot_logs.log.info import LogInfo, info
 from youbot_logs.log.reader import LogReader, LogSummary, RawMessage, TopicInfo
 from youbot_logs.log.recover import RecoverReport, recover
 from youbot_logs.log.topics import TOPICS, TopicSpec
@@ -34,6 +35,7 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "TOPICS",
+    "LogInfo",
     "LogReader",
     "LogSummary",
     "LogWriter",
