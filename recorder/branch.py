@@ -414,19 +414,7 @@ def _copy_prefix(
     for raw in reader.iter_raw(on_damage="raise", since_offset=cut):
         if raw.log_time_ns >= t_ns:
             break
-        channel, schema = defs[raw.topic]
-        writer.write_encoded(
-            raw.topic,
-            raw.schema_name,
-            schema.encoding if schema is not None else "",
-            schema.data if schema is not None else b"",
-            raw.message_encoding,
-            raw.data,
-            raw.log_time_ns,
-            raw.publish_time_ns,
-            raw.sequence,
-            dict(channel.metadata),
-        )
+        writer.write_raw(raw, *defs[raw.topic])
     return _checkpoints(reader, t_ns, since_ns, dt_ns), raw_copied
 
 

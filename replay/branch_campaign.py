@@ -29,6 +29,7 @@ from youbot_logs.replay.campaign import (
     Grid,
     TaskResult,
     _write_beside,
+    check_log_names,
     grid_points,
     point_name,
 )
@@ -98,12 +99,7 @@ class BranchCampaign:
             raise InputError("a branch campaign needs at least one log")
         if not self.at:
             raise InputError("a branch campaign needs --at (seconds, event:KIND or event:KIND:N)")
-        stems = [Path(p).stem for p in self.logs]
-        dup = sorted({s for s in stems if stems.count(s) > 1})
-        if dup:
-            raise InputError(
-                f"logs with the same name {', '.join(dup)}: rename them (the name keys the results)"
-            )
+        check_log_names(self.logs)
         d = self.duration
         if d is not None and not (math.isfinite(d) and d > 0):
             raise InputError(f"--duration {d}: must be a positive number of seconds")

@@ -222,6 +222,16 @@ def _toml_value(v: object) -> str:
     return str(v)
 
 
+def check_log_names(logs: Sequence[str]) -> None:
+    """A campaign's logs have distinct file names (a log's name keys its results in DIR)."""
+    stems = [Path(p).stem for p in logs]
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise InputError(
+            f"logs with the same name {', '.join(dup)}: rename them (the name keys the results)"
+        )
+
+
 @dataclass(frozen=True)
 class ReplayRun:
     """One run of a replay campaign: a log and a grid point."""
@@ -252,12 +262,7 @@ class ReplayCampaign:
     def __post_init__(self) -> None:
         if not self.logs:
             raise InputError("a replay campaign needs at least one log")
-        stems = [Path(p).stem for p in self.logs]
-        dup = sorted({s for s in stems if stems.count(s) > 1})
-        if dup:
-            raise InputError(
-                f"logs with the same name {', '.join(dup)}: rename them (the name keys the results)"
-            )
+        check_log_names(self.logs)
 
     def runs(self) -> list[ReplayRun]:
         return [ReplayRun(log, point) for log in self.logs for point in grid_points(self.grid)]
@@ -457,6 +462,7 @@ __all__ = [
     "SessionSpec",
     "TaskResult",
     "check_grid_keys",
+    "check_log_names",
     "grid_points",
     "load_spec",
     "parse_grid",

@@ -340,19 +340,7 @@ def foreign_looking(src: Path, dst: Path) -> None:
     keep = [t for t in defs if t not in FOREIGN_DROPS]
     with LogWriter(dst) as w:
         for raw in reader.iter_raw(keep):
-            channel, schema = defs[raw.topic]
-            w.write_encoded(
-                raw.topic,
-                raw.schema_name,
-                schema.encoding if schema is not None else "",
-                schema.data if schema is not None else b"",
-                raw.message_encoding,
-                raw.data,
-                raw.log_time_ns,
-                raw.publish_time_ns,
-                raw.sequence,
-                dict(channel.metadata),
-            )
+            w.write_raw(raw, *defs[raw.topic])
 
 
 def _foreign_copy(src: Path, dst: Path) -> tuple[bytes, FileMap]:

@@ -173,19 +173,7 @@ def recover(
             )
         defs = reader.channel_definitions()
         for raw in reader.iter_raw(on_damage="skip"):
-            channel, schema = defs[raw.topic]
-            writer.write_encoded(
-                raw.topic,
-                raw.schema_name,
-                schema.encoding if schema is not None else "",
-                schema.data if schema is not None else b"",
-                raw.message_encoding,
-                raw.data,
-                raw.log_time_ns,
-                raw.publish_time_ns,
-                raw.sequence,
-                dict(channel.metadata),
-            )
+            writer.write_raw(raw, *defs[raw.topic])
             per_topic[raw.topic] = per_topic.get(raw.topic, 0) + 1
             last_time = raw.log_time_ns if last_time is None else max(last_time, raw.log_time_ns)
         writer.close()

@@ -43,7 +43,7 @@ from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any, NamedTuple
+from typing import IO, TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from mcap.data_stream import RecordBuilder
@@ -61,6 +61,9 @@ from youbot_logs.log import cdr, live
 from youbot_logs.log.messages import Record
 from youbot_logs.log.topics import QOS_VOLATILE, TopicSpec, topic_spec
 from youbot_logs.outputs import fault_cause
+
+if TYPE_CHECKING:
+    from youbot_logs.log.reader import RawMessage
 
 PROFILE = "ros2"
 LIBRARY = f"youbot-logs/{youbot_logs.__version__} {MCAP_LIBRARY}"
@@ -261,6 +264,23 @@ class LogWriter:
             self._write_cdr(topic_spec(topic), topic, log_time_ns, made)
         else:
             self.write(topic, log_time_ns, made)
+
+    def write_raw(self, raw: RawMessage, channel: McapChannel, schema: McapSchema | None) -> None:
+        """Write a message as another file stored it (``raw``, on ``channel`` with ``schema``, as
+        :meth:`~youbot_logs.log.reader.LogReader.channel_definitions` gives them): the same
+        bytes, times, sequence and channel metadata."""
+        self.write_encoded(
+            raw.topic,
+            raw.schema_name,
+            schema.encoding if schema is not None else "",
+            schema.data if schema is not None else b"",
+            raw.message_encoding,
+            raw.data,
+            raw.log_time_ns,
+            raw.publish_time_ns,
+            raw.sequence,
+            dict(channel.metadata),
+        )
 
     def write_encoded(
         self,
