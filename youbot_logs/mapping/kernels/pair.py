@@ -17,9 +17,12 @@ from numpy.typing import NDArray
 
 from youbot_logs.mapping.kernels._jit import inline, jit
 from youbot_logs.mapping.kernels.rays import scan_code, scan_endpoints
-from youbot_logs.mapping.kernels.walk import PAIR, clamp, ray_stretch, scan_box, walk, walk_scratch
+from youbot_logs.mapping.kernels.walk import PAIR, clamp, rays_of, scan_box, walk_scratch
 
 F64 = NDArray[np.float64]
+
+_RAYS_PAIR = rays_of(PAIR, False)
+"""The ray loop of a pair (:func:`.walk.rays_of`)."""
 
 
 @inline
@@ -33,46 +36,7 @@ def _add2(
     pair[v + np.uint64(1)] = np.int16(clamp(int(pair[v + np.uint64(1)]) + db, lb[3], lb[4]))
 
 
-@inline
-def _pair_ray(
-    pair: NDArray[np.int16],
-    h: int,
-    w: int,
-    gx0: float,
-    gy0: float,
-    ex: float,
-    ey: float,
-    hk: bool,
-    b0: int,
-    b1: int,
-    txs: F64,
-    tys: F64,
-    ramp: F64,
-    la: NDArray[np.int64],
-    lb: NDArray[np.int64],
-    unused: tuple[NDArray[np.uint8], NDArray[np.int32], NDArray[np.int64]],
-) -> None:
-    """One ray of :func:`.single.insert_rays` (``per_ray``, ``min_chord = 0``) into both levels
-    of ``pair`` (flat, ``h x w`` cells of two values), only its cells in the map's columns and in
-    rows ``b0 .. b1 - 1``: the free walk and, for a hit, ``l_end`` at its end cell. The walk is
-    the single map's, over the ray's stretch in the band (:func:`.walk.ray_stretch`): every cell
-    gets the updates the whole walk gives it, and no step is taken outside the band (a ray far
-    from it costs a few tests, not a walk)."""
-    r0 = max(b0, 0)
-    r1 = min(b1, h)
-    ray = ray_stretch(gx0, gy0, ex, ey, w, r0, r1, txs, tys, ramp, False)
-    if ray[0] >= 0:
-        lv = (la[0], la[3], la[4], lb[0], lb[3], lb[4])
-        marks, touched, box = unused  # the walk's marks: a single map's, per_cell only
-        out = (pair, marks, touched)
-        walk(PAIR, False, out, 0, lv, ray, hk and ray[5], w, box, (txs, tys), (0.0, 0.0))
-    c1x = math.floor(ex)
-    c1y = math.floor(ey)
-    if hk and 0 <= c1x < w and r0 <= c1y < r1:
-        _add2(pair, c1y * w + c1x, la[1], la, lb[1], lb)
-
-
-@inline
+@jit  # called once a scan and band
 def _pair_rays(
     pair: NDArray[np.int16],
     h: int,
@@ -90,19 +54,25 @@ def _pair_rays(
     tys: F64,
     ramp: F64,
 ) -> None:
-    """The rays of one scan (:func:`_pair_ray`, in order), then its hits' ``l_occ``: what
-    :func:`insert_rays` does to the cells of rows ``r0 .. r1 - 1``, into both levels."""
-    n = g1x.shape[0]
-    unused = (np.zeros(1, np.uint8), np.zeros(1, np.int32), np.zeros(4, np.int64))
-    for k in range(n):
-        ex = g1x[k]
-        ey = g1y[k]
-        _pair_ray(pair, h, w, gx0, gy0, ex, ey, hit[k], r0, r1, txs, tys, ramp, la, lb, unused)
-    for k in range(n):
+    """The rays of one scan (:func:`.single.insert_rays`, ``per_ray``, ``min_chord = 0``) into
+    both levels of ``pair`` (flat, ``h x w`` cells of two values), only their cells in the
+    map's columns and in rows ``r0 .. r1 - 1``: the free walk and a hit's ``l_end`` at its end
+    cell, ray by ray (the single map's walk, :func:`.walk.rays_of`, over each ray's stretch in
+    the band: every cell gets the updates the whole walk gives it, and no step is taken outside
+    the band), then its hits' ``l_occ``."""
+    b0 = max(r0, 0)
+    b1 = min(r1, h)
+    lv = (la[0], la[3], la[4], lb[0], lb[3], lb[4])
+    unused = np.zeros(4, np.int64)  # the walk's marks and box: a single map's, per_cell only
+    _RAYS_PAIR(
+        pair, unused.view(np.uint8), unused.view(np.int32), txs, tys, ramp, gx0, gy0, g1x, g1y,
+        hit, lv, (la[1], lb[1]), h, w, b0, b1, unused, 0.0,
+    )  # fmt: skip
+    for k in range(g1x.shape[0]):
         if hit[k]:
             cx = math.floor(g1x[k])
             cy = math.floor(g1y[k])
-            if 0 <= cx < w and r0 <= cy < r1:
+            if 0 <= cx < w and b0 <= cy < b1:
                 _add2(pair, cy * w + cx, la[2], la, lb[2], lb)
 
 
@@ -159,7 +129,7 @@ def insert_pair_batch(
     them.
 
     First the endpoints and boxes of the scans (up to the first refused one), then the scans in
-    order, each its rays in order (:func:`_pair_ray`), then its hits' ``l_occ``. A cell gets its
+    order, each its rays in order (:func:`_pair_rays`), then its hits' ``l_occ``. A cell gets its
     updates in the order of the whole batch, so calls on disjoint bands covering the map (on
     threads of their own) give :func:`.single.insert_batch`'s maps, each with its levels."""
     h = pair.shape[0]

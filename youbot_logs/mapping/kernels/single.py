@@ -8,82 +8,18 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs.mapping.kernels._jit import inline, jit
+from youbot_logs.mapping.kernels._jit import jit
 from youbot_logs.mapping.kernels.rays import scan_code, scan_endpoints
-from youbot_logs.mapping.kernels.walk import (
-    FREE,
-    MARKS,
-    clamp,
-    ray_stretch,
-    scan_box,
-    walk,
-    walk_scratch,
-)
+from youbot_logs.mapping.kernels.walk import FREE, MARKS, clamp, rays_of, scan_box, walk_scratch
 
 F64 = NDArray[np.float64]
 
 
-@inline
-def _rays(
-    mode: int,
-    chord: bool,
-    a: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32], F64, F64, F64],
-    e: tuple[float, float, F64, F64, NDArray[np.bool_]],
-    lv: tuple[int, int, int, int],
-    h: int,
-    w: int,
-    box: NDArray[np.int64],
-    min_chord: float,
-) -> int:
-    """The rays of :func:`insert_rays` walked (``mode``: :data:`.walk.FREE` or
-    :data:`.walk.MARKS`), and a hit's end cell's ``l_end`` (or its mark 2); ``a`` = ``(flat map,
-    marks, touched, txs, tys, ramp)``, ``e`` = ``(gx0, gy0, g1x, g1y, hit)``, ``lv`` = ``(l_free,
-    lo, hi, l_end)``. Returns the count of cells listed in ``touched``."""
-    flat, marks, touched, txs, tys, ramp = a
-    gx0, gy0, g1x, g1y, hit = e
-    l_free, lo, hi, l_end = lv
-    levels = (l_free, lo, hi, 0, 0, 0)
-    by0 = box[0]
-    bx0 = box[2]
-    bw = max(box[3] - bx0, 0)
-    m = 0
-    for k in range(g1x.shape[0]):
-        ex = g1x[k]
-        ey = g1y[k]
-        hk = hit[k]
-        ray = ray_stretch(gx0, gy0, ex, ey, w, 0, h, txs, tys, ramp, chord)
-        if ray[0] >= 0:
-            dx = ex - gx0
-            dy = ey - gy0
-            length = math.sqrt(dx * dx + dy * dy) if chord else 0.0
-            skip = hk and ray[5]
-            scratch = (txs, tys)
-            m = walk(
-                mode,
-                chord,
-                (flat, marks, touched),
-                m,
-                levels,
-                ray,
-                skip,
-                w,
-                box,
-                scratch,
-                (length, min_chord),
-            )
-        cx = math.floor(ex)
-        cy = math.floor(ey)
-        if hk and 0 <= cx < w and 0 <= cy < h:
-            if mode == MARKS:
-                u = np.uint64((cy - by0) * bw + (cx - bx0))
-                if marks[u] == 0:
-                    touched[np.uint64(m)] = (cy - by0) * bw + (cx - bx0)
-                    m += 1
-                marks[u] = 2
-            else:
-                u = np.uint64(cy * w + cx)
-                flat[u] = np.int16(clamp(int(flat[u]) + l_end, lo, hi))
-    return m
+# the ray loop of each update (.walk.rays_of)
+_RAYS_FREE = rays_of(FREE, False)
+_RAYS_MARKS = rays_of(MARKS, False)
+_RAYS_FREE_CHORD = rays_of(FREE, True)
+_RAYS_MARKS_CHORD = rays_of(MARKS, True)
 
 
 @jit
@@ -115,7 +51,7 @@ def insert_rays(
     L``, the ray's parameters where it leaves and entered the cell (0 at the start, 1 at the
     end, else the crossing parameters below) times its length ``L = sqrt(dx^2 + dy^2)``.
 
-    Each ray is walked (:func:`youbot_logs.mapping.kernels.walk.walk`) over its stretch in the
+    Each ray is walked (:func:`youbot_logs.mapping.kernels.walk.rays_of`) over its stretch in the
     map only: every cell in the map gets the updates the whole walk gives it, in the same order.
     """
     h, w = logodds.shape
@@ -130,18 +66,17 @@ def insert_rays(
     touched = np.empty(size + 1, np.int32)  # the marked ones, in order (room for one more)
     txs, tys, ramp = walk_scratch(h, w)
     flat = logodds.reshape(h * w)
-    a = (flat, marks, touched, txs, tys, ramp)
-    e = (gx0, gy0, g1x, g1y, hit)
-    lv = (l_free, lo, hi, l_end)
-    # constant modes: each loop is the walk of its update alone
+    a = (flat, marks, touched, txs, tys, ramp, gx0, gy0, g1x, g1y, hit)
+    lv = (l_free, lo, hi, 0, 0, 0)
+    ends = (l_end, 0)
     if per_cell and min_chord > 0.0:
-        m = _rays(MARKS, True, a, e, lv, h, w, box, min_chord)
+        m = _RAYS_MARKS_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
     elif min_chord > 0.0:
-        m = _rays(FREE, True, a, e, lv, h, w, box, min_chord)
+        m = _RAYS_FREE_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
     elif per_cell:
-        m = _rays(MARKS, False, a, e, lv, h, w, box, 0.0)
+        m = _RAYS_MARKS(*a, lv, ends, h, w, 0, h, box, 0.0)
     else:
-        m = _rays(FREE, False, a, e, lv, h, w, box, 0.0)
+        m = _RAYS_FREE(*a, lv, ends, h, w, 0, h, box, 0.0)
     if per_cell:
         for j in range(m):
             idx = touched[j]

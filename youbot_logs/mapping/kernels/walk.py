@@ -11,13 +11,16 @@ equal step signs -> one diagonal step; ``+x/-y`` -> x first; ``-x/+y`` -> y firs
 A ray's cells in the map (or in a band of its rows) are one stretch of its walk
 (:func:`stretch`, whether the ray starts or ends inside or not): only the stretch's crossing
 parameters are computed, first and independently of each other, so they vectorize
-(:func:`stretch_crossings`), then :func:`walk` merges the two sorted lists, the same comparisons
-in the same order, and updates each cell: no bounds test, no step outside the map.
+(:func:`stretch_crossings`), then the walk (:func:`rays_of`) merges the two sorted lists, the
+same comparisons in the same order, and updates each cell: no bounds test, no step outside the
+map.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -213,88 +216,9 @@ def walk_scratch(h: int, w: int) -> tuple[F64, F64, F64]:
 
 
 @inline
-def ray_stretch(
-    gx0: float,
-    gy0: float,
-    ex: float,
-    ey: float,
-    w: int,
-    r0: int,
-    r1: int,
-    txs: F64,
-    tys: F64,
-    ramp: F64,
-    chord: bool,
-) -> tuple[int, int, int, int, int, bool, float]:
-    """One ray from ``(gx0, gy0)`` to ``(ex, ey)`` made ready for :func:`walk` over its cells in
-    columns ``0 .. w - 1`` and rows ``r0 .. r1 - 1`` (``0 <= r0``, ``r1 <=`` the map's rows):
-    ``(rem, cx, cy, sx, sy, at_end, t_in)``, the stretch's steps (-1: the ray passes by), its first
-    cell, the step signs, whether it ends at the ray's end, and (``chord``) the parameter where
-    the ray entered its first cell (0 at the start: the step taken last before it, the largest
-    of the crossings before). Its crossing parameters are in ``txs`` / ``tys``."""
-    c0x = math.floor(gx0)
-    c0y = math.floor(gy0)
-    c1x = math.floor(ex)
-    c1y = math.floor(ey)
-    nx = abs(c1x - c0x)
-    ny = abs(c1y - c0y)
-    sx = 1 if c1x > c0x else -1
-    sy = 1 if c1y > c0y else -1
-    dx = ex - gx0
-    dy = ey - gy0
-    # one return at the end: an inlined function that returns early costs a reference count of
-    # each array it is passed, at every call (a ray)
-    rem = -1
-    i0 = 0
-    j0 = 0
-    i1 = nx
-    j1 = ny
-    t_in = 0.0
-    if 0 <= c0x < w and 0 <= c1x < w and r0 <= c0y < r1 and r0 <= c1y < r1:
-        # inside: all of it, its crossing parameters from the start cell's boundaries
-        if nx > 0:
-            bxf = float(c0x + 1 if sx > 0 else c0x)
-            sxf = float(sx)
-            for q in range(nx):
-                txs[q] = ((bxf + ramp[q] * sxf) - gx0) / dx
-        txs[nx] = np.inf
-        if ny > 0:
-            byf = float(c0y + 1 if sy > 0 else c0y)
-            syf = float(sy)
-            for q in range(ny):
-                tys[q] = ((byf + ramp[q] * syf) - gy0) / dy
-        tys[ny] = np.inf
-        rem = nx + ny
-    elif max(c0y, c1y) >= r0 and min(c0y, c1y) < r1 and max(c0x, c1x) >= 0 and min(c0x, c1x) < w:
-        # not all of it inside: the stretch that is, if any
-        tie_x = sx == sy or sx > 0
-        tie_y = sx == sy or sx < 0
-        i0, j0, i1, j1 = stretch(
-            c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, r0, r1, tie_x, tie_y
-        )
-        if i0 <= i1 and j0 <= j1:
-            stretch_crossings(
-                txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1, j1
-            )
-            rem = (i1 - i0) + (j1 - j0)
-            if chord and i0 > 0:
-                bx = float(c0x + i0 if sx > 0 else c0x - i0 + 1)
-                t_in = (bx - gx0) / dx
-            if chord and j0 > 0:
-                by = float(c0y + j0 if sy > 0 else c0y - j0 + 1)
-                ty = (by - gy0) / dy
-                if i0 == 0 or ty > t_in:
-                    t_in = ty
-    at_end = i1 == nx and j1 == ny
-    return rem, c0x + sx * i0, c0y + sy * j0, sx, sy, at_end, t_in
-
-
-@inline
-def _leaves_at(chord: bool, tx: float, ty: float, tie_x: bool) -> float:
-    """With ``chord``, the parameter where the ray leaves the walk's cell: the crossing of the
-    step the walk takes next (``tx`` / ``ty``: the next x / y crossings); else 0."""
-    if not chord:
-        return 0.0
+def _leaves_at(tx: float, ty: float, tie_x: bool) -> float:
+    """The parameter where a ray leaves the walk's cell: the crossing of the step it takes next
+    (``tx`` / ``ty``: the next x / y crossings)."""
     return tx if (tx < ty or (not ty < tx and tie_x)) else ty
 
 
@@ -335,85 +259,192 @@ def _visit(
     return m
 
 
-@inline
-def walk(
-    mode: int,
-    chord: bool,
-    out: tuple[NDArray[np.int16], NDArray[np.uint8], NDArray[np.int32]],
-    m: int,
-    lv: tuple[int, int, int, int, int, int],
-    ray: tuple[int, int, int, int, int, bool, float],
-    skip_last: bool,
-    w: int,
-    box: NDArray[np.int64],
-    scratch: tuple[F64, F64],
-    chords: tuple[float, float],
-) -> int:
-    """The walk of a stretch (``ray``: :func:`ray_stretch`'s) over ``cells`` (a map of width
-    ``w``, flat; two values a cell for :data:`PAIR`): every cell but the last when ``skip_last``
-    (a hit's end cell), updated as ``mode`` says. ``out`` = ``(cells, marks, touched)``:
-    ``marks`` the flat marks of the box ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the
-    cells marked so far (returns the new ``m``); ``lv`` the levels ``(free, lo, hi)`` of the
-    map, then of the second map (:data:`PAIR`); ``scratch`` = ``(txs, tys)``, the crossing
-    parameters; ``chords`` = ``(length, min_chord)``.
+@functools.cache
+def rays_of(mode: int, chord: bool) -> Callable[..., int]:
+    """The rays of a scan walked, for one update (``mode``: :data:`FREE`, :data:`MARKS`,
+    :data:`PAIR`; ``chord``: with a minimum chord), compiled; one function for each pair:
+    ``rays(cells, marks, touched, txs, tys, ramp, gx0, gy0, g1x, g1y, hit, lv, ends, h, w, r0,
+    r1, box, min_chord)``, the rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` in order over
+    ``cells`` (a map of ``h`` rows of width ``w``, flat; two values a cell for :data:`PAIR`),
+    their cells in rows ``r0 .. r1 - 1`` only (``0 <= r0``, ``r1 <= h``). Returns the count of
+    cells listed in ``touched``.
 
-    ``mode`` and ``chord`` are constants where it is called, so that each call compiles to the
-    loop of that update alone.
+    Each ray's stretch in the rows (all of it when it lies inside, else :func:`stretch`) is
+    walked: every cell but a hit's end cell (``hit[k]``) updated as ``mode`` says, then a
+    hit's end cell gets ``l_end`` (``MARKS``: its mark 2, listed when new). ``marks`` are the
+    flat marks of the box ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the cells marked
+    (``MARKS``); ``lv`` the levels ``(free, lo, hi)`` of the map, then of the second map
+    (``PAIR``), ``ends`` = ``(l_end, l_end of the second map)``; ``txs`` / ``tys``: room for a
+    ray's crossing parameters, ``ramp[i] = i``.
 
-    ``chord``: only the cells it crosses over at least ``min_chord`` (grid units): the length is
-    ``(t_out - t_in) * length``, the parameters where the ray leaves and entered the cell (1 at the
-    ray's end) times its length."""
-    rem, cx, cy, sx, sy, at_end, t_in = ray
-    cells, marks, touched = out
-    txs, tys = scratch
-    length, min_chord = chords
-    idx = cy * w + cx
-    bw = max(box[3] - box[2], 0)
-    midx = (cy - box[0]) * bw + (cx - box[2])
-    xstep = sx
-    ystep = sy * w
-    mystep = sy * bw
-    tie_x = sx == sy or sx > 0
-    tie_y = sx == sy or sx < 0
-    i = 0
-    j = 0
-    tx = txs[0]
-    ty = tys[0]
-    while rem > 0:
-        t_out = _leaves_at(chord, tx, ty, tie_x)
-        ok = not chord or (t_out - t_in) * length >= min_chord
-        m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
-        t_in = t_out
-        if tx < ty:
-            idx += xstep
-            midx += xstep
-            i += 1
-            tx = txs[np.uint64(i)]
-            rem -= 1
-        elif ty < tx:
-            idx += ystep
-            midx += mystep
-            j += 1
-            ty = tys[np.uint64(j)]
-            rem -= 1
-        else:  # a tie: both when the signs agree, else x going right, y going left
-            if tie_x:
-                idx += xstep
-                midx += xstep
-                i += 1
-                tx = txs[np.uint64(i)]
-                rem -= 1
-            if tie_y:
-                idx += ystep
-                midx += mystep
-                j += 1
-                ty = tys[np.uint64(j)]
-                rem -= 1
-    if not skip_last:
-        t_out = 1.0 if at_end else _leaves_at(chord, tx, ty, tie_x)
-        ok = not chord or (t_out - t_in) * length >= min_chord
-        m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
-    return m
+    ``chord``: only the cells a ray crosses over at least ``min_chord`` (grid units): the
+    length is ``(t_out - t_in) * L``, the parameters where the ray leaves and entered the cell
+    (0 at the start, 1 at the end) times its length ``L = sqrt(dx^2 + dy^2)``.
+
+    ``mode`` and ``chord`` are constants of the closure: numba prunes the other updates'
+    branches, so each function is the loop of its update alone. The loop is the function's
+    own code, not an inlined helper: arrays passed to an inlined function are counted (a
+    reference count in and out) at every call, here every ray, and numba copies an inlined
+    function's IR at a cost that grows as its blocks times its variables."""
+
+    @jit
+    def rays(
+        cells: NDArray[np.int16],
+        marks: NDArray[np.uint8],
+        touched: NDArray[np.int32],
+        txs: F64,
+        tys: F64,
+        ramp: F64,
+        gx0: float,
+        gy0: float,
+        g1x: F64,
+        g1y: F64,
+        hit: NDArray[np.bool_],
+        lv: tuple[int, int, int, int, int, int],
+        ends: tuple[int, int],
+        h: int,
+        w: int,
+        r0: int,
+        r1: int,
+        box: NDArray[np.int64],
+        min_chord: float,
+    ) -> int:
+        c0x = math.floor(gx0)
+        c0y = math.floor(gy0)
+        by0 = box[0]
+        bx0 = box[2]
+        bw = max(box[3] - bx0, 0)
+        m = 0
+        for k in range(g1x.shape[0]):
+            ex = g1x[k]
+            ey = g1y[k]
+            hk = hit[k]
+            c1x = math.floor(ex)
+            c1y = math.floor(ey)
+            nx = abs(c1x - c0x)
+            ny = abs(c1y - c0y)
+            sx = 1 if c1x > c0x else -1
+            sy = 1 if c1y > c0y else -1
+            dx = ex - gx0
+            dy = ey - gy0
+            tie_x = sx == sy or sx > 0
+            tie_y = sx == sy or sx < 0
+            rem = -1  # the stretch's steps (-1: the ray passes by)
+            i0 = 0
+            j0 = 0
+            i1 = nx
+            j1 = ny
+            t_in = 0.0  # chord: where the ray entered the stretch's first cell
+            if 0 <= c0x < w and 0 <= c1x < w and r0 <= c0y < r1 and r0 <= c1y < r1:
+                # inside: all of it, its crossing parameters from the start cell's boundaries
+                if nx > 0:
+                    bxf = float(c0x + 1 if sx > 0 else c0x)
+                    sxf = float(sx)
+                    for q in range(nx):
+                        txs[q] = ((bxf + ramp[q] * sxf) - gx0) / dx
+                txs[nx] = np.inf
+                if ny > 0:
+                    byf = float(c0y + 1 if sy > 0 else c0y)
+                    syf = float(sy)
+                    for q in range(ny):
+                        tys[q] = ((byf + ramp[q] * syf) - gy0) / dy
+                tys[ny] = np.inf
+                rem = nx + ny
+            elif (
+                max(c0y, c1y) >= r0
+                and min(c0y, c1y) < r1
+                and max(c0x, c1x) >= 0
+                and min(c0x, c1x) < w
+            ):
+                # not all of it inside: the stretch that is, if any
+                i0, j0, i1, j1 = stretch(
+                    c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, w, r0, r1, tie_x, tie_y
+                )
+                if i0 <= i1 and j0 <= j1:
+                    stretch_crossings(
+                        txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1,
+                        j1,
+                    )  # fmt: skip
+                    rem = (i1 - i0) + (j1 - j0)
+                    if chord and i0 > 0:  # the largest of the crossings before it
+                        bx = float(c0x + i0 if sx > 0 else c0x - i0 + 1)
+                        t_in = (bx - gx0) / dx
+                    if chord and j0 > 0:
+                        by = float(c0y + j0 if sy > 0 else c0y - j0 + 1)
+                        ty = (by - gy0) / dy
+                        if i0 == 0 or ty > t_in:
+                            t_in = ty
+            if rem >= 0:
+                # the walk: merge the two sorted lists of crossings, update each cell
+                at_end = i1 == nx and j1 == ny  # before the loop: fewer values live across it
+                visit_last = not (hk and at_end)  # the stretch's last cell, unless a hit's end
+                length = math.sqrt(dx * dx + dy * dy) if chord else 0.0
+                cx = c0x + sx * i0
+                cy = c0y + sy * j0
+                idx = cy * w + cx
+                midx = (cy - by0) * bw + (cx - bx0)
+                xstep = sx
+                ystep = sy * w
+                mystep = sy * bw
+                i = 0
+                j = 0
+                tx = txs[0]
+                ty = tys[0]
+                ok = True
+                while rem > 0:
+                    if chord:
+                        t_out = _leaves_at(tx, ty, tie_x)
+                        ok = (t_out - t_in) * length >= min_chord
+                        t_in = t_out
+                    m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
+                    if tx < ty:
+                        idx += xstep
+                        midx += xstep
+                        i += 1
+                        tx = txs[np.uint64(i)]
+                        rem -= 1
+                    elif ty < tx:
+                        idx += ystep
+                        midx += mystep
+                        j += 1
+                        ty = tys[np.uint64(j)]
+                        rem -= 1
+                    else:  # a tie: both when the signs agree, else x going right, y going left
+                        if tie_x:
+                            idx += xstep
+                            midx += xstep
+                            i += 1
+                            tx = txs[np.uint64(i)]
+                            rem -= 1
+                        if tie_y:
+                            idx += ystep
+                            midx += mystep
+                            j += 1
+                            ty = tys[np.uint64(j)]
+                            rem -= 1
+                if visit_last:
+                    if chord:
+                        t_out = 1.0 if at_end else _leaves_at(tx, ty, tie_x)
+                        ok = (t_out - t_in) * length >= min_chord
+                    m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
+            if hk and 0 <= c1x < w and r0 <= c1y < r1:
+                if mode == MARKS:
+                    u = np.uint64((c1y - by0) * bw + (c1x - bx0))
+                    if marks[u] == 0:
+                        touched[np.uint64(m)] = (c1y - by0) * bw + (c1x - bx0)
+                        m += 1
+                    marks[u] = 2
+                elif mode == PAIR:
+                    u = np.uint64(2 * (c1y * w + c1x))
+                    v = u + np.uint64(1)
+                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
+                    cells[v] = np.int16(clamp(int(cells[v]) + ends[1], lv[4], lv[5]))
+                else:
+                    u = np.uint64(c1y * w + c1x)
+                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
+        return m
+
+    return rays  # type: ignore[no-any-return]
 
 
 __all__ = [
@@ -421,10 +452,9 @@ __all__ = [
     "MARKS",
     "PAIR",
     "clamp",
-    "ray_stretch",
+    "rays_of",
     "scan_box",
     "stretch",
     "stretch_crossings",
-    "walk",
     "walk_scratch",
 ]
