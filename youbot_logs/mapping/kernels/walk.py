@@ -329,6 +329,23 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
             dy = ey - gy0
             tie_x = sx == sy or sx > 0
             tie_y = sx == sy or sx < 0
+            # a hit's end cell in the rows first: the walk skips it (the stretch's last cell), so
+            # the order is the same for every cell, and fewer values are live across the walk
+            if hk and 0 <= c1x < w and r0 <= c1y < r1:
+                if mode == MARKS:
+                    u = np.uint64((c1y - by0) * bw + (c1x - bx0))
+                    if marks[u] == 0:
+                        touched[np.uint64(m)] = (c1y - by0) * bw + (c1x - bx0)
+                        m += 1
+                    marks[u] = 2
+                elif mode == PAIR:
+                    u = np.uint64(2 * (c1y * w + c1x))
+                    v = u + np.uint64(1)
+                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
+                    cells[v] = np.int16(clamp(int(cells[v]) + ends[1], lv[4], lv[5]))
+                else:
+                    u = np.uint64(c1y * w + c1x)
+                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
             rem = -1  # the stretch's steps (-1: the ray passes by)
             i0 = 0
             j0 = 0
@@ -427,21 +444,6 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
                         t_out = 1.0 if at_end else _leaves_at(tx, ty, tie_x)
                         ok = (t_out - t_in) * length >= min_chord
                     m = _visit(mode, cells, marks, touched, m, idx, midx, lv, ok)
-            if hk and 0 <= c1x < w and r0 <= c1y < r1:
-                if mode == MARKS:
-                    u = np.uint64((c1y - by0) * bw + (c1x - bx0))
-                    if marks[u] == 0:
-                        touched[np.uint64(m)] = (c1y - by0) * bw + (c1x - bx0)
-                        m += 1
-                    marks[u] = 2
-                elif mode == PAIR:
-                    u = np.uint64(2 * (c1y * w + c1x))
-                    v = u + np.uint64(1)
-                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
-                    cells[v] = np.int16(clamp(int(cells[v]) + ends[1], lv[4], lv[5]))
-                else:
-                    u = np.uint64(c1y * w + c1x)
-                    cells[u] = np.int16(clamp(int(cells[u]) + ends[0], lv[1], lv[2]))
         return m
 
     return rays  # type: ignore[no-any-return]
