@@ -12,9 +12,9 @@ then again with the cache it filled:
   cells/m, a batch of the scans (``insert_batch``) and the A-vs-B pair (``insert_pair_batch``),
   each the median of its repeats; both trees' maps are compared (the same digest).
 
-Prints medians over the rounds and the ratios baseline / current, writes JSON (default
-``bench/results/kernels_ab.json``). Run: ``python bench/kernels_ab.py --baseline b39c024``
-(``--rounds N``, ``--repeats N``).
+Prints medians over the rounds and each tree's ratios to the first baseline, writes JSON
+(default ``bench/results/kernels_ab.json``). Run: ``python bench/kernels_ab.py --baseline
+b39c024`` (more revisions after it are timed too; ``--rounds N``, ``--repeats N``).
 """
 
 from __future__ import annotations
@@ -194,7 +194,10 @@ def _run_child(tree: Path, scans: Path, cache: Path, repeats: int) -> dict[str, 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    ap.add_argument("--baseline", metavar="REV", help="the revision to compare with")
+    ap.add_argument(
+        "--baseline", metavar="REV", nargs="+", help="the revision(s) to compare with (the first"
+        " is the ratios' baseline)",
+    )  # fmt: skip
     ap.add_argument("--rounds", type=int, default=6, help="A B rounds (each: cold, then warm)")
     ap.add_argument("--repeats", type=int, default=60, help="speed repeats over the scans")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "kernels_ab.json")
@@ -207,22 +210,28 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--baseline REV is required")
     with tempfile.TemporaryDirectory(prefix="kernels_ab_") as tmp_s:
         tmp = Path(tmp_s)
-        (tmp / "base").mkdir()
-        trees = {"baseline": _export(args.baseline, tmp / "base"), "current": ROOT}
+        trees: dict[str, Path] = {}
+        for i, rev in enumerate(args.baseline):
+            (tmp / f"base{i}").mkdir()
+            trees[rev] = _export(rev, tmp / f"base{i}")
+        trees["current"] = ROOT
+        names = list(trees)
         scans = tmp / "scans.npz"
         _scans(scans)
         runs: dict[str, dict[str, list[dict[str, Any]]]] = {
             t: {"cold": [], "warm": []} for t in trees
         }
         for rnd in range(args.rounds):
-            order = ("baseline", "current") if rnd % 2 == 0 else ("current", "baseline")
+            # in turn: A B, B A, ... (three trees: A B C, B C A, C A B)
+            k = rnd % len(names)
+            order = names[k:] + names[:k] if len(names) > 2 else names[:: 1 if k == 0 else -1]
             for name in order:
                 cache = Path(tempfile.mkdtemp(prefix="numba_", dir=tmp))
                 for phase in ("cold", "warm"):
                     r = _run_child(trees[name], scans, cache, args.repeats)
                     runs[name][phase].append(r)
                     print(
-                        f"round {rnd} {name:8s} {phase}: start {r['start']['total']:.2f} s, "
+                        f"round {rnd} {name:10s} {phase}: start {r['start']['total']:.2f} s, "
                         f"per_ray {r['speed']['per_ray']:.0f} scans/s",
                         flush=True,
                     )
@@ -235,17 +244,18 @@ def main(argv: list[str] | None = None) -> int:
             "warm_s": {k: statistics.median(r["start"][k] for r in phases["warm"]) for k in STARTS},
             "scans_per_s": {k: statistics.median(r["speed"][k] for r in every) for k in SPEEDS},
         }
-    b, c = med["baseline"], med["current"]
+    b = med[names[0]]
     ratios = {
-        "cold_current_over_baseline": c["cold_s"]["total"] / b["cold_s"]["total"],
-        "warm_current_over_baseline": c["warm_s"]["total"] / b["warm_s"]["total"],
-        "speed_current_over_baseline": {
-            k: c["scans_per_s"][k] / b["scans_per_s"][k] for k in SPEEDS
-        },
+        name: {
+            "cold_over_baseline": m["cold_s"]["total"] / b["cold_s"]["total"],
+            "warm_over_baseline": m["warm_s"]["total"] / b["warm_s"]["total"],
+            "speed_over_baseline": {k: m["scans_per_s"][k] / b["scans_per_s"][k] for k in SPEEDS},
+        }
+        for name, m in med.items()
     }
     result = {
         "benchmark": "kernels_ab",
-        "baseline_revision": args.baseline,
+        "baseline_revisions": args.baseline,
         "rounds": args.rounds,
         "repeats": args.repeats,
         "statistic": "median over rounds: start seconds (cold: empty numba cache; warm: its "
@@ -259,14 +269,19 @@ def main(argv: list[str] | None = None) -> int:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    print(f"{'':16s} {'baseline':>10s} {'current':>10s} {'cur/base':>9s}")
-    for k in STARTS:
-        for ph in ("cold_s", "warm_s"):
-            bv, cv = b[ph][k], c[ph][k]
-            print(f"{ph[:4]} {k:11s} {bv:10.3f} {cv:10.3f} {cv / bv:9.2f}  s")
+    head = "".join(f" {n[:10]:>10s}" for n in names)
+    print(f"{'':16s}{head}  (ratios to {names[0]})")
+    for ph in ("cold_s", "warm_s"):
+        for k in STARTS:
+            vals = [med[n][ph][k] for n in names]
+            cells = "".join(f" {v:10.3f}" for v in vals)
+            rel = " ".join(f"{v / vals[0]:.2f}" for v in vals[1:])
+            print(f"{ph[:4]} {k:11s}{cells}  {rel}  s")
     for k in SPEEDS:
-        bv, cv = b["scans_per_s"][k], c["scans_per_s"][k]
-        print(f"{k:16s} {bv:10.0f} {cv:10.0f} {cv / bv:9.3f}  scans/s")
+        vals = [med[n]["scans_per_s"][k] for n in names]
+        cells = "".join(f" {v:10.0f}" for v in vals)
+        rel = " ".join(f"{v / vals[0]:.3f}" for v in vals[1:])
+        print(f"{k:16s}{cells}  {rel}  scans/s")
     print(f"maps identical: {len(digests) == 1}; wrote {args.out}")
     return 0 if len(digests) == 1 else 1
 
