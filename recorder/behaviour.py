@@ -20,10 +20,10 @@ from numpy.typing import NDArray
 
 from youbot_logs import rng as rngmod
 from youbot_logs import stack
-from youbot_logs.config import Config, ExploreConfig
+from youbot_logs.config import Config
 from youbot_logs.control import WaypointFollower
 from youbot_logs.control.safety import safe_command
-from youbot_logs.explore import choose_target, choose_target_frontier
+from youbot_logs.explore import FrontierParams, choose_target, choose_target_frontier
 from youbot_logs.mapping import FREE, OCCUPIED, OccupancyGrid
 from youbot_logs.planning import PlanResult
 
@@ -63,23 +63,6 @@ def plan_details(req: stack.PlanRequest, result: PlanResult, why: str) -> dict[s
         "length": result.length if math.isfinite(result.length) else None,
         "reason": result.reason,
         "why": why,
-    }
-
-
-def frontier_params(e: ExploreConfig) -> dict[str, Any]:
-    """The ``explore.frontier_*`` keys as keyword arguments of ``choose_target_frontier``."""
-    return {
-        "min_frontier_m": e.frontier_min_m,
-        "min_unknown_m2": e.frontier_min_unknown_m2,
-        "split_m": e.frontier_split_m,
-        "reach_m": e.frontier_reach_m,
-        "min_travel_m": e.frontier_min_travel_m,
-        "gain_weight": e.frontier_gain_weight,
-        "corner_radius_m": e.frontier_corner_radius_m,
-        "corner_bonus_m": e.frontier_corner_bonus_m,
-        "visited_radius_m": e.frontier_visited_radius_m,
-        "visited_penalty_m": e.frontier_visited_penalty_m,
-        "visit_limit": e.frontier_visit_limit,
     }
 
 
@@ -127,8 +110,7 @@ class SeedBehaviour:
                 ecfg,
                 rng,
                 visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
-                snap_m=self.cfg.robot.radius,
-                **frontier_params(ecfg),
+                params=FrontierParams.from_config(self.cfg),
             )
         else:
             if ecfg.reachable_only:

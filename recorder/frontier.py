@@ -46,10 +46,10 @@ from youbot_logs.control.guard import blocked_cells, guard_command, mark_swept
 from youbot_logs.control.holonomic import PathTracker
 from youbot_logs.control.kinematics import Twist, limit_twist
 from youbot_logs.control.safety import safe_command
-from youbot_logs.explore import FrontierAnalysis, analyze_frontiers
+from youbot_logs.explore import FrontierAnalysis, FrontierParams, analyze_frontiers
 from youbot_logs.frames import GridSpec, wrap_angle
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, frontier_params, plan_details
+from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, plan_details
 
 Pose = tuple[float, float, float]
 Command = tuple[float, float, float]
@@ -177,6 +177,12 @@ class FrontierBehaviour:
         self.progress_steps = max(1, round(e.frontier_progress_s / self.dt))
         self.retry_steps = max(1, round(e.frontier_retry_s / self.dt))
 
+    @property
+    def params(self) -> FrontierParams:
+        """The frontier analysis's parameters (``explore.frontier_*``; built from the
+        configuration, not state: a checkpoint holds none of it)."""
+        return FrontierParams.from_config(self.cfg)
+
     # -- map-derived state -------------------------------------------------------------------
 
     def _sense(self, grid: OccupancyGrid, pose: Pose, scanned: bool) -> None:
@@ -223,18 +229,13 @@ class FrontierBehaviour:
 
     def _analyze(self, grid: OccupancyGrid, pose: Pose) -> FrontierAnalysis:
         assert self.nav is not None
-        e = self.cfg.explore
         return analyze_frontiers(
             grid.classes(),
             grid.spec,
             pose,
             self.nav.free,
+            self.params,
             visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
-            snap_m=self.cfg.robot.radius,
-            info_weight=e.frontier_info_weight,
-            gain_rays=e.frontier_gain_rays if e.frontier_info_weight > 0 else 0,
-            gain_range_m=self.cfg.sensor.range_m,
-            **frontier_params(e),
         )
 
     def _is_aside(self, x: float, y: float) -> bool:

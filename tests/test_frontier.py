@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -15,6 +17,7 @@ from youbot_logs.config import ExploreConfig, RobotConfig
 from youbot_logs.errors import ConfigError, InputError
 from youbot_logs.explore import (
     FREE,
+    FrontierParams,
     TargetChoice,
     analyze_frontiers,
     choose_target_frontier,
@@ -72,9 +75,21 @@ def room(
     return cls
 
 
-def choose(cls: np.ndarray, pose: tuple[float, float, float], **kw: object) -> TargetChoice:
+def choose(
+    cls: np.ndarray,
+    pose: tuple[float, float, float],
+    visited: ArrayLike | None = None,
+    **kw: Any,
+) -> TargetChoice:
     return choose_target_frontier(
-        cls, SPEC, pose, nav_free(cls), CFG, np.random.default_rng(0), **kw
+        cls,
+        SPEC,
+        pose,
+        nav_free(cls),
+        CFG,
+        np.random.default_rng(0),
+        visited=visited,
+        params=FrontierParams(**kw),
     )
 
 
@@ -132,7 +147,7 @@ def test_robot_in_the_inflated_margin() -> None:
     assert math.dist(s, pose[:2]) <= RADIUS
     # no free cell within the snap radius: nothing, as a value
     assert not choose(cls, pose, snap_m=0.1).found
-    assert analyze_frontiers(cls, SPEC, pose, free, snap_m=0.1).start_cell is None
+    assert analyze_frontiers(cls, SPEC, pose, free, FrontierParams(snap_m=0.1)).start_cell is None
 
 
 def test_visited_penalty_moves_the_choice() -> None:
@@ -196,7 +211,9 @@ def test_long_frontiers_are_split_doorways_are_not() -> None:
     fa = analyze_frontiers(cls, SPEC, pose, nav_free(cls))
     assert fa.clusters == 1 and fa.pieces == 3  # 31 cells over 3 m tiles: ceil(6.2 / 3)
     assert fa.size.sum() == 31 and np.all(fa.size <= 15)
-    assert analyze_frontiers(cls, SPEC, pose, nav_free(cls), split_m=0.0).pieces == 1
+    assert (
+        analyze_frontiers(cls, SPEC, pose, nav_free(cls), FrontierParams(split_m=0.0)).pieces == 1
+    )
     door = analyze_frontiers(room(("east",)), SPEC, pose, nav_free(room(("east",))))
     assert door.pieces == 1
 
@@ -207,9 +224,11 @@ def test_small_clusters_and_unknown_holes_are_ignored() -> None:
     cls[iy, ix] = UNKNOWN  # a one-cell hole: four frontier cells around it
     pose = (-3.0, 1.0, 0.0)
     assert not choose(cls, pose).found
-    fa = analyze_frontiers(cls, SPEC, pose, nav_free(cls), min_unknown_m2=0.01)
+    fa = analyze_frontiers(cls, SPEC, pose, nav_free(cls), FrontierParams(min_unknown_m2=0.01))
     assert fa.clusters == 1 and int(fa.frontier.sum()) == 4
-    fa = analyze_frontiers(cls, SPEC, pose, nav_free(cls), min_unknown_m2=0.01, min_frontier_m=1.0)
+    fa = analyze_frontiers(
+        cls, SPEC, pose, nav_free(cls), FrontierParams(min_unknown_m2=0.01, min_frontier_m=1.0)
+    )
     assert fa.clusters == 0
     # a bigger unknown region (6 cells >= 0.2 m^2 = 5 cells) is a frontier at the defaults
     cls[iy, ix : ix + 3] = UNKNOWN
@@ -226,8 +245,7 @@ def test_frontier_cells_and_clusters_match_scipy() -> None:
             SPEC,
             (0.0, 0.0, 0.0),
             cls == FREE,
-            min_unknown_m2=0.01,
-            min_frontier_m=0.01,
+            FrontierParams(min_unknown_m2=0.01, min_frontier_m=0.01),
         )
         ref = frontier_mask(cls)
         np.testing.assert_array_equal(fa.frontier, ref)
@@ -304,9 +322,11 @@ def test_bad_inputs() -> None:
     with pytest.raises(InputError):
         choose_target_frontier(cls, SPEC, (0, 0, 0), free, CFG, rng, visited=[1.0, 2.0, 3.0])
     with pytest.raises(ConfigError):
-        choose_target_frontier(cls, SPEC, (0, 0, 0), free, CFG, rng, reach_m=0.0)
+        FrontierParams(reach_m=0.0)
     with pytest.raises(ConfigError):
-        choose_target_frontier(cls, SPEC, (0, 0, 0), free, CFG, rng, gain_weight=-1.0)
+        FrontierParams(gain_weight=-1.0)
+    with pytest.raises(ConfigError):
+        FrontierParams(visit_limit=1.5)  # type: ignore[arg-type]
     # a robot off the map is no error: nothing is reachable
     assert not choose_target_frontier(cls, SPEC, (50.0, 0, 0), free, CFG, rng).found
 
@@ -352,11 +372,11 @@ def test_goals_keep_a_minimum_travel() -> None:
     cls = room(("east",))
     pose = (-1.0, 0.0, math.pi)
     free = nav_free(cls)
-    near = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=0.0)
-    far = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=1.5)
+    near = analyze_frontiers(cls, SPEC, pose, free, FrontierParams(min_travel_m=0.0))
+    far = analyze_frontiers(cls, SPEC, pose, free, FrontierParams(min_travel_m=1.5))
     assert near.travel_m[0] < 1.5 <= far.travel_m[0] < 2.5
     # no cell far enough: the limit is dropped rather than the frontier
-    none = analyze_frontiers(cls, SPEC, pose, free, min_travel_m=50.0)
+    none = analyze_frontiers(cls, SPEC, pose, free, FrontierParams(min_travel_m=50.0))
     np.testing.assert_array_equal(none.goals, near.goals)
     assert choose(cls, pose).found
 
@@ -381,3 +401,19 @@ def test_information_gain_counts_unknown_cells_rays_reach() -> None:
     cls[15:25, 4] = OCCUPIED  # close that end: the wall stops the rays
     assert info_gain(cls, gx, gy, c, s, 8.0, 0)[1] == 0
     assert info_gain(cls, gx[:1], gy[:1], c, s, 30.0, 0)[0] > 0  # the far end, in range now
+
+
+def test_params_have_one_home_the_configuration() -> None:
+    """FrontierParams' defaults are the configuration's; from_config carries every key."""
+    from youbot_logs.config import Config
+    from youbot_logs.presets import preset_config
+
+    assert FrontierParams() == FrontierParams.from_config(Config())
+    best = FrontierParams.from_config(preset_config("best"))
+    e = preset_config("best").explore
+    assert best.info_weight == e.frontier_info_weight > 0
+    assert best.gain_rays == e.frontier_gain_rays  # counted only when weighed
+    assert FrontierParams().gain_rays == 0
+    cfg = Config().with_overrides(["explore.frontier_split_m=2.5", "robot.radius=0.4"])
+    p = FrontierParams.from_config(cfg)
+    assert (p.split_m, p.snap_m) == (2.5, 0.4)

@@ -6,11 +6,13 @@ from youbot_logs.explore.frontier import (
     choose_target_frontier,
     frontier_mask,
 )
+from youbot_logs.explore.params import FrontierParams
 from youbot_logs.explore.seed import FREE, TargetChoice, choose_target
 
 __all__ = [
     "FREE",
     "FrontierAnalysis",
+    "FrontierParams",
     "TargetChoice",
     "analyze_frontiers",
     "choose_target",

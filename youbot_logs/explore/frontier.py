@@ -83,7 +83,7 @@ from numpy.typing import ArrayLike, NDArray
 from youbot_logs import pmath
 from youbot_logs.cells import FREE, OCCUPIED, UNKNOWN
 from youbot_logs.config import ExploreConfig
-from youbot_logs.errors import ConfigError, InputError
+from youbot_logs.errors import InputError
 from youbot_logs.explore._kernels import (
     STRAIGHT,
     corners,
@@ -93,6 +93,7 @@ from youbot_logs.explore._kernels import (
     piece_goals,
     split,
 )
+from youbot_logs.explore.params import FrontierParams
 from youbot_logs.explore.seed import TargetChoice
 from youbot_logs.frames import GridSpec
 from youbot_logs.planning import snap_to_free
@@ -184,43 +185,15 @@ def analyze_frontiers(
     spec: GridSpec,
     pose: ArrayLike,
     free: ArrayLike,
+    params: FrontierParams | None = None,
     *,
     visited: ArrayLike | None = None,
-    min_frontier_m: float = 0.6,
-    min_unknown_m2: float = 0.2,
-    split_m: float = 3.0,
-    reach_m: float = 1.0,
-    snap_m: float = 0.35,
-    min_travel_m: float = 0.5,
-    gain_weight: float = 1.0,
-    corner_radius_m: float = 1.5,
-    corner_bonus_m: float = 1.0,
-    visited_radius_m: float = 1.0,
-    visited_penalty_m: float = 4.0,
-    visit_limit: int = 2,
-    info_weight: float = 0.0,
-    gain_rays: int = 0,
-    gain_range_m: float = 5.0,
 ) -> FrontierAnalysis:
-    """Frontier pieces, their goals and scores (module docstring); no randomness, no I/O."""
+    """Frontier pieces, their goals and scores (module docstring); no randomness, no I/O.
+
+    ``params`` tunes it (None: :class:`FrontierParams`'s defaults, the configuration's)."""
     cls, grid, p, vis = _check_inputs(classes, spec, pose, free, visited)
-    _check_params(
-        min_frontier_m=min_frontier_m,
-        min_unknown_m2=min_unknown_m2,
-        split_m=split_m,
-        reach_m=reach_m,
-        snap_m=snap_m,
-        min_travel_m=min_travel_m,
-        gain_weight=gain_weight,
-        corner_radius_m=corner_radius_m,
-        corner_bonus_m=corner_bonus_m,
-        visited_radius_m=visited_radius_m,
-        visited_penalty_m=visited_penalty_m,
-        visit_limit=visit_limit,
-        info_weight=info_weight,
-        gain_rays=gain_rays,
-        gain_range_m=gain_range_m,
-    )
+    fp = FrontierParams() if params is None else params
     cpm = spec.cells_per_m
     res = spec.resolution
     w = spec.cells
@@ -232,10 +205,10 @@ def analyze_frontiers(
     y0, y1, x0, x1 = _known_window(cls)
 
     # 1-2. frontier cells, clusters, tiny ones dropped
-    min_unknown = max(1, math.ceil(min_unknown_m2 * cpm * cpm - 1e-9))
+    min_unknown = max(1, math.ceil(fp.min_unknown_m2 * cpm * cpm - 1e-9))
     fx, fy, lab, sizes = frontier_clusters(np.ascontiguousarray(cls[y0:y1, x0:x1]), min_unknown)
     fx, fy = fx + x0, fy + y0
-    min_cells = max(1, math.ceil(min_frontier_m * cpm - 1e-9))
+    min_cells = max(1, math.ceil(fp.min_frontier_m * cpm - 1e-9))
     keep = sizes >= min_cells
     nclusters = int(np.count_nonzero(keep))
     sel = keep[lab]
@@ -243,12 +216,12 @@ def analyze_frontiers(
     lab = (np.cumsum(keep) - 1)[lab[sel]]
     front = np.zeros(spec.shape, dtype=bool)
     front[fy, fx] = True
-    start = _start_cell(grid, spec, p, snap_m)
+    start = _start_cell(grid, spec, p, fp.snap_m)
     if fx.size == 0 or start is None:
         return FrontierAnalysis(front, start, clusters=nclusters)
 
     # pieces: clusters wider than split_m cut into equal tiles of their bounding box
-    piece = split(fx, fy, lab, nclusters, float(split_m * cpm))
+    piece = split(fx, fy, lab, nclusters, float(fp.split_m * cpm))
     npieces = int(piece.max()) + 1
     size = np.bincount(piece, minlength=npieces)
     cen = np.stack(
@@ -265,8 +238,8 @@ def analyze_frontiers(
         np.ascontiguousarray(grid[y0:y1, x0:x1]), start[0] - x0, start[1] - y0
     )
     occ = np.ascontiguousarray(cls == OCCUPIED)
-    args = (fx, fy, piece, cen, dist, occ, float(reach_m * cpm))
-    goal_flat = piece_goals(*args, math.ceil(min_travel_m * cpm * STRAIGHT - 1e-9))
+    args = (fx, fy, piece, cen, dist, occ, float(fp.reach_m * cpm))
+    goal_flat = piece_goals(*args, math.ceil(fp.min_travel_m * cpm * STRAIGHT - 1e-9))
     if not np.any(goal_flat >= 0):
         goal_flat = piece_goals(*args, 0)  # only goals near the robot: take them
     ok = goal_flat >= 0
@@ -281,18 +254,18 @@ def analyze_frontiers(
     travel_m = dist.ravel()[goal_flat] / STRAIGHT * res
 
     # 5. corners, visited places, score
-    corner_r = max(1, round(corner_radius_m * cpm))
+    corner_r = max(1, round(fp.corner_radius_m * cpm))
     corner = corners(occ, goals[:, 0].copy(), goals[:, 1].copy(), corner_r)
     info_m2 = np.zeros(goals.shape[0])
-    if gain_rays > 0:
-        s_dir, c_dir = pmath.sincos_array(np.arange(gain_rays) * (2.0 * pmath.PI / gain_rays))
+    if fp.gain_rays > 0:
+        s_dir, c_dir = pmath.sincos_array(np.arange(fp.gain_rays) * (2.0 * pmath.PI / fp.gain_rays))
         seen = info_gain(
             np.ascontiguousarray(cls),
             goals[:, 0].copy(),
             goals[:, 1].copy(),
             c_dir,
             s_dir,
-            float(gain_range_m * cpm),
+            float(fp.gain_range_m * cpm),
             0,
         )
         info_m2 = np.asarray(seen * (res * res), dtype=np.float64)
@@ -302,13 +275,15 @@ def analyze_frontiers(
         d = pmath.hypot_array(
             targets[:, 0, None] - vis[None, :, 0], targets[:, 1, None] - vis[None, :, 1]
         )
-        near = d < visited_radius_m
+        near = d < fp.visited_radius_m
         visits = np.count_nonzero(near, axis=1).astype(np.int64)
-        penalty_m = visited_penalty_m * np.sum(np.maximum(0.0, 1.0 - d / visited_radius_m), axis=1)
-    gain = gain_weight * gain_m + info_weight * info_m2
-    score = gain - travel_m + corner_bonus_m * corner - penalty_m
-    if visit_limit > 0:
-        score = np.where(visits >= visit_limit, -np.inf, score)
+        penalty_m = fp.visited_penalty_m * np.sum(
+            np.maximum(0.0, 1.0 - d / fp.visited_radius_m), axis=1
+        )
+    gain = fp.gain_weight * gain_m + fp.info_weight * info_m2
+    score = gain - travel_m + fp.corner_bonus_m * corner - penalty_m
+    if fp.visit_limit > 0:
+        score = np.where(visits >= fp.visit_limit, -np.inf, score)
     best = int(np.argmax(score)) if np.any(np.isfinite(score)) else -1
     return FrontierAnalysis(
         front,
@@ -339,18 +314,7 @@ def choose_target_frontier(
     rng: np.random.Generator,
     *,
     visited: ArrayLike | None = None,
-    min_frontier_m: float = 0.6,
-    min_unknown_m2: float = 0.2,
-    split_m: float = 3.0,
-    reach_m: float = 1.0,
-    snap_m: float = 0.35,
-    min_travel_m: float = 0.5,
-    gain_weight: float = 1.0,
-    corner_radius_m: float = 1.5,
-    corner_bonus_m: float = 1.0,
-    visited_radius_m: float = 1.0,
-    visited_penalty_m: float = 4.0,
-    visit_limit: int = 2,
+    params: FrontierParams | None = None,
 ) -> TargetChoice:
     """The frontier strategy's next exploration target (see the module docstring).
 
@@ -362,29 +326,13 @@ def choose_target_frontier(
     robot. ``half_angle_deg`` is 180 (the whole circle is searched); ``candidates`` counts the
     eligible candidates (reachable pieces not dropped by ``visit_limit``). No reachable
     frontier, or no free cell within ``snap_m`` of the robot: ``found`` False (a value, not an
-    exception). ``cfg`` and ``rng`` are taken for parity with the seed's ``choose_target``;
-    neither is used (no draw is made), so the result depends on the inputs alone.
+    exception). ``params``: the analysis's (None: :class:`FrontierParams`'s defaults, the
+    configuration's). ``cfg`` and ``rng`` are taken for parity with the seed's
+    ``choose_target``; neither is used (no draw is made), so the result depends on the inputs
+    alone.
     """
     del cfg, rng  # parity with choose_target; the choice is deterministic
-    fa = analyze_frontiers(
-        classes,
-        spec,
-        pose,
-        free,
-        visited=visited,
-        min_frontier_m=min_frontier_m,
-        min_unknown_m2=min_unknown_m2,
-        split_m=split_m,
-        reach_m=reach_m,
-        snap_m=snap_m,
-        min_travel_m=min_travel_m,
-        gain_weight=gain_weight,
-        corner_radius_m=corner_radius_m,
-        corner_bonus_m=corner_bonus_m,
-        visited_radius_m=visited_radius_m,
-        visited_penalty_m=visited_penalty_m,
-        visit_limit=visit_limit,
-    )
+    fa = analyze_frontiers(classes, spec, pose, free, params, visited=visited)
     if fa.best < 0:
         return TargetChoice(False, None, 180.0, 0)
     tx, ty = (float(v) for v in fa.targets[fa.best])
@@ -426,17 +374,6 @@ def _check_inputs(
     return cls, np.ascontiguousarray(grid), p, vis
 
 
-def _check_params(**values: float) -> None:
-    for name, value in values.items():
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ConfigError(f"frontier parameter {name} = {value} must be finite and >= 0")
-    for name in ("reach_m", "corner_radius_m", "visited_radius_m", "min_frontier_m"):
-        if not values[name] > 0.0:
-            raise ConfigError(f"frontier parameter {name} = {values[name]} must be positive")
-    if int(values["visit_limit"]) != values["visit_limit"]:
-        raise ConfigError(f"visit_limit = {values['visit_limit']} must be an integer")
-
-
 def _known_window(cls: NDArray[Any]) -> tuple[int, int, int, int]:
     """``(y0, y1, x0, x1)``: the box of the cells that are not ``UNKNOWN``, grown by one cell
     (clipped to the grid); an empty box when every cell is unknown."""
@@ -468,6 +405,7 @@ __all__ = [
     "OCCUPIED",
     "UNKNOWN",
     "FrontierAnalysis",
+    "FrontierParams",
     "analyze_frontiers",
     "choose_target_frontier",
     "frontier_mask",
