@@ -15,8 +15,13 @@ stack but the seed a replay of its log with the logged configuration, which must
 nothing (``replay``: cells changed at worst, plans changed).
 
 Run: ``python bench/explore.py`` (``--families``, ``--n 0-4``, ``--no-house``, ``--duration``,
-``--jobs``, ``--stacks``, ``--keep DIR`` to keep the logs, ``--out``). Prints one table per family
-and writes JSON (default ``bench/results/explore.json``) and the table as Markdown beside it.
+``--jobs``, ``--stacks``, ``--keep DIR`` to keep the logs, ``--out``). ``--set KEY=VALUE``
+(repeatable) changes a key for every stack, e.g. a noise model or a world profile;
+``--noise`` runs under the URG-04LX range noise and a 3 cm / 0.01 rad GPS (:data:`NOISE_SETS`,
+before any ``--set``; results in ``bench/results/explore_noise.json`` by default). Under
+noise a session that ends ``explored`` below the coverage target fails ``explored_early``.
+Prints one table per family and writes JSON (default ``bench/results/explore.json``) and the
+table as Markdown beside it.
 Targets (the better stack): >= 99 % within 900 s on every floor (the house within 150 s), no
 collision, accuracy >= 99 %, false-free <= 1 %, never ``no_target``; >= 20x real time on the
 house, >= 10x on a 40 m floor.
@@ -50,15 +55,28 @@ THRESHOLDS = (0.95, 0.99)
 TARGETS = {"coverage": 0.99, "accuracy": 0.99, "false_free": 0.01, "house_s": 150.0}
 
 
-def stack_config(name: str) -> Any:
-    """The configuration of stack ``name``: ``seed`` the defaults, else that preset."""
+NOISE_SETS = ("sensor.noise=true", "gps.noise_xy=0.03", "gps.noise_yaw=0.01")
+"""``--noise``: the URG-04LX range noise and a 3 cm / 0.01 rad GPS."""
+
+
+def stack_config(name: str, sets: tuple[str, ...] = ()) -> Any:
+    """The configuration of stack ``name``: ``seed`` the defaults, else that preset; then the
+    ``--set`` overrides (the same for every stack)."""
     from youbot_logs.config import Config
     from youbot_logs.presets import preset_config
 
-    return Config() if name == "seed" else preset_config(name)
+    cfg = Config() if name == "seed" else preset_config(name)
+    return cfg.with_overrides(sets)
 
 
-def run_one(scene_spec: str, stack: str, duration: float, out_dir: str, replay: bool) -> dict:
+def run_one(
+    scene_spec: str,
+    stack: str,
+    duration: float,
+    out_dir: str,
+    replay: bool,
+    sets: tuple[str, ...] = (),
+) -> dict:
     """One session in this (worker) process; its figures as a JSON-able dict."""
     import numpy as np
 
@@ -67,7 +85,7 @@ def run_one(scene_spec: str, stack: str, duration: float, out_dir: str, replay: 
     from youbot_logs.sim.groundtruth import ground_truth, reachable_free
     from youbot_logs.sim.scenes import load_scene
 
-    cfg = stack_config(stack)
+    cfg = stack_config(stack, sets)
     scene = load_scene(scene_spec)
     path = Path(out_dir) / f"{scene_spec.replace(':', '_')}_{stack}.mcap"
     series: list[tuple[float, float]] = []
@@ -223,7 +241,17 @@ def verdict(rows: list[dict]) -> dict[str, Any]:
     """Which done-when targets the non-seed stacks meet (per target: the failing sessions)."""
     better = [r for r in rows if r["stack"] != "seed"]
     fail: dict[str, list[str]] = {
-        k: [] for k in ("coverage", "time", "collisions", "accuracy", "false_free", "end", "replay")
+        k: []
+        for k in (
+            "coverage",
+            "time",
+            "collisions",
+            "accuracy",
+            "false_free",
+            "end",
+            "explored_early",
+            "replay",
+        )
     }
     for r in better:
         name = f"{r['scene']}/{r['stack']}"
@@ -239,6 +267,8 @@ def verdict(rows: list[dict]) -> dict[str, Any]:
             fail["false_free"].append(name)
         if r["reason"] not in ("explored", "duration"):
             fail["end"].append(name)
+        if r["reason"] == "explored" and r["coverage"] < TARGETS["coverage"]:
+            fail["explored_early"].append(name)
         if (
             r.get("replay_cells_changed_max", 0)
             or r.get("replay_plans_changed", 0)
@@ -263,8 +293,33 @@ def main() -> None:
         action="store_true",
         help="leave the seed baseline out (a check of the other stacks' targets only)",
     )
-    ap.add_argument("--out", default="bench/results/explore.json")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a key for every stack (repeatable), e.g. --set sensor.noise=true",
+    )
+    ap.add_argument(
+        "--noise",
+        action="store_true",
+        help=f"under noise: --set {' --set '.join(NOISE_SETS)} (before any --set)",
+    )
+    ap.add_argument(
+        "--out",
+        default=None,
+        help="JSON to write (default: bench/results/explore.json, explore_noise.json with --noise)",
+    )
     args = ap.parse_args()
+    sets = (*(NOISE_SETS if args.noise else ()), *args.set)
+    try:
+        stack_config("seed", sets)  # a bad key or value: one line, before any session starts
+    except Exception as exc:
+        sys.exit(f"bench/explore.py: {exc}")
+    if args.out is None:
+        args.out = (
+            "bench/results/explore_noise.json" if args.noise else "bench/results/explore.json"
+        )
     scenes = [f"{f}:{n}" for f in args.families.split(",") if f for n in _parse_n(args.n)]
     if not args.no_house:
         scenes.append("house")
@@ -283,7 +338,10 @@ def main() -> None:
     try:
         with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=ctx) as pool:
             futures = {
-                pool.submit(run_one, sc, st, args.duration, out_dir, not args.no_replay): (sc, st)
+                pool.submit(run_one, sc, st, args.duration, out_dir, not args.no_replay, sets): (
+                    sc,
+                    st,
+                )
                 for sc, st in jobs
             }
             for fut in as_completed(futures):
@@ -313,6 +371,7 @@ def main() -> None:
         "jobs": args.jobs,
         "wall_time_s": wall,
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "sets": list(sets),
         "targets": TARGETS,
         "rows": rows,
         "not_met": fails,

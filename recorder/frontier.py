@@ -32,6 +32,7 @@ plan draws from the generator its request names, as in the seed).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -49,6 +50,8 @@ from youbot_logs.control.safety import safe_command
 from youbot_logs.explore import FrontierAnalysis, FrontierParams, analyze_frontiers
 from youbot_logs.frames import GridSpec, wrap_angle
 from youbot_logs.mapping import OccupancyGrid
+from youbot_logs.mapping.levels import logodds_level
+from youbot_logs.planning._kernels import grid_astar
 from youbot_logs.recorder.behaviour import PlanOutcome, StepOutput, plan_details
 
 Pose = tuple[float, float, float]
@@ -69,6 +72,10 @@ GUARD_WINDOW_M = 1.5
 MAX_PLAN_TRIES = 5
 """Candidates tried (best first) in one step when their plans fail."""
 LOOK_AROUND_RATE = 0.5
+PROBE_DWELL_S = 2.0
+"""At a probe (a place short of what blocks the way to a frontier): how long to look."""
+PROBE_AHEAD = 3
+"""A probe looks toward the cell this many steps past it on the blocked way."""
 """Yaw rate of the turn in place when no traversable cell is near the robot, rad/s."""
 
 
@@ -81,6 +88,8 @@ class _Goal:
     best_remaining: float
     progress_k: int
     arrived_k: int = -1
+    probe: bool = False
+    """A place to look at a blocked way to a frontier from (not a frontier goal)."""
 
 
 @dataclass
@@ -190,7 +199,7 @@ class FrontierBehaviour:
         if self.nav is None:
             self.nav = stack.NavigationGrid(grid, self.cfg)
             self.swept = np.zeros(spec.shape, dtype=np.bool_)
-            self.ever = grid.logodds > 0
+            self.ever = grid.logodds > self._memory_levels[0]
             # the robot can turn where it was placed (an assumption every scene generator keeps):
             # the disc its footprint, grown by the guard's margin, sweeps there counts as driven
             m = self.cfg.control.guard_margin
@@ -199,8 +208,21 @@ class FrontierBehaviour:
         elif scanned:
             y0, y1, x0, x1 = self.nav.update(grid, pose)
             assert self.ever is not None
-            self.ever[y0:y1, x0:x1] |= grid.logodds[y0:y1, x0:x1] > 0
+            win = grid.logodds[y0:y1, x0:x1]
+            remember, forget = self._memory_levels
+            self.ever[y0:y1, x0:x1] |= win > remember
+            if forget is not None:
+                self.ever[y0:y1, x0:x1] &= win > forget
         self._mark_footprint(spec, pose)
+
+    @property
+    def _memory_levels(self) -> tuple[int, int | None]:
+        """The guard's memory: a cell is remembered above the first level, forgotten at or
+        below the second (None: never) (``control.guard_memory_p``, ``guard_forget_p``)."""
+        c = self.cfg.control
+        remember = logodds_level(c.guard_memory_p) if c.guard_memory_p > 0.5 else 0
+        forget = logodds_level(c.guard_forget_p) if c.guard_forget_p > 0.0 else None
+        return remember, forget
 
     def _mark_disc(self, spec: GridSpec, pose: Pose, radius: float) -> None:
         assert self.swept is not None
@@ -306,12 +328,95 @@ class FrontierBehaviour:
             return
         self.looking = False
         if fa.targets.shape[0] == 0:
+            if fa.pieces and self._probe(grid, pose, out, why):
+                return
             out.events.append(("explored", {"clusters": fa.clusters, "pieces": fa.pieces}))
             out.done = "explored"
             return
         for row in self._order(fa)[:MAX_PLAN_TRIES]:
             if self._take(grid, pose, out, fa, row, why):
                 return
+
+    def _probe(self, grid: OccupancyGrid, pose: Pose, out: StepOutput, why: str) -> bool:
+        """Frontiers are left but no path reaches them: before the session may end
+        ``explored``, look for them over the map inflated by ``explore.frontier_verify_radius_m``
+        (a noisy scanner's phantom hits narrow doors), and drive to the last cell of such a way
+        that the robot can reach, facing what blocks it, so that close scans can free it. Each
+        place is tried ``explore.frontier_probe_tries`` times. False: nothing to try (the claim
+        stands)."""
+        e = self.cfg.explore
+        if e.frontier_verify_radius_m <= 0 or e.frontier_probe_tries <= 0:
+            return False
+        assert self.nav is not None
+        relaxed = grid.traversable(e.frontier_verify_radius_m, self.cfg.planner.unknown_is_free)
+        fa = analyze_frontiers(
+            grid.classes(),
+            grid.spec,
+            pose,
+            relaxed,
+            dataclasses.replace(self.params, snap_m=e.frontier_verify_radius_m),
+            visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
+        )
+        if fa.start_cell is None or fa.targets.shape[0] == 0:
+            return False
+        tries = 0
+        spec = grid.spec
+        w = spec.cells
+        rows = [int(i) for i in np.flatnonzero(np.isfinite(fa.score))]
+        rows.sort(key=lambda i: (-float(fa.score[i]), i))
+        for row in rows:
+            path = grid_astar(
+                relaxed, fa.start_cell, (int(fa.goals[row, 0]), int(fa.goals[row, 1]))
+            )
+            if path.size == 0:
+                continue
+            blocked = np.flatnonzero(~self.nav.free.ravel()[path])
+            if blocked.size == 0:
+                continue  # reachable after all (the analysis will find it)
+            i = int(blocked[0])
+            here = int(path[max(i - 1, 0)])
+            ahead = int(path[min(i + PROBE_AHEAD - 1, path.size - 1)])
+            px, py = (float(v) for v in spec.cell_to_gps(np.array([here % w, here // w])))
+            ax, ay = (float(v) for v in spec.cell_to_gps(np.array([ahead % w, ahead // w])))
+            if self._probe_spent(px, py):
+                continue
+            counter = self.target_counter
+            self.target_counter += 1
+            out.goal = (px, py)
+            look = pmath.atan2(ay - py, ax - px) if (ax, ay) != (px, py) else None
+            out.events.append(
+                (
+                    "target_chosen",
+                    {
+                        "target": [px, py],
+                        "strategy": "probe",
+                        "candidates": fa.eligible,
+                        "frontier": [float(v) for v in fa.targets[row]],
+                        "blocked_at": [ax, ay],
+                        "why": why,
+                        "seed": [self.seed, rngmod.PURPOSES["target"], counter],
+                    },
+                )
+            )
+            self.goal = _Goal((px, py), look, -math.inf, self.k, math.inf, self.k, probe=True)
+            if self._plan(grid, pose, out, why):
+                return True
+            self._set_aside((px, py), out, "plan_failed")
+            self.goal = None
+            tries += 1
+            if tries >= MAX_PLAN_TRIES:
+                break
+        return False
+
+    def _probe_spent(self, x: float, y: float) -> bool:
+        """A probe at ``(x, y)`` is set aside, or places within the aside radius were tried
+        ``explore.frontier_probe_tries`` times in all."""
+        r = self.cfg.explore.frontier_aside_radius_m
+        near = [a for a in self.aside if pmath.hypot(a.x - x, a.y - y) <= r]
+        tries = sum(a.tries for a in near)
+        return tries >= self.cfg.explore.frontier_probe_tries or any(
+            a.until_k > self.k for a in near
+        )
 
     def _take(
         self,
@@ -399,7 +504,8 @@ class FrontierBehaviour:
         if fa.start_cell is None:
             return  # keep driving: the path leads back into traversable space
         if fa.targets.shape[0] == 0:
-            self._retarget(grid, pose, out, "explored", fa)
+            if not self.goal.probe:
+                self._retarget(grid, pose, out, "explored", fa)
             return
         e = self.cfg.explore
         cur = self._match(fa)
@@ -426,11 +532,15 @@ class FrontierBehaviour:
         if self.drive.reached(pose):
             if goal.arrived_k < 0:
                 goal.arrived_k = self.k
-                self.visited.append(goal.target)
+                if not goal.probe:
+                    self.visited.append(goal.target)
                 out.events.append(("target_reached", {"target": list(goal.target)}))
             aligned = goal.look is None or abs(wrap_angle(goal.look - pose[2])) <= ALIGNED_RAD
-            dwell = (self.k - goal.arrived_k) * self.dt >= ARRIVAL_DWELL_S
-            if aligned or dwell:
+            dwell = (self.k - goal.arrived_k) * self.dt
+            if goal.probe and dwell >= PROBE_DWELL_S:
+                self._set_aside(goal.target, out, "probed")
+                self._retarget(grid, pose, out, "probed")
+            elif not goal.probe and (aligned or dwell >= ARRIVAL_DWELL_S):
                 fa = self._analyze(grid, pose)
                 if self._match(fa) is not None:
                     self._set_aside(goal.target, out, "unresolved")

@@ -164,3 +164,69 @@ def test_preset_layers_under_config_and_set(tmp_path: Path) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["record", "-o", str(tmp_path / "q.mcap"), "--preset", "fast"])
     assert exc.value.code == 2
+
+
+def _blocked_door_map(cfg: Config) -> OccupancyGrid:
+    """A known room, a 1.0 m door that two phantom hits (one on each jamb) narrow below what
+    the inflation lets through, a known corridor behind it and unknown floor past its end."""
+    grid = stack.warm_up_grid(cfg)
+    spec = grid.spec
+    lo = np.zeros(spec.shape, dtype=np.int16)
+    free, occ = -2000, 2000
+
+    def box(x0: float, x1: float, y0: float, y1: float, v: int) -> None:
+        (ax, ay), (bx, by) = spec.gps_to_cell((x0, y0)), spec.gps_to_cell((x1, y1))
+        lo[ay : by + 1, ax : bx + 1] = v
+
+    box(-3.1, 0.1, -1.6, 1.6, occ)  # the room's walls ...
+    box(-3.0, 0.0, -1.5, 1.5, free)  # ... around its floor
+    box(0.0, 4.0, -1.1, 1.1, occ)  # the corridor's walls ...
+    box(0.0, 4.0, -1.0, 1.0, free)  # ... around its floor, open at x = 4
+    box(-0.05, 0.05, -0.5, 0.49, free)  # the door
+    box(-0.05, 0.05, -0.5, -0.41, occ)  # a phantom hit on each jamb
+    box(-0.05, 0.05, 0.4, 0.49, occ)
+    box(4.01, 4.5, -1.0, 1.0, 0)  # unknown past the corridor's end
+    grid.logodds[:] = lo
+    return grid
+
+
+def test_explored_is_verified_over_a_relaxed_map_before_it_is_claimed() -> None:
+    """Frontiers behind a door that phantom hits closed: without verification the session ends
+    ``explored``; with it the robot drives to the door and looks at what blocks it."""
+    pose = (-1.5, 0.0, 0.0)
+    for radius, claimed in ((0.0, True), (0.2, False)):
+        cfg = preset_config("best").with_values({"explore.frontier_verify_radius_m": radius})
+        grid = _blocked_door_map(cfg)
+        out = FrontierBehaviour(cfg, seed=0).step(grid, pose, True, np.zeros((0, 2)))
+        assert (out.done == "explored") is claimed
+        if not claimed:
+            chosen = [d for k, d in out.events if k == "target_chosen"]
+            assert chosen and chosen[0]["strategy"] == "probe"
+            tx, ty = (float(v) for v in chosen[0]["target"])  # type: ignore[union-attr]
+            assert -1.0 < tx < 0.0 and abs(ty) < 0.3  # short of the door, facing it
+            assert any(k == "plan_ok" for k, _ in out.events)
+
+
+def test_the_guard_remembers_repeated_hits_only_and_forgets_cells_seen_free() -> None:
+    """control.guard_memory_p: one weak hit is not remembered, a strong one is;
+    control.guard_forget_p: a remembered cell that many rays freed since is forgotten."""
+    from youbot_logs.mapping.levels import logodds_level
+
+    cfg = preset_config("best").with_values(
+        {"control.guard_memory_p": 0.9, "control.guard_forget_p": 0.2}
+    )
+    grid = stack.warm_up_grid(cfg)
+    grid.logodds[:] = 0
+    (wx, wy), (sx, sy) = grid.spec.gps_to_cell((1.0, 0.0)), grid.spec.gps_to_cell((1.5, 0.0))
+    grid.logodds[wy, wx] = logodds_level(0.8)
+    grid.logodds[sy, sx] = logodds_level(0.95)
+    b = FrontierBehaviour(cfg, seed=0)
+    b.step(grid, (0.0, 0.0, 0.0), False, np.zeros((0, 2)))
+    assert b.ever is not None and not b.ever[wy, wx] and b.ever[sy, sx]
+    amin, _amax, inc = stack.scan_geometry(cfg)
+    angles = stack.scan_angles(amin, inc, cfg.sensor.rays)
+    for _ in range(60):  # no returns: every ray frees the cells it crosses
+        stack.insert(grid, (0.0, 0.0, 0.0), np.full(cfg.sensor.rays, np.inf), angles, 5.0)
+    assert grid.logodds[sy, sx] <= logodds_level(0.2)
+    b.step(grid, (0.0, 0.0, 0.0), True, np.zeros((0, 2)))
+    assert not b.ever[sy, sx]

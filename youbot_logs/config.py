@@ -165,6 +165,14 @@ class ExploreConfig:
     retry); all are retried at once when nothing else is left, s."""
     frontier_aside_radius_m: float = 1.0
     """frontier: candidates whose goal lies this close to a set-aside target are set aside too."""
+    frontier_verify_radius_m: float = 0.0
+    """frontier: before the session ends ``explored`` while frontiers are left that no path
+    reaches, look for ways to them over the map inflated by this radius instead of
+    robot.radius (a noisy scanner's phantom hits narrow doors); the robot drives to the last
+    place on such a way it can reach and looks at what blocks it, so that close scans can free
+    it. 0: claim at once."""
+    frontier_probe_tries: int = 3
+    """frontier: how often one such place is looked from before it is given up."""
 
 
 @dataclass(frozen=True)
@@ -221,6 +229,13 @@ class ControlConfig:
     occupied and unseen cells; else a gentler command or braking (never a collision)."""
     guard_margin: float = 0.05
     """guard: clearance kept around the base, m."""
+    guard_memory_p: float = 0.5
+    """guard: a cell is remembered as an obstacle (blocked to the guard even once rays have
+    freed it again) when its probability rises above this; 0.5: at its first hit. Higher, a
+    free cell that one noisy range made occupied is not remembered."""
+    guard_forget_p: float = 0.0
+    """guard: a remembered cell whose probability falls to this or below is forgotten (rays
+    have crossed it many times since); 0: never."""
 
 
 @dataclass(frozen=True)
@@ -523,12 +538,21 @@ def _check_semantics(cfg: Config) -> None:
 def _check_better_stack(cfg: Config) -> None:
     """The frontier strategy's, the A* planner's and the holonomic controller's keys."""
     e, pl, c = cfg.explore, cfg.planner, cfg.control
+    if not 0.5 <= c.guard_memory_p < 1.0:
+        raise ConfigError(f"control.guard_memory_p = {c.guard_memory_p} must lie in [0.5, 1)")
+    if not c.guard_forget_p < 0.5:
+        raise ConfigError(
+            f"control.guard_forget_p = {c.guard_forget_p} must lie below 0.5 (0: never forget)"
+        )
     for key, value in (
         ("explore.frontier_info_weight", e.frontier_info_weight),
         ("explore.frontier_hysteresis_m", e.frontier_hysteresis_m),
         ("explore.frontier_period_s", e.frontier_period_s),
+        ("explore.frontier_verify_radius_m", e.frontier_verify_radius_m),
+        ("explore.frontier_probe_tries", e.frontier_probe_tries),
         ("planner.clearance_weight", pl.clearance_weight),
         ("control.guard_margin", c.guard_margin),
+        ("control.guard_forget_p", c.guard_forget_p),
         ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
         ("mapping.min_chord_m", cfg.mapping.min_chord_m),
     ):
