@@ -89,7 +89,10 @@ class _Goal:
     progress_k: int
     arrived_k: int = -1
     probe: bool = False
-    """A place to look at a blocked way to a frontier from (not a frontier goal)."""
+    """Not a candidate of the frontier analysis: a frontier found over the less inflated map,
+    or a place to look at a blocked way to one from."""
+    narrow: bool = False
+    """The current path was found over the map inflated by ``planner.narrow_radius_m``."""
 
 
 @dataclass
@@ -260,6 +263,14 @@ class FrontierBehaviour:
             visited=np.asarray(self.visited, dtype=np.float64).reshape(-1, 2),
         )
 
+    def _path_free(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The traversable mask the current path was planned over."""
+        assert self.nav is not None and self.goal is not None
+        if not self.goal.narrow:
+            return self.nav.free
+        pl = self.cfg.planner
+        return grid.traversable(pl.narrow_radius_m, pl.unknown_is_free)
+
     def _is_aside(self, x: float, y: float) -> bool:
         r = self.cfg.explore.frontier_aside_radius_m
         return any(a.until_k > self.k and pmath.hypot(a.x - x, a.y - y) <= r for a in self.aside)
@@ -365,6 +376,10 @@ class FrontierBehaviour:
         rows = [int(i) for i in np.flatnonzero(np.isfinite(fa.score))]
         rows.sort(key=lambda i: (-float(fa.score[i]), i))
         for row in rows:
+            if self.cfg.planner.narrow_radius_m > 0 and self._take_relaxed(
+                grid, pose, out, fa, row, why
+            ):
+                return True
             path = grid_astar(
                 relaxed, fa.start_cell, (int(fa.goals[row, 0]), int(fa.goals[row, 1]))
             )
@@ -406,6 +421,45 @@ class FrontierBehaviour:
             tries += 1
             if tries >= MAX_PLAN_TRIES:
                 break
+        return False
+
+    def _take_relaxed(
+        self,
+        grid: OccupancyGrid,
+        pose: Pose,
+        out: StepOutput,
+        fa: FrontierAnalysis,
+        row: int,
+        why: str,
+    ) -> bool:
+        """Go to candidate ``row`` of the analysis over the less inflated map when a plan (over
+        ``planner.narrow_radius_m``'s inflation where the robot's is closed) reaches it."""
+        target = (float(fa.targets[row, 0]), float(fa.targets[row, 1]))
+        if self._probe_spent(*target):
+            return False
+        cx, cy = (float(v) for v in fa.centroids[row])
+        look = pmath.atan2(cy - target[1], cx - target[0]) if (cx, cy) != target else None
+        counter = self.target_counter
+        self.target_counter += 1
+        out.goal = target
+        out.events.append(
+            (
+                "target_chosen",
+                {
+                    "target": list(target),
+                    "strategy": "narrow",
+                    "candidates": fa.eligible,
+                    "score": float(fa.score[row]),
+                    "why": why,
+                    "seed": [self.seed, rngmod.PURPOSES["target"], counter],
+                },
+            )
+        )
+        self.goal = _Goal(target, look, -math.inf, self.k, math.inf, self.k, probe=True)
+        if self._plan(grid, pose, out, why):
+            return True
+        self._set_aside(target, out, "plan_failed")
+        self.goal = None
         return False
 
     def _probe_spent(self, x: float, y: float) -> bool:
@@ -489,6 +543,7 @@ class FrontierBehaviour:
             self.drive = None
             return False
         self.plans_ok += 1
+        self.goal.narrow = result.reason.startswith(stack.NARROW)
         if self.cfg.control.mode == "holonomic":
             self.drive = _HoloDrive(result.waypoints, self.cfg, self.goal.look)
         else:
@@ -556,7 +611,7 @@ class FrontierBehaviour:
             self._retarget(grid, pose, out, "guard")
             return
         replan = None
-        if scanned and self.drive.blocked(self.nav.free, grid, pose):
+        if scanned and self.drive.blocked(self._path_free(grid), grid, pose):
             replan = "blocked"
         elif self.braking > 0 and self.braking % max(1, round(GUARD_REPLAN_S / self.dt)) == 0:
             replan = "guard"

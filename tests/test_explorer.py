@@ -90,8 +90,10 @@ def test_replays_with_zero_difference(
     assert rep["plans_compared"] > 0 and rep["maps_compared"] > 0
     assert rep["cells_changed_max"] == 0 and rep["plans_changed"] == 0
     assert rep["unresolved"] == 0
-    # a small floor: the table's rim cells weigh more in the false-free rate than on a real one
-    assert rep["accuracy_logged"] >= 0.99 and rep["false_free_logged"] <= 0.025
+    # a small floor: the table's rim cells weigh more in the false-free rate than on a real one;
+    # and every ray counts (mapping.update per_ray, robust to range noise): rays grazing a 0.1 m
+    # wall free the one of its two cells whose face they cross (the other stays occupied)
+    assert rep["accuracy_logged"] >= 0.99 and rep["false_free_logged"] <= 0.08
 
 
 def test_navigation_grid_equals_the_full_computation_scan_by_scan(
@@ -192,19 +194,28 @@ def _blocked_door_map(cfg: Config) -> OccupancyGrid:
 
 def test_explored_is_verified_over_a_relaxed_map_before_it_is_claimed() -> None:
     """Frontiers behind a door that phantom hits closed: without verification the session ends
-    ``explored``; with it the robot drives to the door and looks at what blocks it."""
+    ``explored``; with it the robot plans through the door over the narrower inflation
+    (planner.narrow_radius_m), or without that drives to the door to look at what blocks it."""
     pose = (-1.5, 0.0, 0.0)
-    for radius, claimed in ((0.0, True), (0.2, False)):
-        cfg = preset_config("best").with_values({"explore.frontier_verify_radius_m": radius})
+    for verify, narrow, strategy in ((0.0, 0.0, None), (0.2, 0.0, "probe"), (0.2, 0.2, "narrow")):
+        cfg = preset_config("best").with_values(
+            {"explore.frontier_verify_radius_m": verify, "planner.narrow_radius_m": narrow}
+        )
         grid = _blocked_door_map(cfg)
         out = FrontierBehaviour(cfg, seed=0).step(grid, pose, True, np.zeros((0, 2)))
-        assert (out.done == "explored") is claimed
-        if not claimed:
-            chosen = [d for k, d in out.events if k == "target_chosen"]
-            assert chosen and chosen[0]["strategy"] == "probe"
-            tx, ty = (float(v) for v in chosen[0]["target"])  # type: ignore[union-attr]
+        assert (out.done == "explored") is (strategy is None)
+        if strategy is None:
+            continue
+        chosen = [d for k, d in out.events if k == "target_chosen"]
+        assert chosen and chosen[0]["strategy"] == strategy
+        tx, ty = (float(v) for v in chosen[0]["target"])  # type: ignore[union-attr]
+        plans = [d for k, d in out.events if k == "plan_ok"]
+        assert plans
+        if strategy == "probe":
             assert -1.0 < tx < 0.0 and abs(ty) < 0.3  # short of the door, facing it
-            assert any(k == "plan_ok" for k, _ in out.events)
+        else:
+            assert tx > 2.5  # the frontier at the corridor's end, through the door
+            assert str(plans[0]["reason"]).startswith(stack.NARROW)
 
 
 def test_the_guard_remembers_repeated_hits_only_and_forgets_cells_seen_free() -> None:
@@ -230,3 +241,34 @@ def test_the_guard_remembers_repeated_hits_only_and_forgets_cells_seen_free() ->
     assert grid.logodds[sy, sx] <= logodds_level(0.2)
     b.step(grid, (0.0, 0.0, 0.0), True, np.zeros((0, 2)))
     assert not b.ever[sy, sx]
+
+
+def test_under_range_noise_the_floor_is_explored_before_explored_is_claimed(
+    tmp_path: Path,
+) -> None:
+    """With the URG-04LX's range noise and a 3 cm GPS the best stack still goes through the
+    1.0 m door and explores both rooms; it never claims ``explored`` early."""
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        record(
+            tmp_path / "noisy.mcap",
+            "--scene",
+            str(_two_rooms(tmp_path)),
+            "--preset",
+            "best",
+            "--json",
+            "--set",
+            "sensor.noise=true",
+            "--set",
+            "gps.noise_xy=0.03",
+            "--set",
+            "gps.noise_yaw=0.01",
+            duration=120.0,
+        )
+    s = json.loads(buf.getvalue().strip().splitlines()[-1])
+    assert s["collisions"] == 0
+    assert s["reason"] in ("explored", "duration")
+    assert float(s["coverage"]) >= 0.99

@@ -195,6 +195,10 @@ class PlannerConfig:
     """astar: extra cost factor of a cell right beside an obstacle (0 = plain shortest path)."""
     smooth: bool = True
     """astar: shortcut the cell path where that keeps at least its clearance."""
+    narrow_radius_m: float = 0.0
+    """astar: when no path exists over the map inflated by robot.radius, plan over the map
+    inflated by this smaller radius (a door that a noisy scanner's phantom hits narrowed);
+    the collision guard keeps the real footprint clear. 0: no such second try."""
 
 
 @dataclass(frozen=True)
@@ -551,6 +555,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("explore.frontier_verify_radius_m", e.frontier_verify_radius_m),
         ("explore.frontier_probe_tries", e.frontier_probe_tries),
         ("planner.clearance_weight", pl.clearance_weight),
+        ("planner.narrow_radius_m", pl.narrow_radius_m),
         ("control.guard_margin", c.guard_margin),
         ("control.guard_forget_p", c.guard_forget_p),
         ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),

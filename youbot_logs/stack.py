@@ -417,6 +417,11 @@ class PlanRequest:
     """How many scans the map held when the plan was made."""
 
 
+NARROW = "over the narrow inflation"
+"""How a plan's ``reason`` begins when the A* found its path only over the map inflated by
+``planner.narrow_radius_m``."""
+
+
 def plan(
     grid: OccupancyGrid,
     cfg: Config,
@@ -424,16 +429,28 @@ def plan(
     free: NDArray[np.bool_] | None = None,
 ) -> PlanResult:
     """Plan ``req`` on ``grid`` with ``cfg.planner.kind``: the seed's PRM (with the generator
-    the request names) or the clearance-weighted A* (no randomness).
+    the request names) or the clearance-weighted A* (no randomness); an A* that finds no path
+    tries again over the map inflated by ``planner.narrow_radius_m`` when that is set (its
+    ``reason`` then begins with :data:`NARROW`).
 
     ``free`` is :func:`navigation_free` of ``grid`` when the caller already has it (the
     recorder's :class:`NavigationGrid` keeps it up to date); it must be exactly that array.
     """
     nav = navigation_free(grid, cfg) if free is None else free
     if cfg.planner.kind == "astar":
-        return plan_astar(
+        result = plan_astar(
             nav, grid.spec, req.start, req.goal, cfg.planner, snap_radius=cfg.robot.radius
         )
+        r = cfg.planner.narrow_radius_m
+        if result.ok or not 0.0 < r < cfg.robot.radius:
+            return result
+        narrow = grid.traversable(r, cfg.planner.unknown_is_free)
+        alt = plan_astar(
+            narrow, grid.spec, req.start, req.goal, cfg.planner, snap_radius=cfg.robot.radius
+        )
+        if not alt.ok:
+            return result
+        return dataclasses.replace(alt, reason=f"{NARROW}; {alt.reason}")
     rng = rngmod.generator(req.seed, "plan", req.counter)
     return plan_prm(
         nav,
