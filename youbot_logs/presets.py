@@ -33,7 +33,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
                 "mapping.cells_per_m": 10,
                 "mapping.update": "per_ray",
                 "mapping.p_free": 0.4,
-                "mapping.p_occ": 0.65,
+                "mapping.p_occ": 0.62,
                 "mapping.hit_offset_m": 0.001,
                 "mapping.min_chord_m": 0.05,
                 "planner.kind": "astar",
