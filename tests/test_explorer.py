@@ -90,10 +90,8 @@ def test_replays_with_zero_difference(
     assert rep["plans_compared"] > 0 and rep["maps_compared"] > 0
     assert rep["cells_changed_max"] == 0 and rep["plans_changed"] == 0
     assert rep["unresolved"] == 0
-    # a small floor: the table's rim cells weigh more in the false-free rate than on a real one;
-    # and every ray counts (mapping.update per_ray, robust to range noise): rays grazing a 0.1 m
-    # wall free the one of its two cells whose face they cross (the other stays occupied)
-    assert rep["accuracy_logged"] >= 0.98 and rep["false_free_logged"] <= 0.1
+    # a small floor: the table's rim cells weigh more in the false-free rate than on a real one
+    assert rep["accuracy_logged"] >= 0.99 and rep["false_free_logged"] <= 0.025
 
 
 def test_navigation_grid_equals_the_full_computation_scan_by_scan(
@@ -246,7 +244,7 @@ def test_the_guard_remembers_repeated_hits_only_and_forgets_cells_seen_free() ->
 def test_under_range_noise_the_floor_is_explored_before_explored_is_claimed(
     tmp_path: Path,
 ) -> None:
-    """With the URG-04LX's range noise and a 3 cm GPS the best stack still goes through the
+    """With the URG-04LX's range noise and a 3 cm GPS the robust stack still goes through the
     1.0 m door and explores both rooms; it never claims ``explored`` early."""
     import contextlib
     import io
@@ -258,7 +256,7 @@ def test_under_range_noise_the_floor_is_explored_before_explored_is_claimed(
             "--scene",
             str(_two_rooms(tmp_path)),
             "--preset",
-            "best",
+            "robust",
             "--json",
             "--set",
             "sensor.noise=true",

@@ -7,10 +7,15 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
 
 * ``seed`` — the defaults: the TRS student project's stack, faithful (an empty preset).
 * ``best`` — the best stack we have: frontier targets scored by information gain against
-  travel, with hysteresis and set-aside / retry, and an ``explored`` claim verified over a less
-  inflated map first; a 0.1 m map that counts every ray (range noise does not grow the walls);
-  the clearance-weighted A* with smoothing; holonomic path tracking; the collision guard, whose
-  memory of occupied cells needs repeated hits and forgets cells seen free.
+  travel, with hysteresis and set-aside / retry; a 0.1 m map updated once per cell and scan that
+  keeps thin walls (a hit outweighs many grazing rays); the clearance-weighted A* with
+  smoothing; holonomic path tracking; the collision guard.
+* ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
+  counts every ray (a noisy range does not grow the walls), an ``explored`` claim verified over
+  a less inflated map first, A* paths over a 0.2 m inflation where 0.35 m closes every way, and
+  a guard whose memory of occupied cells needs repeated hits and forgets cells seen free.
+  Without noise it maps worse (grazing rays free wall faces) and, in warehouses, chases
+  frontiers on the eroded faces of shelves.
 """
 
 from __future__ import annotations
@@ -24,6 +29,25 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
     {
         "seed": MappingProxyType({}),
         "best": MappingProxyType(
+            {
+                "explore.strategy": "frontier",
+                "explore.frontier_info_weight": 0.3,
+                "explore.frontier_period_s": 1.0,
+                "explore.frontier_visit_limit": 0,
+                "mapping.cells_per_m": 10,
+                "mapping.update": "per_cell",
+                "mapping.p_free": 0.48,
+                "mapping.p_occ": 0.95,
+                "mapping.hit_offset_m": 0.001,
+                "mapping.min_chord_m": 0.05,
+                "planner.kind": "astar",
+                "control.mode": "holonomic",
+                "control.guard": True,
+                "control.speed": 0.8,
+                "control.lookahead": 0.35,
+            }
+        ),
+        "robust": MappingProxyType(
             {
                 "explore.strategy": "frontier",
                 "explore.frontier_info_weight": 0.3,
