@@ -31,8 +31,10 @@ def resolve_config(
     config_file: str | None = None,
     strategy: str | None = None,
     overrides: Sequence[str] = (),
+    world: str | None = None,
 ) -> configmod.Config:
-    """Defaults, then ``preset``, then ``config_file``, then ``strategy``, then ``overrides``."""
+    """Defaults, then ``preset``, then ``config_file``, then ``strategy`` and ``world``, then
+    ``overrides``."""
     cfg = configmod.Config()
     if preset:
         cfg = apply_preset(cfg, preset)
@@ -40,6 +42,8 @@ def resolve_config(
         cfg = configmod.load(config_file, base=cfg)
     if strategy is not None:
         cfg = cfg.with_values({"explore.strategy": strategy}, source="--strategy")
+    if world is not None:
+        cfg = cfg.with_values({"world.profile": world}, source="--world")
     return cfg.with_overrides(list(overrides))
 
 

@@ -28,6 +28,7 @@ from youbot_logs import rng as rngmod
 from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
+from youbot_logs.localization.localizer import Localizer, LocalizerState
 from youbot_logs.log import cdr
 from youbot_logs.log import messages as msg
 from youbot_logs.log.topics import CHECKPOINT_TOPIC, CONFIG_TOPIC, SCENE_TOPIC
@@ -36,6 +37,7 @@ from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.recorder import checkpoint
 from youbot_logs.recorder.behaviour import PlanOutcome, SeedBehaviour
 from youbot_logs.recorder.observe import Maker, Progress, SessionObserver, SessionSummary
+from youbot_logs.sim import noise
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -132,14 +134,36 @@ class Loop:
     last_map_ns: int = -1
     planned: bool = False
     """The step being run (or the last one) made a plan."""
+    odom: Pose = (0.0, 0.0, 0.0)
+    """The odometry's pose now (a profile with inexact odometry; else the true pose is)."""
+    odom_rng: np.random.Generator | None = None
+    odom_bias: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """The session's systematic odometry errors (:func:`youbot_logs.sim.noise.odometry_bias`)."""
     angles: NDArray[np.float64] = field(init=False)
     """The ray angles as a reader of the logged scans computes them."""
     scan_geo: tuple[float, float, float, float, float] = field(init=False)
+    profile: noise.WorldProfile = field(init=False)
+    fix_every: int = field(init=False)
+    """Control steps between two fixes."""
+    loc: Localizer = field(init=False)
+    """The stack's localization (``localization.kind``)."""
+    cos_a: NDArray[np.float64] = field(init=False)
+    sin_a: NDArray[np.float64] = field(init=False)
 
     def __post_init__(self) -> None:
         amin, amax, ainc = stack.scan_geometry(self.cfg)
         self.angles = stack.scan_angles(amin, ainc, self.cfg.sensor.rays)
         self.scan_geo = (amin, amax, ainc, self.cfg.sensor.period_s, self.cfg.sensor.range_m)
+        self.profile = noise.profile(self.cfg.world.profile)
+        self.fix_every = noise.fix_every(self.profile, self.cfg.sim.dt)
+        self.loc = noise.localizer_for(self.cfg, self.cfg, self.grid.spec)
+        self.sin_a, self.cos_a = pmath.sincos_array(self.angles)
+
+    @property
+    def tracks_state(self) -> bool:
+        """Whether the localization or the odometry has a state a checkpoint must hold (not
+        in the ideal world with the GPS pose: those checkpoints stay as they were)."""
+        return not self.profile.ideal or self.cfg.localization.kind != "gps"
 
 
 _NOT_STATE = ("path", "file_size", "messages")
@@ -176,6 +200,18 @@ def capture(loop: Loop, k: int, t_ns: int) -> dict[str, Any]:
             "tally": {k: v for k, v in asdict(loop.tally).items() if k not in _NOT_STATE},
         },
         "behaviour": loop.behaviour,
+        **({"loc": _loc_state(loop)} if loop.tracks_state else {}),
+    }
+
+
+def _loc_state(loop: Loop) -> dict[str, Any]:
+    """The odometry's and the localization's state (``capture``'s ``loc``)."""
+    return {
+        "fix": loop.gps,
+        "odom": loop.odom,
+        "odom_bias": loop.odom_bias,
+        "odom_rng": None if loop.odom_rng is None else loop.odom_rng.bit_generator.state,
+        "localizer": asdict(loop.loc.save()),
     }
 
 
@@ -268,7 +304,7 @@ class Session:
         and ``/tf_static`` written)."""
         cfg = self.cfg
         gps_rng = rngmod.generator(self.seed, "gps_noise")
-        first = world.gps(gps_rng)
+        first = world.fix(gps_rng)
         spec = stack.grid_spec(cfg, first)
         grid = OccupancyGrid(cfg.mapping, spec)
         gt = ground_truth(self.scene, spec)
@@ -284,6 +320,10 @@ class Session:
                 )
             ),
         )
+        prof = world.profile
+        bias = (0.0, 0.0, 0.0, 0.0)
+        if not prof.odometry_exact:
+            bias = noise.odometry_bias(prof, rngmod.generator(self.seed, "odometry_bias"))
         return Loop(
             cfg=cfg,
             world=world,
@@ -294,6 +334,9 @@ class Session:
             noise_rng=noise_rng,
             tally=_Tally(path=str(self.out_path)),
             gps=first,
+            odom=world.pose(),
+            odom_rng=rngmod.generator(self.seed, "odometry"),
+            odom_bias=bias,
         )
 
     def _reachable(self, spec: GridSpec) -> NDArray[np.bool_]:
@@ -325,26 +368,62 @@ class Session:
         gps = loop.gps
         if self._pace is not None:
             self._pace(k)
+        fresh = k == 0
         if k > 0:
             if self._checkpoint_due(loop, k, map_every):
                 self._write_checkpoint(loop, writer, k, t_ns)
-            gps = world.gps(loop.gps_rng)
+            if k % loop.fix_every == 0:
+                gps = loop.gps = world.fix(loop.gps_rng)
+                fresh = True
         loop.planned = False
-        pose = (float(gps[0]), float(gps[1]), canonical_yaw(float(gps[2])))
         gx, gy, gyaw = float(gps[0]), float(gps[1]), float(gps[2])
-        writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, gx, gy, gyaw)
-        writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, gx, gy, gyaw)
+        truth = world.pose()
+        prof, loc = loop.profile, loop.loc
+        odom = truth if prof.odometry_exact else loop.odom
+        kind = loc.kind
+        if kind != "gps" or not prof.ideal:
+            fix_in = (gx, gy, canonical_yaw(gyaw)) if fresh else None
+            loc.step((odom[0], odom[1], canonical_yaw(odom[2])), fix_in)
+        scanned = k % self.scan_every == 0
+        if scanned:
+            before = dict(loop.noise_rng.bit_generator.state) if world.noisy_scans else None
+            scan = world.scan()
+            ranges32 = scan.ranges.astype(np.float32)
+            ranges64 = ranges32.astype(np.float64)
+            if kind == "scan_match":
+                loc.correct(ranges64, loop.cos_a, loop.sin_a)
+        ex, ey, eyaw = (gx, gy, gyaw) if kind == "gps" else loc.pose
+        pose = (ex, ey, canonical_yaw(eyaw))
+        writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, ex, ey, eyaw)
+        writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, ex, ey, eyaw)
+        if kind != "gps":
+            cov6 = msg.planar_covariance(loc.covariance)
+            writer.write_deferred(
+                "/pose/covariance",
+                t_ns,
+                cdr.pose_cov_stamped_planar,
+                t_ns,
+                "world",
+                ex,
+                ey,
+                eyaw,
+                cov6,
+            )
+        writer.write_deferred(
+            "/ground_truth/pose", t_ns, cdr.pose_stamped_planar, t_ns, "world", *truth
+        )
+        writer.write_deferred("/odom", t_ns, _odom_msg, t_ns, odom)
+        if fresh:
+            writer.write_deferred("/gps", t_ns, _fix_msg, t_ns, gx, gy, gyaw, loc.fix_cov6)
         if loop.prev_xy is not None:
             summary.distance += pmath.hypot(pose[0] - loop.prev_xy[0], pose[1] - loop.prev_xy[1])
         loop.prev_xy = (pose[0], pose[1])
-        scanned = k % self.scan_every == 0
         if scanned:
-            before = dict(loop.noise_rng.bit_generator.state) if cfg.sensor.noise else None
-            loop.sources.append((world.pose(), pose, before))
-            scan = world.scan()
-            ranges32 = scan.ranges.astype(np.float32)
+            loop.sources.append((truth, pose, before))
             writer.write_deferred("/scan", t_ns, _scan_msg, t_ns, loop.scan_geo, ranges32)
-            stack.insert(grid, pose, ranges32.astype(np.float64), loop.angles, cfg.sensor.range_m)
+            stack.insert(grid, pose, ranges64, loop.angles, cfg.sensor.range_m)
+            if kind == "scan_match":
+                loc.add_scan(pose, ranges64, loop.cos_a, loop.sin_a)
             summary.scans += 1
             loop.recent.append(scan_hits_to_gps(scan.ranges, loop.angles, pose))
             loop.obstacles = np.concatenate(loop.recent)  # changes with a scan only
@@ -364,6 +443,11 @@ class Session:
         fwd, lat, yaw_rate = out.command
         writer.write_deferred("/cmd_vel", t_ns, _cmd_msg, t_ns, fwd, lat, yaw_rate)
         res = world.drive(fwd, lat, yaw_rate)
+        if not prof.odometry_exact:
+            assert loop.odom_rng is not None
+            inc = noise.body_increment(truth, world.pose())
+            reading = noise.odometry_step(inc, loop.odom_bias, prof, loop.odom_rng)
+            loop.odom = noise.compose(loop.odom, reading)
         if res.collided:
             summary.collisions += 1
             col = behaviour.on_collision(grid, pose)
@@ -696,6 +780,21 @@ def restore(
             last_map_ns=int(lp["last_map_ns"]),
             planned=bool(lp["planned"]),
         )
+        if "loc" in values:
+            st = values["loc"]
+            fx = st["fix"]
+            loop.gps = (float(fx[0]), float(fx[1]), float(fx[2]))
+            o = st["odom"]
+            loop.odom = (float(o[0]), float(o[1]), float(o[2]))
+            b = st["odom_bias"]
+            loop.odom_bias = (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+            if st["odom_rng"] is not None:
+                gen_o = np.random.default_rng(0)
+                gen_o.bit_generator.state = st["odom_rng"]
+                loop.odom_rng = gen_o
+            loop.loc.load(LocalizerState(**st["localizer"]))
+        elif loop.tracks_state:
+            raise bad("it holds no localization state, which its configuration needs")
         for wpose, spose, before in values["recent"]:
             gen: np.random.Generator | None = None
             if before is not None:
@@ -719,6 +818,8 @@ FIXED_KEYS = (
     "sim.",
     "sensor.",
     "mapping.",
+    "world.",
+    "localization.",
     "robot.length",
     "robot.width",
     "explore.strategy",
@@ -789,6 +890,19 @@ def _checkpoint_msg(t_ns: int, k: int, state: str, data: bytes) -> msg.SessionCh
 def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:
     """``/pose``: the GPS reading (encoded where the log is written)."""
     return cdr.pose_stamped_planar(t_ns, "world", x, y, yaw)
+
+
+def _odom_msg(t_ns: int, odom: Pose) -> bytes:
+    """``/odom``: the raw wheel odometry's pose in the odometry frame (no covariance, no
+    twist: the increments between two of them are what localization uses)."""
+    return cdr.odometry_planar(
+        t_ns, "odom", "base_link", odom[0], odom[1], odom[2], msg.ZERO_COV, (0.0, 0.0, 0.0)
+    )
+
+
+def _fix_msg(t_ns: int, x: float, y: float, yaw: float, cov6: tuple[float, ...]) -> bytes:
+    """``/gps``: the raw absolute fix and its noise's covariance."""
+    return cdr.pose_cov_stamped_planar(t_ns, "world", x, y, yaw, cov6)
 
 
 def _tf_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:

@@ -18,15 +18,18 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from youbot_logs import metrics, stack
+from youbot_logs import metrics, pmath, stack
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
-from youbot_logs.frames import GridSpec
+from youbot_logs.frames import GridSpec, canonical_yaw
+from youbot_logs.localization.localizer import Localizer
+from youbot_logs.localization.trajectory import TrajectoryError, trajectory_error
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
 from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.replay.summary import ReplaySummary
 from youbot_logs.replay.tally import Box, MapTally, union_box
+from youbot_logs.sim import noise
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free
 from youbot_logs.sim.scenes import Scene
 
@@ -139,6 +142,120 @@ class ScanRefused(InputError):
     def __init__(self, message: str, t_ns: int) -> None:
         super().__init__(message)
         self.t_ns = t_ns
+
+
+@dataclass
+class _Step:
+    """What a log holds of one control step for localization."""
+
+    t_ns: int
+    odom: tuple[float, float, float] | None = None
+    fix: tuple[float, float, float] | None = None
+    truth: tuple[float, float, float] | None = None
+    logged: tuple[float, float, float] | None = None
+    scan: tuple[NDArray[np.floating[Any]], F64, float] | None = None
+
+
+class Relocalizer:
+    """The stack's localization re-run on a log's raw inputs (``/odom``, ``/gps``, ``/scan``)
+    with ``cfg.localization``, as the recorder ran it (:mod:`youbot_logs.localization.localizer`):
+    the messages of one control step are gathered (:meth:`add`), then :meth:`flush` estimates
+    the step's pose and hands it, and the step's scan, to ``engine``. With ``scan_match`` the
+    localizer keeps its own map of returns, fed as the recorder fed it. Every step's logged and
+    replayed pose and its truth are kept for the trajectory errors."""
+
+    def __init__(self, cfg: Config, logged_cfg: Config, engine: ReplayEngine) -> None:
+        self.cfg = cfg
+        self.logged_cfg = logged_cfg
+        self.engine = engine
+        self.kind = cfg.localization.kind
+        self.loc: Localizer | None = None
+        self.step: _Step | None = None
+        self._trig: dict[tuple[int, float, float], tuple[F64, F64]] = {}
+        self.t: list[int] = []
+        self.truth: list[tuple[float, float, float]] = []
+        self.logged: list[tuple[float, float, float]] = []
+        self.replayed: list[tuple[float, float, float]] = []
+        self.poses_changed = 0
+        self.poses_compared = 0
+
+    def add(self, t_ns: int, what: str, value: Any) -> None:
+        """A message of the step at ``t_ns``: ``what`` is odom, fix, truth, logged (a pose) or
+        scan (``(ranges, angles, max_range)``); a later ``t_ns`` flushes the step before."""
+        if self.step is not None and t_ns != self.step.t_ns:
+            self.flush()
+        if self.step is None:
+            self.step = _Step(t_ns)
+        setattr(self.step, what, value)
+
+    def flush(self) -> None:
+        """Estimate the gathered step's pose and feed the engine (its pose, then its scan)."""
+        st, self.step = self.step, None
+        if st is None:
+            return
+        if self.loc is None:
+            if st.fix is None:
+                raise InputError("the log's first control step has no /gps fix")
+            spec = stack.grid_spec(self.cfg, st.fix)
+            self.loc = noise.localizer_for(self.cfg, self.logged_cfg, spec)
+        loc = self.loc
+        needs = self.kind != "gps"
+        if needs and st.odom is None:
+            raise InputError("a control step has no /odom message")
+        loc.step(st.odom, st.fix)
+        trig: tuple[F64, F64] | None = None
+        if st.scan is not None and self.kind == "scan_match":
+            ranges, angles, rmax = st.scan
+            r64 = np.asarray(ranges, dtype=np.float64)
+            key = (angles.size, float(angles[0]), float(angles[-1]))
+            trig = self._trig.get(key)
+            if trig is None:
+                trig = self._trig[key] = pmath.sincos_array(angles)
+            loc.correct(r64, trig[1], trig[0])
+        x, y, yaw = loc.pose
+        # gps: the fix as the log holds it (its yaw already read off a quaternion); else the
+        # estimate's yaw as a reader of the logged /pose recovers it
+        pose = (x, y, yaw) if self.kind == "gps" else (x, y, canonical_yaw(yaw))
+        engine = self.engine
+        engine.on_pose(st.t_ns, pose)
+        if st.scan is not None:
+            ranges, angles, rmax = st.scan
+            engine.on_scan(st.t_ns, ranges, angles, rmax)
+            if trig is not None:
+                loc.add_scan(pose, np.asarray(ranges, dtype=np.float64), trig[1], trig[0])
+        if st.logged is not None:
+            self.poses_compared += 1
+            if st.logged != pose:
+                self.poses_changed += 1
+        if st.truth is not None and st.logged is not None:
+            self.t.append(st.t_ns)
+            self.truth.append(st.truth)
+            self.logged.append(st.logged)
+            self.replayed.append(pose)
+
+
+def trajectory_rows(
+    t_ns: list[int],
+    truth: list[tuple[float, float, float]],
+    est: dict[str, list[tuple[float, float, float]]],
+) -> dict[str, TrajectoryError]:
+    """APE / RPE (:mod:`youbot_logs.localization.trajectory`) of each estimate."""
+    q = np.asarray(truth, dtype=np.float64).reshape(-1, 3)
+    return {
+        name: trajectory_error(np.asarray(p, dtype=np.float64).reshape(-1, 3), q)
+        for name, p in est.items()
+    }
+
+
+def _running_ape(
+    t_ns: list[int], truth: list[tuple[float, float, float]], est: list[tuple[float, float, float]]
+) -> tuple[F64, F64]:
+    """Each step's time (s) and the APE translation RMSE of the steps up to it."""
+    p = np.asarray(est, dtype=np.float64).reshape(-1, 3)
+    q = np.asarray(truth, dtype=np.float64).reshape(-1, 3)
+    e = pmath.hypot_array(p[:, 0] - q[:, 0], p[:, 1] - q[:, 1])
+    run = np.sqrt(np.cumsum(e * e) / np.arange(1, len(e) + 1))
+    return np.asarray(t_ns, dtype=np.float64) / 1e9, run
 
 
 class ReplayEngine:
@@ -420,8 +537,12 @@ class ReplayEngine:
 
     # -- output ------------------------------------------------------------------------------
 
-    def finish(self) -> ReplayResult:
-        """The tables and the summary (pending items whose scans never came are counted)."""
+    def finish(self, reloc: Relocalizer | None = None) -> ReplayResult:
+        """The tables and the summary (pending items whose scans never came are counted);
+        ``reloc``: the localization re-run, whose pose comparison and trajectory errors join
+        them."""
+        if reloc is not None:
+            reloc.flush()
         if self._feed is not None:
             try:
                 self._handle(self._feed.drain())
@@ -429,6 +550,7 @@ class ReplayEngine:
                 self._feed.close()
         changes = self.logged_cfg.diff(self.cfg)
         unresolved = len(self._pending) + self._pending_lost
+        extra = _trajectory_summary(reloc, self._map_rows)
         res = ReplayResult(
             map_rows=self._map_rows,
             plan_rows=self._plan_rows,
@@ -436,7 +558,7 @@ class ReplayEngine:
             changes=changes,
             summary=summarize(
                 self._map_rows, self._plan_rows, self.scans, self._last_t, unresolved, changes
-            ),
+            ).replace(**extra),
             unresolved=unresolved,
             sim_time_s=self._last_t,
         )
@@ -446,6 +568,44 @@ class ReplayEngine:
             cols.pop("scans", None)
             self.sink.metrics(t, cols)
         return res
+
+
+TRUTH_MISSING = "unavailable: the log has no /ground_truth/pose"
+NOT_RELOCALIZED = "unavailable: the log has no /gps and /odom (its poses are replayed as logged)"
+
+
+def _trajectory_summary(reloc: Relocalizer | None, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The summary's localization fields, and the trajectory columns of the map ``rows`` (the
+    APE translation RMSE of the steps up to each row's instant, logged and replayed)."""
+    if reloc is None:
+        return {"trajectory": NOT_RELOCALIZED}
+    out: dict[str, Any] = {
+        "localization": reloc.kind,
+        "poses_compared": reloc.poses_compared,
+        "poses_changed": reloc.poses_changed,
+    }
+    if not reloc.truth:
+        out["trajectory"] = TRUTH_MISSING
+        return out
+    errs = trajectory_rows(
+        reloc.t, reloc.truth, {"logged": reloc.logged, "replayed": reloc.replayed}
+    )
+    out["trajectory"] = "against /ground_truth/pose"
+    for side, e in errs.items():
+        out[f"ape_rmse_m_{side}"] = e.ape_rmse_m
+        out[f"ape_max_m_{side}"] = e.ape_max_m
+        out[f"ape_yaw_rmse_rad_{side}"] = e.ape_yaw_rmse_rad
+        out[f"rpe_rmse_m_{side}"] = math.nan if e.rpe_rmse_m is None else e.rpe_rmse_m
+        out[f"rpe_yaw_rmse_rad_{side}"] = (
+            math.nan if e.rpe_yaw_rmse_rad is None else e.rpe_yaw_rmse_rad
+        )
+    if rows:
+        for side, est in (("logged", reloc.logged), ("replayed", reloc.replayed)):
+            ts, run = _running_ape(reloc.t, reloc.truth, est)
+            idx = np.searchsorted(ts, np.array([r["t"] for r in rows]), side="right") - 1
+            for r, i in zip(rows, idx.tolist(), strict=True):
+                r[f"ape_rmse_m_{side}"] = float(run[i]) if i >= 0 else math.nan
+    return out
 
 
 def float_columns(rows: list[dict[str, Any]]) -> dict[str, F64]:

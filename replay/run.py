@@ -15,11 +15,18 @@ from youbot_logs import config as configmod
 from youbot_logs import stack
 from youbot_logs.errors import InputError, LogError, YoubotLogsError
 from youbot_logs.frames import GridSpec
+from youbot_logs.localization.localizer import NEEDS_ODOMETRY
 from youbot_logs.log import messages as msg
 from youbot_logs.log.logged import logged_config, logged_scene
 from youbot_logs.log.reader import LogReader, RawMessage, RawRow
 from youbot_logs.mapping import OccupancyGrid
-from youbot_logs.replay.engine import ReplayEngine, ReplayResult, ScanRefused, Sink
+from youbot_logs.replay.engine import (
+    Relocalizer,
+    ReplayEngine,
+    ReplayResult,
+    ScanRefused,
+    Sink,
+)
 from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
 from youbot_logs.sim.scenes import Scene
 
@@ -45,11 +52,16 @@ class ReplayInputs:
     before: tuple[int, configmod.Config] | None = None
     """A branch's log: its branch point (ns) and the configuration its plans before it are
     re-made with (the parent's, changed as ``cfg`` changes ``logged``)."""
+    relocalize: bool = False
+    """The log has /odom and /gps: localization is re-run on them (:class:`Relocalizer`)."""
 
 
-REPLAYED_PREFIXES = ("mapping.", "planner.", "robot.radius")
-"""Configuration keys a replay re-runs: mapping, planning, and the inflation radius. Everything
-else (targets, control, the simulator, the sensor, the log) is taken from the log as it is."""
+REPLAYED_PREFIXES = ("mapping.", "planner.", "robot.radius", "localization.")
+"""Configuration keys a replay re-runs: mapping, planning, the inflation radius and (on a log
+with /odom and /gps) localization. Everything else (targets, control, the simulator, the
+sensor, the log) is taken from the log as it is."""
+LOCALIZATION_TOPICS = ("/odom", "/gps", "/ground_truth/pose")
+"""What a replay re-runs localization from (and measures it against)."""
 
 
 def replayed_key(key: str) -> bool:
@@ -76,13 +88,23 @@ def open_inputs(
     summary = reader.summary
     scan_topic = summary.topics.get("/scan")
     scans = scan_topic.count if scan_topic is not None else 0
+    topics = {t for t, info in summary.topics.items() if info.count}
+    relocalize = {"/odom", "/gps"} <= topics
+    kind = cfg.localization.kind
+    if kind in NEEDS_ODOMETRY and "/odom" not in topics:
+        raise InputError(
+            f"{path}: localization.kind = {kind} needs /odom (the raw wheel odometry), which "
+            "this log does not have"
+        )
     before = None
     branch = reader.metadata().get("branch")
     if branch is not None and "parent_config" in branch and "at_ns" in branch:
         parent = configmod.loads(branch["parent_config"], source=f"{path}:branch.parent_config")
         changed = {k: b for k, _a, b in logged.diff(cfg)}
         before = (int(branch["at_ns"]), parent.with_values(changed, source="the replay's changes"))
-    return ReplayInputs(logged, cfg, scene, scans, reader.damaged, reader.problem, before)
+    return ReplayInputs(
+        logged, cfg, scene, scans, reader.damaged, reader.problem, before, relocalize
+    )
 
 
 def logged_grid(logged_cfg: configmod.Config, state: msg.MapState) -> OccupancyGrid:
@@ -115,10 +137,14 @@ def replay_log(
     )
     # Decoding and preparing the messages runs here while the engine maps the scans in batches
     # on a second thread (youbot_logs.stack.MapFeed: the kernel releases the GIL).
+    reloc = Relocalizer(inputs.cfg, inputs.logged, engine) if inputs.relocalize else None
     try:
-        _feed(reader, inputs, engine)
+        if reloc is None:
+            _feed(reader, inputs, engine)
+        else:
+            _feed_relocalized(reader, inputs, engine, reloc)
         try:
-            return engine.finish()
+            return engine.finish(reloc)
         except ScanRefused as exc:
             raise _message_error(reader, "/scan", exc.t_ns, exc) from None
     finally:
@@ -198,6 +224,64 @@ def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None
             raise _message_error(reader, "/scan", exc.t_ns, exc) from None
         except InputError as exc:
             raise _message_error(reader, "/pose", t_ns, exc) from None
+
+
+def _feed_relocalized(
+    reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine, reloc: Relocalizer
+) -> None:
+    """:func:`_feed` for a log with /odom and /gps: the messages of each control step go to
+    ``reloc``, which estimates its pose and feeds the engine; map states and events go to the
+    engine as they come (it resolves them by their scan counts)."""
+    angles_of: dict[tuple[float, float, int], F64] = {}
+    grids = _LoggedGrids(inputs.logged)
+    topics = (*REPLAY_TOPICS, *LOCALIZATION_TOPICS)
+    add = reloc.add
+    for row in reader.iter_rows(topics, on_damage="stop"):
+        topic, t_ns = row[0], row[1]
+        try:
+            if topic == "/scan":
+                amin, inc, rmax, ranges = reader.scan_values(row)
+                key = (amin, inc, ranges.size)
+                angles = angles_of.get(key)
+                if angles is None:
+                    angles = stack.scan_angles(amin, inc, ranges.size)
+                    angles_of[key] = angles
+                add(t_ns, "scan", (ranges, angles, rmax))
+            elif topic == "/pose":
+                add(t_ns, "logged", reader.pose_values(row))
+            elif topic == "/ground_truth/pose":
+                add(t_ns, "truth", reader.pose_values(row))
+            elif topic == "/odom":
+                rec = reader.decode(RawMessage(*row))
+                assert isinstance(rec, msg.Odometry)
+                add(t_ns, "odom", rec.pose.pose.xy_yaw())
+            elif topic == "/gps":
+                rec = reader.decode(RawMessage(*row))
+                assert isinstance(rec, msg.PoseWithCovarianceStamped)
+                add(t_ns, "fix", rec.pose.pose.xy_yaw())
+            elif topic == "/map/state":
+                rec = reader.decode(RawMessage(*row))
+                assert isinstance(rec, msg.MapState)
+                engine.on_map_state(t_ns, rec.scans_inserted, grids.get(rec))
+            else:
+                rec = reader.decode(RawMessage(*row))
+                assert isinstance(rec, msg.Log)
+                if rec.name in ("plan_ok", "plan_failed"):
+                    topic = "plan"
+                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+                    topic = "/events"
+                if rec.name != "waypoint_reached":
+                    engine.on_event(t_ns, rec.name, rec.msg)
+        except ScanRefused as exc:
+            raise _message_error(reader, "/scan", exc.t_ns, exc) from None
+        except InputError as exc:
+            raise _message_error(reader, topic, t_ns, exc) from None
+    try:
+        reloc.flush()
+    except ScanRefused as exc:
+        raise _message_error(reader, "/scan", exc.t_ns, exc) from None
+    except InputError as exc:
+        raise _message_error(reader, "/odom", reloc.t[-1] if reloc.t else 0, exc) from None
 
 
 class _LoggedGrids:

@@ -4,6 +4,7 @@ object), and :class:`ReplayFailure` for a log that could not be replayed (in a b
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,11 +46,32 @@ class ReplaySummary:
     damage: str | None = None
     changes_without_effect: tuple[str, ...] = ()
     """Changed keys that a replay does not re-run (they cannot change what it computes)."""
+    localization: str = "logged"
+    """The ``localization.kind`` re-run on the log's /odom and /gps ('logged': the logged
+    poses, a log without them)."""
+    poses_compared: int = 0
+    poses_changed: int = 0
+    """Control steps whose replayed pose is not the logged /pose."""
+    trajectory: str = ""
+    """What the trajectory errors are measured against, or why they are unavailable."""
+    ape_rmse_m_logged: float = math.nan
+    """APE translation RMSE of the logged /pose against /ground_truth/pose, m (evo's APE,
+    no alignment)."""
+    ape_rmse_m_replayed: float = math.nan
+    ape_max_m_logged: float = math.nan
+    ape_max_m_replayed: float = math.nan
+    ape_yaw_rmse_rad_logged: float = math.nan
+    ape_yaw_rmse_rad_replayed: float = math.nan
+    rpe_rmse_m_logged: float = math.nan
+    """RPE translation RMSE over 1 m segments of the truth's path, m."""
+    rpe_rmse_m_replayed: float = math.nan
+    rpe_yaw_rmse_rad_logged: float = math.nan
+    rpe_yaw_rmse_rad_replayed: float = math.nan
 
     @property
     def differs(self) -> bool:
         """Whether any compared map or plan differs from the log."""
-        return self.cells_changed_max > 0 or self.plans_changed > 0
+        return self.cells_changed_max > 0 or self.plans_changed > 0 or self.poses_changed > 0
 
     def replace(self, **changes: Any) -> ReplaySummary:
         """A copy with some fields changed."""

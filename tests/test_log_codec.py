@@ -31,10 +31,13 @@ from youbot_logs.log.messages import (
     MarkerArray,
     MeshFile,
     OccupancyGrid,
+    Odometry,
     Path,
     Point,
     Pose,
     PoseStamped,
+    PoseWithCovariance,
+    PoseWithCovarianceStamped,
     Quaternion,
     Record,
     SessionCheckpoint,
@@ -45,6 +48,7 @@ from youbot_logs.log.messages import (
     TransformStamped,
     Twist,
     TwistStamped,
+    TwistWithCovariance,
     Vector3,
     prm_markers,
     prm_node_count,
@@ -147,6 +151,15 @@ markers = st.builds(
     mesh_use_embedded_materials=st.booleans(),
 )
 marker_arrays = st.builds(MarkerArray, st.lists(markers, max_size=3).map(tuple))
+covs = st.lists(f64, min_size=36, max_size=36).map(tuple)
+pose_covs = st.builds(PoseWithCovariance, poses, covs)
+odometries = st.builds(
+    Odometry,
+    headers,
+    text,
+    pose_covs,
+    st.builds(TwistWithCovariance, st.builds(Twist, vectors, vectors), covs),
+)
 logs = st.builds(Log, times, st.integers(0, 255), text, text, text, text, u32)
 
 STRATEGIES: dict[type[Record], st.SearchStrategy[Any]] = {
@@ -169,6 +182,8 @@ STRATEGIES: dict[type[Record], st.SearchStrategy[Any]] = {
     Pose: poses,
     CompressedImage: images,
     MeshFile: mesh_files,
+    Odometry: odometries,
+    PoseWithCovarianceStamped: st.builds(PoseWithCovarianceStamped, headers, pose_covs),
 }
 
 _ENCODERS: dict[str, Any] = {}

@@ -29,7 +29,8 @@ def test_log_has_every_topic_metadata_and_attachments(house_log: Path) -> None:
         s = r.summary
         assert s.indexed and not s.damaged
         present = {t for t, info in s.topics.items() if info.count}
-        assert set(TOPICS) <= present, set(TOPICS) - present
+        # the estimate's covariance comes with localization.kind ekf or scan_match only
+        assert set(TOPICS) - {"/pose/covariance"} <= present, set(TOPICS) - present
         meta = r.metadata()
         assert meta["youbot_logs"]["scene"] == "house"
         assert meta["youbot_logs"]["strategy"] == "seed"

@@ -241,6 +241,40 @@ class LogConfig:
 
 
 @dataclass(frozen=True)
+class WorldConfig:
+    """How imperfect the simulated world is (docs/configuration.md#world-profiles)."""
+
+    profile: str = "ideal"
+    """'ideal': exact ranges, odometry and fixes (the TRS project's world; sensor.noise and
+    gps.noise_* still apply); 'realistic': datasheet noise on the Hokuyo, the wheel odometry
+    and a 5 Hz GPS-like fix; 'realistic_x2': every figure of 'realistic' doubled."""
+
+
+@dataclass(frozen=True)
+class LocalizationConfig:
+    """Where the stack thinks the robot is."""
+
+    kind: str = "gps"
+    """'gps': the latest absolute fix (the TRS project's); 'ekf': wheel odometry fused with the
+    fix by an extended Kalman filter; 'scan_match': the EKF's prediction corrected by matching
+    each scan against the current map."""
+    match_cells_per_m: int = 20
+    """scan_match: resolution of the matcher's own map of scan returns, cells per metre."""
+    match_xy_m: float = 0.1
+    """scan_match: half-width of the translation search window, m."""
+    match_yaw_rad: float = 0.05
+    """scan_match: half-width of the rotation search window, rad."""
+    match_stride: int = 8
+    """scan_match: match every n-th return of a scan."""
+    match_sigma_m: float = 0.05
+    """scan_match: standard deviation the EKF gives a match's position, m."""
+    match_sigma_rad: float = 0.02
+    """scan_match: standard deviation the EKF gives a match's yaw, rad."""
+    match_min_score: float = 0.4
+    """scan_match: mean look-up value a match needs to be used (0-1)."""
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole resolved configuration of a session or a replay."""
 
@@ -253,6 +287,8 @@ class Config:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     log: LogConfig = field(default_factory=LogConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    localization: LocalizationConfig = field(default_factory=LocalizationConfig)
 
     def flat(self) -> dict[str, Scalar]:
         """``{"section.key": value}`` for every key, in declaration order."""
@@ -358,6 +394,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "explore.strategy": ("seed", "frontier"),
     "planner.kind": ("prm", "astar"),
     "control.mode": ("seed", "holonomic"),
+    "world.profile": ("ideal", "realistic", "realistic_x2"),
+    "localization.kind": ("gps", "ekf", "scan_match"),
 }
 
 
@@ -436,6 +474,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError("sensor.fov_deg must be at most 360")
     _check_better_stack(cfg)
     _check_semantics(cfg)
+    _check_localization(cfg)
     for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):
         if int(cfg.flat()[key]) < 0:
             raise ConfigError(f"{key} must not be negative")
@@ -517,6 +556,28 @@ def _check_semantics(cfg: Config) -> None:
         raise ConfigError(
             f"robot.radius = {cfg.robot.radius} inflates past the whole "
             f"{cfg.mapping.size_m:g} m map"
+        )
+
+
+def _check_localization(cfg: Config) -> None:
+    """The world profile and the localization's keys (one line each)."""
+    if cfg.world.profile != "ideal":
+        for key in ("sensor.noise", "gps.noise_xy", "gps.noise_yaw"):
+            if cfg.flat()[key] != Config().flat()[key]:
+                raise ConfigError(
+                    f"{key} applies to the ideal world only: world.profile = "
+                    f"{cfg.world.profile!r} sets its own noise"
+                )
+    loc = cfg.localization
+    for key in ("match_xy_m", "match_yaw_rad"):
+        if getattr(loc, key) < 0:
+            raise ConfigError(f"localization.{key} = {getattr(loc, key)} must not be negative")
+    for key in ("match_cells_per_m", "match_stride", "match_sigma_m", "match_sigma_rad"):
+        if not getattr(loc, key) > 0:
+            raise ConfigError(f"localization.{key} = {getattr(loc, key)} must be positive")
+    if not 0.0 <= loc.match_min_score <= 1.0:
+        raise ConfigError(
+            f"localization.match_min_score = {loc.match_min_score} must lie in [0, 1]"
         )
 
 
@@ -627,12 +688,14 @@ __all__ = [
     "ControlConfig",
     "ExploreConfig",
     "GpsConfig",
+    "LocalizationConfig",
     "LogConfig",
     "MappingConfig",
     "PlannerConfig",
     "RobotConfig",
     "SensorConfig",
     "SimConfig",
+    "WorldConfig",
     "from_flat",
     "load",
     "loads",

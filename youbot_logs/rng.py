@@ -21,6 +21,8 @@ PURPOSES: dict[str, int] = {
     "office_scene": 6,
     "maze_scene": 7,
     "warehouse_scene": 8,
+    "odometry": 9,
+    "odometry_bias": 10,
 }
 
 

@@ -138,6 +138,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="exploration strategy: seed (the TRS project's, default) or frontier",
     )
     rec.add_argument(
+        "--world",
+        default=None,
+        metavar="PROFILE",
+        help="how imperfect the world is: ideal (exact sensors, default), realistic (datasheet "
+        "noise on the Hokuyo, the wheel odometry and a 5 Hz fix) or realistic_x2 "
+        "(world.profile)",
+    )
+    rec.add_argument(
         "--duration", type=float, default=300.0, metavar="S", help="sim seconds (default 300)"
     )
     rec.add_argument(

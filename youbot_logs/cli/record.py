@@ -43,7 +43,7 @@ def run_record(args: argparse.Namespace) -> int:
     check_outputs([Output(out)], force=args.force)
     if live.being_written(out):  # --force must not cut another recorder's file under it
         raise OutputError(f"{out}: another recorder is writing it; choose another output")
-    cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides)
+    cfg = resolve_config(args.preset, args.config, args.strategy, args.overrides, world=args.world)
 
     # Ctrl-C, SIGTERM or SIGHUP: the session stops at the next step and finishes the file.
     # One that came while the command started up (youbot_logs.cli.stopping defers it) stops

@@ -36,10 +36,13 @@ from youbot_logs.log.messages import (
     MarkerArray,
     MeshFile,
     OccupancyGrid,
+    Odometry,
     Path,
     Point,
     Pose,
     PoseStamped,
+    PoseWithCovariance,
+    PoseWithCovarianceStamped,
     Quaternion,
     Record,
     SessionCheckpoint,
@@ -50,6 +53,7 @@ from youbot_logs.log.messages import (
     TransformStamped,
     Twist,
     TwistStamped,
+    TwistWithCovariance,
     Vector3,
     unchecked,
 )
@@ -73,6 +77,7 @@ _HDR = struct.Struct("<iII")
 _META = struct.Struct("<iIfII")
 _III = struct.Struct("<3i")
 _Q4 = struct.Struct("<4d")
+_COV = struct.Struct("<36d")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -157,6 +162,28 @@ def _w_pose_stamped(w: _Writer, p: PoseStamped) -> None:
 def _w_twist(w: _Writer, t: Twist) -> None:
     a, b = t.linear, t.angular
     w.pack(_V6, 8, a.x, a.y, a.z, b.x, b.y, b.z)
+
+
+def _w_pose_cov(w: _Writer, p: PoseWithCovariance) -> None:
+    _w_pose(w, p.pose)
+    w.pack(_COV, 8, *p.covariance)
+
+
+def _w_pose_cov_stamped(w: _Writer, p: PoseWithCovarianceStamped) -> None:
+    _w_header(w, p.header)
+    _w_pose_cov(w, p.pose)
+
+
+def _w_twist_cov(w: _Writer, t: TwistWithCovariance) -> None:
+    _w_twist(w, t.twist)
+    w.pack(_COV, 8, *t.covariance)
+
+
+def _w_odometry(w: _Writer, o: Odometry) -> None:
+    _w_header(w, o.header)
+    w.string(o.child_frame_id)
+    _w_pose_cov(w, o.pose)
+    _w_twist_cov(w, o.twist)
 
 
 def _w_twist_stamped(w: _Writer, t: TwistStamped) -> None:
@@ -318,6 +345,10 @@ _ENCODERS: dict[type[Record], Callable[[_Writer, Any], None]] = {
     String: _w_string_msg,
     MapState: _w_map_state,
     SessionCheckpoint: _w_checkpoint,
+    PoseWithCovariance: _w_pose_cov,
+    PoseWithCovarianceStamped: _w_pose_cov_stamped,
+    TwistWithCovariance: _w_twist_cov,
+    Odometry: _w_odometry,
 }
 
 
@@ -386,6 +417,71 @@ def pose_stamped_planar(stamp_ns: int, frame_id: str, x: float, y: float, yaw: f
             _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, float(qz), float(qw)),
         )
     )
+
+
+def pose_cov_stamped_planar(
+    stamp_ns: int, frame_id: str, x: float, y: float, yaw: float, cov6: tuple[float, ...]
+) -> bytes:
+    """``encode(PoseWithCovarianceStamped(...))`` of a planar pose and a 6 x 6 covariance."""
+    st = _stamp(stamp_ns)
+    if st is None or type(frame_id) is not str or len(cov6) != 36:
+        hdr = Header.at(stamp_ns, frame_id)
+        rec = PoseWithCovarianceStamped(hdr, PoseWithCovariance(Pose.planar(x, y, yaw), cov6))
+        return encode(rec)
+    _, _, qz, qw = yaw_to_quaternion(yaw)
+    before, after = _layout(0, (frame_id,), 8)
+    return b"".join(
+        (
+            ENCAPSULATION_CDR_LE,
+            before,
+            _TIME.pack(*st),
+            after,
+            _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, float(qz), float(qw)),
+            _COV.pack(*(float(v) for v in cov6)),
+        )
+    )
+
+
+def odometry_planar(
+    stamp_ns: int,
+    frame_id: str,
+    child: str,
+    x: float,
+    y: float,
+    yaw: float,
+    cov6: tuple[float, ...],
+    twist: tuple[float, float, float],
+) -> bytes:
+    """``encode(Odometry(...))`` of a planar pose (6 x 6 covariance ``cov6``) and a body twist
+    (forward, lateral, yaw rate; zero covariance)."""
+    st = _stamp(stamp_ns)
+    if st is None or type(frame_id) is not str or type(child) is not str or len(cov6) != 36:
+        hdr = Header.at(stamp_ns, frame_id)
+        tw = Twist(Vector3(twist[0], twist[1], 0.0), Vector3(0.0, 0.0, twist[2]))
+        rec = Odometry(
+            hdr,
+            child,
+            PoseWithCovariance(Pose.planar(x, y, yaw), cov6),
+            TwistWithCovariance(tw),
+        )
+        return encode(rec)
+    _, _, qz, qw = yaw_to_quaternion(yaw)
+    before, after = _layout(0, (frame_id, child), 8)
+    return b"".join(
+        (
+            ENCAPSULATION_CDR_LE,
+            before,
+            _TIME.pack(*st),
+            after,
+            _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, float(qz), float(qw)),
+            _COV.pack(*(float(v) for v in cov6)),
+            _V6.pack(float(twist[0]), float(twist[1]), 0.0, 0.0, 0.0, float(twist[2])),
+            _ZERO_COV,
+        )
+    )
+
+
+_ZERO_COV = _COV.pack(*([0.0] * 36))
 
 
 def tf_planar(
@@ -574,6 +670,10 @@ _MarkerArray = unchecked(MarkerArray)
 _Log = unchecked(Log)
 _MapState = unchecked(MapState)
 _SessionCheckpoint = unchecked(SessionCheckpoint)
+_PoseWithCovariance = unchecked(PoseWithCovariance)
+_PoseWithCovarianceStamped = unchecked(PoseWithCovarianceStamped)
+_TwistWithCovariance = unchecked(TwistWithCovariance)
+_Odometry = unchecked(Odometry)
 
 
 def _r_time(r: _Reader) -> Time:
@@ -627,6 +727,27 @@ def _r_transform_stamped(r: _Reader) -> TransformStamped:
 def _r_pose_stamped(r: _Reader) -> PoseStamped:
     h = _r_header(r)
     return _PoseStamped(h, _r_pose(r))
+
+
+def _r_pose_cov(r: _Reader) -> PoseWithCovariance:
+    p = _r_pose(r)
+    return _PoseWithCovariance(p, r.unpack(_COV, 8))
+
+
+def _r_pose_cov_stamped(r: _Reader) -> PoseWithCovarianceStamped:
+    h = _r_header(r)
+    return _PoseWithCovarianceStamped(h, _r_pose_cov(r))
+
+
+def _r_twist_cov(r: _Reader) -> TwistWithCovariance:
+    t = _r_twist(r)
+    return _TwistWithCovariance(t, r.unpack(_COV, 8))
+
+
+def _r_odometry(r: _Reader) -> Odometry:
+    h = _r_header(r)
+    child = r.string()
+    return _Odometry(h, child, _r_pose_cov(r), _r_twist_cov(r))
 
 
 def _r_twist(r: _Reader) -> Twist:
@@ -857,6 +978,10 @@ _DECODERS: dict[str, Callable[[_Reader], Record]] = {
     String.TYPE: _r_string_msg,
     MapState.TYPE: _r_map_state,
     SessionCheckpoint.TYPE: _r_checkpoint,
+    PoseWithCovariance.TYPE: _r_pose_cov,
+    PoseWithCovarianceStamped.TYPE: _r_pose_cov_stamped,
+    TwistWithCovariance.TYPE: _r_twist_cov,
+    Odometry.TYPE: _r_odometry,
 }
 
 SUPPORTED_TYPES: frozenset[str] = frozenset(_DECODERS)
@@ -894,6 +1019,8 @@ __all__ = [
     "CdrError",
     "decode",
     "encode",
+    "odometry_planar",
+    "pose_cov_stamped_planar",
     "pose_stamped_values",
     "scan_values",
 ]

@@ -18,17 +18,22 @@ from __future__ import annotations
 
 from youbot_logs.log.msgs._record import Record, readonly_array, to_dict, unchecked
 from youbot_logs.log.msgs.geometry_msgs import (
+    ZERO_COV,
     Point,
     Pose,
     PoseStamped,
+    PoseWithCovariance,
+    PoseWithCovarianceStamped,
     Quaternion,
     Transform,
     TransformStamped,
     Twist,
     TwistStamped,
+    TwistWithCovariance,
     Vector3,
+    planar_covariance,
 )
-from youbot_logs.log.msgs.nav_msgs import MapMetaData, OccupancyGrid, Path
+from youbot_logs.log.msgs.nav_msgs import MapMetaData, OccupancyGrid, Odometry, Path
 from youbot_logs.log.msgs.rcl_interfaces import Log
 from youbot_logs.log.msgs.sensor_msgs import CompressedImage, LaserScan
 from youbot_logs.log.msgs.std_msgs import ColorRGBA, Duration, Header, String, Time
@@ -55,6 +60,8 @@ TOP_LEVEL: tuple[type[Record], ...] = (
     Log,
     String,
     SessionCheckpoint,
+    Odometry,
+    PoseWithCovarianceStamped,
 )
 """The record types written as whole messages on the log's topics."""
 
@@ -63,6 +70,7 @@ __all__ = [
     "PRM_EDGES_NS",
     "PRM_NODES_NS",
     "TOP_LEVEL",
+    "ZERO_COV",
     "ColorRGBA",
     "CompressedImage",
     "Duration",
@@ -75,10 +83,13 @@ __all__ = [
     "MarkerArray",
     "MeshFile",
     "OccupancyGrid",
+    "Odometry",
     "Path",
     "Point",
     "Pose",
     "PoseStamped",
+    "PoseWithCovariance",
+    "PoseWithCovarianceStamped",
     "Quaternion",
     "Record",
     "SessionCheckpoint",
@@ -89,7 +100,9 @@ __all__ = [
     "TransformStamped",
     "Twist",
     "TwistStamped",
+    "TwistWithCovariance",
     "Vector3",
+    "planar_covariance",
     "prm_markers",
     "prm_node_count",
     "readonly_array",

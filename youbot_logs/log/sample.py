@@ -25,9 +25,11 @@ from youbot_logs.log.messages import (
     MapMetaData,
     MapState,
     OccupancyGrid,
+    Odometry,
     Path,
     Pose,
     PoseStamped,
+    PoseWithCovarianceStamped,
     Record,
     SessionCheckpoint,
     String,
@@ -91,6 +93,12 @@ def sample_messages(
             TFMessage((TransformStamped.planar(t, "world", "base_link", x, y, yaw),)),
         )
         yield "/pose", t, PoseStamped.planar(t, "world", x, y, yaw)
+        cov3 = (1e-4, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0, 0.0, 4e-4)
+        yield "/pose/covariance", t, PoseWithCovarianceStamped.planar(t, "world", x, y, yaw, cov3)
+        yield "/ground_truth/pose", t, PoseStamped.planar(t, "world", x, y, yaw)
+        yield "/odom", t, Odometry.planar(t, "odom", "base_link", x, y, yaw, twist=(0.2, 0, 0.1))
+        if k % 4 == 0:
+            yield "/gps", t, PoseWithCovarianceStamped.planar(t, "world", x, y, yaw, cov3)
         ranges = rng.uniform(0.2, 6.0, rays).astype(np.float32)
         ranges[ranges > 5.0] = np.inf
         yield (

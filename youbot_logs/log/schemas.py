@@ -136,6 +136,55 @@ std_msgs/Header header
 Twist twist
 """
 
+_MSG["geometry_msgs/PoseWithCovariance"] = """\
+# This represents a pose in free space with uncertainty.
+
+Pose pose
+
+# Row-major representation of the 6x6 covariance matrix
+# The orientation parameters use a fixed-axis representation.
+# In order, the parameters are:
+# (x, y, z, rotation about X axis, rotation about Y axis, rotation about Z axis)
+float64[36] covariance
+"""
+
+_MSG["geometry_msgs/PoseWithCovarianceStamped"] = """\
+# This expresses an estimated pose with a reference coordinate frame and timestamp
+
+std_msgs/Header header
+PoseWithCovariance pose
+"""
+
+_MSG["geometry_msgs/TwistWithCovariance"] = """\
+# This expresses velocity in free space with uncertainty.
+
+Twist twist
+
+# Row-major representation of the 6x6 covariance matrix
+# The orientation parameters use a fixed-axis representation.
+# In order, the parameters are:
+# (x, y, z, rotation about X axis, rotation about Y axis, rotation about Z axis)
+float64[36] covariance
+"""
+
+_MSG["nav_msgs/Odometry"] = """\
+# This represents an estimate of a position and velocity in free space.
+# The pose in this message should be specified in the coordinate frame given by header.frame_id
+# The twist in this message should be specified in the coordinate frame given by the child_frame_id
+
+# Includes the frame id of the pose parent.
+std_msgs/Header header
+
+# Frame id the pose points to. The twist is in this coordinate frame.
+string child_frame_id
+
+# Estimated pose that is typically relative to a fixed world frame.
+geometry_msgs/PoseWithCovariance pose
+
+# Estimated linear and angular velocity relative to child_frame_id.
+geometry_msgs/TwistWithCovariance twist
+"""
+
 _MSG["geometry_msgs/Transform"] = """\
 # This represents the transform between two coordinate frames in free space.
 

@@ -84,8 +84,9 @@ def make_scan(
     return Scan(ranges=ranges, angles=angles, cos_a=cos_a, sin_a=sin_a, range_m=range_m)
 
 
-def range_noise(ranges: F64, range_m: float, rng: np.random.Generator) -> F64:
-    """URG-04LX-like Gaussian range noise: sigma 30 mm below 1 m, 3 % of the range beyond.
+def range_noise(ranges: F64, range_m: float, rng: np.random.Generator, scale: float = 1.0) -> F64:
+    """URG-04LX-like Gaussian range noise: sigma 30 mm below 1 m, 3 % of the range beyond
+    (both times ``scale``).
 
     Draws exactly one standard normal per ray (returns or not), so the generator advances the
     same way whatever the scene. Noisy ranges are clipped to ``[0, range_m]``; ``+inf`` stays.
@@ -93,7 +94,7 @@ def range_noise(ranges: F64, range_m: float, rng: np.random.Generator) -> F64:
     z = standard_normal(rng, ranges.size)
     hit = np.isfinite(ranges)
     r = np.where(hit, ranges, 0.0)
-    sigma = np.where(r < 1.0, URG_SIGMA_NEAR, URG_SIGMA_FAR * r)
+    sigma = np.where(r < 1.0, URG_SIGMA_NEAR * scale, (URG_SIGMA_FAR * scale) * r)
     noisy = np.clip(r + sigma * z, 0.0, range_m)
     out: F64 = np.where(hit, noisy, np.inf)
     return out

@@ -33,12 +33,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import pmath
-from youbot_logs.config import Config
+from youbot_logs.config import Config, GpsConfig
 from youbot_logs.control.kinematics import DriveResult, Pose, Twist, limit_twist, substeps
 from youbot_logs.control.kinematics import trs_to_twist as _trs_to_twist
 from youbot_logs.errors import InputError, SceneError
 from youbot_logs.frames import wrap_angle, yaw_to_quaternion
 from youbot_logs.sim.geometry import obstacle_meshes
+from youbot_logs.sim.noise import dropouts, profile
 from youbot_logs.sim.scenes import Scene
 from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
 
@@ -105,6 +106,9 @@ class World:
         """``numThreads`` of the scan's ``rayTestBatch`` (never changes a result, only speed)."""
         self.cfg = Config() if cfg is None else cfg
         self.noise_rng = noise_rng
+        self.profile = profile(self.cfg.world.profile)
+        """The world profile (:mod:`youbot_logs.sim.noise`): its range noise and dropouts are
+        drawn from ``noise_rng``, its fix from the generator :meth:`fix` is given."""
         self.dt = float(self.cfg.sim.dt)
         self.steps = 0
         """Control periods elapsed (``drive`` calls); sim time is ``steps * dt``."""
@@ -192,6 +196,21 @@ class World:
         if g.noise_xy == 0.0 and g.noise_yaw == 0.0:
             return self._pose
         return gps_noise(self._pose, g, self._rng(rng, "gps.noise_xy / gps.noise_yaw"))
+
+    def fix(self, rng: np.random.Generator | None = None) -> Pose:
+        """The absolute fix of the world profile: :meth:`gps` in the ideal world, else the
+        exact pose plus the profile's fix noise (three normal draws)."""
+        prof = self.profile
+        if prof.ideal:
+            return self.gps(rng)
+        noise = GpsConfig(noise_xy=prof.fix_xy_m, noise_yaw=prof.fix_yaw_rad)
+        return gps_noise(self._pose, noise, self._rng(rng, "world.profile's fix"))
+
+    @property
+    def noisy_scans(self) -> bool:
+        """Whether a scan draws from the noise generator (range noise or dropouts)."""
+        prof = self.profile
+        return bool(self.cfg.sensor.noise) or prof.range_noise > 0.0 or prof.dropout > 0.0
 
     def set_pose(self, pose: tuple[float, float, float]) -> bool:
         """Teleport the base to ``pose`` (velocity zeroed) if it is collision-free there.
@@ -290,8 +309,18 @@ class World:
         # one pass over pybullet's tuples: the hit fraction, or -1 for a ray that hit nothing
         fraction = np.array([h[2] if h[0] >= 0 else -1.0 for h in hits], dtype=np.float64)
         ranges = np.where(fraction >= 0.0, fraction * r, np.inf)
+        prof = self.profile
         if self.cfg.sensor.noise:
             ranges = range_noise(ranges, r, self._rng(rng, "sensor.noise"))
+        elif prof.range_noise > 0.0 or prof.dropout > 0.0:
+            gen = self._rng(rng, "world.profile")
+            if prof.range_noise > 0.0:
+                ranges = range_noise(ranges, r, gen, prof.range_noise)
+            cos_inc = None
+            if prof.dropout_oblique > 0.0:
+                normals = np.array([h[4] for h in hits], dtype=np.float64).reshape(-1, 3)
+                cos_inc = np.abs(dx * normals[:, 0] + dy * normals[:, 1])
+            ranges = dropouts(ranges, cos_inc, prof, gen)
         return make_scan(ranges, self._angles, self._cos, self._sin, r)
 
     def cast_rays(

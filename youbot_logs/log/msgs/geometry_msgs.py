@@ -6,8 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+from youbot_logs.errors import InputError
 from youbot_logs.frames import quaternion_to_yaw, yaw_to_quaternion
-from youbot_logs.log.msgs._record import Record, _f64, _rec, _str
+from youbot_logs.log.msgs._record import Record, _f64, _rec, _set, _str
 from youbot_logs.log.msgs.std_msgs import Header
 
 
@@ -160,14 +161,91 @@ class TransformStamped(Record):
         )
 
 
+def _cov36(obj: object, name: str) -> None:
+    v = getattr(obj, name)
+    try:
+        values = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(f"{type(obj).__name__}.{name} must hold 36 numbers") from None
+    if len(values) != 36:
+        raise InputError(f"{type(obj).__name__}.{name} must hold 36 numbers, got {len(values)}")
+    _set(obj, name, values)
+
+
+ZERO_COV: tuple[float, ...] = (0.0,) * 36
+
+
+def planar_covariance(cov3: tuple[float, ...]) -> tuple[float, ...]:
+    """The 6 x 6 covariance (x, y, z, roll, pitch, yaw) of a planar 3 x 3 one (x, y, yaw)."""
+    idx = (0, 1, 5)
+    out = [0.0] * 36
+    for i in range(3):
+        for j in range(3):
+            out[6 * idx[i] + idx[j]] = float(cov3[3 * i + j])
+    return tuple(out)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PoseWithCovariance(Record):
+    TYPE: ClassVar[str] = "geometry_msgs/msg/PoseWithCovariance"
+    pose: Pose = field(default_factory=Pose)
+    covariance: tuple[float, ...] = ZERO_COV
+
+    def __post_init__(self) -> None:
+        _rec(self, "pose", Pose)
+        _cov36(self, "covariance")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PoseWithCovarianceStamped(Record):
+    TYPE: ClassVar[str] = "geometry_msgs/msg/PoseWithCovarianceStamped"
+    header: Header = field(default_factory=Header)
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+    def __post_init__(self) -> None:
+        _rec(self, "header", Header)
+        _rec(self, "pose", PoseWithCovariance)
+
+    @classmethod
+    def planar(
+        cls,
+        stamp_ns: int,
+        frame_id: str,
+        x: float,
+        y: float,
+        yaw: float,
+        cov3: tuple[float, ...] = (0.0,) * 9,
+    ) -> PoseWithCovarianceStamped:
+        return cls(
+            Header.at(stamp_ns, frame_id),
+            PoseWithCovariance(Pose.planar(x, y, yaw), planar_covariance(cov3)),
+        )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TwistWithCovariance(Record):
+    TYPE: ClassVar[str] = "geometry_msgs/msg/TwistWithCovariance"
+    twist: Twist = field(default_factory=Twist)
+    covariance: tuple[float, ...] = ZERO_COV
+
+    def __post_init__(self) -> None:
+        _rec(self, "twist", Twist)
+        _cov36(self, "covariance")
+
+
 __all__ = [
+    "ZERO_COV",
     "Point",
     "Pose",
     "PoseStamped",
+    "PoseWithCovariance",
+    "PoseWithCovarianceStamped",
     "Quaternion",
     "Transform",
     "TransformStamped",
     "Twist",
     "TwistStamped",
+    "TwistWithCovariance",
     "Vector3",
+    "planar_covariance",
 ]

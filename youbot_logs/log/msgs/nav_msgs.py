@@ -11,8 +11,26 @@ from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import pmath
 from youbot_logs.errors import InputError
-from youbot_logs.log.msgs._record import Record, _arr, _empty, _f32, _rec, _set, _tuple, _u32
-from youbot_logs.log.msgs.geometry_msgs import Pose, PoseStamped
+from youbot_logs.log.msgs._record import (
+    Record,
+    _arr,
+    _empty,
+    _f32,
+    _rec,
+    _set,
+    _str,
+    _tuple,
+    _u32,
+)
+from youbot_logs.log.msgs.geometry_msgs import (
+    Pose,
+    PoseStamped,
+    PoseWithCovariance,
+    Twist,
+    TwistWithCovariance,
+    Vector3,
+    planar_covariance,
+)
 from youbot_logs.log.msgs.std_msgs import Header, Time
 
 F64 = NDArray[np.float64]
@@ -100,4 +118,41 @@ class Path(Record):
         ).reshape(-1, 2)
 
 
-__all__ = ["MapMetaData", "OccupancyGrid", "Path"]
+@dataclass(frozen=True, slots=True, eq=False)
+class Odometry(Record):
+    TYPE: ClassVar[str] = "nav_msgs/msg/Odometry"
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+    def __post_init__(self) -> None:
+        _rec(self, "header", Header)
+        _str(self, "child_frame_id")
+        _rec(self, "pose", PoseWithCovariance)
+        _rec(self, "twist", TwistWithCovariance)
+
+    @classmethod
+    def planar(
+        cls,
+        stamp_ns: int,
+        frame_id: str,
+        child: str,
+        x: float,
+        y: float,
+        yaw: float,
+        cov3: tuple[float, ...] = (0.0,) * 9,
+        twist: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> Odometry:
+        """A planar pose in ``frame_id`` and a body twist (forward, lateral, yaw rate)."""
+        return cls(
+            Header.at(stamp_ns, frame_id),
+            child,
+            PoseWithCovariance(Pose.planar(x, y, yaw), planar_covariance(cov3)),
+            TwistWithCovariance(
+                Twist(Vector3(twist[0], twist[1], 0.0), Vector3(0.0, 0.0, twist[2]))
+            ),
+        )
+
+
+__all__ = ["MapMetaData", "OccupancyGrid", "Odometry", "Path"]

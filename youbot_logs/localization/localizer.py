@@ -1,0 +1,252 @@
+"""The stack's localization (``localization.kind``): the pose the stack maps and plans with.
+
+One :class:`Localizer` is fed, at each control step, the odometry pose and (when one came) the
+absolute fix, both as the log holds them; then, at a scan step with ``scan_match``, the scan
+and the map as it is before that scan is inserted. The recorder and the replay feed it the same
+values in the same order, so a replay re-makes the estimate bit for bit.
+
+- ``gps``: the estimate is the latest fix, held between fixes (the TRS project's exact GPS when
+  the fix comes every step);
+- ``ekf``: :mod:`.ekf`'s filter, predicted by each odometry increment (the motion between two
+  consecutive odometry poses, in the base frame), corrected by each fix;
+- ``scan_match``: the EKF, and at each scan a correlative match (:mod:`.scan_match`) from the
+  EKF's estimate against the current map, used as a further fix of standard deviations
+  ``match_sigma_m`` / ``match_sigma_rad`` when its score reaches ``match_min_score``.
+
+The matcher keeps a map of its own (:meth:`add_scan`): every cell of the ``match_cells_per_m``
+grid that a return of an earlier scan fell in (taken at the pose the stack used), and its look-up
+table, re-made only where new cells were hit (a grey dilation is a maximum, so refreshing a window
+gives the same values as rebuilding it all). The stack's occupancy map is too coarse for a match
+at its 5 cells/m, and this one costs a bit per cell in a checkpoint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from youbot_logs import _numba_init, pmath
+from youbot_logs.config import LocalizationConfig
+from youbot_logs.frames import GridSpec, wrap_angle
+from youbot_logs.localization import _kernels
+from youbot_logs.localization.ekf import EkfNoise, EkfState, predict, update_fix
+from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
+
+F64 = NDArray[np.float64]
+Pose = tuple[float, float, float]
+FLOOR_XY = 0.005
+"""Standard deviation given to an exact fix (the ideal world's), m: the filter needs one > 0."""
+FLOOR_YAW = 0.002
+"""The same for its heading, rad."""
+NEEDS_ODOMETRY = ("ekf", "scan_match")
+"""Kinds that need the odometry (a log's ``/odom``)."""
+
+
+def odometry_increment(before: Pose, after: Pose) -> Pose:
+    """The base-frame motion between two odometry poses."""
+    s, c = pmath.sincos(before[2])
+    ex, ey = after[0] - before[0], after[1] - before[1]
+    return (c * ex + s * ey, c * ey - s * ex, wrap_angle(after[2] - before[2]))
+
+
+@dataclass
+class LocalizerState:
+    """What a checkpoint holds of a :class:`Localizer` (the table is re-made from the map)."""
+
+    estimate: Pose
+    cov: tuple[float, ...]
+    odom: Pose | None
+    matches: int
+    refused: int
+    hits: NDArray[np.bool_]
+
+
+class Localizer:
+    """The estimate of ``cfg.kind`` on a map of geometry ``spec`` (module docstring);
+    ``fix_xy_m`` / ``fix_yaw_rad`` are the fix's standard deviations (0: an exact fix)."""
+
+    def __init__(
+        self, cfg: LocalizationConfig, spec: GridSpec, fix_xy_m: float, fix_yaw_rad: float
+    ) -> None:
+        self.cfg = cfg
+        self.kind = cfg.kind
+        spec = GridSpec(spec.origin_pos, spec.size_m, cfg.match_cells_per_m)
+        self.spec = spec
+        """The matcher's own grid: the map's extent at ``match_cells_per_m``."""
+        cov = [0.0] * 36
+        cov[0] = cov[7] = float(fix_xy_m) * float(fix_xy_m)
+        cov[35] = float(fix_yaw_rad) * float(fix_yaw_rad)
+        self.fix_cov6 = tuple(cov)
+        """The fix's noise as a 6 x 6 covariance (x, y, z, roll, pitch, yaw), row by row."""
+        self.fix_xy = max(float(fix_xy_m), FLOOR_XY)
+        self.fix_yaw = max(float(fix_yaw_rad), FLOOR_YAW)
+        self.noise = EkfNoise()
+        self.state: EkfState | None = None
+        self.odom: Pose | None = None
+        self.matches = 0
+        """Scans whose match was used."""
+        self.refused = 0
+        """Scans whose match scored below ``match_min_score``."""
+        self.window = MatchWindow(
+            xy_m=cfg.match_xy_m,
+            yaw_rad=cfg.match_yaw_rad,
+            step_m=1.0 / spec.cells_per_m,
+            step_rad=max(cfg.match_yaw_rad / 4.0, 1e-3),
+            levels=3,
+            min_score=cfg.match_min_score,
+        )
+        self.sigma_m = 1.0 / spec.cells_per_m
+        """The look-up table's blur: one cell of the matcher's grid."""
+        self.radius = max(1, math.ceil(3.0 * self.sigma_m * spec.cells_per_m))
+        k = np.arange(-self.radius, self.radius + 1, dtype=np.float64) / spec.cells_per_m
+        d2 = k[None, :] * k[None, :] + k[:, None] * k[:, None]
+        self._kernel = pmath.exp_array(-d2 / (2.0 * self.sigma_m * self.sigma_m))
+        self.hits = np.zeros(spec.shape if self.kind == "scan_match" else (0, 0), dtype=np.bool_)
+        """The matcher's map: the cells any return of a scan so far fell in."""
+        self._table = np.zeros(self.hits.shape, dtype=np.float64)
+        self._any = False
+
+    # -- the estimate --------------------------------------------------------------------------
+
+    @property
+    def pose(self) -> Pose:
+        assert self.state is not None, "the localizer has not started"
+        return self.state.pose
+
+    @property
+    def covariance(self) -> tuple[float, ...]:
+        """The estimate's 3 x 3 covariance, row by row (zeros for ``gps``)."""
+        assert self.state is not None
+        return tuple(self.state.cov) if self.kind != "gps" else (0.0,) * 9
+
+    def step(self, odom: Pose | None, fix: Pose | None) -> Pose:
+        """One control step: the odometry pose now (None: no odometry) and a fix if one came
+        (the first step needs one)."""
+        if self.state is None:
+            if fix is None:
+                raise ValueError("the first localization step needs a fix")
+            self.state = EkfState.at(fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
+            self.odom = odom
+            return self.state.pose
+        if self.kind == "gps":
+            if fix is not None:
+                self.state = EkfState(fix[0], fix[1], fix[2], self.state.cov)
+            self.odom = odom
+            return self.state.pose
+        if odom is not None and self.odom is not None:
+            dx, dy, dyaw = odometry_increment(self.odom, odom)
+            self.state = predict(self.state, dx, dy, dyaw, self.noise)
+        self.odom = odom
+        if fix is not None:
+            self.state = update_fix(self.state, fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
+        return self.state.pose
+
+    def correct(self, ranges: F64, cos_a: F64, sin_a: F64) -> Pose:
+        """``scan_match``: the estimate corrected by the scan (``ranges``, ``+inf`` = no
+        return; the rays' cos / sin) matched against the table of the map so far."""
+        assert self.state is not None
+        if self.kind != "scan_match" or not np.any(self.hits):
+            return self.state.pose
+        stride = self.cfg.match_stride
+        r = ranges[::stride]
+        hit = np.isfinite(r)
+        if not np.any(hit):
+            self.refused += 1
+            return self.state.pose
+        pts = np.empty((int(hit.sum()), 2), dtype=np.float64)
+        pts[:, 0] = r[hit] * cos_a[::stride][hit]
+        pts[:, 1] = r[hit] * sin_a[::stride][hit]
+        table = LookupTable(self._table, self.spec, self.sigma_m)
+        m = match(table, pts, self.state.pose, self.window)
+        if not m.accepted:
+            self.refused += 1
+            return self.state.pose
+        self.matches += 1
+        self.state = update_fix(
+            self.state, m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad
+        )
+        return self.state.pose
+
+    # -- the matcher's map ----------------------------------------------------------------
+
+    def add_scan(self, pose: Pose, ranges: F64, cos_a: F64, sin_a: F64) -> None:
+        """The scan taken at ``pose`` (the pose the stack used) joins the matcher's map: the
+        cells of its returns are marked hit, and the look-up table follows where they lie
+        (``scan_match`` only)."""
+        if self.kind != "scan_match":
+            return
+        hit = np.isfinite(ranges)
+        if not np.any(hit):
+            return
+        r = ranges[hit]
+        px, py = r * cos_a[hit], r * sin_a[hit]
+        s, c = pmath.sincos(pose[2])
+        n = float(self.spec.cells_per_m)
+        cx, cy = self.spec.corner
+        wx = pose[0] + (c * px - s * py)
+        wy = pose[1] + (s * px + c * py)
+        ix = np.floor((wx - cx) * n).astype(np.int64)
+        iy = np.floor((wy - cy) * n).astype(np.int64)
+        h, w = self.hits.shape
+        ok = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        ix, iy = ix[ok], iy[ok]
+        if ix.size == 0:
+            return
+        fresh = ~self.hits[iy, ix]
+        if not np.any(fresh):
+            return
+        self.hits[iy, ix] = True
+        fx, fy = ix[fresh], iy[fresh]
+        self._refresh((int(fy.min()), int(fy.max()) + 1, int(fx.min()), int(fx.max()) + 1))
+
+    def _refresh(self, box: tuple[int, int, int, int] | None) -> None:
+        """The look-up table re-made where hits in ``box`` reach (None: everywhere)."""
+        rad = self.radius
+        _numba_init.start_target()
+        if box is None:
+            self._table = _kernels.stamp(np.ascontiguousarray(self.hits), self._kernel, rad)
+            return
+        h, w = self.hits.shape
+        y0, y1, x0, x1 = box
+        # the table's window (the box grown by the kernel) and the cells that reach it
+        wy0, wy1, wx0, wx1 = max(y0 - rad, 0), min(y1 + rad, h), max(x0 - rad, 0), min(x1 + rad, w)
+        sy0, sy1 = max(wy0 - rad, 0), min(wy1 + rad, h)
+        sx0, sx1 = max(wx0 - rad, 0), min(wx1 + rad, w)
+        part = _kernels.stamp(np.ascontiguousarray(self.hits[sy0:sy1, sx0:sx1]), self._kernel, rad)
+        self._table[wy0:wy1, wx0:wx1] = part[wy0 - sy0 : wy1 - sy0, wx0 - sx0 : wx1 - sx0]
+
+    # -- checkpoints ---------------------------------------------------------------------------
+
+    def save(self) -> LocalizerState:
+        assert self.state is not None
+        return LocalizerState(
+            estimate=self.state.pose,
+            cov=tuple(self.state.cov),
+            odom=self.odom,
+            matches=self.matches,
+            refused=self.refused,
+            hits=self.hits.copy(),
+        )
+
+    def load(self, st: LocalizerState) -> None:
+        """Back to a saved state (the table re-made from its hits)."""
+        x, y, yaw = (float(v) for v in st.estimate)
+        c = tuple(float(v) for v in st.cov)
+        if len(c) != 9:
+            raise ValueError("a localizer covariance has 9 values")
+        self.state = EkfState(x, y, yaw, c)  # type: ignore[arg-type]
+        self.odom = (
+            None if st.odom is None else (float(st.odom[0]), float(st.odom[1]), float(st.odom[2]))
+        )
+        self.matches, self.refused = int(st.matches), int(st.refused)
+        hits = np.asarray(st.hits, dtype=np.bool_)
+        if hits.shape != self.hits.shape:
+            raise ValueError("the matcher's map has another shape")
+        self.hits = hits.copy()
+        self._refresh(None)
+
+
+__all__ = ["NEEDS_ODOMETRY", "Localizer", "LocalizerState", "odometry_increment"]
