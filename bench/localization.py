@@ -10,6 +10,17 @@ follows a growing map would. Reported: median milliseconds of each, their ratio,
 of the matched pose against the logged one.
 
 Run: ``python bench/localization.py [--repeats N]``; writes ``bench/results/localization.json``.
+
+``--sessions``: the stack's localization in closed loop instead. For each ``localization.kind``
+(gps, ekf, scan_match) a real recording of the house (``Session``: pybullet, the stack, the log)
+under ``--world`` (default ``realistic``) for ``--duration`` sim seconds (default 120), seed 0,
+``--preset`` (default the seed stack): its real-time factor (sim time / wall time, in process,
+after an unmeasured 2 s warm-up of the same kind) and its trajectory error against
+``/ground_truth/pose`` (evo's APE and RPE over 1 m, from the replay, which also checks that the
+log replays with zero difference). Then the replay of the ``gps`` log with
+``--set localization.kind=scan_match``: its scans per second end to end (the named baseline: the
+same log's replay with its own configuration) and the APE it would have had. Writes
+``bench/results/localization_sessions.json``.
 """
 
 from __future__ import annotations
@@ -30,7 +41,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from test_scan_match import ANGLES, MAPPED, POSES, RANGE_MAX, RANGES, _hits  # noqa: E402
 
-from youbot_logs.config import MappingConfig  # noqa: E402
+from youbot_logs.config import Config, MappingConfig  # noqa: E402
 from youbot_logs.frames import GridSpec, wrap_angle  # noqa: E402
 from youbot_logs.localization import MatchWindow, lookup_table, match  # noqa: E402
 from youbot_logs.mapping import OccupancyGrid  # noqa: E402
@@ -87,13 +98,119 @@ def run(cells_per_m: int, repeats: int) -> dict[str, Any]:
     }
 
 
+KINDS = ("gps", "ekf", "scan_match")
+
+
+def sessions(world: str, duration: float, preset: str, folder: Path) -> dict[str, Any]:
+    """The closed-loop figures of every kind (``--sessions``)."""
+    from youbot_logs.presets import preset_config
+    from youbot_logs.recorder.session import Session
+    from youbot_logs.replay.run import replay_file
+    from youbot_logs.sim import load_scene
+
+    scene = load_scene("house")
+    base = preset_config(preset) if preset != "seed" else Config()
+    rows = []
+    logs: dict[str, Path] = {}
+    for kind in KINDS:
+        cfg = base.with_values({"world.profile": world, "localization.kind": kind})
+        Session(scene, cfg, folder / f"warm_{kind}.mcap", duration=2.0).run()
+        out = folder / f"{kind}.mcap"
+        t0 = time.perf_counter()
+        summ = Session(scene, cfg, out, duration=duration).run()
+        wall = time.perf_counter() - t0
+        logs[kind] = out
+        rep = replay_file(out).summary
+        rows.append(
+            {
+                "kind": kind,
+                "sim_time_s": summ.sim_time,
+                "wall_s": wall,
+                "real_time_factor": summ.sim_time / wall,
+                "coverage": summ.coverage,
+                "collisions": summ.collisions,
+                "file_size": summ.file_size,
+                "replay_exact": not rep.differs,
+                "accuracy": rep.accuracy_logged,
+                "false_free": rep.false_free_logged,
+                "ape_rmse_m": rep.ape_rmse_m_logged,
+                "ape_max_m": rep.ape_max_m_logged,
+                "ape_yaw_rmse_rad": rep.ape_yaw_rmse_rad_logged,
+                "rpe_rmse_m": rep.rpe_rmse_m_logged,
+                "rpe_yaw_rmse_rad": rep.rpe_yaw_rmse_rad_logged,
+            }
+        )
+    timings = {}
+    for name, sets in (("own", []), ("scan_match", ["localization.kind=scan_match"])):
+        t0 = time.perf_counter()
+        res = replay_file(logs["gps"], sets)
+        timings[name] = (time.perf_counter() - t0, res.summary)
+    own_s, _ = timings["own"]
+    sm_s, sm = timings["scan_match"]
+    replay = {
+        "log": "gps",
+        "scans": sm.scans,
+        "own_config_scans_per_s": sm.scans / own_s,
+        "scan_match_scans_per_s": sm.scans / sm_s,
+        "ape_rmse_m_logged": sm.ape_rmse_m_logged,
+        "ape_rmse_m_replayed": sm.ape_rmse_m_replayed,
+        "accuracy_logged": sm.accuracy_logged,
+        "accuracy_replayed": sm.accuracy_replayed,
+        "coverage_logged": sm.coverage_logged,
+        "coverage_replayed": sm.coverage_replayed,
+    }
+    return {"world": world, "duration": duration, "preset": preset, "rows": rows, "replay": replay}
+
+
+def print_sessions(report: dict[str, Any]) -> None:
+    head = (
+        f"{'kind':>10} {'x real time':>11} {'APE cm':>7} {'max cm':>7} {'yaw mrad':>8} "
+        f"{'RPE cm':>7} {'coverage':>8} {'accuracy':>8} {'exact':>5}"
+    )
+    print(f"world {report['world']}, {report['preset']} stack, {report['duration']:g} s, house")
+    print(head)
+    print("-" * len(head))
+    for r in report["rows"]:
+        print(
+            f"{r['kind']:>10} {r['real_time_factor']:>10.1f}x {100 * r['ape_rmse_m']:>7.2f} "
+            f"{100 * r['ape_max_m']:>7.2f} {1e3 * r['ape_yaw_rmse_rad']:>8.1f} "
+            f"{100 * r['rpe_rmse_m']:>7.2f} {100 * r['coverage']:>7.1f}% "
+            f"{100 * r['accuracy']:>7.2f}% {r['replay_exact']!s:>5}"
+        )
+    rp = report["replay"]
+    print(
+        f"replay of the gps log with scan_match: {rp['scan_match_scans_per_s']:.0f} scans/s "
+        f"(own configuration {rp['own_config_scans_per_s']:.0f}); APE "
+        f"{100 * rp['ape_rmse_m_logged']:.2f} -> {100 * rp['ape_rmse_m_replayed']:.2f} cm, "
+        f"accuracy {100 * rp['accuracy_logged']:.2f} -> {100 * rp['accuracy_replayed']:.2f} %"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="timings per scan (the median is kept)")
+    ap.add_argument("--sessions", action="store_true", help="closed-loop sessions per kind")
+    ap.add_argument("--world", default="realistic", help="--sessions: the world profile")
+    ap.add_argument("--duration", type=float, default=120.0, help="--sessions: sim seconds")
+    ap.add_argument("--preset", default="seed", help="--sessions: seed or best")
     ap.add_argument(
         "--out", type=Path, default=Path(__file__).parent / "results" / "localization.json"
     )
     args = ap.parse_args(argv)
+    if args.sessions:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as d:
+            report = sessions(args.world, args.duration, args.preset, Path(d))
+        report["platform"] = platform.platform()
+        name = "localization_sessions.json"
+        if args.world != "realistic" or args.preset != "seed":
+            name = f"localization_sessions_{args.preset}_{args.world}.json"
+        out = args.out.with_name(name)
+        out.write_text(json.dumps(report, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        print_sessions(report)
+        print(f"wrote {out}")
+        return 0
     rows = [run(c, args.repeats) for c in (10, 20)]
     report = {"rows": rows, "repeats": args.repeats, "platform": platform.platform()}
     args.out.parent.mkdir(parents=True, exist_ok=True)

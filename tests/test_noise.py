@@ -166,3 +166,28 @@ def test_a_log_without_odometry(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     rc = main(["replay", str(old), "--json", "--metrics", str(out)])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["trajectory"].startswith("unavailable") and d["ape_rmse_m_logged"] is None
+
+
+def test_matcher_table_grows_as_a_rebuild_would() -> None:
+    """Cells added scan by scan give the look-up table a rebuild from all of them gives."""
+    from youbot_logs.config import Config
+    from youbot_logs.frames import GridSpec
+    from youbot_logs.localization import _kernels
+    from youbot_logs.localization.localizer import Localizer
+
+    cfg = Config().with_values({"localization.kind": "scan_match"})
+    loc = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.05)
+    loc.step((0.0, 0.0, 0.0), (0.1, 0.2, 0.3))
+    rng = np.random.default_rng(4)
+    angles = np.linspace(-2.0, 2.0, 300)
+    for _ in range(6):
+        ranges = rng.uniform(0.3, 4.0, 300)
+        ranges[rng.random(300) < 0.2] = np.inf
+        pose = (rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-3, 3))
+        loc.add_scan(pose, ranges, np.cos(angles), np.sin(angles))
+    full = _kernels.stamp(np.ascontiguousarray(loc.hits), loc._kernel, loc.radius)
+    assert loc.mapped and np.array_equal(full, loc._table)
+    saved = loc.save()
+    again = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.05)
+    again.load(saved)
+    assert np.array_equal(again._table, loc._table) and again.pose == loc.pose

@@ -266,9 +266,9 @@ class LocalizationConfig:
     """scan_match: half-width of the rotation search window, rad."""
     match_stride: int = 8
     """scan_match: match every n-th return of a scan."""
-    match_sigma_m: float = 0.05
+    match_sigma_m: float = 0.1
     """scan_match: standard deviation the EKF gives a match's position, m."""
-    match_sigma_rad: float = 0.02
+    match_sigma_rad: float = 0.03
     """scan_match: standard deviation the EKF gives a match's yaw, rad."""
     match_min_score: float = 0.4
     """scan_match: mean look-up value a match needs to be used (0-1)."""

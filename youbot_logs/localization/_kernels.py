@@ -42,6 +42,26 @@ def _stamp_py(occupied: NDArray[np.bool_], kernel: F64, radius: int) -> F64:
     return out
 
 
+def _stamp_cells_py(table: F64, iy: I64, ix: I64, kernel: F64, radius: int) -> None:
+    """Add occupied cells ``(iy[k], ix[k])`` to a table :func:`_stamp_py` made: the same grey
+    dilation, in place (a maximum does not depend on the order its terms come in)."""
+    h, w = table.shape
+    for k in range(iy.shape[0]):
+        oy = iy[k]
+        ox = ix[k]
+        for ky in range(-radius, radius + 1):
+            y = oy + ky
+            if y < 0 or y >= h:
+                continue
+            for kx in range(-radius, radius + 1):
+                x = ox + kx
+                if x < 0 or x >= w:
+                    continue
+                v = kernel[ky + radius, kx + radius]
+                if v > table[y, x]:
+                    table[y, x] = v
+
+
 def _value(table: F64, gx: float, gy: float) -> float:
     """Bilinear value of the table at ``(gx, gy)`` (cell centres at ``i + 0.5``); 0 outside."""
     h, w = table.shape
@@ -160,7 +180,8 @@ def _coarse_py(
 register_jitable(_value)  # callable from the search, the same source
 _jit: Callable[..., Any] = numba.njit(cache=True)
 stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
+stamp_cells: Callable[[F64, I64, I64, F64, int], None] = _jit(_stamp_cells_py)
 search: Callable[..., tuple[float, float, float, float]] = _jit(_search_py)
 coarse: Callable[..., tuple[int, int, int, float]] = _jit(_coarse_py)
 
-__all__ = ["coarse", "search", "stamp"]
+__all__ = ["coarse", "search", "stamp", "stamp_cells"]

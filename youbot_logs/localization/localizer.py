@@ -15,9 +15,9 @@ values in the same order, so a replay re-makes the estimate bit for bit.
 
 The matcher keeps a map of its own (:meth:`add_scan`): every cell of the ``match_cells_per_m``
 grid that a return of an earlier scan fell in (taken at the pose the stack used), and its look-up
-table, re-made only where new cells were hit (a grey dilation is a maximum, so refreshing a window
-gives the same values as rebuilding it all). The stack's occupancy map is too coarse for a match
-at its 5 cells/m, and this one costs a bit per cell in a checkpoint.
+table, to which each newly hit cell adds its kernel (a grey dilation is a maximum, so adding
+cells one by one gives the values a rebuild from all the hits gives). The stack's occupancy map
+is too coarse for a match at its 5 cells/m, and this one costs a bit per cell in a checkpoint.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ class Localizer:
             yaw_rad=cfg.match_yaw_rad,
             step_m=1.0 / spec.cells_per_m,
             step_rad=max(cfg.match_yaw_rad / 4.0, 1e-3),
-            levels=3,
+            levels=2,
             min_score=cfg.match_min_score,
         )
         self.sigma_m = 1.0 / spec.cells_per_m
@@ -106,8 +106,9 @@ class Localizer:
         self._kernel = pmath.exp_array(-d2 / (2.0 * self.sigma_m * self.sigma_m))
         self.hits = np.zeros(spec.shape if self.kind == "scan_match" else (0, 0), dtype=np.bool_)
         """The matcher's map: the cells any return of a scan so far fell in."""
+        self.mapped = False
+        """Whether any cell of :attr:`hits` is set."""
         self._table = np.zeros(self.hits.shape, dtype=np.float64)
-        self._any = False
 
     # -- the estimate --------------------------------------------------------------------------
 
@@ -148,7 +149,7 @@ class Localizer:
         """``scan_match``: the estimate corrected by the scan (``ranges``, ``+inf`` = no
         return; the rays' cos / sin) matched against the table of the map so far."""
         assert self.state is not None
-        if self.kind != "scan_match" or not np.any(self.hits):
+        if self.kind != "scan_match" or not self.mapped:
             return self.state.pose
         stride = self.cfg.match_stride
         r = ranges[::stride]
@@ -199,24 +200,16 @@ class Localizer:
         if not np.any(fresh):
             return
         self.hits[iy, ix] = True
-        fx, fy = ix[fresh], iy[fresh]
-        self._refresh((int(fy.min()), int(fy.max()) + 1, int(fx.min()), int(fx.max()) + 1))
-
-    def _refresh(self, box: tuple[int, int, int, int] | None) -> None:
-        """The look-up table re-made where hits in ``box`` reach (None: everywhere)."""
-        rad = self.radius
+        self.mapped = True
         _numba_init.start_target()
-        if box is None:
-            self._table = _kernels.stamp(np.ascontiguousarray(self.hits), self._kernel, rad)
-            return
-        h, w = self.hits.shape
-        y0, y1, x0, x1 = box
-        # the table's window (the box grown by the kernel) and the cells that reach it
-        wy0, wy1, wx0, wx1 = max(y0 - rad, 0), min(y1 + rad, h), max(x0 - rad, 0), min(x1 + rad, w)
-        sy0, sy1 = max(wy0 - rad, 0), min(wy1 + rad, h)
-        sx0, sx1 = max(wx0 - rad, 0), min(wx1 + rad, w)
-        part = _kernels.stamp(np.ascontiguousarray(self.hits[sy0:sy1, sx0:sx1]), self._kernel, rad)
-        self._table[wy0:wy1, wx0:wx1] = part[wy0 - sy0 : wy1 - sy0, wx0 - sx0 : wx1 - sx0]
+        fx = np.ascontiguousarray(ix[fresh])
+        fy = np.ascontiguousarray(iy[fresh])
+        _kernels.stamp_cells(self._table, fy, fx, self._kernel, self.radius)
+
+    def _rebuild(self) -> None:
+        """The look-up table re-made from the hits."""
+        _numba_init.start_target()
+        self._table = _kernels.stamp(np.ascontiguousarray(self.hits), self._kernel, self.radius)
 
     # -- checkpoints ---------------------------------------------------------------------------
 
@@ -246,7 +239,8 @@ class Localizer:
         if hits.shape != self.hits.shape:
             raise ValueError("the matcher's map has another shape")
         self.hits = hits.copy()
-        self._refresh(None)
+        self.mapped = bool(np.any(hits))
+        self._rebuild()
 
 
 __all__ = ["NEEDS_ODOMETRY", "Localizer", "LocalizerState", "odometry_increment"]
