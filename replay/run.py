@@ -252,13 +252,9 @@ def _feed_relocalized(
             elif topic == "/ground_truth/pose":
                 add(t_ns, "truth", reader.pose_values(row))
             elif topic == "/odom":
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.Odometry)
-                add(t_ns, "odom", rec.pose.pose.xy_yaw())
+                add(t_ns, "odom", reader.pose_values(row))
             elif topic == "/gps":
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.PoseWithCovarianceStamped)
-                add(t_ns, "fix", rec.pose.pose.xy_yaw())
+                add(t_ns, "fix", reader.pose_values(row))
             elif topic == "/map/state":
                 rec = reader.decode(RawMessage(*row))
                 assert isinstance(rec, msg.MapState)

@@ -831,6 +831,34 @@ def pose_stamped_values(data: bytes) -> tuple[float, float, float, float, float,
     return x, y, qx, qy, qz, qw
 
 
+def pose_values_of(type_name: str, data: bytes) -> tuple[float, float, float, float, float, float]:
+    """:func:`pose_stamped_values` of a ``PoseStamped``, ``PoseWithCovarianceStamped`` (its
+    pose) or ``Odometry`` (its pose; the child frame's name is skipped), checked to be as long
+    as :func:`decode` needs."""
+    o = _header_end(data)
+    need = 56
+    if type_name == Odometry.TYPE:
+        if o + 4 > len(data):
+            raise CdrError("string runs past the end of the message")
+        o += -(o - 4) % 4
+        (n,) = _U32.unpack_from(data, o)
+        if o + 4 + n > len(data):
+            raise CdrError("string runs past the end of the message")
+        if n:
+            data[o + 4 : o + 3 + n].decode("utf-8")
+        o += 4 + n
+        need = 56 + 288 + 48 + 288
+    elif type_name == PoseWithCovarianceStamped.TYPE:
+        need = 56 + 288
+    elif type_name != PoseStamped.TYPE:
+        raise CdrError(f"{type_name} holds no pose")
+    o += -(o - 4) % 8
+    if o + need > len(data):
+        raise CdrError("the message ends before its pose does")
+    x, y, _z, qx, qy, qz, qw = _POSE.unpack_from(data, o)
+    return x, y, qx, qy, qz, qw
+
+
 def _r_meta(r: _Reader) -> MapMetaData:
     s, n, res, w, h = r.unpack(_META, 4)
     return _MapMetaData(_Time(s, n), res, w, h, _r_pose(r))
@@ -1022,5 +1050,6 @@ __all__ = [
     "odometry_planar",
     "pose_cov_stamped_planar",
     "pose_stamped_values",
+    "pose_values_of",
     "scan_values",
 ]

@@ -72,7 +72,15 @@ from youbot_logs.log._index import (
 from youbot_logs.log._mcap import MAGIC, Corrupt
 from youbot_logs.log._scan import Layout, Region, survey
 from youbot_logs.log.damage import Loss, TopicLoss
-from youbot_logs.log.messages import LaserScan, PoseStamped, Record
+from youbot_logs.log.messages import (
+    LaserScan,
+    Odometry,
+    PoseStamped,
+    PoseWithCovarianceStamped,
+    Record,
+)
+
+_POSE_TYPES = frozenset({PoseWithCovarianceStamped.TYPE, Odometry.TYPE})
 
 OnDamage = Literal["skip", "stop", "raise"]
 """What message iteration does at a damaged chunk: step over it (and say so in the summary),
@@ -952,7 +960,8 @@ class LogReader:
         return rec.angle_min, rec.angle_increment, rec.range_max, rec.ranges
 
     def pose_values(self, row: RawRow) -> tuple[float, float, float]:
-        """``(x, y, yaw)`` of a ``PoseStamped`` row of :meth:`iter_rows`, read straight off its
+        """``(x, y, yaw)`` of a ``PoseStamped`` (or ``PoseWithCovarianceStamped``, ``Odometry``:
+        their pose) row of :meth:`iter_rows`, read straight off its
         bytes (:func:`cdr.pose_stamped_values`): ``decode(...).pose.xy_yaw()``, bit for bit
         (anything the short path does not read goes through :meth:`decode`)."""
         if row[4] == PoseStamped.TYPE and row[5] == "cdr":
@@ -962,10 +971,19 @@ class LogReader:
                 pass
             else:
                 return (x, y, quaternion_to_yaw(qx, qy, qz, qw))
+        elif row[4] in _POSE_TYPES and row[5] == "cdr":
+            try:
+                x, y, qx, qy, qz, qw = cdr.pose_values_of(row[4], row[6])
+            except (cdr.CdrError, struct.error, ValueError):
+                pass
+            else:
+                return (x, y, quaternion_to_yaw(qx, qy, qz, qw))
         rec = self._checked(RawMessage(*row))
-        if not isinstance(rec, PoseStamped):
-            raise LogError(f"{self.path}: {row[0]} has type {row[4]!r}, not a PoseStamped")
-        return rec.pose.xy_yaw()
+        if isinstance(rec, PoseStamped):
+            return rec.pose.xy_yaw()
+        if isinstance(rec, PoseWithCovarianceStamped | Odometry):
+            return rec.pose.pose.xy_yaw()
+        raise LogError(f"{self.path}: {row[0]} has type {row[4]!r}, which holds no pose")
 
     def _checked(self, raw: RawMessage) -> Record:
         """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
