@@ -20,13 +20,16 @@ after an unmeasured 2 s warm-up of the same kind) and its trajectory error again
 log replays with zero difference). Then the replay of the ``gps`` log with
 ``--set localization.kind=scan_match``: its scans per second end to end (the named baseline: the
 same log's replay with its own configuration) and the APE it would have had. Writes
-``bench/results/localization_sessions.json``.
+``bench/results/localization_sessions.json`` (``--preset best`` or another world:
+``localization_sessions_PRESET_WORLD.json``). With ``--repeats N`` the kinds are recorded N times
+each, alternately, and the fastest run of each is kept (a busy machine's figures scatter).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -101,7 +104,9 @@ def run(cells_per_m: int, repeats: int) -> dict[str, Any]:
 KINDS = ("gps", "ekf", "scan_match")
 
 
-def sessions(world: str, duration: float, preset: str, folder: Path) -> dict[str, Any]:
+def sessions(
+    world: str, duration: float, preset: str, folder: Path, repeats: int = 1
+) -> dict[str, Any]:
     """The closed-loop figures of every kind (``--sessions``)."""
     from youbot_logs.presets import preset_config
     from youbot_logs.recorder.session import Session
@@ -112,15 +117,22 @@ def sessions(world: str, duration: float, preset: str, folder: Path) -> dict[str
     base = preset_config(preset) if preset != "seed" else Config()
     rows = []
     logs: dict[str, Path] = {}
+    walls: dict[str, list[float]] = {k: [] for k in KINDS}
+    done: dict[str, Any] = {}
     for kind in KINDS:
         cfg = base.with_values({"world.profile": world, "localization.kind": kind})
         Session(scene, cfg, folder / f"warm_{kind}.mcap", duration=2.0).run()
-        out = folder / f"{kind}.mcap"
-        t0 = time.perf_counter()
-        summ = Session(scene, cfg, out, duration=duration).run()
-        wall = time.perf_counter() - t0
-        logs[kind] = out
-        rep = replay_file(out).summary
+    for _ in range(repeats):  # the kinds alternate; the fastest run of each is kept
+        for kind in KINDS:
+            cfg = base.with_values({"world.profile": world, "localization.kind": kind})
+            out = folder / f"{kind}.mcap"
+            t0 = time.perf_counter()
+            done[kind] = Session(scene, cfg, out, duration=duration).run()
+            walls[kind].append(time.perf_counter() - t0)
+            logs[kind] = out
+    for kind in KINDS:
+        summ, wall = done[kind], min(walls[kind])
+        rep = replay_file(logs[kind]).summary
         rows.append(
             {
                 "kind": kind,
@@ -130,6 +142,7 @@ def sessions(world: str, duration: float, preset: str, folder: Path) -> dict[str
                 "coverage": summ.coverage,
                 "collisions": summ.collisions,
                 "file_size": summ.file_size,
+                "walls_s": walls[kind],
                 "replay_exact": not rep.differs,
                 "accuracy": rep.accuracy_logged,
                 "false_free": rep.false_free_logged,
@@ -159,7 +172,15 @@ def sessions(world: str, duration: float, preset: str, folder: Path) -> dict[str
         "coverage_logged": sm.coverage_logged,
         "coverage_replayed": sm.coverage_replayed,
     }
-    return {"world": world, "duration": duration, "preset": preset, "rows": rows, "replay": replay}
+    return {
+        "world": world,
+        "duration": duration,
+        "preset": preset,
+        "repeats": repeats,
+        "rows": rows,
+        "replay": replay,
+        "load_average": list(os.getloadavg()),
+    }
 
 
 def print_sessions(report: dict[str, Any]) -> None:
@@ -201,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         import tempfile
 
         with tempfile.TemporaryDirectory() as d:
-            report = sessions(args.world, args.duration, args.preset, Path(d))
+            report = sessions(args.world, args.duration, args.preset, Path(d), args.repeats)
         report["platform"] = platform.platform()
         name = "localization_sessions.json"
         if args.world != "realistic" or args.preset != "seed":

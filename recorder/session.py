@@ -149,6 +149,9 @@ class Loop:
     """The stack's localization (``localization.kind``)."""
     cos_a: NDArray[np.float64] = field(init=False)
     sin_a: NDArray[np.float64] = field(init=False)
+    exact_fix: bool = field(init=False)
+    """The fix is the true pose at every step (then /gps is not written: /ground_truth/pose
+    holds it)."""
 
     def __post_init__(self) -> None:
         amin, amax, ainc = stack.scan_geometry(self.cfg)
@@ -158,6 +161,7 @@ class Loop:
         self.fix_every = noise.fix_every(self.profile, self.cfg.sim.dt)
         self.loc = noise.localizer_for(self.cfg, self.cfg, self.grid.spec)
         self.sin_a, self.cos_a = pmath.sincos_array(self.angles)
+        self.exact_fix = noise.ideal_inputs(self.cfg)[1]
 
     @property
     def tracks_state(self) -> bool:
@@ -412,8 +416,9 @@ class Session:
         writer.write_deferred(
             "/ground_truth/pose", t_ns, cdr.pose_stamped_planar, t_ns, "world", *truth
         )
-        writer.write_deferred("/odom", t_ns, _odom_msg, t_ns, odom)
-        if fresh:
+        if not prof.odometry_exact:  # else the odometry is the truth (ideal_inputs)
+            writer.write_deferred("/odom", t_ns, _odom_msg, t_ns, odom)
+        if fresh and not loop.exact_fix:
             writer.write_deferred("/gps", t_ns, _fix_msg, t_ns, gx, gy, gyaw, loc.fix_cov6)
         if loop.prev_xy is not None:
             summary.distance += pmath.hypot(pose[0] - loop.prev_xy[0], pose[1] - loop.prev_xy[1])

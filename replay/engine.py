@@ -164,8 +164,20 @@ class Relocalizer:
     localizer keeps its own map of returns, fed as the recorder fed it. Every step's logged and
     replayed pose and its truth are kept for the trajectory errors."""
 
-    def __init__(self, cfg: Config, logged_cfg: Config, engine: ReplayEngine) -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        logged_cfg: Config,
+        engine: ReplayEngine,
+        *,
+        odom_is_truth: bool = False,
+        fix_is_truth: bool = False,
+    ) -> None:
         self.cfg = cfg
+        self.odom_is_truth = odom_is_truth
+        """The ideal world: the odometry is /ground_truth/pose (no /odom in the log)."""
+        self.fix_is_truth = fix_is_truth
+        """The ideal world: the fix is /ground_truth/pose at every step (no /gps)."""
         self.logged_cfg = logged_cfg
         self.engine = engine
         self.kind = cfg.localization.kind
@@ -193,6 +205,10 @@ class Relocalizer:
         st, self.step = self.step, None
         if st is None:
             return
+        if self.odom_is_truth:
+            st.odom = st.truth
+        if self.fix_is_truth:
+            st.fix = st.truth
         if self.loc is None:
             if st.fix is None:
                 raise InputError("the log's first control step has no /gps fix")

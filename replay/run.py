@@ -28,6 +28,7 @@ from youbot_logs.replay.engine import (
     Sink,
 )
 from youbot_logs.replay.summary import ReplayFailure, ReplaySummary
+from youbot_logs.sim import noise
 from youbot_logs.sim.scenes import Scene
 
 if TYPE_CHECKING:
@@ -53,7 +54,8 @@ class ReplayInputs:
     """A branch's log: its branch point (ns) and the configuration its plans before it are
     re-made with (the parent's, changed as ``cfg`` changes ``logged``)."""
     relocalize: bool = False
-    """The log has /odom and /gps: localization is re-run on them (:class:`Relocalizer`)."""
+    """The log has /odom and /gps (or the ideal world's truth, which is both): localization is
+    re-run on them (:class:`Relocalizer`)."""
 
 
 REPLAYED_PREFIXES = ("mapping.", "planner.", "robot.radius", "localization.")
@@ -89,9 +91,14 @@ def open_inputs(
     scan_topic = summary.topics.get("/scan")
     scans = scan_topic.count if scan_topic is not None else 0
     topics = {t for t, info in summary.topics.items() if info.count}
-    relocalize = {"/odom", "/gps"} <= topics
+    # the ideal world logs neither odometry nor fix: both are its /ground_truth/pose
+    exact_odom, exact_fix = noise.ideal_inputs(logged)
+    truth = "/ground_truth/pose" in topics
+    has_odom = "/odom" in topics or (truth and exact_odom)
+    has_fix = "/gps" in topics or (truth and exact_fix)
     kind = cfg.localization.kind
-    if kind in NEEDS_ODOMETRY and "/odom" not in topics:
+    relocalize = has_fix and (has_odom or kind not in NEEDS_ODOMETRY)
+    if kind in NEEDS_ODOMETRY and not has_odom:
         raise InputError(
             f"{path}: localization.kind = {kind} needs /odom (the raw wheel odometry), which "
             "this log does not have"
@@ -137,7 +144,17 @@ def replay_log(
     )
     # Decoding and preparing the messages runs here while the engine maps the scans in batches
     # on a second thread (youbot_logs.stack.MapFeed: the kernel releases the GIL).
-    reloc = Relocalizer(inputs.cfg, inputs.logged, engine) if inputs.relocalize else None
+    reloc = None
+    if inputs.relocalize:
+        exact_odom, exact_fix = noise.ideal_inputs(inputs.logged)
+        topics = reader.summary.topics
+        reloc = Relocalizer(
+            inputs.cfg,
+            inputs.logged,
+            engine,
+            odom_is_truth=exact_odom and "/odom" not in topics,
+            fix_is_truth=exact_fix and "/gps" not in topics,
+        )
     try:
         if reloc is None:
             _feed(reader, inputs, engine)

@@ -24,12 +24,12 @@ from test_branch import DT_NS, assert_same_from
 from youbot_logs.cli import main
 from youbot_logs.log.reader import LogReader
 from youbot_logs.log.topics import CHECKPOINT_TOPIC
+from youbot_logs.log.writer import LogWriter
 from youbot_logs.recorder import checkpoint
 from youbot_logs.recorder.branch import branch_log
 from youbot_logs.replay.run import replay_file
 from youbot_logs.sim import noise
 
-ROOT = Path(__file__).resolve().parents[1]
 REALISTIC = ("--world", "realistic")
 
 
@@ -156,9 +156,40 @@ def test_replay_with_scan_matching_re_estimates(gps_log: Path) -> None:
     assert np.isfinite(s.ape_rmse_m_replayed) and np.isfinite(s.rpe_rmse_m_replayed)
 
 
-def test_a_log_without_odometry(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    old = ROOT / "examples" / "house_20s.mcap"  # recorded before /odom and /gps
-    assert "/odom" not in _counts(old)
+def _without(src: Path, dst: Path, drop: tuple[str, ...]) -> Path:
+    """``src`` copied to ``dst`` without the topics ``drop`` (an older or a foreign log)."""
+    with LogReader(src) as r:
+        meta, atts = r.records()
+        defs = r.channel_definitions()
+        with LogWriter(dst) as w:
+            for name, values in meta:
+                w.add_metadata(name, values)
+            for a in atts:
+                w.add_attachment(a.name, a.media_type, bytes(a.data), a.log_time, a.create_time)
+            for m in r.iter_raw():
+                if m.topic in drop:
+                    continue
+                ch, sc = defs[m.topic]
+                assert sc is not None
+                w.write_encoded(
+                    m.topic,
+                    m.schema_name,
+                    sc.encoding,
+                    sc.data,
+                    m.message_encoding,
+                    m.data,
+                    m.log_time_ns,
+                    m.publish_time_ns,
+                    m.sequence,
+                    dict(ch.metadata),
+                )
+    return dst
+
+
+def test_logs_without_odometry_or_truth(
+    gps_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    old = _without(gps_log, tmp_path / "old.mcap", ("/odom", "/gps", "/ground_truth/pose"))
     rc = main(["replay", str(old), "--set", "localization.kind=ekf", "--json"])
     err = capsys.readouterr().err.strip()
     assert rc == 1 and "\n" not in err and "/odom" in err
@@ -166,6 +197,11 @@ def test_a_log_without_odometry(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     rc = main(["replay", str(old), "--json", "--metrics", str(out)])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["trajectory"].startswith("unavailable") and d["ape_rmse_m_logged"] is None
+    assert d["cells_changed_max"] == 0 and d["localization"] == "logged"
+    blind = _without(gps_log, tmp_path / "blind.mcap", ("/ground_truth/pose",))
+    s = replay_file(blind, ["localization.kind=ekf"], background=False).summary
+    assert s.trajectory.startswith("unavailable") and s.poses_changed > 0
+    assert np.isnan(s.ape_rmse_m_replayed)
 
 
 def test_matcher_table_grows_as_a_rebuild_would() -> None:

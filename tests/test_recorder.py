@@ -29,8 +29,10 @@ def test_log_has_every_topic_metadata_and_attachments(house_log: Path) -> None:
         s = r.summary
         assert s.indexed and not s.damaged
         present = {t for t, info in s.topics.items() if info.count}
-        # the estimate's covariance comes with localization.kind ekf or scan_match only
-        assert set(TOPICS) - {"/pose/covariance"} <= present, set(TOPICS) - present
+        # the estimate's covariance comes with localization.kind ekf or scan_match only; the
+        # ideal world's odometry and fix are its /ground_truth/pose
+        optional = {"/pose/covariance", "/odom", "/gps"}
+        assert set(TOPICS) - optional <= present, set(TOPICS) - present
         meta = r.metadata()
         assert meta["youbot_logs"]["scene"] == "house"
         assert meta["youbot_logs"]["strategy"] == "seed"

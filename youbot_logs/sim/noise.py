@@ -148,6 +148,15 @@ def localizer_for(cfg: Config, recorded: Config, spec: GridSpec) -> Localizer:
     return Localizer(cfg.localization, spec, prof.fix_xy_m, prof.fix_yaw_rad)
 
 
+def ideal_inputs(cfg: Config) -> tuple[bool, bool]:
+    """Whether the odometry and the fix of a session configured ``cfg`` are the true pose at
+    every control step (the ideal world; its fix without ``gps.noise_*``). The log then holds
+    neither on ``/odom`` or ``/gps``: ``/ground_truth/pose`` is both."""
+    prof = profile(cfg.world.profile)
+    exact_fix = prof.ideal and cfg.gps.noise_xy == 0.0 and cfg.gps.noise_yaw == 0.0
+    return prof.odometry_exact, exact_fix
+
+
 def fix_every(prof: WorldProfile, dt: float) -> int:
     """Control steps between two fixes (1: every step)."""
     if prof.fix_rate_hz <= 0.0:
@@ -231,6 +240,7 @@ __all__ = [
     "compose",
     "dropouts",
     "fix_every",
+    "ideal_inputs",
     "localizer_for",
     "odometry_bias",
     "odometry_step",
