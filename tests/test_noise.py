@@ -212,7 +212,7 @@ def test_matcher_table_grows_as_a_rebuild_would() -> None:
     from youbot_logs.localization.localizer import Localizer
 
     cfg = Config().with_values({"localization.kind": "scan_match"})
-    loc = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.05)
+    loc = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.01)
     loc.step((0.0, 0.0, 0.0), (0.1, 0.2, 0.3))
     rng = np.random.default_rng(4)
     angles = np.linspace(-2.0, 2.0, 300)
@@ -224,6 +224,6 @@ def test_matcher_table_grows_as_a_rebuild_would() -> None:
     full = _kernels.stamp(np.ascontiguousarray(loc.hits), loc._kernel, loc.radius)
     assert loc.mapped and np.array_equal(full, loc._table)
     saved = loc.save()
-    again = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.05)
+    again = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.01)
     again.load(saved)
     assert np.array_equal(again._table, loc._table) and again.pose == loc.pose

@@ -226,4 +226,7 @@ def update_fix(
     return EkfState(nx, ny, nyaw, _symmetric(_mul(ikh, p)))
 
 
-__all__ = ["EkfNoise", "EkfState", "Mat3", "predict", "update_fix"]
+inverse = _inverse
+"""The inverse of a positive definite 3 x 3 matrix (InputError otherwise)."""
+
+__all__ = ["EkfNoise", "EkfState", "Mat3", "inverse", "predict", "update_fix"]

@@ -30,9 +30,10 @@ from numpy.typing import NDArray
 
 from youbot_logs import _numba_init, pmath
 from youbot_logs.config import LocalizationConfig
+from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec, wrap_angle
 from youbot_logs.localization import _kernels
-from youbot_logs.localization.ekf import EkfNoise, EkfState, predict, update_fix
+from youbot_logs.localization.ekf import EkfNoise, EkfState, Mat3, inverse, predict, update_fix
 from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
 
 F64 = NDArray[np.float64]
@@ -42,6 +43,8 @@ FLOOR_XY = 0.005
 FLOOR_YAW = 0.002
 """The same for its heading, rad."""
 NEEDS_ODOMETRY = ("ekf", "scan_match")
+GATE = 11.34
+"""The chi-square value of 3 degrees of freedom at 99 %: a match beyond it is refused."""
 """Kinds that need the odometry (a log's ``/odom``)."""
 
 
@@ -162,7 +165,7 @@ class Localizer:
         pts[:, 1] = r[hit] * sin_a[::stride][hit]
         table = LookupTable(self._table, self.spec, self.sigma_m)
         m = match(table, pts, self.state.pose, self.window)
-        if not m.accepted:
+        if not m.accepted or not self._plausible(m.x, m.y, m.yaw):
             self.refused += 1
             return self.state.pose
         self.matches += 1
@@ -171,13 +174,53 @@ class Localizer:
         )
         return self.state.pose
 
+    @property
+    def settled(self) -> bool:
+        """Whether the estimate is as certain as a match (its position and yaw standard
+        deviations within ``match_sigma_m`` / ``match_sigma_rad``): only then do scans join the
+        matcher's map, so that the map is not drawn at the first fixes' error (a map rotated
+        by the first heading's error would hold every later match to it)."""
+        assert self.state is not None
+        p = self.state.cov
+        sm, sr = self.cfg.match_sigma_m, self.cfg.match_sigma_rad
+        return max(p[0], p[4]) <= sm * sm and p[8] <= sr * sr
+
+    def _plausible(self, x: float, y: float, yaw: float) -> bool:
+        """The chi-square gate of a match as a fix: its Mahalanobis distance to the estimate,
+        with the estimate's and the match's covariance, is within :data:`GATE` (a match that
+        would move the pose further than both allow is taken for a mismatch)."""
+        assert self.state is not None
+        sm, sr = self.cfg.match_sigma_m, self.cfg.match_sigma_rad
+        p = self.state.cov
+        s_: Mat3 = (
+            p[0] + sm * sm,
+            p[1],
+            p[2],
+            p[3],
+            p[4] + sm * sm,
+            p[5],
+            p[6],
+            p[7],
+            p[8] + sr * sr,
+        )
+        e = (x - self.state.x, y - self.state.y, wrap_angle(yaw - self.state.yaw))
+        try:
+            inv = inverse(s_)
+        except InputError:
+            return False
+        d2 = 0.0
+        for i in range(3):
+            for j in range(3):
+                d2 += e[i] * inv[3 * i + j] * e[j]
+        return d2 <= GATE
+
     # -- the matcher's map ----------------------------------------------------------------
 
     def add_scan(self, pose: Pose, ranges: F64, cos_a: F64, sin_a: F64) -> None:
         """The scan taken at ``pose`` (the pose the stack used) joins the matcher's map: the
         cells of its returns are marked hit, and the look-up table follows where they lie
         (``scan_match`` only)."""
-        if self.kind != "scan_match":
+        if self.kind != "scan_match" or not self.settled:
             return
         hit = np.isfinite(ranges)
         if not np.any(hit):
