@@ -240,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--at: seconds of sim time, event:KIND (its first), event:KIND:N or "
             "event:collision.\n"
             "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*, "
-            "robot.length,\nrobot.width, explore.strategy."
+            "robot.length,\nrobot.width, explore.strategy, world.*, localization.*."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

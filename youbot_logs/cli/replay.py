@@ -212,4 +212,30 @@ def render_summary(s: dict[str, Any], console: Console) -> None:
     t.add_row(
         "false-free rate (final)", _pct(s["false_free_logged"]), _pct(s["false_free_replayed"])
     )
+    if s.get("localization", "logged") != "logged":
+        t.add_row(
+            f"poses ({s['localization']}) compared / changed",
+            "",
+            f"{s['poses_compared']} / {s['poses_changed']}",
+        )
+    if str(s.get("trajectory", "")).startswith("against"):
+        for label, key, scale, unit in (
+            ("APE RMSE", "ape_rmse_m", 100.0, "cm"),
+            ("APE max", "ape_max_m", 100.0, "cm"),
+            ("APE yaw RMSE", "ape_yaw_rmse_rad", 1000.0, "mrad"),
+            ("RPE RMSE (1 m)", "rpe_rmse_m", 100.0, "cm"),
+        ):
+            t.add_row(
+                label,
+                _unit(s[f"{key}_logged"], scale, unit),
+                _unit(s[f"{key}_replayed"], scale, unit),
+            )
+    elif s.get("trajectory"):
+        t.add_row("trajectory error", "", str(s["trajectory"]).split(":")[0])
     console.print(t)
+
+
+def _unit(v: Any, scale: float, unit: str) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    return f"{scale * float(v):.2f} {unit}"
