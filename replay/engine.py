@@ -200,10 +200,16 @@ class Relocalizer:
             self.step = _Step(t_ns)
         setattr(self.step, what, value)
 
-    def flush(self) -> None:
-        """Estimate the gathered step's pose and feed the engine (its pose, then its scan)."""
+    def flush(self, final: bool = False) -> None:
+        """Estimate the gathered step's pose and feed the engine (its pose, then its scan);
+        ``final``: the log's last step, dropped when it is incomplete (a log cut inside it)."""
         st, self.step = self.step, None
         if st is None:
+            return
+        if final and (
+            (st.odom is None and not self.odom_is_truth and self.kind != "gps")
+            or (st.truth is None and (self.odom_is_truth or self.fix_is_truth))
+        ):
             return
         if self.odom_is_truth:
             st.odom = st.truth
@@ -558,7 +564,7 @@ class ReplayEngine:
         ``reloc``: the localization re-run, whose pose comparison and trajectory errors join
         them."""
         if reloc is not None:
-            reloc.flush()
+            reloc.flush(final=True)
         if self._feed is not None:
             try:
                 self._handle(self._feed.drain())

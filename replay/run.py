@@ -290,7 +290,7 @@ def _feed_relocalized(
         except InputError as exc:
             raise _message_error(reader, topic, t_ns, exc) from None
     try:
-        reloc.flush()
+        reloc.flush(final=True)
     except ScanRefused as exc:
         raise _message_error(reader, "/scan", exc.t_ns, exc) from None
     except InputError as exc:

@@ -266,6 +266,9 @@ class LocalizationConfig:
     """scan_match: half-width of the rotation search window, rad."""
     match_stride: int = 8
     """scan_match: match every n-th return of a scan."""
+    match_range_m: float = 3.5
+    """scan_match: returns beyond this range are neither matched nor mapped by the matcher
+    (the range noise and the heading's lever arm grow with the range), m."""
     match_sigma_m: float = 0.1
     """scan_match: standard deviation the EKF gives a match's position, m."""
     match_sigma_rad: float = 0.03
@@ -572,7 +575,13 @@ def _check_localization(cfg: Config) -> None:
     for key in ("match_xy_m", "match_yaw_rad"):
         if getattr(loc, key) < 0:
             raise ConfigError(f"localization.{key} = {getattr(loc, key)} must not be negative")
-    for key in ("match_cells_per_m", "match_stride", "match_sigma_m", "match_sigma_rad"):
+    for key in (
+        "match_cells_per_m",
+        "match_stride",
+        "match_range_m",
+        "match_sigma_m",
+        "match_sigma_rad",
+    ):
         if not getattr(loc, key) > 0:
             raise ConfigError(f"localization.{key} = {getattr(loc, key)} must be positive")
     if not 0.0 <= loc.match_min_score <= 1.0:

@@ -100,6 +100,7 @@ class Localizer:
             step_rad=max(cfg.match_yaw_rad / 4.0, 1e-3),
             levels=2,
             min_score=cfg.match_min_score,
+            refine_steps=1,
         )
         self.sigma_m = 1.0 / spec.cells_per_m
         """The look-up table's blur: one cell of the matcher's grid."""
@@ -156,7 +157,7 @@ class Localizer:
             return self.state.pose
         stride = self.cfg.match_stride
         r = ranges[::stride]
-        hit = np.isfinite(r)
+        hit = np.isfinite(r) & (r <= self.cfg.match_range_m)
         if not np.any(hit):
             self.refused += 1
             return self.state.pose
@@ -222,7 +223,7 @@ class Localizer:
         (``scan_match`` only)."""
         if self.kind != "scan_match" or not self.settled:
             return
-        hit = np.isfinite(ranges)
+        hit = np.isfinite(ranges) & (ranges <= self.cfg.match_range_m)
         if not np.any(hit):
             return
         r = ranges[hit]

@@ -84,6 +84,8 @@ class MatchWindow:
     of the level before."""
     min_score: float = 0.3
     """Mean table value a match needs to be accepted."""
+    refine_steps: int = 2
+    """Steps each side of the best pose that a refinement level tries (with its halved step)."""
 
     def __post_init__(self) -> None:
         for name in ("xy_m", "yaw_rad", "step_m", "step_rad"):
@@ -96,6 +98,8 @@ class MatchWindow:
             raise InputError("scan matching: a window needs a positive step")
         if self.levels < 0:
             raise InputError(f"scan matching: levels must be >= 0, got {self.levels}")
+        if self.refine_steps < 1:
+            raise InputError(f"scan matching: refine_steps must be >= 1, got {self.refine_steps}")
 
 
 @dataclass(frozen=True)
@@ -168,8 +172,9 @@ def match(
     for _ in range(window.levels):
         step_m, step_rad = step_m / 2.0, step_rad / 2.0
         gx, gy = table.to_grid(x, y)
+        r = window.refine_steps
         dx, dy, dyaw, score = _kernels.search(
-            table.values, px, py, gx, gy, yaw, n, 2, step_m, 2 if step_rad > 0.0 else 0, step_rad
+            table.values, px, py, gx, gy, yaw, n, r, step_m, r if step_rad > 0.0 else 0, step_rad
         )
         x, y, yaw = x + dx, y + dy, wrap_angle(yaw + dyaw)
     accepted = len(p) > 0 and score >= window.min_score
