@@ -227,3 +227,13 @@ def test_matcher_table_grows_as_a_rebuild_would() -> None:
     again = Localizer(cfg.localization, GridSpec((0.0, 0.0), 20.0, 5), 0.02, 0.01)
     again.load(saved)
     assert np.array_equal(again._table, loc._table) and again.pose == loc.pose
+
+
+def test_a_cut_noisy_log_replays_up_to_its_damage(matched_log: Path, tmp_path: Path) -> None:
+    from conftest import cut_log
+
+    for fraction in (0.45, 0.9):
+        cut = cut_log(matched_log, tmp_path / f"cut{fraction}.mcap", fraction)
+        s = replay_file(cut, background=False).summary
+        assert s.damaged and s.scans > 10
+        assert s.poses_changed == 0 and s.cells_changed_max == 0 and s.plans_changed == 0
