@@ -183,6 +183,7 @@ from youbot_logs.explore import _kernels as explore_kernels
 from youbot_logs.explore import frontier
 from youbot_logs.mapping.kernels import compare, disk, fill, pair, rays, single
 from youbot_logs.planning import _kernels
+from youbot_logs.localization import _kernels as localization_kernels
 sys.path.insert(0, sys.argv[1])
 from conftest import record
 import tempfile, pathlib
@@ -192,6 +193,14 @@ with tempfile.TemporaryDirectory() as d:
     record(pathlib.Path(d) / "f.mcap", "--strategy", "frontier", duration=6.0)
     record(pathlib.Path(d) / "c.mcap", "--set", "mapping.update=per_cell", duration=2.0)
     record(pathlib.Path(d) / "b.mcap", "--preset", "best", duration=3.0)
+    record(
+        pathlib.Path(d) / "m.mcap",
+        "--world",
+        "realistic",
+        "--set",
+        "localization.kind=scan_match",
+        duration=3.0,
+    )
 free = np.ones((20, 20), dtype=np.bool_)
 _kernels.grid_astar(free, (1, 1), (15, 12))
 
@@ -201,7 +210,7 @@ def contracted(a, b, c):
 contracted(1.0, 2.0, 3.0)
 out = {"control": contracted.inspect_asm(contracted.signatures[0])}
 mods = (rays, single, pair, disk, fill, compare, _kernels, frontier, explore_kernels, guard)
-for mod in (*mods, control_kernels):
+for mod in (*mods, control_kernels, localization_kernels):
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher):
             out[mod.__name__ + "." + name] = [obj.inspect_asm(s) for s in obj.signatures]
@@ -211,8 +220,8 @@ print(json.dumps(out))
 
 def test_no_compiled_kernel_fuses_multiply_add(tmp_path: Path) -> None:
     """Every kernel compiled by a real session (seed and frontier strategies, both update
-    modes, both planners, the best preset's A* and guard) is free of FMA instructions; a
-    fastmath function compiled beside them shows the check would see one."""
+    modes, both planners, the best preset's A* and guard, the scan matcher) is free of FMA
+    instructions; a fastmath function compiled beside them shows the check would see one."""
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("the machine-code check reads x86-64 assembly")
     # Fresh code (inspectable, not loaded from the cache), compiled for this very CPU: the host
