@@ -153,6 +153,7 @@ def sessions(
                 "rpe_yaw_rmse_rad": rep.rpe_yaw_rmse_rad_logged,
             }
         )
+    cost = localizer_cost(logs["gps"], base.with_values({"world.profile": world}))
     timings = {}
     for name, sets in (("own", []), ("scan_match", ["localization.kind=scan_match"])):
         t0 = time.perf_counter()
@@ -173,6 +174,7 @@ def sessions(
         "coverage_replayed": sm.coverage_replayed,
     }
     return {
+        "localizer_cost": cost,
         "world": world,
         "duration": duration,
         "preset": preset,
@@ -181,6 +183,51 @@ def sessions(
         "replay": replay,
         "load_average": list(os.getloadavg()),
     }
+
+
+def localizer_cost(log: Path, cfg: Config) -> dict[str, float]:
+    """Milliseconds per scan of each kind's localizer alone on ``log``'s inputs (/odom, /gps,
+    /scan), against inserting the same scans into the map (the baseline, same run)."""
+    from youbot_logs import pmath, stack
+    from youbot_logs.frames import canonical_yaw
+    from youbot_logs.log.reader import LogReader
+    from youbot_logs.sim import noise
+
+    steps: dict[int, dict[str, Any]] = {}
+    with LogReader(log) as r:
+        for topic, t, rec in r.iter_messages(["/odom", "/gps", "/scan"]):
+            st = steps.setdefault(t, {})
+            if topic == "/scan":
+                st["scan"] = np.asarray(rec.ranges, dtype=np.float64)
+                geo = (rec.angle_min, rec.angle_increment, rec.ranges.size)
+            else:
+                st[topic] = rec.pose.pose.xy_yaw()
+    angles = stack.scan_angles(*geo)
+    sn, cs = pmath.sincos_array(angles)
+    ts = sorted(steps)
+    out: dict[str, float] = {}
+    scans = sum(1 for t in ts if "scan" in steps[t])
+    for kind in KINDS:
+        c = cfg.with_values({"localization.kind": kind})
+        loc = noise.localizer_for(c, c, stack.grid_spec(c, steps[ts[0]]["/gps"]))
+        t0 = time.perf_counter()
+        for t in ts:
+            st = steps[t]
+            loc.step(st["/odom"], st.get("/gps"))
+            if "scan" in st:
+                loc.correct(st["scan"], cs, sn)
+                x, y, yaw = loc.pose
+                loc.add_scan((x, y, canonical_yaw(yaw)), st["scan"], cs, sn)
+        out[f"{kind}_ms_per_scan"] = 1e3 * (time.perf_counter() - t0) / scans
+    grid = stack.new_map(cfg, steps[ts[0]]["/gps"])
+    t0 = time.perf_counter()
+    for t in ts:
+        st = steps[t]
+        if "scan" in st:
+            stack.insert(grid, st["/gps"] if "/gps" in st else st["/odom"], st["scan"], angles, 5.0)
+    out["insert_ms_per_scan"] = 1e3 * (time.perf_counter() - t0) / scans
+    out["scans"] = float(scans)
+    return out
 
 
 def print_sessions(report: dict[str, Any]) -> None:
@@ -198,6 +245,12 @@ def print_sessions(report: dict[str, Any]) -> None:
             f"{100 * r['rpe_rmse_m']:>7.2f} {100 * r['coverage']:>7.1f}% "
             f"{100 * r['accuracy']:>7.2f}% {r['replay_exact']!s:>5}"
         )
+    c = report["localizer_cost"]
+    print(
+        f"localizer alone, ms per scan: gps {c['gps_ms_per_scan']:.3f}, ekf "
+        f"{c['ekf_ms_per_scan']:.3f}, scan_match {c['scan_match_ms_per_scan']:.3f} "
+        f"(inserting the scan: {c['insert_ms_per_scan']:.3f})"
+    )
     rp = report["replay"]
     print(
         f"replay of the gps log with scan_match: {rp['scan_match_scans_per_s']:.0f} scans/s "
