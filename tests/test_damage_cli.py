@@ -223,7 +223,9 @@ def test_recover_keeps_every_chunk_but_the_flipped_one_and_names_the_loss(
     for k in (0, 3, len(fmap.chunks) - 1):  # the first chunk defines the channels
         c = fmap.chunks[k]
         data = bytearray(small.read_bytes())
-        data[c.end - 100] ^= 0x01
+        # a whole byte of the compressed data: a single bit can be one zstd never reads (the
+        # chunk then decompresses to the same records and nothing is lost)
+        data[c.end - 100] ^= 0xFF
         cut = data[: fmap.summary_start - 13]  # and no DataEnd, no summary: the survey alone
         bad = tmp_path / f"flip{k}.mcap"
         bad.write_bytes(bytes(cut))
@@ -590,6 +592,7 @@ def test_view_says_which_topics_it_leaves_out(
         "/map/state",
         "/map/inflated",
         "/ground_truth/map",
+        "/ground_truth/pose",
         "/youbot_logs/config",
         "/youbot_logs/scene",
         "/youbot_logs/checkpoint",
