@@ -52,7 +52,7 @@ COVERAGE_AT_S: tuple[int, ...] = (60, 120, 300, 600)
 """Sim times (s) at which coverage is reported (the last map state at or before each)."""
 COVERAGE_TO: tuple[float, ...] = (0.5, 0.9, 0.95, 0.99)
 """Coverage levels whose first sim time is reported."""
-COMPARE_TOPICS = ("/pose", "/map/state", "/events")
+COMPARE_TOPICS = ("/pose", "/map/state", "/events", "/ground_truth/pose")
 FINISHED_REASONS = ("explored", "no_target")
 """``session_end`` reasons of a session that stopped by itself: its final map stands for later
 times too (``coverage_600s`` of a session explored at 78 s is its final coverage)."""
@@ -89,6 +89,7 @@ FIGURE_COLUMNS: tuple[str, ...] = (
     *(_to_name(c) for c in COVERAGE_TO),
     "accuracy_end",
     "false_free_end",
+    "ape_rmse_m",
     "plans_ok",
     "plans_failed",
     "replans",
@@ -146,6 +147,8 @@ class SessionFigures:
     pose_t: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
     pose_distance: F64 = field(default_factory=lambda: np.zeros(0), repr=False)
     """Distance driven up to each ``/pose`` (at ``pose_t``)."""
+    ape_rmse_m: float = math.nan
+    """APE translation RMSE of ``/pose`` against ``/ground_truth/pose`` (NaN: no truth)."""
 
     def after(self, t: float) -> dict[str, Any]:
         """The ``*_after`` figures from sim time ``t`` on (and the coverage at ``t``)."""
@@ -183,6 +186,7 @@ class SessionFigures:
         out.update({_to_name(c): self.time_to[c] for c in COVERAGE_TO})
         out["accuracy_end"] = self.accuracy_end
         out["false_free_end"] = self.false_free_end
+        out["ape_rmse_m"] = self.ape_rmse_m
         out.update({col: self.counts[col] for col in _COUNTED_EVENTS.values()})
         out.update(dict.fromkeys(("branch_at_s", "coverage_at_branch"), math.nan))
         out["coverage_gain_after"] = out["distance_m_after"] = math.nan
@@ -242,11 +246,17 @@ def session_figures(
         end_t = 0.0
         branch = meta.get("branch", {})
         branch_at = float(branch["at"]) if "at" in branch else None
+        truth_at: dict[int, tuple[float, float]] = {}
+        est_at: dict[int, tuple[float, float]] = {}
         for topic, t_ns, rec in reader.iter_messages(COMPARE_TOPICS):
             t = t_ns / 1e9
+            if topic == "/ground_truth/pose" and isinstance(rec, msg.PoseStamped):
+                truth_at[t_ns] = (rec.pose.position.x, rec.pose.position.y)
+                continue
             end_t = max(end_t, t)
             if topic == "/pose" and isinstance(rec, msg.PoseStamped):
                 x, y = rec.pose.position.x, rec.pose.position.y
+                est_at[t_ns] = (x, y)
                 if start is None:
                     start = (x, y)
                 if last_xy is not None:
@@ -299,8 +309,15 @@ def session_figures(
         dict(counts),
         unavailable,
     )
+    both = sorted(set(truth_at) & set(est_at))
+    ape = math.nan
+    if both:
+        e = np.asarray([est_at[t] for t in both]) - np.asarray([truth_at[t] for t in both])
+        err = pmath.hypot_array(e[:, 0], e[:, 1])
+        ape = float(np.sqrt(np.mean(err * err)))
     return dataclasses.replace(
         figures,
+        ape_rmse_m=ape,
         branch_at=branch_at,
         event_times={c: np.asarray(v, dtype=np.float64) for c, v in event_times.items()},
         pose_t=np.asarray(pose_t, dtype=np.float64),

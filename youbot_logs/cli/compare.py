@@ -36,6 +36,7 @@ _LABELS: dict[str, str] = {
     **{f"t_coverage_{round(c * 100)}": f"time to {round(c * 100)} %" for c in COVERAGE_TO},
     "accuracy_end": "accuracy at end",
     "false_free_end": "false-free at end",
+    "ape_rmse_m": "pose error (APE RMSE)",
     "plans_ok": "plans ok",
     "plans_failed": "plans failed",
     "replans": "replans",
@@ -77,6 +78,8 @@ def _fmt(key: str, v: Any) -> str:
         return f"{float(v):.0f} s"
     if key in ("distance_m", "distance_m_after"):
         return f"{float(v):.1f} m"
+    if key == "ape_rmse_m":
+        return f"{100.0 * float(v):.2f} cm"
     return str(v)
 
 
