@@ -69,10 +69,16 @@ class LocalizerState:
 
 class Localizer:
     """The estimate of ``cfg.kind`` on a map of geometry ``spec`` (module docstring);
-    ``fix_xy_m`` / ``fix_yaw_rad`` are the fix's standard deviations (0: an exact fix)."""
+    ``fix_xy_m`` / ``fix_yaw_rad`` are the fix's standard deviations (0: an exact fix), ``noise``
+    the odometry's per-step noise as the EKF models it."""
 
     def __init__(
-        self, cfg: LocalizationConfig, spec: GridSpec, fix_xy_m: float, fix_yaw_rad: float
+        self,
+        cfg: LocalizationConfig,
+        spec: GridSpec,
+        fix_xy_m: float,
+        fix_yaw_rad: float,
+        noise: EkfNoise | None = None,
     ) -> None:
         self.cfg = cfg
         self.kind = cfg.kind
@@ -86,7 +92,8 @@ class Localizer:
         """The fix's noise as a 6 x 6 covariance (x, y, z, roll, pitch, yaw), row by row."""
         self.fix_xy = max(float(fix_xy_m), FLOOR_XY)
         self.fix_yaw = max(float(fix_yaw_rad), FLOOR_YAW)
-        self.noise = EkfNoise()
+        self.noise = EkfNoise() if noise is None else noise
+        """The EKF's process noise (the odometry's per-step figures)."""
         self.state: EkfState | None = None
         self.odom: Pose | None = None
         self.matches = 0

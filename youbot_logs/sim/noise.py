@@ -28,6 +28,7 @@ from youbot_logs import pmath
 from youbot_logs.config import Config
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, wrap_angle
+from youbot_logs.localization.ekf import EkfNoise
 from youbot_logs.localization.localizer import Localizer
 from youbot_logs.rng import standard_normal
 
@@ -141,11 +142,21 @@ def profile(name: str) -> WorldProfile:
 
 def localizer_for(cfg: Config, recorded: Config, spec: GridSpec) -> Localizer:
     """The localizer of ``cfg.localization`` on a map of geometry ``spec``, told the noise of
-    the fix the session ``recorded`` had (its world profile, or its ``gps.noise_*``)."""
+    the fix and the odometry's per-step noise the session ``recorded`` had (its world profile's
+    figures, as a filter is told its sensors' specifications; the per-session biases are not
+    modelled), or in the ideal world its ``gps.noise_*``."""
     prof = profile(recorded.world.profile)
     if prof.ideal:
         return Localizer(cfg.localization, spec, recorded.gps.noise_xy, recorded.gps.noise_yaw)
-    return Localizer(cfg.localization, spec, prof.fix_xy_m, prof.fix_yaw_rad)
+    model = replace(
+        EkfNoise(),
+        fwd_per_m=prof.odom_fwd_per_m,
+        lat_per_m=prof.odom_lat_per_m,
+        lat_per_fwd_m=prof.odom_lat_per_fwd_m,
+        yaw_per_rad=prof.odom_yaw_per_rad,
+        yaw_per_m=prof.odom_yaw_per_m,
+    )
+    return Localizer(cfg.localization, spec, prof.fix_xy_m, prof.fix_yaw_rad, model)
 
 
 def ideal_inputs(cfg: Config) -> tuple[bool, bool]:
