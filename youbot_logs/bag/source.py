@@ -31,6 +31,12 @@ METADATA = "metadata.yaml"
 _KNOWN = frozenset(cdr.SUPPORTED_TYPES) - {
     "youbot_logs/msg/MapState",
     "youbot_logs/msg/SessionCheckpoint",
+    # the recorder's localization types: a foreign bag's go through its own schema (a dict),
+    # as the bag readers and views take them
+    "nav_msgs/msg/Odometry",
+    "geometry_msgs/msg/PoseWithCovariance",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "geometry_msgs/msg/TwistWithCovariance",
 }
 
 
