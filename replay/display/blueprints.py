@@ -181,6 +181,12 @@ REPLAY_PLOTS: Final = (
     Plot("Coverage", ("coverage_logged", "coverage_replayed"), legend="RightBottom"),
     Plot("False-free rate", ("false_free_logged", "false_free_replayed"), legend="LeftTop"),
     Plot("Accuracy", ("accuracy_logged", "accuracy_replayed"), legend="RightBottom"),
+    Plot(
+        "Pose error: APE RMSE so far, m",
+        ("ape_rmse_m_logged", "ape_rmse_m_replayed"),
+        legend="LeftTop",
+        min_span=0.01,
+    ),
 )
 
 _LEGEND_ROOM: Final = 0.6

@@ -113,6 +113,7 @@ _HUES: Final[Mapping[str, tuple[Rgba, Rgba]]] = {
     "coverage": ((0, 90, 160, 255), (110, 185, 240, 255)),
     "false_free": ((190, 70, 0, 255), (250, 165, 95, 255)),
     "accuracy": ((0, 120, 85, 255), (110, 205, 160, 255)),
+    "ape_rmse_m": ((140, 20, 60, 255), (235, 120, 150, 255)),
 }
 _BAG_HUES: Final[Mapping[str, tuple[Rgba, Rgba]]] = {
     # a foreign replay: the same hue per metric, A (the baseline) dark, B (the change) light
