@@ -29,7 +29,7 @@ from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
 from youbot_logs.localization.localizer import Localizer, LocalizerState
-from youbot_logs.log import cdr
+from youbot_logs.log import cdr, planar
 from youbot_logs.log import messages as msg
 from youbot_logs.log.topics import CHECKPOINT_TOPIC, CONFIG_TOPIC, SCENE_TOPIC
 from youbot_logs.log.writer import LogWriter
@@ -405,7 +405,7 @@ class Session:
             writer.write_deferred(
                 "/pose/covariance",
                 t_ns,
-                cdr.pose_cov_stamped_planar,
+                planar.pose_cov_stamped_planar,
                 t_ns,
                 "world",
                 ex,
@@ -417,9 +417,9 @@ class Session:
             "/ground_truth/pose", t_ns, cdr.pose_stamped_planar, t_ns, "world", *truth
         )
         if not prof.odometry_exact:  # else the odometry is the truth (ideal_inputs)
-            writer.write_deferred("/odom", t_ns, _odom_msg, t_ns, odom)
+            writer.write_deferred("/odom", t_ns, planar.odom_msg, t_ns, odom)
         if fresh and not loop.exact_fix:
-            writer.write_deferred("/gps", t_ns, _fix_msg, t_ns, gx, gy, gyaw, loc.fix_cov6)
+            writer.write_deferred("/gps", t_ns, planar.fix_msg, t_ns, gx, gy, gyaw, loc.fix_cov6)
         if loop.prev_xy is not None:
             summary.distance += pmath.hypot(pose[0] - loop.prev_xy[0], pose[1] - loop.prev_xy[1])
         loop.prev_xy = (pose[0], pose[1])
@@ -895,19 +895,6 @@ def _checkpoint_msg(t_ns: int, k: int, state: str, data: bytes) -> msg.SessionCh
 def _pose_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:
     """``/pose``: the GPS reading (encoded where the log is written)."""
     return cdr.pose_stamped_planar(t_ns, "world", x, y, yaw)
-
-
-def _odom_msg(t_ns: int, odom: Pose) -> bytes:
-    """``/odom``: the raw wheel odometry's pose in the odometry frame (no covariance, no
-    twist: the increments between two of them are what localization uses)."""
-    return cdr.odometry_planar(
-        t_ns, "odom", "base_link", odom[0], odom[1], odom[2], msg.ZERO_COV, (0.0, 0.0, 0.0)
-    )
-
-
-def _fix_msg(t_ns: int, x: float, y: float, yaw: float, cov6: tuple[float, ...]) -> bytes:
-    """``/gps``: the raw absolute fix and its noise's covariance."""
-    return cdr.pose_cov_stamped_planar(t_ns, "world", x, y, yaw, cov6)
 
 
 def _tf_msg(t_ns: int, x: float, y: float, yaw: float) -> bytes:

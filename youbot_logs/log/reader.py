@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from youbot_logs.errors import LogError
 from youbot_logs.frames import quaternion_to_yaw
 from youbot_logs.log import _mcap as m
-from youbot_logs.log import cdr, live
+from youbot_logs.log import cdr, live, planar
 from youbot_logs.log._index import (
     _ATTACHMENT,
     _FOOTER,
@@ -973,7 +973,7 @@ class LogReader:
                 return (x, y, quaternion_to_yaw(qx, qy, qz, qw))
         elif row[4] in _POSE_TYPES and row[5] == "cdr":
             try:
-                x, y, qx, qy, qz, qw = cdr.pose_values_of(row[4], row[6])
+                x, y, qx, qy, qz, qw = planar.pose_values_of(row[4], row[6])
             except (cdr.CdrError, struct.error, ValueError):
                 pass
             else:
