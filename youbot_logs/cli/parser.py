@@ -159,6 +159,14 @@ def _record(sub: _Sub) -> None:
         help="exploration strategy: seed (the TRS project's, default) or frontier",
     )
     rec.add_argument(
+        "--world",
+        default=None,
+        metavar="PROFILE",
+        help="how imperfect the world is: ideal (exact sensors, default), realistic (datasheet "
+        "noise on the Hokuyo, the wheel odometry and a 5 Hz fix) or realistic_x2 "
+        "(world.profile)",
+    )
+    rec.add_argument(
         "--duration", type=float, default=300.0, metavar="S", help="sim seconds (default 300)"
     )
     rec.add_argument(
@@ -261,7 +269,7 @@ def _branch(sub: _Sub) -> None:
             "--at: seconds of sim time, event:KIND (its first), event:KIND:N or\n"
             "event:collision.\n"
             "keys that cannot change at T: sim.*, sensor.* (but sensor.noise), mapping.*,\n"
-            "robot.length, robot.width, explore.strategy."
+            "robot.length, robot.width, explore.strategy, world.*, localization.*."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
