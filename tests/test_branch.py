@@ -332,3 +332,34 @@ def test_branch_file_is_whole_and_valid(house_log: Path, tmp_path: Path) -> None
     if check.returncode == 2:
         pytest.skip(f"foxglove-check could not install its libraries: {check.stderr.strip()}")
     assert check.returncode == 0 and not json.loads(check.stdout)["errors"]
+
+
+@pytest.fixture(scope="module", params=["seed", "best"])
+def long_log(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """300 s of a house session, seed and best stacks (the best one may end ``explored``)."""
+    out = tmp_path_factory.mktemp(f"long-{request.param}") / f"{request.param}.mcap"
+    return record(out, "--preset", request.param, duration=300.0)
+
+
+def _window(path: Path, t_ns: int, end_ns: int) -> list[tuple[str, int, int, bytes]]:
+    with LogReader(path) as r:
+        return sorted(
+            (m.topic, m.log_time_ns, m.sequence, bytes(m.data))
+            for m in r.iter_raw(since_ns=t_ns)
+            if t_ns <= m.log_time_ns < end_ns and m.topic not in LATCHED
+        )
+
+
+def test_no_change_at_five_instants_of_a_long_session(long_log: Path, tmp_path: Path) -> None:
+    """Five instants spread over a 300 s session: each branch, resumed from the checkpoint
+    before it, continues for 4 s exactly as the parent did (every topic, byte for byte)."""
+    with LogReader(long_log) as r:
+        assert r.summary.end_ns is not None
+        end_s = r.summary.end_ns / 1e9
+    for k, share in enumerate((0.12, 0.33, 0.54, 0.76, 0.95)):
+        at = f"{round(share * (end_s - 5.0), 2)}"
+        out = tmp_path / f"b{k}.mcap"
+        t_ns = _branch(long_log, at, out, duration=4.0)
+        window = _window(long_log, t_ns, t_ns + 4_000_000_000)
+        assert window and [m[0] for m in window].count("/scan") >= 30
+        assert _window(out, t_ns, t_ns + 4_000_000_000) == window, f"at {at} s"
