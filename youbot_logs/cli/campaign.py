@@ -155,25 +155,20 @@ def _run(
 MANIFEST = "campaign.json"
 """What a campaign folder was made with, beyond what names its runs (the runs' sim duration):
 a second command into the same folder with other such options would mix runs of two
-campaigns, so it is refused."""
+campaigns, so it is refused. Written once a run has finished (a campaign that finished none
+leaves nothing behind)."""
 
 
 def _check_manifest(out: Path, kind: str, options: dict[str, Any]) -> None:
-    """``out``'s manifest agrees with this campaign, or ``out`` has none (it is written)."""
+    """``out``'s manifest, if it has one, agrees with this campaign."""
     path = out / MANIFEST
     mine = {"campaign": kind, **options}
     try:
         theirs = json.loads(path.read_text())
     except FileNotFoundError:
-        theirs = None
+        return
     except (OSError, ValueError) as exc:
         raise InputError(f"{path}: not a campaign manifest ({exc})") from None
-    if theirs is None:
-        try:
-            path.write_text(json.dumps(mine, indent=1) + "\n")
-        except OSError as exc:
-            raise write_fault(path, exc) from None
-        return
     if theirs != mine:
         differ = [k for k in sorted(set(mine) | set(theirs)) if mine.get(k) != theirs.get(k)]
         said = ", ".join(f"{k} {theirs.get(k)!r} there, {mine.get(k)!r} here" for k in differ)
@@ -183,6 +178,20 @@ def _check_manifest(out: Path, kind: str, options: dict[str, Any]) -> None:
         )
 
 
+def _write_manifest(out: Path, kind: str, options: dict[str, Any]) -> None:
+    """``out``'s manifest, written whole or not at all."""
+    path = out / MANIFEST
+    if path.exists():
+        return
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        tmp.write_text(json.dumps({"campaign": kind, **options}, indent=1) + "\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise write_fault(path, exc) from None
+
+
 @contextlib.contextmanager
 def _campaign_dir(out: Path, kind: str, options: dict[str, Any]) -> Iterator[None]:
     """``out`` created for the campaign when missing, and removed again when the campaign
@@ -190,16 +199,16 @@ def _campaign_dir(out: Path, kind: str, options: dict[str, Any]) -> Iterator[Non
     what the runs wrote. A folder made by another campaign (:data:`MANIFEST`) is refused."""
     from youbot_logs.replay import campaign as cmp
 
+    if out.is_dir():
+        _check_manifest(out, kind, options)
     created = not out.exists()
     out.mkdir(exist_ok=True)
     try:
-        _check_manifest(out, kind, options)
         yield
     except YoubotLogsError:
         with contextlib.suppress(OSError):
-            if created and {p.name for p in out.iterdir()} <= {cmp.RAY_LOG, MANIFEST}:
-                for name in (cmp.RAY_LOG, MANIFEST):
-                    (out / name).unlink(missing_ok=True)
+            if created and {p.name for p in out.iterdir()} <= {cmp.RAY_LOG}:
+                (out / cmp.RAY_LOG).unlink(missing_ok=True)
                 out.rmdir()
         raise
 
@@ -253,6 +262,8 @@ def run_campaign_record(args: argparse.Namespace) -> int:
         outcome = _run(
             args, cmp.record_task, [(k, s, str(out)) for k, s in enumerate(sessions)], "sessions"
         )
+    if outcome.finished:
+        _write_manifest(out, "record", {"duration_s": camp.duration})
     files: list[Path] = []
     if outcome.finished:
         table = cmp.sessions_table(outcome.results)
@@ -282,6 +293,8 @@ def run_campaign_replay(args: argparse.Namespace) -> int:
     sizes = {log: float(Path(log).stat().st_size) for log in camp.logs}
     with _campaign_dir(out, "replay", {}):
         outcome = _run(args, cmp.replay_task, tasks, "replays", [sizes[r.log] for r in runs])
+    if outcome.finished:
+        _write_manifest(out, "replay", {})
     files: list[Path] = []
     if outcome.finished:
         table = cmp.replays_table(outcome.results)
@@ -325,6 +338,8 @@ def run_campaign_branch(args: argparse.Namespace) -> int:
     tasks = [(k, r, str(out)) for k, r in enumerate(runs)]
     with _campaign_dir(out, "branch", {"duration_s": camp.duration}):
         outcome = _run(args, bcmp.branch_task, tasks, "branches", [r.cost for r in runs])
+    if outcome.finished:
+        _write_manifest(out, "branch", {"duration_s": camp.duration})
     files: list[Path] = []
     if outcome.finished:
         table = bcmp.branches_table(outcome.results)
