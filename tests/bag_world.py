@@ -142,17 +142,59 @@ def _stamp(ns: int) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def tf_samples() -> list[tuple[int, tuple[float, float, float]]]:
+Drift = tuple[float, float, float]
+"""Wheel odometry's systematic errors: ``(scale, yaw_scale, yaw_per_m)``: the distance driven
+read ``1 + scale`` times too long, the angle turned ``1 + yaw_scale`` times too large, and
+``yaw_per_m`` rad of heading gained per metre driven."""
+
+
+@functools.cache
+def _drifted(drift: Drift, step_s: float = 1.0 / 300.0) -> NDArray[np.float64]:
+    """``(t, x, y, yaw)`` of the odometry with ``drift``, the true motion integrated in steps of
+    ``step_s`` (each step's increment in the base frame, biased, composed onto the odometry)."""
+    scale, yaw_scale, yaw_per_m = drift
+    n = int(DURATION_S / step_s) + 2
+    out = np.empty((n, 4))
+    prev = true_pose(0.0)
+    x, y, yaw = prev
+    out[0] = (0.0, x, y, yaw)
+    for k in range(1, n):
+        t = k * step_s
+        cur = true_pose(t)
+        c, s = math.cos(prev[2]), math.sin(prev[2])
+        ex, ey = cur[0] - prev[0], cur[1] - prev[1]
+        fx, fy = (c * ex + s * ey) * (1 + scale), (c * ey - s * ex) * (1 + scale)
+        dyaw = (cur[2] - prev[2]) * (1 + yaw_scale) + yaw_per_m * math.hypot(ex, ey)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        x, y, yaw = x + cy * fx - sy * fy, y + sy * fx + cy * fy, yaw + dyaw
+        out[k] = (t, x, y, yaw)
+        prev = cur
+    return out
+
+
+def odom_pose(t: float, drift: Drift | None = None) -> tuple[float, float, float]:
+    """The pose the odometry reports at ``t`` (the truth without ``drift``)."""
+    if drift is None:
+        return true_pose(t)
+    d = _drifted(drift)
+    return (
+        float(np.interp(t, d[:, 0], d[:, 1])),
+        float(np.interp(t, d[:, 0], d[:, 2])),
+        float(np.interp(t, d[:, 0], d[:, 3])),
+    )
+
+
+def tf_samples(drift: Drift | None = None) -> list[tuple[int, tuple[float, float, float]]]:
     """``(stamp_ns, (x, y, yaw))`` of the ``odom -> base_footprint`` samples."""
     n = int(DURATION_S * TF_HZ) + 1
-    return [(T0_NS + round(k / TF_HZ * 1e9), true_pose(k / TF_HZ)) for k in range(n)]
+    return [(T0_NS + round(k / TF_HZ * 1e9), odom_pose(k / TF_HZ, drift)) for k in range(n)]
 
 
-def odom_samples() -> list[tuple[int, tuple[float, float, float]]]:
+def odom_samples(drift: Drift | None = None) -> list[tuple[int, tuple[float, float, float]]]:
     n = int(DURATION_S * ODOM_HZ) + 1
     off = 0.007
     return [
-        (T0_NS + round((off + k / ODOM_HZ) * 1e9), true_pose(off + k / ODOM_HZ))
+        (T0_NS + round((off + k / ODOM_HZ) * 1e9), odom_pose(off + k / ODOM_HZ, drift))
         for k in range(n)
         if off + k / ODOM_HZ <= DURATION_S
     ]
@@ -204,6 +246,9 @@ class Spec:
     markers: bool = False
     """A /markers MarkerArray at 2 s (a sphere, a line strip, a text in odom; an arrow in
     base_footprint, placed through TF) and at 4 s (the sphere deleted), jazzy only."""
+    drift: Drift | None = None
+    """/tf and /odom from wheel odometry with these systematic errors (:data:`Drift`); the
+    scans stay those of the true poses."""
 
 
 MARKER_AT_S = (2.0, 4.0)
@@ -250,7 +295,7 @@ def write_bag(out: Path, spec: Spec) -> Path:
             )
         )
     tf_end = end_ns if spec.tf_until_s is None else T0_NS + round(spec.tf_until_s * 1e9)
-    for ns, (x, y, yaw) in tf_samples():
+    for ns, (x, y, yaw) in tf_samples(spec.drift):
         if ns > tf_end:
             break
         m = T["tf2_msgs/msg/TFMessage"](
@@ -264,7 +309,7 @@ def write_bag(out: Path, spec: Spec) -> Path:
             )
             msgs.append((ns + 1_500_000, "/tf", "tf2_msgs/msg/TFMessage", m))
     cov = np.zeros(36, dtype=np.float64)
-    for ns, (x, y, yaw) in odom_samples():
+    for ns, (x, y, yaw) in odom_samples(spec.drift):
         if ns > end_ns:
             break
         q = _quat(yaw)

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from youbot_logs import metrics
 from youbot_logs.bag import compare
 from youbot_logs.bag.mapfile import MapFile
+from youbot_logs.bag.relocalize import ScanCorrector, check_kind
 from youbot_logs.bag.remap import (
     EXTENTS,
     OCCUPANCY_GRID,
@@ -135,6 +136,11 @@ class ForeignReplay:
     """``(N, 4)``: time since the bag's start, base ``x, y, yaw`` in the fixed frame."""
     map_topic: str | None = None
     truth: MapFile | None = None
+    trajectory_b: NDArray[np.float64] | None = field(default=None, repr=False)
+    """B's ``(N, 4)`` trajectory when A and B place the scans differently (a side with
+    ``localization.kind=scan_match``; :attr:`trajectory` is then A's), else None."""
+    localization: tuple[dict[str, int | str], dict[str, int | str]] | None = None
+    """A's and B's ``{"kind", "matches", "refused"}`` when a side matches scans, else None."""
 
     @property
     def final(self) -> Instant:
@@ -318,6 +324,8 @@ def replay_bag(
         raise BagError(f"{bag.path}: the instant period must be > 0 s, got {every_s}")
     if map_topic is not None:
         bag.require(map_topic, OCCUPANCY_GRID)
+    check_kind(base, "A")
+    check_kind(cfg, "B")
     tf = load_transforms(bag, pose_topic=opts.pose_topic, base_frame=opts.base_frame)
     pl = place(bag, tf, opts)
     centres: tuple[tuple[float, float], tuple[float, float]] | None = None
@@ -329,6 +337,10 @@ def replay_bag(
     tiles: PairTiles | None = None
     instants: list[Instant] = []
     traj = array("d")  # (t, x, y, yaw) per scan, 8 bytes a value
+    traj_b = array("d")
+    # scan_match: a side's poses corrected by its own localizer (relocalize.py); None: as TF
+    correct = tuple(c.localization.kind == "scan_match" for c in (base, cfg))
+    fixers: list[ScanCorrector | None] = [None, None]
     rays = RayCounts()
     scans = 0
     start_xy = (0.0, 0.0)
@@ -363,7 +375,11 @@ def replay_bag(
                     a = OccupancyGrid(base.mapping, map_spec(base, ca))
                     b = OccupancyGrid(cfg.mapping, map_spec(cfg, cb))
                     tiles = PairTiles(a, b) if a.spec == b.spec else None
-                    if pairable(a, b):  # one walk for both maps, in two row bands
+                    fixers = [
+                        ScanCorrector(c, g.spec) if on else None
+                        for c, g, on in zip((base, cfg), (a, b), correct, strict=True)
+                    ]
+                    if not any(correct) and pairable(a, b):  # one walk for both maps
                         maps = MapPair(a, b)
                         feeds = [PairFeed(maps)]
                     else:
@@ -376,8 +392,17 @@ def replay_bag(
                     if observer is not None:
                         observer.instant(instants[-1], a, b, None)
                     next_t = (math.floor(t / every_s) + 1) * every_s
-                for f in feeds:
-                    sync(f.add(item.laser, item.ranges, item.angles, item.max_range, None))
+                if any(correct):  # each side at its own poses (a feed each)
+                    fa, fb = fixers
+                    sa = fa.place(item) if fa is not None else item
+                    sb = fb.place(item) if fb is not None else item
+                    for f, s in zip(feeds, (sa, sb), strict=True):
+                        sync(f.add(s.laser, s.ranges, s.angles, s.max_range, None))
+                    traj_b.extend((t, *sb.base))
+                    item = sa
+                else:
+                    for f in feeds:
+                        sync(f.add(item.laser, item.ranges, item.angles, item.max_range, None))
                 scans += 1
                 rays = rays + item.rays
                 traj.extend((t, *item.base))
@@ -408,6 +433,15 @@ def replay_bag(
         instants.append(measure(t, last_ns, scans, a, b, None, truth, start_xy, tiles))
         if observer is not None:
             observer.instant(instants[-1], a, b, None)
+    loc: tuple[dict[str, int | str], dict[str, int | str]] | None = None
+    if any(correct):
+        sides = [
+            {"kind": c.localization.kind, "matches": 0, "refused": 0}
+            if fx is None
+            else {"kind": c.localization.kind, "matches": fx.matches, "refused": fx.refused}
+            for c, fx in zip((base, cfg), fixers, strict=True)
+        ]
+        loc = (sides[0], sides[1])
     return ForeignReplay(
         bag,
         pl,
@@ -422,6 +456,8 @@ def replay_bag(
         np.frombuffer(traj, dtype=np.float64).reshape(-1, 4).copy(),
         map_topic,
         truth,
+        np.frombuffer(traj_b, dtype=np.float64).reshape(-1, 4).copy() if any(correct) else None,
+        loc,
     )
 
 
@@ -452,6 +488,11 @@ def summary(r: ForeignReplay) -> dict[str, object]:
         "damage": r.bag.damage,
     }
     out.update({k: v for k, v in f.row().items() if k != "t"})
+    if r.localization is not None:
+        for name, side in zip(("a", "b"), r.localization, strict=True):
+            out[f"localization_{name}"] = side["kind"]
+            out[f"scan_matches_{name}"] = side["matches"]
+            out[f"scan_refused_{name}"] = side["refused"]
     # the bag's map is compared at its own instants: the last one that had a map, not the end
     with_map = [i for i in r.instants if i.map_agreement_a is not None]
     if with_map:
