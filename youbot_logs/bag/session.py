@@ -435,10 +435,12 @@ def replay_bag(
             observer.instant(instants[-1], a, b, None)
     loc: tuple[dict[str, int | str], dict[str, int | str]] | None = None
     if any(correct):
-        sides = [
-            {"kind": c.localization.kind, "matches": 0, "refused": 0}
-            if fx is None
-            else {"kind": c.localization.kind, "matches": fx.matches, "refused": fx.refused}
+        sides: list[dict[str, int | str]] = [
+            {
+                "kind": c.localization.kind,
+                "matches": 0 if fx is None else fx.matches,
+                "refused": 0 if fx is None else fx.refused,
+            }
             for c, fx in zip((base, cfg), fixers, strict=True)
         ]
         loc = (sides[0], sides[1])
