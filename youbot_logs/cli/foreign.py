@@ -342,6 +342,12 @@ def _render(s: dict[str, Any], console: Console) -> None:
         t.add_row("accuracy vs truth", _fmt(s["accuracy_a"]), _fmt(s["accuracy_b"]))
         t.add_row("false-free rate vs truth", _fmt(s["false_free_a"]), _fmt(s["false_free_b"]))
         t.add_row("coverage vs truth", _fmt(s["coverage_a"]), _fmt(s["coverage_b"]))
+    if s.get("localization_b"):
+        t.add_row(
+            "localization (scans matched)",
+            f"{s['localization_a']} ({s['scan_matches_a']:,})",
+            f"{s['localization_b']} ({s['scan_matches_b']:,})",
+        )
     t.add_row("instants compared", "", str(s["instants"]))
     t.add_row("plans", "", str(s["plans"]))
     t.caption = escape(
