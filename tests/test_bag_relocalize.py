@@ -93,3 +93,19 @@ def test_the_command(drifting: Path, tmp_path: Path, capsys: pytest.CaptureFixtu
     rc = main(["replay", str(drifting), "--set", "localization.kind=ekf"])
     err = capsys.readouterr().err
     assert rc == 1 and "absolute fix" in err and "Traceback" not in err
+
+
+def test_both_sides_matching_alike_share_one_localizer(drifting: Path) -> None:
+    """A and B both scan_match with the same keys (``compare BAG --set ...``, or B changing
+    only the mapping): one localizer, and the maps and poses of B matching alone."""
+    b = open_bag(drifting)
+    alone = replay_bag(b, BASE, MATCH, every_s=100.0)
+    both = replay_bag(b, MATCH, MATCH, every_s=100.0)
+    assert alone.trajectory_b is not None and both.trajectory_b is not None
+    assert np.array_equal(both.trajectory, alone.trajectory_b)
+    assert np.array_equal(both.trajectory_b, alone.trajectory_b)
+    assert np.array_equal(both.a.logodds, alone.b.logodds)
+    assert np.array_equal(both.b.logodds, alone.b.logodds)
+    assert not both.differs
+    levels = replay_bag(b, MATCH, MATCH.with_values({"mapping.p_free": 0.45}), every_s=100.0)
+    assert np.array_equal(levels.a.logodds, alone.b.logodds) and levels.differs

@@ -341,6 +341,7 @@ def replay_bag(
     # scan_match: a side's poses corrected by its own localizer (relocalize.py); None: as TF
     correct = tuple(c.localization.kind == "scan_match" for c in (base, cfg))
     fixers: list[ScanCorrector | None] = [None, None]
+    shared = False
     rays = RayCounts()
     scans = 0
     start_xy = (0.0, 0.0)
@@ -379,7 +380,14 @@ def replay_bag(
                         ScanCorrector(c, g.spec) if on else None
                         for c, g, on in zip((base, cfg), (a, b), correct, strict=True)
                     ]
-                    if not any(correct) and pairable(a, b):  # one walk for both maps
+                    # both sides matching alike (compare, or B changing only the mapping): one
+                    # localizer, the same poses
+                    shared = (
+                        all(correct) and base.localization == cfg.localization and a.spec == b.spec
+                    )
+                    if shared:
+                        fixers[1] = fixers[0]
+                    if (shared or not any(correct)) and pairable(a, b):  # one walk for both
                         maps = MapPair(a, b)
                         feeds = [PairFeed(maps)]
                     else:
@@ -392,12 +400,18 @@ def replay_bag(
                     if observer is not None:
                         observer.instant(instants[-1], a, b, None)
                     next_t = (math.floor(t / every_s) + 1) * every_s
-                if any(correct):  # each side at its own poses (a feed each)
+                if shared:
+                    assert fixers[0] is not None
+                    item = fixers[0].place(item)
+                    for f in feeds:
+                        sync(f.add(item.laser, item.ranges, item.angles, item.max_range, None))
+                    traj_b.extend((t, *item.base))
+                elif any(correct):  # each side at its own poses (a feed each)
                     fa, fb = fixers
                     sa = fa.place(item) if fa is not None else item
                     sb = fb.place(item) if fb is not None else item
-                    for f, s in zip(feeds, (sa, sb), strict=True):
-                        sync(f.add(s.laser, s.ranges, s.angles, s.max_range, None))
+                    for f, sc in zip(feeds, (sa, sb), strict=True):
+                        sync(f.add(sc.laser, sc.ranges, sc.angles, sc.max_range, None))
                     traj_b.extend((t, *sb.base))
                     item = sa
                 else:
