@@ -27,6 +27,8 @@ import os
 import weakref
 from collections.abc import Iterator
 from importlib import resources
+from itertools import chain
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -42,6 +44,9 @@ from youbot_logs.sim.geometry import obstacle_meshes
 from youbot_logs.sim.noise import dropouts, profile
 from youbot_logs.sim.scenes import Scene
 from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
+
+_NORMAL = itemgetter(4)
+"""A ``rayTestBatch`` result's hit normal."""
 
 
 @contextlib.contextmanager
@@ -318,7 +323,9 @@ class World:
                 ranges = range_noise(ranges, r, gen, prof.range_noise)
             cos_inc = None
             if prof.dropout_oblique > 0.0:
-                normals = np.array([h[4] for h in hits], dtype=np.float64).reshape(-1, 3)
+                # the hit normals, flat (a list of 3-tuples converts several times slower)
+                flat = chain.from_iterable(map(_NORMAL, hits))
+                normals = np.fromiter(flat, np.float64, 3 * len(hits)).reshape(-1, 3)
                 cos_inc = np.abs(dx * normals[:, 0] + dy * normals[:, 1])
             ranges = dropouts(ranges, cos_inc, prof, gen)
         return make_scan(ranges, self._angles, self._cos, self._sin, r)
