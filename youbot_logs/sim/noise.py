@@ -19,6 +19,7 @@ generators (:mod:`youbot_logs.rng`), so a profile's noise repeats bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -33,6 +34,7 @@ from youbot_logs.localization.localizer import Localizer
 from youbot_logs.rng import standard_normal
 
 F64 = NDArray[np.float64]
+I64 = NDArray[np.intp]
 Pose = tuple[float, float, float]
 
 
@@ -176,18 +178,29 @@ def fix_every(prof: WorldProfile, dt: float) -> int:
 
 
 def dropouts(
-    ranges: F64, cos_incidence: F64 | None, prof: WorldProfile, rng: np.random.Generator
+    ranges: F64,
+    cos_incidence: F64 | Callable[[I64], F64] | None,
+    prof: WorldProfile,
+    rng: np.random.Generator,
 ) -> F64:
     """``ranges`` with lost returns as ``+inf``: one uniform draw per ray (returns or not); a
     return is lost below ``dropout``, or below ``dropout + dropout_oblique`` where the ray meets
     its surface beyond ``oblique_deg`` (``cos_incidence``: |cos| of the angle between the ray
-    and the surface normal, None: no oblique term)."""
+    and the surface normal, None: no oblique term).
+
+    ``cos_incidence`` may be a function of ray indices instead of an array: it is then asked
+    only for the returns whose draw falls between the two thresholds (the only ones the angle
+    decides; some tenth of a scan), so a caller need not work out every ray's angle."""
     u = rng.random(ranges.size)
-    p = np.full(ranges.size, prof.dropout, dtype=np.float64)
+    lost = u < prof.dropout
     if cos_incidence is not None and prof.dropout_oblique > 0.0:
         limit = pmath.cos(prof.oblique_deg * pmath.PI / 180.0)
-        p = np.where(cos_incidence < limit, p + prof.dropout_oblique, p)
-    out: F64 = np.where(u < p, np.inf, ranges)
+        undecided = ~lost & (u < prof.dropout + prof.dropout_oblique) & np.isfinite(ranges)
+        idx = np.flatnonzero(undecided)
+        if idx.size:
+            cos_at = cos_incidence(idx) if callable(cos_incidence) else cos_incidence[idx]
+            lost[idx] = cos_at < limit
+    out: F64 = np.where(lost, np.inf, ranges)
     return out
 
 

@@ -25,10 +25,9 @@ import contextlib
 import math
 import os
 import weakref
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from importlib import resources
 from itertools import chain
-from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -44,9 +43,6 @@ from youbot_logs.sim.geometry import obstacle_meshes
 from youbot_logs.sim.noise import dropouts, profile
 from youbot_logs.sim.scenes import Scene
 from youbot_logs.sim.sensors import Scan, gps_noise, make_scan, range_noise, scan_angles
-
-_NORMAL = itemgetter(4)
-"""A ``rayTestBatch`` result's hit normal."""
 
 
 @contextlib.contextmanager
@@ -321,12 +317,7 @@ class World:
             gen = self._rng(rng, "world.profile")
             if prof.range_noise > 0.0:
                 ranges = range_noise(ranges, r, gen, prof.range_noise)
-            cos_inc = None
-            if prof.dropout_oblique > 0.0:
-                # the hit normals, flat (a list of 3-tuples converts several times slower)
-                flat = chain.from_iterable(map(_NORMAL, hits))
-                normals = np.fromiter(flat, np.float64, 3 * len(hits)).reshape(-1, 3)
-                cos_inc = np.abs(dx * normals[:, 0] + dy * normals[:, 1])
+            cos_inc = _incidence(hits, dx, dy) if prof.dropout_oblique > 0.0 else None
             ranges = dropouts(ranges, cos_inc, prof, gen)
         return make_scan(ranges, self._angles, self._cos, self._sin, r)
 
@@ -430,6 +421,22 @@ class World:
             if other in self._obstacles and c[8] < 0.0:
                 return True
         return False
+
+
+def _incidence(
+    hits: Any, dx: NDArray[np.float64], dy: NDArray[np.float64]
+) -> Callable[[NDArray[np.intp]], NDArray[np.float64]]:
+    """|cos| of the incidence angle of rays ``idx`` (directions ``dx``, ``dy``) on their
+    surfaces, from ``rayTestBatch``'s hit normals ``hits``: read for those rays only."""
+
+    def at(idx: NDArray[np.intp]) -> NDArray[np.float64]:
+        nrm = np.fromiter(
+            chain.from_iterable(hits[i][4][:2] for i in idx.tolist()), np.float64, 2 * idx.size
+        ).reshape(-1, 2)
+        out: NDArray[np.float64] = np.abs(dx[idx] * nrm[:, 0] + dy[idx] * nrm[:, 1])
+        return out
+
+    return at
 
 
 def _connect(clients: list[int]) -> int:
