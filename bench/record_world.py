@@ -14,6 +14,11 @@ the ideal world's, and the same with the process's CPU time (all its threads) fo
 which a shared machine disturbs less. ``--profile``: then one more ``scan_match`` session
 under cProfile, its heaviest functions (own time) in the JSON.
 
+``--replay S`` (default 1200; 0: none): then a realistic ``gps`` recording of S sim seconds and
+its replay with the log's own configuration (the baseline) and with ``--set
+localization.kind=scan_match``, alternating ``--repeats`` times, the fastest of each kept: scans
+per second end to end (``replay_file``: reading, decoding, localization, mapping, comparisons).
+
 Run: ``python bench/record_world.py [--duration S] [--repeats N] [--label NAME]``; writes
 ``bench/results/record_world.json`` (its ``runs`` keyed by ``--label``, so a before and an
 after can sit side by side).
@@ -116,6 +121,38 @@ def measure(
     }
 
 
+def replay_speed(world: str, duration: float, preset: str, repeats: int) -> dict[str, Any]:
+    """Scans/s of a long ``gps`` log's replay: own configuration and ``scan_match``."""
+    from youbot_logs.recorder.session import Session
+    from youbot_logs.replay.run import replay_file
+    from youbot_logs.sim import load_scene
+
+    base = preset_config(preset) if preset != "seed" else Config()
+    best: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        log = Path(d) / "gps.mcap"
+        Session(load_scene("house"), mode_config(base, "gps", world), log, duration=duration).run()
+        runs: tuple[tuple[str, list[str]], ...] = (
+            ("own", []),
+            ("scan_match", ["localization.kind=scan_match"]),
+        )
+        scans = 0
+        for _ in range(repeats):
+            for name, sets in runs:
+                t0 = time.perf_counter()
+                res = replay_file(log, sets)
+                rate = res.summary.scans / (time.perf_counter() - t0)
+                best[name] = max(best.get(name, 0.0), rate)
+                scans = res.summary.scans
+    return {
+        "log_duration_s": duration,
+        "scans": scans,
+        "own_config_scans_per_s": best["own"],
+        "scan_match_scans_per_s": best["scan_match"],
+        "scan_match_over_own": best["scan_match"] / best["own"],
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=120.0)
@@ -124,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default="seed")
     ap.add_argument("--label", default="current")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--replay", type=float, default=1200.0)
     ap.add_argument(
         "--out", type=Path, default=Path(__file__).parent / "results" / "record_world.json"
     )
@@ -141,6 +179,13 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{r['mode']:>10} {r['real_time_factor']:>10.1f}x {r['over_ideal']:>7.2f} "
             f"{r['cpu_real_time_factor']:>9.1f}x {r['cpu_over_ideal']:>7.2f}"
+        )
+    if "replay" in rep:
+        rp = rep["replay"]
+        print(
+            f"replay of a {rp['log_duration_s']:g} s gps log: own configuration "
+            f"{rp['own_config_scans_per_s']:.0f} scans/s, scan_match "
+            f"{rp['scan_match_scans_per_s']:.0f} ({rp['scan_match_over_own']:.2f})"
         )
     for h in rep["profile_scan_match"][:12]:
         print(f"  {h['share']:>6.1%} {h['own_s']:>7.3f} s {h['calls']:>6} {h['function']}")

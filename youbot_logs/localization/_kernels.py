@@ -177,11 +177,61 @@ def _coarse_py(
     return best_kx, best_ky, best_ka, best
 
 
+def _add_hits_py(
+    hits: NDArray[np.bool_],
+    table: F64,
+    kernel: F64,
+    radius: int,
+    ranges: F64,
+    cos_a: F64,
+    sin_a: F64,
+    range_m: float,
+    pose: tuple[float, float, float, float, float],
+    corner: tuple[float, float, float],
+) -> bool:
+    """The returns of a scan (``ranges``, finite and within ``range_m``; the rays' cos / sin)
+    seen from ``pose`` = ``(x, y, sin yaw, cos yaw)`` marked in ``hits`` (cell ``(ix, iy)`` of
+    a grid whose corner is ``corner[:2]`` and resolution ``corner[2]`` cells per metre), and
+    each cell newly marked stamped into ``table`` (:func:`_stamp_cells_py`). True when a cell
+    was new. The arithmetic is numpy's elementwise one (``x + (c px - s py)``, no FMA)."""
+    h, w = hits.shape
+    x, y, s, c = pose[0], pose[1], pose[2], pose[3]
+    cx, cy, n = corner
+    fresh = False
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        if not (math.isfinite(r) and r <= range_m):
+            continue
+        px = r * cos_a[i]
+        py = r * sin_a[i]
+        wx = x + (c * px - s * py)
+        wy = y + (s * px + c * py)
+        ix = math.floor((wx - cx) * n)
+        iy = math.floor((wy - cy) * n)
+        if ix < 0 or ix >= w or iy < 0 or iy >= h or hits[iy, ix]:
+            continue
+        hits[iy, ix] = True
+        fresh = True
+        for ky in range(-radius, radius + 1):
+            ty = iy + ky
+            if ty < 0 or ty >= h:
+                continue
+            for kx in range(-radius, radius + 1):
+                tx = ix + kx
+                if tx < 0 or tx >= w:
+                    continue
+                v = kernel[ky + radius, kx + radius]
+                if v > table[ty, tx]:
+                    table[ty, tx] = v
+    return fresh
+
+
 register_jitable(_value)  # callable from the search, the same source
 _jit: Callable[..., Any] = numba.njit(cache=True)
 stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
 stamp_cells: Callable[[F64, I64, I64, F64, int], None] = _jit(_stamp_cells_py)
+add_hits: Callable[..., bool] = _jit(_add_hits_py)
 search: Callable[..., tuple[float, float, float, float]] = _jit(_search_py)
 coarse: Callable[..., tuple[int, int, int, float]] = _jit(_coarse_py)
 
-__all__ = ["coarse", "search", "stamp", "stamp_cells"]
+__all__ = ["add_hits", "coarse", "search", "stamp", "stamp_cells"]

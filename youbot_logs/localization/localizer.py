@@ -230,32 +230,22 @@ class Localizer:
         (``scan_match`` only)."""
         if self.kind != "scan_match" or not self.settled:
             return
-        hit = np.isfinite(ranges) & (ranges <= self.cfg.match_range_m)
-        if not np.any(hit):
-            return
-        r = ranges[hit]
-        px, py = r * cos_a[hit], r * sin_a[hit]
         s, c = pmath.sincos(pose[2])
-        n = float(self.spec.cells_per_m)
         cx, cy = self.spec.corner
-        wx = pose[0] + (c * px - s * py)
-        wy = pose[1] + (s * px + c * py)
-        ix = np.floor((wx - cx) * n).astype(np.int64)
-        iy = np.floor((wy - cy) * n).astype(np.int64)
-        h, w = self.hits.shape
-        ok = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
-        ix, iy = ix[ok], iy[ok]
-        if ix.size == 0:
-            return
-        fresh = ~self.hits[iy, ix]
-        if not np.any(fresh):
-            return
-        self.hits[iy, ix] = True
-        self.mapped = True
         _numba_init.start_target()
-        fx = np.ascontiguousarray(ix[fresh])
-        fy = np.ascontiguousarray(iy[fresh])
-        _kernels.stamp_cells(self._table, fy, fx, self._kernel, self.radius)
+        if _kernels.add_hits(
+            self.hits,
+            self._table,
+            self._kernel,
+            self.radius,
+            np.ascontiguousarray(ranges, dtype=np.float64),
+            np.ascontiguousarray(cos_a, dtype=np.float64),
+            np.ascontiguousarray(sin_a, dtype=np.float64),
+            float(self.cfg.match_range_m),
+            (float(pose[0]), float(pose[1]), s, c),
+            (float(cx), float(cy), float(self.spec.cells_per_m)),
+        ):
+            self.mapped = True
 
     def _rebuild(self) -> None:
         """The look-up table re-made from the hits."""
