@@ -167,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     rep = measure(args.world, args.duration, args.preset, args.repeats, args.profile)
+    if args.replay > 0:
+        rep["replay"] = replay_speed(args.world, args.replay, args.preset, args.repeats)
     rep["command"] = "python bench/record_world.py " + " ".join(
         sys.argv[1:] if argv is None else argv
     )
