@@ -19,6 +19,23 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 
+def _stamp_one(table: F64, oy: int, ox: int, kernel: F64, radius: int) -> None:
+    """``table[c] = max(table[c], kernel[c - o])`` for every cell ``c`` of the table within
+    ``radius`` of ``o = (oy, ox)``: one occupied cell's share of the grey dilation."""
+    h, w = table.shape
+    for ky in range(-radius, radius + 1):
+        y = oy + ky
+        if y < 0 or y >= h:
+            continue
+        for kx in range(-radius, radius + 1):
+            x = ox + kx
+            if x < 0 or x >= w:
+                continue
+            v = kernel[ky + radius, kx + radius]
+            if v > table[y, x]:
+                table[y, x] = v
+
+
 def _stamp_py(occupied: NDArray[np.bool_], kernel: F64, radius: int) -> F64:
     """``table[c] = max over occupied o with |c - o| <= radius of kernel[c - o]`` (a grey
     dilation of the occupied cells by ``kernel``, which is ``(2r+1) x (2r+1)``)."""
@@ -28,38 +45,15 @@ def _stamp_py(occupied: NDArray[np.bool_], kernel: F64, radius: int) -> F64:
         for ox in range(w):
             if not occupied[oy, ox]:
                 continue
-            for ky in range(-radius, radius + 1):
-                y = oy + ky
-                if y < 0 or y >= h:
-                    continue
-                for kx in range(-radius, radius + 1):
-                    x = ox + kx
-                    if x < 0 or x >= w:
-                        continue
-                    v = kernel[ky + radius, kx + radius]
-                    if v > out[y, x]:
-                        out[y, x] = v
+            _stamp_one(out, oy, ox, kernel, radius)
     return out
 
 
 def _stamp_cells_py(table: F64, iy: I64, ix: I64, kernel: F64, radius: int) -> None:
     """Add occupied cells ``(iy[k], ix[k])`` to a table :func:`_stamp_py` made: the same grey
     dilation, in place (a maximum does not depend on the order its terms come in)."""
-    h, w = table.shape
     for k in range(iy.shape[0]):
-        oy = iy[k]
-        ox = ix[k]
-        for ky in range(-radius, radius + 1):
-            y = oy + ky
-            if y < 0 or y >= h:
-                continue
-            for kx in range(-radius, radius + 1):
-                x = ox + kx
-                if x < 0 or x >= w:
-                    continue
-                v = kernel[ky + radius, kx + radius]
-                if v > table[y, x]:
-                    table[y, x] = v
+        _stamp_one(table, iy[k], ix[k], kernel, radius)
 
 
 def _value(table: F64, gx: float, gy: float) -> float:
@@ -212,21 +206,12 @@ def _add_hits_py(
             continue
         hits[iy, ix] = True
         fresh = True
-        for ky in range(-radius, radius + 1):
-            ty = iy + ky
-            if ty < 0 or ty >= h:
-                continue
-            for kx in range(-radius, radius + 1):
-                tx = ix + kx
-                if tx < 0 or tx >= w:
-                    continue
-                v = kernel[ky + radius, kx + radius]
-                if v > table[ty, tx]:
-                    table[ty, tx] = v
+        _stamp_one(table, iy, ix, kernel, radius)
     return fresh
 
 
 register_jitable(_value)  # callable from the search, the same source
+register_jitable(_stamp_one)  # one cell's stamp, shared by the three table builders
 _jit: Callable[..., Any] = numba.njit(cache=True)
 stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
 stamp_cells: Callable[[F64, I64, I64, F64, int], None] = _jit(_stamp_cells_py)
