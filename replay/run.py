@@ -169,8 +169,25 @@ def replay_log(
 
 
 def _message_error(reader: LogReader, topic: str, t_ns: int, exc: Exception) -> LogError:
-    topic = "/events" if topic == "plan" else topic
     return LogError(f"{reader.path}: {topic} message at t = {t_ns / 1e9:.3f} s: {exc}")
+
+
+def _state_or_event(
+    reader: LogReader, engine: ReplayEngine, grids: _LoggedGrids, row: RawRow
+) -> None:
+    """A ``/map/state`` row (the logged grid it names) or an ``/events`` row (a plan event's
+    details, then every event but ``waypoint_reached``) into ``engine``."""
+    t_ns = row[1]
+    rec = reader.decode(RawMessage(*row))
+    if row[0] == "/map/state":
+        assert isinstance(rec, msg.MapState)
+        engine.on_map_state(t_ns, rec.scans_inserted, grids.get(rec))
+        return
+    assert isinstance(rec, msg.Log)
+    if rec.name in ("plan_ok", "plan_failed"):
+        engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
+    if rec.name != "waypoint_reached":
+        engine.on_event(t_ns, rec.name, rec.msg)
 
 
 def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None:
@@ -216,19 +233,8 @@ def _feed(reader: LogReader, inputs: ReplayInputs, engine: ReplayEngine) -> None
                 pose = reader.pose_values(row)
                 first_pose = False
                 engine.on_pose(t_ns, pose)
-            elif topic == "/map/state":
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.MapState)
-                engine.on_map_state(t_ns, rec.scans_inserted, grids.get(rec))
             else:
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.Log)
-                if rec.name in ("plan_ok", "plan_failed"):
-                    topic = "plan"
-                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
-                    topic = "/events"
-                if rec.name != "waypoint_reached":
-                    engine.on_event(t_ns, rec.name, rec.msg)
+                _state_or_event(reader, engine, grids, row)
         except ScanRefused as exc:
             raise _message_error(reader, "/scan", exc.t_ns, exc) from None
         except InputError as exc:
@@ -272,19 +278,8 @@ def _feed_relocalized(
                 add(t_ns, "odom", reader.pose_values(row))
             elif topic == "/gps":
                 add(t_ns, "fix", reader.pose_values(row))
-            elif topic == "/map/state":
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.MapState)
-                engine.on_map_state(t_ns, rec.scans_inserted, grids.get(rec))
             else:
-                rec = reader.decode(RawMessage(*row))
-                assert isinstance(rec, msg.Log)
-                if rec.name in ("plan_ok", "plan_failed"):
-                    topic = "plan"
-                    engine.on_plan(t_ns, rec.details(), rec.name == "plan_ok")
-                    topic = "/events"
-                if rec.name != "waypoint_reached":
-                    engine.on_event(t_ns, rec.name, rec.msg)
+                _state_or_event(reader, engine, grids, row)
         except ScanRefused as exc:
             raise _message_error(reader, "/scan", exc.t_ns, exc) from None
         except InputError as exc:
