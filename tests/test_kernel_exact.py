@@ -234,14 +234,14 @@ def test_insert_scan_status_names_the_first_problem(seed: int) -> None:
         assert lo.any() == (want == 0)
 
 
-def _clamp_as_kernel(v: int, lo: int, hi: int) -> int:
-    return lo if v < lo else (hi if v > hi else v)
+def _clamp_as_reference(v: int, lo: int, hi: int) -> int:
+    return min(max(v, lo), hi)
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
-    """``lo > hi`` (no config gives it): each addition still ends ``lo`` below ``lo``, else
-    ``hi`` above ``hi``, the rule of ``_add``, on the in-map fast path's rays too."""
+def test_inverted_limits_clamp_as_the_reference(seed: int) -> None:
+    """``lo > hi`` (no config gives it): each addition is still clamped as the reference clamps,
+    ``min(max(v, lo), hi)`` (so ``hi``), on the in-map fast path's rays too."""
     rng = np.random.default_rng(3000 + seed)
     h, w = 12, 15
     free, end, occ, lo, hi = -3, 1, 4, 5, -5
@@ -259,14 +259,14 @@ def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
         cells = segment_cells(gx0, gy0, float(x1), float(y1))
         for cx, cy in cells[:-1] if hk else cells:
             if 0 <= cx < w and 0 <= cy < h:
-                grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + free, lo, hi)
+                grid[cy, cx] = _clamp_as_reference(int(grid[cy, cx]) + free, lo, hi)
         cx, cy = cells[-1]
         if hk and 0 <= cx < w and 0 <= cy < h:
-            grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + end, lo, hi)
+            grid[cy, cx] = _clamp_as_reference(int(grid[cy, cx]) + end, lo, hi)
     for x1, y1, hk in zip(ex, ey, hit, strict=True):
         cx, cy = math.floor(x1), math.floor(y1)
         if hk and 0 <= cx < w and 0 <= cy < h:
-            grid[cy, cx] = _clamp_as_kernel(int(grid[cy, cx]) + occ, lo, hi)
+            grid[cy, cx] = _clamp_as_reference(int(grid[cy, cx]) + occ, lo, hi)
     np.testing.assert_array_equal(kernel, grid)
 
 

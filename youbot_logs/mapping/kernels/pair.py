@@ -50,8 +50,7 @@ def _pair_rays(
     lb: NDArray[np.int64],
     r0: int,
     r1: int,
-    txs: F64,
-    tys: F64,
+    ts: F64,
     ramp: F64,
 ) -> None:
     """The rays of one scan (:func:`.single.insert_rays`, ``per_ray``, ``min_chord = 0``) into
@@ -65,7 +64,7 @@ def _pair_rays(
     lv = (la[0], la[3], la[4], lb[0], lb[3], lb[4])
     unused = np.zeros(4, np.int64)  # the walk's marks and box: a single map's, per_cell only
     _RAYS_PAIR(
-        pair, unused.view(np.uint8), unused.view(np.int32), txs, tys, ramp, gx0, gy0, g1x, g1y,
+        pair, unused.view(np.uint8), unused.view(np.int32), ts, ramp, gx0, gy0, g1x, g1y,
         hit, lv, (la[1], lb[1]), h, w, b0, b1, unused, 0.0,
     )  # fmt: skip
     for k in range(g1x.shape[0]):
@@ -94,9 +93,9 @@ def insert_rays_pair(
     scan."""
     h = pair.shape[0]
     w = pair.shape[1]
-    txs, tys, ramp = walk_scratch(h, w)
+    ts, ramp = walk_scratch(h, w)
     _pair_rays(
-        pair.reshape(h * w * 2), h, w, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1, txs, tys, ramp
+        pair.reshape(h * w * 2), h, w, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1, ts, ramp
     )
 
 
@@ -167,7 +166,7 @@ def insert_pair_batch(
         start[i, 0] = ((x - ox) + half) * cpm
         start[i, 1] = ((y - oy) + half) * cpm
         scan_box(start[i, 0], start[i, 1], ex, ey, h, w, boxes[i])
-    txs, tys, ramp = walk_scratch(h, w)
+    ts, ramp = walk_scratch(h, w)
     for i in range(done):
         if boxes[i, 1] <= r0 or boxes[i, 0] >= r1:
             continue  # no ray of scan i has a cell in the band
@@ -186,8 +185,7 @@ def insert_pair_batch(
             lb,
             r0,
             r1,
-            txs,
-            tys,
+            ts,
             ramp,
         )
     status[0] = done

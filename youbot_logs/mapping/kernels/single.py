@@ -64,9 +64,9 @@ def insert_rays(
     size = bh * bw if per_cell else 1
     marks = np.zeros(size, np.uint8)  # per_cell: the box's cells, 2 for a hit's end
     touched = np.empty(size + 1, np.int32)  # the marked ones, in order (room for one more)
-    txs, tys, ramp = walk_scratch(h, w)
+    ts, ramp = walk_scratch(h, w)
     flat = logodds.reshape(h * w)
-    a = (flat, marks, touched, txs, tys, ramp, gx0, gy0, g1x, g1y, hit)
+    a = (flat, marks, touched, ts, ramp, gx0, gy0, g1x, g1y, hit)
     lv = (l_free, lo, hi, 0, 0, 0)
     ends = (l_end, 0)
     if per_cell and min_chord > 0.0:

@@ -39,9 +39,9 @@ PAIR = 2
 
 @inline
 def clamp(v: int, lo: int, hi: int) -> int:
-    """``v`` clamped to ``[lo, hi]``: ``lo`` below ``lo``, else ``hi`` above ``hi`` (``lo > hi``,
-    which no configuration gives, too)."""
-    return lo if v < lo else min(v, hi)
+    """``v`` clamped to ``[lo, hi]`` (``lo <= hi``: :func:`~youbot_logs.mapping.levels_for`
+    gives ``lo < 0 < hi``), as the reference clamps: two conditional moves."""
+    return min(max(v, lo), hi)
 
 
 @inline
@@ -166,8 +166,8 @@ def stretch(
 
 @inline
 def stretch_crossings(
-    txs: F64,
-    tys: F64,
+    ts: F64,
+    yo: int,
     ramp: F64,
     c0x: int,
     c0y: int,
@@ -185,34 +185,34 @@ def stretch_crossings(
     j1: int,
 ) -> None:
     """The crossing parameters a non-empty stretch ``(i0, j0, i1, j1)`` of :func:`stretch`
-    reads: x crossings ``i0 .. i1`` into ``txs[0 ..]`` (+inf after the ray's last), likewise y
-    into ``tys``, so the stretch is walked from ``txs[0]`` / ``tys[0]``. From index 0 so the
-    loops vectorize (from a non-zero start numba kept its negative-index test and did not); the
-    boundary of crossing ``i0`` is an integer, so ``bx + q sx`` is exact and the divisions are
+    reads: x crossings ``i0 .. i1`` into ``ts[0 ..]`` (+inf after the ray's last), likewise y
+    into ``ts[yo ..]``, so the stretch is walked from ``ts[0]`` / ``ts[yo]``. From index 0 / an
+    unsigned index so the loops vectorize (with a signed index numba keeps its negative-index
+    test, and they did not); the boundary of crossing ``i0`` is an integer, so ``bx + q sx`` is exact and the divisions are
     the whole walk's."""
     sxf = float(sx)
     syf = float(sy)
     bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
     m = min(i1, nx - 1) - i0 + 1
     for q in range(m):
-        txs[q] = ((bx + ramp[q] * sxf) - gx0) / dx
+        ts[q] = ((bx + ramp[q] * sxf) - gx0) / dx
     if i1 == nx:
-        txs[nx - i0] = np.inf
+        ts[nx - i0] = np.inf
     by = float(c0y + 1 + j0 if sy > 0 else c0y - j0)
     m = min(j1, ny - 1) - j0 + 1
     for q in range(m):
-        tys[q] = ((by + ramp[q] * syf) - gy0) / dy
+        ts[np.uint64(yo + q)] = ((by + ramp[q] * syf) - gy0) / dy
     if j1 == ny:
-        tys[ny - j0] = np.inf
+        ts[np.uint64(yo + ny - j0)] = np.inf
 
 
 @inline
-def walk_scratch(h: int, w: int) -> tuple[F64, F64, F64]:
-    """Room for a ray's crossing parameters (x, y) and ``ramp[i] = i``."""
-    txs = np.empty(w + 1, np.float64)
-    tys = np.empty(h + 1, np.float64)
+def walk_scratch(h: int, w: int) -> tuple[F64, F64]:
+    """Room for a ray's crossing parameters, x at ``0 .. w`` and y from ``w + 1`` (one buffer:
+    the walk keeps one base address in a register, not two), and ``ramp[i] = i``."""
+    ts = np.empty(w + h + 2, np.float64)
     ramp = np.arange(max(w, h)).astype(np.float64)
-    return txs, tys, ramp
+    return ts, ramp
 
 
 @inline
@@ -263,8 +263,8 @@ def _visit(
 def rays_of(mode: int, chord: bool) -> Callable[..., int]:
     """The rays of a scan walked, for one update (``mode``: :data:`FREE`, :data:`MARKS`,
     :data:`PAIR`; ``chord``: with a minimum chord), compiled; one function for each pair:
-    ``rays(cells, marks, touched, txs, tys, ramp, gx0, gy0, g1x, g1y, hit, lv, ends, h, w, r0,
-    r1, box, min_chord)``, the rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` in order over
+    ``rays(cells, marks, touched, ts, ramp, gx0, gy0, g1x, g1y, hit, lv, ends, h, w, r0, r1,
+    box, min_chord)``, the rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` in order over
     ``cells`` (a map of ``h`` rows of width ``w``, flat; two values a cell for :data:`PAIR`),
     their cells in rows ``r0 .. r1 - 1`` only (``0 <= r0``, ``r1 <= h``). Returns the count of
     cells listed in ``touched``.
@@ -274,8 +274,8 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
     hit's end cell gets ``l_end`` (``MARKS``: its mark 2, listed when new). ``marks`` are the
     flat marks of the box ``box`` = ``(y0, y1, x0, x1)``, ``touched[:m]`` the cells marked
     (``MARKS``); ``lv`` the levels ``(free, lo, hi)`` of the map, then of the second map
-    (``PAIR``), ``ends`` = ``(l_end, l_end of the second map)``; ``txs`` / ``tys``: room for a
-    ray's crossing parameters, ``ramp[i] = i``.
+    (``PAIR``), ``ends`` = ``(l_end, l_end of the second map)``; ``ts`` and ``ramp``:
+    :func:`walk_scratch`'s room.
 
     ``chord``: only the cells a ray crosses over at least ``min_chord`` (grid units): the
     length is ``(t_out - t_in) * L``, the parameters where the ray leaves and entered the cell
@@ -292,8 +292,7 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
         cells: NDArray[np.int16],
         marks: NDArray[np.uint8],
         touched: NDArray[np.int32],
-        txs: F64,
-        tys: F64,
+        ts: F64,
         ramp: F64,
         gx0: float,
         gy0: float,
@@ -311,6 +310,7 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
     ) -> int:
         c0x = math.floor(gx0)
         c0y = math.floor(gy0)
+        yo = w + 1  # the y crossings' offset in ts (walk_scratch)
         by0 = box[0]
         bx0 = box[2]
         bw = max(box[3] - bx0, 0)
@@ -358,14 +358,14 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
                     bxf = float(c0x + 1 if sx > 0 else c0x)
                     sxf = float(sx)
                     for q in range(nx):
-                        txs[q] = ((bxf + ramp[q] * sxf) - gx0) / dx
-                txs[nx] = np.inf
+                        ts[q] = ((bxf + ramp[q] * sxf) - gx0) / dx
+                ts[nx] = np.inf
                 if ny > 0:
                     byf = float(c0y + 1 if sy > 0 else c0y)
                     syf = float(sy)
                     for q in range(ny):
-                        tys[q] = ((byf + ramp[q] * syf) - gy0) / dy
-                tys[ny] = np.inf
+                        ts[np.uint64(yo + q)] = ((byf + ramp[q] * syf) - gy0) / dy
+                ts[np.uint64(yo + ny)] = np.inf
                 rem = nx + ny
             elif (
                 max(c0y, c1y) >= r0
@@ -379,7 +379,7 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
                 )
                 if i0 <= i1 and j0 <= j1:
                     stretch_crossings(
-                        txs, tys, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1,
+                        ts, yo, ramp, c0x, c0y, nx, ny, sx, sy, gx0, gy0, dx, dy, i0, j0, i1,
                         j1,
                     )  # fmt: skip
                     rem = (i1 - i0) + (j1 - j0)
@@ -404,9 +404,9 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
                 ystep = sy * w
                 mystep = sy * bw
                 i = 0
-                j = 0
-                tx = txs[0]
-                ty = tys[0]
+                j = yo
+                tx = ts[0]
+                ty = ts[np.uint64(yo)]
                 ok = True
                 while rem > 0:
                     if chord:
@@ -418,26 +418,26 @@ def rays_of(mode: int, chord: bool) -> Callable[..., int]:
                         idx += xstep
                         midx += xstep
                         i += 1
-                        tx = txs[np.uint64(i)]
+                        tx = ts[np.uint64(i)]
                         rem -= 1
                     elif ty < tx:
                         idx += ystep
                         midx += mystep
                         j += 1
-                        ty = tys[np.uint64(j)]
+                        ty = ts[np.uint64(j)]
                         rem -= 1
                     else:  # a tie: both when the signs agree, else x going right, y going left
                         if tie_x:
                             idx += xstep
                             midx += xstep
                             i += 1
-                            tx = txs[np.uint64(i)]
+                            tx = ts[np.uint64(i)]
                             rem -= 1
                         if tie_y:
                             idx += ystep
                             midx += mystep
                             j += 1
-                            ty = tys[np.uint64(j)]
+                            ty = ts[np.uint64(j)]
                             rem -= 1
                 if visit_last:
                     if chord:
