@@ -188,8 +188,8 @@ def stretch_crossings(
     reads: x crossings ``i0 .. i1`` into ``ts[0 ..]`` (+inf after the ray's last), likewise y
     into ``ts[yo ..]``, so the stretch is walked from ``ts[0]`` / ``ts[yo]``. From index 0 / an
     unsigned index so the loops vectorize (with a signed index numba keeps its negative-index
-    test, and they did not); the boundary of crossing ``i0`` is an integer, so ``bx + q sx`` is exact and the divisions are
-    the whole walk's."""
+    test, and they did not); the boundary of crossing ``i0`` is an integer, so ``bx + q sx``
+    is exact and the divisions are the whole walk's."""
     sxf = float(sx)
     syf = float(sy)
     bx = float(c0x + 1 + i0 if sx > 0 else c0x - i0)
