@@ -94,9 +94,7 @@ def insert_rays_pair(
     h = pair.shape[0]
     w = pair.shape[1]
     ts, ramp = walk_scratch(h, w)
-    _pair_rays(
-        pair.reshape(h * w * 2), h, w, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1, ts, ramp
-    )
+    _pair_rays(pair.reshape(h * w * 2), h, w, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1, ts, ramp)
 
 
 @jit
