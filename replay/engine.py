@@ -284,8 +284,10 @@ class ReplayEngine:
     """Re-maps and re-plans a log with ``cfg``; compares against what was logged with
     ``logged_cfg``.
 
-    The scans are mapped in batches on a background thread (:class:`~youbot_logs.stack.MapFeed`;
-    ``background=False``: in the caller's) while the caller decodes the next messages; the
+    The scans are mapped in batches while the caller decodes the next messages
+    (:class:`~youbot_logs.stack.MapFeed`): in two row bands, the caller's thread and a
+    background one, on a machine of two CPUs or more (:func:`~youbot_logs.stack.map_bands`),
+    else on a background thread (``background=False``: in the caller's); the
     comparisons run on copies of the map taken at their instants, in log order, so the tables
     and the sink's calls are those of a scan-by-scan replay."""
 
@@ -340,7 +342,10 @@ class ReplayEngine:
             self.grid = stack.new_map(self.cfg, pose[:2])
             # With a sink, the scans' points for it are computed on the mapping thread too.
             self._feed = stack.MapFeed(
-                self.grid, background=self.background, points=self.sink is not None
+                self.grid,
+                background=self.background,
+                points=self.sink is not None,
+                bands=stack.map_bands() if self.background else 1,
             )
             self._start = (pose[0], pose[1])
             self._resolve()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -76,15 +77,49 @@ map, a mark, or (last) the refusal of a scan."""
 
 
 class _Feed:
-    """What both feeds take: scans and marks into the open batch, handed on when it is full
-    (:meth:`_submit`), the items of the batches mapped since returned (:meth:`_collect`)."""
+    """Scans into a map in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), each batch
+    mapped in ``bands`` (1 or 2) row bands while the caller decodes the next scans: :meth:`add`
+    a scan, :meth:`mark` a point in the sequence; each call returns the items of the batches
+    mapped since (:data:`FeedItem`, in feeding order), and :meth:`drain` maps the rest and
+    returns all that is left. Until then the map's array belongs to the feed. At most ``depth``
+    batches wait, so memory stays bounded whatever the length of the input. After a refused
+    scan nothing more is inserted; its :class:`BatchScanError` is the last item.
+
+    With ``caller`` the first band is mapped on the caller's thread when the batch is complete
+    and the others on threads of their own (two bands: two threads in all, one a core, where a
+    thread per band besides the caller's would make three share two cores); without, every band
+    has a thread. A band of a batch starts once every band of the batch before is done, so bands
+    that move with the scans never overlap a running one. The split follows the robot and leans
+    towards the side that took less time in the batch before (the caller's side counts its
+    decoding too). Every cell lies in one band and gets its updates in order, so any split gives
+    the same maps."""
 
     _batch: ScanBatch
 
-    def _submit(self) -> None:
-        raise NotImplementedError
+    def __init__(self, rows: int, capacity: int, depth: int, bands: int, caller: bool) -> None:
+        if bands not in (1, 2):
+            raise ValueError(f"{type(self).__name__}: bands must be 1 or 2")
+        self.rows = rows
+        self.capacity = capacity
+        self.depth = max(int(depth), 1)
+        self.bands = bands
+        self.caller = caller
+        self._batch = self._new_batch()
+        self._queued: deque[tuple[ScanBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
+        self._pools = [
+            ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
+            for k in range(bands - (1 if caller else 0))
+        ]
+        self._last: list[Future[tuple[Any, Any] | None]] = []
+        # CPU seconds of each side per batch (the caller's: its band and the decoding until the
+        # next batch), for the split of the next one
+        self._times: dict[int, list[float]] = {}
+        self._mark: float | None = None
+        self._lean = 0.0
+        self._refused: float = math.inf  # the first batch with a refused scan
+        self._seq = 0
 
-    def _collect(self, everything: bool) -> list[FeedItem]:
+    def _new_batch(self) -> ScanBatch:
         raise NotImplementedError
 
     def add(
@@ -104,143 +139,8 @@ class _Feed:
         self._batch.mark(tag)
         return self._collect(False)
 
-
-class MapFeed(_Feed):
-    """Scans into ``grid`` in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), mapped on
-    a background thread while the caller decodes the next ones (``background=False``: in the
-    caller's thread, when the batch is complete).
-
-    :meth:`add` a scan, :meth:`snapshot` for a copy of the map after the scans fed so far,
-    :meth:`mark` for a point in the sequence; each call returns the items of the batches mapped
-    since (:data:`FeedItem`, in feeding order), and :meth:`drain` maps the rest and returns all
-    that is left. Until then the grid's array belongs to the feed: read the copies. At most
-    ``depth`` batches wait, so memory stays bounded whatever the length of the input. After a
-    refused scan nothing more is inserted; its :class:`BatchScanError` is the last item.
-    ``points``: each :class:`~youbot_logs.mapping.batch.ScanDone` carries its scan's GPS
-    points, computed on the mapping thread too.
-    """
-
-    def __init__(
-        self,
-        grid: OccupancyGrid,
-        *,
-        background: bool = True,
-        capacity: int = 128,
-        depth: int = 2,
-        points: bool = False,
-    ) -> None:
-        self.grid = grid
-        self.capacity = capacity
-        self.depth = max(int(depth), 1)
-        self.points = points
-        self._batch = ScanBatch(grid, capacity, points)
-        self._queued: deque[tuple[ScanBatch, Future[bool] | bool]] = deque()
-        self._pool = (
-            ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-mapper") if background else None
-        )
-        self._refused = False
-
-    def snapshot(self, tag: Any) -> list[FeedItem]:
-        """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
-        self._batch.snapshot(tag)
-        return self._collect(False)
-
     def drain(self) -> list[FeedItem]:
-        """Map what is fed and return every item left; the grid is the caller's again."""
-        self._submit()
-        return self._collect(True)
-
-    def close(self) -> None:
-        """Stop the thread (after the batch it maps, if any); pending batches are dropped."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def _run(self, batch: ScanBatch) -> bool:
-        if self._refused:
-            return False
-        batch.run()
-        if batch.refused:
-            self._refused = True
-        return True
-
-    def _submit(self) -> None:
-        batch, self._batch = self._batch, ScanBatch(self.grid, self.capacity, self.points)
-        if batch.empty:
-            return
-        if self._pool is None:
-            self._queued.append((batch, self._run(batch)))
-        else:
-            self._queued.append((batch, self._pool.submit(self._run, batch)))
-
-    def _collect(self, everything: bool) -> list[FeedItem]:
-        out: list[FeedItem] = []
-        while self._queued:
-            batch, fut = self._queued[0]
-            if (
-                isinstance(fut, Future)
-                and not fut.done()
-                and not everything
-                and len(self._queued) <= self.depth
-            ):
-                break
-            ran = fut.result() if isinstance(fut, Future) else fut
-            self._queued.popleft()
-            if not ran:
-                continue  # after a refused scan: never run
-            out.extend(batch.apply())
-            if batch.error is not None:
-                out.append(batch.error)
-        return out
-
-
-class PairFeed(_Feed):
-    """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
-    B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
-    (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans.
-    With ``caller`` the first band is mapped on the caller's thread when the batch is complete
-    and the others on threads of their own (two bands: two threads in all, one a core, where a
-    thread per band besides the caller's would make three share two cores); without, every band
-    has a thread. :meth:`add`, :meth:`mark`, :meth:`drain` and :meth:`close` as
-    :class:`MapFeed`'s (no copies: read the maps after a drain). A band of a batch starts once
-    every band of the batch before is done, so bands that move with the scans never overlap a
-    running one. The split follows the robot and leans towards the side that took less time in
-    the batch before (the caller's side counts its decoding too); any split gives the same
-    maps."""
-
-    def __init__(
-        self,
-        maps: MapPair,
-        *,
-        capacity: int = 128,
-        depth: int = 2,
-        bands: int = 2,
-        caller: bool = True,
-    ) -> None:
-        if bands not in (1, 2):
-            raise ValueError("PairFeed: bands must be 1 or 2")
-        self.maps = maps
-        self.capacity = capacity
-        self.depth = max(int(depth), 1)
-        self.bands = bands
-        self.caller = caller
-        self._batch: PairBatch = PairBatch(maps, capacity)
-        self._queued: deque[tuple[PairBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
-        self._pools = [
-            ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
-            for k in range(bands - (1 if caller else 0))
-        ]
-        self._last: list[Future[tuple[Any, Any] | None]] = []
-        # CPU seconds of each side per batch (the caller's: its band and the decoding until the
-        # next batch), for the split of the next one
-        self._times: dict[int, list[float]] = {}
-        self._mark: float | None = None
-        self._lean = 0.0
-        self._refused: float = math.inf  # the first batch with a refused scan
-        self._seq = 0
-
-    def drain(self) -> list[FeedItem]:
-        """Map what is fed and return every item left; the maps are up to date."""
+        """Map what is fed and return every item left; the map is the caller's again."""
         self._submit()
         self._mark = None  # the caller's time until the next batch is not decoding
         return self._collect(True)
@@ -255,7 +155,7 @@ class PairFeed(_Feed):
 
     def _band(
         self,
-        batch: PairBatch,
+        batch: ScanBatch,
         seq: int,
         k: int,
         r0: int,
@@ -267,15 +167,15 @@ class PairFeed(_Feed):
         if self._refused < seq:
             return None  # a scan of a batch before was refused
         t = time.thread_time()
-        boxes, status = batch.run_band(r0, r1)
-        if not (self.caller and k == 0):
+        boxes, status = batch.run_band(r0, r1, k == self.bands - 1)
+        if self.bands > 1 and not (self.caller and k == 0):
             self._times.setdefault(seq, [math.nan] * self.bands)[k] = time.thread_time() - t
         if status[1] != 0:
             self._refused = min(self._refused, seq)
         return boxes, status
 
-    def _cuts(self, batch: PairBatch) -> list[int]:
-        rows = self.maps.rows
+    def _cuts(self, batch: ScanBatch) -> list[int]:
+        rows = self.rows
         if self.bands == 1:
             return [0, rows]
         # a snapshot: band threads may add the times of a batch they finish meanwhile
@@ -295,13 +195,14 @@ class PairFeed(_Feed):
     def _submit(self) -> None:
         if self._batch.empty:
             return
-        batch, self._batch = self._batch, PairBatch(self.maps, self.capacity)
+        batch, self._batch = self._batch, self._new_batch()
+        batch.seal()
         last = self._last
         if self.caller:
             # the other bands of the batch before first: then every time of it is known
             for f in last[1:]:
                 f.result()
-            if self._mark is not None and last:
+            if self.bands > 1 and self._mark is not None and last:
                 t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
                 t[0] = time.thread_time() - self._mark  # its band and its decoding since
         cuts = self._cuts(batch)
@@ -342,6 +243,73 @@ class PairFeed(_Feed):
             if batch.error is not None:
                 out.append(batch.error)
         return out
+
+
+def map_bands() -> int:
+    """The row bands a :class:`MapFeed` of a lone replay maps in: 2 (the caller's thread and
+    one more) when this process may run on two CPUs or more, else 1."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return 2 if (cpus or 1) >= 2 else 1
+
+
+class MapFeed(_Feed):
+    """Scans into ``grid`` in batches (:class:`_Feed`), mapped while the caller decodes the next
+    ones: in one band on a background thread (``bands=1``), in two row bands, the first on the
+    caller's thread and the second on a background thread (``bands=2``: both cores), or in the
+    caller's thread when the batch is complete (``background=False``, one band).
+
+    :meth:`snapshot` for a copy of the map after the scans fed so far (read the copies: until a
+    :meth:`drain` the grid's array belongs to the feed). ``points``: each
+    :class:`~youbot_logs.mapping.batch.ScanDone` carries its scan's GPS points, computed on the
+    mapping thread too (the background one).
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        *,
+        background: bool = True,
+        capacity: int = 128,
+        depth: int = 2,
+        points: bool = False,
+        bands: int = 1,
+    ) -> None:
+        self.grid = grid
+        self.points = points
+        if not background:
+            bands = 1
+        super().__init__(grid.spec.shape[0], capacity, depth, bands, not background or bands > 1)
+
+    def _new_batch(self) -> ScanBatch:
+        return ScanBatch(self.grid, self.capacity, self.points)
+
+    def snapshot(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
+        self._batch.snapshot(tag)
+        return self._collect(False)
+
+
+class PairFeed(_Feed):
+    """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
+    B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
+    (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans;
+    ``caller``: the first band on the caller's thread (:class:`_Feed`). No copies: read the maps
+    after a drain."""
+
+    def __init__(
+        self,
+        maps: MapPair,
+        *,
+        capacity: int = 128,
+        depth: int = 2,
+        bands: int = 2,
+        caller: bool = True,
+    ) -> None:
+        self.maps = maps
+        super().__init__(maps.rows, capacity, depth, bands, caller)
+
+    def _new_batch(self) -> ScanBatch:
+        return PairBatch(self.maps, self.capacity)
 
 
 def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
@@ -513,6 +481,7 @@ __all__ = [
     "PlanRequest",
     "grid_spec",
     "insert",
+    "map_bands",
     "navigation_free",
     "new_map",
     "plan",

@@ -28,6 +28,7 @@ from youbot_logs.mapping.grid import (
 from youbot_logs.mapping.kernels import rays, single
 
 F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
 Box = tuple[int, int, int, int]
 
 
@@ -91,6 +92,8 @@ class ScanBatch:
         self._boxes = np.zeros((0, 4), dtype=np.int64)
         self._copies: NDArray[np.int16] | None = None
         self._status = np.zeros(2, dtype=np.int64)
+        self._args: tuple[Any, ...] | None = None  # the kernels' arrays, once sealed
+        self._hits_of = -1  # the scans whose GPS points _hits holds (-1: not computed)
         self._ran = False
 
     def __len__(self) -> int:
@@ -104,7 +107,7 @@ class ScanBatch:
     @property
     def full(self) -> bool:
         """No further scan fits."""
-        return self._ran or len(self._tags) >= self.capacity
+        return self._ran or self._args is not None or len(self._tags) >= self.capacity
 
     @property
     def refused(self) -> bool:
@@ -143,7 +146,7 @@ class ScanBatch:
             x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
             m = r.shape[0]
         i = len(self._tags)
-        if self._ran or i >= self.capacity:
+        if self.full:
             raise ValueError("ScanBatch.add: the batch is full")
         r0 = self._r_off[i]
         if r0 + m > self._ranges.shape[0]:
@@ -165,6 +168,8 @@ class ScanBatch:
 
     def snapshot(self, tag: Any) -> None:
         """Ask for a copy of the map as it is after the scans added so far."""
+        if self._args is not None:
+            raise ValueError("ScanBatch.snapshot: the batch is sealed")
         self._snaps.append((len(self._tags), tag, True))
 
     def mark(self, tag: Any) -> None:
@@ -174,23 +179,62 @@ class ScanBatch:
     def _points(self) -> list[int]:
         return sorted({p for p, _, want in self._snaps if want})
 
-    def run(self) -> None:
-        """Insert the scans into the grid's array and take the copies (one compiled call; the
-        GIL is released, so this may run on another thread while the caller goes on, as long as
-        nothing else touches the grid), then, with ``points``, the scans' GPS points (another
-        such call). Call once."""
-        if self._ran:
-            raise RuntimeError("ScanBatch.run called twice")
-        self._ran = True
+    @property
+    def rows(self) -> int:
+        """The map's rows (the bands of :meth:`run_band` split ``0 .. rows``)."""
+        return int(self.grid.spec.shape[0])
+
+    def split(self) -> int:
+        """A row that splits the batch's work in two: the mean row of its laser positions."""
+        n = len(self)
+        spec = self.grid.spec
+        if n == 0:
+            return self.rows // 2
+        y = float(self.pose_array()[:, 1].mean())
+        row = int(((y - float(spec.origin_pos[1])) + spec.size_m / 2.0) * float(spec.cells_per_m))
+        return min(max(row, 0), self.rows)
+
+    def rows_spanned(self) -> tuple[int, int]:
+        """Rows from the lowest to the highest laser position of the batch, grown by the longest
+        range limit (where its rays can reach)."""
+        n = len(self)
+        spec = self.grid.spec
+        if n == 0:
+            return 0, self.rows
+        cpm = float(spec.cells_per_m)
+        y = self.pose_array()[:, 1]
+        reach = float(np.minimum(self.limit_array(), spec.size_m).max())
+        oy = float(spec.origin_pos[1]) - spec.size_m / 2.0
+        lo = int((float(y.min()) - reach - oy) * cpm)
+        hi = int((float(y.max()) + reach - oy) * cpm) + 1
+        return max(lo, 0), min(max(hi, 0), self.rows)
+
+    def seal(self) -> None:
+        """No scan or copy point is added after this: the kernels' arrays are made once, for
+        every band (:meth:`run_band`). Call it before bands run on threads of their own; the
+        first :meth:`run_band` calls it otherwise."""
+        if self._args is not None:
+            return
+        self._args = self._scan_args()
+        # Copies asked for at the same point share one array.
+        self._copies = np.empty((len(self._points()), *self.grid.spec.shape), dtype=np.int16)
+
+    def run_band(self, r0: int, r1: int, points: bool = False) -> tuple[I64, I64]:
+        """Insert the scans into rows ``r0 .. r1 - 1`` of the grid's array and take those rows
+        of the copies (one compiled call that releases the GIL, so bands may run on threads of
+        their own while the caller goes on, as long as nothing else touches the grid; any split
+        of ``0 .. rows`` into disjoint bands, each band once). Returns the scans' boxes and the
+        kernel's ``(scans done, code)``, the same from every band: hand one band's to
+        :meth:`finish`. ``points`` (for a batch made with ``points``): the scans' GPS points
+        too (from one band)."""
+        self.seal()
+        args = self._args
+        assert args is not None and self._copies is not None
         g = self.grid
         lo = g._checked_logodds()
         lv = g.levels
-        n = len(self._tags)
-        # Copies asked for at the same point share one array.
-        points = self._points()
-        self._copies = np.empty((len(points), *g.spec.shape), dtype=np.int16)
-        self._boxes = np.zeros((n, 4), dtype=np.int64)
-        args = self._scan_args()
+        boxes = np.zeros((len(self._tags), 4), dtype=np.int64)
+        status = np.zeros(2, dtype=np.int64)
         single.insert_batch(
             lo,
             *args,
@@ -201,16 +245,46 @@ class ScanBatch:
             lv.hi,
             g.cfg.update == "per_cell",
             float(g.cfg.min_chord_m * g.spec.cells_per_m),
-            np.asarray(points, dtype=np.int64),
+            int(r0),
+            int(r1),
+            np.asarray(self._points(), dtype=np.int64),
             self._copies,
-            self._boxes,
-            self._status,
+            boxes,
+            status,
         )
-        if self.points:
-            done = int(self._status[0])
-            self._hits = np.empty((self._r_off[done], 2), dtype=np.float32)
-            poses, ranges, r_off, angles, a_off = args[:5]
-            rays.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
+        if points:
+            self._gps_points(int(status[0]))
+        return boxes, status
+
+    def _gps_points(self, done: int) -> None:
+        if not self.points or self._hits_of >= 0:
+            return
+        args = self._args
+        assert args is not None
+        self._hits = np.empty((self._r_off[done], 2), dtype=np.float32)
+        poses, ranges, r_off, angles, a_off = args[:5]
+        rays.hits_to_gps(poses, ranges, r_off, angles, a_off, done, self._hits, self._p_off)
+        self._hits_of = done
+
+    def finish(self, boxes: I64, status: I64) -> None:
+        """Record the boxes and status of a band (:meth:`run_band`; every band gives the same)
+        once every band is done, and, with ``points``, the GPS points if no band took them; then
+        :meth:`apply`."""
+        if self._ran:
+            raise RuntimeError(f"{type(self).__name__} finished twice")
+        self._ran = True
+        self._boxes = boxes
+        self._status = status
+        self._gps_points(int(status[0]))
+
+    def run(self) -> None:
+        """Insert the scans into the grid's array and take the copies, in one band on this
+        thread (:meth:`run_band` then :meth:`finish`; the GIL is released, so this may run on
+        another thread while the caller goes on, as long as nothing else touches the grid),
+        with ``points`` the scans' GPS points too. Call once."""
+        if self._ran:
+            raise RuntimeError(f"{type(self).__name__}.run called twice")
+        self.finish(*self.run_band(0, self.rows, True))
 
     def pose_array(self) -> F64:
         """The laser poses of the scans added so far, ``(n, 3)``."""

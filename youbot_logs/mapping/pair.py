@@ -74,7 +74,7 @@ class PairBatch(ScanBatch):
     inserted into both maps of a :class:`MapPair`: :meth:`run_band` per row band (any split of
     ``0 .. rows`` into disjoint bands, each band once), then :meth:`finish` and
     :meth:`apply` (which bring both grids' counts and boxes up to date). No copy points
-    (:meth:`snapshot`); marks are kept."""
+    (:meth:`snapshot`) and no GPS points; marks are kept."""
 
     def __init__(self, maps: MapPair, capacity: int = 128) -> None:
         super().__init__(maps.a, capacity)
@@ -83,55 +83,19 @@ class PairBatch(ScanBatch):
     def snapshot(self, tag: object) -> None:
         raise NotImplementedError("PairBatch keeps no copies: read the maps after a drain")
 
-    def split(self) -> int:
-        """A row that splits the batch's work in two: the mean row of its laser positions."""
-        n = len(self)
-        spec = self.grid.spec
-        if n == 0:
-            return self.maps.rows // 2
-        y = float(self.pose_array()[:, 1].mean())
-        row = int(((y - float(spec.origin_pos[1])) + spec.size_m / 2.0) * float(spec.cells_per_m))
-        return min(max(row, 0), self.maps.rows)
-
-    def rows_spanned(self) -> tuple[int, int]:
-        """Rows from the lowest to the highest laser position of the batch, grown by the longest
-        range limit (where its rays can reach)."""
-        n = len(self)
-        spec = self.grid.spec
-        if n == 0:
-            return 0, self.maps.rows
-        cpm = float(spec.cells_per_m)
-        y = self.pose_array()[:, 1]
-        reach = float(np.minimum(self.limit_array(), spec.size_m).max())
-        oy = float(spec.origin_pos[1]) - spec.size_m / 2.0
-        lo = int((float(y.min()) - reach - oy) * cpm)
-        hi = int((float(y.max()) + reach - oy) * cpm) + 1
-        return max(lo, 0), min(max(hi, 0), self.maps.rows)
-
-    def run_band(self, r0: int, r1: int) -> tuple[I64, I64]:
+    def run_band(self, r0: int, r1: int, points: bool = False) -> tuple[I64, I64]:
         """Insert the batch's scans into rows ``r0 .. r1 - 1`` of both maps (GIL released);
         returns the scans' boxes and the ``(scans done, code)`` status of the kernel."""
+        del points  # a pair batch has none
+        self.seal()
         n = len(self)
         boxes = np.zeros((n, 4), dtype=np.int64)
         status = np.zeros(2, dtype=np.int64)
         la, lb = self.maps.levels
-        kernel.insert_pair_batch(
-            self.maps.cells, *self._scan_args(), la, lb, int(r0), int(r1), boxes, status
-        )
+        args = self._args
+        assert args is not None
+        kernel.insert_pair_batch(self.maps.cells, *args, la, lb, int(r0), int(r1), boxes, status)
         return boxes, status
-
-    def run(self) -> None:
-        """Both maps in one band, in this thread."""
-        self.finish(*self.run_band(0, self.maps.rows))
-
-    def finish(self, boxes: I64, status: I64) -> None:
-        """Record a band's boxes and status (every band gives the same) before :meth:`apply`."""
-        if self._ran:
-            raise RuntimeError("PairBatch finished twice")
-        self._ran = True
-        self._boxes = boxes
-        self._status = status
-        self._copies = np.empty((0, 0, 0), dtype=np.int16)
 
     def apply(self) -> list[ScanDone | MapCopy | Mark]:
         before = self.maps.a.scans_inserted

@@ -14,6 +14,9 @@ from youbot_logs.mapping.kernels.walk import FREE, MARKS, clamp, rays_of, scan_b
 
 F64 = NDArray[np.float64]
 
+ALL_ROWS = 1 << 62
+"""The default end of a row band: every row."""
+
 
 # the ray loop of each update (.walk.rays_of)
 _RAYS_FREE = rays_of(FREE, False)
@@ -38,6 +41,8 @@ def insert_rays(
     per_cell: bool,
     min_chord: float,
     box: NDArray[np.int64],
+    r0: int = 0,
+    r1: int = ALL_ROWS,
 ) -> None:
     """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
 
@@ -53,14 +58,29 @@ def insert_rays(
 
     Each ray is walked (:func:`youbot_logs.mapping.kernels.walk.rays_of`) over its stretch in the
     map only: every cell in the map gets the updates the whole walk gives it, in the same order.
+
+    Only the cells of rows ``r0 .. r1 - 1`` are updated (each ray's stretch in those rows, the
+    hits there; ``box`` is the whole scan's all the same): calls on disjoint bands that cover
+    the rows leave the map as one call over all of them does.
     """
     h, w = logodds.shape
     n = g1x.shape[0]
     scan_box(gx0, gy0, g1x, g1y, h, w, box)
-    by0 = box[0]
-    bx0 = box[2]
-    bh = max(box[1] - by0, 0)
-    bw = max(box[3] - bx0, 0)
+    b0 = max(r0, 0)
+    b1 = min(r1, h)
+    if box[1] <= b0 or box[0] >= b1:
+        return  # no cell of the scan in the band
+    mbox = box  # per_cell: the marks of the box's rows in the band
+    if box[0] < b0 or box[1] > b1:
+        mbox = np.empty(4, np.int64)
+        mbox[0] = max(box[0], b0)
+        mbox[1] = min(box[1], b1)
+        mbox[2] = box[2]
+        mbox[3] = box[3]
+    by0 = mbox[0]
+    bx0 = mbox[2]
+    bh = max(mbox[1] - by0, 0)
+    bw = max(mbox[3] - bx0, 0)
     size = bh * bw if per_cell else 1
     marks = np.zeros(size, np.uint8)  # per_cell: the box's cells, 2 for a hit's end
     touched = np.empty(size + 1, np.int32)  # the marked ones, in order (room for one more)
@@ -70,13 +90,13 @@ def insert_rays(
     lv = (l_free, lo, hi, 0, 0, 0)
     ends = (l_end, 0)
     if per_cell and min_chord > 0.0:
-        m = _RAYS_MARKS_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
+        m = _RAYS_MARKS_CHORD(*a, lv, ends, h, w, b0, b1, mbox, min_chord)
     elif min_chord > 0.0:
-        m = _RAYS_FREE_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
+        m = _RAYS_FREE_CHORD(*a, lv, ends, h, w, b0, b1, mbox, min_chord)
     elif per_cell:
-        m = _RAYS_MARKS(*a, lv, ends, h, w, 0, h, box, 0.0)
+        m = _RAYS_MARKS(*a, lv, ends, h, w, b0, b1, mbox, 0.0)
     else:
-        m = _RAYS_FREE(*a, lv, ends, h, w, 0, h, box, 0.0)
+        m = _RAYS_FREE(*a, lv, ends, h, w, b0, b1, mbox, 0.0)
     if per_cell:
         for j in range(m):
             idx = touched[j]
@@ -92,7 +112,7 @@ def insert_rays(
             if hit[k]:
                 cx = math.floor(g1x[k])
                 cy = math.floor(g1y[k])
-                if 0 <= cx < w and 0 <= cy < h:
+                if 0 <= cx < w and b0 <= cy < b1:
                     u = np.uint64(cy * w + cx)
                     flat[u] = np.int16(clamp(int(flat[u]) + l_occ, lo, hi))
 
@@ -120,9 +140,12 @@ def insert_scan(
     per_cell: bool,
     min_chord: float,
     box: NDArray[np.int64],
+    r0: int = 0,
+    r1: int = ALL_ROWS,
 ) -> int:
     """One scan in one call: check the ranges and angles, :func:`scan_endpoints`, then
-    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y).
+    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y), into the
+    cells of rows ``r0 .. r1 - 1`` only (the box and the code are the whole scan's).
 
     Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
@@ -148,6 +171,8 @@ def insert_scan(
         per_cell,
         min_chord,
         box,
+        r0,
+        r1,
     )
     return 0
 
@@ -175,6 +200,8 @@ def insert_batch(
     hi: int,
     per_cell: bool,
     min_chord: float,
+    r0: int,
+    r1: int,
     snap_at: NDArray[np.int64],
     snaps: NDArray[np.int16],
     boxes: NDArray[np.int64],
@@ -189,15 +216,22 @@ def insert_batch(
 
     ``status`` (2 int64) receives ``(i, code)``: the first scan ``i`` whose values are refused,
     with :func:`insert_scan`'s code (nothing of it is inserted, no later scan is
-    tried and no later copy taken), else ``(n, 0)``."""
+    tried and no later copy taken), else ``(n, 0)``.
+
+    Only the cells of rows ``r0 .. r1 - 1`` are updated and copied (:func:`insert_scan`);
+    ``boxes`` and ``status`` are the same for every band. A cell gets its updates in the order
+    of the whole batch, so calls on disjoint bands covering the rows (on threads of their own)
+    leave the map and the copies as one call over all rows does."""
     k = snap_at.shape[0]
+    b0 = max(r0, 0)
+    b1 = min(r1, logodds.shape[0])
     s = 0
     for i in range(n):
         while s < k and snap_at[s] == i:
-            snaps[s, :, :] = logodds
+            snaps[s, b0:b1, :] = logodds[b0:b1, :]
             s += 1
-        r0 = r_off[i]
-        m = r_off[i + 1] - r0
+        q0 = r_off[i]
+        m = r_off[i + 1] - q0
         a0 = a_off[i]
         code = insert_scan(
             logodds,
@@ -208,7 +242,7 @@ def insert_batch(
             oy,
             half,
             cpm,
-            ranges[r0 : r0 + m],
+            ranges[q0 : q0 + m],
             angles[a0 : a0 + m],
             max_ranges[i],
             stride,
@@ -221,16 +255,18 @@ def insert_batch(
             per_cell,
             min_chord,
             boxes[i],
+            b0,
+            b1,
         )
         if code != 0:
             status[0] = i
             status[1] = code
             return
     while s < k:
-        snaps[s, :, :] = logodds
+        snaps[s, b0:b1, :] = logodds[b0:b1, :]
         s += 1
     status[0] = n
     status[1] = 0
 
 
-__all__ = ["insert_batch", "insert_rays", "insert_scan"]
+__all__ = ["ALL_ROWS", "insert_batch", "insert_rays", "insert_scan"]
