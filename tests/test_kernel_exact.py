@@ -126,6 +126,8 @@ def _scene(seed: int) -> None:
             mode == "per_cell",
             min_chord,
             box,
+            0,
+            h,
         )
         rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
         ref = insert_segments_reference(ref, lv, mode, (gx0, gy0), rays, min_chord)
@@ -155,7 +157,7 @@ def test_ties_in_every_direction_and_on_the_map_border(min_chord: float) -> None
                 kernel = np.zeros((h, w), np.int16)
                 box = np.empty(4, np.int64)
                 single.insert_rays(
-                    kernel, gx0, gy0, ex, ey, hit, *lv, mode == "per_cell", min_chord, box
+                    kernel, gx0, gy0, ex, ey, hit, *lv, mode == "per_cell", min_chord, box, 0, h
                 )
                 rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
                 ref = insert_segments_reference(
@@ -253,7 +255,7 @@ def test_inverted_limits_clamp_as_the_kernel_states(seed: int) -> None:
     hit = rng.random(n) < 0.6
     kernel = state.copy()
     box = np.empty(4, np.int64)
-    single.insert_rays(kernel, gx0, gy0, ex, ey, hit, free, end, occ, lo, hi, False, 0.0, box)
+    single.insert_rays(kernel, gx0, gy0, ex, ey, hit, free, end, occ, lo, hi, False, 0.0, box, 0, h)
     grid = state.astype(np.int64)
     for x1, y1, hk in zip(ex, ey, hit, strict=True):
         cells = segment_cells(gx0, gy0, float(x1), float(y1))
@@ -330,7 +332,7 @@ def test_rays_from_outside_the_map_equal_the_reference(shape: tuple[int, int]) -
     box = np.empty(4, np.int64)
     for gx0, gy0, ex, ey in _rays_from_outside(h, w, h + w):
         hit = rng.random(ex.size) < 0.6
-        single.insert_rays(kernel, gx0, gy0, ex, ey, hit, *lv, False, 0.0, box)
+        single.insert_rays(kernel, gx0, gy0, ex, ey, hit, *lv, False, 0.0, box, 0, h)
         rays = [(float(a), float(b), bool(c)) for a, b, c in zip(ex, ey, hit, strict=True)]
         ref = insert_segments_reference(ref, lv, "per_ray", (gx0, gy0), rays, 0.0)
         np.testing.assert_array_equal(kernel, ref, err_msg=f"start {(gx0, gy0)}")

@@ -89,7 +89,7 @@ def test_rays_in_bands_give_each_map_its_own_insert_rays(seed: int) -> None:
                 lv = g.levels
                 single.insert_rays(
                     g.logodds, gx0, gy0, g1x, g1y, hit, lv.free, lv.end, lv.occ, lv.lo, lv.hi,
-                    False, 0.0, box,
+                    False, 0.0, box, 0, g.logodds.shape[0],
                 )  # fmt: skip
             for r0, r1 in _bands(rng, 400):
                 pair_kernel.insert_rays_pair(pair, gx0, gy0, g1x, g1y, hit, la, lb, r0, r1)
@@ -153,7 +153,7 @@ def test_rays_from_outside_the_map_in_bands_give_insert_rays(shape: tuple[int, i
         for gx0, gy0, g1x, g1y, hit in _rays_from_outside(h, w, h + w):
             for g, lv in zip(maps, (la, lb), strict=True):
                 single.insert_rays(
-                    g, gx0, gy0, g1x, g1y, hit, *(int(v) for v in lv), False, 0.0, box
+                    g, gx0, gy0, g1x, g1y, hit, *(int(v) for v in lv), False, 0.0, box, 0, h
                 )
             cuts = [(0, h // 3), (h // 3, h // 2), (h // 2, h)]
             for r0, r1 in _bands(rng, h) if rng.random() < 0.5 else cuts:

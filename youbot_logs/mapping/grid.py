@@ -259,6 +259,8 @@ class OccupancyGrid:
             self.cfg.update == "per_cell",
             float(self.cfg.min_chord_m * self.spec.cells_per_m),
             box,
+            0,
+            lo.shape[0],
         )
         self.scans_inserted += 1
         # every cell a ray touches lies in the box of its start and end points

@@ -14,9 +14,6 @@ from youbot_logs.mapping.kernels.walk import FREE, MARKS, clamp, rays_of, scan_b
 
 F64 = NDArray[np.float64]
 
-ALL_ROWS = 1 << 62
-"""The default end of a row band: every row."""
-
 
 # the ray loop of each update (.walk.rays_of)
 _RAYS_FREE = rays_of(FREE, False)
@@ -41,8 +38,8 @@ def insert_rays(
     per_cell: bool,
     min_chord: float,
     box: NDArray[np.int64],
-    r0: int = 0,
-    r1: int = ALL_ROWS,
+    r0: int,
+    r1: int,
 ) -> None:
     """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
 
@@ -140,12 +137,9 @@ def insert_scan(
     per_cell: bool,
     min_chord: float,
     box: NDArray[np.int64],
-    r0: int = 0,
-    r1: int = ALL_ROWS,
 ) -> int:
     """One scan in one call: check the ranges and angles, :func:`scan_endpoints`, then
-    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y), into the
-    cells of rows ``r0 .. r1 - 1`` only (the box and the code are the whole scan's).
+    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y), every row.
 
     Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
@@ -156,24 +150,11 @@ def insert_scan(
     g1x, g1y, hit = scan_endpoints(
         x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
     )
-    insert_rays(
-        logodds,
-        ((x - ox) + half) * cpm,
-        ((y - oy) + half) * cpm,
-        g1x,
-        g1y,
-        hit,
-        l_free,
-        l_end,
-        l_occ,
-        lo,
-        hi,
-        per_cell,
-        min_chord,
-        box,
-        r0,
-        r1,
-    )
+    gx0 = ((x - ox) + half) * cpm
+    gy0 = ((y - oy) + half) * cpm
+    lv = (l_free, l_end, l_occ, lo, hi)
+    h = logodds.shape[0]
+    insert_rays(logodds, gx0, gy0, g1x, g1y, hit, *lv, per_cell, min_chord, box, 0, h)
     return 0
 
 
@@ -218,13 +199,14 @@ def insert_batch(
     with :func:`insert_scan`'s code (nothing of it is inserted, no later scan is
     tried and no later copy taken), else ``(n, 0)``.
 
-    Only the cells of rows ``r0 .. r1 - 1`` are updated and copied (:func:`insert_scan`);
+    Only the cells of rows ``r0 .. r1 - 1`` are updated and copied (:func:`insert_rays`);
     ``boxes`` and ``status`` are the same for every band. A cell gets its updates in the order
     of the whole batch, so calls on disjoint bands covering the rows (on threads of their own)
     leave the map and the copies as one call over all rows does."""
     k = snap_at.shape[0]
     b0 = max(r0, 0)
     b1 = min(r1, logodds.shape[0])
+    lv = (l_free, l_end, l_occ, lo, hi)
     s = 0
     for i in range(n):
         while s < k and snap_at[s] == i:
@@ -233,31 +215,20 @@ def insert_batch(
         q0 = r_off[i]
         m = r_off[i + 1] - q0
         a0 = a_off[i]
-        code = insert_scan(
-            logodds,
-            poses[i, 0],
-            poses[i, 1],
-            poses[i, 2],
-            ox,
-            oy,
-            half,
-            cpm,
-            ranges[q0 : q0 + m],
-            angles[a0 : a0 + m],
-            max_ranges[i],
-            stride,
-            hit_offset,
-            l_free,
-            l_end,
-            l_occ,
-            lo,
-            hi,
-            per_cell,
-            min_chord,
-            boxes[i],
-            b0,
-            b1,
-        )
+        rs = ranges[q0 : q0 + m]
+        an = angles[a0 : a0 + m]
+        code = scan_code(rs, an)  # insert_scan's steps, in the band
+        if code == 0:
+            x = poses[i, 0]
+            y = poses[i, 1]
+            g1x, g1y, hit = scan_endpoints(
+                x, y, poses[i, 2], ox, oy, half, cpm, rs, an, max_ranges[i], stride, hit_offset
+            )
+            gx0 = ((x - ox) + half) * cpm
+            gy0 = ((y - oy) + half) * cpm
+            insert_rays(
+                logodds, gx0, gy0, g1x, g1y, hit, *lv, per_cell, min_chord, boxes[i], b0, b1
+            )
         if code != 0:
             status[0] = i
             status[1] = code
@@ -269,4 +240,4 @@ def insert_batch(
     status[1] = 0
 
 
-__all__ = ["ALL_ROWS", "insert_batch", "insert_rays", "insert_scan"]
+__all__ = ["insert_batch", "insert_rays", "insert_scan"]
