@@ -6,6 +6,7 @@ a refused scan stops every band at the same scan."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -222,3 +223,24 @@ def test_map_bands_is_two_on_two_cpus_or_more() -> None:
     assert stack.map_bands() in (1, 2)
     with pytest.raises(ValueError, match="bands must be 1 or 2"):
         stack.MapFeed(_grid(CFG), bands=3)
+
+
+def test_a_feed_with_a_band_left_out_gives_what_one_band_gives(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The split leans as far as leaving a band out (the other maps every row) where one side
+    is the slower: batches split at row 0, at every row, and in between, in turn."""
+    cfg = _cfg({"update": "per_cell", "min_chord_m": 0.02}, 4.0)
+    scans = _scans(17, 200, spread=3.0)
+    scans[150][1][3] = np.nan
+    one = _grid(cfg)
+    want = _feed_items(one, scans)
+    rows = one.spec.shape[0]
+    cuts = itertools.cycle([0, rows, 1, rows - 1, rows // 2, 0, 0, rows, rows])
+    monkeypatch.setattr(stack._Feed, "_cuts", lambda self, batch: [0, next(cuts), self.rows])
+    for _ in range(2):
+        grid = _grid(cfg)
+        got = _feed_items(grid, scans, bands=2)
+        _same_items(got, want)
+        assert isinstance(got[-1], BatchScanError) and got[-1].tag == 150
+        assert grid.logodds.tobytes() == one.logodds.tobytes()

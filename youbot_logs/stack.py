@@ -76,6 +76,17 @@ FeedItem = ScanDone | MapCopy | Mark | BatchScanError
 map, a mark, or (last) the refusal of a scan."""
 
 
+SPLIT_WHEN = 2.5
+"""While its first band is left out, a feed splits a batch again (at the robot) once the other
+band took this many times the first side's time: two bands split at the robot cost about 1.5x
+the work of one in all, the larger 0.75x (bench/bands.py), and a band a few rows from the robot
+takes its rays' clipping but little of their cells, so a split pays only where the mapping
+side is the slower by far."""
+
+_NO_BAND: tuple[Any, Any] = (None, None)
+"""What a feed's empty band gives (it is not run)."""
+
+
 class _Feed:
     """Scans into a map in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), each batch
     mapped in ``bands`` (1 or 2) row bands while the caller decodes the next scans: :meth:`add`
@@ -89,10 +100,13 @@ class _Feed:
     and the others on threads of their own (two bands: two threads in all, one a core, where a
     thread per band besides the caller's would make three share two cores); without, every band
     has a thread. A band of a batch starts once every band of the batch before is done, so bands
-    that move with the scans never overlap a running one. The split follows the robot and leans
+    that move with the scans never overlap a running one (the caller waits for them only when
+    its band holds rows). The split follows the robot and leans
     towards the side that took less time in the batch before (the caller's side counts its
-    decoding too). Every cell lies in one band and gets its updates in order, so any split gives
-    the same maps."""
+    decoding too), as far as leaving the first band out (the other maps every row) while that
+    side stays the slower; the caller's side starts so, and splits at the robot again when the
+    other side takes :data:`SPLIT_WHEN` times its time. Every cell lies in one band and gets its
+    updates in order, so any split gives the same maps."""
 
     _batch: ScanBatch
 
@@ -115,7 +129,10 @@ class _Feed:
         # next batch), for the split of the next one
         self._times: dict[int, list[float]] = {}
         self._mark: float | None = None
-        self._lean = 0.0
+        # the caller's side starts with no band: the other side maps as one background thread
+        # does until the times show it is the slower
+        self._lean = -2.0 if caller and bands > 1 else 0.0
+        self._left_out = False  # the first band of the batch before was left out
         self._refused: float = math.inf  # the first batch with a refused scan
         self._seq = 0
 
@@ -167,9 +184,12 @@ class _Feed:
         if self._refused < seq:
             return None  # a scan of a batch before was refused
         t = time.thread_time()
-        boxes, status = batch.run_band(r0, r1, k == self.bands - 1)
+        got = batch.run_band(r0, r1, k == self.bands - 1) if r0 < r1 else _NO_BAND
         if self.bands > 1 and not (self.caller and k == 0):
             self._times.setdefault(seq, [math.nan] * self.bands)[k] = time.thread_time() - t
+        if got is _NO_BAND:
+            return got  # an empty band, not run: the other has every row
+        boxes, status = got
         if status[1] != 0:
             self._refused = min(self._refused, seq)
         return boxes, status
@@ -186,11 +206,17 @@ class _Feed:
             for q, _t in times:
                 if q <= max(done):
                     del self._times[q]
-            if t0 + t1 > 0.0:
-                self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -1.0), 1.0)
+            if self._left_out:
+                if t1 > SPLIT_WHEN * t0:
+                    self._lean = 0.0  # split at the robot again
+            elif t0 + t1 > 0.0:
+                self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -2.0), 2.0)
         y0, y1 = batch.rows_spanned()
         mid = batch.split() + round(self._lean * (y1 - y0) / 2)
-        return [0, min(max(mid, 1), rows - 1), rows]
+        # a band that holds no row the batch reaches is left out: the other has every row
+        mid = 0 if mid <= y0 else rows if mid >= y1 else mid
+        self._left_out = mid == 0
+        return [0, mid, rows]
 
     def _submit(self) -> None:
         if self._batch.empty:
@@ -198,14 +224,14 @@ class _Feed:
         batch, self._batch = self._batch, self._new_batch()
         batch.seal()
         last = self._last
-        if self.caller:
-            # the other bands of the batch before first: then every time of it is known
+        if self.caller and self.bands > 1 and self._mark is not None and last:
+            t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
+            t[0] = time.thread_time() - self._mark  # its band and its decoding since
+        cuts = self._cuts(batch)
+        if self.caller and cuts[0] < cuts[1]:
+            # the other bands of the batch before first: they may hold rows of this one
             for f in last[1:]:
                 f.result()
-            if self.bands > 1 and self._mark is not None and last:
-                t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
-                t[0] = time.thread_time() - self._mark  # its band and its decoding since
-        cuts = self._cuts(batch)
         seq = self._seq
         self._seq += 1
         futs: list[Future[tuple[Any, Any] | None]] = []
@@ -236,7 +262,7 @@ class _Feed:
             self._queued.popleft()
             if any(g is None for g in got):
                 continue  # after a refused scan: never run
-            first = got[0]
+            first = next(g for g in got if g is not _NO_BAND)
             assert first is not None
             batch.finish(*first)
             out.extend(batch.apply())
@@ -474,6 +500,7 @@ def warm_up(cfg: Config, batched: bool = False) -> OccupancyGrid:
 
 
 __all__ = [
+    "SPLIT_WHEN",
     "WARM_UP_NOTE",
     "FeedItem",
     "MapFeed",
