@@ -104,13 +104,16 @@ class _Feed:
     its band holds rows). The split follows the robot and leans
     towards the side that took less time in the batch before (the caller's side counts its
     decoding too), as far as leaving the first band out (the other maps every row) while that
-    side stays the slower; the caller's side starts so, and splits at the robot again when the
-    other side takes :data:`SPLIT_WHEN` times its time. Every cell lies in one band and gets its
+    side stays the slower, and splits at the robot again when the other side takes
+    :data:`SPLIT_WHEN` times its time. ``split``: the first batch is split at the robot, else
+    (with ``caller``) its first band is left out. Every cell lies in one band and gets its
     updates in order, so any split gives the same maps."""
 
     _batch: ScanBatch
 
-    def __init__(self, rows: int, capacity: int, depth: int, bands: int, caller: bool) -> None:
+    def __init__(
+        self, rows: int, capacity: int, depth: int, bands: int, caller: bool, split: bool
+    ) -> None:
         if bands not in (1, 2):
             raise ValueError(f"{type(self).__name__}: bands must be 1 or 2")
         self.rows = rows
@@ -129,9 +132,9 @@ class _Feed:
         # next batch), for the split of the next one
         self._times: dict[int, list[float]] = {}
         self._mark: float | None = None
-        # the caller's side starts with no band: the other side maps as one background thread
-        # does until the times show it is the slower
-        self._lean = -2.0 if caller and bands > 1 else 0.0
+        # split: the first batch at the robot; else the caller's side starts with no band (the
+        # other maps as one background thread does) until the times show that side the slower
+        self._lean = 0.0 if split or not caller else -2.0
         self._left_out = False  # the first band of the batch before was left out
         self._refused: float = math.inf  # the first batch with a refused scan
         self._seq = 0
@@ -304,7 +307,8 @@ class MapFeed(_Feed):
         self.points = points
         if not background:
             bands = 1
-        super().__init__(grid.spec.shape[0], capacity, depth, bands, not background or bands > 1)
+        caller = not background or bands > 1
+        super().__init__(grid.spec.shape[0], capacity, depth, bands, caller, False)
 
     def _new_batch(self) -> ScanBatch:
         return ScanBatch(self.grid, self.capacity, self.points)
@@ -332,7 +336,7 @@ class PairFeed(_Feed):
         caller: bool = True,
     ) -> None:
         self.maps = maps
-        super().__init__(maps.rows, capacity, depth, bands, caller)
+        super().__init__(maps.rows, capacity, depth, bands, caller, True)
 
     def _new_batch(self) -> ScanBatch:
         return PairBatch(self.maps, self.capacity)
