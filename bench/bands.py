@@ -9,8 +9,14 @@ bands), their larger one the shortest a two-core mapping of that split can take.
 bands at the mean row on two threads at once (wall). Every map is compared with the baseline's
 (byte for byte). Medians of ``--repeats`` rounds.
 
-Run: ``python bench/bands.py`` (``--duration S``, ``--repeats N``, ``--out PATH``). Prints a
-table, writes JSON (default ``bench/results/bands.json``).
+With ``--replay S``: a session of S seconds is recorded too and replayed with its own
+configuration and with ``mapping.cells_per_m=20`` in fresh processes, the map in one band on a
+background thread (``bands=1``) and in the replay's two-band feed (``bands=2``), alternately,
+``--repeats`` rounds: each process times reading the log (the baseline) and its replay after a
+warm-up on the 10 s reference log; a row is the median of the rounds' replay over read-only.
+
+Run: ``python bench/bands.py`` (``--duration S``, ``--repeats N``, ``--replay S``, ``--out
+PATH``). Prints a table, writes JSON (default ``bench/results/bands.json``).
 """
 
 from __future__ import annotations
@@ -32,6 +38,34 @@ import numpy as np
 OFFSETS = (-30, -15, -5, 0, 5, 15, 30)
 """Rows the split is moved from the batch's mean laser row (10 cells/m: 3 m at the most)."""
 CAPACITY = 128
+REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "data" / "house_seed0_10s.mcap"
+
+_CHILD = r"""
+import json, sys, time
+from pathlib import Path
+from youbot_logs import stack
+from youbot_logs.log.reader import LogReader
+from youbot_logs.replay.run import REPLAY_TOPICS, open_inputs, replay_log
+log, bands, overrides = Path(sys.argv[1]), int(sys.argv[2]), sys.argv[4:]
+stack.map_bands = lambda: bands  # the replay engine's feed
+
+
+def run(path, read):
+    with LogReader(path) as reader:
+        inputs = open_inputs(reader, path, None, overrides)
+        t0 = time.perf_counter()
+        if read:
+            sum(1 for _ in reader.iter_messages(REPLAY_TOPICS))
+        else:
+            replay_log(reader, inputs)
+        return time.perf_counter() - t0
+
+
+run(Path(sys.argv[3]), False)
+read = run(log, True)
+wall = run(log, False)
+print(json.dumps({"read_s": read, "replay_s": wall}))
+"""
 
 
 def _scans(log: Path) -> tuple[Any, list[tuple[tuple[float, float, float], Any, Any, float]]]:
@@ -104,20 +138,60 @@ def _map(grid: Any, scans: list[Any], offset: int | None, threads: bool) -> dict
     return {"cpu_s": cpu, "wall_s": wall, "map": g.logodds.tobytes()}
 
 
+def _record(log: Path, duration: float) -> None:
+    subprocess.run(
+        [sys.executable, "-m", "youbot_logs.cli", "record", "-o", str(log), "--duration",
+         str(duration), "--quiet", "--force"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+
+
+def _replays(log: Path, repeats: int) -> list[dict[str, Any]]:
+    """Replay over read-only with one band and two, alternately, in fresh processes."""
+    rows = []
+    for name, overrides in (
+        ("logged configuration", []),
+        ("20 cells/m", ["mapping.cells_per_m=20"]),
+    ):
+        runs: dict[int, list[dict[str, float]]] = {1: [], 2: []}
+        for rnd in range(repeats):
+            for bands in (1, 2) if rnd % 2 == 0 else (2, 1):
+                out = subprocess.run(
+                    [sys.executable, "-c", _CHILD, str(log), str(bands), str(REFERENCE),
+                     *overrides],
+                    capture_output=True, text=True, check=True,
+                )  # fmt: skip
+                runs[bands].append(json.loads(out.stdout.strip().splitlines()[-1]))
+        row: dict[str, Any] = {"case": name, "runs": runs}
+        for bands in (1, 2):
+            ratios = [r["read_s"] / r["replay_s"] for r in runs[bands]]
+            row[f"bands{bands}_rate_over_read"] = statistics.median(ratios)
+            row[f"bands{bands}_replay_s"] = statistics.median(r["replay_s"] for r in runs[bands])
+        rows.append(row)
+        print(
+            f"replay, {name}: replay over read-only, one band {row['bands1_rate_over_read']:.3f}"
+            f" ({row['bands1_replay_s']:.2f} s), two {row['bands2_rate_over_read']:.3f}"
+            f" ({row['bands2_replay_s']:.2f} s)"
+        )
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--replay", type=float, default=0.0, help="seconds of the log to replay")
     ap.add_argument("--out", default="bench/results/bands.json")
     args = ap.parse_args()
+    replays: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as d:
         log = Path(d) / "house.mcap"
-        subprocess.run(
-            [sys.executable, "-m", "youbot_logs.cli", "record", "-o", str(log), "--duration",
-             str(args.duration), "--quiet", "--force"],
-            check=True, capture_output=True,
-        )  # fmt: skip
+        _record(log, args.duration)
         grid, scans = _scans(log)
+        if args.replay > 0.0:
+            long = Path(d) / "replay.mcap"
+            _record(long, args.replay)
+            replays = _replays(long, args.repeats)
     cases: list[tuple[str, int | None, bool]] = [("one band", None, False)]
     cases += [(f"two bands, split {o:+d} rows", o, False) for o in OFFSETS]
     cases.append(("two bands on two threads, split +0", 0, True))
@@ -158,6 +232,8 @@ def main() -> None:
         "one_band_wall_s": one_wall,
         "maps_identical": same,
         "runs": runs,
+        "replay_seconds": args.replay,
+        "replays": replays,
         "load_at_end": os.getloadavg(),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

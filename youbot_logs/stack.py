@@ -76,12 +76,13 @@ FeedItem = ScanDone | MapCopy | Mark | BatchScanError
 map, a mark, or (last) the refusal of a scan."""
 
 
-SPLIT_WHEN = 2.5
+SPLIT_WHEN = 4.0
 """While its first band is left out, a feed splits a batch again (at the robot) once the other
 band took this many times the first side's time: two bands split at the robot cost about 1.5x
-the work of one in all, the larger 0.75x (bench/bands.py), and a band a few rows from the robot
-takes its rays' clipping but little of their cells, so a split pays only where the mapping
-side is the slower by far."""
+the work of one in all, each 0.75x (bench/bands.py), so the first side's time plus 0.75x of the
+other's is below the other's alone from 4x on; a band a few rows from the robot takes its rays'
+clipping but little of their cells, so a split pays only where the mapping side is the slower
+by far."""
 
 _NO_BAND: tuple[Any, Any] = (None, None)
 """What a feed's empty band gives (it is not run)."""
