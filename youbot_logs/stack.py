@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -75,16 +76,71 @@ FeedItem = ScanDone | MapCopy | Mark | BatchScanError
 map, a mark, or (last) the refusal of a scan."""
 
 
+SPLIT_WHEN = 4.0
+"""While its first band is left out, a feed splits a batch again (at the robot) once the other
+band took this many times the first side's time: two bands split at the robot cost about 1.5x
+the work of one in all, each 0.75x (bench/bands.py), so the first side's time plus 0.75x of the
+other's is below the other's alone from 4x on; a band a few rows from the robot takes its rays'
+clipping but little of their cells, so a split pays only where the mapping side is the slower
+by far."""
+
+_NO_BAND: tuple[Any, Any] = (None, None)
+"""What a feed's empty band gives (it is not run)."""
+
+
 class _Feed:
-    """What both feeds take: scans and marks into the open batch, handed on when it is full
-    (:meth:`_submit`), the items of the batches mapped since returned (:meth:`_collect`)."""
+    """Scans into a map in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), each batch
+    mapped in ``bands`` (1 or 2) row bands while the caller decodes the next scans: :meth:`add`
+    a scan, :meth:`mark` a point in the sequence; each call returns the items of the batches
+    mapped since (:data:`FeedItem`, in feeding order), and :meth:`drain` maps the rest and
+    returns all that is left. Until then the map's array belongs to the feed. At most ``depth``
+    batches wait, so memory stays bounded whatever the length of the input. After a refused
+    scan nothing more is inserted; its :class:`BatchScanError` is the last item.
+
+    With ``caller`` the first band is mapped on the caller's thread when the batch is complete
+    and the others on threads of their own (two bands: two threads in all, one a core, where a
+    thread per band besides the caller's would make three share two cores); without, every band
+    has a thread. A band of a batch starts once every band of the batch before is done, so bands
+    that move with the scans never overlap a running one (the caller waits for them only when
+    its band holds rows). The split follows the robot and leans
+    towards the side that took less time in the batch before (the caller's side counts its
+    decoding too), as far as leaving the first band out (the other maps every row) while that
+    side stays the slower, and splits at the robot again when the other side takes
+    :data:`SPLIT_WHEN` times its time. ``split``: the first batch is split at the robot, else
+    (with ``caller``) its first band is left out. Every cell lies in one band and gets its
+    updates in order, so any split gives the same maps."""
 
     _batch: ScanBatch
 
-    def _submit(self) -> None:
-        raise NotImplementedError
+    def __init__(
+        self, rows: int, capacity: int, depth: int, bands: int, caller: bool, split: bool
+    ) -> None:
+        if bands not in (1, 2):
+            raise ValueError(f"{type(self).__name__}: bands must be 1 or 2")
+        self.rows = rows
+        self.capacity = capacity
+        self.depth = max(int(depth), 1)
+        self.bands = bands
+        self.caller = caller
+        self._batch = self._new_batch()
+        self._queued: deque[tuple[ScanBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
+        self._pools = [
+            ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
+            for k in range(bands - (1 if caller else 0))
+        ]
+        self._last: list[Future[tuple[Any, Any] | None]] = []
+        # CPU seconds of each side per batch (the caller's: its band and the decoding until the
+        # next batch), for the split of the next one
+        self._times: dict[int, list[float]] = {}
+        self._mark: float | None = None
+        # split: the first batch at the robot; else the caller's side starts with no band (the
+        # other maps as one background thread does) until the times show that side the slower
+        self._lean = 0.0 if split or not caller else -2.0
+        self._left_out = False  # the first band of the batch before was left out
+        self._refused: float = math.inf  # the first batch with a refused scan
+        self._seq = 0
 
-    def _collect(self, everything: bool) -> list[FeedItem]:
+    def _new_batch(self) -> ScanBatch:
         raise NotImplementedError
 
     def add(
@@ -104,143 +160,8 @@ class _Feed:
         self._batch.mark(tag)
         return self._collect(False)
 
-
-class MapFeed(_Feed):
-    """Scans into ``grid`` in batches (:class:`~youbot_logs.mapping.batch.ScanBatch`), mapped on
-    a background thread while the caller decodes the next ones (``background=False``: in the
-    caller's thread, when the batch is complete).
-
-    :meth:`add` a scan, :meth:`snapshot` for a copy of the map after the scans fed so far,
-    :meth:`mark` for a point in the sequence; each call returns the items of the batches mapped
-    since (:data:`FeedItem`, in feeding order), and :meth:`drain` maps the rest and returns all
-    that is left. Until then the grid's array belongs to the feed: read the copies. At most
-    ``depth`` batches wait, so memory stays bounded whatever the length of the input. After a
-    refused scan nothing more is inserted; its :class:`BatchScanError` is the last item.
-    ``points``: each :class:`~youbot_logs.mapping.batch.ScanDone` carries its scan's GPS
-    points, computed on the mapping thread too.
-    """
-
-    def __init__(
-        self,
-        grid: OccupancyGrid,
-        *,
-        background: bool = True,
-        capacity: int = 128,
-        depth: int = 2,
-        points: bool = False,
-    ) -> None:
-        self.grid = grid
-        self.capacity = capacity
-        self.depth = max(int(depth), 1)
-        self.points = points
-        self._batch = ScanBatch(grid, capacity, points)
-        self._queued: deque[tuple[ScanBatch, Future[bool] | bool]] = deque()
-        self._pool = (
-            ThreadPoolExecutor(1, thread_name_prefix="youbot-logs-mapper") if background else None
-        )
-        self._refused = False
-
-    def snapshot(self, tag: Any) -> list[FeedItem]:
-        """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
-        self._batch.snapshot(tag)
-        return self._collect(False)
-
     def drain(self) -> list[FeedItem]:
-        """Map what is fed and return every item left; the grid is the caller's again."""
-        self._submit()
-        return self._collect(True)
-
-    def close(self) -> None:
-        """Stop the thread (after the batch it maps, if any); pending batches are dropped."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def _run(self, batch: ScanBatch) -> bool:
-        if self._refused:
-            return False
-        batch.run()
-        if batch.refused:
-            self._refused = True
-        return True
-
-    def _submit(self) -> None:
-        batch, self._batch = self._batch, ScanBatch(self.grid, self.capacity, self.points)
-        if batch.empty:
-            return
-        if self._pool is None:
-            self._queued.append((batch, self._run(batch)))
-        else:
-            self._queued.append((batch, self._pool.submit(self._run, batch)))
-
-    def _collect(self, everything: bool) -> list[FeedItem]:
-        out: list[FeedItem] = []
-        while self._queued:
-            batch, fut = self._queued[0]
-            if (
-                isinstance(fut, Future)
-                and not fut.done()
-                and not everything
-                and len(self._queued) <= self.depth
-            ):
-                break
-            ran = fut.result() if isinstance(fut, Future) else fut
-            self._queued.popleft()
-            if not ran:
-                continue  # after a refused scan: never run
-            out.extend(batch.apply())
-            if batch.error is not None:
-                out.append(batch.error)
-        return out
-
-
-class PairFeed(_Feed):
-    """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
-    B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
-    (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans.
-    With ``caller`` the first band is mapped on the caller's thread when the batch is complete
-    and the others on threads of their own (two bands: two threads in all, one a core, where a
-    thread per band besides the caller's would make three share two cores); without, every band
-    has a thread. :meth:`add`, :meth:`mark`, :meth:`drain` and :meth:`close` as
-    :class:`MapFeed`'s (no copies: read the maps after a drain). A band of a batch starts once
-    every band of the batch before is done, so bands that move with the scans never overlap a
-    running one. The split follows the robot and leans towards the side that took less time in
-    the batch before (the caller's side counts its decoding too); any split gives the same
-    maps."""
-
-    def __init__(
-        self,
-        maps: MapPair,
-        *,
-        capacity: int = 128,
-        depth: int = 2,
-        bands: int = 2,
-        caller: bool = True,
-    ) -> None:
-        if bands not in (1, 2):
-            raise ValueError("PairFeed: bands must be 1 or 2")
-        self.maps = maps
-        self.capacity = capacity
-        self.depth = max(int(depth), 1)
-        self.bands = bands
-        self.caller = caller
-        self._batch: PairBatch = PairBatch(maps, capacity)
-        self._queued: deque[tuple[PairBatch, list[Future[tuple[Any, Any] | None]]]] = deque()
-        self._pools = [
-            ThreadPoolExecutor(1, thread_name_prefix=f"youbot-logs-band{k}")
-            for k in range(bands - (1 if caller else 0))
-        ]
-        self._last: list[Future[tuple[Any, Any] | None]] = []
-        # CPU seconds of each side per batch (the caller's: its band and the decoding until the
-        # next batch), for the split of the next one
-        self._times: dict[int, list[float]] = {}
-        self._mark: float | None = None
-        self._lean = 0.0
-        self._refused: float = math.inf  # the first batch with a refused scan
-        self._seq = 0
-
-    def drain(self) -> list[FeedItem]:
-        """Map what is fed and return every item left; the maps are up to date."""
+        """Map what is fed and return every item left; the map is the caller's again."""
         self._submit()
         self._mark = None  # the caller's time until the next batch is not decoding
         return self._collect(True)
@@ -255,7 +176,7 @@ class PairFeed(_Feed):
 
     def _band(
         self,
-        batch: PairBatch,
+        batch: ScanBatch,
         seq: int,
         k: int,
         r0: int,
@@ -267,15 +188,18 @@ class PairFeed(_Feed):
         if self._refused < seq:
             return None  # a scan of a batch before was refused
         t = time.thread_time()
-        boxes, status = batch.run_band(r0, r1)
-        if not (self.caller and k == 0):
+        got = batch.run_band(r0, r1, k == self.bands - 1) if r0 < r1 else _NO_BAND
+        if self.bands > 1 and not (self.caller and k == 0):
             self._times.setdefault(seq, [math.nan] * self.bands)[k] = time.thread_time() - t
+        if got is _NO_BAND:
+            return got  # an empty band, not run: the other has every row
+        boxes, status = got
         if status[1] != 0:
             self._refused = min(self._refused, seq)
         return boxes, status
 
-    def _cuts(self, batch: PairBatch) -> list[int]:
-        rows = self.maps.rows
+    def _cuts(self, batch: ScanBatch) -> list[int]:
+        rows = self.rows
         if self.bands == 1:
             return [0, rows]
         # a snapshot: band threads may add the times of a batch they finish meanwhile
@@ -286,25 +210,32 @@ class PairFeed(_Feed):
             for q, _t in times:
                 if q <= max(done):
                     del self._times[q]
-            if t0 + t1 > 0.0:
-                self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -1.0), 1.0)
+            if self._left_out:
+                if t1 > SPLIT_WHEN * t0:
+                    self._lean = 0.0  # split at the robot again
+            elif t0 + t1 > 0.0:
+                self._lean = min(max(self._lean + 0.5 * (t1 - t0) / (t0 + t1), -2.0), 2.0)
         y0, y1 = batch.rows_spanned()
         mid = batch.split() + round(self._lean * (y1 - y0) / 2)
-        return [0, min(max(mid, 1), rows - 1), rows]
+        # a band that holds no row the batch reaches is left out: the other has every row
+        mid = 0 if mid <= y0 else rows if mid >= y1 else mid
+        self._left_out = mid == 0
+        return [0, mid, rows]
 
     def _submit(self) -> None:
         if self._batch.empty:
             return
-        batch, self._batch = self._batch, PairBatch(self.maps, self.capacity)
+        batch, self._batch = self._batch, self._new_batch()
+        batch.seal()
         last = self._last
-        if self.caller:
-            # the other bands of the batch before first: then every time of it is known
+        if self.caller and self.bands > 1 and self._mark is not None and last:
+            t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
+            t[0] = time.thread_time() - self._mark  # its band and its decoding since
+        cuts = self._cuts(batch)
+        if self.caller and cuts[0] < cuts[1]:
+            # the other bands of the batch before first: they may hold rows of this one
             for f in last[1:]:
                 f.result()
-            if self._mark is not None and last:
-                t = self._times.setdefault(self._seq - 1, [math.nan] * self.bands)
-                t[0] = time.thread_time() - self._mark  # its band and its decoding since
-        cuts = self._cuts(batch)
         seq = self._seq
         self._seq += 1
         futs: list[Future[tuple[Any, Any] | None]] = []
@@ -335,13 +266,81 @@ class PairFeed(_Feed):
             self._queued.popleft()
             if any(g is None for g in got):
                 continue  # after a refused scan: never run
-            first = got[0]
+            first = next(g for g in got if g is not _NO_BAND)
             assert first is not None
             batch.finish(*first)
             out.extend(batch.apply())
             if batch.error is not None:
                 out.append(batch.error)
         return out
+
+
+def map_bands() -> int:
+    """The row bands a :class:`MapFeed` of a lone replay maps in: 2 (the caller's thread and
+    one more) when this process may run on two CPUs or more, else 1."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return 2 if (cpus or 1) >= 2 else 1
+
+
+class MapFeed(_Feed):
+    """Scans into ``grid`` in batches (:class:`_Feed`), mapped while the caller decodes the next
+    ones: in one band on a background thread (``bands=1``), in two row bands, the first on the
+    caller's thread and the second on a background thread (``bands=2``: both cores), or in the
+    caller's thread when the batch is complete (``background=False``, one band).
+
+    :meth:`snapshot` for a copy of the map after the scans fed so far (read the copies: until a
+    :meth:`drain` the grid's array belongs to the feed). ``points``: each
+    :class:`~youbot_logs.mapping.batch.ScanDone` carries its scan's GPS points, computed on the
+    mapping thread too (the background one).
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        *,
+        background: bool = True,
+        capacity: int = 128,
+        depth: int = 2,
+        points: bool = False,
+        bands: int = 1,
+    ) -> None:
+        self.grid = grid
+        self.points = points
+        if not background:
+            bands = 1
+        caller = not background or bands > 1
+        super().__init__(grid.spec.shape[0], capacity, depth, bands, caller, False)
+
+    def _new_batch(self) -> ScanBatch:
+        return ScanBatch(self.grid, self.capacity, self.points)
+
+    def snapshot(self, tag: Any) -> list[FeedItem]:
+        """A :class:`~youbot_logs.mapping.batch.MapCopy` of the map after the scans fed so far."""
+        self._batch.snapshot(tag)
+        return self._collect(False)
+
+
+class PairFeed(_Feed):
+    """:class:`MapFeed` for the two maps of a :class:`~youbot_logs.mapping.pair.MapPair` (A vs
+    B on the same scans): each batch is inserted into both maps in ``bands`` (1 or 2) row bands
+    (:class:`~youbot_logs.mapping.pair.PairBatch`), while the caller decodes the next scans;
+    ``caller``: the first band on the caller's thread (:class:`_Feed`). No copies: read the maps
+    after a drain."""
+
+    def __init__(
+        self,
+        maps: MapPair,
+        *,
+        capacity: int = 128,
+        depth: int = 2,
+        bands: int = 2,
+        caller: bool = True,
+    ) -> None:
+        self.maps = maps
+        super().__init__(maps.rows, capacity, depth, bands, caller, True)
+
+    def _new_batch(self) -> ScanBatch:
+        return PairBatch(self.maps, self.capacity)
 
 
 def navigation_free(grid: OccupancyGrid, cfg: Config) -> NDArray[np.bool_]:
@@ -506,6 +505,7 @@ def warm_up(cfg: Config, batched: bool = False) -> OccupancyGrid:
 
 
 __all__ = [
+    "SPLIT_WHEN",
     "WARM_UP_NOTE",
     "FeedItem",
     "MapFeed",
@@ -513,6 +513,7 @@ __all__ = [
     "PlanRequest",
     "grid_spec",
     "insert",
+    "map_bands",
     "navigation_free",
     "new_map",
     "plan",

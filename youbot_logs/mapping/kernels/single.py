@@ -38,6 +38,8 @@ def insert_rays(
     per_cell: bool,
     min_chord: float,
     box: NDArray[np.int64],
+    r0: int,
+    r1: int,
 ) -> None:
     """Integrate rays from ``(gx0, gy0)`` to ``(g1x[k], g1y[k])`` into ``logodds`` in place.
 
@@ -53,14 +55,29 @@ def insert_rays(
 
     Each ray is walked (:func:`youbot_logs.mapping.kernels.walk.rays_of`) over its stretch in the
     map only: every cell in the map gets the updates the whole walk gives it, in the same order.
+
+    Only the cells of rows ``r0 .. r1 - 1`` are updated (each ray's stretch in those rows, the
+    hits there; ``box`` is the whole scan's all the same): calls on disjoint bands that cover
+    the rows leave the map as one call over all of them does.
     """
     h, w = logodds.shape
     n = g1x.shape[0]
     scan_box(gx0, gy0, g1x, g1y, h, w, box)
-    by0 = box[0]
-    bx0 = box[2]
-    bh = max(box[1] - by0, 0)
-    bw = max(box[3] - bx0, 0)
+    b0 = max(r0, 0)
+    b1 = min(r1, h)
+    if box[1] <= b0 or box[0] >= b1:
+        return  # no cell of the scan in the band
+    mbox = box  # per_cell: the marks of the box's rows in the band
+    if box[0] < b0 or box[1] > b1:
+        mbox = np.empty(4, np.int64)
+        mbox[0] = max(box[0], b0)
+        mbox[1] = min(box[1], b1)
+        mbox[2] = box[2]
+        mbox[3] = box[3]
+    by0 = mbox[0]
+    bx0 = mbox[2]
+    bh = max(mbox[1] - by0, 0)
+    bw = max(mbox[3] - bx0, 0)
     size = bh * bw if per_cell else 1
     marks = np.zeros(size, np.uint8)  # per_cell: the box's cells, 2 for a hit's end
     touched = np.empty(size + 1, np.int32)  # the marked ones, in order (room for one more)
@@ -70,13 +87,13 @@ def insert_rays(
     lv = (l_free, lo, hi, 0, 0, 0)
     ends = (l_end, 0)
     if per_cell and min_chord > 0.0:
-        m = _RAYS_MARKS_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
+        m = _RAYS_MARKS_CHORD(*a, lv, ends, h, w, b0, b1, mbox, min_chord)
     elif min_chord > 0.0:
-        m = _RAYS_FREE_CHORD(*a, lv, ends, h, w, 0, h, box, min_chord)
+        m = _RAYS_FREE_CHORD(*a, lv, ends, h, w, b0, b1, mbox, min_chord)
     elif per_cell:
-        m = _RAYS_MARKS(*a, lv, ends, h, w, 0, h, box, 0.0)
+        m = _RAYS_MARKS(*a, lv, ends, h, w, b0, b1, mbox, 0.0)
     else:
-        m = _RAYS_FREE(*a, lv, ends, h, w, 0, h, box, 0.0)
+        m = _RAYS_FREE(*a, lv, ends, h, w, b0, b1, mbox, 0.0)
     if per_cell:
         for j in range(m):
             idx = touched[j]
@@ -92,7 +109,7 @@ def insert_rays(
             if hit[k]:
                 cx = math.floor(g1x[k])
                 cy = math.floor(g1y[k])
-                if 0 <= cx < w and 0 <= cy < h:
+                if 0 <= cx < w and b0 <= cy < b1:
                     u = np.uint64(cy * w + cx)
                     flat[u] = np.int16(clamp(int(flat[u]) + l_occ, lo, hi))
 
@@ -122,7 +139,7 @@ def insert_scan(
     box: NDArray[np.int64],
 ) -> int:
     """One scan in one call: check the ranges and angles, :func:`scan_endpoints`, then
-    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y).
+    :func:`insert_rays` from the laser cell ``((x - ox) + half) * cpm`` (likewise y), every row.
 
     Returns 0, or (nothing inserted) ``k + 1`` when ray ``k`` is the first NaN range,
     ``n + k + 1`` when it is the first negative one (no NaN), ``2 n + 1`` for a non-finite
@@ -133,22 +150,11 @@ def insert_scan(
     g1x, g1y, hit = scan_endpoints(
         x, y, yaw, ox, oy, half, cpm, ranges, angles, max_range, stride, hit_offset
     )
-    insert_rays(
-        logodds,
-        ((x - ox) + half) * cpm,
-        ((y - oy) + half) * cpm,
-        g1x,
-        g1y,
-        hit,
-        l_free,
-        l_end,
-        l_occ,
-        lo,
-        hi,
-        per_cell,
-        min_chord,
-        box,
-    )
+    gx0 = ((x - ox) + half) * cpm
+    gy0 = ((y - oy) + half) * cpm
+    lv = (l_free, l_end, l_occ, lo, hi)
+    h = logodds.shape[0]
+    insert_rays(logodds, gx0, gy0, g1x, g1y, hit, *lv, per_cell, min_chord, box, 0, h)
     return 0
 
 
@@ -175,6 +181,8 @@ def insert_batch(
     hi: int,
     per_cell: bool,
     min_chord: float,
+    r0: int,
+    r1: int,
     snap_at: NDArray[np.int64],
     snaps: NDArray[np.int16],
     boxes: NDArray[np.int64],
@@ -189,45 +197,44 @@ def insert_batch(
 
     ``status`` (2 int64) receives ``(i, code)``: the first scan ``i`` whose values are refused,
     with :func:`insert_scan`'s code (nothing of it is inserted, no later scan is
-    tried and no later copy taken), else ``(n, 0)``."""
+    tried and no later copy taken), else ``(n, 0)``.
+
+    Only the cells of rows ``r0 .. r1 - 1`` are updated and copied (:func:`insert_rays`);
+    ``boxes`` and ``status`` are the same for every band. A cell gets its updates in the order
+    of the whole batch, so calls on disjoint bands covering the rows (on threads of their own)
+    leave the map and the copies as one call over all rows does."""
     k = snap_at.shape[0]
+    b0 = max(r0, 0)
+    b1 = min(r1, logodds.shape[0])
+    lv = (l_free, l_end, l_occ, lo, hi)
     s = 0
     for i in range(n):
         while s < k and snap_at[s] == i:
-            snaps[s, :, :] = logodds
+            snaps[s, b0:b1, :] = logodds[b0:b1, :]
             s += 1
-        r0 = r_off[i]
-        m = r_off[i + 1] - r0
+        q0 = r_off[i]
+        m = r_off[i + 1] - q0
         a0 = a_off[i]
-        code = insert_scan(
-            logodds,
-            poses[i, 0],
-            poses[i, 1],
-            poses[i, 2],
-            ox,
-            oy,
-            half,
-            cpm,
-            ranges[r0 : r0 + m],
-            angles[a0 : a0 + m],
-            max_ranges[i],
-            stride,
-            hit_offset,
-            l_free,
-            l_end,
-            l_occ,
-            lo,
-            hi,
-            per_cell,
-            min_chord,
-            boxes[i],
-        )
+        rs = ranges[q0 : q0 + m]
+        an = angles[a0 : a0 + m]
+        code = scan_code(rs, an)  # insert_scan's steps, in the band
+        if code == 0:
+            x = poses[i, 0]
+            y = poses[i, 1]
+            g1x, g1y, hit = scan_endpoints(
+                x, y, poses[i, 2], ox, oy, half, cpm, rs, an, max_ranges[i], stride, hit_offset
+            )
+            gx0 = ((x - ox) + half) * cpm
+            gy0 = ((y - oy) + half) * cpm
+            insert_rays(
+                logodds, gx0, gy0, g1x, g1y, hit, *lv, per_cell, min_chord, boxes[i], b0, b1
+            )
         if code != 0:
             status[0] = i
             status[1] = code
             return
     while s < k:
-        snaps[s, :, :] = logodds
+        snaps[s, b0:b1, :] = logodds[b0:b1, :]
         s += 1
     status[0] = n
     status[1] = 0
