@@ -6,6 +6,7 @@ import hashlib
 import itertools
 import json
 import os
+import signal
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,21 @@ GOLDEN_FILE = TESTS / "golden" / "record_house_seed0_10s.json"
 settings.register_profile("deterministic", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
+
+
+def _children_start_with_default_stop_signals() -> None:
+    """A suite started as a background job of a script (SIGINT ignored) or under ``nohup``
+    (SIGHUP ignored) would hand those dispositions to every command it starts, and the tests
+    that stop a command with Ctrl-C or a hangup would see it ignore them. A handler, unlike
+    ``SIG_IGN``, is not inherited across ``exec``: with one here the commands start with the
+    default action, and the suite itself still stops on Ctrl-C and outlives a hangup."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGHUP) is signal.SIG_IGN:
+        signal.signal(signal.SIGHUP, lambda *_: None)
+
+
+_children_start_with_default_stop_signals()
 
 
 def foxglove_check_tool() -> Path:
