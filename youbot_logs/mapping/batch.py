@@ -235,7 +235,8 @@ class ScanBatch:
         lv = g.levels
         boxes = np.zeros((len(self._tags), 4), dtype=np.int64)
         status = np.zeros(2, dtype=np.int64)
-        single.insert_batch(
+        # one tuple of the kernel's arguments: mypy gives a starred tuple every parameter left
+        call: tuple[Any, ...] = (
             lo,
             *args,
             lv.free,
@@ -252,6 +253,7 @@ class ScanBatch:
             boxes,
             status,
         )
+        single.insert_batch(*call)
         if points:
             self._gps_points(int(status[0]))
         return boxes, status
