@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from youbot_logs import metrics, pmath, stack
 from youbot_logs.config import Config
@@ -144,15 +144,21 @@ class ScanRefused(InputError):
         self.t_ns = t_ns
 
 
+Pose = tuple[float, float, float]
+Row = tuple[str, int, int, int, str, str, bytes]
+"""A message as :meth:`~youbot_logs.log.reader.LogReader.iter_rows` gives it, undecoded."""
+
+
 @dataclass
 class _Step:
-    """What a log holds of one control step for localization."""
+    """What a log holds of one control step for localization (the truth and the logged pose
+    undecoded: most steps need them only for the comparisons, read in one pass at the end)."""
 
     t_ns: int
-    odom: tuple[float, float, float] | None = None
-    fix: tuple[float, float, float] | None = None
-    truth: tuple[float, float, float] | None = None
-    logged: tuple[float, float, float] | None = None
+    odom: Pose | None = None
+    fix: Pose | None = None
+    truth: Row | None = None
+    logged: Row | None = None
     scan: tuple[NDArray[np.floating[Any]], F64, float] | None = None
 
 
@@ -162,7 +168,15 @@ class Relocalizer:
     the messages of one control step are gathered (:meth:`add`), then :meth:`flush` estimates
     the step's pose and hands it, and the step's scan, to ``engine``. With ``scan_match`` the
     localizer keeps its own map of returns, fed as the recorder fed it. Every step's logged and
-    replayed pose and its truth are kept for the trajectory errors."""
+    replayed pose and its truth are kept for the trajectory errors.
+
+    ``decode`` reads one pose message (``LogReader.pose_values``), ``decode_many`` a list of
+    them into an ``(n, 3)`` array (``LogReader.pose_array``). The logged and true poses are
+    decoded when a step needs them (the ideal world's truth is its odometry and fix), the
+    others all at once by :meth:`finish`. The engine gets the first step's pose, each scan's
+    step's before its scan, and the last step's (as :func:`~youbot_logs.replay.run` feeds a log
+    without localization: it maps and plans with nothing else). The ``gps`` kind on exact fixes
+    estimates nothing between scans: a step's pose is its fix, its truth."""
 
     def __init__(
         self,
@@ -170,6 +184,8 @@ class Relocalizer:
         logged_cfg: Config,
         engine: ReplayEngine,
         *,
+        decode: Callable[[Row], Pose],
+        decode_many: Callable[[list[Row]], F64],
         odom_is_truth: bool = False,
         fix_is_truth: bool = False,
     ) -> None:
@@ -180,20 +196,36 @@ class Relocalizer:
         """The ideal world: the fix is /ground_truth/pose at every step (no /gps)."""
         self.logged_cfg = logged_cfg
         self.engine = engine
+        self.decode = decode
+        self.decode_many = decode_many
         self.kind = cfg.localization.kind
         self.loc: Localizer | None = None
         self.step: _Step | None = None
         self._trig: dict[tuple[int, float, float], tuple[F64, F64]] = {}
+        self._held: tuple[int, Pose | None, Row | None] | None = None
+        """The latest step's pose (None: its truth, ``Row``), not yet given to the engine."""
+        self._logged_rows: list[Row] = []
+        self._truth_rows: list[Row | None] = []
+        self._poses: list[Pose | None] = []
+        """Per step with a logged pose: the replayed pose (None: the step's truth)."""
+        self._steps_t: list[int] = []
+        self.last_t = 0
+        """The log time of the latest step flushed."""
         self.t: list[int] = []
-        self.truth: list[tuple[float, float, float]] = []
-        self.logged: list[tuple[float, float, float]] = []
-        self.replayed: list[tuple[float, float, float]] = []
+        """After :meth:`finish`: the instants of the steps with a truth and a logged pose..."""
+        self.truth: F64 = np.zeros((0, 3), dtype=np.float64)
+        """... their true poses,"""
+        self.logged: F64 = np.zeros((0, 3), dtype=np.float64)
+        """... the poses logged,"""
+        self.replayed: F64 = np.zeros((0, 3), dtype=np.float64)
+        """... and the poses replayed."""
         self.poses_changed = 0
         self.poses_compared = 0
 
     def add(self, t_ns: int, what: str, value: Any) -> None:
-        """A message of the step at ``t_ns``: ``what`` is odom, fix, truth, logged (a pose) or
-        scan (``(ranges, angles, max_range)``); a later ``t_ns`` flushes the step before."""
+        """A message of the step at ``t_ns``: ``what`` is odom or fix (a pose), truth or logged
+        (the message's row, undecoded) or scan (``(ranges, angles, max_range)``); a later
+        ``t_ns`` flushes the step before."""
         if self.step is not None and t_ns != self.step.t_ns:
             self.flush()
         if self.step is None:
@@ -202,64 +234,122 @@ class Relocalizer:
 
     def flush(self, final: bool = False) -> None:
         """Estimate the gathered step's pose and feed the engine (its pose, then its scan);
-        ``final``: the log's last step, dropped when it is incomplete (a log cut inside it)."""
+        ``final``: the log's last step, dropped when it is incomplete (a log cut inside it), and
+        the last pose goes to the engine."""
         st, self.step = self.step, None
-        if st is None:
-            return
+        if st is not None:
+            self._estimate(st, final)
+        if final and self._held is not None:
+            t_ns, pose, row = self._held
+            self._held = None
+            self.engine.on_pose(t_ns, pose if pose is not None else self.decode(_row(row)))
+
+    def _estimate(self, st: _Step, final: bool) -> None:
         if final and (
             (st.odom is None and not self.odom_is_truth and self.kind != "gps")
             or (st.truth is None and (self.odom_is_truth or self.fix_is_truth))
         ):
             return
+        self.last_t = st.t_ns
+        engine = self.engine
+        first = self.loc is None
+        pose: Pose | None = None
+        if (
+            self.kind == "gps"
+            and self.fix_is_truth
+            and st.scan is None
+            and st.truth is not None
+            and not first
+        ):
+            pass  # the pose is the step's fix, its truth: read at the end, if ever needed
+        else:
+            pose = self._pose(st)
+            if first:
+                engine.on_pose(st.t_ns, pose)
+        if st.scan is not None:
+            assert pose is not None
+            self._held = None
+            ranges, angles, rmax = st.scan
+            engine.on_pose(st.t_ns, pose)
+            engine.on_scan(st.t_ns, ranges, angles, rmax)
+            if self.kind == "scan_match":
+                trig = self._trig_of(angles)
+                loc = self.loc
+                assert loc is not None
+                loc.add_scan(pose, np.asarray(ranges, dtype=np.float64), trig[1], trig[0])
+        elif not first:
+            self._held = (st.t_ns, pose, st.truth)
+        if st.logged is not None:
+            self._logged_rows.append(st.logged)
+            self._truth_rows.append(st.truth)
+            self._poses.append(pose)
+            self._steps_t.append(st.t_ns)
+
+    def _trig_of(self, angles: F64) -> tuple[F64, F64]:
+        key = (angles.size, float(angles[0]), float(angles[-1]))
+        trig = self._trig.get(key)
+        if trig is None:
+            trig = self._trig[key] = pmath.sincos_array(angles)
+        return trig
+
+    def _pose(self, st: _Step) -> Pose:
+        """The step's estimate (the localizer stepped, and corrected by its scan)."""
+        truth = None if st.truth is None else self.decode(st.truth)
         if self.odom_is_truth:
-            st.odom = st.truth
+            st.odom = truth
         if self.fix_is_truth:
-            st.fix = st.truth
+            st.fix = truth
         if self.loc is None:
             if st.fix is None:
                 raise InputError("the log's first control step has no /gps fix")
             spec = stack.grid_spec(self.cfg, st.fix)
             self.loc = noise.localizer_for(self.cfg, self.logged_cfg, spec)
         loc = self.loc
-        needs = self.kind != "gps"
-        if needs and st.odom is None:
+        if self.kind != "gps" and st.odom is None:
             raise InputError("a control step has no /odom message")
         loc.step(st.odom, st.fix)
-        trig: tuple[F64, F64] | None = None
         if st.scan is not None and self.kind == "scan_match":
-            ranges, angles, rmax = st.scan
-            r64 = np.asarray(ranges, dtype=np.float64)
-            key = (angles.size, float(angles[0]), float(angles[-1]))
-            trig = self._trig.get(key)
-            if trig is None:
-                trig = self._trig[key] = pmath.sincos_array(angles)
-            loc.correct(r64, trig[1], trig[0])
+            ranges, angles, _rmax = st.scan
+            trig = self._trig_of(angles)
+            loc.correct(np.asarray(ranges, dtype=np.float64), trig[1], trig[0])
         x, y, yaw = loc.pose
         # gps: the fix as the log holds it (its yaw already read off a quaternion); else the
         # estimate's yaw as a reader of the logged /pose recovers it
-        pose = (x, y, yaw) if self.kind == "gps" else (x, y, canonical_yaw(yaw))
-        engine = self.engine
-        engine.on_pose(st.t_ns, pose)
-        if st.scan is not None:
-            ranges, angles, rmax = st.scan
-            engine.on_scan(st.t_ns, ranges, angles, rmax)
-            if trig is not None:
-                loc.add_scan(pose, np.asarray(ranges, dtype=np.float64), trig[1], trig[0])
-        if st.logged is not None:
-            self.poses_compared += 1
-            if st.logged != pose:
-                self.poses_changed += 1
-        if st.truth is not None and st.logged is not None:
-            self.t.append(st.t_ns)
-            self.truth.append(st.truth)
-            self.logged.append(st.logged)
-            self.replayed.append(pose)
+        return (x, y, yaw) if self.kind == "gps" else (x, y, canonical_yaw(yaw))
+
+    def finish(self) -> None:
+        """The last step flushed, then the comparisons: every logged pose (and truth) decoded
+        in one pass, :attr:`poses_changed` counted, the trajectories set."""
+        self.flush(final=True)
+        n = len(self._logged_rows)
+        if n == 0:
+            return
+        logged = self.decode_many(self._logged_rows)
+        has_truth = np.fromiter((r is not None for r in self._truth_rows), dtype=np.bool_, count=n)
+        truth = np.full((n, 3), np.nan, dtype=np.float64)
+        if has_truth.any():
+            rows = [r for r in self._truth_rows if r is not None]
+            truth[has_truth] = self.decode_many(rows)
+        replayed = truth.copy()
+        for i, p in enumerate(self._poses):
+            if p is not None:
+                replayed[i] = p
+        self.poses_compared = n
+        self.poses_changed = int(np.count_nonzero(np.any(logged != replayed, axis=1)))
+        self.t = [t for t, k in zip(self._steps_t, has_truth.tolist(), strict=True) if k]
+        self.truth = truth[has_truth]
+        self.logged = logged[has_truth]
+        self.replayed = replayed[has_truth]
+        self._logged_rows, self._truth_rows, self._poses, self._steps_t = [], [], [], []
+
+
+def _row(row: Row | None) -> Row:
+    assert row is not None
+    return row
 
 
 def trajectory_rows(
-    t_ns: list[int],
-    truth: list[tuple[float, float, float]],
-    est: dict[str, list[tuple[float, float, float]]],
+    t_ns: list[int], truth: ArrayLike, est: dict[str, ArrayLike]
 ) -> dict[str, TrajectoryError]:
     """APE / RPE (:mod:`youbot_logs.localization.trajectory`) of each estimate."""
     q = np.asarray(truth, dtype=np.float64).reshape(-1, 3)
@@ -269,9 +359,7 @@ def trajectory_rows(
     }
 
 
-def _running_ape(
-    t_ns: list[int], truth: list[tuple[float, float, float]], est: list[tuple[float, float, float]]
-) -> tuple[F64, F64]:
+def _running_ape(t_ns: list[int], truth: ArrayLike, est: ArrayLike) -> tuple[F64, F64]:
     """Each step's time (s) and the APE translation RMSE of the steps up to it."""
     p = np.asarray(est, dtype=np.float64).reshape(-1, 3)
     q = np.asarray(truth, dtype=np.float64).reshape(-1, 3)
@@ -569,7 +657,7 @@ class ReplayEngine:
         ``reloc``: the localization re-run, whose pose comparison and trajectory errors join
         them."""
         if reloc is not None:
-            reloc.flush(final=True)
+            reloc.finish()
         if self._feed is not None:
             try:
                 self._handle(self._feed.drain())
@@ -611,7 +699,7 @@ def _trajectory_summary(reloc: Relocalizer | None, rows: list[dict[str, Any]]) -
         "poses_compared": reloc.poses_compared,
         "poses_changed": reloc.poses_changed,
     }
-    if not reloc.truth:
+    if len(reloc.truth) == 0:
         out["trajectory"] = TRUTH_MISSING
         return out
     errs = trajectory_rows(

@@ -152,6 +152,8 @@ def replay_log(
             inputs.cfg,
             inputs.logged,
             engine,
+            decode=reader.pose_values,
+            decode_many=reader.pose_array,
             odom_is_truth=exact_odom and "/odom" not in topics,
             fix_is_truth=exact_fix and "/gps" not in topics,
         )
@@ -271,9 +273,9 @@ def _feed_relocalized(
                     angles_of[key] = angles
                 add(t_ns, "scan", (ranges, angles, rmax))
             elif topic == "/pose":
-                add(t_ns, "logged", reader.pose_values(row))
+                add(t_ns, "logged", row)  # decoded when needed (Relocalizer)
             elif topic == "/ground_truth/pose":
-                add(t_ns, "truth", reader.pose_values(row))
+                add(t_ns, "truth", row)
             elif topic == "/odom":
                 add(t_ns, "odom", reader.pose_values(row))
             elif topic == "/gps":
@@ -289,7 +291,7 @@ def _feed_relocalized(
     except ScanRefused as exc:
         raise _message_error(reader, "/scan", exc.t_ns, exc) from None
     except InputError as exc:
-        raise _message_error(reader, "/odom", reloc.t[-1] if reloc.t else 0, exc) from None
+        raise _message_error(reader, "/odom", reloc.last_t, exc) from None
 
 
 class _LoggedGrids:

@@ -98,6 +98,72 @@ def test_bad_frame_name_is_refused_by_both() -> None:
             assert str(fast.value) == str(slow.value)
 
 
+def _bits(a: Any) -> bytes:
+    return np.ascontiguousarray(a, dtype=np.float64).tobytes()
+
+
+def test_pose_array_is_pose_values_row_by_row() -> None:
+    with LogReader(REFERENCE) as r:
+        for topic in ("/pose", "/ground_truth/pose"):
+            rows = list(r.iter_rows([topic]))
+            assert len(rows) > 100
+            one = np.asarray([r.pose_values(row) for row in rows], dtype=np.float64)
+            fast = cdr.pose_stamped_columns([row[6] for row in rows])
+            assert fast is not None  # one layout: the one-pass path is the one measured
+            assert _bits(r.pose_array(rows)) == _bits(one)
+        assert r.pose_array([]).shape == (0, 3)
+
+
+def test_pose_columns_of_made_up_quaternions_are_bit_exact() -> None:
+    """Quaternions of every quadrant, signed zeros and the axes: the column read and the yaw
+    of :func:`quaternion_to_yaw_array` match the scalar read bit for bit."""
+    rng = np.random.default_rng(7)
+    with LogReader(REFERENCE) as r:
+        row = _first(r, "/pose")
+        o = 16 + struct.unpack_from("<I", row[6], 12)[0]
+        o += -(o - 4) % 8
+        quats = list(rng.normal(size=(200, 4)))
+        quats += [
+            np.array(q, dtype=np.float64)
+            for q in (
+                (0.0, 0.0, 0.0, 1.0),
+                (0.0, 0.0, 1.0, 0.0),
+                (0.0, 0.0, -0.0, -1.0),
+                (0.0, 0.0, 0.7071067811865476, 0.7071067811865476),
+                (-0.0, 0.0, 0.0, -0.0),
+            )
+        ]
+        rows = []
+        for q in quats:
+            data = bytearray(row[6])
+            struct.pack_into("<4d", data, o + 24, *q)
+            rows.append((*row[:6], bytes(data)))
+        one = np.asarray([r.pose_values(x) for x in rows], dtype=np.float64)
+        assert _bits(r.pose_array(rows)) == _bits(one)
+
+
+def test_pose_array_of_mixed_or_bad_rows_reads_them_one_by_one() -> None:
+    with LogReader(REFERENCE) as r:
+        rows = list(r.iter_rows(["/pose"]))[:20]
+        longer = (*rows[3][:6], rows[3][6] + b"\x00" * 8)  # trailing bytes: read, not refused
+        mixed = [*rows[:3], longer, *rows[4:]]
+        assert cdr.pose_stamped_columns([x[6] for x in mixed]) is None
+        one = np.asarray([r.pose_values(x) for x in mixed], dtype=np.float64)
+        assert _bits(r.pose_array(mixed)) == _bits(one)
+        data = bytearray(rows[5][6])
+        data[16] = 0xFF  # a frame name that is not UTF-8 in one message of the list
+        bad = [*rows[:5], (*rows[5][:6], bytes(data)), *rows[6:]]
+        assert cdr.pose_stamped_columns([x[6] for x in bad]) is None
+        with pytest.raises(LogError) as one_by_one:
+            r.pose_values(bad[5])
+        with pytest.raises(LogError) as many:
+            r.pose_array(bad)
+        assert str(many.value) == str(one_by_one.value)
+        cut = [*rows[:2], (*rows[2][:6], rows[2][6][:30]), *rows[3:]]
+        with pytest.raises(LogError):
+            r.pose_array(cut)
+
+
 def test_scan_geometry_is_checked_when_it_changes() -> None:
     with LogReader(REFERENCE) as r:
         row = _first(r, "/scan")

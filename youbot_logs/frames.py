@@ -176,6 +176,13 @@ def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     return pmath.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def quaternion_to_yaw_array(
+    x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64], w: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """:func:`quaternion_to_yaw` elementwise, bit for bit (the same operations, each rounded)."""
+    return pmath.atan2_array(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def canonical_yaw(yaw: float) -> float:
     """The yaw exactly as a reader of the logged quaternion recovers it.
 
@@ -196,6 +203,7 @@ __all__ = [
     "map_to_grid",
     "polyline_length",
     "quaternion_to_yaw",
+    "quaternion_to_yaw_array",
     "robot_to_gps",
     "rotation",
     "scan_hits_to_gps",

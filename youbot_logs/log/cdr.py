@@ -766,6 +766,38 @@ def pose_stamped_values(data: bytes) -> tuple[float, float, float, float, float,
     return x, y, qx, qy, qz, qw
 
 
+def pose_stamped_columns(datas: list[bytes]) -> NDArray[np.float64] | None:
+    """``(x, y, qx, qy, qz, qw)`` of many ``PoseStamped`` CDR messages at once, as an ``(n, 6)``
+    array whose row ``i`` is :func:`pose_stamped_values` of ``datas[i]``, bit for bit. For
+    messages of one layout only (the same length and frame name, as one topic's are): None when
+    they are not, or when any would make :func:`pose_stamped_values` raise (the caller then
+    reads them one by one, for the values or for the error)."""
+    n = len(datas)
+    if n == 0:
+        return np.zeros((0, 6), dtype=np.float64)
+    first = datas[0]
+    size = len(first)
+    if size < 16 or any(len(d) != size for d in datas):
+        return None
+    try:
+        end = _header_end(first)
+    except (CdrError, struct.error, ValueError):
+        return None
+    o = end + (-(end - 4) % 8)
+    if o + _POSE.size > size:
+        return None
+    rows = np.frombuffer(b"".join(datas), dtype=np.uint8).reshape(n, size)
+    # every message: CDR_LE and the first one's frame name (its length field and its bytes)
+    if not (np.all(rows[:, 0] == 0) and np.all(rows[:, 1] == 1)):
+        return None
+    head = np.frombuffer(first, dtype=np.uint8, count=end)[12:end]
+    if not np.array_equal(rows[:, 12:end], np.broadcast_to(head, (n, end - 12))):
+        return None
+    pose = np.ascontiguousarray(rows[:, o : o + _POSE.size]).view("<f8").reshape(n, 7)
+    out: NDArray[np.float64] = pose[:, [0, 1, 3, 4, 5, 6]].astype(np.float64)
+    return out
+
+
 def _r_meta(r: _Reader) -> MapMetaData:
     s, n, res, w, h = r.unpack(_META, 4)
     return _MapMetaData(_Time(s, n), res, w, h, _r_pose(r))
@@ -954,6 +986,7 @@ __all__ = [
     "CdrError",
     "decode",
     "encode",
+    "pose_stamped_columns",
     "pose_stamped_values",
     "scan_values",
 ]

@@ -27,7 +27,7 @@ from mcap.records import Channel, ChunkIndex, Schema
 from numpy.typing import NDArray
 
 from youbot_logs.errors import LogError
-from youbot_logs.frames import quaternion_to_yaw
+from youbot_logs.frames import quaternion_to_yaw, quaternion_to_yaw_array
 from youbot_logs.log import cdr, planar
 from youbot_logs.log._index import (
     _ChannelInfo,
@@ -284,6 +284,21 @@ class LogReader(LogFile):
         if isinstance(rec, PoseWithCovarianceStamped | Odometry):
             return rec.pose.pose.xy_yaw()
         raise LogError(f"{self.path}: {row[0]} has type {row[4]!r}, which holds no pose")
+
+    def pose_array(self, rows: list[RawRow]) -> NDArray[np.float64]:
+        """:meth:`pose_values` of many rows (one topic's, say) as an ``(n, 3)`` array, bit for
+        bit: ``PoseStamped`` CDR messages of one layout are read in one pass
+        (:func:`cdr.pose_stamped_columns`), anything else row by row (so a bad message raises
+        what :meth:`pose_values` raises)."""
+        if all(r[4] == PoseStamped.TYPE and r[5] == "cdr" for r in rows):
+            q = cdr.pose_stamped_columns([r[6] for r in rows])
+            if q is not None:
+                out = np.empty((len(rows), 3), dtype=np.float64)
+                out[:, 0] = q[:, 0]
+                out[:, 1] = q[:, 1]
+                out[:, 2] = quaternion_to_yaw_array(q[:, 2], q[:, 3], q[:, 4], q[:, 5])
+                return out
+        return np.asarray([self.pose_values(r) for r in rows], dtype=np.float64).reshape(-1, 3)
 
     def _checked(self, raw: RawMessage) -> Record:
         """``raw`` decoded; a LaserScan whose geometry does not add up is a LogError."""
