@@ -52,6 +52,11 @@ class MappingConfig:
     """Place a hit's endpoint this much further along its ray (0: the seed's). A wall face lying
     exactly on a cell edge then marks the cell behind the face, not the free one in front of it
     (which rounding of the range would pick for about half of the rays)."""
+    dropout_max_rays: int = 0
+    """Runs of at most this many no-return rays between rays that returned are taken for lost
+    returns (a dark or grazing surface) and change no cell, where a no-return ray otherwise
+    frees the cells along the whole range, through the wall it missed (0: the seed's, every
+    ray counts)."""
 
 
 @dataclass(frozen=True)
@@ -630,6 +635,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("control.guard_forget_p", c.guard_forget_p),
         ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
         ("mapping.min_chord_m", cfg.mapping.min_chord_m),
+        ("mapping.dropout_max_rays", cfg.mapping.dropout_max_rays),
     ):
         if value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")

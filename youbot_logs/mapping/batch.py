@@ -26,6 +26,7 @@ from youbot_logs.mapping.grid import (
     _raise_scan_problem,
 )
 from youbot_logs.mapping.kernels import rays, single
+from youbot_logs.mapping.returns import kept_rays
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -95,6 +96,9 @@ class ScanBatch:
         self._args: tuple[Any, ...] | None = None  # the kernels' arrays, once sealed
         self._hits_of = -1  # the scans whose GPS points _hits holds (-1: not computed)
         self._ran = False
+        cfg = grid.cfg
+        self._drop = int(cfg.dropout_max_rays)  # lost returns left out as each scan is added
+        self._stride = 1 if self._drop > 0 else int(cfg.scan_stride)
 
     def __len__(self) -> int:
         return len(self._tags)
@@ -128,7 +132,7 @@ class ScanBatch:
         share one copy of it: do not change an angles array in place while it is in a batch.
         ``ranges`` may be float32 (widened exactly as it is copied in)."""
         last = self._last_angles
-        shared = last is not None and last[0] is angles
+        shared = self._drop <= 0 and last is not None and last[0] is angles
         r: ArrayLike
         if (
             shared
@@ -144,6 +148,9 @@ class ScanBatch:
             r, m = ranges, last[2]
         else:
             x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
+            if self._drop > 0:
+                g = self.grid.cfg
+                r, a, _ = kept_rays(r, a, mr, self._drop, int(g.scan_stride))
             m = r.shape[0]
         i = len(self._tags)
         if self.full:
@@ -314,7 +321,7 @@ class ScanBatch:
             float(g.spec.origin_pos[1]),
             g.spec.size_m / 2.0,
             float(g.spec.cells_per_m),
-            int(g.cfg.scan_stride),
+            self._stride,
             float(g.cfg.hit_offset_m),
         )
 

@@ -13,7 +13,8 @@ Geometry of a scan
     with the :class:`GridSpec` formula ``g = ((gps - origin) + size_m/2) * cells_per_m``; the cell
     of a point is ``floor(g)``: cells are half-open ``[i, i+1)``, so an endpoint exactly on a cell
     edge belongs to the cell above / to the right of that edge, whatever the ray's direction.
-    Only rays ``0, n, 2n, ...`` are used (``n = cfg.scan_stride``).
+    Only rays ``0, n, 2n, ...`` are used (``n = cfg.scan_stride``), less those
+    :mod:`~youbot_logs.mapping.returns` takes for lost returns (``cfg.dropout_max_rays``).
 
 Traversal (Amanatides–Woo, exact)
     The cells of a ray are the cells containing at least one point of the closed segment from
@@ -57,6 +58,7 @@ from youbot_logs.frames import GridSpec
 from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, traversable
 from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
+from youbot_logs.mapping.returns import ANGLES_NOT_FINITE, kept_rays, nan_range, negative_range
 
 UPDATE_MODES: tuple[str, ...] = ("per_ray", "per_cell")
 
@@ -141,6 +143,7 @@ class OccupancyGrid:
         ``cfg.scan_stride`` (module docstring).
         """
         x, y, yaw, r, a, mr = self.checked_scan(pose, ranges, angles, max_range)
+        r, a, stride = kept_rays(r, a, mr, self.cfg.dropout_max_rays, self.cfg.scan_stride)
         ox, oy = self.spec.origin_pos
         half = self.spec.size_m / 2.0
         cpm = float(self.spec.cells_per_m)
@@ -159,7 +162,7 @@ class OccupancyGrid:
             r,
             a,
             mr,
-            int(self.cfg.scan_stride),
+            int(stride),
             float(self.cfg.hit_offset_m),
             lv.free,
             lv.end,
@@ -384,11 +387,11 @@ def _raise_scan_problem(status: int, r: NDArray[np.float64]) -> None:
     """The :class:`InputError` for a non-zero status of :func:`.kernels.single.insert_scan`."""
     n = r.shape[0]
     if status <= n:
-        raise InputError(f"scan ranges contain NaN (first at ray {status - 1})")
+        raise InputError(nan_range(status - 1))
     if status <= 2 * n:
         k = status - n - 1
-        raise InputError(f"scan ranges must be >= 0 (ray {k} has {r[k]})")
-    raise InputError("scan angles must be finite")
+        raise InputError(negative_range(k, r[k]))
+    raise InputError(ANGLES_NOT_FINITE)
 
 
 def _check_max_range(max_range: float) -> float:

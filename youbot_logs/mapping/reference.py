@@ -23,6 +23,7 @@ from youbot_logs import pmath
 from youbot_logs.config import MappingConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping.levels import Levels, levels_for
+from youbot_logs.mapping.returns import kept_rays
 
 Cell = tuple[int, int]
 
@@ -198,18 +199,26 @@ def insert_scan_reference(
     angles: ArrayLike,
     max_range: float,
 ) -> NDArray[np.int16]:
-    """A new level array: ``logodds`` after one scan, per ``cfg.update`` and ``cfg.scan_stride``.
+    """A new level array: ``logodds`` after one scan, per ``cfg.update``, ``cfg.scan_stride`` and
+    ``cfg.dropout_max_rays`` (:func:`~youbot_logs.mapping.returns.kept_rays`).
 
     Same semantics as :meth:`OccupancyGrid.insert_scan`; expects already valid input.
     """
     p = [float(v) for v in np.asarray(pose, dtype=np.float64).tolist()]
+    r, a, stride = kept_rays(
+        np.asarray(ranges, dtype=np.float64),
+        np.asarray(angles, dtype=np.float64),
+        float(max_range),
+        cfg.dropout_max_rays,
+        cfg.scan_stride,
+    )
     start, rays = scan_segments(
         spec,
         (p[0], p[1], p[2]),
-        [float(v) for v in np.asarray(ranges, dtype=np.float64).tolist()],
-        [float(v) for v in np.asarray(angles, dtype=np.float64).tolist()],
+        [float(v) for v in r.tolist()],
+        [float(v) for v in a.tolist()],
         float(max_range),
-        cfg.scan_stride,
+        stride,
         float(cfg.hit_offset_m),
     )
     return insert_segments_reference(
