@@ -13,10 +13,10 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
   of up to 3 no-return rays between returns free nothing behind the wall they missed), an
-  ``explored`` claim verified over a less inflated map first, A* paths over a 0.2 m inflation where 0.35 m closes every way, and
-  a guard whose memory of occupied cells needs repeated hits and forgets cells seen free.
-  Without noise it maps worse (grazing rays free wall faces) and, in warehouses, chases
-  frontiers on the eroded faces of shelves.
+  ``explored`` claim verified over a less inflated map first, A* paths over a 0.2 m inflation
+  where 0.35 m closes every way, and a guard whose memory of occupied cells needs repeated hits
+  and forgets cells seen free. Without noise it maps worse (grazing rays free wall faces) and,
+  in warehouses, chases frontiers on the eroded faces of shelves.
 """
 
 from __future__ import annotations

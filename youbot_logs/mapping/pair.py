@@ -26,7 +26,8 @@ I64 = NDArray[np.int64]
 def pairable(a: OccupancyGrid, b: OccupancyGrid) -> bool:
     """``a`` and ``b`` walk the same cells for every scan and the pair kernel covers their
     update: one geometry, the same ray selection and endpoints (``scan_stride``,
-    ``hit_offset_m``, ``dropout_max_rays``), ``per_ray`` updates without a minimum chord, and ``lo <= hi`` levels."""
+    ``hit_offset_m``, ``dropout_max_rays``), ``per_ray`` updates without a minimum chord, and
+    ``lo <= hi`` levels."""
     ca, cb = a.cfg, b.cfg
     return (
         a.spec == b.spec
