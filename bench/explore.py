@@ -9,10 +9,12 @@ processes (``--jobs``, default: the machine's cores), longest first.
 Per session: coverage of the reachable free area at 300 / 600 / 900 s (a session that ended
 earlier keeps its final value), the sim time to 95 % and 99 %, distance driven, plans ok /
 failed, collisions, map accuracy and false-free rate of the final map (against the ground truth,
-docs/design.md §6), the end reason, the real-time factor (sim time / wall time of the session,
-measured inside its worker; on a shared machine it depends on the other load), and for every
-stack but the seed a replay of its log with the logged configuration, which must differ in
-nothing (``replay``: cells changed at worst, plans changed).
+docs/design.md §6), the APE of the pose the stack used against the logged truth (translation
+RMSE and max, yaw RMSE; ``APE cm`` in the table: the RMSE), the end reason, the real-time
+factor (sim time / wall time of the session, measured inside its worker; on a shared machine it
+depends on the other load), and for every stack but the seed a replay of its log with the
+logged configuration, which must differ in nothing (``replay``: cells changed at worst, plans
+changed).
 
 Run: ``python bench/explore.py`` (``--families``, ``--n 0-4``, ``--no-house``, ``--duration``,
 ``--jobs``, ``--stacks``, ``--keep DIR`` to keep the logs, ``--out``). ``--set KEY=VALUE``
@@ -23,8 +25,8 @@ noise a session that ends ``explored`` below the coverage target fails ``explore
 Prints one table per family and writes JSON (default ``bench/results/explore.json``) and the
 table as Markdown beside it.
 Targets (the better stack): >= 99 % within 900 s on every floor (the house within 150 s), no
-collision, accuracy >= 99 %, false-free <= 1 %, never ``no_target``; >= 20x real time on the
-house, >= 10x on a 40 m floor.
+collision, accuracy >= 99 %, false-free <= 1 %, never ``no_target``, APE RMSE <= 3 cm with
+``localization.kind=scan_match``; >= 20x real time on the house, >= 10x on a 40 m floor.
 """
 
 from __future__ import annotations
@@ -52,7 +54,13 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 CHECKPOINTS = (300.0, 600.0, 900.0)
 THRESHOLDS = (0.95, 0.99)
-TARGETS = {"coverage": 0.99, "accuracy": 0.99, "false_free": 0.01, "house_s": 150.0}
+TARGETS = {
+    "coverage": 0.99,
+    "accuracy": 0.99,
+    "false_free": 0.01,
+    "house_s": 150.0,
+    "ape_scan_match_m": 0.03,
+}
 
 
 NOISE_SETS = ("sensor.noise=true", "gps.noise_xy=0.03", "gps.noise_yaw=0.01")
@@ -132,6 +140,8 @@ def run_one(
         "file_size": summary.file_size,
         "log": str(path),
     }
+    row["localization"] = cfg.localization.kind
+    row.update(_trajectory(path))
     for t in CHECKPOINTS:
         row[f"cov_{int(t)}"] = max((c for s, c in series if s <= t + 1e-9), default=0.0)
     for th in THRESHOLDS:
@@ -149,6 +159,32 @@ def run_one(
         except Exception:  # a failed replay is a finding, not a lost session
             row["replay_error"] = traceback.format_exc(limit=3)
     return row
+
+
+def _trajectory(log: Path) -> dict[str, float]:
+    """APE of the pose the stack used (``/pose``) against the truth (``/ground_truth/pose``),
+    step by step (evo's definitions, youbot_logs.localization.trajectory): translation RMSE and
+    max, yaw RMSE, in the JSON as ``ape_*``; none when the log has no truth."""
+    from youbot_logs.localization.trajectory import trajectory_error
+    from youbot_logs.log.reader import LogReader
+
+    with LogReader(log) as r:
+        rows: dict[str, list[Any]] = {"/pose": [], "/ground_truth/pose": []}
+        for row in r.iter_rows(list(rows)):
+            rows[row[0]].append(row)
+        est, truth = rows["/pose"], rows["/ground_truth/pose"]
+        if not truth or [x[1] for x in est] != [x[1] for x in truth]:
+            return {}
+        e = trajectory_error(r.pose_array(est), r.pose_array(truth))
+    return {
+        "ape_rmse_m": e.ape_rmse_m,
+        "ape_max_m": e.ape_max_m,
+        "ape_yaw_rmse_rad": e.ape_yaw_rmse_rad,
+    }
+
+
+def _fmt_ape(r: dict) -> str:
+    return f"{100.0 * r['ape_rmse_m']:.2f}" if "ape_rmse_m" in r else "-"
 
 
 def _parse_n(text: str) -> list[int]:
@@ -182,6 +218,7 @@ def render(rows: list[dict], console: Console) -> None:
             "col",
             "acc",
             "ff",
+            "ape cm",
             "end",
             "rtf",
             "replay",
@@ -206,6 +243,7 @@ def render(rows: list[dict], console: Console) -> None:
                 str(r["collisions"]),
                 f"{r['accuracy']:.2%}",
                 f"{r['false_free']:.2%}",
+                _fmt_ape(r),
                 r["reason"],
                 f"{r['rtf']:.1f}",
                 rep,
@@ -217,9 +255,9 @@ def markdown(rows: list[dict]) -> str:
     """The table as Markdown: a row per scene and stack (what the README quotes)."""
     head = (
         "| scene | stack | cov 300 s | 600 s | 900 s | t95 s | t99 s | dist m | plans ok/failed "
-        "| coll. | accuracy | false-free | end | RTF | replay |"
+        "| coll. | accuracy | false-free | APE cm | end | RTF | replay |"
     )
-    out = [head, "|" + " --- |" * 15]
+    out = [head, "|" + " --- |" * 16]
     for r in sorted(rows, key=lambda r: (r["scene"], r["stack"] != "seed", r["stack"])):
         rep = "-"
         if "replay_error" in r:
@@ -231,7 +269,8 @@ def markdown(rows: list[dict]) -> str:
             f"| {r['scene']} | {r['stack']} | {r['cov_300']:.2%} | {r['cov_600']:.2%} | "
             f"{r['cov_900']:.2%} | {_fmt_t(r['t95'])} | {_fmt_t(r['t99'])} | "
             f"{r['distance']:.0f} | {r['plans_ok']}/{r['plans_failed']} | {r['collisions']} | "
-            f"{r['accuracy']:.2%} | {r['false_free']:.2%} | {r['reason']} | {r['rtf']:.1f} | "
+            f"{r['accuracy']:.2%} | {r['false_free']:.2%} | {_fmt_ape(r)} | {r['reason']} | "
+            f"{r['rtf']:.1f} | "
             f"{rep} |"
         )
     return "\n".join(out).replace("%", " %") + "\n"
@@ -251,6 +290,7 @@ def verdict(rows: list[dict]) -> dict[str, Any]:
             "end",
             "explored_early",
             "replay",
+            "ape_scan_match",
         )
     }
     for r in better:
@@ -275,6 +315,11 @@ def verdict(rows: list[dict]) -> dict[str, Any]:
             or "replay_error" in r
         ):
             fail["replay"].append(name)
+        if (
+            r.get("localization") == "scan_match"
+            and r.get("ape_rmse_m", 0.0) > TARGETS["ape_scan_match_m"]
+        ):
+            fail["ape_scan_match"].append(name)
     return fail
 
 
