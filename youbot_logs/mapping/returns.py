@@ -16,12 +16,16 @@ Pure numpy, no floating-point arithmetic (comparisons only), so the same on ever
 
 from __future__ import annotations
 
+from typing import Any, TypeVar, cast
+
 import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs.errors import InputError
 
 F64 = NDArray[np.float64]
+R = TypeVar("R", bound=NDArray[np.floating[Any]])
+"""The ranges' array type (float64, or a batch's float32), kept through :func:`kept_rays`."""
 ANGLES_NOT_FINITE = "scan angles must be finite"
 
 
@@ -75,8 +79,8 @@ def lost_returns(
 
 
 def kept_rays(
-    ranges: NDArray[np.floating], angles: F64, max_range: float, max_run: int, stride: int
-) -> tuple[NDArray[np.floating], F64, int]:
+    ranges: R, angles: F64, max_range: float, max_run: int, stride: int
+) -> tuple[R, F64, int]:
     """``(ranges, angles, stride)`` as the map update takes them: unchanged when ``max_run <=
     0``; else the rays ``0, stride, 2 stride, ...`` less the lost returns among them, with
     stride 1 (the runs are those of the rays the update uses). The rays are checked first
@@ -85,11 +89,11 @@ def kept_rays(
         return ranges, angles, stride
     check_rays(ranges, angles, stride)
     if stride > 1:
-        ranges, angles = ranges[::stride], angles[::stride]
+        ranges, angles = cast(R, ranges[::stride]), angles[::stride]
     lost = lost_returns(ranges, max_range, max_run)
     if lost is not None:
         keep = ~lost
-        ranges, angles = ranges[keep], angles[keep]
+        ranges, angles = cast(R, ranges[keep]), angles[keep]
     return ranges, angles, 1
 
 
