@@ -53,11 +53,15 @@ def test_a_finite_range_beyond_the_limit_is_no_return_and_nan_is_not() -> None:
 
 
 def test_float32_ranges_compare_in_float64() -> None:
-    limit = 5.6  # float32(5.6) lies below 5.6: such a range is a return
-    r32 = np.array([1.0, np.float32(limit), np.nextafter(np.float32(limit), np.float32(9)), 1.0])
-    r32 = r32.astype(np.float32)
+    """float32(5.3) lies above 5.3: as float64, that range is beyond the limit (no return), as
+    the map kernels widen it; compared in float32 it would be a return."""
+    limit = 5.3
+    above = np.float32(limit)
+    assert float(above) > limit
+    r32 = np.array([1.0, above, 1.0, np.float32(5.2), 1.0], dtype=np.float32)
     m = lost_returns(r32, limit, 1)
-    assert m is not None and m.tolist() == [False, False, True, False]
+    assert m is not None and m.tolist() == [False, True, False, False, False]
+    assert not np.greater(r32, np.float32(limit))[1]  # what a float32 comparison would say
 
 
 def test_kept_rays_with_a_stride_are_the_strided_rays_less_the_lost() -> None:
