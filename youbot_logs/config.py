@@ -57,6 +57,18 @@ class MappingConfig:
     returns (a dark or grazing surface) and change no cell, where a no-return ray otherwise
     frees the cells along the whole range, through the wall it missed (0: the seed's, every
     ray counts)."""
+    max_laser_range_m: float = 0.0
+    """Map the rays only up to this range (slam_toolbox's ``max_laser_range``, Cartographer's
+    ``max_range``): a return beyond it frees the cells up to it and marks none, as a no-return
+    ray does at the scanner's limit (0: the seed's, the scan's own ``range_max``). A range
+    error that grows with the range (the URG-04LX: 3 % beyond 1 m) and a heading error both
+    move far hits by most of a cell; nearer views of the same walls then make the map."""
+
+    def mapped_range(self, max_range: float) -> float:
+        """The range limit the map takes for a scan whose own is ``max_range``:
+        :attr:`max_laser_range_m` where it is positive and shorter, else ``max_range``."""
+        limit = self.max_laser_range_m
+        return limit if 0.0 < limit < max_range else max_range
 
 
 @dataclass(frozen=True)
@@ -636,6 +648,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
         ("mapping.min_chord_m", cfg.mapping.min_chord_m),
         ("mapping.dropout_max_rays", cfg.mapping.dropout_max_rays),
+        ("mapping.max_laser_range_m", cfg.mapping.max_laser_range_m),
     ):
         if value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")

@@ -12,11 +12,12 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
   smoothing; holonomic path tracking; the collision guard.
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
-  of up to 3 no-return rays between returns free nothing behind the wall they missed), an
-  ``explored`` claim verified over a less inflated map first, A* paths over a 0.2 m inflation
-  where 0.35 m closes every way, and a guard whose memory of occupied cells needs repeated hits
-  and forgets cells seen free. Without noise it maps worse (grazing rays free wall faces) and,
-  in warehouses, chases frontiers on the eroded faces of shelves.
+  of up to 3 no-return rays between returns free nothing behind the wall they missed) and maps
+  each ray up to 2 m only (the range noise grows with the range, and far hits land a cell
+  off), an ``explored`` claim verified over a less inflated map first, A* paths over a 0.2 m
+  inflation where 0.35 m closes every way, and a guard whose memory of occupied cells needs
+  repeated hits and forgets cells seen free. Without noise it maps worse (grazing rays free
+  wall faces) and, in warehouses, chases frontiers on the eroded faces of shelves.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
                 "mapping.p_occ": 0.62,
                 "mapping.hit_offset_m": 0.001,
                 "mapping.dropout_max_rays": 3,
+                "mapping.max_laser_range_m": 2.0,
                 "mapping.min_chord_m": 0.05,
                 "planner.kind": "astar",
                 "planner.narrow_radius_m": 0.2,

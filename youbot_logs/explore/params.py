@@ -55,7 +55,8 @@ class FrontierParams:
     gain_rays: int = _gain_rays(_E)
     """``explore.frontier_gain_rays`` when ``info_weight`` > 0, else 0 (no count)."""
     gain_range_m: float = SensorConfig().range_m
-    """``sensor.range_m``: how far the information-gain rays reach."""
+    """How far the information-gain rays reach: ``sensor.range_m``, or
+    ``mapping.max_laser_range_m`` where that is shorter (a scan maps no farther)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -92,7 +93,7 @@ class FrontierParams:
             visit_limit=e.frontier_visit_limit,
             info_weight=e.frontier_info_weight,
             gain_rays=_gain_rays(e),
-            gain_range_m=cfg.sensor.range_m,
+            gain_range_m=cfg.mapping.mapped_range(cfg.sensor.range_m),
         )
 
 

@@ -98,6 +98,7 @@ class ScanBatch:
         self._ran = False
         cfg = grid.cfg
         self._drop = int(cfg.dropout_max_rays)  # lost returns left out as each scan is added
+        self._reach = cfg.mapped_range  # rays are mapped up to it (mapping.max_laser_range_m)
         self._stride = 1 if self._drop > 0 else int(cfg.scan_stride)
 
     def __len__(self) -> int:
@@ -170,7 +171,7 @@ class ScanBatch:
             self._a_used = a0 + m
             self._last_angles = (angles, a0, m)
         self._poses += (x, y, yaw)
-        self._limits.append(mr)
+        self._limits.append(self._reach(mr))
         self._tags.append(tag)
 
     def snapshot(self, tag: Any) -> None:

@@ -15,6 +15,8 @@ Geometry of a scan
     edge belongs to the cell above / to the right of that edge, whatever the ray's direction.
     Only rays ``0, n, 2n, ...`` are used (``n = cfg.scan_stride``), less those
     :mod:`~youbot_logs.mapping.returns` takes for lost returns (``cfg.dropout_max_rays``).
+    With ``cfg.max_laser_range_m = L > 0`` the kernels take ``min(L, max_range)`` for
+    ``max_range`` (after the lost returns are found with the scan's own limit).
 
 Traversal (Amanatides–Woo, exact)
     The cells of a ray are the cells containing at least one point of the closed segment from
@@ -144,6 +146,7 @@ class OccupancyGrid:
         """
         x, y, yaw, r, a, mr = self.checked_scan(pose, ranges, angles, max_range)
         r, a, stride = kept_rays(r, a, mr, self.cfg.dropout_max_rays, self.cfg.scan_stride)
+        mr = self.cfg.mapped_range(mr)
         ox, oy = self.spec.origin_pos
         half = self.spec.size_m / 2.0
         cpm = float(self.spec.cells_per_m)

@@ -25,14 +25,15 @@ I64 = NDArray[np.int64]
 
 def pairable(a: OccupancyGrid, b: OccupancyGrid) -> bool:
     """``a`` and ``b`` walk the same cells for every scan and the pair kernel covers their
-    update: one geometry, the same ray selection and endpoints (``scan_stride``,
-    ``hit_offset_m``, ``dropout_max_rays``), ``per_ray`` updates without a minimum chord, and
-    ``lo <= hi`` levels."""
+    update: one geometry, the same ray selection, endpoints and reach (``scan_stride``,
+    ``hit_offset_m``, ``dropout_max_rays``, ``max_laser_range_m``), ``per_ray`` updates without
+    a minimum chord, and ``lo <= hi`` levels."""
     ca, cb = a.cfg, b.cfg
     return (
         a.spec == b.spec
         and ca.scan_stride == cb.scan_stride
         and ca.dropout_max_rays == cb.dropout_max_rays
+        and ca.max_laser_range_m == cb.max_laser_range_m
         and ca.hit_offset_m == cb.hit_offset_m
         and ca.update == cb.update == "per_ray"
         and ca.min_chord_m == cb.min_chord_m == 0.0

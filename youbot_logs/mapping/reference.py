@@ -200,7 +200,8 @@ def insert_scan_reference(
     max_range: float,
 ) -> NDArray[np.int16]:
     """A new level array: ``logodds`` after one scan, per ``cfg.update``, ``cfg.scan_stride`` and
-    ``cfg.dropout_max_rays`` (:func:`~youbot_logs.mapping.returns.kept_rays`).
+    ``cfg.dropout_max_rays`` (:func:`~youbot_logs.mapping.returns.kept_rays`) and
+    ``cfg.max_laser_range_m`` (:meth:`~youbot_logs.config.MappingConfig.mapped_range`).
 
     Same semantics as :meth:`OccupancyGrid.insert_scan`; expects already valid input.
     """
@@ -217,7 +218,7 @@ def insert_scan_reference(
         (p[0], p[1], p[2]),
         [float(v) for v in r.tolist()],
         [float(v) for v in a.tolist()],
-        float(max_range),
+        cfg.mapped_range(float(max_range)),
         stride,
         float(cfg.hit_offset_m),
     )

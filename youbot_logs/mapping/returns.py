@@ -12,6 +12,12 @@ the URG-04LX), a lost return as a ray or a few between rays that returned. So wi
 a ray that returned on each side is taken for lost returns and left out of the update: it
 frees nothing and marks nothing. ``n = 0`` (the default, the TRS project's) keeps every ray.
 Pure numpy, no floating-point arithmetic (comparisons only), so the same on every CPU.
+
+``mapping.max_laser_range_m = L > 0`` maps the rays only up to ``L``
+(:meth:`~youbot_logs.config.MappingConfig.mapped_range`): the kernels take ``min(L,
+range_max)`` for the scan's limit, so a return beyond ``L`` frees the cells up to ``L`` and
+marks none. Lost returns are told from the scan's own limit first: a
+return at 4 m is not a lost one for a map that stops at 2 m.
 """
 
 from __future__ import annotations
