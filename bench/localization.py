@@ -114,7 +114,9 @@ def sessions(
     from youbot_logs.sim import load_scene
 
     scene = load_scene("house")
-    base = preset_config(preset) if preset != "seed" else Config()
+    # the preset as record resolves it in this world
+    session = Config().with_values({"world.profile": world})
+    base = preset_config(preset, session) if preset != "seed" else Config()
     rows = []
     logs: dict[str, Path] = {}
     walls: dict[str, list[float]] = {k: [] for k in KINDS}

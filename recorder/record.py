@@ -34,17 +34,22 @@ def resolve_config(
     world: str | None = None,
 ) -> configmod.Config:
     """Defaults, then ``preset``, then ``config_file``, then ``strategy`` and ``world``, then
-    ``overrides``."""
-    cfg = configmod.Config()
-    if preset:
-        cfg = apply_preset(cfg, preset)
-    if config_file:
-        cfg = configmod.load(config_file, base=cfg)
-    if strategy is not None:
-        cfg = cfg.with_values({"explore.strategy": strategy}, source="--strategy")
-    if world is not None:
-        cfg = cfg.with_values({"world.profile": world}, source="--world")
-    return cfg.with_overrides(list(overrides))
+    ``overrides``. The preset's values are those for the session's scanner and world, which the
+    other sources decide (:func:`~youbot_logs.presets.preset_values`)."""
+
+    def resolved(cfg: configmod.Config) -> configmod.Config:
+        if config_file:
+            cfg = configmod.load(config_file, base=cfg)
+        if strategy is not None:
+            cfg = cfg.with_values({"explore.strategy": strategy}, source="--strategy")
+        if world is not None:
+            cfg = cfg.with_values({"world.profile": world}, source="--world")
+        return cfg.with_overrides(list(overrides))
+
+    session = resolved(configmod.Config())
+    if not preset:
+        return session
+    return resolved(apply_preset(configmod.Config(), preset, session))
 
 
 def parse_start(text: str, scene: Scene | None = None) -> tuple[float, float, float]:

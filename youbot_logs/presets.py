@@ -6,10 +6,14 @@ the session's resolved configuration like any other (the log's ``config`` metada
 the preset), and the recorder names the preset in the log's ``youbot_logs`` metadata.
 
 * ``seed`` — the defaults: the TRS student project's stack, faithful (an empty preset).
-* ``best`` — the best stack we have: frontier targets scored by information gain against
-  travel, with hysteresis and set-aside / retry; a 0.1 m map updated once per cell and scan that
-  keeps thin walls (a hit outweighs many grazing rays); the clearance-weighted A* with
-  smoothing; holonomic path tracking; the collision guard.
+* ``best`` — the best stack we have for the session's scanner: frontier targets scored by
+  information gain against travel, with hysteresis and set-aside / retry; a 0.1 m map updated
+  once per cell and scan that keeps thin walls (a hit outweighs many grazing rays); the
+  clearance-weighted A* with smoothing; holonomic path tracking; the collision guard. On a
+  scanner with range noise (``sensor.noise``, or a world profile other than ``ideal``) that map
+  grows every wall by the noise and closes doors, so there ``best`` is ``robust``'s values, and
+  in a world profile other than ``ideal`` it fuses odometry with the fix as well
+  (``localization.kind = "ekf"``) (:func:`preset_values`).
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
   of up to 3 no-return rays between returns free nothing behind the wall they missed) and maps
@@ -79,16 +83,52 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
 """Preset name -> ``{"section.key": value}``."""
 
 
-def apply_preset(cfg: Config, name: str) -> Config:
-    """``cfg`` with the values of preset ``name``; an unknown name is a ConfigError."""
+NOISY_RANGES: MappingProxyType[str, str] = MappingProxyType({"best": "robust"})
+"""Preset name -> the preset whose values it takes on a scanner with range noise."""
+
+NOISY_WORLD: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType(
+    {"best": MappingProxyType({"localization.kind": "ekf"})}
+)
+"""Preset name -> the values it adds in a world profile other than ``ideal``."""
+
+
+def noisy_ranges(cfg: Config) -> bool:
+    """The session's scanner has range noise: ``sensor.noise``, or a world profile other than
+    ``ideal`` (every other profile is the URG-04LX's datasheet noise or a multiple of it)."""
+    return bool(cfg.sensor.noise) or cfg.world.profile != "ideal"
+
+
+def preset_values(name: str, session: Config | None = None) -> dict[str, Scalar]:
+    """The values of preset ``name`` for a session whose configuration without the preset is
+    ``session`` (its scanner and world decide, :data:`NOISY_RANGES` and :data:`NOISY_WORLD`);
+    the plain values when ``session`` is None. An unknown name is a ConfigError."""
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
-    return cfg.with_values(dict(PRESETS[name]), source=f"--preset {name}")
+    values = dict(PRESETS[name])
+    if session is not None and name in NOISY_RANGES and noisy_ranges(session):
+        values = dict(PRESETS[NOISY_RANGES[name]])
+        if session.world.profile != "ideal":
+            values.update(NOISY_WORLD.get(name, {}))
+    return values
 
 
-def preset_config(name: str) -> Config:
-    """The defaults with preset ``name`` applied."""
-    return apply_preset(Config(), name)
+def apply_preset(cfg: Config, name: str, session: Config | None = None) -> Config:
+    """``cfg`` with the values of preset ``name`` (for ``session``, :func:`preset_values`); an
+    unknown name is a ConfigError."""
+    return cfg.with_values(preset_values(name, session), source=f"--preset {name}")
 
 
-__all__ = ["PRESETS", "apply_preset", "preset_config"]
+def preset_config(name: str, session: Config | None = None) -> Config:
+    """The defaults with preset ``name`` applied (for ``session``, :func:`preset_values`)."""
+    return apply_preset(Config(), name, session)
+
+
+__all__ = [
+    "NOISY_RANGES",
+    "NOISY_WORLD",
+    "PRESETS",
+    "apply_preset",
+    "noisy_ranges",
+    "preset_config",
+    "preset_values",
+]
