@@ -172,3 +172,19 @@ def run_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, 
 def house_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 40 s recording on the TRS house, seed 0 (shared, read-only)."""
     return record(tmp_path_factory.mktemp("house") / "house.mcap", duration=40.0)
+
+
+@pytest.fixture(scope="session")
+def realistic_robust_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 10 s recording of the robust stack with an EKF in the realistic world, on the TRS
+    house (shared, read-only)."""
+    return record(
+        tmp_path_factory.mktemp("realistic") / "robust.mcap",
+        "--world",
+        "realistic",
+        "--preset",
+        "robust",
+        "--set",
+        "localization.kind=ekf",
+        duration=10.0,
+    )

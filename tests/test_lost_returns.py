@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import record
 
 from youbot_logs import stack
 from youbot_logs.config import Config, MappingConfig
@@ -206,20 +205,11 @@ def test_the_default_keeps_every_ray() -> None:
 
 
 def test_a_realistic_robust_log_replays_exactly_and_the_key_changes_its_maps(
-    tmp_path: Path,
+    realistic_robust_log: Path,
 ) -> None:
     """The robust preset sets the key; the realistic scanner loses returns; the log replays with
     no difference, and with the key at 0 the replayed maps differ."""
-    log = record(
-        tmp_path / "robust.mcap",
-        "--world",
-        "realistic",
-        "--preset",
-        "robust",
-        "--set",
-        "localization.kind=ekf",
-        duration=10.0,
-    )
+    log = realistic_robust_log
     with LogReader(log) as r:
         assert logged_config(r, log).mapping.dropout_max_rays == 3
         lost = 0

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import record
 
 from youbot_logs import stack
 from youbot_logs.config import Config, MappingConfig
@@ -169,22 +168,12 @@ def test_the_default_maps_to_the_scans_limit_and_robust_sets_two_metres() -> Non
     assert preset_config("robust").mapping.max_laser_range_m == 2.0
 
 
-def test_a_realistic_robust_log_replays_exactly_and_the_key_changes_its_maps(
-    tmp_path: Path,
+def test_a_realistic_robust_log_holds_the_key_and_the_key_changes_its_maps(
+    realistic_robust_log: Path,
 ) -> None:
-    log = record(
-        tmp_path / "robust.mcap",
-        "--world",
-        "realistic",
-        "--preset",
-        "robust",
-        "--set",
-        "localization.kind=ekf",
-        duration=10.0,
-    )
+    """(The log's exact replay is tests/test_lost_returns.py's.)"""
+    log = realistic_robust_log
     with LogReader(log) as r:
         assert logged_config(r, log).mapping.max_laser_range_m == 2.0
-    same = replay_file(log, background=False).summary
-    assert same.cells_changed_max == 0 and same.plans_changed == 0 and same.poses_changed == 0
     off = replay_file(log, ["mapping.max_laser_range_m=0"], background=False).summary
     assert off.cells_changed_max > 0
