@@ -188,3 +188,46 @@ def realistic_robust_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "localization.kind=ekf",
         duration=10.0,
     )
+
+
+def assert_insertions_agree(
+    cfg: Any,
+    scans: list[tuple[tuple[float, float, float], Any]],
+    angles: Any,
+    max_range: float,
+    off: dict[str, Any],
+    widen: bool = False,
+) -> None:
+    """The scans inserted one by one into ``cfg``'s map equal the reference's map and the batch
+    feed's (1 and 2 bands; ``widen``: the feed gets the ranges through float32, as a replay
+    decodes them), and the map with the mapping values ``off`` differs (the keys under test do
+    something on these scans)."""
+    import dataclasses
+
+    import numpy as np
+
+    from youbot_logs import stack
+    from youbot_logs.mapping.reference import insert_scan_reference
+
+    one = stack.new_map(cfg, (0.0, 0.0))
+    ref = one.logodds.copy()
+    for pose, r in scans:
+        one.insert_scan(pose, r, angles, max_range)
+        ref = insert_scan_reference(ref, cfg.mapping, one.spec, pose, r, angles, max_range)
+    assert np.array_equal(one.logodds, ref)
+    for bands in (1, 2):
+        fed = stack.new_map(cfg, (0.0, 0.0))
+        feed = stack.MapFeed(fed, background=True, bands=bands)
+        for i, (pose, r) in enumerate(scans):
+            feed.add(
+                pose, r.astype(np.float32).astype(np.float64) if widen else r, angles, max_range, i
+            )
+        feed.drain()
+        feed.close()
+        assert np.array_equal(fed.logodds, one.logodds)
+        assert fed.scans_inserted == one.scans_inserted == len(scans)
+    plain_cfg = dataclasses.replace(cfg, mapping=dataclasses.replace(cfg.mapping, **off))
+    plain = stack.new_map(plain_cfg, (0.0, 0.0))
+    for pose, r in scans:
+        plain.insert_scan(pose, r, angles, max_range)
+    assert not np.array_equal(plain.logodds, one.logodds)

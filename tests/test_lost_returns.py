@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_insertions_agree
 
 from youbot_logs import stack
 from youbot_logs.config import Config, MappingConfig
@@ -130,25 +131,7 @@ def _noisy_scans(n: int, seed: int) -> list[tuple[tuple[float, float, float], np
 def test_kernel_feed_and_reference_agree(mapping: dict[str, object]) -> None:
     cfg = dataclasses.replace(Config(), mapping=_cfg(**mapping))
     a = np.linspace(-2.0, 2.0, 120)
-    scans = _noisy_scans(60, 3)
-    one = stack.new_map(cfg, (0.0, 0.0))
-    ref = one.logodds.copy()
-    for pose, r in scans:
-        one.insert_scan(pose, r, a, 5.6)
-        ref = insert_scan_reference(ref, cfg.mapping, one.spec, pose, r, a, 5.6)
-    assert np.array_equal(one.logodds, ref)
-    fed = stack.new_map(cfg, (0.0, 0.0))
-    feed = stack.MapFeed(fed, background=True, bands=2)
-    for i, (pose, r) in enumerate(scans):
-        feed.add(pose, r.astype(np.float32).astype(np.float64), a, 5.6, i)
-    feed.drain()
-    feed.close()
-    assert np.array_equal(fed.logodds, one.logodds)
-    assert fed.scans_inserted == one.scans_inserted == len(scans)
-    plain = stack.new_map(dataclasses.replace(cfg, mapping=_cfg()), (0.0, 0.0))
-    for pose, r in scans:
-        plain.insert_scan(pose, r, a, 5.6)
-    assert not np.array_equal(plain.logodds, one.logodds)  # the key does something here
+    assert_insertions_agree(cfg, _noisy_scans(60, 3), a, 5.6, {"dropout_max_rays": 0}, widen=True)
 
 
 @pytest.mark.parametrize("run", [0, 3])

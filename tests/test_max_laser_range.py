@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_insertions_agree
 
-from youbot_logs import stack
 from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec
@@ -20,7 +20,6 @@ from youbot_logs.log.logged import logged_config
 from youbot_logs.log.reader import LogReader
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.pair import pairable
-from youbot_logs.mapping.reference import insert_scan_reference
 from youbot_logs.presets import preset_config
 from youbot_logs.replay.run import replay_file
 
@@ -126,29 +125,7 @@ def _scans(n: int, seed: int) -> list[tuple[tuple[float, float, float], np.ndarr
 def test_kernel_feed_and_reference_agree(mapping: dict[str, object]) -> None:
     cfg = dataclasses.replace(Config(), mapping=_cfg(**mapping))
     a = np.linspace(-2.0, 2.0, 120)
-    scans = _scans(60, 5)
-    one = stack.new_map(cfg, (0.0, 0.0))
-    ref = one.logodds.copy()
-    for pose, r in scans:
-        one.insert_scan(pose, r, a, 5.6)
-        ref = insert_scan_reference(ref, cfg.mapping, one.spec, pose, r, a, 5.6)
-    assert np.array_equal(one.logodds, ref)
-    for bands in (1, 2):
-        fed = stack.new_map(cfg, (0.0, 0.0))
-        feed = stack.MapFeed(fed, background=True, bands=bands)
-        for i, (pose, r) in enumerate(scans):
-            feed.add(pose, r, a, 5.6, i)
-        feed.drain()
-        feed.close()
-        assert np.array_equal(fed.logodds, one.logodds)
-        assert fed.scans_inserted == len(scans)
-    plain = stack.new_map(
-        dataclasses.replace(cfg, mapping=dataclasses.replace(cfg.mapping, max_laser_range_m=0.0)),
-        (0.0, 0.0),
-    )
-    for pose, r in scans:
-        plain.insert_scan(pose, r, a, 5.6)
-    assert not np.array_equal(plain.logodds, one.logodds)  # the key does something here
+    assert_insertions_agree(cfg, _scans(60, 5), a, 5.6, {"max_laser_range_m": 0.0})
 
 
 def test_the_key_is_checked_and_pairs_need_the_same_value() -> None:
