@@ -181,7 +181,10 @@ class ExploreConfig:
     """frontier: how long a set-aside target stays aside before it is retried (doubled at each
     retry); all are retried at once when nothing else is left, s."""
     frontier_aside_radius_m: float = 1.0
-    """frontier: candidates whose goal lies this close to a set-aside target are set aside too."""
+    """frontier: candidates whose goal lies this close to a set-aside target are set aside too;
+    and a candidate this close to the target just reached is that target still there, which
+    sets it aside as unresolved. A visit moves a frontier by about the map range less
+    frontier_reach_m: with a radius not clearly below that, visits read as unresolved."""
     frontier_verify_radius_m: float = 0.0
     """frontier: before the session ends ``explored`` while frontiers are left that no path
     reaches, look for ways to them over the map inflated by this radius instead of
