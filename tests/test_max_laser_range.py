@@ -50,7 +50,7 @@ def test_the_information_gain_reaches_as_far_as_the_map() -> None:
     from youbot_logs.explore.params import FrontierParams
 
     assert FrontierParams.from_config(preset_config("best")).gain_range_m == 5.0
-    assert FrontierParams.from_config(preset_config("robust")).gain_range_m == 2.0
+    assert FrontierParams.from_config(preset_config("robust")).gain_range_m == 1.75
 
 
 def test_a_return_beyond_the_limit_frees_up_to_it_and_marks_nothing() -> None:
@@ -139,10 +139,10 @@ def test_the_key_is_checked_and_pairs_need_the_same_value() -> None:
     assert pairable(a, b) and not pairable(a, c)
 
 
-def test_the_default_maps_to_the_scans_limit_and_robust_sets_two_metres() -> None:
+def test_the_default_maps_to_the_scans_limit_and_robust_sets_its_own() -> None:
     assert MappingConfig().max_laser_range_m == 0.0
     assert preset_config("best").mapping.max_laser_range_m == 0.0
-    assert preset_config("robust").mapping.max_laser_range_m == 2.0
+    assert preset_config("robust").mapping.max_laser_range_m == 1.75
 
 
 def test_a_realistic_robust_log_holds_the_key_and_the_key_changes_its_maps(
@@ -151,6 +151,6 @@ def test_a_realistic_robust_log_holds_the_key_and_the_key_changes_its_maps(
     """(The log's exact replay is tests/test_lost_returns.py's.)"""
     log = realistic_robust_log
     with LogReader(log) as r:
-        assert logged_config(r, log).mapping.max_laser_range_m == 2.0
+        assert logged_config(r, log).mapping.max_laser_range_m == 1.75
     off = replay_file(log, ["mapping.max_laser_range_m=0"], background=False).summary
     assert off.cells_changed_max > 0

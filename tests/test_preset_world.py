@@ -33,7 +33,7 @@ def test_best_in_a_noisy_world_is_robust_with_an_ekf(world: str) -> None:
     got = resolve_config("best", world=world)
     want = resolve_config("robust", overrides=["localization.kind=ekf"], world=world)
     assert got == want
-    assert got.mapping.update == "per_ray" and got.mapping.max_laser_range_m == 2.0
+    assert got.mapping.update == "per_ray" and got.mapping.max_laser_range_m == 1.75
     assert got.localization.kind == "ekf"
     # the world set through --set or --config counts as --world does
     assert resolve_config("best", overrides=[f"world.profile={world}"]) == want

@@ -17,8 +17,10 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
   of up to 3 no-return rays between returns free nothing behind the wall they missed) and maps
-  each ray up to 2 m only (the range noise grows with the range, and far hits land a cell
-  off), an ``explored`` claim verified over a less inflated map first, A* paths over a 0.2 m
+  each ray up to 1.75 m only (the range noise grows with the range, and far hits land a cell
+  off), frontier goals nearer their frontiers to suit that range (0.9 m, and a target counts
+  as still there after a visit only when a candidate lies within 0.5 m of it), an ``explored``
+  claim verified over a less inflated map first, A* paths over a 0.2 m
   inflation where 0.35 m closes every way, and a guard whose memory of occupied cells needs
   repeated hits and forgets cells seen free. Without noise it maps worse (grazing rays free
   wall faces) and, in warehouses, chases frontiers on the eroded faces of shelves.
@@ -60,13 +62,15 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType
                 "explore.frontier_period_s": 1.0,
                 "explore.frontier_visit_limit": 0,
                 "explore.frontier_verify_radius_m": 0.2,
+                "explore.frontier_reach_m": 0.9,
+                "explore.frontier_aside_radius_m": 0.5,
                 "mapping.cells_per_m": 10,
                 "mapping.update": "per_ray",
                 "mapping.p_free": 0.4,
                 "mapping.p_occ": 0.62,
                 "mapping.hit_offset_m": 0.001,
                 "mapping.dropout_max_rays": 3,
-                "mapping.max_laser_range_m": 2.0,
+                "mapping.max_laser_range_m": 1.75,
                 "mapping.min_chord_m": 0.05,
                 "planner.kind": "astar",
                 "planner.narrow_radius_m": 0.2,
