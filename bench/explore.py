@@ -68,15 +68,12 @@ NOISE_SETS = ("sensor.noise=true", "gps.noise_xy=0.03", "gps.noise_yaw=0.01")
 
 
 def stack_config(name: str, sets: tuple[str, ...] = ()) -> Any:
-    """The configuration of stack ``name``: ``seed`` the defaults, else that preset (for the
-    scanner and world the overrides set, as ``record`` resolves it); then the ``--set``
-    overrides (the same for every stack)."""
-    from youbot_logs.config import Config
-    from youbot_logs.presets import preset_config
+    """The configuration of stack ``name`` (a preset; ``seed`` the defaults) with the ``--set``
+    overrides (the same for every stack), resolved as ``record --preset NAME --set ...``
+    resolves it: the preset's values for the scanner and world the overrides set."""
+    from youbot_logs.recorder.record import resolve_config
 
-    session = Config().with_overrides(sets)
-    cfg = Config() if name == "seed" else preset_config(name, session)
-    return cfg.with_overrides(sets)
+    return resolve_config(name, overrides=sets)
 
 
 def run_one(

@@ -108,15 +108,13 @@ def sessions(
     world: str, duration: float, preset: str, folder: Path, repeats: int = 1
 ) -> dict[str, Any]:
     """The closed-loop figures of every kind (``--sessions``)."""
-    from youbot_logs.presets import preset_config
+    from youbot_logs.recorder.record import resolve_config
     from youbot_logs.recorder.session import Session
     from youbot_logs.replay.run import replay_file
     from youbot_logs.sim import load_scene
 
     scene = load_scene("house")
-    # the preset as record resolves it in this world
-    session = Config().with_values({"world.profile": world})
-    base = preset_config(preset, session) if preset != "seed" else Config()
+    base = resolve_config(preset, world=world)  # as record --preset P --world W resolves it
     rows = []
     logs: dict[str, Path] = {}
     walls: dict[str, list[float]] = {k: [] for k in KINDS}
