@@ -194,10 +194,13 @@ class SeedBehaviour:
         pose: Pose,
         scanned: bool,
         obstacles: NDArray[np.float64] | None = None,
+        guard_pose: Pose | None = None,
     ) -> StepOutput:
         """Decide one control step at ``pose`` on the current map.
 
-        ``obstacles`` are recently seen obstacle points (world frame) for the safety layer.
+        ``obstacles`` are recently seen obstacle points (world frame) for the safety layer,
+        which checks from ``guard_pose`` when one is given (where the base is by the freshest
+        inputs, as a fix held between two readings lags it).
         """
         out = StepOutput()
         if self.nav is None:
@@ -228,7 +231,7 @@ class SeedBehaviour:
             out.command = self._command(pose)
             if self.cfg.control.safety and obstacles is not None:
                 safe = safe_command(
-                    pose,
+                    pose if guard_pose is None else guard_pose,
                     out.command,
                     obstacles,
                     length=self.cfg.robot.length,

@@ -632,9 +632,13 @@ class FrontierBehaviour:
         pose: Pose,
         scanned: bool,
         obstacles: NDArray[np.float64] | None = None,
+        guard_pose: Pose | None = None,
     ) -> StepOutput:
         """Decide one control step at ``pose`` on the current map (``obstacles``: recent scan
-        hits in the world frame, for the guard or the seed's safety layer)."""
+        hits in the world frame, for the guard or the seed's safety layer; ``guard_pose``: where
+        the base is by the freshest inputs when that is not ``pose``, as a fix held between two
+        readings lags it, for the guard's sweeps; see
+        :meth:`~youbot_logs.localization.localizer.Localizer.ahead`)."""
         out = StepOutput()
         self._sense(grid, pose, scanned)
         if self.goal is None or self.drive is None:
@@ -644,7 +648,7 @@ class FrontierBehaviour:
         else:
             self._follow(grid, pose, scanned, out)
         if out.done is None:
-            out.command = self._command(grid, pose, out, obstacles)
+            out.command = self._command(grid, pose, out, obstacles, guard_pose)
         self.k += 1
         return out
 
@@ -654,6 +658,7 @@ class FrontierBehaviour:
         pose: Pose,
         out: StepOutput,
         obstacles: NDArray[np.float64] | None,
+        guard_pose: Pose | None = None,
     ) -> Command:
         cfg = self.cfg
         if self.drive is not None:
@@ -663,13 +668,14 @@ class FrontierBehaviour:
         else:
             cmd = (0.0, 0.0, 0.0)
         pts = np.zeros((0, 2)) if obstacles is None else obstacles
+        at = pose if guard_pose is None else guard_pose
         if cfg.control.guard:
             res = guard_command(
-                pose,
+                at,
                 self.twist,
                 cmd,
                 pts,
-                self._guard_cells(grid, pose),
+                self._guard_cells(grid, at),
                 cell_size=grid.spec.resolution,
                 robot=cfg.robot,
                 margin=cfg.control.guard_margin,
@@ -685,7 +691,7 @@ class FrontierBehaviour:
             cmd = res.command
         elif cfg.control.safety and obstacles is not None:
             safe = safe_command(
-                pose,
+                at,
                 cmd,
                 obstacles,
                 length=cfg.robot.length,

@@ -440,7 +440,11 @@ class Session:
             if self.until_coverage is not None and summary.coverage >= self.until_coverage:
                 summary.reason = "coverage"
                 return True
-        out = behaviour.step(grid, pose, scanned, loop.obstacles)
+        # the held fix lags the base between fixes: the safety layers check from it moved on
+        ahead = None
+        if kind == "gps" and not prof.ideal:
+            ahead = loc.ahead((odom[0], odom[1], canonical_yaw(odom[2])))
+        out = behaviour.step(grid, pose, scanned, loop.obstacles, guard_pose=ahead)
         self._write_decisions(loop, writer, t_ns, grid, out.events, out.goal, out.plans)
         if out.done is not None:
             summary.reason = out.done

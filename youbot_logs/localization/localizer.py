@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from youbot_logs import _numba_init, pmath
 from youbot_logs.config import LocalizationConfig
 from youbot_logs.errors import InputError
-from youbot_logs.frames import GridSpec, wrap_angle
+from youbot_logs.frames import GridSpec, compose, wrap_angle
 from youbot_logs.localization import _kernels
 from youbot_logs.localization.ekf import EkfNoise, EkfState, Mat3, inverse, predict, update_fix
 from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
@@ -146,7 +146,7 @@ class Localizer:
         if self.kind == "gps":
             if fix is not None:
                 self.state = EkfState(fix[0], fix[1], fix[2], self.state.cov)
-            self.odom = odom
+                self.odom = odom  # the odometry when the held fix came (:meth:`ahead`)
             return self.state.pose
         if odom is not None and self.odom is not None:
             dx, dy, dyaw = odometry_increment(self.odom, odom)
@@ -155,6 +155,21 @@ class Localizer:
         if fix is not None:
             self.state = update_fix(self.state, fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
         return self.state.pose
+
+    def ahead(self, odom: Pose | None) -> Pose:
+        """Where the base is now by the freshest inputs: for ``gps``, the held fix moved on by
+        the odometry increment since the fix came (``odom``: the odometry pose now); the
+        estimate itself for the other kinds (they predict with every increment already), or
+        without odometry. The collision guard checks its sweeps from here: between two fixes
+        of a 5 Hz GPS the base drives up to 0.16 m on from the pose the stack maps with."""
+        pose = self.pose
+        if self.kind != "gps" or odom is None or self.odom is None:
+            return pose
+        inc = odometry_increment(self.odom, odom)
+        if inc == (0.0, 0.0, 0.0):
+            return pose
+        x, y, yaw = compose(pose, inc)
+        return (x, y, wrap_angle(yaw))
 
     def correct(self, ranges: F64, cos_a: F64, sin_a: F64) -> Pose:
         """``scan_match``: the estimate corrected by the scan (``ranges``, ``+inf`` = no
