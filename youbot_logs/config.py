@@ -515,6 +515,7 @@ def validate(cfg: Config) -> None:
     if cfg.sensor.fov_deg > 360.0:
         raise ConfigError("sensor.fov_deg must be at most 360")
     _check_better_stack(cfg)
+    _check_frontier_reach(cfg)
     _check_semantics(cfg)
     _check_localization(cfg)
     for key in ("planner.extra_nodes", "planner.max_retries", "control.replan_remaining"):
@@ -667,6 +668,42 @@ def _check_better_stack(cfg: Config) -> None:
     ):
         if not value > 0:
             raise ConfigError(f"{key} = {value} must be positive")
+
+
+def frontier_reach_floor(radius_m: float, cells_per_m: int) -> float:
+    """The shortest ``explore.frontier_reach_m`` that lets any frontier have a goal, m.
+
+    A goal is a cell of the navigation-free map (inflated by ``radius_m``, unknown cells
+    blocked) whose centre lies within the reach of a frontier cell's. A frontier cell has an
+    unknown 4-neighbour, and the inflation blocks every cell whose centre lies within ``R =
+    ceil(radius_m * cells_per_m)`` cells of that neighbour's (the disk of
+    :func:`youbot_logs.mapping.inflation.inflation_radius_cells`, rounded the same way), so the
+    nearest goal there can be is the nearest cell offset ``(dx, dy)`` from the frontier cell
+    with ``(dx - 1)^2 + dy^2 > R^2``. Integer arithmetic, then one square root."""
+    x = radius_m * cells_per_m
+    r = math.ceil(x - 1e-9 * max(1.0, x))
+    best = min(
+        dx * dx + dy * dy
+        for dx in range(-r - 1, r + 2)
+        for dy in range(0, r + 2)
+        if (dx - 1) * (dx - 1) + dy * dy > r * r
+    )
+    return math.sqrt(best) / cells_per_m
+
+
+def _check_frontier_reach(cfg: Config) -> None:
+    """Frontier goals must be possible: a reach below :func:`frontier_reach_floor` leaves every
+    frontier without a goal (the explorer then turns in place or claims ``explored`` at once)."""
+    if cfg.explore.strategy != "frontier" or cfg.planner.unknown_is_free:
+        return
+    floor = frontier_reach_floor(cfg.robot.radius, cfg.mapping.cells_per_m)
+    reach = cfg.explore.frontier_reach_m
+    if reach < floor - 1e-9:
+        raise ConfigError(
+            f"explore.frontier_reach_m = {reach} must be at least {floor:.3f} m: goals stand "
+            f"clear of the unknown by robot.radius = {cfg.robot.radius} m (at "
+            f"{cfg.mapping.cells_per_m} cells/m), so no frontier would get one"
+        )
 
 
 def _hints(cls: type) -> dict[str, type]:
