@@ -147,7 +147,10 @@ class ExploreConfig:
     frontier_split_m: float = 3.0
     """frontier: clusters wider than this are cut into tiles of at most this size; 0 = never."""
     frontier_reach_m: float = 1.0
-    """frontier: a goal lies within this distance of, and in sight of, its frontier."""
+    """frontier: a goal lies within this distance of, and in sight of, its frontier. Goals
+    stand clear of the unknown by robot.radius, so below a floor no frontier has one
+    (:func:`frontier_reach_floor`: 0.316 m at 10 cells/m with the 0.35 m radius); a lower value
+    is refused."""
     frontier_min_travel_m: float = 0.5
     """frontier: goals lie at least this far (travel) from the robot when any does."""
     frontier_gain_weight: float = 1.0
