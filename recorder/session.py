@@ -27,7 +27,7 @@ from youbot_logs import metrics, pmath, stack
 from youbot_logs import rng as rngmod
 from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
-from youbot_logs.frames import GridSpec, canonical_yaw, scan_hits_to_gps
+from youbot_logs.frames import GridSpec, body_increment, canonical_yaw, scan_hits_to_gps
 from youbot_logs.localization.localizer import Localizer, LocalizerState
 from youbot_logs.log import cdr, planar
 from youbot_logs.log import messages as msg
@@ -454,7 +454,7 @@ class Session:
         res = world.drive(fwd, lat, yaw_rate)
         if not prof.odometry_exact:
             assert loop.odom_rng is not None
-            inc = noise.body_increment(truth, world.pose())
+            inc = body_increment(truth, world.pose())
             reading = noise.odometry_step(inc, loop.odom_bias, prof, loop.odom_rng)
             loop.odom = noise.compose(loop.odom, reading)
         if res.collided:

@@ -10,8 +10,8 @@ import pytest
 from conftest import record
 
 from youbot_logs.config import Config
-from youbot_logs.frames import GridSpec, compose, wrap_angle
-from youbot_logs.localization.localizer import Localizer, odometry_increment
+from youbot_logs.frames import GridSpec, body_increment, compose, wrap_angle
+from youbot_logs.localization.localizer import Localizer
 from youbot_logs.log.reader import LogReader
 
 SPEC = GridSpec((0.0, 0.0), 20.0, 5)
@@ -31,7 +31,7 @@ def test_gps_ahead_is_the_held_fix_moved_on_by_the_odometry() -> None:
     odom1 = (10.1, -3.05, -0.9)
     loc.step(odom1, None)
     assert loc.pose == fix  # the estimate holds the fix
-    x, y, yaw = compose(fix, odometry_increment(odom0, odom1))
+    x, y, yaw = compose(fix, body_increment(odom0, odom1))
     assert loc.ahead(odom1) == (x, y, wrap_angle(yaw))
     assert loc.ahead(odom1)[0] != fix[0]
     # a new fix: the increments count from the odometry it came with

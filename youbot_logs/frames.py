@@ -107,6 +107,17 @@ def compose(
     return ((c * b[0] - s * b[1]) + a[0], (s * b[0] + c * b[1]) + a[1], a[2] + b[2])
 
 
+def body_increment(
+    before: tuple[float, float, float], after: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """The motion from ``before`` to ``after`` in the base frame at ``before``: forward,
+    lateral, yaw wrapped to ``[-pi, pi)`` (what an odometry integration between two control
+    steps measures; :func:`compose` applies it)."""
+    s, c = pmath.sincos(before[2])
+    ex, ey = after[0] - before[0], after[1] - before[1]
+    return (c * ex + s * ey, c * ey - s * ex, wrap_angle(after[2] - before[2]))
+
+
 def gps_to_robot(p: ArrayLike, pose: ArrayLike) -> F64:
     """Seed: ``R(theta)^-1 * (p - robotPos)``; ``pose`` is ``(x, y, yaw)`` (elementwise, as
     :func:`robot_to_gps`)."""
@@ -194,6 +205,7 @@ def canonical_yaw(yaw: float) -> float:
 
 __all__ = [
     "GridSpec",
+    "body_increment",
     "canonical_yaw",
     "compose",
     "gps_to_map",

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from youbot_logs import _numba_init, pmath
 from youbot_logs.config import LocalizationConfig
 from youbot_logs.errors import InputError
-from youbot_logs.frames import GridSpec, compose, wrap_angle
+from youbot_logs.frames import GridSpec, body_increment, compose, wrap_angle
 from youbot_logs.localization import _kernels
 from youbot_logs.localization.ekf import EkfNoise, EkfState, Mat3, inverse, predict, update_fix
 from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
@@ -46,13 +46,6 @@ NEEDS_ODOMETRY = ("ekf", "scan_match")
 GATE = 11.34
 """The chi-square value of 3 degrees of freedom at 99 %: a match beyond it is refused."""
 """Kinds that need the odometry (a log's ``/odom``)."""
-
-
-def odometry_increment(before: Pose, after: Pose) -> Pose:
-    """The base-frame motion between two odometry poses."""
-    s, c = pmath.sincos(before[2])
-    ex, ey = after[0] - before[0], after[1] - before[1]
-    return (c * ex + s * ey, c * ey - s * ex, wrap_angle(after[2] - before[2]))
 
 
 @dataclass
@@ -149,7 +142,7 @@ class Localizer:
                 self.odom = odom  # the odometry when the held fix came (:meth:`ahead`)
             return self.state.pose
         if odom is not None and self.odom is not None:
-            dx, dy, dyaw = odometry_increment(self.odom, odom)
+            dx, dy, dyaw = body_increment(self.odom, odom)
             self.state = predict(self.state, dx, dy, dyaw, self.noise)
         self.odom = odom
         if fix is not None:
@@ -165,7 +158,7 @@ class Localizer:
         pose = self.pose
         if self.kind != "gps" or odom is None or self.odom is None:
             return pose
-        inc = odometry_increment(self.odom, odom)
+        inc = body_increment(self.odom, odom)
         if inc == (0.0, 0.0, 0.0):
             return pose
         x, y, yaw = compose(pose, inc)
@@ -299,4 +292,4 @@ class Localizer:
         self._rebuild()
 
 
-__all__ = ["NEEDS_ODOMETRY", "Localizer", "LocalizerState", "odometry_increment"]
+__all__ = ["NEEDS_ODOMETRY", "Localizer", "LocalizerState"]

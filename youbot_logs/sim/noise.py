@@ -204,17 +204,9 @@ def dropouts(
     return out
 
 
-def body_increment(before: Pose, after: Pose) -> Pose:
-    """The motion from ``before`` to ``after`` in the base frame at ``before``: forward,
-    lateral, yaw (what an odometry integration between two control steps measures)."""
-    s, c = pmath.sincos(before[2])
-    ex, ey = after[0] - before[0], after[1] - before[1]
-    return (c * ex + s * ey, c * ey - s * ex, wrap_angle(after[2] - before[2]))
-
-
 def compose(pose: Pose, inc: Pose) -> Pose:
-    """``pose`` moved by a base-frame increment ``inc`` (the inverse of :func:`body_increment`
-    up to rounding)."""
+    """``pose`` moved by a base-frame increment ``inc``, yaw wrapped (the inverse of
+    :func:`~youbot_logs.frames.body_increment` up to rounding)."""
     s, c = pmath.sincos(pose[2])
     return (
         pose[0] + (c * inc[0] - s * inc[1]),
@@ -260,7 +252,6 @@ __all__ = [
     "PROFILES",
     "REALISTIC",
     "WorldProfile",
-    "body_increment",
     "compose",
     "dropouts",
     "fix_every",
