@@ -154,7 +154,7 @@ class Localizer:
         the odometry increment since the fix came (``odom``: the odometry pose now); the
         estimate itself for the other kinds (they predict with every increment already), or
         without odometry. The collision guard checks its sweeps from here: between two fixes
-        of a 5 Hz GPS the base drives up to 0.16 m on from the pose the stack maps with."""
+        of a 5 Hz GPS the fix is up to three 0.05 s control periods old, 0.12 m at 0.8 m/s."""
         pose = self.pose
         if self.kind != "gps" or odom is None or self.odom is None:
             return pose
