@@ -28,7 +28,7 @@ from youbot_logs import rng as rngmod
 from youbot_logs.config import Config, MappingConfig
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec, body_increment, canonical_yaw, scan_hits_to_gps
-from youbot_logs.localization.localizer import Localizer, LocalizerState
+from youbot_logs.localization.localizer import HOLDS_FIX, Localizer, LocalizerState
 from youbot_logs.log import cdr, planar
 from youbot_logs.log import messages as msg
 from youbot_logs.log.topics import CHECKPOINT_TOPIC, CONFIG_TOPIC, SCENE_TOPIC
@@ -385,7 +385,10 @@ class Session:
         prof, loc = loop.profile, loop.loc
         odom = truth if prof.odometry_exact else loop.odom
         kind = loc.kind
-        if kind != "gps" or not prof.ideal:
+        if kind == "truth":  # the oracle: an exact fix at every step, the simulator's pose
+            exact = (truth[0], truth[1], canonical_yaw(truth[2]))
+            loc.step((odom[0], odom[1], canonical_yaw(odom[2])), exact)
+        elif kind != "gps" or not prof.ideal:
             fix_in = (gx, gy, canonical_yaw(gyaw)) if fresh else None
             loc.step((odom[0], odom[1], canonical_yaw(odom[2])), fix_in)
         scanned = k % self.scan_every == 0
@@ -396,11 +399,16 @@ class Session:
             ranges64 = ranges32.astype(np.float64)
             if kind == "scan_match":
                 loc.correct(ranges64, loop.cos_a, loop.sin_a)
-        ex, ey, eyaw = (gx, gy, gyaw) if kind == "gps" else loc.pose
+        if kind == "gps":
+            ex, ey, eyaw = gx, gy, gyaw
+        elif kind == "truth":  # logged as /ground_truth/pose is: a replay reads it from there
+            ex, ey, eyaw = float(truth[0]), float(truth[1]), float(truth[2])
+        else:
+            ex, ey, eyaw = loc.pose
         pose = (ex, ey, canonical_yaw(eyaw))
         writer.write_deferred("/pose", t_ns, _pose_msg, t_ns, ex, ey, eyaw)
         writer.write_deferred("/tf", t_ns, _tf_msg, t_ns, ex, ey, eyaw)
-        if kind != "gps":
+        if kind not in HOLDS_FIX:
             cov6 = msg.planar_covariance(loc.covariance)
             writer.write_deferred(
                 "/pose/covariance",

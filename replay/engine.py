@@ -22,7 +22,7 @@ from youbot_logs import metrics, pmath, stack
 from youbot_logs.config import Config
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec, canonical_yaw
-from youbot_logs.localization.localizer import Localizer
+from youbot_logs.localization.localizer import HOLDS_FIX, Localizer
 from youbot_logs.localization.trajectory import TrajectoryError, trajectory_error
 from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
@@ -199,6 +199,8 @@ class Relocalizer:
         self.decode = decode
         self.decode_many = decode_many
         self.kind = cfg.localization.kind
+        self.holds = self.kind in HOLDS_FIX
+        """The estimate is the latest fix (``gps``; ``truth``, whose fix is the step's truth)."""
         self.loc: Localizer | None = None
         self.step: _Step | None = None
         self._trig: dict[tuple[int, float, float], tuple[F64, F64]] = {}
@@ -246,7 +248,7 @@ class Relocalizer:
 
     def _estimate(self, st: _Step, final: bool) -> None:
         if final and (
-            (st.odom is None and not self.odom_is_truth and self.kind != "gps")
+            (st.odom is None and not self.odom_is_truth and not self.holds)
             or (st.truth is None and (self.odom_is_truth or self.fix_is_truth))
         ):
             return
@@ -255,7 +257,7 @@ class Relocalizer:
         first = self.loc is None
         pose: Pose | None = None
         if (
-            self.kind == "gps"
+            self.holds
             and self.fix_is_truth
             and st.scan is None
             and st.truth is not None
@@ -295,17 +297,22 @@ class Relocalizer:
     def _pose(self, st: _Step) -> Pose:
         """The step's estimate (the localizer stepped, and corrected by its scan)."""
         truth = None if st.truth is None else self.decode(st.truth)
+        raw_fix = st.fix
         if self.odom_is_truth:
             st.odom = truth
         if self.fix_is_truth:
             st.fix = truth
         if self.loc is None:
-            if st.fix is None:
+            # the map is centred on the first fix as the session read it (/gps, or the truth
+            # where the fix is exact), whatever the kind: its cells are the logged map's
+            first_fix = raw_fix if raw_fix is not None else st.fix
+            if first_fix is None:
                 raise InputError("the log's first control step has no /gps fix")
-            spec = stack.grid_spec(self.cfg, st.fix)
+            spec = stack.grid_spec(self.cfg, first_fix)
+            self.engine.place((first_fix[0], first_fix[1]))
             self.loc = noise.localizer_for(self.cfg, self.logged_cfg, spec)
         loc = self.loc
-        if self.kind != "gps" and st.odom is None:
+        if not self.holds and st.odom is None:
             raise InputError("a control step has no /odom message")
         loc.step(st.odom, st.fix)
         if st.scan is not None and self.kind == "scan_match":
@@ -315,7 +322,7 @@ class Relocalizer:
         x, y, yaw = loc.pose
         # gps: the fix as the log holds it (its yaw already read off a quaternion); else the
         # estimate's yaw as a reader of the logged /pose recovers it
-        return (x, y, yaw) if self.kind == "gps" else (x, y, canonical_yaw(yaw))
+        return (x, y, yaw) if self.holds else (x, y, canonical_yaw(yaw))
 
     def finish(self) -> None:
         """The last step flushed, then the comparisons: every logged pose (and truth) decoded
@@ -424,10 +431,11 @@ class ReplayEngine:
 
     # -- inputs ------------------------------------------------------------------------------
 
-    def on_pose(self, t_ns: int, pose: tuple[float, float, float]) -> None:
-        """A logged ``/pose`` (the GPS reading the stack used)."""
+    def place(self, xy: tuple[float, float]) -> None:
+        """Centre the map on ``xy`` (the session's first fix) before the first pose comes; the
+        first pose places it otherwise (the sessions whose first pose is that fix)."""
         if self.grid is None:
-            self.grid = stack.new_map(self.cfg, pose[:2])
+            self.grid = stack.new_map(self.cfg, xy)
             # With a sink, the scans' points for it are computed on the mapping thread too.
             self._feed = stack.MapFeed(
                 self.grid,
@@ -435,6 +443,11 @@ class ReplayEngine:
                 points=self.sink is not None,
                 bands=stack.map_bands() if self.background else 1,
             )
+
+    def on_pose(self, t_ns: int, pose: tuple[float, float, float]) -> None:
+        """A logged ``/pose`` (the GPS reading the stack used)."""
+        if self._start is None:
+            self.place((pose[0], pose[1]))
             self._start = (pose[0], pose[1])
             self._resolve()
         self.pose = pose

@@ -98,6 +98,13 @@ def open_inputs(
     has_fix = "/gps" in topics or (truth and exact_fix)
     kind = cfg.localization.kind
     relocalize = has_fix and (has_odom or kind not in NEEDS_ODOMETRY)
+    if kind == "truth":
+        if not truth:
+            raise InputError(
+                f"{path}: localization.kind = truth needs /ground_truth/pose (the simulator's "
+                "true pose), which this log does not have"
+            )
+        relocalize = True
     if kind in NEEDS_ODOMETRY and not has_odom:
         raise InputError(
             f"{path}: localization.kind = {kind} needs /odom (the raw wheel odometry), which "
@@ -155,7 +162,8 @@ def replay_log(
             decode=reader.pose_values,
             decode_many=reader.pose_array,
             odom_is_truth=exact_odom and "/odom" not in topics,
-            fix_is_truth=exact_fix and "/gps" not in topics,
+            fix_is_truth=(exact_fix and "/gps" not in topics)
+            or inputs.cfg.localization.kind == "truth",
         )
     try:
         if reloc is None:

@@ -299,7 +299,9 @@ class LocalizationConfig:
     kind: str = "gps"
     """'gps': the latest absolute fix (the TRS project's); 'ekf': wheel odometry fused with the
     fix by an extended Kalman filter; 'scan_match': the EKF's prediction corrected by matching
-    each scan against the current map."""
+    each scan against the current map; 'truth': the simulator's true pose at every step (an
+    oracle: what the map and plans would be with a perfect localization; a replay takes it
+    from /ground_truth/pose)."""
     match_cells_per_m: int = 20
     """scan_match: resolution of the matcher's own map of scan returns, cells per metre."""
     match_xy_m: float = 0.1
@@ -440,7 +442,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "planner.kind": ("prm", "astar"),
     "control.mode": ("seed", "holonomic"),
     "world.profile": ("ideal", "realistic", "realistic_x2"),
-    "localization.kind": ("gps", "ekf", "scan_match"),
+    "localization.kind": ("gps", "ekf", "scan_match", "truth"),
 }
 
 

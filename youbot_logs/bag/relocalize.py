@@ -55,8 +55,15 @@ def check_kind(cfg: Config, side: str) -> None:
             "bag of odometry alone does not have: use scan_match (odometry corrected by the "
             "scans) or gps (the poses as logged)"
         )
+    if kind == "truth":
+        raise ConfigError(
+            f"{side}: localization.kind=truth needs the true pose (/ground_truth/pose of a "
+            "simulated session), which a foreign bag does not have: use scan_match or gps"
+        )
     if kind not in KINDS:
-        raise ConfigError(f"{side}: localization.kind={kind!r} is not one of gps, ekf, scan_match")
+        raise ConfigError(
+            f"{side}: localization.kind={kind!r} is not one of gps, ekf, scan_match, truth"
+        )
 
 
 class ScanCorrector:

@@ -7,6 +7,9 @@ values in the same order, so a replay re-makes the estimate bit for bit.
 
 - ``gps``: the estimate is the latest fix, held between fixes (the TRS project's exact GPS when
   the fix comes every step);
+- ``truth``: the estimate is the true pose, given as an exact fix at every step (its caller
+  feeds it the simulator's pose, or a log's ``/ground_truth/pose``): the ``gps`` kind held to
+  no fix but the truth;
 - ``ekf``: :mod:`.ekf`'s filter, predicted by each odometry increment (the motion between two
   consecutive odometry poses, in the base frame), corrected by each fix;
 - ``scan_match``: the EKF, and at each scan a correlative match (:mod:`.scan_match`) from the
@@ -43,9 +46,11 @@ FLOOR_XY = 0.005
 FLOOR_YAW = 0.002
 """The same for its heading, rad."""
 NEEDS_ODOMETRY = ("ekf", "scan_match")
+"""Kinds that need the odometry (a log's ``/odom``)."""
+HOLDS_FIX = ("gps", "truth")
+"""Kinds whose estimate is the latest fix, held (no filter, no covariance)."""
 GATE = 11.34
 """The chi-square value of 3 degrees of freedom at 99 %: a match beyond it is refused."""
-"""Kinds that need the odometry (a log's ``/odom``)."""
 
 
 @dataclass
@@ -125,7 +130,7 @@ class Localizer:
     def covariance(self) -> tuple[float, ...]:
         """The estimate's 3 x 3 covariance, row by row (zeros for ``gps``)."""
         assert self.state is not None
-        return tuple(self.state.cov) if self.kind != "gps" else (0.0,) * 9
+        return tuple(self.state.cov) if self.kind not in HOLDS_FIX else (0.0,) * 9
 
     def step(self, odom: Pose | None, fix: Pose | None) -> Pose:
         """One control step: the odometry pose now (None: no odometry) and a fix if one came
@@ -136,7 +141,7 @@ class Localizer:
             self.state = EkfState.at(fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
             self.odom = odom
             return self.state.pose
-        if self.kind == "gps":
+        if self.kind in HOLDS_FIX:
             if fix is not None:
                 self.state = EkfState(fix[0], fix[1], fix[2], self.state.cov)
                 self.odom = odom  # the odometry when the held fix came (:meth:`ahead`)
@@ -292,4 +297,4 @@ class Localizer:
         self._rebuild()
 
 
-__all__ = ["NEEDS_ODOMETRY", "Localizer", "LocalizerState"]
+__all__ = ["HOLDS_FIX", "NEEDS_ODOMETRY", "Localizer", "LocalizerState"]
