@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -123,11 +124,12 @@ print(res.at_step)
 """
 
 
-def test_noisy_log_without_fma(matched_log: Path) -> None:
-    """The replay and a branch of the noisy scan-matched log in a process without FMA."""
+def assert_exact_without_fma(log: Path) -> None:
+    """The replay and a branch (at 7.3 s) of ``log`` in a process without FMA: no pose, cell or
+    plan changed, and the branch is the parent."""
     env = dict(os.environ, GLIBC_TUNABLES="glibc.cpu.hwcaps=-FMA")
     proc = subprocess.run(
-        [sys.executable, "-c", REPLAY_FMA, str(matched_log)],
+        [sys.executable, "-c", REPLAY_FMA, str(log)],
         env=env,
         capture_output=True,
         text=True,
@@ -137,9 +139,25 @@ def test_noisy_log_without_fma(matched_log: Path) -> None:
     first, step = proc.stdout.split("\n")[:2]
     changed, cells, plans, ape = json.loads(first)
     assert (changed, cells, plans) == (0, 0, 0) and ape > 0
-    child = Path(f"{matched_log}.fma.mcap")
-    assert_same_from(matched_log, child, int(step) * DT_NS)
+    child = Path(f"{log}.fma.mcap")
+    assert_same_from(log, child, int(step) * DT_NS)
     child.unlink()
+
+
+def assert_exact_and_branches(log: Path, kind: str, at: str, out: Path) -> Any:
+    """``log`` replays with its own configuration (localization ``kind``) with no difference,
+    and a branch at ``at`` written to ``out`` is the parent; the replay's summary."""
+    s = replay_file(log, background=False).summary
+    assert s.localization == kind and not s.differs
+    assert s.poses_compared > 150 and s.poses_changed == 0
+    assert s.ape_rmse_m_replayed == s.ape_rmse_m_logged
+    res = branch_log(log, at, out)
+    assert_same_from(log, out, res.at_step * DT_NS)
+    return s
+
+
+def test_noisy_log_without_fma(matched_log: Path) -> None:
+    assert_exact_without_fma(matched_log)
 
 
 def test_branch_of_a_noisy_log_is_the_parent(matched_log: Path, tmp_path: Path) -> None:

@@ -1,6 +1,7 @@
 """``--preset best`` is the best stack for the session's scanner: the per-cell map on an exact
 scanner, robust's values on one with range noise (``sensor.noise`` or a world profile other than
-``ideal``), and an EKF and a 15 cells/m map in a world profile other than ``ideal``.
+``ideal``), and an EKF that learns the odometry's biases and a 15 cells/m map in a world
+profile other than ``ideal``.
 ``--config`` and ``--set`` still win, the log holds the resolved values (a replay needs no
 preset), and the other presets do not change with the world."""
 
@@ -29,14 +30,21 @@ def test_best_on_an_exact_scanner_is_its_own_values() -> None:
 
 
 @pytest.mark.parametrize("world", ["realistic", "realistic_x2"])
-def test_best_in_a_noisy_world_is_robust_with_an_ekf_at_15_cells_per_m(world: str) -> None:
+def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_at_15_cells_per_m(world: str) -> None:
     got = resolve_config("best", world=world)
     want = resolve_config(
-        "robust", overrides=["localization.kind=ekf", "mapping.cells_per_m=15"], world=world
+        "robust",
+        overrides=[
+            "localization.kind=ekf",
+            "localization.estimate_odometry_bias=true",
+            "mapping.cells_per_m=15",
+        ],
+        world=world,
     )
     assert got == want
     assert got.mapping.update == "per_ray" and got.mapping.max_laser_range_m == 1.75
     assert got.localization.kind == "ekf" and got.mapping.cells_per_m == 15
+    assert got.localization.estimate_odometry_bias
     # the world set through --set or --config counts as --world does
     assert resolve_config("best", overrides=[f"world.profile={world}"]) == want
 

@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import record
-from test_branch import DT_NS, assert_same_from
-from test_noise import REALISTIC, _without
+from test_noise import REALISTIC, _without, assert_exact_and_branches
 
 from youbot_logs.bag.relocalize import check_kind
 from youbot_logs.cli import main
@@ -24,7 +23,6 @@ from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec
 from youbot_logs.localization.localizer import HOLDS_FIX, Localizer
 from youbot_logs.log.reader import LogReader
-from youbot_logs.recorder.branch import branch_log
 from youbot_logs.replay.run import replay_file
 
 TRUTH = ("--set", "localization.kind=truth")
@@ -74,13 +72,8 @@ def test_the_log_holds_the_truth_as_pose(truth_log: Path) -> None:
 def test_a_truth_log_replays_exactly_and_branches_as_its_parent(
     truth_log: Path, tmp_path: Path
 ) -> None:
-    s = replay_file(truth_log, background=False).summary
-    assert s.localization == "truth" and not s.differs
-    assert s.poses_compared > 150 and s.poses_changed == 0
-    assert s.ape_rmse_m_replayed == s.ape_rmse_m_logged == 0.0
-    out = tmp_path / "b.mcap"
-    res = branch_log(truth_log, "4.05", out)
-    assert_same_from(truth_log, out, res.at_step * DT_NS)
+    s = assert_exact_and_branches(truth_log, "truth", "4.05", tmp_path / "b.mcap")
+    assert s.ape_rmse_m_logged == 0.0
 
 
 def test_replay_with_the_truth_separates_localization_from_mapping(gps_log: Path) -> None:

@@ -319,6 +319,11 @@ class LocalizationConfig:
     """scan_match: standard deviation the EKF gives a match's yaw, rad."""
     match_min_score: float = 0.4
     """scan_match: mean look-up value a match needs to be used (0-1)."""
+    estimate_odometry_bias: bool = False
+    """ekf, scan_match: the filter also estimates the wheel odometry's systematic errors (its
+    forward, lateral and yaw scale errors and its yaw drift per metre) from the fixes, starting
+    from the world profile's figures for them, and predicts with the odometry corrected by them
+    (a simulated world other than 'ideal'; a foreign bag's odometry has no such figures)."""
 
 
 @dataclass(frozen=True)

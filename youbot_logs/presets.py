@@ -13,8 +13,9 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
   scanner with range noise (``sensor.noise``, or a world profile other than ``ideal``) that map
   grows every wall by the noise and closes doors, so there ``best`` is ``robust``'s values, and
   in a world profile other than ``ideal`` it fuses odometry with the fix as well
-  (``localization.kind = "ekf"``) and maps at 15 cells/m (``mapping.cells_per_m``): there the
-  pose error adds to the range error, and a finer grid places the wall faces better
+  (``localization.kind = "ekf"``, learning the odometry's biases:
+  ``localization.estimate_odometry_bias``) and maps at 15 cells/m (``mapping.cells_per_m``):
+  there the pose error adds to the range error, and a finer grid places the wall faces better
   (accuracy >= 98 % on all 16 bench floors, against 11 at 10 cells/m) (:func:`preset_values`).
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
@@ -93,7 +94,15 @@ NOISY_RANGES: MappingProxyType[str, str] = MappingProxyType({"best": "robust"})
 """Preset name -> the preset whose values it takes on a scanner with range noise."""
 
 NOISY_WORLD: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxyType(
-    {"best": MappingProxyType({"localization.kind": "ekf", "mapping.cells_per_m": 15})}
+    {
+        "best": MappingProxyType(
+            {
+                "localization.kind": "ekf",
+                "localization.estimate_odometry_bias": True,
+                "mapping.cells_per_m": 15,
+            }
+        )
+    }
 )
 """Preset name -> the values it adds in a world profile other than ``ideal``."""
 

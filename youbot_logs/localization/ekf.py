@@ -52,6 +52,10 @@ class EkfNoise:
     """Translation noise added to every step, so the covariance never collapses."""
     floor_rad: float = 1e-4
     """Yaw noise added to every step."""
+    bias_walk: float = 1e-6
+    """Random walk of each estimated odometry bias per step (:class:`BiasedState`), in its
+    own unit: the biases are constant in a session, but a filter that can never move them
+    again stops learning."""
 
 
 @dataclass(frozen=True)
@@ -226,7 +230,184 @@ def update_fix(
     return EkfState(nx, ny, nyaw, _symmetric(_mul(ikh, p)))
 
 
+N_STATE = 7
+"""The augmented state: ``x, y, yaw`` and the odometry's four systematic errors."""
+
+
+@dataclass(frozen=True)
+class BiasedState:
+    """A pose estimate augmented with the wheel odometry's systematic errors, the four the
+    realistic world draws per session: forward, lateral and yaw scale errors and a yaw drift
+    per metre driven. An odometry reading ``(dx, dy, dyaw)`` of a true increment
+    ``(tx, ty, tyaw)`` is ``(tx (1 + b0), ty (1 + b1), tyaw (1 + b2) + b3 (|dx| + |dy|))``, so
+    the filter predicts with the reading corrected by its current biases; the fixes (and the
+    matches) make the biases observable over the first tens of metres. ``cov`` is the 7 × 7
+    covariance, row by row."""
+
+    x: float
+    y: float
+    yaw: float
+    bias: tuple[float, float, float, float]
+    cov: tuple[float, ...]
+
+    @classmethod
+    def at(
+        cls,
+        x: float,
+        y: float,
+        yaw: float,
+        sigma_xy: float,
+        sigma_yaw: float,
+        bias_sigma: tuple[float, float, float, float],
+    ) -> BiasedState:
+        """A start at ``(x, y, yaw)``, biases 0 with standard deviations ``bias_sigma``."""
+        diag = (
+            sigma_xy * sigma_xy,
+            sigma_xy * sigma_xy,
+            sigma_yaw * sigma_yaw,
+            *(b * b for b in bias_sigma),
+        )
+        cov = [0.0] * (N_STATE * N_STATE)
+        for i in range(N_STATE):
+            cov[i * N_STATE + i] = diag[i]
+        return cls(x, y, yaw, (0.0, 0.0, 0.0, 0.0), tuple(cov))
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return (self.x, self.y, self.yaw)
+
+    def pose_state(self) -> EkfState:
+        """The pose and its 3 × 3 block of the covariance."""
+        c, n = self.cov, N_STATE
+        block: Mat3 = (
+            c[0], c[1], c[2], c[n], c[n + 1], c[n + 2], c[2 * n], c[2 * n + 1], c[2 * n + 2]
+        )  # fmt: skip
+        return EkfState(self.x, self.y, self.yaw, block)
+
+
+def _symmetric_n(a: list[float], n: int) -> tuple[float, ...]:
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = 0.5 * (a[i * n + j] + a[j * n + i])
+            a[i * n + j] = m
+            a[j * n + i] = m
+    return tuple(a)
+
+
+def predict_biased(
+    state: BiasedState, dx: float, dy: float, dyaw: float, noise: EkfNoise = EkfNoise()
+) -> BiasedState:
+    """:func:`predict` with the reading corrected by the state's biases, and the biases'
+    share of the uncertainty carried by the Jacobian."""
+    n = N_STATE
+    bf, bl, by, bd = state.bias
+    adx, ady = abs(dx), abs(dy)
+    dist = adx + ady
+    gf, gl, gy = 1.0 / (1.0 + bf), 1.0 / (1.0 + bl), 1.0 / (1.0 + by)
+    tx, ty = dx * gf, dy * gl
+    tyaw = (dyaw - bd * dist) * gy
+    s, c = pmath.sincos(state.yaw)
+    x = state.x + (c * tx - s * ty)
+    y = state.y + (s * tx + c * ty)
+    yaw = wrap_angle(state.yaw + tyaw)
+    # F = I + E; E has rows 0-2 only: d(x', y', yaw') / d(yaw, biases)
+    dtx, dty = -tx * gf, -ty * gl
+    e = [0.0] * (3 * n)
+    e[2] = -s * tx - c * ty
+    e[3] = c * dtx
+    e[4] = -s * dty
+    e[n + 2] = c * tx - s * ty
+    e[n + 3] = s * dtx
+    e[n + 4] = c * dty
+    e[2 * n + 5] = -tyaw * gy
+    e[2 * n + 6] = -dist * gy
+    p = state.cov
+    a = list(p)  # A = F P: rows 0-2 gain E P
+    for i in range(3):
+        for k in range(n):
+            acc = a[i * n + k]
+            for j in range(n):
+                acc += e[i * n + j] * p[j * n + k]
+            a[i * n + k] = acc
+    b = list(a)  # B = A Fᵀ: columns 0-2 gain A Eᵀ
+    for r in range(n):
+        for i in range(3):
+            acc = b[r * n + i]
+            for j in range(n):
+                acc += a[r * n + j] * e[i * n + j]
+            b[r * n + i] = acc
+    sf = noise.fwd_per_m * adx + noise.floor_m
+    sl = noise.lat_per_m * ady + noise.lat_per_fwd_m * adx + noise.floor_m
+    sy = noise.yaw_per_rad * abs(dyaw) + noise.yaw_per_m * dist + noise.floor_rad
+    vf, vl = sf * sf, sl * sl
+    b[0] += c * c * vf + s * s * vl
+    b[1] += c * s * (vf - vl)
+    b[n] += c * s * (vf - vl)
+    b[n + 1] += s * s * vf + c * c * vl
+    b[2 * n + 2] += sy * sy
+    w = noise.bias_walk * noise.bias_walk
+    for i in range(3, n):
+        b[i * n + i] += w
+    return BiasedState(x, y, yaw, state.bias, _symmetric_n(b, n))
+
+
+def update_fix_biased(
+    state: BiasedState, x: float, y: float, yaw: float, sigma_xy: float, sigma_yaw: float
+) -> BiasedState:
+    """:func:`update_fix` (a full-pose fix) of the augmented state: the innovation moves the
+    biases too, by their correlation with the pose."""
+    if not (sigma_xy > 0.0 and sigma_yaw > 0.0):
+        raise InputError("EKF: a fix needs positive standard deviations")
+    n = N_STATE
+    p = state.cov
+    vxy = sigma_xy * sigma_xy
+    sm: Mat3 = (
+        p[0] + vxy, p[1], p[2],
+        p[n], p[n + 1] + vxy, p[n + 2],
+        p[2 * n], p[2 * n + 1], p[2 * n + 2] + sigma_yaw * sigma_yaw,
+    )  # fmt: skip
+    si = _inverse(sm)
+    # K = P Hᵀ S⁻¹ (n × 3): P's first three columns times S⁻¹
+    k = [0.0] * (3 * n)
+    for r in range(n):
+        for j in range(3):
+            k[r * 3 + j] = p[r * n] * si[j] + p[r * n + 1] * si[3 + j] + p[r * n + 2] * si[6 + j]
+    ev = (x - state.x, y - state.y, wrap_angle(yaw - state.yaw))
+    d = [k[r * 3] * ev[0] + k[r * 3 + 1] * ev[1] + k[r * 3 + 2] * ev[2] for r in range(n)]
+    # P ← P - K (H P): H P is P's first three rows
+    out = list(p)
+    for r in range(n):
+        for col in range(n):
+            out[r * n + col] = p[r * n + col] - (
+                k[r * 3] * p[col] + k[r * 3 + 1] * p[n + col] + k[r * 3 + 2] * p[2 * n + col]
+            )
+    bias = (
+        state.bias[0] + d[3],
+        state.bias[1] + d[4],
+        state.bias[2] + d[5],
+        state.bias[3] + d[6],
+    )
+    return BiasedState(
+        state.x + d[0],
+        state.y + d[1],
+        wrap_angle(state.yaw + d[2]),
+        bias,
+        _symmetric_n(out, n),
+    )
+
+
 inverse = _inverse
 """The inverse of a positive definite 3 x 3 matrix (InputError otherwise)."""
 
-__all__ = ["EkfNoise", "EkfState", "Mat3", "inverse", "predict", "update_fix"]
+__all__ = [
+    "N_STATE",
+    "BiasedState",
+    "EkfNoise",
+    "EkfState",
+    "Mat3",
+    "inverse",
+    "predict",
+    "predict_biased",
+    "update_fix",
+    "update_fix_biased",
+]

@@ -12,6 +12,9 @@ values in the same order, so a replay re-makes the estimate bit for bit.
   no fix but the truth;
 - ``ekf``: :mod:`.ekf`'s filter, predicted by each odometry increment (the motion between two
   consecutive odometry poses, in the base frame), corrected by each fix;
+- with ``estimate_odometry_bias``, the EKF of both kinds is :class:`.ekf.BiasedState`'s: it
+  also estimates the odometry's scale errors and yaw drift, and predicts with the odometry
+  corrected by them;
 - ``scan_match``: the EKF, and at each scan a correlative match (:mod:`.scan_match`) from the
   EKF's estimate against the current map, used as a further fix of standard deviations
   ``match_sigma_m`` / ``match_sigma_rad`` when its score reaches ``match_min_score``.
@@ -36,7 +39,18 @@ from youbot_logs.config import LocalizationConfig
 from youbot_logs.errors import InputError
 from youbot_logs.frames import GridSpec, body_increment, compose, wrap_angle
 from youbot_logs.localization import _kernels
-from youbot_logs.localization.ekf import EkfNoise, EkfState, Mat3, inverse, predict, update_fix
+from youbot_logs.localization.ekf import (
+    N_STATE,
+    BiasedState,
+    EkfNoise,
+    EkfState,
+    Mat3,
+    inverse,
+    predict,
+    predict_biased,
+    update_fix,
+    update_fix_biased,
+)
 from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
 
 F64 = NDArray[np.float64]
@@ -63,6 +77,8 @@ class LocalizerState:
     matches: int
     refused: int
     hits: NDArray[np.bool_]
+    full: tuple[float, ...] = ()
+    """With the odometry's biases estimated: the four biases, then the 7 × 7 covariance."""
 
 
 class Localizer:
@@ -77,9 +93,20 @@ class Localizer:
         fix_xy_m: float,
         fix_yaw_rad: float,
         noise: EkfNoise | None = None,
+        bias_sigma: tuple[float, float, float, float] | None = None,
     ) -> None:
         self.cfg = cfg
         self.kind = cfg.kind
+        self.bias_sigma = (
+            bias_sigma
+            if bias_sigma is not None and cfg.estimate_odometry_bias and cfg.kind in NEEDS_ODOMETRY
+            else None
+        )
+        """The odometry biases' prior standard deviations when they are estimated (else None:
+        the 3-state filter)."""
+        self.full: BiasedState | None = None
+        """The augmented filter's state (:attr:`bias_sigma` set), of which :attr:`state` is the
+        pose part."""
         spec = GridSpec(spec.origin_pos, spec.size_m, cfg.match_cells_per_m)
         self.spec = spec
         """The matcher's own grid: the map's extent at ``match_cells_per_m``."""
@@ -139,6 +166,11 @@ class Localizer:
             if fix is None:
                 raise ValueError("the first localization step needs a fix")
             self.state = EkfState.at(fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
+            if self.bias_sigma is not None:
+                self.full = BiasedState.at(
+                    fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw, self.bias_sigma
+                )
+                self.state = self.full.pose_state()
             self.odom = odom
             return self.state.pose
         if self.kind in HOLDS_FIX:
@@ -148,11 +180,30 @@ class Localizer:
             return self.state.pose
         if odom is not None and self.odom is not None:
             dx, dy, dyaw = body_increment(self.odom, odom)
-            self.state = predict(self.state, dx, dy, dyaw, self.noise)
+            if self.full is not None:
+                self.full = predict_biased(self.full, dx, dy, dyaw, self.noise)
+                self.state = self.full.pose_state()
+            else:
+                self.state = predict(self.state, dx, dy, dyaw, self.noise)
         self.odom = odom
         if fix is not None:
-            self.state = update_fix(self.state, fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
+            self._update(fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
         return self.state.pose
+
+    def _update(self, x: float, y: float, yaw: float, sigma_xy: float, sigma_yaw: float) -> None:
+        """The filter corrected by a full-pose fix (or a match) of these deviations."""
+        assert self.state is not None
+        if self.full is not None:
+            self.full = update_fix_biased(self.full, x, y, yaw, sigma_xy, sigma_yaw)
+            self.state = self.full.pose_state()
+        else:
+            self.state = update_fix(self.state, x, y, yaw, sigma_xy, sigma_yaw)
+
+    @property
+    def odometry_bias(self) -> tuple[float, float, float, float] | None:
+        """The estimated odometry biases (forward, lateral, yaw scale errors; yaw drift per
+        metre), or None when they are not estimated."""
+        return None if self.full is None else self.full.bias
 
     def ahead(self, odom: Pose | None) -> Pose:
         """Where the base is now by the freshest inputs: for ``gps``, the held fix moved on by
@@ -190,9 +241,7 @@ class Localizer:
             self.refused += 1
             return self.state.pose
         self.matches += 1
-        self.state = update_fix(
-            self.state, m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad
-        )
+        self._update(m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad)
         return self.state.pose
 
     @property
@@ -276,6 +325,7 @@ class Localizer:
             matches=self.matches,
             refused=self.refused,
             hits=self.hits.copy(),
+            full=() if self.full is None else (*self.full.bias, *self.full.cov),
         )
 
     def load(self, st: LocalizerState) -> None:
@@ -285,6 +335,15 @@ class Localizer:
         if len(c) != 9:
             raise ValueError("a localizer covariance has 9 values")
         self.state = EkfState(x, y, yaw, c)  # type: ignore[arg-type]
+        full = tuple(float(v) for v in st.full)
+        if (len(full) != 0) != (self.bias_sigma is not None):
+            raise ValueError("the localizer's odometry biases are not the configuration's")
+        if full:
+            if len(full) != 4 + N_STATE * N_STATE:
+                raise ValueError("a localizer's biased state has 53 values")
+            self.full = BiasedState(x, y, yaw, full[:4], full[4:])  # type: ignore[arg-type]
+            if self.full.pose_state() != self.state:
+                raise ValueError("the localizer's biased state is not its estimate")
         self.odom = (
             None if st.odom is None else (float(st.odom[0]), float(st.odom[1]), float(st.odom[2]))
         )

@@ -145,8 +145,9 @@ def profile(name: str) -> WorldProfile:
 def localizer_for(cfg: Config, recorded: Config, spec: GridSpec) -> Localizer:
     """The localizer of ``cfg.localization`` on a map of geometry ``spec``, told the noise of
     the fix and the odometry's per-step noise the session ``recorded`` had (its world profile's
-    figures, as a filter is told its sensors' specifications; the per-session biases are not
-    modelled), or in the ideal world its ``gps.noise_*``."""
+    figures, as a filter is told its sensors' specifications; the per-session biases' figures
+    are the prior of their estimate with ``localization.estimate_odometry_bias``), or in the
+    ideal world its ``gps.noise_*``."""
     prof = profile(recorded.world.profile)
     if prof.ideal:
         return Localizer(cfg.localization, spec, recorded.gps.noise_xy, recorded.gps.noise_yaw)
@@ -158,7 +159,13 @@ def localizer_for(cfg: Config, recorded: Config, spec: GridSpec) -> Localizer:
         yaw_per_rad=prof.odom_yaw_per_rad,
         yaw_per_m=prof.odom_yaw_per_m,
     )
-    return Localizer(cfg.localization, spec, prof.fix_xy_m, prof.fix_yaw_rad, model)
+    bias = (
+        prof.odom_scale_fwd,
+        prof.odom_scale_lat,
+        prof.odom_scale_yaw,
+        prof.odom_yaw_bias_per_m,
+    )
+    return Localizer(cfg.localization, spec, prof.fix_xy_m, prof.fix_yaw_rad, model, bias)
 
 
 def ideal_inputs(cfg: Config) -> tuple[bool, bool]:
