@@ -20,12 +20,23 @@ from test_noise import REALISTIC, assert_exact_and_branches, assert_exact_withou
 
 from youbot_logs.config import Config
 from youbot_logs.frames import GridSpec, compose
-from youbot_logs.localization.ekf import N_STATE, EkfNoise, predict, predict_biased
+from youbot_logs.localization.ekf import (
+    N_STATE,
+    EkfNoise,
+    predict,
+    predict_biased,
+    update_fix_biased,
+)
 from youbot_logs.localization.localizer import Localizer, LocalizerState
 from youbot_logs.replay.run import replay_file
 from youbot_logs.sim import noise
 
-BIASED = ("--set", "localization.kind=ekf", "--set", "localization.estimate_odometry_bias=true")
+BIASED = (
+    "--set",
+    "localization.kind=scan_match",
+    "--set",
+    "localization.estimate_odometry_bias=true",
+)
 PROF = noise.profile("realistic")
 SIGMAS = (PROF.odom_scale_fwd, PROF.odom_scale_lat, PROF.odom_scale_yaw, PROF.odom_yaw_bias_per_m)
 
@@ -102,6 +113,25 @@ def test_the_biased_prediction_is_the_plain_one_at_zero_bias_and_certainty() -> 
     assert len(b.cov) == N_STATE * N_STATE
 
 
+def test_a_match_corrects_the_pose_but_teaches_the_biases_nothing() -> None:
+    """The Schmidt update: the pose part as a learning update's, the biases and their block
+    kept, the covariance symmetric and positive semi-definite."""
+    truth, odom, fixes = _drive(1, steps=600)
+    _, loc = _run(True, truth, odom, fixes)
+    full = loc.full
+    assert full is not None
+    z = (full.x + 0.03, full.y - 0.02, full.yaw + 0.01)
+    learnt = update_fix_biased(full, *z, 0.1, 0.03)
+    kept = update_fix_biased(full, *z, 0.1, 0.03, learn=False)
+    assert kept.pose == learnt.pose and kept.pose_state().cov == learnt.pose_state().cov
+    assert kept.bias == full.bias and learnt.bias != full.bias
+    n = N_STATE
+    cov = np.array(kept.cov).reshape(n, n)
+    assert np.array_equal(cov[3:, 3:], np.array(full.cov).reshape(n, n)[3:, 3:])
+    assert np.array_equal(cov, cov.T)
+    assert np.linalg.eigvalsh(cov).min() > -1e-15
+
+
 def test_a_checkpoint_holds_the_biases() -> None:
     truth, odom, fixes = _drive(0, steps=800)
     _, loc = _run(True, truth, odom, fixes)
@@ -122,7 +152,8 @@ def test_a_checkpoint_holds_the_biases() -> None:
 
 @pytest.fixture(scope="module")
 def biased_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """12 s of the seed stack on the house, realistic profile, the EKF learning the biases."""
+    """12 s of the seed stack on the house, realistic profile, scan matching with the EKF
+    learning the biases from the fixes."""
     out = tmp_path_factory.mktemp("bias") / "biased.mcap"
     return record(out, *REALISTIC, *BIASED, duration=12.0)
 
@@ -130,7 +161,7 @@ def biased_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_biased_log_replays_exactly_and_branches_as_its_parent(
     biased_log: Path, tmp_path: Path
 ) -> None:
-    s = assert_exact_and_branches(biased_log, "ekf", "6.05", tmp_path / "b.mcap")
+    s = assert_exact_and_branches(biased_log, "scan_match", "6.05", tmp_path / "b.mcap")
     assert s.ape_rmse_m_logged > 0.0
     plain = replay_file(
         biased_log, ["localization.estimate_odometry_bias=false"], background=False

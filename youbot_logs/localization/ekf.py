@@ -352,10 +352,19 @@ def predict_biased(
 
 
 def update_fix_biased(
-    state: BiasedState, x: float, y: float, yaw: float, sigma_xy: float, sigma_yaw: float
+    state: BiasedState,
+    x: float,
+    y: float,
+    yaw: float,
+    sigma_xy: float,
+    sigma_yaw: float,
+    learn: bool = True,
 ) -> BiasedState:
     """:func:`update_fix` (a full-pose fix) of the augmented state: the innovation moves the
-    biases too, by their correlation with the pose."""
+    biases too, by their correlation with the pose. ``learn=False`` keeps the biases and their
+    covariance as they are (a Schmidt "consider" update: the pose's gain is the optimal one, the
+    biases' zero): for a correction whose error is not independent of the pose's, as a scan
+    match against the map drawn at the poses before is not."""
     if not (sigma_xy > 0.0 and sigma_yaw > 0.0):
         raise InputError("EKF: a fix needs positive standard deviations")
     n = N_STATE
@@ -373,6 +382,9 @@ def update_fix_biased(
         for j in range(3):
             k[r * 3 + j] = p[r * n] * si[j] + p[r * n + 1] * si[3 + j] + p[r * n + 2] * si[6 + j]
     ev = (x - state.x, y - state.y, wrap_angle(yaw - state.yaw))
+    if not learn:
+        for i in range(9, 3 * n):
+            k[i] = 0.0
     d = [k[r * 3] * ev[0] + k[r * 3 + 1] * ev[1] + k[r * 3 + 2] * ev[2] for r in range(n)]
     # P ← P - K (H P): H P is P's first three rows
     out = list(p)
@@ -381,6 +393,13 @@ def update_fix_biased(
             out[r * n + col] = p[r * n + col] - (
                 k[r * 3] * p[col] + k[r * 3 + 1] * p[n + col] + k[r * 3 + 2] * p[2 * n + col]
             )
+    if not learn:
+        # The Joseph form with the optimal pose gain and the biases' gain 0: the pose block and
+        # the pose-bias block shrink by (I - K_pose) (as above), the bias block stays, and the
+        # bias-pose block is the pose-bias block's transpose (above, rows 3-6 kept P's).
+        for r in range(3, n):
+            for col in range(3):
+                out[r * n + col] = out[col * n + r]
     bias = (
         state.bias[0] + d[3],
         state.bias[1] + d[4],

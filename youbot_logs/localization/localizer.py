@@ -13,8 +13,8 @@ values in the same order, so a replay re-makes the estimate bit for bit.
 - ``ekf``: :mod:`.ekf`'s filter, predicted by each odometry increment (the motion between two
   consecutive odometry poses, in the base frame), corrected by each fix;
 - with ``estimate_odometry_bias``, the EKF of both kinds is :class:`.ekf.BiasedState`'s: it
-  also estimates the odometry's scale errors and yaw drift, and predicts with the odometry
-  corrected by them;
+  also estimates the odometry's scale errors and yaw drift from the fixes (a match corrects the
+  pose but teaches the biases nothing), and predicts with the odometry corrected by them;
 - ``scan_match``: the EKF, and at each scan a correlative match (:mod:`.scan_match`) from the
   EKF's estimate against the current map, used as a further fix of standard deviations
   ``match_sigma_m`` / ``match_sigma_rad`` when its score reaches ``match_min_score``.
@@ -190,11 +190,21 @@ class Localizer:
             self._update(fix[0], fix[1], fix[2], self.fix_xy, self.fix_yaw)
         return self.state.pose
 
-    def _update(self, x: float, y: float, yaw: float, sigma_xy: float, sigma_yaw: float) -> None:
-        """The filter corrected by a full-pose fix (or a match) of these deviations."""
+    def _update(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        sigma_xy: float,
+        sigma_yaw: float,
+        learn: bool = True,
+    ) -> None:
+        """The filter corrected by a full-pose fix (or a match) of these deviations; ``learn``:
+        the correction moves the odometry biases too (a fix does, a match does not: its error
+        follows the map's, drawn at the poses before)."""
         assert self.state is not None
         if self.full is not None:
-            self.full = update_fix_biased(self.full, x, y, yaw, sigma_xy, sigma_yaw)
+            self.full = update_fix_biased(self.full, x, y, yaw, sigma_xy, sigma_yaw, learn)
             self.state = self.full.pose_state()
         else:
             self.state = update_fix(self.state, x, y, yaw, sigma_xy, sigma_yaw)
@@ -241,7 +251,7 @@ class Localizer:
             self.refused += 1
             return self.state.pose
         self.matches += 1
-        self._update(m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad)
+        self._update(m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad, False)
         return self.state.pose
 
     @property
