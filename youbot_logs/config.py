@@ -322,8 +322,9 @@ class LocalizationConfig:
     estimate_odometry_bias: bool = False
     """ekf, scan_match: the filter also estimates the wheel odometry's systematic errors (its
     forward, lateral and yaw scale errors and its yaw drift per metre) from the fixes, starting
-    from the world profile's figures for them, and predicts with the odometry corrected by them
-    (a simulated world other than 'ideal'; a foreign bag's odometry has no such figures)."""
+    from the world profile's figures for them, and predicts with the odometry corrected by them;
+    a scan match corrects the pose but teaches the biases nothing (a simulated world other than
+    'ideal'; a foreign bag's odometry has no such figures)."""
 
 
 @dataclass(frozen=True)
