@@ -140,6 +140,15 @@ def _inverse(a: Mat3) -> Mat3:
     )
 
 
+def _step_sigmas(dx: float, dy: float, dyaw: float, noise: EkfNoise) -> tuple[float, float, float]:
+    """The process noise's standard deviations of one increment: forward, lateral, yaw."""
+    adx, ady = abs(dx), abs(dy)
+    sf = noise.fwd_per_m * adx + noise.floor_m
+    sl = noise.lat_per_m * ady + noise.lat_per_fwd_m * adx + noise.floor_m
+    sy = noise.yaw_per_rad * abs(dyaw) + noise.yaw_per_m * (adx + ady) + noise.floor_rad
+    return sf, sl, sy
+
+
 def predict(
     state: EkfState, dx: float, dy: float, dyaw: float, noise: EkfNoise = EkfNoise()
 ) -> EkfState:
@@ -150,10 +159,7 @@ def predict(
     yaw = wrap_angle(state.yaw + dyaw)
     # F = d(x', y', yaw') / d(x, y, yaw)
     f: Mat3 = (1.0, 0.0, -s * dx - c * dy, 0.0, 1.0, c * dx - s * dy, 0.0, 0.0, 1.0)
-    adx, ady = abs(dx), abs(dy)
-    sf = noise.fwd_per_m * adx + noise.floor_m
-    sl = noise.lat_per_m * ady + noise.lat_per_fwd_m * adx + noise.floor_m
-    sy = noise.yaw_per_rad * abs(dyaw) + noise.yaw_per_m * (adx + ady) + noise.floor_rad
+    sf, sl, sy = _step_sigmas(dx, dy, dyaw, noise)
     # Q = G diag(sf², sl², sy²) Gᵀ, G the base -> world rotation
     vf, vl = sf * sf, sl * sl
     q: Mat3 = (
@@ -240,8 +246,9 @@ class BiasedState:
     realistic world draws per session: forward, lateral and yaw scale errors and a yaw drift
     per metre driven. An odometry reading ``(dx, dy, dyaw)`` of a true increment
     ``(tx, ty, tyaw)`` is ``(tx (1 + b0), ty (1 + b1), tyaw (1 + b2) + b3 (|dx| + |dy|))``, so
-    the filter predicts with the reading corrected by its current biases; the fixes (and the
-    matches) make the biases observable over the first tens of metres. ``cov`` is the 7 × 7
+    the filter predicts with the reading corrected by its current biases; the fixes make the
+    biases observable over the first tens of metres (a match, :func:`update_fix_biased` with
+    ``learn=False``, does not move them). ``cov`` is the 7 × 7
     covariance, row by row."""
 
     x: float
@@ -336,9 +343,7 @@ def predict_biased(
             for j in range(n):
                 acc += a[r * n + j] * e[i * n + j]
             b[r * n + i] = acc
-    sf = noise.fwd_per_m * adx + noise.floor_m
-    sl = noise.lat_per_m * ady + noise.lat_per_fwd_m * adx + noise.floor_m
-    sy = noise.yaw_per_rad * abs(dyaw) + noise.yaw_per_m * dist + noise.floor_rad
+    sf, sl, sy = _step_sigmas(dx, dy, dyaw, noise)
     vf, vl = sf * sf, sl * sl
     b[0] += c * c * vf + s * s * vl
     b[1] += c * s * (vf - vl)
