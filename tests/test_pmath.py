@@ -181,7 +181,7 @@ from youbot_logs.control import guard
 from youbot_logs.control import _kernels as control_kernels
 from youbot_logs.explore import _kernels as explore_kernels
 from youbot_logs.explore import frontier
-from youbot_logs.mapping.kernels import compare, disk, fill, pair, rays, single
+from youbot_logs.mapping.kernels import compare, disk, fill, pair, rays, single, smooth
 from youbot_logs.planning import _kernels
 from youbot_logs.localization import _kernels as localization_kernels
 sys.path.insert(0, sys.argv[1])
@@ -199,6 +199,8 @@ with tempfile.TemporaryDirectory() as d:
         "realistic",
         "--set",
         "localization.kind=scan_match",
+        "--set",
+        "mapping.smooth_rays=5",
         duration=3.0,
     )
 free = np.ones((20, 20), dtype=np.bool_)
@@ -209,7 +211,7 @@ def contracted(a, b, c):
     return a * b + c
 contracted(1.0, 2.0, 3.0)
 out = {"control": contracted.inspect_asm(contracted.signatures[0])}
-mods = (rays, single, pair, disk, fill, compare, _kernels, frontier, explore_kernels, guard)
+mods = (rays, single, pair, disk, fill, compare, smooth, _kernels, frontier, explore_kernels, guard)
 for mod in (*mods, control_kernels, localization_kernels):
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher):
@@ -220,8 +222,9 @@ print(json.dumps(out))
 
 def test_no_compiled_kernel_fuses_multiply_add(tmp_path: Path) -> None:
     """Every kernel compiled by a real session (seed and frontier strategies, both update
-    modes, both planners, the best preset's A* and guard, the scan matcher) is free of FMA
-    instructions; a fastmath function compiled beside them shows the check would see one."""
+    modes, both planners, the best preset's A* and guard, the scan matcher, the scan smoothing)
+    is free of FMA instructions; a fastmath function compiled beside them shows the check would
+    see one."""
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("the machine-code check reads x86-64 assembly")
     # Fresh code (inspectable, not loaded from the cache), compiled for this very CPU: the host

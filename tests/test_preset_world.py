@@ -29,8 +29,10 @@ def test_best_on_an_exact_scanner_is_its_own_values() -> None:
     assert resolve_config("best").localization.kind == "gps"
 
 
-@pytest.mark.parametrize("world", ["realistic", "realistic_x2"])
-def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_at_15_cells_per_m(world: str) -> None:
+@pytest.mark.parametrize(("world", "tol"), [("realistic", 0.06), ("realistic_x2", 0.12)])
+def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_and_smoothed_scans(
+    world: str, tol: float
+) -> None:
     got = resolve_config("best", world=world)
     want = resolve_config(
         "robust",
@@ -38,12 +40,19 @@ def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_at_15_cells_per_m(wor
             "localization.kind=ekf",
             "localization.estimate_odometry_bias=true",
             "mapping.cells_per_m=15",
+            "mapping.smooth_rays=10",
+            f"mapping.smooth_tol_m={tol}",
+            "mapping.update=per_cell",
+            "mapping.p_free=0.4",
+            "mapping.p_occ=0.7",
         ],
         world=world,
     )
     assert got == want
-    assert got.mapping.update == "per_ray" and got.mapping.max_laser_range_m == 1.75
+    assert got.mapping.update == "per_cell" and got.mapping.max_laser_range_m == 1.75
+    assert got.mapping.dropout_max_rays == 3 and got.mapping.min_chord_m == 0.05
     assert got.localization.kind == "ekf" and got.mapping.cells_per_m == 15
+    assert got.mapping.smooth_rays == 10 and got.mapping.smooth_tol_m == tol
     assert got.localization.estimate_odometry_bias
     # the world set through --set or --config counts as --world does
     assert resolve_config("best", overrides=[f"world.profile={world}"]) == want
@@ -66,7 +75,7 @@ def test_config_and_set_still_win_over_the_preset() -> None:
     )
     assert got.localization.kind == "scan_match"
     assert got.mapping.max_laser_range_m == 2.5
-    assert got.mapping.update == "per_ray"
+    assert got.mapping.update == "per_cell"
 
 
 @pytest.mark.parametrize("name", ["seed", "robust"])

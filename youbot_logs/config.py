@@ -63,6 +63,17 @@ class MappingConfig:
     ray does at the scanner's limit (0: the seed's, the scan's own ``range_max``). A range
     error that grows with the range (the URG-04LX: 3 % beyond 1 m) and a heading error both
     move far hits by most of a cell; nearer views of the same walls then make the map."""
+    smooth_rays: int = 0
+    """Smooth each hit's range along the scan before it is mapped: the range at which its ray
+    meets the line fitted to ``2 n + 1`` neighbouring hits (of three such windows, the one that
+    fits best, so corners and wall ends stay sharp; :mod:`youbot_logs.mapping.smoothing`). A
+    straight wall's hits then scatter about ``sqrt(2 n + 1)`` times less than the scanner's
+    range noise, and fewer of them land in the free cell in front of the wall (0: the seed's,
+    the ranges as measured)."""
+    smooth_tol_m: float = 0.06
+    """A smoothed hit keeps its measured range where the best window's RMS range residual, or
+    the correction itself, exceeds this much times ``max(1, range in m)`` (the URG-04LX's
+    noise: a constant below 1 m, a share of the range beyond)."""
 
     def mapped_range(self, max_range: float) -> float:
         """The range limit the map takes for a scan whose own is ``max_range``:
@@ -664,6 +675,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("mapping.min_chord_m", cfg.mapping.min_chord_m),
         ("mapping.dropout_max_rays", cfg.mapping.dropout_max_rays),
         ("mapping.max_laser_range_m", cfg.mapping.max_laser_range_m),
+        ("mapping.smooth_rays", cfg.mapping.smooth_rays),
     ):
         if value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")
@@ -676,6 +688,7 @@ def _check_better_stack(cfg: Config) -> None:
         ("control.corner_speed", c.corner_speed),
         ("control.decel", c.decel),
         ("control.heading_gain", c.heading_gain),
+        ("mapping.smooth_tol_m", cfg.mapping.smooth_tol_m),
     ):
         if not value > 0:
             raise ConfigError(f"{key} = {value} must be positive")

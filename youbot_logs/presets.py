@@ -16,7 +16,12 @@ the preset), and the recorder names the preset in the log's ``youbot_logs`` meta
   (``localization.kind = "ekf"``, learning the odometry's biases:
   ``localization.estimate_odometry_bias``) and maps at 15 cells/m (``mapping.cells_per_m``):
   there the pose error adds to the range error, and a finer grid places the wall faces better
-  (accuracy >= 98 % on all 16 bench floors, against 11 at 10 cells/m) (:func:`preset_values`).
+  (accuracy >= 98 % on all 16 bench floors, against 11 at 10 cells/m). There it also smooths
+  each scan along its rays before mapping it (``mapping.smooth_rays`` 10, the tolerance
+  :data:`SMOOTH_TOLERANCE` of the profile): on a wall the smoothed hits scatter a few times
+  less than the measured ones, so a hit may win over its scan's grazing rays again
+  (``per_cell``, ``p_occ`` 0.7 against ``p_free`` 0.4) without growing the walls, and the
+  wall faces that grazing rays freed stay occupied (:func:`preset_values`).
 * ``robust`` — the best stack for a scanner with range noise: the same, but a 0.1 m map that
   counts every ray (a noisy range does not grow the walls) but the scanner's lost returns (runs
   of up to 3 no-return rays between returns free nothing behind the wall they missed) and maps
@@ -100,11 +105,21 @@ NOISY_WORLD: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxy
                 "localization.kind": "ekf",
                 "localization.estimate_odometry_bias": True,
                 "mapping.cells_per_m": 15,
+                "mapping.smooth_rays": 10,
+                "mapping.update": "per_cell",
+                "mapping.p_free": 0.4,
+                "mapping.p_occ": 0.7,
             }
         )
     }
 )
 """Preset name -> the values it adds in a world profile other than ``ideal``."""
+
+SMOOTH_TOLERANCE: MappingProxyType[str, float] = MappingProxyType(
+    {"realistic": 0.06, "realistic_x2": 0.12}
+)
+"""World profile -> ``mapping.smooth_tol_m`` of a preset that smooths the scans there: twice
+the scanner's range noise below 1 m (the URG-04LX's 30 mm, doubled in ``realistic_x2``)."""
 
 
 def noisy_ranges(cfg: Config) -> bool:
@@ -124,6 +139,9 @@ def preset_values(name: str, session: Config | None = None) -> dict[str, Scalar]
         values = dict(PRESETS[NOISY_RANGES[name]])
         if session.world.profile != "ideal":
             values.update(NOISY_WORLD.get(name, {}))
+            tol = SMOOTH_TOLERANCE.get(session.world.profile)
+            if tol is not None and int(values.get("mapping.smooth_rays", 0)) > 0:
+                values["mapping.smooth_tol_m"] = tol
     return values
 
 
@@ -142,6 +160,7 @@ __all__ = [
     "NOISY_RANGES",
     "NOISY_WORLD",
     "PRESETS",
+    "SMOOTH_TOLERANCE",
     "apply_preset",
     "noisy_ranges",
     "preset_config",

@@ -27,6 +27,7 @@ from youbot_logs.mapping.grid import (
 )
 from youbot_logs.mapping.kernels import rays, single
 from youbot_logs.mapping.returns import kept_rays
+from youbot_logs.mapping.smoothing import smoothed
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -100,6 +101,8 @@ class ScanBatch:
         self._drop = int(cfg.dropout_max_rays)  # lost returns left out as each scan is added
         self._reach = cfg.mapped_range  # rays are mapped up to it (mapping.max_laser_range_m)
         self._stride = 1 if self._drop > 0 else int(cfg.scan_stride)
+        self._smooth = int(cfg.smooth_rays)  # hits smoothed along the scan as it is added
+        self._tol = float(cfg.smooth_tol_m)
 
     def __len__(self) -> int:
         return len(self._tags)
@@ -147,12 +150,15 @@ class ScanBatch:
             # their length: only the pose and the range limit are left to check.
             x, y, yaw, mr = self.grid.checked_pose(pose, max_range)
             r, m = ranges, last[2]
+            a = self._angles[last[1] : last[1] + m]
         else:
             x, y, yaw, r, a, mr = self.grid.checked_scan(pose, ranges, angles, max_range)
             if self._drop > 0:
                 g = self.grid.cfg
                 r, a, _ = kept_rays(r, a, mr, self._drop, int(g.scan_stride))
             m = r.shape[0]
+        if self._smooth > 0:
+            r = smoothed(np.asarray(r), a, mr, self._smooth, self._tol, self._stride)
         i = len(self._tags)
         if self.full:
             raise ValueError("ScanBatch.add: the batch is full")

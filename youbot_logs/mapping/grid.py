@@ -61,6 +61,7 @@ from youbot_logs.mapping.inflation import inflate, inflation_radius_cells, trave
 from youbot_logs.mapping.kernels import single
 from youbot_logs.mapping.levels import Levels, levels_for, probability_table, ros_table
 from youbot_logs.mapping.returns import ANGLES_NOT_FINITE, kept_rays, nan_range, negative_range
+from youbot_logs.mapping.smoothing import smoothed
 
 UPDATE_MODES: tuple[str, ...] = ("per_ray", "per_cell")
 
@@ -146,6 +147,8 @@ class OccupancyGrid:
         """
         x, y, yaw, r, a, mr = self.checked_scan(pose, ranges, angles, max_range)
         r, a, stride = kept_rays(r, a, mr, self.cfg.dropout_max_rays, self.cfg.scan_stride)
+        if self.cfg.smooth_rays > 0:
+            r = smoothed(r, a, mr, self.cfg.smooth_rays, self.cfg.smooth_tol_m, stride)
         mr = self.cfg.mapped_range(mr)
         ox, oy = self.spec.origin_pos
         half = self.spec.size_m / 2.0

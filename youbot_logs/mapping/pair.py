@@ -26,8 +26,8 @@ I64 = NDArray[np.int64]
 def pairable(a: OccupancyGrid, b: OccupancyGrid) -> bool:
     """``a`` and ``b`` walk the same cells for every scan and the pair kernel covers their
     update: one geometry, the same ray selection, endpoints and reach (``scan_stride``,
-    ``hit_offset_m``, ``dropout_max_rays``, ``max_laser_range_m``), ``per_ray`` updates without
-    a minimum chord, and ``lo <= hi`` levels."""
+    ``hit_offset_m``, ``dropout_max_rays``, ``max_laser_range_m``, ``smooth_rays``),
+    ``per_ray`` updates without a minimum chord, and ``lo <= hi`` levels."""
     ca, cb = a.cfg, b.cfg
     return (
         a.spec == b.spec
@@ -35,6 +35,8 @@ def pairable(a: OccupancyGrid, b: OccupancyGrid) -> bool:
         and ca.dropout_max_rays == cb.dropout_max_rays
         and ca.max_laser_range_m == cb.max_laser_range_m
         and ca.hit_offset_m == cb.hit_offset_m
+        and ca.smooth_rays == cb.smooth_rays
+        and (ca.smooth_rays == 0 or ca.smooth_tol_m == cb.smooth_tol_m)
         and ca.update == cb.update == "per_ray"
         and ca.min_chord_m == cb.min_chord_m == 0.0
         and a.levels.lo <= a.levels.hi

@@ -24,6 +24,7 @@ from youbot_logs.config import MappingConfig
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping.levels import Levels, levels_for
 from youbot_logs.mapping.returns import kept_rays
+from youbot_logs.mapping.smoothing import smoothed
 
 Cell = tuple[int, int]
 
@@ -213,6 +214,8 @@ def insert_scan_reference(
         cfg.dropout_max_rays,
         cfg.scan_stride,
     )
+    if cfg.smooth_rays > 0:
+        r = smoothed(r, a, float(max_range), cfg.smooth_rays, cfg.smooth_tol_m, stride)
     start, rays = scan_segments(
         spec,
         (p[0], p[1], p[2]),
