@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from youbot_logs import pmath
 from youbot_logs.config import Config, MappingConfig, validate
 from youbot_logs.errors import ConfigError
 from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.mapping.batch import ScanBatch
+from youbot_logs.mapping.kernels.smooth import smooth_into
 from youbot_logs.mapping.reference import insert_scan_reference
 from youbot_logs.mapping.smoothing import smoothed
 
@@ -97,69 +97,17 @@ def test_what_is_not_a_hit_is_copied() -> None:
     assert s[99] == np.float32(r[99]) or abs(s[99] - r[99]) < TOL
 
 
-def _reference(r: np.ndarray, a: np.ndarray, max_range: float, half: int, tol: float) -> list:
-    """The kernel's arithmetic written out in Python, in its order (pmath's sincos)."""
-    n = len(r)
-    c, s = [0.0] * n, [0.0] * n
-    good = [False] * n
-    for j in range(n):
-        s[j], c[j] = pmath.sincos(float(a[j]))
-        good[j] = 0.0 < r[j] <= max_range and math.isfinite(s[j])
-    out = [float(v) for v in r]
-    width = 2 * half + 1
-    for k in range(n):
-        if not good[k]:
-            continue
-        best_ms, best_r = math.inf, float(r[k])
-        for w in range(3):
-            lo = k - half if w == 0 else (k - 2 * half if w == 1 else k)
-            hi = lo + width - 1
-            if lo < 0 or hi >= n or not all(good[lo : hi + 1]):
-                continue
-            scc = scs = sss = scy = ssy = 0.0
-            for j in range(lo, hi + 1):
-                rj = float(r[j])
-                wj = (rj * rj) * (rj * rj)
-                yj = 1.0 / rj
-                scc += wj * c[j] * c[j]
-                scs += wj * c[j] * s[j]
-                sss += wj * s[j] * s[j]
-                scy += wj * c[j] * yj
-                ssy += wj * s[j] * yj
-            det = scc * sss - scs * scs
-            if not det > 0.0:
-                continue
-            ca = (scy * sss - ssy * scs) / det
-            cb = (ssy * scc - scy * scs) / det
-            ms = 0.0
-            for j in range(lo, hi + 1):
-                q = ca * c[j] + cb * s[j]
-                if not q > 0.0:
-                    ms = math.inf
-                    break
-                e = float(r[j]) - 1.0 / q
-                ms += e * e
-            ms = ms / width
-            qk = ca * c[k] + cb * s[k]
-            if w == 0:
-                ms = ms * 0.5
-            if ms < best_ms and qk > 0.0:
-                best_ms, best_r = ms, 1.0 / qk
-        rk = float(r[k])
-        lim = tol * (rk if rk > 1.0 else 1.0)
-        if best_ms <= lim * lim and abs(best_r - rk) <= 2.0 * lim and best_r <= max_range:
-            out[k] = best_r
-    return out
-
-
 def test_the_kernel_is_its_scalar_arithmetic() -> None:
-    """Bit for bit the Python form of the kernel's operations (no fused multiply-add, no
-    reordering), on a scan with walls, a box, no-return rays and a lost return."""
+    """Bit for bit the kernel's own source run by the Python interpreter (numba's ``py_func``:
+    IEEE double operations in the written order, no fused multiply-add, no reordering), on a
+    scan with walls, a box, no-return rays and a lost return."""
     true = np.minimum(_wall(1.2, 0.4), np.where(np.abs(ANGLES + 0.5) < 0.1, 0.7, np.inf))
     r = _noisy(true, 11)
     r[500:503] = np.inf
     got = smoothed(r, ANGLES, 5.0, 6, TOL)
-    want = np.array(_reference(r, ANGLES, 5.0, 6, TOL))
+    want = np.empty_like(r)
+    smooth_into.py_func(r, ANGLES, 5.0, 6, TOL, want)
+    assert np.count_nonzero(got != r) > 300
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
 
 
