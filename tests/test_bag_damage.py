@@ -218,3 +218,34 @@ def test_framing_faults_name_where_a_stream_reader_stops(tmp_path: Path) -> None
     path.write_bytes(m.MAGIC + header + footer + data_end + footer + m.MAGIC)
     fault = check_framing(path)
     assert fault is not None and "before the end" in fault.problem
+
+
+def test_a_record_whose_fields_overrun_it_stops_a_stream_reader(tmp_path: Path) -> None:
+    """A Schema record in the data section whose encoding length was zeroed reads its data
+    length from the encoding's bytes: the record framing is whole, but mcap's stream reader
+    stops at that record, and so does the walk; the same records whole pass."""
+    header = _record(0x01, _string("") + _string("test"))
+    data_end = _record(0x0F, struct.pack("<I", 0))
+    text = b"int32 data\n"
+    schema = struct.pack("<H", 1) + _string("std_msgs/msg/Int32") + _string("ros2msg")
+    schema += struct.pack("<I", len(text)) + text
+    meta = _string("k") + _string("v")
+    channel = struct.pack("<HH", 1, 1) + _string("/x") + _string("cdr")
+    channel += struct.pack("<I", len(meta)) + meta
+    path = tmp_path / "schema.mcap"
+    path.write_bytes(_file(header, _record(0x03, schema), _record(0x04, channel), data_end))
+    assert _stream_reads_to_end(path) and check_framing(path) is None
+    at = 2 + 4 + len("std_msgs/msg/Int32")  # the encoding's length field
+    broken = schema[:at] + bytes(4) + schema[at + 4 :]
+    path.write_bytes(_file(header, _record(0x03, broken), _record(0x04, channel), data_end))
+    assert not _stream_reads_to_end(path)
+    fault = check_framing(path)
+    assert fault is not None and "SCHEMA record's field 4" in fault.problem
+    assert "stream reader" in fault.describe()
+    # a channel map whose last key has no value
+    odd = struct.pack("<HH", 1, 1) + _string("/x") + _string("cdr")
+    odd += struct.pack("<I", len(_string("k"))) + _string("k")
+    path.write_bytes(_file(header, _record(0x03, schema), _record(0x04, odd), data_end))
+    assert not _stream_reads_to_end(path)
+    fault = check_framing(path)
+    assert fault is not None and "a key without a value" in fault.problem

@@ -11,18 +11,46 @@ checked where the chunk is decompressed, :func:`youbot_logs.log._mcap.chunk_item
 Extra bytes at the end of a record are not damage: the specification tells readers to skip them,
 and the walk follows each record's own length. Unknown opcodes are skipped as the specification
 says. The framing is broken only where a stream reader cannot go on: a record head or body that
-runs past the end of the file, a Footer that is not the last record, or none at all.
+runs past the end of the file, a Footer that is not the last record, or none at all; or a record
+outside the chunks whose own fields do not fit in it (a Schema whose name length was zeroed
+reads its encoding and data from the wrong bytes, and a stream reader parses every such record
+as it meets it). Those bodies are checked for what a reader must be able to read: each length
+field within the record, each string UTF-8. Nothing else (no CRC, no cross-check with the
+summary): a stream reader without CRC validation reads past those.
 """
 
 from __future__ import annotations
 
 import os
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 from youbot_logs.log import _mcap as m
 
 _FOOTER = 0x02
+
+# The fields of each record a stream reader parses outside the chunks, in order: "u8" .. "u64"
+# fixed widths, "str" a u32-prefixed UTF-8 string, "map" a u32-prefixed map of strings, "arr4" /
+# "arr8" bytes prefixed by a u32 / u64 length, "msg" the rest (a message's data).
+_FIELDS: dict[int, tuple[str, ...]] = {
+    0x01: ("str", "str"),  # Header
+    0x03: ("u16", "str", "str", "arr4"),  # Schema
+    0x04: ("u16", "u16", "str", "str", "map"),  # Channel
+    0x05: ("u16", "u32", "u64", "u64", "msg"),  # Message
+    0x07: ("u16", "arr4"),  # MessageIndex
+    0x08: ("u64", "u64", "u64", "u64", "arr4", "u64", "str", "u64", "u64"),  # ChunkIndex
+    0x09: ("u64", "u64", "str", "str", "arr8", "u32"),  # Attachment
+    0x0A: ("u64", "u64", "u64", "u64", "u64", "str", "str"),  # AttachmentIndex
+    0x0B: ("u64", "u16", "u32", "u32", "u32", "u32", "u64", "u64", "arr4"),  # Statistics
+    0x0C: ("str", "map"),  # Metadata
+    0x0D: ("u64", "u64", "str"),  # MetadataIndex
+    0x0E: ("u8", "u64", "u64"),  # SummaryOffset
+    0x0F: ("u32",),  # DataEnd
+}
+_WIDTH = {"u8": 1, "u16": 2, "u32": 4, "u64": 8}
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
 
 
 @dataclass(frozen=True)
@@ -82,6 +110,11 @@ def check_framing(path: str | os.PathLike[str]) -> FramingFault | None:
                     f"({end - pos - 9} bytes left)",
                 )
             nxt = pos + 9 + length
+            fields = _FIELDS.get(opcode)
+            if fields is not None:
+                bad = _body_fault(f.read(length), fields)
+                if bad is not None:
+                    return _fault(pos, prev, f"the {m.opname(opcode)} record's {bad}")
             if opcode == _FOOTER:
                 if nxt != end:
                     return _fault(
@@ -90,6 +123,59 @@ def check_framing(path: str | os.PathLike[str]) -> FramingFault | None:
                 return None
             prev = (pos, opcode, length)
             pos = nxt
+
+
+def _body_fault(body: bytes, fields: tuple[str, ...]) -> str | None:
+    """What of ``fields`` does not fit in ``body`` (or is not UTF-8), None when all do."""
+    pos, end = 0, len(body)
+    for k, kind in enumerate(fields):
+        width = _WIDTH.get(kind)
+        if width is not None:
+            if pos + width > end:
+                return f"field {k + 1} runs past its end"
+            pos += width
+            continue
+        if kind == "msg":
+            return None
+        wide = kind == "arr8"
+        head = 8 if wide else 4
+        if pos + head > end:
+            return f"length of field {k + 1} runs past its end"
+        n = (_U64 if wide else _U32).unpack_from(body, pos)[0]
+        pos += head
+        if n > end - pos:
+            return f"field {k + 1} ({n} bytes) runs past its end ({end - pos} bytes left)"
+        if kind == "str":
+            try:
+                body[pos : pos + n].decode("utf-8")
+            except UnicodeDecodeError:
+                return f"field {k + 1} is not UTF-8"
+        elif kind == "map":
+            bad = _map_fault(body[pos : pos + n])
+            if bad is not None:
+                return f"field {k + 1}: {bad}"
+        pos += n
+    return None
+
+
+def _map_fault(data: bytes) -> str | None:
+    """What breaks a map of u32-prefixed UTF-8 key and value strings filling ``data``, None
+    when nothing does."""
+    pos, end, count = 0, len(data), 0
+    while pos < end:
+        count += 1
+        if pos + 4 > end:
+            return "a string length runs past the map"
+        n = _U32.unpack_from(data, pos)[0]
+        pos += 4
+        if n > end - pos:
+            return f"a string ({n} bytes) runs past the map ({end - pos} bytes left)"
+        try:
+            data[pos : pos + n].decode("utf-8")
+        except UnicodeDecodeError:
+            return "a string is not UTF-8"
+        pos += n
+    return "a key without a value" if count % 2 else None
 
 
 def _what(opcode: int) -> str:
