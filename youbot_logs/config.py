@@ -65,15 +65,16 @@ class MappingConfig:
     move far hits by most of a cell; nearer views of the same walls then make the map."""
     smooth_rays: int = 0
     """Smooth each hit's range along the scan before it is mapped: the range at which its ray
-    meets the line fitted to ``2 n + 1`` neighbouring hits (of three such windows, the one that
-    fits best, so corners and wall ends stay sharp; :mod:`youbot_logs.mapping.smoothing`). A
-    straight wall's hits then scatter about ``sqrt(2 n + 1)`` times less than the scanner's
-    range noise, and fewer of them land in the free cell in front of the wall (0: the seed's,
-    the ranges as measured)."""
+    meets the line fitted to ``2 n + 1`` neighbouring hits (the window centred on it, or one
+    ending at it where that fits clearly better, so corners and wall ends stay sharp;
+    :mod:`youbot_logs.mapping.smoothing`). A straight wall's hits then scatter a few times
+    less than the scanner's range noise (3-4 times at n = 10), and fewer of them land in the
+    free cell in front of the wall (0: the seed's, the ranges as measured)."""
     smooth_tol_m: float = 0.06
-    """A smoothed hit keeps its measured range where the best window's RMS range residual, or
-    the correction itself, exceeds this much times ``max(1, range in m)`` (the URG-04LX's
-    noise: a constant below 1 m, a share of the range beyond)."""
+    """A smoothed hit keeps its measured range where the chosen window's RMS range residual
+    exceeds this much times ``max(1, range in m)`` (``sqrt(2)`` times that for the window
+    centred on the hit), or the correction twice that (the URG-04LX's noise: a constant below
+    1 m, a share of the range beyond)."""
 
     def mapped_range(self, max_range: float) -> float:
         """The range limit the map takes for a scan whose own is ``max_range``:

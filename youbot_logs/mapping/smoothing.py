@@ -4,13 +4,15 @@ A laser scanner's range noise is independent from ray to ray (the URG-04LX: 30 m
 3 % beyond), while the surfaces it sees indoors are mostly straight over many rays: a wall 1 m
 away spans some 160 rays of 0.35 deg per metre of wall. With ``mapping.smooth_rays = n > 0``
 each hit is replaced by the range at which its ray meets the straight line fitted to ``2 n + 1``
-consecutive hits around it — of the window centred on it and the two that end at it, the one
-whose fit leaves the smallest range residual, so a corner, a wall's end or a jump to a
-farther surface stays where it is (the side window that lies on one surface only wins). A hit
-keeps its measured range where no window fits within ``mapping.smooth_tol_m`` (times the range
-beyond 1 m): a table leg, clutter, a lost return in the window. On a wall, the smoothed hits
-scatter about ``sqrt(2 n + 1)`` times less than the measured ones, so far fewer of them land
-in the free cell in front of the wall face, and the map need not trade doors for wall faces.
+consecutive hits around it — the window centred on it, unless one of the two that end at it
+fits clearly better (a mean squared range residual under half the centred one's), so a corner,
+a wall's end or a jump to a farther surface stays where it is (the side window that lies on one
+surface only wins). A hit keeps its measured range where the chosen window's RMS residual
+exceeds ``mapping.smooth_tol_m`` (times the range beyond 1 m; ``sqrt(2)`` times that for the
+centred window) or the correction twice that: a table leg, clutter, a lost return in the
+window. On a wall the smoothed hits scatter a few times less than the measured ones (3-4
+times at ``n = 10``; ``sqrt(2 n + 1)`` at best), so far fewer of them land in the free cell in
+front of the wall face, and the map need not trade doors for wall faces.
 
 The smoothing is applied to the rays the update uses (after the stride and the lost returns of
 :mod:`~youbot_logs.mapping.returns`), in every insertion path alike (:class:`OccupancyGrid`,

@@ -6,8 +6,10 @@ neighbouring hits. In the laser frame a line at distance ``d`` with normal angle
 linear: weighted least squares of ``1 / r_j`` on ``(cos a_j, sin a_j)`` with weights ``r_j^4``
 (a range error ``e`` moves ``1 / r`` by ``e / r^2``, so these weights make it least squares in
 the ranges). Three windows of ``2 h + 1`` rays are tried for each ray, centred and ending at it
-on either side; the one with the smallest mean squared range residual wins (an edge-preserving
-choice: at a corner or the end of a wall one of the side windows lies on one surface only).
+on either side. Each is scored by its mean squared range residual, the centred one's halved (it
+predicts its middle ray best, so it stays unless a side window fits clearly better), and the
+lowest score wins: an edge-preserving choice, since at a corner or the end of a wall one of the
+side windows lies on one surface only.
 Plain scalar arithmetic in a fixed order (no ``fastmath``): the same bits on every CPU.
 """
 
@@ -30,10 +32,12 @@ def smooth_into(ranges: F64, angles: F64, max_range: float, half: int, tol: floa
     """Write the smoothed ``ranges`` into ``out`` (same length); return how many changed.
 
     A ray is smoothed when it is a hit (``0 < r <= max_range``), some window of ``2 half + 1``
-    consecutive rays around it holds hits only, the best window's RMS range residual is at most
-    ``tol * max(1, r)`` and the fitted line lies in front of the laser along the ray with a
-    correction of at most that much again; every other value is copied unchanged (NaN and
-    negative ranges too, for the map kernels to refuse).
+    consecutive rays around it holds hits only, the winning window's score (module docstring)
+    is at most ``(tol * max(1, r))^2`` (an RMS residual up to ``tol * max(1, r)`` for a side
+    window, ``sqrt(2)`` times that for the centred one), and the fitted line meets the ray in
+    front of the laser and within ``max_range``, at most twice ``tol * max(1, r)`` from the
+    measured range; every other value is copied unchanged (NaN and negative ranges too, for the
+    map kernels to refuse).
     """
     n = ranges.shape[0]
     c = np.empty(n)
