@@ -29,6 +29,12 @@ def _noisy(true: np.ndarray, seed: int) -> np.ndarray:
     return true + rng.standard_normal(true.size) * sigma
 
 
+def _error(a: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """``a - true``, 0 where both are no returns (``inf - inf``)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(true), a - true, 0.0)
+
+
 def _wall(d: float, normal: float) -> np.ndarray:
     """Ranges to the infinite line at distance ``d`` with normal angle ``normal``."""
     cos = np.cos(ANGLES - normal)
@@ -46,8 +52,8 @@ def test_a_straight_wall_scatters_less() -> None:
     for seed in range(3):
         r = _noisy(true, seed)
         s = smoothed(r, ANGLES, 5.0, 10, TOL)
-        raw = float(np.median(np.abs((r - true)[near] * cos)))
-        out = float(np.median(np.abs((s - true)[near] * cos)))
+        raw = float(np.median(np.abs(_error(r, true)[near] * cos)))
+        out = float(np.median(np.abs(_error(s, true)[near] * cos)))
         assert out < raw / 3.0, (seed, raw, out)
         assert np.count_nonzero(s[near] != r[near]) >= 0.98 * np.count_nonzero(near)
 
@@ -64,7 +70,7 @@ def test_corners_and_jumps_stay_sharp() -> None:
     s = smoothed(r, ANGLES, 5.0, 10, TOL)
     hit = np.isfinite(true) & (true < 5.0)
     sigma = 0.03 * np.maximum(1.0, true[hit])
-    assert np.all(np.abs(s - true)[hit] < 4.5 * sigma)
+    assert np.all(np.abs(_error(s, true))[hit] < 4.5 * sigma)
     on_box = np.abs(ANGLES) < 0.2
     assert np.all(s[on_box] < 0.75) and np.all(s[~on_box & hit] > 1.35)
     # a corner: the walls x = 1 and y = 1 (the laser at the origin, inside the corner)
