@@ -112,7 +112,8 @@ def check_framing(path: str | os.PathLike[str]) -> FramingFault | None:
             nxt = pos + 9 + length
             fields = _FIELDS.get(opcode)
             if fields is not None:
-                bad = _body_fault(f.read(length), fields)
+                # a message's data is not parsed: its 22-byte head is all there is to check
+                bad = _body_fault(f.read(min(length, 22) if opcode == 0x05 else length), fields)
                 if bad is not None:
                     return _fault(pos, prev, f"the {m.opname(opcode)} record's {bad}")
             if opcode == _FOOTER:
