@@ -25,7 +25,10 @@ noise a session that ends ``explored`` below the coverage target fails ``explore
 Prints one table per family and writes JSON (default ``bench/results/explore.json``) and the
 table as Markdown beside it.
 Targets (the better stack): >= 99 % within 900 s on every floor (the house within 150 s), no
-collision, accuracy >= 99 %, false-free <= 1 %, never ``no_target``, APE RMSE <= 3 cm with
+collision, accuracy >= 99 %, false-free <= 1 % (each row also gives ``false_free_solid``:
+the same against the wall cells that obstacles fill by at least 10 %,
+:func:`~youbot_logs.sim.groundtruth.solid_truth`, which leaves out the cells a wall face
+only clips; the target is on ``false_free``), never ``no_target``, APE RMSE <= 3 cm with
 ``localization.kind=scan_match``; >= 20x real time on the house, >= 10x on a 40 m floor.
 """
 
@@ -89,7 +92,7 @@ def run_one(
 
     from youbot_logs import metrics
     from youbot_logs.recorder.session import Progress, Session
-    from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+    from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
     from youbot_logs.sim.scenes import load_scene
 
     cfg = stack_config(stack, sets)
@@ -130,6 +133,7 @@ def run_one(
         "coverage": metrics.coverage(cls, reach),
         "accuracy": metrics.accuracy(cls, occ),
         "false_free": metrics.false_free_rate(cls, occ),
+        "false_free_solid": metrics.false_free_rate(cls, solid_truth(scene, grid.spec)),
         "distance": summary.distance,
         "plans_ok": summary.plans_ok,
         "plans_failed": summary.plans_failed,
@@ -217,6 +221,7 @@ def render(rows: list[dict], console: Console) -> None:
             "col",
             "acc",
             "ff",
+            "ff solid",
             "ape cm",
             "end",
             "rtf",
@@ -242,6 +247,7 @@ def render(rows: list[dict], console: Console) -> None:
                 str(r["collisions"]),
                 f"{r['accuracy']:.2%}",
                 f"{r['false_free']:.2%}",
+                f"{r['false_free_solid']:.2%}",
                 _fmt_ape(r),
                 r["reason"],
                 f"{r['rtf']:.1f}",
@@ -254,9 +260,9 @@ def markdown(rows: list[dict]) -> str:
     """The table as Markdown: a row per scene and stack (what the README quotes)."""
     head = (
         "| scene | stack | cov 300 s | 600 s | 900 s | t95 s | t99 s | dist m | plans ok/failed "
-        "| coll. | accuracy | false-free | APE cm | end | RTF | replay |"
+        "| coll. | accuracy | false-free | solid | APE cm | end | RTF | replay |"
     )
-    out = [head, "|" + " --- |" * 16]
+    out = [head, "|" + " --- |" * 17]
     for r in sorted(rows, key=lambda r: (r["scene"], r["stack"] != "seed", r["stack"])):
         rep = "-"
         if "replay_error" in r:
@@ -268,7 +274,8 @@ def markdown(rows: list[dict]) -> str:
             f"| {r['scene']} | {r['stack']} | {r['cov_300']:.2%} | {r['cov_600']:.2%} | "
             f"{r['cov_900']:.2%} | {_fmt_t(r['t95'])} | {_fmt_t(r['t99'])} | "
             f"{r['distance']:.0f} | {r['plans_ok']}/{r['plans_failed']} | {r['collisions']} | "
-            f"{r['accuracy']:.2%} | {r['false_free']:.2%} | {_fmt_ape(r)} | {r['reason']} | "
+            f"{r['accuracy']:.2%} | {r['false_free']:.2%} | {r['false_free_solid']:.2%} | "
+            f"{_fmt_ape(r)} | {r['reason']} | "
             f"{r['rtf']:.1f} | "
             f"{rep} |"
         )

@@ -117,4 +117,77 @@ def _paint_disc(
     occ[iy0 : iy1 + 1, ix0 : ix1 + 1] |= inside
 
 
-__all__ = ["OVERLAP_EPS", "ground_truth", "reachable_free"]
+DISC_SAMPLES = 8
+"""A cell a disc overlaps has its share counted on this many points a side (8 x 8)."""
+SOLID = 0.1
+"""The share of a cell an obstacle must fill for :func:`solid_truth` to call it solid."""
+
+
+def solid_share(scene: Scene, spec: GridSpec) -> NDArray[np.float64]:
+    """The share of each cell's area that obstacles fill (0-1), shape ``spec.shape``.
+
+    A box's share of a cell is exact: the product of its overlaps with the cell along x and y
+    over the cell's area (an overlap of at most :data:`OVERLAP_EPS` is none, as in
+    :func:`ground_truth`). Boxes that overlap each other inside a cell count twice there (the
+    sum is capped at 1), which happens where walls meet, in cells that are solid anyway. A
+    disc's share is the fraction of ``DISC_SAMPLES`` x ``DISC_SAMPLES`` points of the cell
+    inside it. Every cell with a positive share is occupied in :func:`ground_truth`; a cell
+    an obstacle only clips (a wall face lying a millimetre past the cell's edge) is occupied
+    there with a share near 0."""
+    n = spec.cells
+    cx0, cy0 = spec.corner
+    cpm = float(spec.cells_per_m)
+    res = 1.0 / cpm
+    share = np.zeros((n, n), dtype=np.float64)
+    for bx, by, bw, bh, *_ in scene.boxes:
+        x0, x1 = bx - bw / 2.0, bx + bw / 2.0
+        y0, y1 = by - bh / 2.0, by + bh / 2.0
+        ix0 = max(math.floor((x0 - cx0) * cpm), 0)
+        ix1 = min(math.ceil((x1 - cx0) * cpm) - 1, n - 1)
+        iy0 = max(math.floor((y0 - cy0) * cpm), 0)
+        iy1 = min(math.ceil((y1 - cy0) * cpm) - 1, n - 1)
+        if ix0 > ix1 or iy0 > iy1:
+            continue
+        left = cx0 + np.arange(ix0, ix1 + 1, dtype=np.float64) * res
+        bottom = cy0 + np.arange(iy0, iy1 + 1, dtype=np.float64) * res
+        lx = np.minimum(x1, left + res) - np.maximum(x0, left)
+        ly = np.minimum(y1, bottom + res) - np.maximum(y0, bottom)
+        # overlaps of at most OVERLAP_EPS are rounding, as ground_truth takes them
+        ox = np.where(lx > OVERLAP_EPS, np.minimum(lx, res), 0.0) * cpm
+        oy = np.where(ly > OVERLAP_EPS, np.minimum(ly, res), 0.0) * cpm
+        share[iy0 : iy1 + 1, ix0 : ix1 + 1] += oy[:, np.newaxis] * ox[np.newaxis, :]
+    k = (np.arange(DISC_SAMPLES, dtype=np.float64) + 0.5) / DISC_SAMPLES * res
+    for dcx, dcy, r, _height in scene.cylinders:
+        ix0 = max(math.floor((dcx - r - cx0) * cpm), 0)
+        ix1 = min(math.ceil((dcx + r - cx0) * cpm) - 1, n - 1)
+        iy0 = max(math.floor((dcy - r - cy0) * cpm), 0)
+        iy1 = min(math.ceil((dcy + r - cy0) * cpm) - 1, n - 1)
+        if ix0 > ix1 or iy0 > iy1:
+            continue
+        xs = cx0 + np.arange(ix0, ix1 + 1, dtype=np.float64)[:, np.newaxis] * res + k  # (nx, k)
+        ys = cy0 + np.arange(iy0, iy1 + 1, dtype=np.float64)[:, np.newaxis] * res + k  # (ny, k)
+        dx2 = (xs - dcx) * (xs - dcx)
+        dy2 = (ys - dcy) * (ys - dcy)
+        inside = dy2[:, np.newaxis, :, np.newaxis] + dx2[np.newaxis, :, np.newaxis, :] < r * r
+        share[iy0 : iy1 + 1, ix0 : ix1 + 1] += inside.mean(axis=(2, 3))
+    out: NDArray[np.float64] = np.minimum(share, 1.0)
+    return out
+
+
+def solid_truth(scene: Scene, spec: GridSpec, solid: float = SOLID) -> Mask:
+    """The occupied cells of :func:`ground_truth` that obstacles fill by at least ``solid`` of
+    their area: the truth against which a false-free rate counts holes in walls, not the cells
+    a wall face only clips (which sensor and pose noise of a few millimetres decide)."""
+    occ: Mask = ground_truth(scene, spec) & (solid_share(scene, spec) >= solid)
+    return occ
+
+
+__all__ = [
+    "DISC_SAMPLES",
+    "OVERLAP_EPS",
+    "SOLID",
+    "ground_truth",
+    "reachable_free",
+    "solid_share",
+    "solid_truth",
+]
