@@ -30,7 +30,7 @@ from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.replay.summary import ReplaySummary
 from youbot_logs.replay.tally import Box, MapTally, union_box
 from youbot_logs.sim import noise
-from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
 from youbot_logs.sim.scenes import Scene
 
 if TYPE_CHECKING:
@@ -583,7 +583,12 @@ class ReplayEngine:
         if self._tally is None:
             # Kept per tile and refreshed only where either map changed since the last instant
             # (youbot_logs.replay.tally): the same figures as the whole-grid metrics.
-            self._tally = MapTally(spec, self._truth(spec) if self.scene is not None else None)
+            scene = self.scene
+            self._tally = MapTally(
+                spec,
+                self._truth(spec) if scene is not None else None,
+                solid_truth(scene, spec) if scene is not None else None,
+            )
         row: dict[str, Any] = {"t": t_ns / 1e9, "scans": rep.scans_inserted}
         row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))
         self._map_rows.append(row)
@@ -785,6 +790,8 @@ def summarize(
         accuracy_replayed=_last(m, "accuracy_replayed"),
         false_free_logged=_last(m, "false_free_logged"),
         false_free_replayed=_last(m, "false_free_replayed"),
+        false_free_solid_logged=_last(m, "false_free_solid_logged"),
+        false_free_solid_replayed=_last(m, "false_free_solid_replayed"),
         unresolved=unresolved,
         changes=tuple(changes),
     )

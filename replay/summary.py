@@ -49,6 +49,11 @@ class ReplaySummary:
     localization: str = "logged"
     """The ``localization.kind`` re-run on the log's /odom and /gps ('logged': the logged
     poses, a log without them)."""
+    false_free_solid_logged: float = math.nan
+    """The final false-free rate against the truth's cells that obstacles fill by a tenth or
+    more (:func:`~youbot_logs.sim.groundtruth.solid_truth`: not the cells a wall face only
+    clips); NaN without a ground truth."""
+    false_free_solid_replayed: float = math.nan
     poses_compared: int = 0
     poses_changed: int = 0
     """Control steps whose replayed pose is not the logged /pose."""

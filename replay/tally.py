@@ -96,9 +96,19 @@ class MapTally:
         self,
         spec: GridSpec,
         truth: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None,
+        solid: NDArray[np.bool_] | None = None,
     ) -> None:
         self.spec = spec
         self.truth = truth
+        self._solid = (
+            np.zeros(0, dtype=np.int64)
+            if solid is None
+            else np.flatnonzero(np.asarray(solid, dtype=np.bool_).reshape(-1))
+        )
+        """``solid``'s cells (flat indices): the truth's cells obstacles fill by a tenth or more
+        (:func:`~youbot_logs.sim.groundtruth.solid_truth`), counted at every instant (a few
+        thousand cells: a gather, not a tile refresh)."""
+        self.has_solid = solid is not None
         h, w = spec.shape
         self.shape = (h, w)
         nt = (-(-h // TILE), -(-w // TILE))
@@ -171,6 +181,11 @@ class MapTally:
                 )
                 row[f"accuracy_{who}"] = correct / known if known else 1.0
                 row[f"false_free_{who}"] = free_occ / self._occ_total if self._occ_total else 0.0
+        if self.has_solid:
+            n = int(self._solid.size)
+            for who, grid in (("logged", self.logged), ("replayed", replayed)):
+                free = int(np.count_nonzero(grid.reshape(-1)[self._solid] < 0)) if n else 0
+                row[f"false_free_solid_{who}"] = free / n if n else 0.0
         return row
 
     def _refresh(self, box: Box, replayed: NDArray[np.int16]) -> None:

@@ -1,5 +1,6 @@
 """The per-tile map comparison of a replay (youbot_logs.replay.tally) gives, at every instant,
-exactly the whole-grid figures of youbot_logs.metrics, and the sink the same diff."""
+exactly the whole-grid figures of youbot_logs.metrics (the false-free rate against the solid
+truth too), and the sink the same diff."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.engine import resample_to
 from youbot_logs.replay.run import replay_file
 from youbot_logs.replay.tally import changed_box
-from youbot_logs.sim.groundtruth import ground_truth, reachable_free
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
 from youbot_logs.sim.scenes import Scene
 
 
@@ -41,7 +42,7 @@ class _Capture:
 
 
 def _expected(
-    logged: OccupancyGrid, rep: OccupancyGrid, truth: tuple[Any, Any]
+    logged: OccupancyGrid, rep: OccupancyGrid, truth: tuple[Any, Any], solid: Any
 ) -> tuple[dict[str, Any], NDArray[np.uint8]]:
     spec = rep.spec
     rep_cls = rep.classes()
@@ -62,6 +63,7 @@ def _expected(
         row[f"coverage_{who}"] = metrics.coverage(cls, reach)
         row[f"accuracy_{who}"] = metrics.accuracy(cls, occ)
         row[f"false_free_{who}"] = metrics.false_free_rate(cls, occ)
+        row[f"false_free_solid_{who}"] = metrics.false_free_rate(cls, solid)
     return row, diff
 
 
@@ -82,11 +84,13 @@ def _check(log: Path, overrides: list[str]) -> int:
     scene = Scene.from_json(scene_json, source="scene.json")
     spec = sink.instants[0][1].spec
     occ = ground_truth(scene, spec)
+    solid = solid_truth(scene, spec)
+    assert 0 < solid.sum() < occ.sum() and not np.any(solid & ~occ)
     changed = 0
     for (logged, rep, diff), row in zip(sink.instants, result.map_rows, strict=True):
         start = spec.gps_to_cell(np.array(scene.start[:2]))
         reach = reachable_free(occ, (int(start[0]), int(start[1])))
-        want, want_diff = _expected(logged, rep, (occ, reach))
+        want, want_diff = _expected(logged, rep, (occ, reach), solid)
         got = {k: row[k] for k in want}
         assert got == want, (row["t"], {k: (got[k], want[k]) for k in want if got[k] != want[k]})
         assert np.array_equal(diff, want_diff)

@@ -221,6 +221,9 @@ def render_summary(s: dict[str, Any], console: Console) -> None:
     t.add_row(
         "false-free rate (final)", _pct(s["false_free_logged"]), _pct(s["false_free_replayed"])
     )
+    solid = (s.get("false_free_solid_logged"), s.get("false_free_solid_replayed"))
+    if all(isinstance(v, float) and math.isfinite(v) for v in solid):
+        t.add_row("false-free, solid cells (final)", _pct(solid[0]), _pct(solid[1]))
     if s.get("localization", "logged") != "logged":
         t.add_row(
             f"poses ({s['localization']}) compared / changed",
