@@ -94,15 +94,19 @@ def _paint_rectangles(
     return out
 
 
+def _cells_between(lo: float, hi: float, corner: float, cpm: float, n: int) -> tuple[int, int]:
+    """First and last (inclusive) cell indices, clipped to ``[0, n)``, of the cells an interval
+    ``[lo, hi]`` may touch (empty when the first exceeds the last)."""
+    return max(math.floor((lo - corner) * cpm), 0), min(math.ceil((hi - corner) * cpm) - 1, n - 1)
+
+
 def _paint_disc(
     occ: Mask, cx: float, cy: float, r: float, corner_x: float, corner_y: float, cpm: float
 ) -> None:
     """Mark the cells whose square overlaps the disc (distance from centre to square < r)."""
     n = occ.shape[0]
-    ix0 = max(math.floor((cx - r - corner_x) * cpm), 0)
-    ix1 = min(math.ceil((cx + r - corner_x) * cpm) - 1, n - 1)
-    iy0 = max(math.floor((cy - r - corner_y) * cpm), 0)
-    iy1 = min(math.ceil((cy + r - corner_y) * cpm) - 1, n - 1)
+    ix0, ix1 = _cells_between(cx - r, cx + r, corner_x, cpm, n)
+    iy0, iy1 = _cells_between(cy - r, cy + r, corner_y, cpm, n)
     if ix0 > ix1 or iy0 > iy1:
         return
     res = 1.0 / cpm
@@ -142,10 +146,8 @@ def solid_share(scene: Scene, spec: GridSpec) -> NDArray[np.float64]:
     for bx, by, bw, bh, *_ in scene.boxes:
         x0, x1 = bx - bw / 2.0, bx + bw / 2.0
         y0, y1 = by - bh / 2.0, by + bh / 2.0
-        ix0 = max(math.floor((x0 - cx0) * cpm), 0)
-        ix1 = min(math.ceil((x1 - cx0) * cpm) - 1, n - 1)
-        iy0 = max(math.floor((y0 - cy0) * cpm), 0)
-        iy1 = min(math.ceil((y1 - cy0) * cpm) - 1, n - 1)
+        ix0, ix1 = _cells_between(x0, x1, cx0, cpm, n)
+        iy0, iy1 = _cells_between(y0, y1, cy0, cpm, n)
         if ix0 > ix1 or iy0 > iy1:
             continue
         left = cx0 + np.arange(ix0, ix1 + 1, dtype=np.float64) * res
@@ -158,10 +160,8 @@ def solid_share(scene: Scene, spec: GridSpec) -> NDArray[np.float64]:
         share[iy0 : iy1 + 1, ix0 : ix1 + 1] += oy[:, np.newaxis] * ox[np.newaxis, :]
     k = (np.arange(DISC_SAMPLES, dtype=np.float64) + 0.5) / DISC_SAMPLES * res
     for dcx, dcy, r, _height in scene.cylinders:
-        ix0 = max(math.floor((dcx - r - cx0) * cpm), 0)
-        ix1 = min(math.ceil((dcx + r - cx0) * cpm) - 1, n - 1)
-        iy0 = max(math.floor((dcy - r - cy0) * cpm), 0)
-        iy1 = min(math.ceil((dcy + r - cy0) * cpm) - 1, n - 1)
+        ix0, ix1 = _cells_between(dcx - r, dcx + r, cx0, cpm, n)
+        iy0, iy1 = _cells_between(dcy - r, dcy + r, cy0, cpm, n)
         if ix0 > ix1 or iy0 > iy1:
             continue
         xs = cx0 + np.arange(ix0, ix1 + 1, dtype=np.float64)[:, np.newaxis] * res + k  # (nx, k)
