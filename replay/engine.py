@@ -30,7 +30,7 @@ from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.replay.summary import ReplaySummary
 from youbot_logs.replay.tally import Box, MapTally, union_box
 from youbot_logs.sim import noise
-from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
+from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_cells
 from youbot_logs.sim.scenes import Scene
 
 if TYPE_CHECKING:
@@ -584,10 +584,11 @@ class ReplayEngine:
             # Kept per tile and refreshed only where either map changed since the last instant
             # (youbot_logs.replay.tally): the same figures as the whole-grid metrics.
             scene = self.scene
+            truth = self._truth(spec) if scene is not None else None
             self._tally = MapTally(
                 spec,
-                self._truth(spec) if scene is not None else None,
-                solid_truth(scene, spec) if scene is not None else None,
+                truth,
+                None if truth is None or scene is None else truth[0] & solid_cells(scene, spec),
             )
         row: dict[str, Any] = {"t": t_ns / 1e9, "scans": rep.scans_inserted}
         row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))

@@ -174,11 +174,18 @@ def solid_share(scene: Scene, spec: GridSpec) -> NDArray[np.float64]:
     return out
 
 
+def solid_cells(scene: Scene, spec: GridSpec, solid: float = SOLID) -> Mask:
+    """The cells that obstacles fill by at least ``solid`` of their area (all of them occupied
+    in :func:`ground_truth`)."""
+    out: Mask = solid_share(scene, spec) >= solid
+    return out
+
+
 def solid_truth(scene: Scene, spec: GridSpec, solid: float = SOLID) -> Mask:
     """The occupied cells of :func:`ground_truth` that obstacles fill by at least ``solid`` of
     their area: the truth against which a false-free rate counts holes in walls, not the cells
     a wall face only clips (which sensor and pose noise of a few millimetres decide)."""
-    occ: Mask = ground_truth(scene, spec) & (solid_share(scene, spec) >= solid)
+    occ: Mask = ground_truth(scene, spec) & solid_cells(scene, spec, solid)
     return occ
 
 
@@ -188,6 +195,7 @@ __all__ = [
     "SOLID",
     "ground_truth",
     "reachable_free",
+    "solid_cells",
     "solid_share",
     "solid_truth",
 ]
