@@ -92,7 +92,7 @@ def run_one(
 
     from youbot_logs import metrics
     from youbot_logs.recorder.session import Progress, Session
-    from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
+    from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_cells
     from youbot_logs.sim.scenes import load_scene
 
     cfg = stack_config(stack, sets)
@@ -133,7 +133,7 @@ def run_one(
         "coverage": metrics.coverage(cls, reach),
         "accuracy": metrics.accuracy(cls, occ),
         "false_free": metrics.false_free_rate(cls, occ),
-        "false_free_solid": metrics.false_free_rate(cls, solid_truth(scene, grid.spec)),
+        "false_free_solid": metrics.false_free_rate(cls, occ & solid_cells(scene, grid.spec)),
         "distance": summary.distance,
         "plans_ok": summary.plans_ok,
         "plans_failed": summary.plans_failed,

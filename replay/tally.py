@@ -184,7 +184,7 @@ class MapTally:
         if self.has_solid:
             n = int(self._solid.size)
             for who, grid in (("logged", self.logged), ("replayed", replayed)):
-                free = int(np.count_nonzero(grid.reshape(-1)[self._solid] < 0)) if n else 0
+                free = int(np.count_nonzero(grid.reshape(-1)[self._solid] < 0))
                 row[f"false_free_solid_{who}"] = free / n if n else 0.0
         return row
 
