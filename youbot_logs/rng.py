@@ -88,12 +88,11 @@ def _box_muller_kernel() -> Callable[[NDArray[np.float64], NDArray[np.float64]],
     draws no scan noise never starts numba for it."""
     global _box_muller
     if _box_muller is None:
-        import numba
-
         from youbot_logs import _numba_init, _pmath_nb  # noqa: F401  (registers pmath's forms)
+        from youbot_logs._jitcache import njit
 
         _numba_init.start_target()
-        _box_muller = numba.njit(cache=True)(_box_muller_py)
+        _box_muller = njit()(_box_muller_py)
     return _box_muller
 
 

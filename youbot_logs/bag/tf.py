@@ -26,13 +26,13 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import NDArray
 
 import youbot_logs._pmath_nb  # noqa: F401  (registers pmath's kernels with numba)
 from youbot_logs import pmath
+from youbot_logs._jitcache import njit
 from youbot_logs.errors import TransformError
 
 Vec3 = tuple[float, float, float]
@@ -262,8 +262,8 @@ for _fn in (_qmul, _rotate, _compose, _invert, _normalized, slerp, _lerp, _yaw, 
 register_jitable(_sample)
 register_jitable(_chain_at)
 # the GIL is kept: a plan's rows are its scratch space
-_planar_pair: Callable[..., tuple[bool, float, float, float, float, float, float, bool]] = (
-    numba.njit(cache=True)(_planar_pair_py)
+_planar_pair: Callable[..., tuple[bool, float, float, float, float, float, float, bool]] = njit()(
+    _planar_pair_py
 )
 
 _STAMP_LIMIT = 1 << 62

@@ -16,11 +16,11 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import _pmath_nb as pmath
+from youbot_logs._jitcache import njit
 
 F64 = NDArray[np.float64]
 
@@ -64,7 +64,7 @@ def _sum_py(a: F64, n: int) -> float:
     return 0.0 + acc
 
 
-_sum: Callable[[F64, int], float] = numba.njit(cache=True)(_sum_py)
+_sum: Callable[[F64, int], float] = njit()(_sum_py)
 
 
 def _wrap_py(a: float) -> float:
@@ -72,7 +72,7 @@ def _wrap_py(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-_wrap = numba.njit(cache=True)(_wrap_py)
+_wrap = njit()(_wrap_py)
 
 
 def _seed_command_py(
@@ -186,9 +186,7 @@ def _seed_command_py(
     return v * ca, v * sa, omega, True
 
 
-_seed_command: Callable[..., tuple[float, float, float, bool]] = numba.njit(cache=True)(
-    _seed_command_py
-)
+_seed_command: Callable[..., tuple[float, float, float, bool]] = njit()(_seed_command_py)
 
 
 def _any_in_rect_py(
@@ -206,7 +204,7 @@ def _any_in_rect_py(
     return False
 
 
-_any_in_rect = numba.njit(cache=True, inline="always")(_any_in_rect_py)
+_any_in_rect = njit(inline="always")(_any_in_rect_py)
 
 
 def _footprint_hit_py(
@@ -229,7 +227,7 @@ def _footprint_hit_py(
     return _any_in_rect(close, nc, x, y, s, c, length / 2.0 + 0.0, width / 2.0 + 0.0)
 
 
-_footprint_hit = numba.njit(cache=True)(_footprint_hit_py)
+_footprint_hit = njit()(_footprint_hit_py)
 
 
 def _safe_command_py(
@@ -306,7 +304,7 @@ def _safe_command_py(
     return 3
 
 
-_safe_command: Callable[..., int] = numba.njit(cache=True)(_safe_command_py)
+_safe_command: Callable[..., int] = njit()(_safe_command_py)
 
 
 def seed_command(

@@ -33,12 +33,12 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import _pmath_nb as pmath_nb
 from youbot_logs import pmath
+from youbot_logs._jitcache import njit
 from youbot_logs.config import RobotConfig
 from youbot_logs.control.kinematics import (
     MAX_STEP_M,
@@ -109,7 +109,7 @@ def _wrap_py(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-_wrap = numba.njit(cache=True)(_wrap_py)
+_wrap = njit()(_wrap_py)
 
 
 def _limit_py(
@@ -140,7 +140,7 @@ def _limit_py(
     return vf, vl, w
 
 
-_limit = numba.njit(cache=True)(_limit_py)
+_limit = njit()(_limit_py)
 
 
 def _integrate_py(
@@ -160,7 +160,7 @@ def _integrate_py(
     return (x + c * bx - s * by, y + s * bx + c * by, _wrap(yaw + th))
 
 
-_integrate = numba.njit(cache=True)(_integrate_py)
+_integrate = njit()(_integrate_py)
 
 
 def _sweep_py(
@@ -205,7 +205,7 @@ def _sweep_py(
     return buf[:m].copy(), f0, f1, f2
 
 
-_sweep = numba.njit(cache=True)(_sweep_py)
+_sweep = njit()(_sweep_py)
 
 
 def _touches_py(
@@ -226,7 +226,7 @@ def _touches_py(
     return abs(dx) <= half + hx * ac + hy * as_ and abs(dy) <= half + hx * as_ + hy * ac
 
 
-_touches = numba.njit(cache=True)(_touches_py)
+_touches = njit()(_touches_py)
 
 
 def _obstacles_py(
@@ -289,7 +289,7 @@ def _obstacles_py(
     return ox[:m].copy(), oy[:m].copy(), grow_[:m].copy(), size[:m].copy()
 
 
-_obstacles = numba.njit(cache=True)(_obstacles_py)
+_obstacles = njit()(_obstacles_py)
 
 
 def _clear_py(
@@ -314,7 +314,7 @@ def _clear_py(
     return True
 
 
-_clear = numba.njit(cache=True)(_clear_py)
+_clear = njit()(_clear_py)
 
 
 def _limits(robot: RobotConfig) -> F64:
@@ -450,7 +450,7 @@ def _window(n: int, g: float, half: float) -> tuple[int, int]:
     return max(math.floor(g - half) - 1, 0), min(math.floor(g + half) + 2, n)
 
 
-_window_nb = numba.njit(cache=True)(_window)
+_window_nb = njit()(_window)
 
 
 def _mark_py(
@@ -492,7 +492,7 @@ def _mark_py(
                 swept[iy, ix] = True
 
 
-_mark = numba.njit(cache=True)(_mark_py)
+_mark = njit()(_mark_py)
 
 
 def _blocked_py(
@@ -526,7 +526,7 @@ def _blocked_py(
     return out[:m].copy()
 
 
-_blocked = numba.njit(cache=True)(_blocked_py)
+_blocked = njit()(_blocked_py)
 
 
 def mark_swept(

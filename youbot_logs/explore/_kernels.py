@@ -13,9 +13,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from youbot_logs._jitcache import njit
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -131,9 +132,9 @@ def _frontier_clusters_py(cls: NDArray[Any], min_unknown: int) -> tuple[I64, I64
     return fx, fy, lab, sizes[:nlab].copy()
 
 
-frontier_clusters: Callable[[NDArray[Any], int], tuple[I64, I64, I64, I64]] = numba.njit(
-    cache=True
-)(_frontier_clusters_py)
+frontier_clusters: Callable[[NDArray[Any], int], tuple[I64, I64, I64, I64]] = njit()(
+    _frontier_clusters_py
+)
 
 
 def _distance_transform_py(free: BoolGrid, sx: int, sy: int) -> I64:
@@ -204,9 +205,7 @@ def _distance_transform_py(free: BoolGrid, sx: int, sy: int) -> I64:
     return dist.reshape(h + 2, pw)[1 : h + 1, 1 : w + 1].copy()
 
 
-distance_transform: Callable[[BoolGrid, int, int], I64] = numba.njit(cache=True)(
-    _distance_transform_py
-)
+distance_transform: Callable[[BoolGrid, int, int], I64] = njit()(_distance_transform_py)
 
 
 def _line_clear_py(occ: BoolGrid, x0: int, y0: int, x1: int, y1: int) -> bool:
@@ -223,7 +222,7 @@ def _line_clear_py(occ: BoolGrid, x0: int, y0: int, x1: int, y1: int) -> bool:
     return True
 
 
-line_clear: Callable[[BoolGrid, int, int, int, int], bool] = numba.njit(cache=True)(_line_clear_py)
+line_clear: Callable[[BoolGrid, int, int, int, int], bool] = njit()(_line_clear_py)
 
 
 def _piece_goals_py(
@@ -278,9 +277,9 @@ def _piece_goals_py(
     return best
 
 
-piece_goals: Callable[[I64, I64, I64, F64, I64, BoolGrid, float, int], I64] = numba.njit(
-    cache=True
-)(_piece_goals_py)
+piece_goals: Callable[[I64, I64, I64, F64, I64, BoolGrid, float, int], I64] = njit()(
+    _piece_goals_py
+)
 
 
 def _corners_py(occ: BoolGrid, gx: I64, gy: I64, radius: int) -> F64:
@@ -310,7 +309,7 @@ def _corners_py(occ: BoolGrid, gx: I64, gy: I64, radius: int) -> F64:
     return out
 
 
-corners: Callable[[BoolGrid, I64, I64, int], F64] = numba.njit(cache=True)(_corners_py)
+corners: Callable[[BoolGrid, I64, I64, int], F64] = njit()(_corners_py)
 
 
 def _split_py(fx: I64, fy: I64, lab: I64, nlab: int, split_cells: float) -> I64:
@@ -354,7 +353,7 @@ def _split_py(fx: I64, fy: I64, lab: I64, nlab: int, split_cells: float) -> I64:
     return out
 
 
-split: Callable[[I64, I64, I64, int, float], I64] = numba.njit(cache=True)(_split_py)
+split: Callable[[I64, I64, I64, int, float], I64] = njit()(_split_py)
 
 
 def _info_gain_py(
@@ -405,9 +404,7 @@ def _info_gain_py(
     return out
 
 
-info_gain: Callable[[NDArray[Any], I64, I64, F64, F64, float, int], I64] = numba.njit(cache=True)(
-    _info_gain_py
-)
+info_gain: Callable[[NDArray[Any], I64, I64, F64, F64, float, int], I64] = njit()(_info_gain_py)
 
 
 __all__ = [

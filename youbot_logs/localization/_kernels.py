@@ -8,12 +8,12 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import NDArray
 
 from youbot_logs import _pmath_nb as pmath
+from youbot_logs._jitcache import njit
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -212,7 +212,7 @@ def _add_hits_py(
 
 register_jitable(_value)  # callable from the search, the same source
 register_jitable(_stamp_one)  # one cell's stamp, shared by the three table builders
-_jit: Callable[..., Any] = numba.njit(cache=True)
+_jit: Callable[..., Any] = njit()
 stamp: Callable[[NDArray[np.bool_], F64, int], F64] = _jit(_stamp_py)
 stamp_cells: Callable[[F64, I64, I64, F64, int], None] = _jit(_stamp_cells_py)
 add_hits: Callable[..., bool] = _jit(_add_hits_py)

@@ -13,6 +13,8 @@ updates, so the maps end exactly as each configuration alone would leave them
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -99,7 +101,9 @@ class PairBatch(ScanBatch):
         la, lb = self.maps.levels
         args = self._args
         assert args is not None
-        kernel.insert_pair_batch(self.maps.cells, *args, la, lb, int(r0), int(r1), boxes, status)
+        # one tuple of the kernel's arguments: mypy gives a starred tuple every parameter left
+        call: tuple[Any, ...] = (self.maps.cells, *args, la, lb, int(r0), int(r1), boxes, status)
+        kernel.insert_pair_batch(*call)
         return boxes, status
 
     def apply(self) -> list[ScanDone | MapCopy | Mark]:

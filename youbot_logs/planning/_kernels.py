@@ -4,8 +4,9 @@ Coordinates here are *continuous grid units*: ``g = gps_to_map(p) * cells_per_m`
 ``(ix, iy)`` covers ``[ix, ix + 1) x [iy, iy + 1)`` and ``floor(g)`` is the cell of a point (the
 same floor as :meth:`GridSpec.gps_to_cell`). Arrays are indexed ``[iy, ix]``.
 
-The kernels are plain Python functions compiled with ``numba.njit(cache=True)`` at import time
-(lazily on first call); the typed wrappers in :mod:`.prm` and :mod:`.grid` are the public face.
+The kernels are plain Python functions wrapped by :func:`youbot_logs._jitcache.njit` at import
+time (compiled, or loaded from numba's cache, on first call); the typed wrappers in :mod:`.prm`
+and :mod:`.grid` are the public face.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from youbot_logs import _pmath_nb as pmath
+from youbot_logs._jitcache import njit
 
 BoolGrid = NDArray[np.bool_]
 F64 = NDArray[np.float64]
@@ -31,7 +32,7 @@ def _cell_ok_py(free: BoolGrid, ix: int, iy: int) -> bool:
     return 0 <= ix < w and 0 <= iy < h and bool(free[iy, ix])
 
 
-_cell_ok: Callable[[BoolGrid, int, int], bool] = numba.njit(cache=True)(_cell_ok_py)
+_cell_ok: Callable[[BoolGrid, int, int], bool] = njit()(_cell_ok_py)
 
 
 def _axis_py(g0: float, g1: float, i: int) -> tuple[int, float, float]:
@@ -48,7 +49,7 @@ def _axis_py(g0: float, g1: float, i: int) -> tuple[int, float, float]:
     return 0, math.inf, math.inf
 
 
-_axis: Callable[[float, float, int], tuple[int, float, float]] = numba.njit(cache=True)(_axis_py)
+_axis: Callable[[float, float, int], tuple[int, float, float]] = njit()(_axis_py)
 
 
 def _segment_free_py(
@@ -101,9 +102,9 @@ def _segment_free_py(
     return True
 
 
-_segment_free: Callable[[BoolGrid, float, float, float, float, float], bool] = numba.njit(
-    cache=True
-)(_segment_free_py)
+_segment_free: Callable[[BoolGrid, float, float, float, float, float], bool] = njit()(
+    _segment_free_py
+)
 
 
 def _segments_free_py(free: BoolGrid, a: F64, b: F64) -> BoolGrid:
@@ -115,7 +116,7 @@ def _segments_free_py(free: BoolGrid, a: F64, b: F64) -> BoolGrid:
     return out
 
 
-_segments_free: Callable[[BoolGrid, F64, F64], BoolGrid] = numba.njit(cache=True)(_segments_free_py)
+_segments_free: Callable[[BoolGrid, F64, F64], BoolGrid] = njit()(_segments_free_py)
 
 
 def _roadmap_edges_py(free: BoolGrid, pts: F64, first_new: int, r2: float) -> I64:
@@ -139,9 +140,7 @@ def _roadmap_edges_py(free: BoolGrid, pts: F64, first_new: int, r2: float) -> I6
     return out[:k].copy()
 
 
-_roadmap_edges: Callable[[BoolGrid, F64, int, float], I64] = numba.njit(cache=True)(
-    _roadmap_edges_py
-)
+_roadmap_edges: Callable[[BoolGrid, F64, int, float], I64] = njit()(_roadmap_edges_py)
 
 
 def _first_visible_py(free: BoolGrid, px: float, py: float, pts: F64, order: I64) -> int:
@@ -153,9 +152,7 @@ def _first_visible_py(free: BoolGrid, px: float, py: float, pts: F64, order: I64
     return -1
 
 
-_first_visible: Callable[[BoolGrid, float, float, F64, I64], int] = numba.njit(cache=True)(
-    _first_visible_py
-)
+_first_visible: Callable[[BoolGrid, float, float, F64, I64], int] = njit()(_first_visible_py)
 
 
 def _octile_py(ax: int, ay: int) -> float:
@@ -164,7 +161,7 @@ def _octile_py(ax: int, ay: int) -> float:
     return float(max(ax, ay)) + (math.sqrt(2.0) - 1.0) * min(ax, ay)
 
 
-_octile: Callable[[int, int], float] = numba.njit(cache=True)(_octile_py)
+_octile: Callable[[int, int], float] = njit()(_octile_py)
 
 
 def _walk_back_py(parent: I64, start: int, goal: int) -> I64:
@@ -182,7 +179,7 @@ def _walk_back_py(parent: I64, start: int, goal: int) -> I64:
     return out
 
 
-_walk_back: Callable[[I64, int, int], I64] = numba.njit(cache=True)(_walk_back_py)
+_walk_back: Callable[[I64, int, int], I64] = njit()(_walk_back_py)
 
 
 def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) -> I64:
@@ -224,7 +221,7 @@ def _graph_astar_py(pos: F64, indptr: I64, indices: I64, start: int, goal: int) 
     return _walk_back(parent, start, goal)
 
 
-_graph_astar: Callable[[F64, I64, I64, int, int], I64] = numba.njit(cache=True)(_graph_astar_py)
+_graph_astar: Callable[[F64, I64, I64, int, int], I64] = njit()(_graph_astar_py)
 
 
 def _merge_edges_py(a: I64, b: I64) -> I64:
@@ -249,7 +246,7 @@ def _merge_edges_py(a: I64, b: I64) -> I64:
     return out
 
 
-_merge_edges: Callable[[I64, I64], I64] = numba.njit(cache=True)(_merge_edges_py)
+_merge_edges: Callable[[I64, I64], I64] = njit()(_merge_edges_py)
 
 
 def _nearest_visible_py(free: BoolGrid, pts: F64, px: float, py: float) -> int:
@@ -265,9 +262,7 @@ def _nearest_visible_py(free: BoolGrid, pts: F64, px: float, py: float) -> int:
     return _first_visible(free, px, py, pts, order)
 
 
-_nearest_visible: Callable[[BoolGrid, F64, float, float], int] = numba.njit(cache=True)(
-    _nearest_visible_py
-)
+_nearest_visible: Callable[[BoolGrid, F64, float, float], int] = njit()(_nearest_visible_py)
 
 
 def _graph_route_py(pos: F64, edges: I64, start: int, goal: int) -> I64:
@@ -293,7 +288,7 @@ def _graph_route_py(pos: F64, edges: I64, start: int, goal: int) -> I64:
     return _graph_astar(pos, indptr, indices, start, goal)
 
 
-_graph_route: Callable[[F64, I64, int, int], I64] = numba.njit(cache=True)(_graph_route_py)
+_graph_route: Callable[[F64, I64, int, int], I64] = njit()(_graph_route_py)
 
 
 def _prm_attempt_py(
@@ -364,9 +359,7 @@ def _prm_attempt_py(
     return pts, edges, ns, ng, _graph_route(pos, both, m, m + 1), True
 
 
-_prm_attempt: Callable[..., tuple[F64, I64, int, int, I64, bool]] = numba.njit(cache=True)(
-    _prm_attempt_py
-)
+_prm_attempt: Callable[..., tuple[F64, I64, int, int, I64, bool]] = njit()(_prm_attempt_py)
 
 
 def segment_free_grid(free: BoolGrid, a: F64, b: F64, escape_t: float = -1.0) -> bool:
@@ -475,7 +468,7 @@ def _clearance_py(free: BoolGrid, cap: int, y0: int, y1: int, x0: int, x1: int) 
     return out
 
 
-_clearance: Callable[..., NDArray[Any]] = numba.njit(cache=True)(_clearance_py)
+_clearance: Callable[..., NDArray[Any]] = njit()(_clearance_py)
 
 
 def _astar_py(
@@ -551,7 +544,7 @@ def _astar_py(
     return _walk_back(parent, start, goal)
 
 
-_astar: Callable[..., I64] = numba.njit(cache=True)(_astar_py)
+_astar: Callable[..., I64] = njit()(_astar_py)
 
 _NO_CLEARANCE = np.zeros((1, 1), dtype=np.int32)
 """The clearance the plain search passes (never read at weight 0)."""
@@ -564,7 +557,7 @@ def _clear_at_py(clear: NDArray[Any], ix: int, iy: int) -> int:
     return -1
 
 
-_clear_at: Callable[..., int] = numba.njit(cache=True)(_clear_at_py)
+_clear_at: Callable[..., int] = njit()(_clear_at_py)
 
 
 def _segment_min_clear_py(
@@ -611,7 +604,7 @@ def _segment_min_clear_py(
     return best
 
 
-_segment_min_clear: Callable[..., int] = numba.njit(cache=True)(_segment_min_clear_py)
+_segment_min_clear: Callable[..., int] = njit()(_segment_min_clear_py)
 
 
 def _smooth_py(pts: F64, clear: NDArray[Any], comfort: int) -> I64:
@@ -650,7 +643,7 @@ def _smooth_py(pts: F64, clear: NDArray[Any], comfort: int) -> I64:
     return keep[:k].copy()
 
 
-_smooth: Callable[..., I64] = numba.njit(cache=True)(_smooth_py)
+_smooth: Callable[..., I64] = njit()(_smooth_py)
 
 
 def clearance(free: BoolGrid, cap: int) -> NDArray[np.int32]:
@@ -731,4 +724,4 @@ def _hausdorff_sq_py(a: F64, b: F64) -> float:
     return best_row if best_row > best_col else best_col
 
 
-hausdorff_sq: Callable[[F64, F64], float] = numba.njit(cache=True, nogil=True)(_hausdorff_sq_py)
+hausdorff_sq: Callable[[F64, F64], float] = njit(nogil=True)(_hausdorff_sq_py)
