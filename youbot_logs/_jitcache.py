@@ -167,7 +167,8 @@ def njit(**options: Any) -> Callable[[F], F]:
     dispatcher is typed as the function it compiles (it takes the same arguments)."""
 
     def compile_(fn: F) -> F:
-        disp: Any = numba.njit(cache=True, **options)(fn)
+        # what numba.njit(cache=True) does (Dispatcher.enable_caching), with the stamped cache
+        disp: Any = numba.njit(**options)(fn)
         disp._cache = _StampedCache(fn)  # type: ignore[no-untyped-call]
         return disp  # type: ignore[no-any-return]
 
