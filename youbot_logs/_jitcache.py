@@ -5,7 +5,8 @@ that calls a compiled helper of another module, or reads a constant from one, ho
 copy of that code or value. When only the other module changes, plain numba keeps loading the
 stale copy, and the kernel computes the old result. For a toolkit whose replays must repeat a
 recording bit for bit, a stale kernel is a wrong answer. It shows in a working tree that edits
-the helpers; a clean install compiles afresh.
+the helpers, and after an upgrade in place that changes a helper's module but not the kernel's
+(numba's cache files in ``__pycache__`` outlive the package's files).
 
 :func:`njit` compiles like ``numba.njit(cache=True, ...)``. Its cache entries are also stamped
 with the content of every module of the package that the kernel's module imports, directly or
