@@ -28,7 +28,7 @@ from youbot_logs.mapping import OccupancyGrid, inflation_radius_cells
 from youbot_logs.mapping.batch import MapCopy, Mark, ScanDone
 from youbot_logs.mapping.inflation import traversable_window
 from youbot_logs.replay.summary import ReplaySummary
-from youbot_logs.replay.tally import Box, MapTally, union_box
+from youbot_logs.replay.tally import LOGGED_TRUTH_KEYS, Box, MapTally, union_box
 from youbot_logs.sim import noise
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_cells
 from youbot_logs.sim.scenes import Scene
@@ -421,6 +421,9 @@ class ReplayEngine:
         self._start: tuple[float, float] | None = None
         self._last_t = 0.0
         self._tally: MapTally | None = None
+        self._own_tally: MapTally | None = None
+        """The logged map's truth figures on its own grid, when the replay's grid differs
+        (:meth:`_logged_on_its_grid`)."""
         self._nav: NDArray[np.bool_] | None = None
         self._nav_key: tuple[float, bool] | None = None
         self._no_diff: dict[tuple[int, int], NDArray[np.uint8]] = {}
@@ -578,20 +581,38 @@ class ReplayEngine:
             self._gt[spec] = (occ, reachable_free(occ, (int(start_cell[0]), int(start_cell[1]))))
         return self._gt[spec]
 
+    def _new_tally(self, spec: GridSpec) -> MapTally:
+        """A tally on grid ``spec``, with the ground truth there when the log has a scene."""
+        scene = self.scene
+        truth = self._truth(spec) if scene is not None else None
+        return MapTally(
+            spec,
+            truth,
+            None if truth is None or scene is None else truth[0] & solid_cells(scene, spec),
+        )
+
+    def _logged_on_its_grid(self, logged: OccupancyGrid) -> dict[str, float]:
+        """The logged map's coverage, accuracy and false-free rates on its own grid, against
+        the ground truth there: what the recording scored. Its cells are compared with the
+        replayed map's on the replayed grid (resampled), but a map resampled to another grid
+        loses or gains wall cells, so its truth figures are taken before that."""
+        own = self._own_tally
+        if own is None or own.spec != logged.spec:
+            own = self._own_tally = self._new_tally(logged.spec)
+        # the logged map against itself: only its "logged" figures are read
+        figures = own.compare(logged.spec, logged.logodds, logged.logodds)
+        return {k: v for k, v in figures.items() if k in LOGGED_TRUTH_KEYS}
+
     def _compare_map(self, t_ns: int, logged: OccupancyGrid, rep: OccupancyGrid) -> None:
         spec = rep.spec
         if self._tally is None:
             # Kept per tile and refreshed only where either map changed since the last instant
             # (youbot_logs.replay.tally): the same figures as the whole-grid metrics.
-            scene = self.scene
-            truth = self._truth(spec) if scene is not None else None
-            self._tally = MapTally(
-                spec,
-                truth,
-                None if truth is None or scene is None else truth[0] & solid_cells(scene, spec),
-            )
+            self._tally = self._new_tally(spec)
         row: dict[str, Any] = {"t": t_ns / 1e9, "scans": rep.scans_inserted}
         row.update(self._tally.compare(logged.spec, logged.logodds, rep.logodds))
+        if logged.spec != spec and self.scene is not None:
+            row.update(self._logged_on_its_grid(logged))
         self._map_rows.append(row)
         if self.sink is not None:
             if row["cells_changed"] == 0:

@@ -7,7 +7,8 @@ cells (counts, and the largest |Δp|) and recomputes only the tiles meeting the 
 that changed in either map since the last instant. The sums over the tiles are the whole-grid
 figures of :mod:`youbot_logs.metrics`, exactly (integer counts, the same divisions; a test
 checks every row against them). A logged map of another geometry is resampled to the replayed
-grid (nearest cell) once, then only over the box where it changed.
+grid (nearest cell) once, then only over the box where it changed; its own truth figures
+(:data:`LOGGED_TRUTH_KEYS`) then come from a second tally on its own grid (the engine's).
 """
 
 from __future__ import annotations
@@ -32,6 +33,12 @@ _CHANGED, _INTER, _UNION = 0, 1, 2
 _DIFF0 = 3
 _TRUTH0 = _DIFF0 + len(_DIFFS)  # (reach&free, reach, known, correct, free&occ) x (logged, rep)
 _N = _TRUTH0 + 10
+
+LOGGED_TRUTH_KEYS = frozenset(
+    ("coverage_logged", "accuracy_logged", "false_free_logged", "false_free_solid_logged")
+)
+"""The logged map's figures against the ground truth: on a logged map of another grid, the
+engine takes them from a tally on that grid, not from the resampled copy."""
 
 
 def union_box(a: Box | None, b: Box) -> Box | None:
@@ -215,4 +222,4 @@ _NO_TRUTH = np.zeros((1, 1), dtype=np.bool_)
 _TABLE = probability_table()
 
 
-__all__ = ["TILE", "Box", "MapTally", "changed_box", "union_box"]
+__all__ = ["LOGGED_TRUTH_KEYS", "TILE", "Box", "MapTally", "changed_box", "union_box"]

@@ -13,10 +13,11 @@ from conftest import REFERENCE_LOG, record
 from numpy.typing import NDArray
 
 from youbot_logs import cells, metrics
+from youbot_logs.frames import GridSpec
 from youbot_logs.mapping import OccupancyGrid
 from youbot_logs.replay.engine import resample_to
 from youbot_logs.replay.run import replay_file
-from youbot_logs.replay.tally import changed_box
+from youbot_logs.replay.tally import LOGGED_TRUTH_KEYS, changed_box
 from youbot_logs.sim.groundtruth import ground_truth, reachable_free, solid_truth
 from youbot_logs.sim.scenes import Scene
 
@@ -42,8 +43,13 @@ class _Capture:
 
 
 def _expected(
-    logged: OccupancyGrid, rep: OccupancyGrid, truth: tuple[Any, Any], solid: Any
+    logged: OccupancyGrid,
+    rep: OccupancyGrid,
+    truth: tuple[Any, Any, Any],
+    logged_truth: tuple[Any, Any, Any],
 ) -> tuple[dict[str, Any], NDArray[np.uint8]]:
+    """The instant's row from whole-grid metrics. The cells compare on the replayed grid (the
+    logged map resampled to it); each map's truth figures are on its own grid."""
     spec = rep.spec
     rep_cls = rep.classes()
     logged_cls = resample_to(logged.classes(), logged.spec, spec, cells.UNKNOWN)
@@ -58,8 +64,10 @@ def _expected(
     for cid in metrics.DIFF_LABELS:
         if cid != metrics.DIFF_SAME:
             row[metrics.diff_column(cid)] = int(counts[cid])
-    occ, reach = truth
-    for who, cls in (("logged", logged_cls), ("replayed", rep_cls)):
+    for who, cls, (occ, reach, solid) in (
+        ("logged", logged.classes(), logged_truth),
+        ("replayed", rep_cls, truth),
+    ):
         row[f"coverage_{who}"] = metrics.coverage(cls, reach)
         row[f"accuracy_{who}"] = metrics.accuracy(cls, occ)
         row[f"false_free_{who}"] = metrics.false_free_rate(cls, occ)
@@ -82,15 +90,20 @@ def _check(log: Path, overrides: list[str]) -> int:
     with LogReader(log) as reader:
         scene_json = reader.attachments()["scene.json"]
     scene = Scene.from_json(scene_json, source="scene.json")
-    spec = sink.instants[0][1].spec
-    occ = ground_truth(scene, spec)
-    solid = solid_truth(scene, spec)
-    assert 0 < solid.sum() < occ.sum() and not np.any(solid & ~occ)
+    truths: dict[GridSpec, tuple[Any, Any, Any]] = {}
+
+    def truth_at(spec: GridSpec) -> tuple[Any, Any, Any]:
+        if spec not in truths:
+            occ = ground_truth(scene, spec)
+            solid = solid_truth(scene, spec)
+            assert 0 < solid.sum() < occ.sum() and not np.any(solid & ~occ)
+            start = spec.gps_to_cell(np.array(scene.start[:2]))
+            truths[spec] = (occ, reachable_free(occ, (int(start[0]), int(start[1]))), solid)
+        return truths[spec]
+
     changed = 0
     for (logged, rep, diff), row in zip(sink.instants, result.map_rows, strict=True):
-        start = spec.gps_to_cell(np.array(scene.start[:2]))
-        reach = reachable_free(occ, (int(start[0]), int(start[1])))
-        want, want_diff = _expected(logged, rep, (occ, reach), solid)
+        want, want_diff = _expected(logged, rep, truth_at(rep.spec), truth_at(logged.spec))
         got = {k: row[k] for k in want}
         assert got == want, (row["t"], {k: (got[k], want[k]) for k in want if got[k] != want[k]})
         assert np.array_equal(diff, want_diff)
@@ -111,6 +124,22 @@ def _check(log: Path, overrides: list[str]) -> int:
 def test_every_row_equals_the_whole_grid_figures(overrides: list[str]) -> None:
     changed = _check(REFERENCE_LOG, overrides)
     assert (changed == 0) == (overrides == [])
+
+
+@pytest.mark.parametrize(
+    "overrides", [["mapping.cells_per_m=10"], ["mapping.cells_per_m=3", "mapping.size_m=40"]]
+)
+def test_the_logged_figures_do_not_depend_on_the_replays_grid(overrides: list[str]) -> None:
+    """A replay on another grid scores the logged map as the recording did (on its own grid):
+    the same logged coverage, accuracy and false-free rates, at every instant and at the end,
+    as a replay with the logged configuration."""
+    own = replay_file(REFERENCE_LOG, [])
+    other = replay_file(REFERENCE_LOG, overrides)
+    assert other.map_rows[0]["cells_changed"] > 0  # another grid indeed
+    for a, b in zip(own.map_rows, other.map_rows, strict=True):
+        assert {k: a[k] for k in LOGGED_TRUTH_KEYS} == {k: b[k] for k in LOGGED_TRUTH_KEYS}
+    for k in ("coverage_logged", "accuracy_logged", "false_free_logged"):
+        assert getattr(other.summary, k) == getattr(own.summary, k)
 
 
 def test_a_longer_log_with_an_override(tmp_path: Path) -> None:
