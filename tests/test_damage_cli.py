@@ -437,6 +437,7 @@ def test_outputs_and_options_are_checked_before_any_work(
         ("mapping.p_end=0.9999", "mapping.p_end = 0.9999 must lie between"),
         ("mapping.p_free=0.49999", "rounds to 0 log-odds levels"),
         ("gps.noise_xy=-0.1", "gps.noise_xy = -0.1 must not be negative"),
+        ("mapping.hit_offset_m=-0.05", "mapping.hit_offset_m = -0.05 must lie above -0.05"),
         ("sensor.rays=1", "sensor.rays = 1 must be at least 2"),
         ("explore.half_angle_deg=200", "explore.half_angle_deg = 200.0 must lie in (0, 180]"),
         ("mapping.size_m=50.1", "must be a whole number of cells"),

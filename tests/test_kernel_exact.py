@@ -186,7 +186,7 @@ def test_scan_endpoints_equal_the_reference_bit_for_bit(seed: int) -> None:
         ranges[rng.random(n) < 0.05] = 0.0
         pose = (float(rng.uniform(-30, 30)), float(rng.uniform(-30, 30)), yaw)
         for stride in (1, 2, 3):
-            for hit_offset in (0.0, 0.0123):
+            for hit_offset in (0.0, 0.0123, -0.0123):
                 g1x, g1y, hit = scan_rays.scan_endpoints(
                     pose[0], pose[1], yaw, ox, oy, half, cpm, ranges, angles, max_range,
                     stride, hit_offset,

@@ -36,6 +36,32 @@ def test_a_wall_face_on_a_cell_edge_marks_the_wall_cell_with_a_hit_offset() -> N
     assert counts[0.0] > 10 and counts[0.001] == 0
 
 
+def test_a_negative_hit_offset_places_every_hit_nearer_and_stops_at_the_laser() -> None:
+    """``hit_offset_m`` -0.03: hits on a face 2 cm past a cell edge land in the cell in front
+    of it; a hit nearer than the offset ends at the laser, not behind it."""
+    spec = GridSpec((0.0, 0.0), 10.0, 10)
+    angles = np.linspace(-0.3, 0.3, 121)
+    ranges = 1.02 / np.cos(angles)
+    front, wall = (int(spec.gps_to_cell(np.array([x, 0.0]))[0]) for x in (0.95, 1.05))
+    rows = slice(int(spec.gps_to_cell(np.array([0.0, -0.2]))[1]), None)
+    for offset, hit_cell in ((0.0, wall), (-0.03, front)):
+        cfg = MappingConfig(size_m=10.0, cells_per_m=10, update="per_cell", hit_offset_m=offset)
+        g = OccupancyGrid(cfg, spec)
+        g.insert_scan((0.0, 0.0, 0.0), ranges, angles, 5.0)
+        cls = g.classes()
+        band = cls[rows][:5, hit_cell]  # the cells round the x axis
+        assert np.all(band == OCCUPIED), (offset, band)
+        if offset:
+            assert np.all(cls[rows][:5, wall] == -1)  # nothing reached the face's own cells
+    # a 1 cm range with a 3 cm offset: the hit lands in the laser's own cell
+    g = OccupancyGrid(MappingConfig(size_m=10.0, cells_per_m=10, hit_offset_m=-0.03), spec)
+    g.insert_scan((0.05, 0.05, 0.0), np.array([0.01]), np.array([0.0]), 5.0)
+    here = spec.gps_to_cell(np.array([0.05, 0.05]))
+    cls = g.classes()
+    assert cls[int(here[1]), int(here[0])] == OCCUPIED
+    assert np.count_nonzero(cls != -1) == 1
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(0, 5), st.integers(4, 50))
 def test_inflate_of_the_touched_box_equals_the_full_filter(seed: int, r: int, n: int) -> None:

@@ -49,9 +49,10 @@ class MappingConfig:
     cell it touches). A ray that clips the corner of a cell an obstacle's rim fills (a table,
     a box corner) says little about that cell, and many such rays would free it."""
     hit_offset_m: float = 0.0
-    """Place a hit's endpoint this much further along its ray (0: the seed's). A wall face lying
-    exactly on a cell edge then marks the cell behind the face, not the free one in front of it
-    (which rounding of the range would pick for about half of the rays)."""
+    """Place a hit's endpoint this much further along its ray (0: the seed's; negative: nearer,
+    down to the laser, and above ``-HIT_OFFSET_NEAREST_M``). A wall face lying exactly on a cell
+    edge then marks the cell behind the face, not the free one in front of it (which rounding of
+    the range would pick for about half of the rays)."""
     dropout_max_rays: int = 0
     """Runs of at most this many no-return rays between rays that returned are taken for lost
     returns (a dark or grazing surface) and change no cell, where a no-return ray otherwise
@@ -454,6 +455,9 @@ def from_flat(values: Mapping[str, Any], source: str = "config") -> Config:
     return Config().with_values(values, source=source)
 
 
+HIT_OFFSET_NEAREST_M = 0.05
+"""``mapping.hit_offset_m`` lies above minus this, m: 5 cm nearer is past any range offset."""
+
 CHOICES: dict[str, tuple[str, ...]] = {
     "mapping.update": ("per_ray", "per_cell"),
     "explore.strategy": ("seed", "frontier"),
@@ -672,7 +676,6 @@ def _check_better_stack(cfg: Config) -> None:
         ("planner.narrow_radius_m", pl.narrow_radius_m),
         ("control.guard_margin", c.guard_margin),
         ("control.guard_forget_p", c.guard_forget_p),
-        ("mapping.hit_offset_m", cfg.mapping.hit_offset_m),
         ("mapping.min_chord_m", cfg.mapping.min_chord_m),
         ("mapping.dropout_max_rays", cfg.mapping.dropout_max_rays),
         ("mapping.max_laser_range_m", cfg.mapping.max_laser_range_m),
@@ -680,6 +683,12 @@ def _check_better_stack(cfg: Config) -> None:
     ):
         if value < 0:
             raise ConfigError(f"{key} = {value} must not be negative")
+    if not cfg.mapping.hit_offset_m > -HIT_OFFSET_NEAREST_M:
+        raise ConfigError(
+            f"mapping.hit_offset_m = {cfg.mapping.hit_offset_m} must lie above "
+            f"-{HIT_OFFSET_NEAREST_M} (a hit placed nearer than its range by that much is not "
+            "a range offset)"
+        )
     for key, value in (
         ("explore.frontier_gain_rays", e.frontier_gain_rays),
         ("explore.frontier_progress_s", e.frontier_progress_s),

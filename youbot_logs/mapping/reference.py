@@ -91,7 +91,7 @@ def scan_segments(
     hit_offset: float = 0.0,
 ) -> tuple[tuple[float, float], list[tuple[float, float, bool]]]:
     """Grid-unit start ``(gx0, gy0)`` and ``(gx1, gy1, hit)`` per kept ray (0, stride, ...); a
-    hit ends ``hit_offset`` past its range."""
+    hit ends ``hit_offset`` past its range (a negative offset: nearer, down to the laser)."""
     x, y, yaw = pose
     ox, oy = spec.origin_pos
     half = spec.size_m / 2.0
@@ -101,7 +101,7 @@ def scan_segments(
     for k in range(0, len(ranges), stride):
         r = ranges[k]
         hit = r <= max_range
-        length = r + hit_offset if hit else max_range
+        length = max(r + hit_offset, 0.0) if hit else max_range
         theta = yaw + angles[k]
         s, c = pmath.sincos(theta)
         ex = x + length * c

@@ -64,7 +64,8 @@ def endpoints_into(
     for j in range(ranges.shape[0]):
         r = ranges[j]
         h = r <= max_range
-        r = r + hit_offset if h else max_range
+        # a negative offset stops at the laser (max: the same bits for r + offset >= 0)
+        r = max(r + hit_offset, 0.0) if h else max_range
         th = yaw + angles[j]
         sn, cs = sincos_bf(th)
         ex = x + r * cs
@@ -93,7 +94,8 @@ def scan_endpoints(
 
     A ray hits iff its range is ``<= max_range`` (``+inf`` and longer ranges are "no return" and
     end at ``max_range``). Endpoint in GPS: ``x + r * cos(yaw + angle)``, then grid units, where
-    a hit's ``r`` is its range plus ``hit_offset`` (``r + 0.0`` is ``r``: the seed's endpoints).
+    a hit's ``r`` is its range plus ``hit_offset``, and at least 0 (``r + 0.0`` is ``r``: the
+    seed's endpoints).
     The sine and cosine are :func:`youbot_logs.pmath.sincos`'s, bit for bit.
     """
     n = ranges.shape[0]
