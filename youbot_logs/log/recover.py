@@ -20,12 +20,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from youbot_logs.config import LogConfig
 from youbot_logs.errors import LogError
 from youbot_logs.log.damage import Loss, TopicLosses, by_topic
 from youbot_logs.log.reader import LogReader
+
+if TYPE_CHECKING:
+    from mcap.records import Attachment
+
+    from youbot_logs.log.writer import LogWriter
 
 
 @dataclass(frozen=True)
@@ -135,6 +140,21 @@ def _same(a: Path, b: Path) -> bool:
         return False
 
 
+def copy_records(
+    reader: LogReader, writer: LogWriter
+) -> tuple[list[tuple[str, dict[str, str]]], list[Attachment]]:
+    """Write every readable metadata record and attachment of ``reader`` into ``writer``, in
+    file order, with their times; returns them (``reader.records()``)."""
+    metadata, attachments = reader.records()
+    for name, values in metadata:
+        writer.add_metadata(name, values)
+    for att in attachments:
+        writer.add_attachment(
+            att.name, att.media_type, bytes(att.data), int(att.log_time), int(att.create_time)
+        )
+    return metadata, attachments
+
+
 def recover(
     in_path: str | os.PathLike[str],
     out_path: str | os.PathLike[str],
@@ -164,13 +184,7 @@ def recover(
     except LogError as exc:  # the message names the output, not its partial name
         raise LogError(str(exc).replace(str(tmp), str(dst))) from None
     try:
-        metadata, attachments = reader.records()
-        for name, values in metadata:
-            writer.add_metadata(name, values)
-        for att in attachments:
-            writer.add_attachment(
-                att.name, att.media_type, bytes(att.data), int(att.log_time), int(att.create_time)
-            )
+        metadata, attachments = copy_records(reader, writer)
         defs = reader.channel_definitions()
         for raw in reader.iter_raw(on_damage="skip"):
             writer.write_raw(raw, *defs[raw.topic])
@@ -218,4 +232,4 @@ def recover(
     )
 
 
-__all__ = ["RecoverReport", "recover"]
+__all__ = ["RecoverReport", "copy_records", "recover"]
