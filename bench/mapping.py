@@ -34,6 +34,7 @@ from types import ModuleType
 import numba
 import numpy as np
 from numpy.typing import NDArray
+from run import cpu_model  # bench/run.py, beside this script
 
 from youbot_logs.config import MappingConfig, SensorConfig
 from youbot_logs.frames import GridSpec
@@ -196,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
             "numpy": np.__version__,
             "numba": numba.__version__,
             "platform": platform.platform(),
-            "processor": platform.processor(),
+            "processor": cpu_model(),
             "cpus": os.cpu_count(),
         },
     }

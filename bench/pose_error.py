@@ -51,6 +51,8 @@ from rich.table import Table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from run import cpu_model  # noqa: E402  (bench/run.py, beside this script)
+
 from youbot_logs import pmath  # noqa: E402
 from youbot_logs.frames import quaternion_to_yaw  # noqa: E402
 from youbot_logs.localization.trajectory import trajectory_error  # noqa: E402
@@ -236,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
         "yaw_per_m": args.yaw_per_m,
         "seed": args.seed,
         "targets": {"false_free": FALSE_FREE_TARGET, "coverage": COVERAGE_TARGET},
-        "machine": {"python": platform.python_version(), "cpu": platform.processor()},
+        "machine": {"python": platform.python_version(), "cpu": cpu_model()},
         "wall_time_s": wall,
         "groups": groups,
         "rows": rows,
