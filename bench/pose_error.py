@@ -36,6 +36,7 @@ import json
 import math
 import multiprocessing as mp
 import platform
+import signal
 import sys
 import tempfile
 import time
@@ -117,6 +118,15 @@ def _xy_yaw(data: bytes) -> tuple[float, float, float]:
     return x, y, quaternion_to_yaw(qx, qy, qz, qw)
 
 
+def _worker_init() -> None:
+    """A worker leaves Ctrl-C to the parent, which stops the pool (and every worker) at once."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _on_sigterm(_signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
 def _one(job: tuple[str, float, float | None, float, float, int, str]) -> dict[str, Any]:
     """One log at one setting: the perturbed copy, its replay at the copy's truth pose."""
     from youbot_logs.replay.run import replay_file
@@ -189,8 +199,16 @@ def main(argv: list[str] | None = None) -> int:
             for s, h in settings
             for log in logs
         ]
-        with mp.get_context("spawn").Pool(max(1, args.jobs)) as pool:
-            rows = pool.map(_one, jobs, chunksize=1)
+        # SIGTERM as Ctrl-C: leaving the pool's block terminates its workers, which would
+        # otherwise outlive a killed parent and fail on its closed pipes
+        signal.signal(signal.SIGTERM, _on_sigterm)
+        try:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(max(1, args.jobs), initializer=_worker_init) as pool:
+                rows = pool.map(_one, jobs, chunksize=1)
+        except KeyboardInterrupt:
+            print("pose_error: interrupted; nothing written", file=sys.stderr)
+            return 130
     wall = time.perf_counter() - t0
     groups: list[dict[str, Any]] = []
     s0, h0 = settings[0]
