@@ -397,7 +397,7 @@ class Session:
             scan = world.scan()
             ranges32 = scan.ranges.astype(np.float32)
             ranges64 = ranges32.astype(np.float64)
-            if kind == "scan_match":
+            if loc.uses_scans:
                 loc.correct(ranges64, loop.cos_a, loop.sin_a)
         if kind == "gps":
             ex, ey, eyaw = gx, gy, gyaw

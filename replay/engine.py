@@ -315,7 +315,7 @@ class Relocalizer:
         if not self.holds and st.odom is None:
             raise InputError("a control step has no /odom message")
         loc.step(st.odom, st.fix)
-        if st.scan is not None and self.kind == "scan_match":
+        if st.scan is not None and loc.uses_scans:
             ranges, angles, _rmax = st.scan
             trig = self._trig_of(angles)
             loc.correct(np.asarray(ranges, dtype=np.float64), trig[1], trig[0])

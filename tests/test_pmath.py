@@ -201,6 +201,8 @@ with tempfile.TemporaryDirectory() as d:
         "localization.kind=scan_match",
         "--set",
         "mapping.smooth_rays=5",
+        "--set",
+        "localization.structure_heading=true",
         duration=3.0,
     )
 free = np.ones((20, 20), dtype=np.bool_)
@@ -222,9 +224,9 @@ print(json.dumps(out))
 
 def test_no_compiled_kernel_fuses_multiply_add(tmp_path: Path) -> None:
     """Every kernel compiled by a real session (seed and frontier strategies, both update
-    modes, both planners, the best preset's A* and guard, the scan matcher, the scan smoothing)
-    is free of FMA instructions; a fastmath function compiled beside them shows the check would
-    see one."""
+    modes, both planners, the best preset's A* and guard, the scan matcher, the structure
+    heading, the scan smoothing) is free of FMA instructions; a fastmath function compiled
+    beside them shows the check would see one."""
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("the machine-code check reads x86-64 assembly")
     # Fresh code (inspectable, not loaded from the cache), compiled for this very CPU: the host

@@ -30,7 +30,7 @@ def test_best_on_an_exact_scanner_is_its_own_values() -> None:
 
 
 @pytest.mark.parametrize(("world", "tol"), [("realistic", 0.06), ("realistic_x2", 0.12)])
-def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_and_smoothed_scans(
+def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_a_structure_heading_and_smoothed_scans(
     world: str, tol: float
 ) -> None:
     got = resolve_config("best", world=world)
@@ -39,6 +39,7 @@ def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_and_smoothed_scans(
         overrides=[
             "localization.kind=ekf",
             "localization.estimate_odometry_bias=true",
+            "localization.structure_heading=true",
             "mapping.cells_per_m=15",
             "mapping.smooth_rays=10",
             f"mapping.smooth_tol_m={tol}",
@@ -53,7 +54,7 @@ def test_best_in_a_noisy_world_is_robust_with_a_biased_ekf_and_smoothed_scans(
     assert got.mapping.dropout_max_rays == 3 and got.mapping.min_chord_m == 0.05
     assert got.localization.kind == "ekf" and got.mapping.cells_per_m == 15
     assert got.mapping.smooth_rays == 10 and got.mapping.smooth_tol_m == tol
-    assert got.localization.estimate_odometry_bias
+    assert got.localization.estimate_odometry_bias and got.localization.structure_heading
     # the world set through --set or --config counts as --world does
     assert resolve_config("best", overrides=[f"world.profile={world}"]) == want
 

@@ -338,6 +338,16 @@ class LocalizationConfig:
     from the world profile's figures for them, and predicts with the odometry corrected by them;
     a scan match corrects the pose but teaches the biases nothing (a simulated world other than
     'ideal'; a foreign bag's odometry has no such figures)."""
+    structure_heading: bool = False
+    """ekf, scan_match: at each scan, the orientation of its walls corrects the yaw, in a
+    building whose walls meet at right angles (a Manhattan world): they run along
+    ``structure_walls_deg`` or across it (the other kinds ignore it)."""
+    structure_walls_deg: float = 0.0
+    """structure_heading: the direction of the building's walls in the fixed frame, modulo 90
+    degrees (0: along the map's axes)."""
+    structure_sigma_rad: float = 0.004
+    """structure_heading: standard deviation the EKF gives the yaw a scan's walls show, rad
+    (one that lies beyond 3 standard deviations of the estimate's yaw is refused)."""
 
 
 @dataclass(frozen=True)
@@ -648,9 +658,14 @@ def _check_localization(cfg: Config) -> None:
         "match_range_m",
         "match_sigma_m",
         "match_sigma_rad",
+        "structure_sigma_rad",
     ):
         if not getattr(loc, key) > 0:
             raise ConfigError(f"localization.{key} = {getattr(loc, key)} must be positive")
+    if not math.isfinite(loc.structure_walls_deg):
+        raise ConfigError(
+            f"localization.structure_walls_deg = {loc.structure_walls_deg} must be finite"
+        )
     if not 0.0 <= loc.match_min_score <= 1.0:
         raise ConfigError(
             f"localization.match_min_score = {loc.match_min_score} must lie in [0, 1]"

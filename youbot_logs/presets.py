@@ -104,6 +104,7 @@ NOISY_WORLD: MappingProxyType[str, MappingProxyType[str, Scalar]] = MappingProxy
             {
                 "localization.kind": "ekf",
                 "localization.estimate_odometry_bias": True,
+                "localization.structure_heading": True,
                 "mapping.cells_per_m": 15,
                 "mapping.smooth_rays": 10,
                 "mapping.update": "per_cell",

@@ -1,5 +1,6 @@
 """Compiled kernels of the scan matcher (numba, cached, no fastmath): the look-up table and the
-exhaustive search. Coordinates are continuous grid units of the table (cell ``(ix, iy)`` covers
+exhaustive search; and the structure heading of a scan (:func:`_heading_py`). Coordinates are
+continuous grid units of the table (cell ``(ix, iy)`` covers
 ``[ix, ix + 1) x [iy, iy + 1)``); arrays are indexed ``[iy, ix]``."""
 
 from __future__ import annotations
@@ -210,6 +211,205 @@ def _add_hits_py(
     return fresh
 
 
+def _sharpness(px: F64, py: F64, n: int, s: float, c: float, bin_m: float, hist: I64) -> int:
+    """How sharply the points ``(px[:n], py[:n])`` pile up in bins of ``bin_m`` along the
+    direction at angle ``phi`` (``s, c`` its sine and cosine) and along the normal to it: the
+    sum over both axes of ``h_b² + h_b h_{b+1}`` for the bin counts ``h`` (integers, so the
+    sum is exact in any order). Walls along either axis fill few bins; ``hist`` is a scratch
+    array wide enough for every bin (its middle is bin 0)."""
+    mid = hist.shape[0] // 2
+    total = 0
+    for axis in range(2):
+        for b in range(hist.shape[0]):
+            hist[b] = 0
+        for i in range(n):
+            u = c * px[i] + s * py[i] if axis == 0 else c * py[i] - s * px[i]
+            hist[mid + math.floor(u / bin_m)] += 1
+        for b in range(hist.shape[0] - 1):
+            h = hist[b]
+            total += h * h + h * hist[b + 1]
+        h = hist[hist.shape[0] - 1]
+        total += h * h
+    return total
+
+
+def _heading_py(
+    ranges: F64,
+    cos_a: F64,
+    sin_a: F64,
+    range_m: float,
+    bin_m: float,
+    band_m: float,
+    min_points: int,
+    min_length_m: float,
+) -> tuple[float, float]:
+    """The structure heading of one scan: the orientation ``phi`` in ``[-pi/4, pi/4)`` (plus the
+    line fits' refinement, below) of the walls in the laser frame, modulo a right angle, and the
+    information behind it (the sum of the wall fits' weights, rad⁻²; 0: no heading).
+
+    The returns within ``range_m`` (finite) are the points. A coarse search over whole degrees,
+    then four levels of quarter steps around the best, maximises :func:`_sharpness` (ties keep
+    the first). Then, twice: along each of the two axes the bins whose smoothed count
+    (``h_{b-1} + h_b + h_{b+1}``) reaches ``min_points`` and is a local maximum are walls; the
+    points within ``band_m`` of one are fitted with a line (least squares of the offset on the
+    position along the wall) when they span ``min_length_m`` or more (their spread
+    ``Σ (t - t̄)²`` is at least ``n min_length_m² / 12``), and fitted again without its points
+    beyond 2.5 standard deviations of that line (near a corner the wall across reaches into the
+    band); each fit's angle to the axis,
+    weighted by ``Σ (t - t̄)² / σ²`` (its residuals' mean square ``σ²``), moves ``phi`` by the
+    weighted mean."""
+    n_all = ranges.shape[0]
+    px = np.empty(n_all, dtype=np.float64)
+    py = np.empty(n_all, dtype=np.float64)
+    n = 0
+    for i in range(n_all):
+        r = ranges[i]
+        if math.isfinite(r) and r <= range_m:
+            px[n] = r * cos_a[i]
+            py[n] = r * sin_a[i]
+            n += 1
+    if n < 4 * min_points:
+        return 0.0, 0.0
+    hist = np.zeros(2 * (math.ceil(range_m / bin_m) + 2), dtype=np.int64)
+    quarter = 0.25 * math.pi
+    step = math.pi / 180.0
+    best = -quarter
+    best_score = -1
+    for j in range(90):
+        phi = -quarter + j * step
+        s, c = pmath.sincos(phi)
+        score = _sharpness(px, py, n, s, c, bin_m, hist)
+        if score > best_score:
+            best, best_score = phi, score
+    for _level in range(4):
+        step = 0.25 * step
+        centre = best
+        for k in range(-4, 5):
+            if k == 0:
+                continue
+            phi = centre + k * step
+            s, c = pmath.sincos(phi)
+            score = _sharpness(px, py, n, s, c, bin_m, hist)
+            if score > best_score:
+                best, best_score = phi, score
+    mid = hist.shape[0] // 2
+    nb = hist.shape[0]
+    smooth = np.zeros(nb, dtype=np.int64)
+    info = 0.0
+    for _round in range(2):
+        num = 0.0
+        den = 0.0
+        for axis in range(2):
+            base = best + axis * 2.0 * quarter
+            s, c = pmath.sincos(base)
+            for b in range(nb):
+                hist[b] = 0
+            for i in range(n):
+                hist[mid + math.floor((c * px[i] + s * py[i]) / bin_m)] += 1
+            for b in range(nb):
+                v = hist[b]
+                if b > 0:
+                    v += hist[b - 1]
+                if b < nb - 1:
+                    v += hist[b + 1]
+                smooth[b] = v
+            for b in range(nb):
+                v = smooth[b]
+                if v < min_points:
+                    continue
+                if b > 0 and v < smooth[b - 1]:
+                    continue
+                if b < nb - 1 and v <= smooth[b + 1]:
+                    continue
+                u0 = (b - mid + 0.5) * bin_m
+                m = 0
+                su = 0.0
+                st = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        m += 1
+                        su += u
+                        st += c * py[i] - s * px[i]
+                if m < min_points:
+                    continue
+                um = su / m
+                tm = st / m
+                stt = 0.0
+                stu = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        dt = (c * py[i] - s * px[i]) - tm
+                        stt += dt * dt
+                        stu += dt * (u - um)
+                if stt < min_length_m * min_length_m * m / 12.0:
+                    continue
+                slope = stu / stt
+                ss = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        e = (u - um) - slope * ((c * py[i] - s * px[i]) - tm)
+                        ss += e * e
+                # once more without the points beyond 2.5 standard deviations of that line
+                # (near a corner, the wall across has points in the band)
+                cut = 6.25 * (ss / m)
+                m2 = 0
+                su = 0.0
+                st = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        t = c * py[i] - s * px[i]
+                        e = (u - um) - slope * (t - tm)
+                        if e * e <= cut:
+                            m2 += 1
+                            su += u
+                            st += t
+                if m2 < min_points:
+                    continue
+                um2 = su / m2
+                tm2 = st / m2
+                stt = 0.0
+                stu = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        t = c * py[i] - s * px[i]
+                        e = (u - um) - slope * (t - tm)
+                        if e * e <= cut:
+                            dt = t - tm2
+                            stt += dt * dt
+                            stu += dt * (u - um2)
+                if stt < min_length_m * min_length_m * m2 / 12.0:
+                    continue
+                slope2 = stu / stt
+                ss = 0.0
+                for i in range(n):
+                    u = c * px[i] + s * py[i]
+                    if abs(u - u0) < band_m:
+                        t = c * py[i] - s * px[i]
+                        e = (u - um) - slope * (t - tm)
+                        if e * e <= cut:
+                            e2 = (u - um2) - slope2 * (t - tm2)
+                            ss += e2 * e2
+                slope = slope2
+                var = ss / m2
+                if var < 1e-6:
+                    var = 1e-6
+                w = stt / var
+                num += w * pmath.atan2(slope, 1.0)
+                den += w
+        if den == 0.0:
+            return 0.0, 0.0
+        # a wall at angle eps to the axis has offsets that fall by sin(eps) per metre along it
+        best = best - num / den
+        info = den
+    return best, info
+
+
+register_jitable(_sharpness)  # the heading's inner loop, the same source
 register_jitable(_value)  # callable from the search, the same source
 register_jitable(_stamp_one)  # one cell's stamp, shared by the three table builders
 _jit: Callable[..., Any] = njit()
@@ -218,5 +418,6 @@ stamp_cells: Callable[[F64, I64, I64, F64, int], None] = _jit(_stamp_cells_py)
 add_hits: Callable[..., bool] = _jit(_add_hits_py)
 search: Callable[..., tuple[float, float, float, float]] = _jit(_search_py)
 coarse: Callable[..., tuple[int, int, int, float]] = _jit(_coarse_py)
+heading: Callable[..., tuple[float, float]] = _jit(_heading_py)
 
-__all__ = ["add_hits", "coarse", "search", "stamp", "stamp_cells"]
+__all__ = ["add_hits", "coarse", "heading", "search", "stamp", "stamp_cells"]

@@ -236,6 +236,40 @@ def update_fix(
     return EkfState(nx, ny, nyaw, _symmetric(_mul(ikh, p)))
 
 
+def _yaw_only(
+    cov: tuple[float, ...], n: int, e: float, var: float, learn: bool
+) -> tuple[list[float], tuple[float, ...]]:
+    """A measurement of the yaw alone (``H`` picks state 2) of innovation ``e`` and variance
+    ``var`` on an ``n``-state covariance: the state's increments and the new covariance.
+    ``learn=False`` gives the states past the pose a zero gain (the consider update of
+    :func:`update_fix_biased`)."""
+    s = cov[2 * n + 2] + var
+    k = [cov[r * n + 2] / s for r in range(n)]
+    if not learn:
+        for r in range(3, n):
+            k[r] = 0.0
+    out = [cov[r * n + col] - k[r] * cov[2 * n + col] for r in range(n) for col in range(n)]
+    if not learn:
+        for r in range(3, n):
+            for col in range(3):
+                out[r * n + col] = out[col * n + r]
+    return [kr * e for kr in k], _symmetric_n(out, n)
+
+
+def update_yaw(state: EkfState, yaw: float, sigma_yaw: float) -> EkfState:
+    """The state corrected by a measurement of its yaw alone (standard deviation
+    ``sigma_yaw``)."""
+    if not sigma_yaw > 0.0:
+        raise InputError("EKF: a yaw measurement needs a positive standard deviation")
+    d, cov = _yaw_only(state.cov, 3, wrap_angle(yaw - state.yaw), sigma_yaw * sigma_yaw, True)
+    return EkfState(
+        state.x + d[0],
+        state.y + d[1],
+        wrap_angle(state.yaw + d[2]),
+        cov,  # type: ignore[arg-type]
+    )
+
+
 N_STATE = 7
 """The augmented state: ``x, y, yaw`` and the odometry's four systematic errors."""
 
@@ -356,6 +390,23 @@ def predict_biased(
     return BiasedState(x, y, yaw, state.bias, _symmetric_n(b, n))
 
 
+def update_yaw_biased(
+    state: BiasedState, yaw: float, sigma_yaw: float, learn: bool = True
+) -> BiasedState:
+    """:func:`update_yaw` of the augmented state (``learn``: as in :func:`update_fix_biased`)."""
+    if not sigma_yaw > 0.0:
+        raise InputError("EKF: a yaw measurement needs a positive standard deviation")
+    e = wrap_angle(yaw - state.yaw)
+    d, cov = _yaw_only(state.cov, N_STATE, e, sigma_yaw * sigma_yaw, learn)
+    bias = (
+        state.bias[0] + d[3],
+        state.bias[1] + d[4],
+        state.bias[2] + d[5],
+        state.bias[3] + d[6],
+    )
+    return BiasedState(state.x + d[0], state.y + d[1], wrap_angle(state.yaw + d[2]), bias, cov)
+
+
 def update_fix_biased(
     state: BiasedState,
     x: float,
@@ -434,4 +485,6 @@ __all__ = [
     "predict_biased",
     "update_fix",
     "update_fix_biased",
+    "update_yaw",
+    "update_yaw_biased",
 ]

@@ -15,6 +15,9 @@ values in the same order, so a replay re-makes the estimate bit for bit.
 - with ``estimate_odometry_bias``, the EKF of both kinds is :class:`.ekf.BiasedState`'s: it
   also estimates the odometry's scale errors and yaw drift from the fixes (a match corrects the
   pose but teaches the biases nothing), and predicts with the odometry corrected by them;
+- with ``structure_heading`` (``ekf``, ``scan_match``), at each scan first the structure
+  heading (:mod:`.heading`): the yaw the scan's walls give in a building whose walls meet at
+  right angles, a yaw-only measurement that keeps no state;
 - ``scan_match``: the EKF, and at each scan a correlative match (:mod:`.scan_match`) from the
   EKF's estimate against the current map, used as a further fix of standard deviations
   ``match_sigma_m`` / ``match_sigma_rad`` when its score reaches ``match_min_score``.
@@ -50,7 +53,10 @@ from youbot_logs.localization.ekf import (
     predict_biased,
     update_fix,
     update_fix_biased,
+    update_yaw,
+    update_yaw_biased,
 )
+from youbot_logs.localization.heading import structure_heading, yaw_of
 from youbot_logs.localization.scan_match import LookupTable, MatchWindow, match
 
 F64 = NDArray[np.float64]
@@ -65,6 +71,8 @@ HOLDS_FIX = ("gps", "truth")
 """Kinds whose estimate is the latest fix, held (no filter, no covariance)."""
 GATE = 11.34
 """The chi-square value of 3 degrees of freedom at 99 %: a match beyond it is refused."""
+HEADING_GATE = 9.0
+"""A structure heading beyond 3 standard deviations of the innovation is refused."""
 
 
 @dataclass
@@ -123,6 +131,13 @@ class Localizer:
         self.odom: Pose | None = None
         self.matches = 0
         """Scans whose match was used."""
+        self.heading_on = cfg.structure_heading and cfg.kind in NEEDS_ODOMETRY
+        """Whether scans correct the yaw by their walls (``structure_heading``, a filter)."""
+        self.walls_rad = math.radians(cfg.structure_walls_deg)
+        self.headings = 0
+        """Scans whose structure heading was used."""
+        self.headings_refused = 0
+        """Scans whose structure heading was refused or missing."""
         self.refused = 0
         """Scans whose match scored below ``match_min_score``."""
         self.window = MatchWindow(
@@ -230,10 +245,19 @@ class Localizer:
         x, y, yaw = compose(pose, inc)
         return (x, y, wrap_angle(yaw))
 
+    @property
+    def uses_scans(self) -> bool:
+        """Whether :meth:`correct` takes the scans: ``scan_match``, or a filter with
+        ``structure_heading``."""
+        return self.kind == "scan_match" or self.heading_on
+
     def correct(self, ranges: F64, cos_a: F64, sin_a: F64) -> Pose:
-        """``scan_match``: the estimate corrected by the scan (``ranges``, ``+inf`` = no
-        return; the rays' cos / sin) matched against the table of the map so far."""
+        """The estimate corrected by the scan (``ranges``, ``+inf`` = no return; the rays' cos
+        / sin): with ``structure_heading``, its yaw by the scan's walls (:meth:`_heading`);
+        then, for ``scan_match``, the pose by a match against the table of the map so far."""
         assert self.state is not None
+        if self.heading_on:
+            self._heading(ranges, cos_a, sin_a)
         if self.kind != "scan_match" or not self.mapped:
             return self.state.pose
         stride = self.cfg.match_stride
@@ -253,6 +277,29 @@ class Localizer:
         self.matches += 1
         self._update(m.x, m.y, m.yaw, self.cfg.match_sigma_m, self.cfg.match_sigma_rad, False)
         return self.state.pose
+
+    def _heading(self, ranges: F64, cos_a: F64, sin_a: F64) -> None:
+        """The yaw corrected by the structure heading of the scan (:mod:`.heading`), a
+        measurement of standard deviation ``structure_sigma_rad`` that teaches the odometry
+        biases nothing; refused (counted in :attr:`headings_refused`) beyond 3 standard
+        deviations of the innovation, or when the scan shows no wall long enough."""
+        assert self.state is not None
+        h = structure_heading(ranges, cos_a, sin_a)
+        if h is None:
+            self.headings_refused += 1
+            return
+        sigma = self.cfg.structure_sigma_rad
+        z = yaw_of(h, self.walls_rad, self.state.yaw)
+        e = wrap_angle(z - self.state.yaw)
+        if e * e > HEADING_GATE * (self.state.cov[8] + sigma * sigma):
+            self.headings_refused += 1
+            return
+        self.headings += 1
+        if self.full is not None:
+            self.full = update_yaw_biased(self.full, z, sigma, learn=False)
+            self.state = self.full.pose_state()
+        else:
+            self.state = update_yaw(self.state, z, sigma)
 
     @property
     def settled(self) -> bool:
