@@ -233,6 +233,55 @@ def _sharpness(px: F64, py: F64, n: int, s: float, c: float, bin_m: float, hist:
     return total
 
 
+def _kept(
+    u: float, t: float, u0: float, band_m: float, line: tuple[float, float, float], cut: float
+) -> bool:
+    """Whether the point at offset ``u``, position ``t`` lies within ``band_m`` of offset ``u0``
+    and, with ``cut >= 0``, its squared residual from ``line = (mean offset, mean position,
+    slope)`` is at most ``cut``."""
+    if not abs(u - u0) < band_m:
+        return False
+    if cut < 0.0:
+        return True
+    e = (u - line[0]) - line[2] * (t - line[1])
+    return e * e <= cut
+
+
+def _wall_fit(
+    u: F64, t: F64, n: int, u0: float, band_m: float, line: tuple[float, float, float], cut: float
+) -> tuple[int, float, float, float, float, float]:
+    """The line fitted to the points :func:`_kept` selects of the first ``n`` offsets ``u``
+    and positions ``t`` along an axis. Returns the points' count, mean offset and position,
+    ``Σ (t - t̄)²``, the slope of the offset on the position (least squares; 0 for points at one
+    position) and the sum of the squared residuals."""
+    m = 0
+    su = 0.0
+    st = 0.0
+    for i in range(n):
+        if _kept(u[i], t[i], u0, band_m, line, cut):
+            m += 1
+            su += u[i]
+            st += t[i]
+    if m == 0:
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0
+    um = su / m
+    tm = st / m
+    stt = 0.0
+    stu = 0.0
+    for i in range(n):
+        if _kept(u[i], t[i], u0, band_m, line, cut):
+            dt = t[i] - tm
+            stt += dt * dt
+            stu += dt * (u[i] - um)
+    slope = stu / stt if stt > 0.0 else 0.0
+    ss = 0.0
+    for i in range(n):
+        if _kept(u[i], t[i], u0, band_m, line, cut):
+            e = (u[i] - um) - slope * (t[i] - tm)
+            ss += e * e
+    return m, um, tm, stt, slope, ss
+
+
 def _heading_py(
     ranges: F64,
     cos_a: F64,
@@ -295,6 +344,8 @@ def _heading_py(
     mid = hist.shape[0] // 2
     nb = hist.shape[0]
     smooth = np.zeros(nb, dtype=np.int64)
+    pu = np.empty(n, dtype=np.float64)  # the points' offsets along the axis
+    pt = np.empty(n, dtype=np.float64)  # and their positions along the wall
     info = 0.0
     for _round in range(2):
         num = 0.0
@@ -305,7 +356,9 @@ def _heading_py(
             for b in range(nb):
                 hist[b] = 0
             for i in range(n):
-                hist[mid + math.floor((c * px[i] + s * py[i]) / bin_m)] += 1
+                pu[i] = c * px[i] + s * py[i]
+                pt[i] = c * py[i] - s * px[i]
+                hist[mid + math.floor(pu[i] / bin_m)] += 1
             for b in range(nb):
                 v = hist[b]
                 if b > 0:
@@ -322,80 +375,17 @@ def _heading_py(
                 if b < nb - 1 and v <= smooth[b + 1]:
                     continue
                 u0 = (b - mid + 0.5) * bin_m
-                m = 0
-                su = 0.0
-                st = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        m += 1
-                        su += u
-                        st += c * py[i] - s * px[i]
-                if m < min_points:
+                m, um, tm, stt, slope, ss = _wall_fit(pu, pt, n, u0, band_m, (0.0, 0.0, 0.0), -1.0)
+                if m < min_points or stt < min_length_m * min_length_m * m / 12.0:
                     continue
-                um = su / m
-                tm = st / m
-                stt = 0.0
-                stu = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        dt = (c * py[i] - s * px[i]) - tm
-                        stt += dt * dt
-                        stu += dt * (u - um)
-                if stt < min_length_m * min_length_m * m / 12.0:
-                    continue
-                slope = stu / stt
-                ss = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        e = (u - um) - slope * ((c * py[i] - s * px[i]) - tm)
-                        ss += e * e
                 # once more without the points beyond 2.5 standard deviations of that line
                 # (near a corner, the wall across has points in the band)
-                cut = 6.25 * (ss / m)
-                m2 = 0
-                su = 0.0
-                st = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        t = c * py[i] - s * px[i]
-                        e = (u - um) - slope * (t - tm)
-                        if e * e <= cut:
-                            m2 += 1
-                            su += u
-                            st += t
-                if m2 < min_points:
+                m, um, tm, stt, slope, ss = _wall_fit(
+                    pu, pt, n, u0, band_m, (um, tm, slope), 6.25 * (ss / m)
+                )
+                if m < min_points or stt < min_length_m * min_length_m * m / 12.0:
                     continue
-                um2 = su / m2
-                tm2 = st / m2
-                stt = 0.0
-                stu = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        t = c * py[i] - s * px[i]
-                        e = (u - um) - slope * (t - tm)
-                        if e * e <= cut:
-                            dt = t - tm2
-                            stt += dt * dt
-                            stu += dt * (u - um2)
-                if stt < min_length_m * min_length_m * m2 / 12.0:
-                    continue
-                slope2 = stu / stt
-                ss = 0.0
-                for i in range(n):
-                    u = c * px[i] + s * py[i]
-                    if abs(u - u0) < band_m:
-                        t = c * py[i] - s * px[i]
-                        e = (u - um) - slope * (t - tm)
-                        if e * e <= cut:
-                            e2 = (u - um2) - slope2 * (t - tm2)
-                            ss += e2 * e2
-                slope = slope2
-                var = ss / m2
+                var = ss / m
                 if var < 1e-6:
                     var = 1e-6
                 w = stt / var
@@ -409,7 +399,9 @@ def _heading_py(
     return best, info
 
 
-register_jitable(_sharpness)  # the heading's inner loop, the same source
+register_jitable(_sharpness)  # the heading's inner loops, the same source
+register_jitable(_kept)
+register_jitable(_wall_fit)
 register_jitable(_value)  # callable from the search, the same source
 register_jitable(_stamp_one)  # one cell's stamp, shared by the three table builders
 _jit: Callable[..., Any] = njit()
