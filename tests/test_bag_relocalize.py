@@ -109,3 +109,22 @@ def test_both_sides_matching_alike_share_one_localizer(drifting: Path) -> None:
     assert not both.differs
     levels = replay_bag(b, MATCH, MATCH.with_values({"mapping.p_free": 0.45}), every_s=100.0)
     assert np.array_equal(levels.a.logodds, alone.b.logodds) and levels.differs
+
+
+def test_the_walls_heading_corrects_the_yaw_of_a_drifting_bag(
+    drifting: Path, tmp_path: Path
+) -> None:
+    """The fixture's walls run along the map's axes: with ``structure_heading`` the scans'
+    walls hold the matched yaw to them (measured: 21 -> 0.5 mrad, APE 5.7 -> 4.0 cm, accuracy
+    95.8 -> 96.6 %)."""
+    truth = load_map(write_truth(tmp_path))
+    heading = MATCH.with_values({"localization.structure_heading": True})
+    plain = replay_bag(open_bag(drifting), BASE, MATCH, truth=truth, every_s=10.0)
+    walls = replay_bag(open_bag(drifting), BASE, heading, truth=truth, every_s=10.0)
+    assert plain.trajectory_b is not None and walls.trajectory_b is not None
+    e_plain = trajectory_error(plain.trajectory_b[:, 1:], _truth_of(plain.trajectory))
+    e_walls = trajectory_error(walls.trajectory_b[:, 1:], _truth_of(walls.trajectory))
+    assert e_walls.ape_yaw_rmse_rad < e_plain.ape_yaw_rmse_rad / 10, (e_plain, e_walls)
+    assert e_walls.ape_rmse_m < 0.8 * e_plain.ape_rmse_m, (e_plain, e_walls)
+    assert walls.final.accuracy_b is not None and plain.final.accuracy_b is not None
+    assert walls.final.accuracy_b > plain.final.accuracy_b
