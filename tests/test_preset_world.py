@@ -1,7 +1,7 @@
 """``--preset best`` is the best stack for the session's scanner: the per-cell map on an exact
 scanner, robust's values on one with range noise (``sensor.noise`` or a world profile other than
-``ideal``), and an EKF that learns the odometry's biases and a 15 cells/m map in a world
-profile other than ``ideal``.
+``ideal``), and an EKF that learns the odometry's biases and takes each scan's walls as a
+measurement of its yaw, with a 15 cells/m map, in a world profile other than ``ideal``.
 ``--config`` and ``--set`` still win, the log holds the resolved values (a replay needs no
 preset), and the other presets do not change with the world."""
 

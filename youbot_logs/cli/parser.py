@@ -183,7 +183,8 @@ def _record(sub: _Sub) -> None:
         help="a named stack under --config and --set: seed (the TRS stack, the defaults), best "
         "(frontier targets, 0.1 m per-cell map, A*, holonomic driving, collision guard; with a "
         "noisy scanner robust's map; in --world realistic a per-cell map at 15 cells/m of "
-        "scans smoothed along their rays, with an EKF that learns the odometry's biases) or "
+        "scans smoothed along their rays, with an EKF that learns the odometry's biases and "
+        "takes each scan's walls as a measurement of its yaw) or "
         "robust (best for a scanner with range noise)",
     )
     rec.add_argument("--seed", type=int, default=0, help="random seed of the session (default 0)")
