@@ -134,10 +134,6 @@ class Localizer:
         self.heading_on = cfg.structure_heading and cfg.kind in NEEDS_ODOMETRY
         """Whether scans correct the yaw by their walls (``structure_heading``, a filter)."""
         self.walls_rad = math.radians(cfg.structure_walls_deg)
-        self.headings = 0
-        """Scans whose structure heading was used."""
-        self.headings_refused = 0
-        """Scans whose structure heading was refused or missing."""
         self.refused = 0
         """Scans whose match scored below ``match_min_score``."""
         self.window = MatchWindow(
@@ -281,20 +277,17 @@ class Localizer:
     def _heading(self, ranges: F64, cos_a: F64, sin_a: F64) -> None:
         """The yaw corrected by the structure heading of the scan (:mod:`.heading`), a
         measurement of standard deviation ``structure_sigma_rad`` that teaches the odometry
-        biases nothing; refused (counted in :attr:`headings_refused`) beyond 3 standard
-        deviations of the innovation, or when the scan shows no wall long enough."""
+        biases nothing; none when the scan shows no wall long enough, or when its heading lies
+        beyond 3 standard deviations of the innovation."""
         assert self.state is not None
         h = structure_heading(ranges, cos_a, sin_a)
         if h is None:
-            self.headings_refused += 1
             return
         sigma = self.cfg.structure_sigma_rad
         z = yaw_of(h, self.walls_rad, self.state.yaw)
         e = wrap_angle(z - self.state.yaw)
         if e * e > HEADING_GATE * (self.state.cov[8] + sigma * sigma):
-            self.headings_refused += 1
             return
-        self.headings += 1
         if self.full is not None:
             self.full = update_yaw_biased(self.full, z, sigma, learn=False)
             self.state = self.full.pose_state()
