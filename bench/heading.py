@@ -57,15 +57,14 @@ def _one(path: Path, every: int) -> dict[str, Any]:
     errs: list[float] = []
     none = 0
     scans: list[np.ndarray] = []
-    trig: tuple[np.ndarray, np.ndarray] | None = None
+    angles: np.ndarray | None = None
     for i, scan in enumerate(open_source(path).scans()):
         if i % every:
             continue
         ranges = np.asarray(scan.ranges, dtype=np.float64)
-        if trig is None:
+        if angles is None:
             angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
-            trig = pmath.sincos_array(angles)
-        sin_a, cos_a = trig
+            sin_a, cos_a = pmath.sincos_array(angles)
         h = structure_heading(ranges, cos_a, sin_a)
         scans.append(ranges)
         if h is None:
@@ -74,9 +73,9 @@ def _one(path: Path, every: int) -> dict[str, Any]:
         yaw = truth.get(scan.log_time_ns)
         if yaw is not None:
             errs.append(math.remainder(h.phi + yaw, 0.5 * math.pi))
-    assert trig is not None
+    if angles is None or not errs:
+        raise SystemExit(f"{path}: no scan with a heading and a true pose to measure")
     e = np.abs(np.array(errs))
-    sin_a, cos_a = trig
     # the cost: the heading of each kept scan, against inserting it into best's map
     t0 = time.perf_counter()
     for r in scans:
@@ -84,7 +83,6 @@ def _one(path: Path, every: int) -> dict[str, Any]:
     t_heading = (time.perf_counter() - t0) / len(scans)
     cfg = preset_config("best", Config().with_overrides(["world.profile=realistic"]))
     grid = stack.new_map(cfg, (0.0, 0.0))
-    angles = np.arctan2(sin_a, cos_a)
     t0 = time.perf_counter()
     for r in scans:
         stack.insert(grid, (0.0, 0.0, 0.0), r, angles, cfg.sensor.range_m)

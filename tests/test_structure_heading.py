@@ -88,8 +88,7 @@ def test_with_the_datasheet_noise_the_error_is_a_few_milliradians() -> None:
         errs.append(math.remainder(h.phi - rot, 0.5 * math.pi))
     rms = float(np.sqrt(np.mean(np.square(errs))))
     assert rms < 0.004, rms
-    # and the refinement by the wall fits is what gets it there: the sharpness alone is coarse
-    assert abs(float(np.mean(errs))) < 0.002
+    assert abs(float(np.mean(errs))) < 0.002  # and no bias to one side
 
 
 def test_the_kernel_is_its_python_source_to_the_bit() -> None:

@@ -347,7 +347,7 @@ class LocalizationConfig:
     degrees (0: along the map's axes)."""
     structure_sigma_rad: float = 0.004
     """structure_heading: standard deviation the EKF gives the yaw a scan's walls show, rad
-    (one that lies beyond 3 standard deviations of the estimate's yaw is refused)."""
+    (one that lies beyond 3 standard deviations of the innovation is refused)."""
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ most sharply in 2 cm bins along both axes (the sum of the squared bin counts: ev
 an axis fills few bins), searched over whole degrees and refined in quarter steps, then refined
 by least-squares fits of the walls this finds (the points within 6 cm of a bin whose count is a
 peak, spanning 30 cm or more), weighted by how well each fit fixes its angle. On the realistic
-world's URG-04LX ranges (30 mm noise) its error is about 2 mrad for half the scans, 4 mrad RMS
-(``docs/explore-stack.md``).
+world's URG-04LX ranges (30 mm noise) its median error is 1.8–2.8 mrad, its 90th percentile
+5.6–9.6 mrad (``bench/heading.py`` on 16 floors, ``docs/explore-stack.md``).
 """
 
 from __future__ import annotations
